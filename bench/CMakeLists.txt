@@ -1,0 +1,1 @@
+# owned by: see docs; filled in by the component's author

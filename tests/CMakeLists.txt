@@ -1,0 +1,6 @@
+if(BUILD_TESTING)
+  add_subdirectory(integration)
+  if(HARRIER_BUILD_DDS)
+    add_subdirectory(system)
+  endif()
+endif()
