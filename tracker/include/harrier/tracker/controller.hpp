@@ -1,0 +1,71 @@
+#pragma once
+// Two-degree-of-freedom tracking law (paper sec. 1 and Fig. 1):
+//
+//   u = sat( u_d + K (x_d - x_hat) ),   sat = clamp to [u_min, u_max]
+//
+// (x_d, u_d) is a feasible reference of the ducted fan model (eq. 20), from the planner or
+// the hover equilibrium; the theta component of x_d - x_hat is wrapped to (-pi, pi].
+// K = R^-1 B' P is the LQR gain of eq. (8)-(9) for the Jacobian linearisation (A, B) at
+// hover with the paper's sec. 5.3 weights Q = diag{4, 15, 4, 1, 3, 0.3}, R = diag{0.5, 0.5}.
+// Gain(ref) is the one place the gain is chosen: today it always returns the hover gain;
+// a schedule K(x_d) (or an inner PD loop on theta, sec. 5.3) plugs in there.
+#include <string>
+
+#include <Eigen/Core>
+
+#include "harrier/model/ducted_fan.hpp"
+#include "harrier/model/types.hpp"
+
+namespace harrier::tracker {
+
+using GainMatrix = Eigen::Matrix<double, model::kInputDim, model::kStateDim>;
+
+struct TrackerConfig {
+  // Paper sec. 5.3, eq. (21).
+  model::StateVector q_diag = (model::StateVector() << 4.0, 15.0, 4.0, 1.0, 3.0, 0.3).finished();
+  model::InputVector r_diag = model::InputVector(0.5, 0.5);
+  // Actuator limits [N] (same defaults as io_bridge::SimConfig).
+  model::InputVector u_min = model::InputVector(0.0, -4.0);
+  model::InputVector u_max = model::InputVector(12.0, 4.0);
+
+  /// Empty when valid, else "field = value: rule" for the first bad field.
+  std::string Validate() const;
+};
+
+/// Reference state and feedforward input at one instant.
+struct Reference {
+  model::StateVector x_d;
+  model::InputVector u_d;
+};
+
+class TwoDofController {
+ public:
+  /// Linearises the model at hover and solves the CARE. Throws std::invalid_argument
+  /// ("TwoDofController(): ...") on a bad config and std::runtime_error with the CARE
+  /// residual if the Riccati solve fails.
+  TwoDofController(const model::DuctedFan& model, const TrackerConfig& config);
+
+  /// Hover equilibrium at (x, z): theta = pi/2, rates zero, u_d = (m g_eff, 0).
+  Reference HoverReference(double x_m, double z_m) const;
+
+  /// The saturated 2-DOF law. Never throws. If x_hat or ref.x_d is not finite the
+  /// feedback is dropped and sat(ref.u_d) returned; if ref.u_d is not finite as well, the
+  /// hover input (clamped) is returned.
+  model::InputVector Compute(const model::StateVector& x_hat, const Reference& ref) const;
+
+  /// Feedback gain used for ref (the hover gain; the hook for a schedule K(x_d)).
+  const GainMatrix& Gain(const Reference& ref) const;
+
+  const GainMatrix& hover_gain() const { return hover_gain_; }
+  /// Riccati solution at hover (also the CLF terminal cost matrix of eq. 21).
+  const model::StateMatrix& hover_riccati() const { return hover_riccati_; }
+  const TrackerConfig& config() const { return config_; }
+
+ private:
+  model::DuctedFan model_;
+  TrackerConfig config_;
+  GainMatrix hover_gain_;
+  model::StateMatrix hover_riccati_;
+};
+
+}  // namespace harrier::tracker
