@@ -1,1 +1,23 @@
-# owned by: see docs; filled in by the component's author
+# harrier::planner: NTG trajectory generation over B-spline outputs (docs/ntg.md).
+# Autodiff-heavy formulations live in separate translation units to keep compiles short.
+add_library(harrier_planner
+  src/bspline.cpp
+  src/ocp.cpp
+  src/spline_trajectory.cpp
+  src/ntg_evaluator.cpp
+  src/ntg_solver.cpp
+  src/pvtol_flat.cpp
+)
+add_library(harrier::planner ALIAS harrier_planner)
+target_include_directories(harrier_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(harrier_planner PUBLIC harrier::model Ceres::ceres Eigen3::Eigen)
+target_compile_options(harrier_planner PRIVATE ${HARRIER_WARNINGS})
+
+if(BUILD_TESTING)
+  harrier_test(harrier_planner_test
+    SOURCES
+      test/bspline_test.cpp
+      test/pvtol_ntg_test.cpp
+    LIBS harrier::planner
+  )
+endif()
