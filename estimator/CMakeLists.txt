@@ -1,1 +1,18 @@
-# owned by: see docs; filled in by the component's author
+add_library(harrier_estimator
+  src/ekf.cpp
+)
+add_library(harrier::estimator ALIAS harrier_estimator)
+target_include_directories(harrier_estimator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(harrier_estimator PUBLIC harrier::model Eigen3::Eigen)
+target_compile_options(harrier_estimator PRIVATE ${HARRIER_WARNINGS})
+
+if(BUILD_TESTING)
+  harrier_test(harrier_estimator_test
+    SOURCES test/ekf_test.cpp
+    LIBS harrier::estimator
+  )
+endif()
+
+if(HARRIER_BUILD_DDS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
+  add_subdirectory(app)
+endif()

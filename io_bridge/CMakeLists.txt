@@ -1,1 +1,18 @@
-# owned by: see docs; filled in by the component's author
+add_library(harrier_io_bridge
+  src/simulator.cpp
+)
+add_library(harrier::io_bridge ALIAS harrier_io_bridge)
+target_include_directories(harrier_io_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(harrier_io_bridge PUBLIC harrier::model Eigen3::Eigen)
+target_compile_options(harrier_io_bridge PRIVATE ${HARRIER_WARNINGS})
+
+if(BUILD_TESTING)
+  harrier_test(harrier_io_bridge_test
+    SOURCES test/simulator_test.cpp
+    LIBS harrier::io_bridge
+  )
+endif()
+
+if(HARRIER_BUILD_DDS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
+  add_subdirectory(app)
+endif()

@@ -1,1 +1,18 @@
-# owned by: see docs; filled in by the component's author
+add_library(harrier_tracker
+  src/controller.cpp
+)
+add_library(harrier::tracker ALIAS harrier_tracker)
+target_include_directories(harrier_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_link_libraries(harrier_tracker PUBLIC harrier::model Eigen3::Eigen)
+target_compile_options(harrier_tracker PRIVATE ${HARRIER_WARNINGS})
+
+if(BUILD_TESTING)
+  harrier_test(harrier_tracker_test
+    SOURCES test/controller_test.cpp
+    LIBS harrier::tracker
+  )
+endif()
+
+if(HARRIER_BUILD_DDS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
+  add_subdirectory(app)
+endif()

@@ -24,10 +24,11 @@ struct EkfConfig {
   // Measurement noise (1 sigma).
   double position_sigma_m = 1.5e-3;
   double theta_sigma_rad = 1.5e-3;
-  // Process noise spectral densities of the unmodelled accelerations: actuator lag,
-  // aerodynamic and stand-friction mismatch.
-  double linear_accel_psd_m2_s3 = 1.0;    // [(m/s^2)^2 / Hz]
-  double angular_accel_psd_rad2_s3 = 20.0;  // [(rad/s^2)^2 / Hz]
+  // Process noise spectral densities of the unmodelled accelerations (actuator lag,
+  // aerodynamic and stand-friction mismatch). Sized for the 20 ms actuator lag of the sim:
+  // a 6 N/s command slew leaves ~0.05 m/s^2 and ~0.5 rad/s^2 unmodelled for ~0.5 s.
+  double linear_accel_psd_m2_s3 = 0.05;    // [(m/s^2)^2 / Hz]
+  double angular_accel_psd_rad2_s3 = 1.0;  // [(rad/s^2)^2 / Hz]
   // Initial uncertainty; Initialize() sets the velocities to zero.
   double initial_position_sigma_m = 0.01;
   double initial_theta_sigma_rad = 0.01;
@@ -49,11 +50,11 @@ struct EkfConfig {
 };
 
 enum class MeasurementStatus {
-  kFused,               // innovation passed the gate and was fused
-  kInitialized,         // first measurement (or one after a gap > max_gap_s): filter reset
-  kRejectedNonFinite,   // NaN / inf in the measurement or its time
-  kRejectedGate,        // NIS > gate_chi2; the prediction is kept
-  kRejectedStale,       // timestamp older than the filter time; nothing changes
+  kFused,              // innovation passed the gate and was fused
+  kInitialized,        // first measurement (or one after a gap > max_gap_s): filter reset
+  kRejectedNonFinite,  // NaN / inf in the measurement or its time
+  kRejectedGate,       // NIS > gate_chi2; the prediction is kept
+  kRejectedStale,      // timestamp older than the filter time; nothing changes
 };
 
 /// Returns a short name ("fused", "rejected_gate", ...) for logs.

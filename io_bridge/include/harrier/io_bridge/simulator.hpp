@@ -11,11 +11,10 @@
 //          (inelastic: z' set to zero if moving further out)
 //   y = quantize(q_{x,z,theta} + n),  n ~ N(0, diag(s_p^2, s_p^2, s_theta^2)),
 //   quantize(v) = step * round(v / step) (step 0: none)
+#include <Eigen/Core>
 #include <cstdint>
 #include <random>
 #include <string>
-
-#include <Eigen/Core>
 
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"

@@ -9,9 +9,8 @@
 // hover with the paper's sec. 5.3 weights Q = diag{4, 15, 4, 1, 3, 0.3}, R = diag{0.5, 0.5}.
 // Gain(ref) is the one place the gain is chosen: today it always returns the hover gain;
 // a schedule K(x_d) (or an inner PD loop on theta, sec. 5.3) plugs in there.
-#include <string>
-
 #include <Eigen/Core>
+#include <string>
 
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"
@@ -48,9 +47,9 @@ class TwoDofController {
   /// Hover equilibrium at (x, z): theta = pi/2, rates zero, u_d = (m g_eff, 0).
   Reference HoverReference(double x_m, double z_m) const;
 
-  /// The saturated 2-DOF law. Never throws. If x_hat or ref.x_d is not finite the
-  /// feedback is dropped and sat(ref.u_d) returned; if ref.u_d is not finite as well, the
-  /// hover input (clamped) is returned.
+  /// The saturated 2-DOF law. Never throws. Fallbacks (the documented safe commands): a
+  /// non-finite ref.u_d gives the hover input; a non-finite x_hat or ref.x_d drops the
+  /// feedback and gives sat(ref.u_d). Both are clamped to [u_min, u_max].
   model::InputVector Compute(const model::StateVector& x_hat, const Reference& ref) const;
 
   /// Feedback gain used for ref (the hover gain; the hook for a schedule K(x_d)).

@@ -1,0 +1,96 @@
+#include "harrier/tracker/controller.hpp"
+
+#include <cmath>
+#include <sstream>
+#include <stdexcept>
+
+#include "harrier/model/lqr.hpp"
+
+namespace harrier::tracker {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+std::string Bad(const std::string& field, double value, const char* rule) {
+  std::ostringstream os;
+  os << field << " = " << value << ": " << rule;
+  return os.str();
+}
+
+// Wraps to (-pi, pi].
+double WrapAngle(double a) {
+  a = std::remainder(a, 2.0 * kPi);
+  return a <= -kPi ? a + 2.0 * kPi : a;
+}
+
+const TrackerConfig& Validated(const TrackerConfig& config) {
+  const std::string error = config.Validate();
+  if (!error.empty()) throw std::invalid_argument("TwoDofController(): " + error);
+  return config;
+}
+
+}  // namespace
+
+std::string TrackerConfig::Validate() const {
+  for (int i = 0; i < model::kStateDim; ++i) {
+    if (!std::isfinite(q_diag(i)) || q_diag(i) < 0.0)
+      return Bad("q_diag[" + std::to_string(i) + "]", q_diag(i), "must be finite and >= 0");
+  }
+  for (int i = 0; i < model::kInputDim; ++i) {
+    const std::string idx = "[" + std::to_string(i) + "]";
+    if (!std::isfinite(r_diag(i)) || !(r_diag(i) > 0.0))
+      return Bad("r_diag" + idx, r_diag(i), "must be finite and > 0");
+    if (!std::isfinite(u_min(i))) return Bad("u_min" + idx, u_min(i), "must be finite");
+    if (!std::isfinite(u_max(i)) || !(u_max(i) > u_min(i)))
+      return Bad("u_max" + idx, u_max(i), "must be finite and > u_min");
+  }
+  return {};
+}
+
+TwoDofController::TwoDofController(const model::DuctedFan& model, const TrackerConfig& config)
+    : model_(model), config_(Validated(config)) {
+  const model::InputVector u_hover = model_.HoverInput();
+  if ((u_hover.array() < config_.u_min.array()).any() ||
+      (u_hover.array() > config_.u_max.array()).any()) {
+    std::ostringstream os;
+    os << "TwoDofController(): hover input (" << u_hover.transpose()
+       << ") [N] outside [u_min, u_max]: the vehicle cannot hover";
+    throw std::invalid_argument(os.str());
+  }
+  const model::Linearization lin =
+      model_.Linearize(model::DuctedFan::HoverState(0.0, 0.0), u_hover);
+  const Eigen::MatrixXd Q = config_.q_diag.asDiagonal();
+  const Eigen::MatrixXd R = config_.r_diag.asDiagonal();
+  const model::CareResult care = model::SolveCare(lin.A, lin.B, Q, R);
+  if (!care.ok) {
+    std::ostringstream os;
+    os << "TwoDofController(): hover LQR failed (residual " << care.residual
+       << "): " << care.message;
+    throw std::runtime_error(os.str());
+  }
+  hover_gain_ = care.K;
+  hover_riccati_ = care.P;
+}
+
+Reference TwoDofController::HoverReference(double x_m, double z_m) const {
+  return Reference{model::DuctedFan::HoverState(x_m, z_m), model_.HoverInput()};
+}
+
+const GainMatrix& TwoDofController::Gain(const Reference& /*ref*/) const { return hover_gain_; }
+
+model::InputVector TwoDofController::Compute(const model::StateVector& x_hat,
+                                             const Reference& ref) const {
+  model::InputVector u;
+  if (!ref.u_d.allFinite()) {
+    u = model_.HoverInput();
+  } else if (!x_hat.allFinite() || !ref.x_d.allFinite()) {
+    u = ref.u_d;  // feedforward only: no trustworthy error to feed back
+  } else {
+    model::StateVector error = ref.x_d - x_hat;
+    error(model::kTheta) = WrapAngle(error(model::kTheta));
+    u = ref.u_d + Gain(ref) * error;
+  }
+  return u.cwiseMax(config_.u_min).cwiseMin(config_.u_max);
+}
+
+}  // namespace harrier::tracker

@@ -1,0 +1,123 @@
+#include "harrier/tracker/controller.hpp"
+
+#include <Eigen/LU>
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "harrier/model/lqr.hpp"
+
+namespace harrier::tracker {
+namespace {
+
+using model::InputVector;
+using model::StateVector;
+
+constexpr double kPi = 3.14159265358979323846;
+
+TEST(TwoDofControllerTest, GainEqualsRInverseBTransposeP) {
+  // Given the default fan and the paper's weights
+  const model::DuctedFan fan;
+  const TrackerConfig config;
+  const TwoDofController ctrl(fan, config);
+  // Then K = R^-1 B' P with P solving the hover CARE
+  const model::Linearization lin =
+      fan.Linearize(model::DuctedFan::HoverState(0, 0), fan.HoverInput());
+  const Eigen::Matrix2d R = config.r_diag.asDiagonal();
+  const GainMatrix expected = R.inverse() * lin.B.transpose() * ctrl.hover_riccati();
+  EXPECT_LT((ctrl.hover_gain() - expected).cwiseAbs().maxCoeff(), 1e-12);
+  const Eigen::MatrixXd Q = config.q_diag.asDiagonal();
+  EXPECT_LT(model::CareResidual(lin.A, lin.B, Q, R, ctrl.hover_riccati()), 1e-9);
+}
+
+TEST(TwoDofControllerTest, ZeroErrorGivesFeedforward) {
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, TrackerConfig{});
+  Reference ref = ctrl.HoverReference(0.5, -0.2);
+  ref.u_d = InputVector(5.0, 0.3);
+  EXPECT_LT((ctrl.Compute(ref.x_d, ref) - ref.u_d).norm(), 1e-12);
+}
+
+TEST(TwoDofControllerTest, FeedbackSignStabilises) {
+  // Given the vehicle 0.1 m to the right of the reference (x positive)
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, TrackerConfig{});
+  const Reference ref = ctrl.HoverReference(0.0, 0.0);
+  StateVector x_hat = ref.x_d;
+  x_hat(model::kX) = 0.1;
+  const InputVector u = ctrl.Compute(x_hat, ref);
+  // Then u = u_d + K (x_d - x_hat) exactly (no saturation at this size)
+  EXPECT_LT((u - (ref.u_d - ctrl.hover_gain().col(model::kX) * 0.1)).norm(), 1e-12);
+  // And z below the reference (z down, positive) asks for more thrust
+  x_hat = ref.x_d;
+  x_hat(model::kZ) = 0.1;
+  EXPECT_GT(ctrl.Compute(x_hat, ref)(0), ref.u_d(0));
+}
+
+TEST(TwoDofControllerTest, SaturatesToLimits) {
+  const model::DuctedFan fan;
+  const TrackerConfig config;
+  const TwoDofController ctrl(fan, config);
+  const Reference ref = ctrl.HoverReference(0.0, 0.0);
+  StateVector x_hat = ref.x_d;
+  x_hat(model::kX) = 100.0;
+  x_hat(model::kZ) = 100.0;
+  const InputVector u = ctrl.Compute(x_hat, ref);
+  for (int i = 0; i < 2; ++i) {
+    EXPECT_GE(u(i), config.u_min(i));
+    EXPECT_LE(u(i), config.u_max(i));
+  }
+  EXPECT_TRUE(u(0) == config.u_max(0) || u(1) == config.u_min(1) || u(1) == config.u_max(1));
+}
+
+TEST(TwoDofControllerTest, ThetaErrorIsWrapped) {
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, TrackerConfig{});
+  const Reference ref = ctrl.HoverReference(0.0, 0.0);
+  StateVector x_a = ref.x_d;
+  x_a(model::kTheta) += 0.01;
+  StateVector x_b = x_a;
+  x_b(model::kTheta) -= 2.0 * kPi;
+  EXPECT_LT((ctrl.Compute(x_a, ref) - ctrl.Compute(x_b, ref)).norm(), 1e-9);
+}
+
+TEST(TwoDofControllerTest, NonFiniteInputFallsBackToFeedforward) {
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, TrackerConfig{});
+  Reference ref = ctrl.HoverReference(0.0, 0.0);
+  ref.u_d = InputVector(20.0, 0.5);  // beyond u_max(0): clamped
+  StateVector x_hat = ref.x_d;
+  x_hat(model::kXDot) = std::nan("");
+  EXPECT_EQ(ctrl.Compute(x_hat, ref), InputVector(12.0, 0.5));
+  ref.u_d(1) = std::nan("");
+  EXPECT_EQ(ctrl.Compute(ref.x_d, ref), fan.HoverInput());
+}
+
+TEST(TwoDofControllerTest, BadConfigThrowsWithFieldName) {
+  const model::DuctedFan fan;
+  TrackerConfig config;
+  config.r_diag(1) = 0.0;
+  try {
+    TwoDofController ctrl(fan, config);
+    FAIL() << "no throw";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("TwoDofController(): r_diag[1] = 0"), std::string::npos)
+        << e.what();
+  }
+  config = TrackerConfig{};
+  config.u_max(0) = 3.0;  // below the 4 N hover thrust
+  EXPECT_THROW(TwoDofController(fan, config), std::invalid_argument);
+}
+
+TEST(TwoDofControllerTest, UndetectableWeightsThrowRuntimeError) {
+  // Given Q = 0 on every position: the open-loop integrators are undetectable, so the
+  // "stabilising" solution does not exist (P -> 0 leaves marginal modes)
+  const model::DuctedFan fan;
+  TrackerConfig config;
+  config.q_diag.setZero();
+  EXPECT_THROW(TwoDofController(fan, config), std::runtime_error);
+}
+
+}  // namespace
+}  // namespace harrier::tracker
