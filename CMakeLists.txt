@@ -33,6 +33,9 @@ if(HARRIER_BUILD_DDS)
   find_program(FASTDDSGEN fastddsgen REQUIRED)
 endif()
 
+# Every process lands in bin/, where harrier_launch looks for its siblings.
+set(CMAKE_RUNTIME_OUTPUT_DIRECTORY ${CMAKE_BINARY_DIR}/bin)
+
 set(HARRIER_WARNINGS -Wall -Wextra -Wpedantic)
 
 # harrier_test(NAME SOURCES... LIBS... [LABELS ...]): one gtest executable per component.

@@ -1,0 +1,136 @@
+<?xml version="1.0" encoding="UTF-8"?>
+<!-- Harrier DDS profiles (Fast DDS 2.9). QoS per topic: ARCHITECTURE.md "Topics and QoS".
+     A deadline is offered by the writer and requested by the reader; offered must be
+     <= requested or the endpoints never match. Periods: measurement/state/command 5 ms
+     (200 Hz), offered 2 periods and requested 4 so that scheduling jitter on a loaded
+     2-core machine is reported (deadline-missed counters) without unmatching anything.
+     Trajectory ownership is EXCLUSIVE: failover rests on its 50 ms deadline, since writer
+     liveliness does not hand ownership over in 2.9.1 (eProsima/Fast-DDS#4373). -->
+<dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
+  <profiles>
+    <participant profile_name="harrier_participant" is_default_profile="true">
+      <rtps>
+        <builtin>
+          <discovery_config>
+            <!-- A SIGKILLed peer is dropped after 1 s instead of the 20 s default. -->
+            <leaseDuration><sec>1</sec><nanosec>0</nanosec></leaseDuration>
+            <leaseAnnouncement><sec>0</sec><nanosec>250000000</nanosec></leaseAnnouncement>
+            <initialAnnouncements><count>10</count><period><sec>0</sec><nanosec>50000000</nanosec></period></initialAnnouncements>
+          </discovery_config>
+        </builtin>
+      </rtps>
+    </participant>
+    <data_writer profile_name="measurement_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="measurement_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>20000000</nanosec></period></deadline>
+      </qos>
+    </data_reader>
+    <data_writer profile_name="truth_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="truth_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>20000000</nanosec></period></deadline>
+      </qos>
+    </data_reader>
+    <data_writer profile_name="command_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="command_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>20000000</nanosec></period></deadline>
+      </qos>
+    </data_reader>
+    <data_writer profile_name="state_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="state_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>20000000</nanosec></period></deadline>
+      </qos>
+    </data_reader>
+    <data_writer profile_name="mission_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="mission_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_reader>
+    <data_writer profile_name="trajectory_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>50000000</nanosec></period></deadline>
+        <ownership><kind>EXCLUSIVE</kind></ownership>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="trajectory_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>50000000</nanosec></period></deadline>
+        <ownership><kind>EXCLUSIVE</kind></ownership>
+      </qos>
+    </data_reader>
+    <data_writer profile_name="planner_status_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>200000000</nanosec></period></deadline>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="planner_status_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+        <deadline><period><sec>0</sec><nanosec>400000000</nanosec></period></deadline>
+      </qos>
+    </data_reader>
+  </profiles>
+</dds>

@@ -1,0 +1,118 @@
+// estimator: the EKF process. Fuses each position measurement as it arrives (on the DDS
+// listener thread, for the lowest latency) with the latest applied command as the input,
+// and publishes the estimate with its covariance and provenance.
+#include <mutex>
+
+#include <spdlog/spdlog.h>
+
+#include "estimator_config.pb.h"
+#include "harrier/estimator/ekf.hpp"
+#include "harrier/msg/commandPubSubTypes.h"
+#include "harrier/msg/measurementPubSubTypes.h"
+#include "harrier/msg/statePubSubTypes.h"
+#include "harrier/services/config.hpp"
+#include "harrier/services/conversions.hpp"
+#include "harrier/services/dds.hpp"
+#include "harrier/services/log.hpp"
+#include "harrier/services/node.hpp"
+#include "harrier/services/topics.hpp"
+
+namespace harrier::estimator {
+namespace {
+
+namespace topics = services::topics;
+
+EkfConfig FromConfig(const config::Estimator& c) {
+  EkfConfig e;
+  if (c.has_position_sigma_m()) e.position_sigma_m = c.position_sigma_m();
+  if (c.has_theta_sigma_rad()) e.theta_sigma_rad = c.theta_sigma_rad();
+  if (c.has_linear_accel_psd_m2_s3()) e.linear_accel_psd_m2_s3 = c.linear_accel_psd_m2_s3();
+  if (c.has_angular_accel_psd_rad2_s3()) e.angular_accel_psd_rad2_s3 = c.angular_accel_psd_rad2_s3();
+  if (c.has_initial_position_sigma_m()) e.initial_position_sigma_m = c.initial_position_sigma_m();
+  if (c.has_initial_theta_sigma_rad()) e.initial_theta_sigma_rad = c.initial_theta_sigma_rad();
+  if (c.has_initial_velocity_sigma_m_s()) e.initial_velocity_sigma_m_s = c.initial_velocity_sigma_m_s();
+  if (c.has_initial_rate_sigma_rad_s()) e.initial_rate_sigma_rad_s = c.initial_rate_sigma_rad_s();
+  if (c.has_gate_chi2()) e.gate_chi2 = c.gate_chi2();
+  if (c.has_max_prediction_step_s()) e.max_prediction_step_s = c.max_prediction_step_s();
+  if (c.has_max_gap_s()) e.max_gap_s = c.max_gap_s();
+  e.u_min = services::VectorOr<2>(c.u_min_n(), e.u_min);
+  e.u_max = services::VectorOr<2>(c.u_max_n(), e.u_max);
+  return e;
+}
+
+int Run(const services::NodeOptions& node) {
+  const auto config = services::LoadConfigOrThrow<config::Estimator>(node.config_path);
+  const model::DuctedFan fan(services::FromConfig(config.fan()));
+  Ekf ekf(fan, FromConfig(config));  // throws std::invalid_argument on a bad config
+
+  services::Participant participant(services::MakeParticipantOptions(node));
+  services::Writer<msg::StateEstimatePubSubType> state_writer(participant, topics::kState,
+                                                              topics::kStateWriter);
+  std::mutex mutex;  // guards ekf, the epoch and the outgoing sample
+  const int64_t epoch_ns = services::NowNs();
+  msg::StateEstimate out;
+  services::LogThrottle reject_log(1.0);
+  services::LogThrottle input_log(1.0);
+
+  services::ReaderCallbacks<msg::Command> command_callbacks;
+  command_callbacks.on_sample = [&](const msg::Command& c, const services::ReceivedInfo& info) {
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!ekf.SetInput(services::FromMsg(c)) && input_log.Allow(info.receive_ns)) {
+      spdlog::warn("ignored a non-finite command as EKF input");
+    }
+  };
+  services::ReaderCallbacks<msg::Measurement> measurement_callbacks;
+  measurement_callbacks.on_sample = [&](const msg::Measurement& m,
+                                        const services::ReceivedInfo& info) {
+    std::lock_guard<std::mutex> lock(mutex);
+    const double t_s = services::NsToS(m.sample_time_ns(), epoch_ns);
+    const MeasurementStatus status = ekf.Update(t_s, services::FromMsg(m));
+    if (status != MeasurementStatus::kFused && status != MeasurementStatus::kInitialized) {
+      uint64_t held = 0;
+      if (reject_log.Allow(info.receive_ns, &held)) {
+        const EkfStats& s = ekf.stats();
+        spdlog::warn("measurement {} {} (x {:.4f}, z {:.4f}, theta {:.4f}, NIS {:.1f}); refused so "
+                     "far: {} non-finite, {} gated, {} stale ({} not logged)",
+                     m.header().seq(), ToString(status), m.x_m(), m.z_m(), m.theta_rad(),
+                     ekf.last_nis(), s.rejected_non_finite, s.rejected_gate, s.rejected_stale,
+                     held);
+      }
+    } else if (status == MeasurementStatus::kInitialized) {
+      spdlog::info("filter initialised from measurement {}", m.header().seq());
+    }
+    if (!ekf.initialized()) return;
+    out.valid(true);
+    out.sample_time_ns(services::SToNs(ekf.time(), epoch_ns));
+    services::ToMsg(ekf.state(), ekf.covariance(), &out);
+    out.measurement_stamp_ns(m.header().stamp_ns());
+    out.measurement_seq(m.header().seq());
+    const EkfStats& s = ekf.stats();
+    out.fused(s.fused);
+    out.rejected_non_finite(s.rejected_non_finite);
+    out.rejected_gate(s.rejected_gate);
+    out.rejected_stale(s.rejected_stale);
+    state_writer.Publish(out);
+  };
+  services::Reader<msg::CommandPubSubType> command_reader(
+      participant, topics::kCommand, topics::kCommandReader, command_callbacks);
+  services::Reader<msg::MeasurementPubSubType> measurement_reader(
+      participant, topics::kMeasurement, topics::kMeasurementReader, measurement_callbacks);
+
+  while (!services::WaitForShutdown(std::chrono::seconds(1))) {
+  }
+  std::lock_guard<std::mutex> lock(mutex);
+  const EkfStats& s = ekf.stats();
+  spdlog::info("stopping: {} fused, {} re-initialisations, refused {} non-finite, {} gated, {} "
+               "stale; {} estimates published",
+               s.fused, s.initialized, s.rejected_non_finite, s.rejected_gate, s.rejected_stale,
+               state_writer.published());
+  return services::kExitOk;
+}
+
+}  // namespace
+}  // namespace harrier::estimator
+
+int main(int argc, char** argv) {
+  return harrier::services::RunNode("estimator", argc, argv, /*config_required=*/true, nullptr,
+                                    harrier::estimator::Run);
+}

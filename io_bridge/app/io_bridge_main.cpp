@@ -1,0 +1,239 @@
+// io_bridge: the plant interface process (ARCHITECTURE.md). Backend "sim": the ducted
+// fan of paper eq. (20) integrated in real time; publishes encoder-like measurements and
+// ground truth, applies commands as they arrive, and the configured safe command when
+// they stop for longer than command_timeout_s.
+#include <algorithm>
+#include <chrono>
+#include <mutex>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "harrier/io_bridge/simulator.hpp"
+#include "harrier/msg/commandPubSubTypes.h"
+#include "harrier/msg/measurementPubSubTypes.h"
+#include "harrier/services/config.hpp"
+#include "harrier/services/conversions.hpp"
+#include "harrier/services/dds.hpp"
+#include "harrier/services/log.hpp"
+#include "harrier/services/node.hpp"
+#include "harrier/services/topics.hpp"
+#include "io_bridge_config.pb.h"
+
+namespace harrier::io_bridge {
+namespace {
+
+using services::NowNs;
+using services::SToNs;
+namespace topics = services::topics;
+
+struct BridgeSettings {
+  SimConfig sim;
+  double measurement_rate_hz = 200.0;
+  double truth_rate_hz = 100.0;
+  double command_timeout_s = 0.05;
+  model::InputVector safe_command;
+  bool hold_until_first_command = true;
+};
+
+BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
+  if (c.has_backend() && c.backend() != "sim") {
+    throw services::ConfigError("invalid configuration:\n" + path + ": field 'backend' = '" +
+                                c.backend() + "': only \"sim\" is built in");
+  }
+  BridgeSettings s;
+  const config::SimBackend& b = c.sim();
+  s.sim.fan = services::FromConfig(b.fan());
+  if (b.has_integration_rate_hz()) s.sim.integration_rate_hz = b.integration_rate_hz();
+  s.sim.u_min = services::VectorOr<2>(b.u_min_n(), s.sim.u_min);
+  s.sim.u_max = services::VectorOr<2>(b.u_max_n(), s.sim.u_max);
+  if (b.has_actuator_tau_s()) s.sim.actuator_tau_s = b.actuator_tau_s();
+  if (b.has_position_noise_sigma_m()) s.sim.position_noise_sigma_m = b.position_noise_sigma_m();
+  if (b.has_theta_noise_sigma_rad()) s.sim.theta_noise_sigma_rad = b.theta_noise_sigma_rad();
+  if (b.has_position_quantum_m()) s.sim.position_quantum_m = b.position_quantum_m();
+  if (b.has_theta_quantum_rad()) s.sim.theta_quantum_rad = b.theta_quantum_rad();
+  if (b.has_seed()) s.sim.seed = b.seed();
+  s.sim.initial_state = services::VectorOr<6>(b.initial_state(), s.sim.initial_state);
+  s.sim.disturbance = services::VectorOr<3>(b.disturbance(), s.sim.disturbance);
+  if (b.has_z_min_m()) s.sim.z_min_m = b.z_min_m();
+  if (b.has_z_max_m()) s.sim.z_max_m = b.z_max_m();
+  if (c.has_measurement_rate_hz()) s.measurement_rate_hz = c.measurement_rate_hz();
+  if (c.has_truth_rate_hz()) s.truth_rate_hz = c.truth_rate_hz();
+  if (c.has_command_timeout_s()) s.command_timeout_s = c.command_timeout_s();
+  s.safe_command = services::VectorOr<2>(
+      c.safe_command_n(), model::InputVector(s.sim.fan.mg_eff_n, 0.0));
+  if (c.has_hold_until_first_command()) s.hold_until_first_command = c.hold_until_first_command();
+  if (s.sim.integration_rate_hz < s.measurement_rate_hz) {
+    throw services::ConfigError("invalid configuration:\n" + path +
+                                ": field 'measurement_rate_hz': must not exceed "
+                                "sim.integration_rate_hz");
+  }
+  return s;
+}
+
+// Latest command as received on the DDS listener thread.
+struct CommandInbox {
+  std::mutex mutex;
+  model::InputVector u = model::InputVector::Zero();
+  int64_t last_rx_ns = 0;     // 0: none yet
+  uint64_t accepted = 0;
+  uint64_t rejected = 0;
+  int64_t max_gap_ns = 0;     // between accepted commands, once armed
+  services::LogThrottle reject_log{1.0};
+};
+
+int Run(const services::NodeOptions& node) {
+  const auto config = services::LoadConfigOrThrow<config::IoBridge>(node.config_path);
+  const BridgeSettings settings = FromConfig(config, node.config_path);
+  Simulator sim(settings.sim);  // validates the plant configuration
+  spdlog::info("sim backend: {:.0f} Hz RK4, measurements {:.0f} Hz, command timeout {:.0f} ms, "
+               "safe command ({:.2f}, {:.2f}) N",
+               settings.sim.integration_rate_hz, settings.measurement_rate_hz,
+               settings.command_timeout_s * 1e3, settings.safe_command(0),
+               settings.safe_command(1));
+
+  services::Participant participant(services::MakeParticipantOptions(node));
+  services::Writer<msg::MeasurementPubSubType> measurement_writer(
+      participant, topics::kMeasurement, topics::kMeasurementWriter);
+  services::Writer<msg::TruthPubSubType> truth_writer(participant, topics::kTruth,
+                                                      topics::kTruthWriter);
+  CommandInbox inbox;
+  services::ReaderCallbacks<msg::Command> callbacks;
+  callbacks.on_sample = [&inbox](const msg::Command& c, const services::ReceivedInfo& info) {
+    const model::InputVector u = services::FromMsg(c);
+    std::lock_guard<std::mutex> lock(inbox.mutex);
+    if (!u.allFinite()) {
+      ++inbox.rejected;
+      uint64_t held = 0;
+      if (inbox.reject_log.Allow(info.receive_ns, &held)) {
+        spdlog::warn("refused a non-finite command from '{}' ({} refused in all, {} not logged)",
+                     c.header().source(), inbox.rejected, held);
+      }
+      return;
+    }
+    if (inbox.last_rx_ns != 0) {
+      inbox.max_gap_ns = std::max(inbox.max_gap_ns, info.receive_ns - inbox.last_rx_ns);
+    }
+    inbox.u = u;
+    inbox.last_rx_ns = info.receive_ns;
+    ++inbox.accepted;
+  };
+  services::Reader<msg::CommandPubSubType> command_reader(participant, topics::kCommand,
+                                                          topics::kCommandReader, callbacks);
+
+  using Clock = std::chrono::steady_clock;
+  const double dt_s = 1.0 / settings.sim.integration_rate_hz;
+  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(dt_s * 1e9));
+  const int64_t measurement_every =
+      std::max<int64_t>(1, std::llround(settings.sim.integration_rate_hz / settings.measurement_rate_hz));
+  const int64_t truth_every =
+      std::max<int64_t>(1, std::llround(settings.sim.integration_rate_hz / settings.truth_rate_hz));
+  const int64_t timeout_ns = static_cast<int64_t>(settings.command_timeout_s * 1e9);
+
+  bool armed = !settings.hold_until_first_command;
+  bool safe_active = false;
+  uint64_t safe_entries = 0;
+  msg::Measurement measurement;
+  msg::Truth truth;
+  const int64_t epoch_ns = NowNs();
+  int64_t tick = 0;
+  uint64_t overruns = 0;
+  services::LogThrottle overrun_log(5.0);
+  constexpr int64_t kMaxCatchUpSteps = 200;
+  const auto start0 = Clock::now();
+  auto start = start0;  // tick k is due at start + k * period
+
+  if (!armed) spdlog::info("holding the initial state until the first command");
+  while (!services::ShutdownRequested()) {
+    const int64_t now_ns = NowNs();
+    model::InputVector u_cmd;
+    int64_t last_rx_ns = 0;
+    uint64_t accepted = 0;
+    uint64_t rejected = 0;
+    int64_t max_gap_ns = 0;
+    {
+      std::lock_guard<std::mutex> lock(inbox.mutex);
+      u_cmd = inbox.u;
+      last_rx_ns = inbox.last_rx_ns;
+      accepted = inbox.accepted;
+      rejected = inbox.rejected;
+      max_gap_ns = inbox.max_gap_ns;
+    }
+    if (!armed && last_rx_ns != 0) {
+      armed = true;
+      std::lock_guard<std::mutex> lock(inbox.mutex);
+      inbox.max_gap_ns = 0;  // gaps count from arming on
+      spdlog::info("first command received: the plant is live");
+    }
+    if (armed) {
+      const bool stale = last_rx_ns == 0 || now_ns - last_rx_ns > timeout_ns;
+      if (stale != safe_active) {
+        safe_active = stale;
+        if (stale) {
+          ++safe_entries;
+          spdlog::warn("no command for {:.1f} ms (timeout {:.0f} ms): applying the safe command "
+                       "({:.2f}, {:.2f}) N",
+                       1e-6 * static_cast<double>(now_ns - last_rx_ns),
+                       settings.command_timeout_s * 1e3, settings.safe_command(0),
+                       settings.safe_command(1));
+        } else {
+          spdlog::info("commands resumed: leaving the safe command");
+        }
+      }
+      sim.SetCommand(safe_active ? settings.safe_command : u_cmd);
+    }
+    // Keep plant time locked to the wall clock: a late wake-up is made up with extra steps
+    // under the current command, as the real fan would keep flying. Only a stall longer
+    // than kMaxCatchUp (the process was stopped or starved) pauses the plant, and we say so.
+    const auto now = Clock::now();
+    int64_t owed = (now - start) / period - tick;
+    if (owed > kMaxCatchUpSteps) {
+      ++overruns;
+      uint64_t held = 0;
+      if (overrun_log.Allow(now_ns, &held)) {
+        spdlog::warn("real-time loop stalled for {:.1f} ms: plant paused ({} stalls)",
+                     1e-6 * static_cast<double>(owed * period.count()), overruns);
+      }
+      start += (owed - 1) * period;
+      owed = 1;
+    }
+    for (int64_t k = 0; k < std::max<int64_t>(owed, 1); ++k) {
+      if (armed) sim.Step(dt_s);
+      ++tick;
+      // Sample times are plant time on the wall-clock axis.
+      const int64_t sample_ns =
+          SToNs(static_cast<double>(tick) * dt_s, epoch_ns + (start - start0).count());
+      if (tick % measurement_every == 0) {
+        services::ToMsg(sim.Measure(), &measurement);
+        measurement.sample_time_ns(sample_ns);
+        measurement_writer.Publish(measurement);
+      }
+      if (tick % truth_every == 0) {
+        truth.sample_time_ns(sample_ns);
+        for (int i = 0; i < model::kStateDim; ++i) truth.state()[i] = sim.truth()(i);
+        truth.applied_input()[0] = sim.applied()(0);
+        truth.applied_input()[1] = sim.applied()(1);
+        truth.armed(armed);
+        truth.safe_command_active(safe_active);
+        truth.commands_received(accepted);
+        truth.commands_rejected(rejected);
+        truth.max_command_gap_ns(max_gap_ns);
+        truth_writer.Publish(truth);
+      }
+    }
+    std::this_thread::sleep_until(start + (tick + 1) * period);
+  }
+  spdlog::info("stopping after {:.1f} s: {} commands accepted, {} refused, safe command entered "
+               "{} times, {} loop resynchronisations",
+               1e-9 * static_cast<double>(NowNs() - epoch_ns), inbox.accepted, inbox.rejected,
+               safe_entries, overruns);
+  return services::kExitOk;
+}
+
+}  // namespace
+}  // namespace harrier::io_bridge
+
+int main(int argc, char** argv) {
+  return harrier::services::RunNode("io_bridge", argc, argv, /*config_required=*/true, nullptr,
+                                    harrier::io_bridge::Run);
+}

@@ -1,0 +1,26 @@
+#pragma once
+// Sample statistics for latency reports: exact percentiles over the kept samples.
+#include <cstddef>
+#include <string>
+#include <vector>
+
+namespace harrier::services {
+
+class SampleStats {
+ public:
+  /// Keeps at most `capacity` samples (a ring: the newest win) so long runs stay bounded.
+  explicit SampleStats(std::size_t capacity = 1 << 20) : capacity_(capacity) {}
+  void Add(double value);
+  std::size_t count() const { return total_; }
+  /// Nearest-rank percentile, p in [0, 100]; 0 when empty.
+  double Percentile(double p) const;
+  double Max() const;
+  double Mean() const;
+
+ private:
+  std::size_t capacity_;
+  std::size_t total_ = 0;
+  std::vector<double> values_;
+};
+
+}  // namespace harrier::services

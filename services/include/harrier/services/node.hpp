@@ -1,0 +1,40 @@
+#pragma once
+// Command line and start-up shared by every Harrier process:
+//   <process> --config FILE [--domain N] [--dds-profiles FILE] [--log-level L] [--name ID]
+// RunNode() parses it, installs the SIGINT/SIGTERM handlers and maps failures to exit
+// codes: 0 clean stop, 1 runtime failure, 2 bad command line or configuration (refused
+// before anything is published).
+#include <functional>
+#include <string>
+
+#include "harrier/services/dds.hpp"
+
+namespace CLI {
+class App;
+}
+
+namespace harrier::services {
+
+struct NodeOptions {
+  std::string config_path;
+  int domain_id = -1;  // resolved: --domain, else $HARRIER_DOMAIN_ID, else 0
+  std::string profiles_file;  // --dds-profiles, else $HARRIER_DDS_PROFILES, else the repo's
+  std::string log_level = "info";
+  std::string name;  // participant name and header source
+};
+
+enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitBadConfig = 2 };
+
+/// Parses the common options (plus any the caller adds in `extend`), resolves the
+/// domain and the profiles file, sets up logging and signals, and runs `body`.
+/// `config_required`: whether --config must be given.
+int RunNode(const std::string& process_name, int argc, char** argv, bool config_required,
+            const std::function<void(CLI::App&)>& extend,
+            const std::function<int(const NodeOptions&)>& body);
+
+ParticipantOptions MakeParticipantOptions(const NodeOptions& node);
+
+/// Path of the repository's deploy/ directory as built (for defaults).
+std::string DefaultDeployDir();
+
+}  // namespace harrier::services

@@ -1,0 +1,29 @@
+#pragma once
+// Topic names and the XML QoS profile of each endpoint (deploy/dds_profiles.xml).
+namespace harrier::services::topics {
+
+inline constexpr char kMeasurement[] = "harrier/measurement";
+inline constexpr char kTruth[] = "harrier/truth";
+inline constexpr char kCommand[] = "harrier/command";
+inline constexpr char kState[] = "harrier/state";
+inline constexpr char kMission[] = "harrier/mission";
+inline constexpr char kTrajectory[] = "harrier/trajectory";
+inline constexpr char kPlannerStatus[] = "harrier/planner_status";
+
+// Profiles are named "<topic>_writer" / "<topic>_reader" after the last path part.
+inline constexpr char kMeasurementWriter[] = "measurement_writer";
+inline constexpr char kMeasurementReader[] = "measurement_reader";
+inline constexpr char kTruthWriter[] = "truth_writer";
+inline constexpr char kTruthReader[] = "truth_reader";
+inline constexpr char kCommandWriter[] = "command_writer";
+inline constexpr char kCommandReader[] = "command_reader";
+inline constexpr char kStateWriter[] = "state_writer";
+inline constexpr char kStateReader[] = "state_reader";
+inline constexpr char kMissionWriter[] = "mission_writer";
+inline constexpr char kMissionReader[] = "mission_reader";
+inline constexpr char kTrajectoryWriter[] = "trajectory_writer";
+inline constexpr char kTrajectoryReader[] = "trajectory_reader";
+inline constexpr char kPlannerStatusWriter[] = "planner_status_writer";
+inline constexpr char kPlannerStatusReader[] = "planner_status_reader";
+
+}  // namespace harrier::services::topics

@@ -1,0 +1,119 @@
+#include "harrier/services/dds.hpp"
+
+#include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <spdlog/spdlog.h>
+
+namespace harrier::services {
+namespace {
+using eprosima::fastrtps::types::ReturnCode_t;
+
+// XML files are loaded once per process; loading the same file twice re-registers its
+// profiles and Fast DDS logs an error for each.
+std::mutex g_profiles_mutex;
+std::string g_profiles_loaded;
+}  // namespace
+
+Participant::Participant(const ParticipantOptions& options) : options_(options) {
+  auto* factory = fdds::DomainParticipantFactory::get_instance();
+  fdds::DomainParticipantQos qos = factory->get_default_participant_qos();
+  if (!options_.profiles_file.empty()) {
+    std::lock_guard<std::mutex> lock(g_profiles_mutex);
+    if (g_profiles_loaded != options_.profiles_file) {
+      if (factory->load_XML_profiles_file(options_.profiles_file) != ReturnCode_t::RETCODE_OK) {
+        throw std::runtime_error("Participant(): cannot load the DDS profiles file '" +
+                                 options_.profiles_file + "'");
+      }
+      g_profiles_loaded = options_.profiles_file;
+    }
+    if (factory->get_participant_qos_from_profile(options_.participant_profile, qos) !=
+        ReturnCode_t::RETCODE_OK) {
+      throw std::runtime_error("Participant(): profile '" + options_.participant_profile +
+                               "' is not in '" + options_.profiles_file + "'");
+    }
+  }
+  qos.name(options_.name);
+  participant_ = factory->create_participant(options_.domain_id, qos);
+  if (participant_ == nullptr) {
+    throw std::runtime_error("Participant(): cannot create a participant on domain " +
+                             std::to_string(options_.domain_id));
+  }
+  publisher_ = participant_->create_publisher(fdds::PUBLISHER_QOS_DEFAULT);
+  subscriber_ = participant_->create_subscriber(fdds::SUBSCRIBER_QOS_DEFAULT);
+  if (publisher_ == nullptr || subscriber_ == nullptr) {
+    participant_->delete_contained_entities();
+    factory->delete_participant(participant_);
+    throw std::runtime_error("Participant(): cannot create the publisher/subscriber");
+  }
+}
+
+Participant::~Participant() {
+  // Writers and readers are owned (and deleted) by their wrappers, which must not outlive
+  // this object; whatever is left (topics, publisher, subscriber) goes here.
+  participant_->delete_contained_entities();
+  fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
+}
+
+fdds::Topic* Participant::GetTopic(const std::string& topic_name, fdds::TypeSupport type) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  const auto it = topics_.find(topic_name);
+  if (it != topics_.end()) {
+    if (it->second->get_type_name() != type.get_type_name()) {
+      throw std::runtime_error("Participant::GetTopic(): topic '" + topic_name + "' has type '" +
+                               it->second->get_type_name() + "', not '" +
+                               type.get_type_name() + "'");
+    }
+    return it->second;
+  }
+  const std::string type_name = type.get_type_name();
+  if (participant_->find_type(type_name).empty() &&
+      type.register_type(participant_) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("Participant::GetTopic(): cannot register type '" + type_name + "'");
+  }
+  fdds::Topic* topic = participant_->create_topic(topic_name, type_name, fdds::TOPIC_QOS_DEFAULT);
+  if (topic == nullptr) {
+    throw std::runtime_error("Participant::GetTopic(): cannot create topic '" + topic_name + "'");
+  }
+  topics_[topic_name] = topic;
+  return topic;
+}
+
+fdds::DataWriterQos Participant::WriterQos(const std::string& profile) const {
+  fdds::DataWriterQos qos = publisher_->get_default_datawriter_qos();
+  if (!options_.profiles_file.empty() &&
+      publisher_->get_datawriter_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("Participant::WriterQos(): profile '" + profile + "' is not in '" +
+                             options_.profiles_file + "'");
+  }
+  return qos;
+}
+
+fdds::DataReaderQos Participant::ReaderQos(const std::string& profile) const {
+  fdds::DataReaderQos qos = subscriber_->get_default_datareader_qos();
+  if (!options_.profiles_file.empty() &&
+      subscriber_->get_datareader_qos_from_profile(profile, qos) != ReturnCode_t::RETCODE_OK) {
+    throw std::runtime_error("Participant::ReaderQos(): profile '" + profile + "' is not in '" +
+                             options_.profiles_file + "'");
+  }
+  return qos;
+}
+
+namespace internal {
+
+bool WaitForCount(const std::atomic<int>& value, int count, std::chrono::milliseconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  while (value.load() < count) {
+    if (std::chrono::steady_clock::now() >= end || ShutdownRequested()) return false;
+    std::this_thread::sleep_for(std::chrono::milliseconds(2));
+  }
+  return true;
+}
+
+void LogIncompatibleQos(const std::string& topic, const char* side, uint32_t policy_id) {
+  // Rare (discovery-time) event: not throttled.
+  spdlog::error("{} on '{}' found a peer with incompatible QoS (policy id {}): they will "
+                "never match; check deploy/dds_profiles.xml (deadline offered <= requested)",
+                side, topic, policy_id);
+}
+
+}  // namespace internal
+}  // namespace harrier::services

@@ -1,0 +1,69 @@
+#include "harrier/services/node.hpp"
+
+#include <cstdlib>
+#include <exception>
+
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include "harrier/services/config.hpp"
+#include "harrier/services/log.hpp"
+#include "harrier/services/runtime.hpp"
+
+namespace harrier::services {
+
+std::string DefaultDeployDir() { return HARRIER_DEPLOY_DIR; }
+
+int RunNode(const std::string& process_name, int argc, char** argv, bool config_required,
+            const std::function<void(CLI::App&)>& extend,
+            const std::function<int(const NodeOptions&)>& body) {
+  NodeOptions options;
+  options.name = process_name;
+  CLI::App app{"Harrier " + process_name};
+  auto* config = app.add_option("--config", options.config_path,
+                                "configuration file (protobuf text format)");
+  if (config_required) config->required();
+  app.add_option("--domain", options.domain_id,
+                 "DDS domain id (default: $HARRIER_DOMAIN_ID, else 0)");
+  app.add_option("--dds-profiles", options.profiles_file,
+                 "Fast DDS XML profiles (default: $HARRIER_DDS_PROFILES, else deploy/dds_profiles.xml)");
+  app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error");
+  app.add_option("--name", options.name, "participant name, written as the source of samples");
+  if (extend) extend(app);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    const int code = app.exit(e);
+    return code == 0 ? kExitOk : kExitBadConfig;
+  }
+  try {
+    InitLogging(options.name, options.log_level);
+    options.domain_id = ResolveDomainId(options.domain_id);
+    if (options.profiles_file.empty()) {
+      const char* env = std::getenv("HARRIER_DDS_PROFILES");
+      options.profiles_file =
+          (env != nullptr && *env != '\0') ? env : DefaultDeployDir() + "/dds_profiles.xml";
+    }
+    InstallShutdownHandlers();
+    return body(options);
+  } catch (const ConfigError& e) {
+    spdlog::critical("{}", e.what());
+    return kExitBadConfig;
+  } catch (const std::invalid_argument& e) {
+    spdlog::critical("{}", e.what());
+    return kExitBadConfig;
+  } catch (const std::exception& e) {
+    spdlog::critical("{}", e.what());
+    return kExitFailure;
+  }
+}
+
+ParticipantOptions MakeParticipantOptions(const NodeOptions& node) {
+  ParticipantOptions p;
+  p.domain_id = node.domain_id;
+  p.profiles_file = node.profiles_file;
+  p.name = node.name;
+  return p;
+}
+
+}  // namespace harrier::services
