@@ -59,6 +59,8 @@ std::string EkfConfig::Validate() const {
   if (!Positive(gate_chi2)) return Bad("gate_chi2", gate_chi2, "must be finite and > 0");
   if (!Positive(max_prediction_step_s) || max_prediction_step_s > 0.1)
     return Bad("max_prediction_step_s", max_prediction_step_s, "must be in (0, 0.1]");
+  if (max_consecutive_rejections < 0)
+    return Bad("max_consecutive_rejections", max_consecutive_rejections, "must be >= 0 (0: off)");
   if (!Positive(max_gap_s) || max_gap_s < max_prediction_step_s)
     return Bad("max_gap_s", max_gap_s, "must be finite and >= max_prediction_step_s");
   for (int i = 0; i < model::kInputDim; ++i) {
@@ -154,8 +156,20 @@ MeasurementStatus Ekf::Update(double t_s, const PositionVector& z) {
     ++stats_.rejected_non_finite;
     return MeasurementStatus::kRejectedNonFinite;
   }
-  if (!initialized_ || t_s - t_s_ > config_.max_gap_s) {
+  const bool diverged = config_.max_consecutive_rejections > 0 &&
+                        consecutive_rejections_ >= config_.max_consecutive_rejections;
+  if (!initialized_ || t_s - t_s_ > config_.max_gap_s || (diverged && t_s >= t_s_)) {
     Initialize(z, t_s);
+    const double dt = t_s - last_rejected_t_s_;
+    if (diverged && dt > 0.0 && dt <= config_.max_gap_s) {
+      // A lost filter is usually lost because the vehicle moves fast: start from the
+      // differenced velocity rather than from rest (its error, ~sqrt(2) sigma / dt, is
+      // within the initial velocity sigma at 200 Hz).
+      Eigen::Vector3d diff = z - last_rejected_z_;
+      diff(2) = WrapAngle(diff(2));
+      x_.tail<3>() = diff / dt;
+    }
+    consecutive_rejections_ = 0;
     ++stats_.initialized;
     return MeasurementStatus::kInitialized;
   }
@@ -178,6 +192,9 @@ MeasurementStatus Ekf::Update(double t_s, const PositionVector& z) {
   last_nis_ = nu.dot(llt.solve(nu));
   if (!(last_nis_ <= config_.gate_chi2)) {
     ++stats_.rejected_gate;
+    ++consecutive_rejections_;
+    last_rejected_z_ = z;
+    last_rejected_t_s_ = t_s;
     return MeasurementStatus::kRejectedGate;
   }
   const Eigen::Matrix<double, 6, 3> PHt = P_.leftCols<3>();
@@ -189,6 +206,7 @@ MeasurementStatus Ekf::Update(double t_s, const PositionVector& z) {
   IKH.leftCols<3>() -= K;
   P_ = IKH * P_ * IKH.transpose() + K * R_ * K.transpose();
   P_ = 0.5 * (P_ + P_.transpose());
+  consecutive_rejections_ = 0;
   ++stats_.fused;
   return MeasurementStatus::kFused;
 }

@@ -155,6 +155,30 @@ TEST_F(EkfSimTest, FirstMeasurementInitialisesAndGapReinitialises) {
   EXPECT_EQ(ekf.stats().initialized, 2u);
 }
 
+TEST_F(EkfSimTest, DivergedFilterResetsAfterConsecutiveRejections) {
+  // Given a filter converged at rest
+  Ekf ekf(fan_, config_);
+  const StateVector hover = model::DuctedFan::HoverState(0, 0);
+  ASSERT_TRUE(ekf.Initialize(Measure(hover), 0.0));
+  int k = 1;
+  for (; k <= 200; ++k) ekf.Update(k * 0.005, Measure(hover));
+  // When the measured position jumps 0.3 m for good (an encoder slip: every sample gated)
+  const StateVector moved = model::DuctedFan::HoverState(0.3, 0.0);
+  MeasurementStatus status = MeasurementStatus::kFused;
+  for (int i = 0; i <= config_.max_consecutive_rejections; ++i, ++k) {
+    status = ekf.Update(k * 0.005, Measure(moved));
+  }
+  // Then the filter resets on the sample after max_consecutive_rejections rejections, at
+  // the new position with the differenced (near zero) velocity, and fuses again
+  EXPECT_EQ(status, MeasurementStatus::kInitialized);
+  EXPECT_EQ(ekf.stats().initialized, 1u);
+  EXPECT_EQ(ekf.stats().rejected_gate,
+            static_cast<std::uint64_t>(config_.max_consecutive_rejections));
+  EXPECT_NEAR(ekf.state()(model::kX), 0.3, 0.01);
+  EXPECT_LT(ekf.state().tail<3>().norm(), 1.0);
+  EXPECT_EQ(ekf.Update(k * 0.005, Measure(moved)), MeasurementStatus::kFused);
+}
+
 TEST_F(EkfSimTest, AngleInnovationWraps) {
   // Given a filter at theta just below pi and a measurement just above -pi (same angle)
   Ekf ekf(fan_, config_);

@@ -8,7 +8,6 @@ namespace harrier::model {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-constexpr double kVEps = 1e-3;  // must match DuctedFanAeroLoads()
 
 std::string Bad(const char* field, double value, const char* rule) {
   std::ostringstream os;
@@ -32,7 +31,7 @@ AeroJacobian AeroWithJacobian(const DuctedFanParams& p, double theta, double x_d
   const double lift = k * p.cl_alpha * a * b;
   const double drag = k * (p.cd0 * v2 + p.cd_alpha * a * a);
   const double moment = k * p.chord_m * p.cm_alpha * a * b;
-  const double v_s = std::sqrt(v2 + kVEps * kVEps);
+  const double v_s = std::sqrt(v2 + kAeroSmoothingSpeed * kAeroSmoothingSpeed);
   const double f_x = (drag * x_dot - lift * z_dot) / v_s;
   const double f_z = (drag * z_dot + lift * x_dot) / v_s;
 

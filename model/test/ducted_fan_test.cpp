@@ -79,6 +79,9 @@ TEST(DuctedFanTest, JacobianOffHoverWithVelocityMatchesFiniteDifferences) {
   q << 2.0, 0.5, 1.5708, 6.0, 0.0, 0.0;  // forward flight near hover attitude
   states.push_back(q);
   inputs.emplace_back(4.0, 0.0);
+  q << 0.0, 0.0, 1.4, 4e-4, -7e-4, 0.1;  // inside the V ~ v_eps smoothing region
+  states.push_back(q);
+  inputs.emplace_back(4.0, 0.2);
   for (size_t i = 0; i < states.size(); ++i) {
     SCOPED_TRACE(i);
     const Linearization lin = fan.Linearize(states[i], inputs[i]);

@@ -36,6 +36,12 @@ struct EkfConfig {
   double initial_rate_sigma_rad_s = 1.0;
   // Chi-square gate on the NIS, 3 dof: 16.27 = 99.9 %.
   double gate_chi2 = 16.27;
+  // After this many consecutive gate rejections the filter is taken as diverged (e.g. a
+  // saturated, spinning vehicle far outside the process-noise model) and re-initialised
+  // from the next measurement, with the velocity differenced from the last rejected one;
+  // without this a lost filter would gate out every sample.
+  // 0 disables the reset. 20 = 0.1 s at 200 Hz.
+  int max_consecutive_rejections = 20;
   // Longest single prediction step [s]; longer spans are sub-stepped.
   double max_prediction_step_s = 0.005;
   // A measurement more than this after the filter time re-initialises the filter from
@@ -62,7 +68,7 @@ const char* ToString(MeasurementStatus status);
 
 struct EkfStats {
   std::uint64_t fused = 0;
-  std::uint64_t initialized = 0;
+  std::uint64_t initialized = 0;  // (re)initialisations by Update(), not Initialize() calls
   std::uint64_t rejected_non_finite = 0;
   std::uint64_t rejected_gate = 0;
   std::uint64_t rejected_stale = 0;
@@ -111,6 +117,9 @@ class Ekf {
   model::InputVector u_;
   EkfStats stats_;
   double last_nis_ = 0.0;
+  int consecutive_rejections_ = 0;
+  model::PositionVector last_rejected_z_ = model::PositionVector::Zero();
+  double last_rejected_t_s_ = 0.0;
 };
 
 }  // namespace harrier::estimator

@@ -30,16 +30,19 @@
 
 namespace harrier::model {
 
+/// Smoothing speed v_eps of V_s = sqrt(V^2 + v_eps^2) in the aerodynamic loads [m/s].
+constexpr double kAeroSmoothingSpeed = 1e-3;
+
 struct DuctedFanParams {
   // Graichen & Petit (2009) hover instance of the Caltech testbed.
-  double mass_kg = 2.2;             // m
-  double inertia_kg_m2 = 0.05;      // J
-  double r_f_m = 0.2;               // thrust vectoring moment arm
-  double mg_eff_n = 4.0;            // effective weight on the counterweighted stand
+  double mass_kg = 2.2;         // m
+  double inertia_kg_m2 = 0.05;  // J
+  double r_f_m = 0.2;           // thrust vectoring moment arm
+  double mg_eff_n = 4.0;        // effective weight on the counterweighted stand
   // Aerodynamics: ASSUMED values (see header comment).
-  double rho_kg_m3 = 1.2;           // air density
-  double wing_area_m2 = 0.1;        // S
-  double chord_m = 0.2;             // c_bar
+  double rho_kg_m3 = 1.2;     // air density
+  double wing_area_m2 = 0.1;  // S
+  double chord_m = 0.2;       // c_bar
   double cl_alpha = 2.0;
   double cd0 = 0.1;
   double cd_alpha = 1.0;
@@ -54,12 +57,11 @@ struct DuctedFanParams {
 
 /// Aerodynamic loads (F_Xa, F_Za, M_a) of eq. (20) [N, N, N m]; T may be a Ceres Jet.
 template <typename T>
-Eigen::Matrix<T, 3, 1> DuctedFanAeroLoads(const DuctedFanParams& p, const T& theta,
-                                          const T& x_dot, const T& z_dot) {
+Eigen::Matrix<T, 3, 1> DuctedFanAeroLoads(const DuctedFanParams& p, const T& theta, const T& x_dot,
+                                          const T& z_dot) {
   using std::cos;
   using std::sin;
   using std::sqrt;
-  constexpr double kVEps = 1e-3;  // [m/s]
   const T s = sin(theta);
   const T c = cos(theta);
   const T a = s * x_dot + c * z_dot;  // V sin(alpha)
@@ -69,7 +71,7 @@ Eigen::Matrix<T, 3, 1> DuctedFanAeroLoads(const DuctedFanParams& p, const T& the
   const T lift = half_rho_s * p.cl_alpha * a * b;
   const T drag = half_rho_s * (p.cd0 * v2 + p.cd_alpha * a * a);
   const T moment = half_rho_s * p.chord_m * p.cm_alpha * a * b;
-  const T v_s = sqrt(v2 + kVEps * kVEps);
+  const T v_s = sqrt(v2 + kAeroSmoothingSpeed * kAeroSmoothingSpeed);
   Eigen::Matrix<T, 3, 1> loads;
   loads << (drag * x_dot - lift * z_dot) / v_s, (drag * z_dot + lift * x_dot) / v_s, moment;
   return loads;

@@ -50,8 +50,9 @@ class Pvtol {
   /// derivatives (eq. 4 differentiated along the c = 0 dynamics).
   FlatOutputs FlatForward(const StateVector& q, const InputVector& u, const InputVector& u_dot,
                           const InputVector& u_ddot) const;
-  /// Reverse flat map: state and input from (z, ..., z''''); thrust taken positive
-  /// (the branch theta in (-pi/2, pi/2) around hover). Singular where z'' = (0, -g).
+  /// Reverse flat map: state and input from (z, ..., z''''), eq. (5) solved on the branch
+  /// a = f2 / m - eps theta'^2 > 0 (thrust up around hover), theta = atan2(-z1'', z2'' + g)
+  /// in (-pi, pi]. Singular where z'' = (0, -g) (a = 0).
   FlatState FlatReverse(const FlatOutputs& z) const;
 
  private:
