@@ -35,7 +35,7 @@ TEST(SimulatorTest, HoverInputKeepsHover) {
 }
 
 TEST(SimulatorTest, ActuatorLagStepResponseMatchesTau) {
-  // Given the vehicle on the lower end stop so the thrust step is safe
+  // Given the default plant at hover and a thrust step from 4 N to 10 N
   SimConfig c = NoiseFree();
   Simulator sim(c);
   const double u0 = sim.applied()(0);

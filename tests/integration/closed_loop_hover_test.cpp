@@ -50,6 +50,11 @@ LoopResult RunHoverLoop(const io_bridge::SimConfig& sim_config, double duration_
     sim.SetCommand(u);
     ekf.SetInput(u);
     sim.Step(kControlPeriodS);
+    for (int i = 0; i < model::kInputDim; ++i) {
+      if (sim.applied()(i) < sim_config.u_min(i) - 1e-12 ||
+          sim.applied()(i) > sim_config.u_max(i) + 1e-12)
+        result.inputs_within_limits = false;
+    }
     if (sim.time_s() >= 10.0 - 1e-9) {
       result.max_abs_x_after_10s =
           std::max(result.max_abs_x_after_10s, std::abs(sim.truth()(model::kX)));
@@ -71,7 +76,7 @@ TEST(ClosedLoopHoverTest, OneMetreOffsetConvergesWithinTenSeconds) {
   const double theta_err_deg = std::abs(r.final_truth(model::kTheta) - kPi / 2) * 180.0 / kPi;
   RecordProperty("final_abs_x_m", std::to_string(x_err));
   RecordProperty("final_theta_err_deg", std::to_string(theta_err_deg));
-  std::printf("final |x| = %.4f m, |z| = %.4f m, |theta - pi/2| = %.4f deg\n", x_err,
+  std::printf("final |x| = %.6f m, |z| = %.6f m, |theta - pi/2| = %.4f deg\n", x_err,
               std::abs(r.final_truth(model::kZ)), theta_err_deg);
   EXPECT_LT(x_err, 0.05);
   EXPECT_LT(theta_err_deg, 1.0);
@@ -84,7 +89,7 @@ TEST(ClosedLoopHoverTest, StaysWithinToleranceAfterConvergence) {
   config.seed = 99;
   config.initial_state = model::DuctedFan::HoverState(1.0, 0.0);
   const LoopResult r = RunHoverLoop(config, 15.0);
-  std::printf("max |x| over [10 s, 15 s] = %.4f m\n", r.max_abs_x_after_10s);
+  std::printf("max |x| over [10 s, 15 s] = %.6f m\n", r.max_abs_x_after_10s);
   EXPECT_LT(r.max_abs_x_after_10s, 0.05);
   EXPECT_TRUE(r.inputs_within_limits);
 }

@@ -1,8 +1,8 @@
 #include "harrier/tracker/controller.hpp"
 
-#include <Eigen/LU>
 #include <gtest/gtest.h>
 
+#include <Eigen/LU>
 #include <cmath>
 #include <stdexcept>
 
