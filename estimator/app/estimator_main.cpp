@@ -35,6 +35,9 @@ EkfConfig FromConfig(const config::Estimator& c) {
   if (c.has_gate_chi2()) e.gate_chi2 = c.gate_chi2();
   if (c.has_max_prediction_step_s()) e.max_prediction_step_s = c.max_prediction_step_s();
   if (c.has_max_gap_s()) e.max_gap_s = c.max_gap_s();
+  if (c.has_max_consecutive_rejections()) {
+    e.max_consecutive_rejections = static_cast<int>(c.max_consecutive_rejections());
+  }
   e.u_min = services::VectorOr<2>(c.u_min_n(), e.u_min);
   e.u_max = services::VectorOr<2>(c.u_max_n(), e.u_max);
   return e;
