@@ -1,5 +1,6 @@
 #include "harrier/tracker/controller.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <sstream>
 #include <stdexcept>
@@ -44,6 +45,15 @@ std::string TrackerConfig::Validate() const {
     if (!std::isfinite(u_max(i)) || !(u_max(i) > u_min(i)))
       return Bad("u_max" + idx, u_max(i), "must be finite and > u_min");
   }
+  if (!std::isfinite(gain_schedule_span_rad) || gain_schedule_span_rad < 0.0 ||
+      gain_schedule_span_rad > 1.5)
+    return Bad("gain_schedule_span_rad", gain_schedule_span_rad, "must be in [0, 1.5]");
+  if (gain_schedule_points < 1 || gain_schedule_points > 1001)
+    return Bad("gain_schedule_points", gain_schedule_points, "must be in [1, 1001]");
+  if (!std::isfinite(theta_kp_n_per_rad) || theta_kp_n_per_rad < 0.0)
+    return Bad("theta_kp_n_per_rad", theta_kp_n_per_rad, "must be finite and >= 0");
+  if (!std::isfinite(theta_kd_n_s_per_rad) || theta_kd_n_s_per_rad < 0.0)
+    return Bad("theta_kd_n_s_per_rad", theta_kd_n_s_per_rad, "must be finite and >= 0");
   return {};
 }
 
@@ -70,13 +80,38 @@ TwoDofController::TwoDofController(const model::DuctedFan& model, const TrackerC
   }
   hover_gain_ = care.K;
   hover_riccati_ = care.P;
+  // Schedule points: where the CARE fails (it should not near hover) the hover gain stands.
+  const int n = config_.gain_schedule_points;
+  schedule_.assign(static_cast<std::size_t>(n), hover_gain_);
+  if (n > 1) {
+    for (int k = 0; k < n; ++k) {
+      const double theta = kPi / 2 + config_.gain_schedule_span_rad * (2.0 * k / (n - 1) - 1.0);
+      model::StateVector q = model::DuctedFan::HoverState(0.0, 0.0);
+      q(model::kTheta) = theta;
+      const model::Linearization l = model_.Linearize(q, u_hover);
+      const model::CareResult c = model::SolveCare(l.A, l.B, Q, R);
+      if (c.ok) schedule_[static_cast<std::size_t>(k)] = c.K;
+    }
+  }
 }
 
 Reference TwoDofController::HoverReference(double x_m, double z_m) const {
   return Reference{model::DuctedFan::HoverState(x_m, z_m), model_.HoverInput()};
 }
 
-const GainMatrix& TwoDofController::Gain(const Reference& /*ref*/) const { return hover_gain_; }
+GainMatrix TwoDofController::Gain(const Reference& ref) const {
+  const int n = config_.gain_schedule_points;
+  if (n == 1 || !std::isfinite(ref.x_d(model::kTheta)) || config_.gain_schedule_span_rad == 0.0) {
+    return hover_gain_;
+  }
+  const double offset = WrapAngle(ref.x_d(model::kTheta) - kPi / 2);
+  const double s = std::clamp((offset / config_.gain_schedule_span_rad + 1.0) * 0.5, 0.0, 1.0) *
+                   static_cast<double>(n - 1);
+  const int k = std::min(static_cast<int>(s), n - 2);
+  const double w = s - k;
+  return (1.0 - w) * schedule_[static_cast<std::size_t>(k)] +
+         w * schedule_[static_cast<std::size_t>(k + 1)];
+}
 
 model::InputVector TwoDofController::Compute(const model::StateVector& x_hat,
                                              const Reference& ref) const {
@@ -89,6 +124,10 @@ model::InputVector TwoDofController::Compute(const model::StateVector& x_hat,
     model::StateVector error = ref.x_d - x_hat;
     error(model::kTheta) = WrapAngle(error(model::kTheta));
     u = ref.u_d + Gain(ref) * error;
+    if (ref.inner_loop) {
+      u(model::kU1) += config_.theta_kp_n_per_rad * error(model::kTheta) +
+                       config_.theta_kd_n_s_per_rad * error(model::kThetaDot);
+    }
   }
   return u.cwiseMax(config_.u_min).cwiseMin(config_.u_max);
 }

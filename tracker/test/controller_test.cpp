@@ -119,5 +119,62 @@ TEST(TwoDofControllerTest, UndetectableWeightsThrowRuntimeError) {
   EXPECT_THROW(TwoDofController(fan, config), std::runtime_error);
 }
 
+TEST(TwoDofControllerTest, GainScheduleMatchesLqrAtGridPointsAndHoldsBeyondSpan) {
+  // Given the default 17-point schedule over +-0.8 rad
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, TrackerConfig{});
+  Reference ref = ctrl.HoverReference(0.0, 0.0);
+  // When theta_d is hover, Then the hover gain
+  EXPECT_LT((ctrl.Gain(ref) - ctrl.hover_gain()).norm(), 1e-12);
+  // When theta_d is a grid point (pi/2 + 0.4), Then the LQR gain of that linearisation
+  ref.x_d(model::kTheta) = kPi / 2 + 0.4;
+  model::StateVector q = ref.x_d;
+  const model::Linearization lin = fan.Linearize(q, fan.HoverInput());
+  const TrackerConfig config;
+  const model::CareResult care = model::SolveCare(lin.A, lin.B, Eigen::MatrixXd(config.q_diag.asDiagonal()),
+                                                  Eigen::MatrixXd(config.r_diag.asDiagonal()));
+  ASSERT_TRUE(care.ok);
+  EXPECT_LT((ctrl.Gain(ref) - care.K).norm(), 1e-9);
+  EXPECT_GT((care.K - ctrl.hover_gain()).norm(), 1e-3);  // the schedule does change K
+  // When between grid points, Then between their gains
+  ref.x_d(model::kTheta) = kPi / 2 + 0.425;
+  const GainMatrix mid = ctrl.Gain(ref);
+  ref.x_d(model::kTheta) = kPi / 2 + 0.45;
+  const GainMatrix next = ctrl.Gain(ref);
+  EXPECT_LT((mid - 0.5 * (care.K + next)).norm(), 1e-9);
+  // When beyond the span, Then the edge gain is held
+  ref.x_d(model::kTheta) = kPi / 2 + 0.8;
+  const GainMatrix edge = ctrl.Gain(ref);
+  ref.x_d(model::kTheta) = kPi / 2 + 1.2;
+  EXPECT_LT((ctrl.Gain(ref) - edge).norm(), 1e-12);
+}
+
+TEST(TwoDofControllerTest, InnerThetaLoopAddsPdOnVectoringForTrajectoryReferencesOnly) {
+  const model::DuctedFan fan;
+  TrackerConfig config;
+  config.theta_kp_n_per_rad = 2.0;
+  config.theta_kd_n_s_per_rad = 0.5;
+  const TwoDofController ctrl(fan, config);
+  Reference ref = ctrl.HoverReference(0.0, 0.0);
+  model::StateVector x_hat = ref.x_d;
+  x_hat(model::kTheta) += 0.01;     // pitched 0.01 rad past the reference
+  x_hat(model::kThetaDot) = -0.02;  // rotating back
+  const model::InputVector u_plain = ctrl.Compute(x_hat, ref);
+  ref.inner_loop = true;
+  const model::InputVector u_inner = ctrl.Compute(x_hat, ref);
+  EXPECT_NEAR(u_inner(0), u_plain(0), 1e-12);
+  EXPECT_NEAR(u_inner(1) - u_plain(1), 2.0 * (-0.01) + 0.5 * 0.02, 1e-12);
+}
+
+TEST(TwoDofControllerTest, ScheduleSettingsAreValidated) {
+  const model::DuctedFan fan;
+  TrackerConfig config;
+  config.gain_schedule_points = 0;
+  EXPECT_THROW(TwoDofController(fan, config), std::invalid_argument);
+  config = TrackerConfig{};
+  config.theta_kp_n_per_rad = -1.0;
+  EXPECT_THROW(TwoDofController(fan, config), std::invalid_argument);
+}
+
 }  // namespace
 }  // namespace harrier::tracker

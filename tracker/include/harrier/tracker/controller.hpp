@@ -7,10 +7,15 @@
 // the hover equilibrium; the theta component of x_d - x_hat is wrapped to (-pi, pi].
 // K = R^-1 B' P is the LQR gain of eq. (8)-(9) for the Jacobian linearisation (A, B) at
 // hover with the paper's sec. 5.3 weights Q = diag{4, 15, 4, 1, 3, 0.3}, R = diag{0.5, 0.5}.
-// Gain(ref) is the one place the gain is chosen: today it always returns the hover gain;
-// a schedule K(x_d) (or an inner PD loop on theta, sec. 5.3) plugs in there.
+// Gain(ref) is the one place the gain is chosen: a schedule K(theta_d), LQR gains of the
+// linearisation at pitch theta_d (hover thrust, rest), interpolated linearly in theta_d
+// over +-gain_schedule_span_rad about hover and held beyond it. With a trajectory
+// reference (ref.inner_loop) an inner PD loop on (theta, theta') toward the reference's
+// (theta_d, theta_d') adds to F_Zb, the paper's sec. 5.3 inner loop:
+//   F_Zb += kp (theta_d - theta) + kd (theta_d' - theta').
 #include <Eigen/Core>
 #include <string>
+#include <vector>
 
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"
@@ -26,6 +31,12 @@ struct TrackerConfig {
   // Actuator limits [N] (same defaults as io_bridge::SimConfig).
   model::InputVector u_min = model::InputVector(0.0, -4.0);
   model::InputVector u_max = model::InputVector(12.0, 4.0);
+  // Gain schedule over theta_d; 1 point: the hover gain only.
+  double gain_schedule_span_rad = 0.8;
+  int gain_schedule_points = 17;
+  // Inner PD loop on theta (trajectory references only) [N/rad], [N s/rad].
+  double theta_kp_n_per_rad = 0.0;
+  double theta_kd_n_s_per_rad = 0.0;
 
   /// Empty when valid, else "field = value: rule" for the first bad field.
   std::string Validate() const;
@@ -35,6 +46,7 @@ struct TrackerConfig {
 struct Reference {
   model::StateVector x_d;
   model::InputVector u_d;
+  bool inner_loop = false;  // apply the inner theta PD loop (trajectory tracking)
 };
 
 class TwoDofController {
@@ -53,7 +65,7 @@ class TwoDofController {
   model::InputVector Compute(const model::StateVector& x_hat, const Reference& ref) const;
 
   /// Feedback gain used for ref (the hover gain; the hook for a schedule K(x_d)).
-  const GainMatrix& Gain(const Reference& ref) const;
+  GainMatrix Gain(const Reference& ref) const;
 
   const GainMatrix& hover_gain() const { return hover_gain_; }
   /// Riccati solution at hover (also the CLF terminal cost matrix of eq. 21).
@@ -65,6 +77,7 @@ class TwoDofController {
   TrackerConfig config_;
   GainMatrix hover_gain_;
   model::StateMatrix hover_riccati_;
+  std::vector<GainMatrix> schedule_;  // gains at theta = pi/2 + span * (2k/(n-1) - 1)
 };
 
 }  // namespace harrier::tracker
