@@ -7,6 +7,8 @@ add_library(harrier_planner
   src/ntg_evaluator.cpp
   src/ntg_solver.cpp
   src/pvtol_flat.cpp
+  src/clf.cpp
+  src/hover_mpc.cpp
 )
 add_library(harrier::planner ALIAS harrier_planner)
 target_include_directories(harrier_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -18,6 +20,7 @@ if(BUILD_TESTING)
     SOURCES
       test/bspline_test.cpp
       test/pvtol_ntg_test.cpp
+      test/hover_mpc_test.cpp
     LIBS harrier::planner
   )
 endif()

@@ -1,6 +1,8 @@
 #include "harrier/planner/ntg_solver.hpp"
 
 #include <chrono>
+#include <cstdio>
+#include <cstdlib>
 #include <cmath>
 #include <stdexcept>
 
@@ -162,6 +164,9 @@ NtgResult NtgSolver::Solve() {
   };
   if (!b.v.allFinite()) return finish(NtgStatus::kInvalidInput, "non-finite initial guess");
   if (!options_.keep_multipliers) ResetMultipliers();
+  // Multipliers carry over; the penalty restarts (a large mu from the last solve would make
+  // the warm inner problem ill-conditioned).
+  if (options_.reset_penalty) e.mu = options_.initial_penalty;
 
   Eigen::VectorXd lambda_new;
   double prev_violation = kInf;
@@ -203,6 +208,10 @@ NtgResult NtgSolver::Solve() {
     if (violation <= best_violation) {
       best_violation = violation;
       best_v = b.v;
+    }
+    if (std::getenv("HARRIER_NTG_DEBUG") != nullptr) {
+      std::fprintf(stderr, "outer %d: cost %.9g viol %.3g mu %.3g inner_conv %d its %d\n", outer, cost,
+                   violation, e.mu, inner_converged ? 1 : 0, result.inner_iterations);
     }
     e.lambda = lambda_new;
     if (violation <= options_.constraint_tolerance && inner_converged) {

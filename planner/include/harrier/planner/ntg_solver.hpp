@@ -42,13 +42,14 @@ struct NtgOptions {
   double constraint_tolerance = 1e-6;  // max violation accepted, constraint units
   double initial_penalty = 10.0;       // mu at a cold start (10-100 works, ARCHITECTURE.md)
   double penalty_growth = 10.0;
-  double max_penalty = 1e8;
+  double max_penalty = 1e7;
   int max_outer_iterations = 30;
   int max_inner_iterations = 100;
   double gradient_tolerance = 1e-10;    // inner: max |J' r| (scaled, TinySolver)
   double function_tolerance = 1e-12;    // inner: |cost change| <= this * (1 + cost)
   double parameter_tolerance = 1e-10;   // inner: |dv| <= this * (|v| + this)
-  bool keep_multipliers = true;         // warm Solve() keeps lambda (and the penalty)
+  bool keep_multipliers = true;         // warm Solve() keeps lambda
+  bool reset_penalty = false;           // warm Solve() restarts mu at initial_penalty
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;

@@ -1,0 +1,112 @@
+#pragma once
+// The paper's receding-horizon hover controller (sec. 5.3, eq. 21) on the partially flat
+// ducted fan (ducted_fan_flat.hpp):
+//
+//   min  int_0^T 1/2 (x_hat'Q x_hat + u_hat'R u_hat) dt + gamma x_hat(T)' P x_hat(T)
+//   s.t. Phi(Z(t_i)) = 0,  F_Xb^min <= F_Xb(t_i) <= F_Xb^max,  F_Zb^min <= F_Zb(t_i) <= F_Zb^max
+//        x(0) = x0 (eliminated exactly), optionally u(0) = u_prev(t_i) (sec. 5.3: the
+//        initial-input tie, eliminated by fixing x''(0), z''(0))
+//   x_hat = (x - x_T, z - z_T, theta - pi/2, x', z', theta'),  u_hat = (F_Xb - m g_eff, F_Zb)
+//
+// The model does not depend on the position (x, z), so the problem is solved in
+// target-relative coordinates and the returned spline is shifted back (a B-spline plus a
+// constant is the same spline with every coefficient plus that constant).
+#include <string>
+
+#include <Eigen/Core>
+
+#include "harrier/model/ducted_fan.hpp"
+#include "harrier/model/types.hpp"
+#include "harrier/planner/clf.hpp"
+#include "harrier/planner/ntg_solver.hpp"
+
+namespace harrier::planner {
+
+struct HoverMpcConfig {
+  model::DuctedFanParams params;
+  double horizon_s = 3.0;     // T, the paper uses 1.5-6 s
+  // The paper used 11 and 16 breakpoints with 8 coefficients per output. With 16, the
+  // 16 equalities Phi(t_i) = 0 meet 24 - 6 - 2 = 16 free coefficients (initial state and
+  // input tie eliminated): a square system with no freedom left for the cost, which the
+  // AL cannot drive below ~3e-5 (docs/ntg.md). 11 leaves 5 degrees of freedom.
+  int num_breakpoints = 11;
+  BSplineSpec spline{5, 4, 4};  // quartic, C3, 4 intervals: 8 coefficients per output
+  Eigen::Matrix<double, 6, 1> q_diag =
+      (Eigen::Matrix<double, 6, 1>() << 4, 15, 4, 1, 3, 0.3).finished();
+  Eigen::Vector2d r_diag{0.5, 0.5};
+  double clf_gamma = 0.075;
+  double fxb_min_n = 0.0;     // ASSUMPTION: thrust cannot reverse
+  double fxb_max_n = 9.0;     // paper: F_Xb^max = 9 N
+  double fzb_min_n = -kInf;   // the paper bounds only F_Xb
+  double fzb_max_n = kInf;
+  bool tie_initial_input = true;
+  NtgOptions solver;
+
+  /// Empty when valid, else "field = value: rule".
+  std::string Validate() const;
+};
+
+/// The NTG problem in target-relative coordinates with x0 = hover at the origin (set the
+/// initial values before solving). Throws std::invalid_argument on a bad config or CLF.
+OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& config, const HoverClf& clf);
+
+struct HoverTarget {
+  double x_m = 0.0;  // hover position, world frame (z down)
+  double z_m = 0.0;
+};
+
+struct PlannerSolution {
+  NtgStatus status = NtgStatus::kInvalidInput;
+  std::string message;
+  double cost = 0.0;
+  double max_violation = 0.0;
+  int iterations = 0;         // inner LM iterations (all outer rounds)
+  int outer_iterations = 0;
+  double solve_time_s = 0.0;
+  double t0_s = 0.0;          // trajectory time 0 corresponds to this time
+  bool warm_started = false;
+  SplineTrajectory trajectory;  // absolute coordinates; outputs (x, z, theta)
+  bool ok() const { return status == NtgStatus::kConverged; }
+};
+
+/// State and input of a solved trajectory at trajectory time t in [0, T] (clamped), with
+/// the residual of the third equation of eq. (20).
+struct DesiredPoint {
+  model::StateVector state;
+  model::InputVector input;
+  double dynamics_residual_n_m = 0.0;
+};
+DesiredPoint EvaluateDuctedFanTrajectory(const model::DuctedFanParams& params,
+                                         const SplineTrajectory& trajectory, double t_s);
+
+/// Receding-horizon hover planner (paper sec. 5.3), for the planner process (issue 4).
+/// Keeps one NTG solver alive; each Solve() warm-starts from the previous solution
+/// shifted by the elapsed time and keeps the AL multipliers. Never throws in Solve().
+class RecedingHorizonPlanner {
+ public:
+  /// Throws std::invalid_argument("RecedingHorizonPlanner(): ...") on a bad config.
+  explicit RecedingHorizonPlanner(const HoverMpcConfig& config);
+
+  /// t_s: time of the state estimate x0 [s]; u_prev_at_t0: the previous trajectory's input
+  /// at t_s (used when tie_initial_input).
+  PlannerSolution Solve(double t_s, const model::StateVector& x0,
+                        const model::InputVector& u_prev_at_t0, const HoverTarget& target);
+  /// The next Solve() is a cold start (multipliers reset).
+  void Reset();
+
+  const HoverMpcConfig& config() const { return config_; }
+  const HoverClf& clf() const { return clf_; }
+  NtgSolver& solver() { return *solver_; }
+
+ private:
+  void ColdGuess(const model::StateVector& x0_rel);
+
+  HoverMpcConfig config_;
+  HoverClf clf_;
+  std::unique_ptr<NtgSolver> solver_;
+  bool has_previous_ = false;
+  double t_prev_s_ = 0.0;
+  HoverTarget target_prev_;
+};
+
+}  // namespace harrier::planner

@@ -1,0 +1,245 @@
+// planner: receding horizon control with a CLF terminal cost (paper sec. 3.2, 5.3).
+// Solves from the newest state estimate, publishes the trajectory, and starts the next
+// solve at once (t_{i+1} = t_i + delta_c(i), Fig. 7), capped by max_rate_hz. Each solve
+// is warm-started from the previous one; its initial input is tied to the previous
+// trajectory's input at t_i. A failed or non-converged solve is never published as a
+// trajectory: it is counted and reported in the planner status, and the tracker keeps
+// the last good trajectory or falls back to hover.
+#include <cmath>
+#include <mutex>
+#include <optional>
+#include <thread>
+
+#include <spdlog/spdlog.h>
+
+#include "harrier/msg/missionPubSubTypes.h"
+#include "harrier/msg/planner_statusPubSubTypes.h"
+#include "harrier/msg/statePubSubTypes.h"
+#include "harrier/msg/trajectoryPubSubTypes.h"
+#include "harrier/planner/hover_mpc.hpp"
+#include "harrier/services/config.hpp"
+#include "harrier/services/conversions.hpp"
+#include "harrier/services/dds.hpp"
+#include "harrier/services/log.hpp"
+#include "harrier/services/node.hpp"
+#include "harrier/services/topics.hpp"
+#include "harrier/services/trajectory_conversions.hpp"
+#include "planner_config.pb.h"
+
+namespace harrier::planner {
+namespace {
+
+namespace topics = services::topics;
+using services::NowNs;
+
+struct NodeSettings {
+  HoverMpcConfig mpc;
+  uint32_t vehicle_id = 0;
+  uint32_t ownership_strength = 10;
+  double max_rate_hz = 100.0;
+  uint32_t warmup_solves = 3;
+  double max_state_age_s = 0.1;
+  double status_rate_hz = 10.0;
+};
+
+NodeSettings FromConfig(const config::Planner& c) {
+  NodeSettings s;
+  s.mpc.params = services::FromConfig(c.fan());
+  if (c.has_horizon_s()) s.mpc.horizon_s = c.horizon_s();
+  if (c.has_num_breakpoints()) s.mpc.num_breakpoints = static_cast<int>(c.num_breakpoints());
+  if (c.has_spline_order()) s.mpc.spline.order = static_cast<int>(c.spline_order());
+  if (c.has_spline_intervals()) s.mpc.spline.intervals = static_cast<int>(c.spline_intervals());
+  if (c.has_spline_multiplicity()) s.mpc.spline.multiplicity = static_cast<int>(c.spline_multiplicity());
+  s.mpc.q_diag = services::VectorOr<6>(c.q_diag(), s.mpc.q_diag);
+  s.mpc.r_diag = services::VectorOr<2>(c.r_diag(), s.mpc.r_diag);
+  if (c.has_clf_gamma()) s.mpc.clf_gamma = c.clf_gamma();
+  if (c.has_terminal_cost() && !c.terminal_cost()) s.mpc.clf_gamma = 0.0;
+  if (c.has_fxb_min_n()) s.mpc.fxb_min_n = c.fxb_min_n();
+  if (c.has_fxb_max_n()) s.mpc.fxb_max_n = c.fxb_max_n();
+  if (c.has_tie_initial_input()) s.mpc.tie_initial_input = c.tie_initial_input();
+  if (c.has_constraint_tolerance()) s.mpc.solver.constraint_tolerance = c.constraint_tolerance();
+  s.vehicle_id = c.vehicle_id();
+  if (c.has_ownership_strength()) s.ownership_strength = c.ownership_strength();
+  if (c.has_max_rate_hz()) s.max_rate_hz = c.max_rate_hz();
+  if (c.has_warmup_solves()) s.warmup_solves = c.warmup_solves();
+  if (c.has_max_state_age_s()) s.max_state_age_s = c.max_state_age_s();
+  if (c.has_status_rate_hz()) s.status_rate_hz = c.status_rate_hz();
+  return s;
+}
+
+msg::SolveStatus ToMsgStatus(NtgStatus status) {
+  switch (status) {
+    case NtgStatus::kConverged:
+      return msg::SOLVE_STATUS_CONVERGED;
+    case NtgStatus::kMaxIterations:
+      return msg::SOLVE_STATUS_NOT_CONVERGED;
+    default:
+      return msg::SOLVE_STATUS_FAILED;
+  }
+}
+
+// What the listener threads hand to the solve loop.
+struct Inbox {
+  std::mutex mutex;
+  std::optional<model::StateVector> state;
+  int64_t state_time_ns = 0;
+  HoverTarget target;
+  uint32_t mission_id = 0;
+};
+
+int Run(const services::NodeOptions& node) {
+  const auto config = services::LoadConfigOrThrow<config::Planner>(node.config_path);
+  const NodeSettings settings = FromConfig(config);
+  RecedingHorizonPlanner planner(settings.mpc);  // throws std::invalid_argument on bad config
+  spdlog::info("horizon {:.2f} s, {} breakpoints, order {} x {} intervals (C{}), CLF gamma {}, "
+               "F_Xb in [{}, {}] N, strength {}, cap {:.0f} Hz",
+               settings.mpc.horizon_s, settings.mpc.num_breakpoints, settings.mpc.spline.order,
+               settings.mpc.spline.intervals, settings.mpc.spline.multiplicity - 1,
+               settings.mpc.clf_gamma, settings.mpc.fxb_min_n, settings.mpc.fxb_max_n,
+               settings.ownership_strength, settings.max_rate_hz);
+
+  services::Participant participant(services::MakeParticipantOptions(node));
+  services::Writer<msg::TrajectoryPubSubType> trajectory_writer(
+      participant, topics::kTrajectory, topics::kTrajectoryWriter,
+      [&](services::fdds::DataWriterQos& qos) {
+        qos.ownership_strength().value = settings.ownership_strength;
+      });
+  services::Writer<msg::PlannerStatusPubSubType> status_writer(
+      participant, topics::kPlannerStatus, topics::kPlannerStatusWriter);
+
+  Inbox inbox;
+  services::ReaderCallbacks<msg::StateEstimate> state_cb;
+  state_cb.on_sample = [&inbox](const msg::StateEstimate& s, const services::ReceivedInfo&) {
+    if (!s.valid()) return;
+    const model::StateVector x = services::FromMsg(s);
+    if (!x.allFinite()) return;
+    std::lock_guard<std::mutex> lock(inbox.mutex);
+    inbox.state = x;
+    inbox.state_time_ns = s.sample_time_ns();
+  };
+  services::ReaderCallbacks<msg::Mission> mission_cb;
+  mission_cb.on_sample = [&](const msg::Mission& m, const services::ReceivedInfo&) {
+    if (m.vehicle_id() != settings.vehicle_id) return;
+    if (!std::isfinite(m.target_x_m()) || !std::isfinite(m.target_z_m())) {
+      spdlog::warn("refused mission {}: non-finite target", m.mission_id());
+      return;
+    }
+    std::lock_guard<std::mutex> lock(inbox.mutex);
+    inbox.target = HoverTarget{m.target_x_m(), m.target_z_m()};
+    inbox.mission_id = m.mission_id();
+    spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", m.mission_id(), m.target_x_m(),
+                 m.target_z_m());
+  };
+  services::Reader<msg::MissionPubSubType> mission_reader(participant, topics::kMission,
+                                                          topics::kMissionReader, mission_cb);
+  services::Reader<msg::StateEstimatePubSubType> state_reader(participant, topics::kState,
+                                                              topics::kStateReader, state_cb);
+
+  const int64_t epoch_ns = NowNs();
+  const auto min_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / settings.max_rate_hz));
+  const int64_t status_period_ns = static_cast<int64_t>(1e9 / settings.status_rate_hz);
+  const int64_t max_age_ns = static_cast<int64_t>(settings.max_state_age_s * 1e9);
+  const model::DuctedFan fan(settings.mpc.params);
+
+  msg::Trajectory out;
+  out.vehicle_id(settings.vehicle_id);
+  out.planner_id(node.name);
+  msg::PlannerStatus status;
+  status.planner_id(node.name);
+  status.ownership_strength(settings.ownership_strength);
+  uint64_t solves = 0, failures = 0, consecutive_ok = 0, published = 0, skipped_stale = 0;
+  bool publishing = false;
+  std::optional<PlannerSolution> previous;  // last converged solution (for the input tie)
+  int64_t previous_t0_ns = 0;
+  int64_t next_status_ns = 0;
+  services::LogThrottle fail_log(1.0);
+  services::SampleStats solve_ms;
+
+  while (!services::ShutdownRequested()) {
+    const auto loop_start = std::chrono::steady_clock::now();
+    std::optional<model::StateVector> x0;
+    int64_t t0_ns = 0;
+    HoverTarget target;
+    {
+      std::lock_guard<std::mutex> lock(inbox.mutex);
+      x0 = inbox.state;
+      t0_ns = inbox.state_time_ns;
+      target = inbox.target;
+    }
+    const int64_t now_ns = NowNs();
+    if (now_ns >= next_status_ns) {
+      next_status_ns = now_ns + status_period_ns;
+      status.publishing(publishing);
+      status.solves(solves);
+      status.failures(failures);
+      status_writer.Publish(status);
+    }
+    if (!x0 || now_ns - t0_ns > max_age_ns) {
+      if (x0) ++skipped_stale;
+      services::WaitForShutdown(std::chrono::milliseconds(2));
+      continue;
+    }
+    // The initial input of solve i is the previous trajectory's input at t_i.
+    model::InputVector u_prev = fan.HoverInput();
+    if (previous) {
+      const double tau = 1e-9 * static_cast<double>(t0_ns - previous_t0_ns);
+      if (tau >= 0.0 && tau <= previous->trajectory.horizon_s) {
+        u_prev = EvaluateDuctedFanTrajectory(settings.mpc.params, previous->trajectory, tau).input;
+      }
+    }
+    const double t0_s = services::NsToS(t0_ns, epoch_ns);
+    PlannerSolution solution = planner.Solve(t0_s, *x0, u_prev, target);
+    ++solves;
+    solve_ms.Add(1e3 * solution.solve_time_s);
+    status.last_status(ToMsgStatus(solution.status));
+    status.last_solve_time_s(solution.solve_time_s);
+    status.last_cost(solution.cost);
+    std::string error;
+    if (solution.ok() && !services::ToMsg(solution.trajectory, &out, &error)) {
+      solution.status = NtgStatus::kNumericalFailure;
+      solution.message = error;
+      status.last_status(msg::SOLVE_STATUS_FAILED);
+    }
+    if (!solution.ok()) {
+      ++failures;
+      consecutive_ok = 0;
+      uint64_t held = 0;
+      if (fail_log.Allow(now_ns, &held)) {
+        spdlog::warn("solve {} not published: {} ({}); {} failures in all ({} not logged)", solves,
+                     ToString(solution.status), solution.message, failures, held);
+      }
+    } else {
+      ++consecutive_ok;
+      previous = std::move(solution);
+      previous_t0_ns = t0_ns;
+      if (!publishing && consecutive_ok >= settings.warmup_solves) {
+        publishing = true;
+        spdlog::info("warmed up after {} converged solves ({:.2f} ms last): publishing",
+                     consecutive_ok, 1e3 * previous->solve_time_s);
+      }
+      if (publishing) {
+        out.t_start_ns(t0_ns);
+        out.cost(previous->cost);
+        out.max_violation(previous->max_violation);
+        out.solve_time_s(previous->solve_time_s);
+        out.iterations(static_cast<uint32_t>(previous->iterations));
+        trajectory_writer.Publish(out);
+        ++published;
+      }
+    }
+    std::this_thread::sleep_until(loop_start + min_period);
+  }
+  spdlog::info("stopping: {} solves, {} failures, {} published, {} skipped on stale state; solve "
+               "time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
+               solves, failures, published, skipped_stale, solve_ms.Percentile(50),
+               solve_ms.Percentile(99), solve_ms.Max());
+  return services::kExitOk;
+}
+
+}  // namespace
+}  // namespace harrier::planner
+
+int main(int argc, char** argv) {
+  return harrier::services::RunNode("planner", argc, argv, /*config_required=*/true, nullptr,
+                                    harrier::planner::Run);
+}

@@ -1,0 +1,228 @@
+#include "harrier/planner/hover_mpc.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <stdexcept>
+
+#include "harrier/planner/ducted_fan_flat.hpp"
+
+namespace harrier::planner {
+namespace {
+
+// x_hat, u_hat of eq. (21) from the flat vector (target-relative positions).
+template <typename T>
+void HoverErrors(const model::DuctedFanParams& p, const T* z, T* x_hat, T* u_hat, T* phi) {
+  T u[2];
+  DuctedFanFromFlat(p, z, x_hat, u, phi);
+  x_hat[2] -= M_PI / 2;
+  if (u_hat != nullptr) {
+    u_hat[0] = u[0] - p.mg_eff_n;
+    u_hat[1] = u[1];
+  }
+}
+
+// Residuals (sqrt(Q) x_hat, sqrt(R) u_hat): 1/2 |r|^2 = q(x, u) of eq. (21).
+struct HoverStageCost {
+  model::DuctedFanParams params;
+  Eigen::Matrix<double, 6, 1> sqrt_q;
+  Eigen::Vector2d sqrt_r;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* r) const {
+    T x_hat[6], u_hat[2];
+    HoverErrors(params, z, x_hat, u_hat, static_cast<T*>(nullptr));
+    for (int i = 0; i < 6; ++i) r[i] = sqrt_q(i) * x_hat[i];
+    for (int i = 0; i < 2; ++i) r[6 + i] = sqrt_r(i) * u_hat[i];
+    return true;
+  }
+};
+
+// Residuals sqrt(2 gamma) L' x_hat(T): 1/2 |r|^2 = V = gamma x_hat'P x_hat.
+struct HoverTerminalCost {
+  model::DuctedFanParams params;
+  model::StateMatrix m;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* r) const {
+    Eigen::Matrix<T, 6, 1> x_hat;
+    T u[2];
+    DuctedFanFromFlat(params, z, x_hat.data(), u, static_cast<T*>(nullptr));
+    x_hat(2) -= M_PI / 2;
+    Eigen::Map<Eigen::Matrix<T, 6, 1>> out(r);
+    out = m.cast<T>() * x_hat;
+    return true;
+  }
+};
+
+// Values (Phi / r_f, F_Xb, F_Zb) for the trajectory constraint rows.
+struct DynamicsAndInputs {
+  model::DuctedFanParams params;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
+    DuctedFanFromFlat(params, z, static_cast<T*>(nullptr), g + 1, g);
+    g[0] /= params.r_f_m;  // Phi / r_f [N]: the same units and scale as the input rows
+    return true;
+  }
+};
+
+}  // namespace
+
+std::string HoverMpcConfig::Validate() const {
+  auto bad = [](const char* f, double v, const char* rule) {
+    return std::string(f) + " = " + std::to_string(v) + ": " + rule;
+  };
+  std::string e = params.Validate();
+  if (!e.empty()) return "params." + e;
+  e = spline.Validate();
+  if (!e.empty()) return "spline." + e;
+  if (spline.order < 3) return bad("spline.order", spline.order, "must be >= 3 (second derivatives)");
+  const int fixed = tie_initial_input ? 3 : 2;
+  if (spline.NumCoefficients() <= fixed) {
+    return bad("spline coefficients", spline.NumCoefficients(), "must exceed the eliminated initial values");
+  }
+  if (!(horizon_s > 0.0) || !std::isfinite(horizon_s)) return bad("horizon_s", horizon_s, "must be finite and > 0");
+  if (num_breakpoints < 2) return bad("num_breakpoints", num_breakpoints, "must be >= 2");
+  if ((q_diag.array() < 0).any()) return "q_diag: entries must be >= 0";
+  if ((r_diag.array() <= 0).any()) return "r_diag: entries must be > 0";
+  if (!(clf_gamma >= 0.0)) return bad("clf_gamma", clf_gamma, "must be >= 0");
+  if (!(fxb_min_n < fxb_max_n)) return bad("fxb_min_n", fxb_min_n, "must be < fxb_max_n");
+  if (!(fzb_min_n < fzb_max_n)) return bad("fzb_min_n", fzb_min_n, "must be < fzb_max_n");
+  if (!(params.mg_eff_n > fxb_min_n && params.mg_eff_n < fxb_max_n)) {
+    return bad("fxb_max_n", fxb_max_n, "hover thrust m g_eff must lie strictly inside the F_Xb bounds");
+  }
+  e = solver.Validate();
+  if (!e.empty()) return "solver." + e;
+  return {};
+}
+
+OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
+  const std::string err = cfg.Validate();
+  if (!err.empty()) throw std::invalid_argument("MakeHoverMpcProblem(): config." + err);
+  if (!clf.ok) throw std::invalid_argument("MakeHoverMpcProblem(): " + clf.message);
+  OcpProblem p;
+  const OutputSpec out{cfg.spline, kDuctedFanMaxDerivative};
+  p.outputs = {out, out, out};
+  p.num_breakpoints = cfg.num_breakpoints;
+  p.horizon_s = cfg.horizon_s;
+  p.free_final_time = false;
+  if (cfg.tie_initial_input) {
+    p.initial_values = {{0, 0, 0}, {0, 0, 0}, {M_PI / 2, 0}};
+  } else {
+    p.initial_values = {{0, 0}, {0, 0}, {M_PI / 2, 0}};
+  }
+  p.integrated_cost = MakeAutoDiffPointFunction<8, kDuctedFanFlatDim>(
+      HoverStageCost{cfg.params, cfg.q_diag.cwiseSqrt(), cfg.r_diag.cwiseSqrt()});
+  p.final_cost = MakeAutoDiffPointFunction<6, kDuctedFanFlatDim>(
+      HoverTerminalCost{cfg.params, clf.residual_matrix});
+  PointConstraint c;
+  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(DynamicsAndInputs{cfg.params});
+  c.lower = Eigen::Vector3d(0.0, cfg.fxb_min_n, cfg.fzb_min_n);
+  c.upper = Eigen::Vector3d(0.0, cfg.fxb_max_n, cfg.fzb_max_n);
+  p.trajectory_constraints.push_back(std::move(c));
+  return p;
+}
+
+DesiredPoint EvaluateDuctedFanTrajectory(const model::DuctedFanParams& params,
+                                         const SplineTrajectory& trajectory, double t_s) {
+  const Eigen::VectorXd z = trajectory.EvaluateFlat(t_s, {2, 2, 2});
+  DesiredPoint d;
+  DuctedFanFromFlat(params, z.data(), d.state.data(), d.input.data(), &d.dynamics_residual_n_m);
+  return d;
+}
+
+RecedingHorizonPlanner::RecedingHorizonPlanner(const HoverMpcConfig& config) : config_(config) {
+  const std::string err = config_.Validate();
+  if (!err.empty()) throw std::invalid_argument("RecedingHorizonPlanner(): config." + err);
+  clf_ = ComputeHoverClf(config_.params, config_.q_diag, config_.r_diag, config_.clf_gamma);
+  if (!clf_.ok) throw std::invalid_argument("RecedingHorizonPlanner(): " + clf_.message);
+  solver_ = std::make_unique<NtgSolver>(MakeHoverMpcProblem(config_, clf_), config_.solver);
+}
+
+void RecedingHorizonPlanner::Reset() {
+  has_previous_ = false;
+  solver_->ResetMultipliers();
+}
+
+void RecedingHorizonPlanner::ColdGuess(const model::StateVector& x0_rel) {
+  const int n = config_.spline.NumCoefficients();
+  // Positions ramp from x0 to the target over the horizon; theta at hover.
+  const Eigen::VectorXd ramp = Eigen::VectorXd::LinSpaced(n, 1.0, 0.0);
+  solver_->SetGuess({x0_rel(model::kX) * ramp, x0_rel(model::kZ) * ramp,
+                     Eigen::VectorXd::Constant(n, M_PI / 2)});
+}
+
+PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVector& x0,
+                                              const model::InputVector& u_prev_at_t0,
+                                              const HoverTarget& target) {
+  PlannerSolution out;
+  out.t0_s = t_s;
+  if (!std::isfinite(t_s) || !x0.allFinite() || !std::isfinite(target.x_m) ||
+      !std::isfinite(target.z_m) || (config_.tie_initial_input && !u_prev_at_t0.allFinite())) {
+    out.status = NtgStatus::kInvalidInput;
+    out.message = "Solve(): non-finite time, state, input or target";
+    return out;
+  }
+  model::StateVector x_rel = x0;
+  x_rel(model::kX) -= target.x_m;
+  x_rel(model::kZ) -= target.z_m;
+  std::vector<double> vx{x_rel(model::kX), x_rel(model::kXDot)};
+  std::vector<double> vz{x_rel(model::kZ), x_rel(model::kZDot)};
+  if (config_.tie_initial_input) {
+    // The previous trajectory's input between breakpoints may lie just outside the bounds;
+    // tie to the nearest admissible input so the bound rows at t = 0 stay feasible.
+    model::InputVector u_tie = u_prev_at_t0;
+    u_tie(0) = std::clamp(u_tie(0), config_.fxb_min_n, config_.fxb_max_n);
+    u_tie(1) = std::clamp(u_tie(1), config_.fzb_min_n, config_.fzb_max_n);
+    const Eigen::Vector3d acc = model::DuctedFanAccelerations<double>(config_.params, x0, u_tie);
+    vx.push_back(acc(0));
+    vz.push_back(acc(1));
+  }
+  if (!solver_->SetInitialValues(0, vx) || !solver_->SetInitialValues(1, vz) ||
+      !solver_->SetInitialValues(2, {x_rel(model::kTheta), x_rel(model::kThetaDot)})) {
+    out.status = NtgStatus::kInvalidInput;
+    out.message = "Solve(): initial values rejected";
+    return out;
+  }
+  const double dt = t_s - t_prev_s_;
+  out.warm_started = has_previous_ && dt >= 0.0 && dt < config_.horizon_s;
+  if (out.warm_started) {
+    solver_->ShiftGuess(dt);
+    // Re-express the previous (relative) guess relative to the new target.
+    SplineTrajectory g = solver_->CurrentTrajectory();
+    std::vector<Eigen::VectorXd> c;
+    for (const auto& o : g.outputs) c.push_back(o.coefficients);
+    c[0].array() += target_prev_.x_m - target.x_m;
+    c[1].array() += target_prev_.z_m - target.z_m;
+    solver_->SetGuess(c);
+  } else {
+    solver_->ResetMultipliers();
+    ColdGuess(x_rel);
+  }
+  NtgResult r = solver_->Solve();
+  if (!r.ok() && out.warm_started) {
+    // One cold retry before reporting a failure.
+    solver_->ResetMultipliers();
+    ColdGuess(x_rel);
+    const double warm_time = r.solve_time_s;
+    const int warm_its = r.inner_iterations;
+    r = solver_->Solve();
+    r.solve_time_s += warm_time;
+    r.inner_iterations += warm_its;
+    out.warm_started = false;
+  }
+  out.status = r.status;
+  out.message = r.message;
+  out.cost = r.cost;
+  out.max_violation = r.max_violation;
+  out.iterations = r.inner_iterations;
+  out.outer_iterations = r.outer_iterations;
+  out.solve_time_s = r.solve_time_s;
+  out.trajectory = r.trajectory;
+  out.trajectory.outputs[0].coefficients.array() += target.x_m;
+  out.trajectory.outputs[1].coefficients.array() += target.z_m;
+  has_previous_ = r.ok();
+  t_prev_s_ = t_s;
+  target_prev_ = target;
+  if (!r.ok()) solver_->ResetMultipliers();
+  return out;
+}
+
+}  // namespace harrier::planner
