@@ -9,6 +9,7 @@ add_library(harrier_planner
   src/pvtol_flat.cpp
   src/clf.cpp
   src/hover_mpc.cpp
+  src/min_time.cpp
 )
 add_library(harrier::planner ALIAS harrier_planner)
 target_include_directories(harrier_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -21,6 +22,7 @@ if(BUILD_TESTING)
       test/bspline_test.cpp
       test/pvtol_ntg_test.cpp
       test/hover_mpc_test.cpp
+      test/min_time_test.cpp
     LIBS harrier::planner
   )
 endif()
