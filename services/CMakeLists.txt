@@ -43,3 +43,9 @@ if(BUILD_TESTING)
     SOURCES test/config_test.cpp test/runtime_test.cpp
     LIBS harrier::services harrier_services_test_proto)
 endif()
+
+# Trajectory conversions need the planner library; only the planner and tracker link them.
+add_library(harrier_trajectory_conversions STATIC src/trajectory_conversions.cpp)
+target_include_directories(harrier_trajectory_conversions PUBLIC include)
+target_compile_options(harrier_trajectory_conversions PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_trajectory_conversions PUBLIC harrier::idl harrier::planner)

@@ -20,6 +20,7 @@
 #include "harrier/services/config.hpp"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
+#include "harrier/services/latency.hpp"
 #include "harrier/services/log.hpp"
 #include "harrier/services/node.hpp"
 #include "harrier/services/topics.hpp"

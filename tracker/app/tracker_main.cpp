@@ -1,10 +1,14 @@
 // tracker: the 2-DOF control law (paper Fig. 1). Runs once per state estimate, on the DDS
-// listener thread, and publishes the command at once; until a planner publishes (issue 4)
-// the reference is hover at the mission target, which stays the fallback mode for good.
-// A watchdog publishes the safe command (mode WATCHDOG) while estimates are missing.
+// listener thread, and publishes the command at once. The reference is the owning
+// planner's trajectory evaluated at wall-clock time (paper Fig. 7: the part consumed by
+// computation is skipped), with the gain schedule K(theta_d) and the inner theta PD loop;
+// hover LQR at the mission target when there is no trajectory, or it is stale or past
+// its horizon. A watchdog publishes the safe command (mode WATCHDOG) while estimates are
+// missing.
 #include <atomic>
 #include <cmath>
 #include <mutex>
+#include <optional>
 #include <thread>
 
 #include <spdlog/spdlog.h>
@@ -12,6 +16,9 @@
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/missionPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
+#include "harrier/msg/trajectoryPubSubTypes.h"
+#include "harrier/planner/hover_mpc.hpp"
+#include "harrier/services/trajectory_conversions.hpp"
 #include "harrier/services/config.hpp"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
@@ -47,6 +54,14 @@ int Run(const services::NodeOptions& node) {
   tc.r_diag = services::VectorOr<2>(config.r_diag(), tc.r_diag);
   tc.u_min = services::VectorOr<2>(config.u_min_n(), tc.u_min);
   tc.u_max = services::VectorOr<2>(config.u_max_n(), tc.u_max);
+  if (config.has_gain_schedule_span_rad()) tc.gain_schedule_span_rad = config.gain_schedule_span_rad();
+  if (config.has_gain_schedule_points()) {
+    tc.gain_schedule_points = static_cast<int>(config.gain_schedule_points());
+  }
+  if (config.has_theta_kp_n_per_rad()) tc.theta_kp_n_per_rad = config.theta_kp_n_per_rad();
+  if (config.has_theta_kd_n_s_per_rad()) tc.theta_kd_n_s_per_rad = config.theta_kd_n_s_per_rad();
+  const int64_t trajectory_timeout_ns = static_cast<int64_t>(
+      (config.has_trajectory_timeout_s() ? config.trajectory_timeout_s() : 0.25) * 1e9);
   const TwoDofController controller(fan, tc);  // throws on a bad config or a failed CARE
   const double state_timeout_s = config.has_state_timeout_s() ? config.state_timeout_s() : 0.05;
   const model::InputVector safe_command =
@@ -69,12 +84,50 @@ int Run(const services::NodeOptions& node) {
   bool announced = false;
   msg::Command command;
   uint64_t computed = 0;
+  // The trajectory in use: the newest valid sample of the owning writer.
+  struct ActiveTrajectory {
+    planner::SplineTrajectory spline;
+    int64_t t_start_ns = 0;
+    int64_t received_ns = 0;
+    std::string source;
+    uint64_t seq = 0;
+  };
+  std::optional<ActiveTrajectory> trajectory;
+  uint64_t trajectories_refused = 0;
+  uint64_t owner_changes = 0;
+  services::LogThrottle refuse_log(1.0);
+  const char* hover_reason = "no trajectory yet";
 
   auto set_mode = [&](msg::ControlMode next, const char* why) {
     if (next == mode && announced) return;
     spdlog::info("mode {} -> {}: {}", ModeName(mode), ModeName(next), why);
     mode = next;
     announced = true;
+  };
+
+  // Reference at wall-clock time now_ns; nullopt -> hover (hover_reason says why).
+  auto trajectory_reference = [&](int64_t now_ns) -> std::optional<Reference> {
+    if (!trajectory) {
+      hover_reason = "no trajectory";
+      return std::nullopt;
+    }
+    if (now_ns - trajectory->received_ns > trajectory_timeout_ns) {
+      hover_reason = "trajectory stale (no new sample within trajectory_timeout_s)";
+      return std::nullopt;
+    }
+    // Clocks of other hosts may run slightly ahead: never evaluate before the start.
+    const double tau = std::max(0.0, 1e-9 * static_cast<double>(now_ns - trajectory->t_start_ns));
+    if (tau > trajectory->spline.horizon_s) {
+      hover_reason = "trajectory past its horizon";
+      return std::nullopt;
+    }
+    const planner::DesiredPoint d =
+        planner::EvaluateDuctedFanTrajectory(fan.params(), trajectory->spline, tau);
+    if (!d.state.allFinite() || !d.input.allFinite()) {
+      hover_reason = "trajectory evaluates to non-finite values";
+      return std::nullopt;
+    }
+    return Reference{d.state, d.input, /*inner_loop=*/true};
   };
 
   services::ReaderCallbacks<msg::Mission> mission_callbacks;
@@ -94,19 +147,54 @@ int Run(const services::NodeOptions& node) {
     if (!s.valid()) return;
     std::lock_guard<std::mutex> lock(mutex);
     last_state_rx_ns = info.receive_ns;
-    set_mode(msg::CONTROL_MODE_HOVER, "state estimates available");
-    const Reference ref = controller.HoverReference(target_x, target_z);
+    const std::optional<Reference> traj_ref = trajectory_reference(NowNs());
+    if (traj_ref) {
+      set_mode(msg::CONTROL_MODE_TRAJECTORY, "tracking the planner's trajectory");
+    } else {
+      set_mode(msg::CONTROL_MODE_HOVER, hover_reason);
+    }
+    const Reference ref = traj_ref ? *traj_ref : controller.HoverReference(target_x, target_z);
     const model::InputVector u = controller.Compute(services::FromMsg(s), ref);
     services::ToMsg(u, &command);
     command.mode(mode);
     command.state_stamp_ns(s.header().stamp_ns());
     command.state_seq(s.header().seq());
     command.measurement_stamp_ns(s.measurement_stamp_ns());
-    command.trajectory_source("");
-    command.trajectory_seq(0);
+    command.trajectory_source(traj_ref ? trajectory->source : "");
+    command.trajectory_seq(traj_ref ? trajectory->seq : 0);
     command_writer.Publish(command);
     ++computed;
   };
+  services::ReaderCallbacks<msg::Trajectory> trajectory_callbacks;
+  trajectory_callbacks.on_sample = [&](const msg::Trajectory& t,
+                                       const services::ReceivedInfo& info) {
+    if (t.vehicle_id() != vehicle_id) return;
+    planner::SplineTrajectory spline;
+    std::string error;
+    std::lock_guard<std::mutex> lock(mutex);
+    if (!services::FromMsg(t, &spline, &error)) {
+      ++trajectories_refused;
+      if (refuse_log.Allow(info.receive_ns)) {
+        spdlog::warn("refused trajectory {} from '{}': {} ({} refused in all)", t.header().seq(),
+                     t.header().source(), error, trajectories_refused);
+      }
+      return;
+    }
+    const std::string source = t.header().source().to_string();
+    if (trajectory && trajectory->source != source) {
+      ++owner_changes;
+      spdlog::warn("trajectory owner {} -> {}: {:.1f} ms since the last sample of {}",
+                   trajectory->source, source,
+                   1e-6 * static_cast<double>(info.receive_ns - trajectory->received_ns),
+                   trajectory->source);
+    } else if (!trajectory) {
+      spdlog::info("first trajectory, from {}", source);
+    }
+    trajectory = ActiveTrajectory{std::move(spline), t.t_start_ns(), info.receive_ns,
+                                  source, t.header().seq()};
+  };
+  services::Reader<msg::TrajectoryPubSubType> trajectory_reader(
+      participant, topics::kTrajectory, topics::kTrajectoryReader, trajectory_callbacks);
   services::Reader<msg::MissionPubSubType> mission_reader(
       participant, topics::kMission, topics::kMissionReader, mission_callbacks);
   services::Reader<msg::StateEstimatePubSubType> state_reader(
@@ -128,8 +216,9 @@ int Run(const services::NodeOptions& node) {
     ++watchdog_commands;
   }
   std::lock_guard<std::mutex> lock(mutex);
-  spdlog::info("stopping: {} commands from estimates, {} watchdog commands", computed,
-               watchdog_commands);
+  spdlog::info("stopping: {} commands from estimates, {} watchdog commands, {} trajectories "
+               "refused, {} owner changes",
+               computed, watchdog_commands, trajectories_refused, owner_changes);
   return services::kExitOk;
 }
 
