@@ -1,0 +1,124 @@
+// NTG timing (issue 3): the paper's hover MPC (6 m offset, T in {1.5, 2, 3, 4, 6} s) cold and
+// warm, and the minimum-time problem cold and warm. Per-solve wall times are collected and
+// reported as counters median_us / p99_us / converged_frac (one core: taskset -c 1).
+#include <algorithm>
+#include <chrono>
+#include <vector>
+
+#include <benchmark/benchmark.h>
+
+#include "harrier/model/ducted_fan.hpp"
+#include "harrier/planner/hover_mpc.hpp"
+#include "harrier/planner/min_time.hpp"
+
+namespace harrier::planner {
+namespace {
+
+struct Sample {
+  double t;
+  model::StateVector x;
+  model::InputVector u;
+};
+
+model::StateVector Hover(double x) {
+  model::StateVector q;
+  q << x, 0, M_PI / 2, 0, 0, 0;
+  return q;
+}
+
+// The closed-loop sequence of the 6 m offset test (plant follows the feedforward, 50 ms).
+std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n) {
+  RecedingHorizonPlanner planner(cfg);
+  const model::DuctedFan plant(cfg.params);
+  std::vector<Sample> seq;
+  Sample s{0.0, Hover(-6.0), plant.HoverInput()};
+  for (int k = 0; k < n; ++k) {
+    seq.push_back(s);
+    const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
+    for (int m = 0; m < 50; ++m) {
+      const model::InputVector u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input;
+      const model::StateVector k1 = plant.Derivative(s.x, u);
+      const model::StateVector k2 = plant.Derivative(s.x + 5e-4 * k1, u);
+      const model::StateVector k3 = plant.Derivative(s.x + 5e-4 * k2, u);
+      const model::StateVector k4 = plant.Derivative(s.x + 1e-3 * k3, u);
+      s.x += 1e-3 / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+    }
+    s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
+    s.t += 0.05;
+  }
+  return seq;
+}
+
+void Report(benchmark::State& state, std::vector<double> us, int ok) {
+  std::sort(us.begin(), us.end());
+  const auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))]; };
+  state.counters["median_us"] = at(0.5);
+  state.counters["p99_us"] = at(0.99);
+  state.counters["converged_frac"] = static_cast<double>(ok) / us.size();
+  state.counters["solves"] = static_cast<double>(us.size());
+}
+
+void BM_HoverMpc(benchmark::State& state) {
+  HoverMpcConfig cfg;
+  cfg.horizon_s = state.range(0) / 10.0;
+  const bool warm = state.range(1) != 0;
+  const std::vector<Sample> seq = HoverSequence(cfg, 40);
+  RecedingHorizonPlanner planner(cfg);
+  std::vector<double> us;
+  int ok = 0;
+  size_t k = 0;
+  for (auto _ : state) {
+    const Sample& s = seq[k % seq.size()];
+    if (!warm) planner.Reset();
+    if (warm && k % seq.size() == 0) {
+      planner.Reset();  // the sequence restarts at the 6 m offset: prime it, untimed
+      state.PauseTiming();
+      planner.Solve(s.t, s.x, s.u, {});
+      state.ResumeTiming();
+      ++k;
+      continue;
+    }
+    const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
+    us.push_back(1e6 * sol.solve_time_s);
+    ok += sol.ok() ? 1 : 0;
+    ++k;
+  }
+  Report(state, us, ok);
+}
+BENCHMARK(BM_HoverMpc)
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}})
+    ->ArgNames({"T_ds", "warm"})
+    ->Iterations(400)
+    ->Unit(benchmark::kMicrosecond);
+
+void BM_MinTime(benchmark::State& state) {
+  const bool warm = state.range(0) != 0;
+  MinTimeConfig cfg;
+  NtgSolver solver(MakeMinTimeProblem(cfg));
+  solver.SetGuess(MinTimeLinearGuess(cfg));
+  solver.Solve();
+  const SplineTrajectory base = solver.CurrentTrajectory();
+  std::vector<double> us;
+  int ok = 0;
+  int k = 0;
+  for (auto _ : state) {
+    // Goal alternates between xf and xf + 10 cm (warm: from the previous solution).
+    const double xf = cfg.xf_m + ((k++ % 2) ? 0.1 : 0.0);
+    solver.SetFinalValues(0, {xf, 0, 0});
+    if (!warm) {
+      solver.ResetMultipliers();
+      solver.SetHorizon(cfg.horizon_guess_s);
+      solver.SetGuess(MinTimeLinearGuess(cfg));
+    }
+    const NtgResult r = solver.Solve();
+    us.push_back(1e6 * r.solve_time_s);
+    ok += r.ok() ? 1 : 0;
+  }
+  Report(state, us, ok);
+}
+BENCHMARK(BM_MinTime)->Arg(0)->Arg(1)->ArgName("warm")->Iterations(200)->Unit(benchmark::kMicrosecond);
+
+}  // namespace
+}  // namespace harrier::planner
+
+BENCHMARK_MAIN();
