@@ -36,6 +36,7 @@ target_link_libraries(harrier_services
   PRIVATE CLI11::CLI11)
 
 add_subdirectory(app)
+add_subdirectory(record)
 
 if(BUILD_TESTING)
   harrier_proto(harrier_services_test_proto test/test_config.proto)
