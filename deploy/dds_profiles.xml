@@ -132,5 +132,17 @@
         <deadline><period><sec>0</sec><nanosec>400000000</nanosec></period></deadline>
       </qos>
     </data_reader>
+    <!-- harrier_record (services/record): one reader per recorded topic. A deep history
+         so that a burst is never overwritten before the listener takes it (a keep-last-1
+         reader can drop under load); no deadline requested (matches any writer).
+         Durability and ownership kind are copied from the topic's writer profile in code:
+         they must match the writers' or the endpoints never match. -->
+    <data_reader profile_name="recorder_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>200</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
   </profiles>
 </dds>

@@ -23,7 +23,8 @@ add_custom_command(
   COMMENT "embedding the IDL texts for MCAP schemas"
   VERBATIM)
 
-add_library(harrier_record_dds STATIC src/catalog.cpp src/raw_type.cpp ${idl_texts_hpp})
+add_library(harrier_record_dds STATIC src/catalog.cpp src/raw_type.cpp src/raw_endpoints.cpp
+            ${idl_texts_hpp})
 add_library(harrier::record ALIAS harrier_record_dds)
 target_include_directories(harrier_record_dds PUBLIC include ${CMAKE_CURRENT_BINARY_DIR}/gen)
 target_compile_options(harrier_record_dds PRIVATE ${HARRIER_WARNINGS})
@@ -39,3 +40,11 @@ if(BUILD_TESTING)
     SOURCES test/record_test.cpp
     LIBS harrier::record harrier::idl)
 endif()
+
+add_executable(harrier_record app/harrier_record.cpp)
+target_compile_options(harrier_record PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_record PRIVATE harrier::record CLI11::CLI11)
+
+add_executable(harrier_bag app/harrier_bag.cpp)
+target_compile_options(harrier_bag PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_bag PRIVATE harrier::mcap harrier::idl CLI11::CLI11)
