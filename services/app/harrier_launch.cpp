@@ -140,6 +140,7 @@ struct Flags {
   double duration_s = -1.0;
   bool keep_flying = false;
   std::string summary_json;
+  std::string trace_prefix;  // <prefix>truth.csv and <prefix>trajectory.csv
 };
 
 int Run(const NodeOptions& node, const Flags& flags) {
@@ -156,8 +157,8 @@ int Run(const NodeOptions& node, const Flags& flags) {
   const double progress_s = launch.has_progress_period_s() ? launch.progress_period_s() : 1.0;
   const double startup_timeout_s =
       launch.has_startup_timeout_s() ? launch.startup_timeout_s() : 30.0;
-  const double target_x = launch.mission().target_x_m();
-  const double target_z = launch.mission().target_z_m();
+  double target_x = launch.mission().target_x_m();
+  double target_z = launch.mission().target_z_m();
 
   // Check every binary and config before starting anything.
   std::vector<std::vector<std::string>> commands;
@@ -199,6 +200,8 @@ int Run(const NodeOptions& node, const Flags& flags) {
   mission.target_x_m(target_x);
   mission.target_z_m(target_z);
   mission_writer.Publish(mission);  // TRANSIENT_LOCAL: late joiners get it too
+  int next_change = 0;
+  double check_from_s = 0.0;  // the check restarts its clock at each target change
 
   spdlog::info("domain {}, {} processes, run {} s after the plant goes live", node.domain_id,
                commands.size(), duration_s > 0 ? std::to_string(duration_s) : "until Ctrl-C");
@@ -224,6 +227,10 @@ int Run(const NodeOptions& node, const Flags& flags) {
 
   int exit_code = kExitOk;
   std::string died;
+  if (!flags.trace_prefix.empty()) {
+    monitor.StartTrace(flags.trace_prefix + "truth.csv", flags.trace_prefix + "trajectory.csv",
+                       NowNs());
+  }
   const auto start = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point live_at{};
   bool live = false;
@@ -249,9 +256,22 @@ int Run(const NodeOptions& node, const Flags& flags) {
       break;
     }
     const double t_live = live ? std::chrono::duration<double>(now - live_at).count() : 0.0;
+    if (live && next_change < launch.mission_change_size() &&
+        t_live >= launch.mission_change(next_change).at_s()) {
+      const auto& change = launch.mission_change(next_change++);
+      target_x = change.target_x_m();
+      target_z = change.target_z_m();
+      mission.mission_id(mission.mission_id() + 1);
+      mission.target_x_m(target_x);
+      mission.target_z_m(target_z);
+      mission_writer.Publish(mission);
+      check_from_s = t_live;
+      spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission.mission_id(), target_x,
+                   target_z);
+    }
     if (live && snap.truths != last_truth_count) {
       last_truth_count = snap.truths;
-      if (t_live >= check_after_s) {
+      if (t_live - check_from_s >= check_after_s) {
         const double x_err = std::abs(snap.truth.state()[0] - target_x);
         const double th_err = std::abs(snap.truth.state()[2] - kPi / 2) * 180.0 / kPi;
         worst_x_err = std::max(worst_x_err, x_err);
@@ -276,6 +296,8 @@ int Run(const NodeOptions& node, const Flags& flags) {
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
   const StackMonitor::Snapshot final_snap = monitor.Get();
+  monitor.StopTrace();
+  const auto planner_statuses = monitor.PlannerStatuses();
   const double run_s = live ? std::chrono::duration<double>(std::chrono::steady_clock::now() - live_at).count() : 0.0;
   StopChildren(&children);
   // A process that was asked to stop and did so cleanly ended with 0.
@@ -308,8 +330,15 @@ int Run(const NodeOptions& node, const Flags& flags) {
                 static_cast<unsigned long long>(s.rejected_gate()),
                 static_cast<unsigned long long>(s.rejected_stale()));
   }
+  for (const auto& [id, st] : planner_statuses) {
+    std::printf("planner %-12s %llu solves (%.1f per s), %llu failures, last solve %.2f ms, %s\n",
+                id.c_str(), static_cast<unsigned long long>(st.solves()),
+                run_s > 0 ? static_cast<double>(st.solves()) / run_s : 0.0,
+                static_cast<unsigned long long>(st.failures()), 1e3 * st.last_solve_time_s(),
+                st.publishing() ? "publishing" : "not publishing");
+  }
   if (checking) {
-    std::printf("hover check          %s: from %.1f s on, max |x - x_target| = %.4f m (< %.3f), "
+    std::printf("hover check          %s: %.1f s after the last target was set, max |x - x_target| = %.4f m (< %.3f), "
                 "max |theta - 90 deg| = %.3f deg (< %.2f), %llu samples\n",
                 check_ok ? "PASS" : "FAIL", check_after_s, worst_x_err, max_x_err,
                 worst_theta_err_deg, max_theta_err_deg,
@@ -328,6 +357,14 @@ int Run(const NodeOptions& node, const Flags& flags) {
           << "], \"commands_received\": " << t.commands_received()
           << ", \"max_command_gap_ms\": " << 1e-6 * static_cast<double>(t.max_command_gap_ns());
     }
+    out << ", \"planners\": {";
+    bool first_planner = true;
+    for (const auto& [id, st] : planner_statuses) {
+      out << (first_planner ? "" : ", ") << "\"" << id << "\": {\"solves\": " << st.solves()
+          << ", \"failures\": " << st.failures() << "}";
+      first_planner = false;
+    }
+    out << "}";
     if (checking) {
       out << ", \"hover_check\": {\"pass\": " << (check_ok ? "true" : "false")
           << ", \"max_x_error_m\": " << worst_x_err
@@ -363,6 +400,9 @@ int main(int argc, char** argv) {
                        "run length after the plant goes live [s] (overrides the file; 0: forever)");
         app.add_flag("--keep-flying", flags.keep_flying, "fly until Ctrl-C");
         app.add_option("--summary-json", flags.summary_json, "also write the summary as JSON");
+        app.add_option("--trace", flags.trace_prefix,
+                       "write every truth sample and owned trajectory to PREFIXtruth.csv and "
+                       "PREFIXtrajectory.csv (times from the start of the launcher)");
       },
       [&flags](const harrier::services::NodeOptions& node) {
         return harrier::services::Run(node, flags);

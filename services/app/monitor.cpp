@@ -1,6 +1,7 @@
 #include "monitor.hpp"
 
 #include <cstdio>
+#include <stdexcept>
 
 #include "harrier/services/topics.hpp"
 
@@ -13,6 +14,15 @@ StackMonitor::StackMonitor(Participant& participant) {
     snapshot_.truth = t;
     snapshot_.have_truth = true;
     ++snapshot_.truths;
+    if (truth_trace_ != nullptr) {
+      const auto& q = t.state();
+      std::fprintf(truth_trace_, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.5f,%d,%d,%d,%s\n",
+                   1e-9 * static_cast<double>(t.sample_time_ns() - trace_epoch_ns_), q[0], q[1],
+                   q[2], q[3], q[4], q[5], t.applied_input()[0], t.applied_input()[1],
+                   t.armed() ? 1 : 0, t.safe_command_active() ? 1 : 0,
+                   snapshot_.have_command ? static_cast<int>(snapshot_.command.mode()) : -1,
+                   snapshot_.have_command ? snapshot_.command.trajectory_source().c_str() : "");
+    }
   };
   ReaderCallbacks<msg::StateEstimate> state_cb;
   state_cb.on_sample = [this](const msg::StateEstimate& s, const ReceivedInfo&) {
@@ -38,12 +48,74 @@ StackMonitor::StackMonitor(Participant& participant) {
       meas_to_command_ms_.Add(1e-6 * static_cast<double>(info.receive_ns - c.measurement_stamp_ns()));
     }
   };
+  ReaderCallbacks<msg::Trajectory> trajectory_cb;
+  trajectory_cb.on_sample = [this](const msg::Trajectory& t, const ReceivedInfo& info) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (trajectory_trace_ != nullptr) {
+      std::fprintf(trajectory_trace_, "%.6f,%.6f,%s,%llu,%.6f,%.6f,%.3e,%u\n",
+                   1e-9 * static_cast<double>(info.receive_ns - trace_epoch_ns_),
+                   1e-9 * static_cast<double>(t.t_start_ns() - trace_epoch_ns_),
+                   t.header().source().c_str(), static_cast<unsigned long long>(t.header().seq()),
+                   t.solve_time_s(), t.cost(), t.max_violation(), t.iterations());
+    }
+  };
+  ReaderCallbacks<msg::PlannerStatus> status_cb;
+  status_cb.on_sample = [this](const msg::PlannerStatus& s, const ReceivedInfo&) {
+    std::lock_guard<std::mutex> lock(mutex_);
+    statuses_[s.planner_id().to_string()] = s;
+  };
   truth_reader_ = std::make_unique<Reader<msg::TruthPubSubType>>(participant, topics::kTruth,
                                                                 topics::kTruthReader, truth_cb);
   state_reader_ = std::make_unique<Reader<msg::StateEstimatePubSubType>>(
       participant, topics::kState, topics::kStateReader, state_cb);
   command_reader_ = std::make_unique<Reader<msg::CommandPubSubType>>(
       participant, topics::kCommand, topics::kCommandReader, command_cb);
+  trajectory_reader_ = std::make_unique<Reader<msg::TrajectoryPubSubType>>(
+      participant, topics::kTrajectory, topics::kTrajectoryReader, trajectory_cb);
+  status_reader_ = std::make_unique<Reader<msg::PlannerStatusPubSubType>>(
+      participant, topics::kPlannerStatus, topics::kPlannerStatusReader, status_cb);
+}
+
+StackMonitor::~StackMonitor() {
+  // Readers first: no callback may run while the files close.
+  truth_reader_.reset();
+  state_reader_.reset();
+  command_reader_.reset();
+  trajectory_reader_.reset();
+  status_reader_.reset();
+  StopTrace();
+}
+
+void StackMonitor::StartTrace(const std::string& truth_csv, const std::string& trajectory_csv,
+                              int64_t epoch_ns) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  trace_epoch_ns_ = epoch_ns;
+  auto open = [](const std::string& path, const char* header) -> std::FILE* {
+    if (path.empty()) return nullptr;
+    std::FILE* f = std::fopen(path.c_str(), "w");
+    if (f == nullptr) throw std::runtime_error("StackMonitor: cannot write '" + path + "'");
+    std::fputs(header, f);
+    return f;
+  };
+  truth_trace_ = open(truth_csv,
+                      "t_s,x_m,z_m,theta_rad,x_dot_m_s,z_dot_m_s,theta_dot_rad_s,f_xb_n,f_zb_n,"
+                      "armed,safe_command,mode,trajectory_source\n");
+  trajectory_trace_ = open(trajectory_csv,
+                           "t_rx_s,t_start_s,source,seq,solve_time_s,cost,max_violation,"
+                           "iterations\n");
+}
+
+void StackMonitor::StopTrace() {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (truth_trace_ != nullptr) std::fclose(truth_trace_);
+  if (trajectory_trace_ != nullptr) std::fclose(trajectory_trace_);
+  truth_trace_ = nullptr;
+  trajectory_trace_ = nullptr;
+}
+
+std::map<std::string, msg::PlannerStatus> StackMonitor::PlannerStatuses() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return statuses_;
 }
 
 StackMonitor::Snapshot StackMonitor::Get() const {

@@ -7,13 +7,17 @@
 //   command delivery        receive here - command.header.stamp            (transport)
 //   measurement -> command  receive here - command.measurement_stamp       (end to end)
 // All stamps are one host's system clock on loopback; across hosts they need PTP/NTP.
+#include <cstdio>
+#include <map>
 #include <memory>
 #include <mutex>
 #include <string>
 
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
+#include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
+#include "harrier/msg/trajectoryPubSubTypes.h"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/latency.hpp"
 
@@ -22,6 +26,7 @@ namespace harrier::services {
 class StackMonitor {
  public:
   explicit StackMonitor(Participant& participant);
+  ~StackMonitor();
 
   struct Snapshot {
     bool have_truth = false;
@@ -35,6 +40,15 @@ class StackMonitor {
     uint64_t truths = 0;
   };
   Snapshot Get() const;
+
+  /// Writes every truth sample and every trajectory of the owning planner as CSV lines
+  /// (times relative to `epoch_ns`, the system clock). Empty paths: no trace.
+  /// Throws std::runtime_error when a file cannot be opened.
+  void StartTrace(const std::string& truth_csv, const std::string& trajectory_csv, int64_t epoch_ns);
+  void StopTrace();
+
+  /// Newest status of each planner, by planner id.
+  std::map<std::string, msg::PlannerStatus> PlannerStatuses() const;
 
   /// Starts (or restarts) the latency statistics.
   void ResetLatency();
@@ -54,6 +68,12 @@ class StackMonitor {
   std::unique_ptr<Reader<msg::TruthPubSubType>> truth_reader_;
   std::unique_ptr<Reader<msg::StateEstimatePubSubType>> state_reader_;
   std::unique_ptr<Reader<msg::CommandPubSubType>> command_reader_;
+  std::unique_ptr<Reader<msg::TrajectoryPubSubType>> trajectory_reader_;
+  std::unique_ptr<Reader<msg::PlannerStatusPubSubType>> status_reader_;
+  std::map<std::string, msg::PlannerStatus> statuses_;
+  std::FILE* truth_trace_ = nullptr;
+  std::FILE* trajectory_trace_ = nullptr;
+  int64_t trace_epoch_ns_ = 0;
 };
 
 }  // namespace harrier::services
