@@ -13,3 +13,8 @@ target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier_launch_conf
 add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_latency PRIVATE harrier_monitor CLI11::CLI11)
+
+add_executable(harrier_experiment harrier_experiment.cpp)
+target_compile_options(harrier_experiment PRIVATE ${HARRIER_WARNINGS})
+target_compile_definitions(harrier_experiment PRIVATE HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
+target_link_libraries(harrier_experiment PRIVATE harrier::services CLI11::CLI11)

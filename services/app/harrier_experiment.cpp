@@ -1,0 +1,316 @@
+// harrier_experiment: reproduces the paper's Figure 8 on the real multi-process stack.
+// For each horizon T (and with and without the CLF terminal cost) it writes the process
+// configs of one run, flies it with harrier_launch (io_bridge, estimator, one planner,
+// tracker) from the 6 m horizontal offset, reads the run's traces and reports the x
+// response, the one-second moving average of computation time, rise time (10-90 %),
+// settling time (|x error| < 5 cm for good), overshoot, peak inputs, solve time mean and
+// p99 and solves per second: summary.json, summary.csv, and fig8_x.png /
+// fig8_compute.png (gnuplot) in --out.
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "harrier/services/latency.hpp"
+
+namespace {
+
+struct RunSpec {
+  double horizon_s;
+  bool terminal_cost;
+  std::string name;
+  std::string dir;
+};
+
+struct RunResult {
+  RunSpec spec;
+  int launch_exit = -1;
+  bool flew = false;
+  double rise_time_s = NAN;
+  double settling_time_s = NAN;  // NAN: never settled
+  double overshoot_m = 0.0;
+  double max_abs_x_err_end_m = NAN;
+  double rms_x_err_m = NAN;
+  double peak_fxb_n = 0.0;
+  double peak_abs_fzb_n = 0.0;
+  double solve_mean_ms = 0.0;
+  double solve_p99_ms = 0.0;
+  double solves_per_s = 0.0;
+  std::size_t trajectories = 0;
+  bool diverged = false;
+};
+
+std::vector<std::string> Split(const std::string& line) {
+  std::vector<std::string> out;
+  std::stringstream ss(line);
+  std::string item;
+  while (std::getline(ss, item, ',')) out.push_back(item);
+  return out;
+}
+
+void WriteFile(const std::string& path, const std::string& text) {
+  std::ofstream out(path);
+  if (!out) throw std::runtime_error("cannot write " + path);
+  out << text;
+}
+
+std::string Fmt(const char* format, double v) {
+  char buffer[64];
+  std::snprintf(buffer, sizeof(buffer), format, v);
+  return buffer;
+}
+
+int Spawn(const std::vector<std::string>& argv, const std::string& log_path) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::FILE* log = std::fopen(log_path.c_str(), "w");
+    if (log != nullptr) {
+      dup2(fileno(log), 1);
+      dup2(fileno(log), 2);
+    }
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execv(args[0], args.data());
+    _exit(127);
+  }
+  int status = 0;
+  waitpid(pid, &status, 0);
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
+}
+
+std::string SelfDir() {
+  char buffer[4096];
+  const ssize_t n = readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
+  if (n <= 0) return ".";
+  buffer[n] = '\0';
+  std::string path(buffer);
+  return path.substr(0, path.find_last_of('/'));
+}
+
+RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
+  RunResult r;
+  r.spec = spec;
+  std::ifstream truth(spec.dir + "/truth.csv");
+  std::string line;
+  std::getline(truth, line);  // header
+  double t0 = NAN;
+  double t10 = NAN, t90 = NAN, last_outside = NAN, sum_sq = 0.0, last_t = 0.0;
+  std::size_t n = 0;
+  double max_err_end = 0.0;
+  std::ofstream response(spec.dir + "/x_response.csv");
+  response << "t_s,x_m,z_m,theta_deg,f_xb_n,f_zb_n\n";
+  while (std::getline(truth, line)) {
+    const auto f = Split(line);
+    if (f.size() < 11 || f[9] != "1") continue;  // only once the plant is live
+    const double t = std::stod(f[0]);
+    if (std::isnan(t0)) t0 = t;
+    const double tl = t - t0;
+    const double x = std::stod(f[1]);
+    response << tl << "," << f[1] << "," << f[2] << "," << std::stod(f[3]) * 57.29577951308232
+             << "," << f[7] << "," << f[8] << "\n";
+    const double err = x;  // target at the origin
+    const double progress = (x + offset_m) / offset_m;
+    if (std::isnan(t10) && progress >= 0.1) t10 = tl;
+    if (std::isnan(t90) && progress >= 0.9) t90 = tl;
+    if (std::abs(err) >= 0.05) last_outside = tl;
+    if (tl >= duration_s - 2.0) max_err_end = std::max(max_err_end, std::abs(err));
+    r.overshoot_m = std::max(r.overshoot_m, x);
+    r.peak_fxb_n = std::max(r.peak_fxb_n, std::stod(f[7]));
+    r.peak_abs_fzb_n = std::max(r.peak_abs_fzb_n, std::abs(std::stod(f[8])));
+    if (std::abs(x) > 3.0 * offset_m || !std::isfinite(x)) r.diverged = true;
+    sum_sq += err * err;
+    ++n;
+    last_t = tl;
+  }
+  r.flew = n > 0;
+  if (!r.flew) return r;
+  r.rise_time_s = t90 - t10;
+  r.settling_time_s = (last_t - last_outside > 1.0) ? last_outside : NAN;
+  r.max_abs_x_err_end_m = max_err_end;
+  r.rms_x_err_m = std::sqrt(sum_sq / static_cast<double>(n));
+
+  std::ifstream traj(spec.dir + "/trajectory.csv");
+  std::getline(traj, line);
+  harrier::services::SampleStats solve_ms;
+  std::vector<std::pair<double, double>> solves;  // (t_live, ms)
+  while (std::getline(traj, line)) {
+    const auto f = Split(line);
+    if (f.size() < 5) continue;
+    const double t = std::stod(f[0]) - t0;
+    if (t < 0) continue;
+    solve_ms.Add(1e3 * std::stod(f[4]));
+    solves.emplace_back(t, 1e3 * std::stod(f[4]));
+  }
+  r.trajectories = solves.size();
+  r.solve_mean_ms = solve_ms.Mean();
+  r.solve_p99_ms = solve_ms.Percentile(99);
+  r.solves_per_s = last_t > 0 ? static_cast<double>(solves.size()) / last_t : 0.0;
+  // One-second moving average of computation time (paper Fig. 8a).
+  std::ofstream avg(spec.dir + "/compute_avg.csv");
+  avg << "t_s,mean_solve_ms,solves\n";
+  for (int k = 1; k <= static_cast<int>(last_t); ++k) {
+    double sum = 0.0;
+    int count = 0;
+    for (const auto& [t, ms] : solves) {
+      if (t >= k - 1 && t < k) {
+        sum += ms;
+        ++count;
+      }
+    }
+    avg << k << "," << (count > 0 ? sum / count : 0.0) << "," << count << "\n";
+  }
+  return r;
+}
+
+std::string JsonNumber(double v) { return std::isfinite(v) ? Fmt("%.6g", v) : "null"; }
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Harrier: the paper's Figure 8 experiment on the multi-process stack"};
+  std::string out_dir = "fig8";
+  std::vector<double> horizons = {1.5, 2.0, 3.0, 4.0, 6.0};
+  std::string terminal = "both";
+  double duration_s = 30.0;
+  double offset_m = 6.0;
+  int breakpoints = 11;
+  double clf_gamma = 0.075;
+  int domain = 150;
+  std::string deploy_dir = HARRIER_DEPLOY_DIR;
+  app.add_option("--out", out_dir, "output directory");
+  app.add_option("--horizons", horizons, "horizons T [s]")->delimiter(',');
+  app.add_option("--terminal-cost", terminal, "on, off or both")
+      ->check(CLI::IsMember({"on", "off", "both"}));
+  app.add_option("--duration", duration_s, "flight time per run [s]")->check(CLI::Range(5.0, 600.0));
+  app.add_option("--offset", offset_m, "initial horizontal offset [m]")->check(CLI::Range(0.1, 20.0));
+  app.add_option("--breakpoints", breakpoints, "breakpoints per horizon")->check(CLI::Range(2, 200));
+  app.add_option("--clf-gamma", clf_gamma, "CLF scale gamma (paper: 0.075)")->check(CLI::Range(0.0, 100.0));
+  app.add_option("--domain", domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
+  app.add_option("--deploy-dir", deploy_dir, "where estimator.pbtxt and mpc_tracker.pbtxt are");
+  CLI11_PARSE(app, argc, argv);
+
+  std::vector<RunSpec> specs;
+  for (double T : horizons) {
+    for (bool clf : {true, false}) {
+      if ((terminal == "on" && !clf) || (terminal == "off" && clf)) continue;
+      RunSpec s{T, clf, Fmt("T%.1f", T) + (clf ? "_clf" : "_noclf"), ""};
+      s.dir = out_dir + "/" + s.name;
+      specs.push_back(s);
+    }
+  }
+  if (std::system(("mkdir -p '" + out_dir + "'").c_str()) != 0) return 2;
+  const std::string bin = SelfDir();
+  std::vector<RunResult> results;
+  for (const RunSpec& s : specs) {
+    if (std::system(("mkdir -p '" + s.dir + "'").c_str()) != 0) return 2;
+    WriteFile(s.dir + "/io_bridge.pbtxt",
+              "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
+              "command_timeout_s: 0.05\nhold_until_first_command: true\n"
+              "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: 1 initial_state: [" +
+                  Fmt("%.6f", -offset_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
+    WriteFile(s.dir + "/planner.pbtxt",
+              "ownership_strength: 20\nhorizon_s: " + Fmt("%.4f", s.horizon_s) +
+                  "\nnum_breakpoints: " + std::to_string(breakpoints) +
+                  "\nspline_order: 5\nspline_intervals: 4\nspline_multiplicity: 4\n"
+                  "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
+                  Fmt("%.6g", clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
+                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: 100\nwarmup_solves: 3\n");
+    WriteFile(s.dir + "/launch.pbtxt",
+              "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" }\n"
+              "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" +
+                  deploy_dir + "/estimator.pbtxt\" }\n"
+              "process { name: \"planner\" executable: \"" + bin + "/planner\" config: \"planner.pbtxt\" }\n"
+              "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" +
+                  deploy_dir + "/mpc_tracker.pbtxt\" }\n"
+              "duration_s: " + Fmt("%.3f", duration_s) + "\nprogress_period_s: 5\n"
+              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n");
+    std::printf("run %-12s ...", s.name.c_str());
+    std::fflush(stdout);
+    const int rc = Spawn({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt", "--domain",
+                          std::to_string(domain), "--trace", s.dir + "/", "--summary-json",
+                          s.dir + "/launch_summary.json"},
+                         s.dir + "/launch.log");
+    RunResult r = Analyse(s, offset_m, duration_s);
+    r.launch_exit = rc;
+    std::printf(" exit %d, rise %.2f s, settling %s s, overshoot %.3f m, |x err| last 2 s %.4f m, "
+                "solve mean %.2f ms p99 %.2f ms, %.1f solves/s\n",
+                rc, r.rise_time_s,
+                std::isfinite(r.settling_time_s) ? Fmt("%.2f", r.settling_time_s).c_str() : "never",
+                r.overshoot_m, r.max_abs_x_err_end_m, r.solve_mean_ms, r.solve_p99_ms,
+                r.solves_per_s);
+    results.push_back(r);
+  }
+
+  std::ofstream csv(out_dir + "/summary.csv");
+  csv << "run,horizon_s,terminal_cost,launch_exit,rise_time_s,settling_time_s,overshoot_m,"
+         "max_abs_x_err_last2s_m,rms_x_err_m,peak_fxb_n,peak_abs_fzb_n,solve_mean_ms,"
+         "solve_p99_ms,solves_per_s,converged_within_20s,diverged\n";
+  std::ofstream json(out_dir + "/summary.json");
+  json << "{\"offset_m\": " << offset_m << ", \"duration_s\": " << duration_s
+       << ", \"breakpoints\": " << breakpoints << ", \"clf_gamma\": " << clf_gamma
+       << ", \"paper_rise_time_s\": \"8-9\", \"runs\": [";
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const RunResult& r = results[i];
+    const bool converged = std::isfinite(r.settling_time_s) && r.settling_time_s <= 20.0;
+    csv << r.spec.name << "," << r.spec.horizon_s << "," << (r.spec.terminal_cost ? 1 : 0) << ","
+        << r.launch_exit << "," << r.rise_time_s << "," << r.settling_time_s << ","
+        << r.overshoot_m << "," << r.max_abs_x_err_end_m << "," << r.rms_x_err_m << ","
+        << r.peak_fxb_n << "," << r.peak_abs_fzb_n << "," << r.solve_mean_ms << ","
+        << r.solve_p99_ms << "," << r.solves_per_s << "," << (converged ? 1 : 0) << ","
+        << (r.diverged ? 1 : 0) << "\n";
+    json << (i ? ", " : "") << "{\"run\": \"" << r.spec.name << "\", \"horizon_s\": "
+         << r.spec.horizon_s << ", \"terminal_cost\": " << (r.spec.terminal_cost ? "true" : "false")
+         << ", \"launch_exit\": " << r.launch_exit << ", \"rise_time_s\": " << JsonNumber(r.rise_time_s)
+         << ", \"settling_time_s\": " << JsonNumber(r.settling_time_s)
+         << ", \"overshoot_m\": " << JsonNumber(r.overshoot_m)
+         << ", \"max_abs_x_err_last2s_m\": " << JsonNumber(r.max_abs_x_err_end_m)
+         << ", \"rms_x_err_m\": " << JsonNumber(r.rms_x_err_m)
+         << ", \"peak_fxb_n\": " << JsonNumber(r.peak_fxb_n)
+         << ", \"peak_abs_fzb_n\": " << JsonNumber(r.peak_abs_fzb_n)
+         << ", \"solve_mean_ms\": " << JsonNumber(r.solve_mean_ms)
+         << ", \"solve_p99_ms\": " << JsonNumber(r.solve_p99_ms)
+         << ", \"solves_per_s\": " << JsonNumber(r.solves_per_s)
+         << ", \"converged_within_20s\": " << (converged ? "true" : "false")
+         << ", \"diverged\": " << (r.diverged ? "true" : "false") << "}";
+  }
+  json << "]}\n";
+  csv.close();
+  json.close();
+
+  // Plots (paper Fig. 8a, 8b), when gnuplot is installed.
+  if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
+    std::string plot_x = "set terminal pngcairo size 1000,600\nset output '" + out_dir +
+                         "/fig8_x.png'\nset datafile separator ','\nset key bottom right\n"
+                         "set xlabel 'time [s]'\nset ylabel 'x [m]'\nset title 'x response to a " +
+                         Fmt("%.0f", offset_m) + " m offset'\nplot ";
+    std::string plot_c = "set terminal pngcairo size 1000,600\nset output '" + out_dir +
+                         "/fig8_compute.png'\nset datafile separator ','\nset key top right\n"
+                         "set xlabel 'time [s]'\nset ylabel 'mean solve time over the last second [ms]'\n"
+                         "set title 'computation time (1 s moving average)'\nplot ";
+    for (std::size_t i = 0; i < results.size(); ++i) {
+      const std::string& d = results[i].spec.dir;
+      const std::string title = results[i].spec.name;
+      plot_x += std::string(i ? ", " : "") + "'" + d +
+                "/x_response.csv' using 1:2 every ::1 with lines title '" + title + "'";
+      plot_c += std::string(i ? ", " : "") + "'" + d + "/compute_avg.csv' using 1:2 every ::1 with linespoints title '" +
+                title + "'";
+    }
+    WriteFile(out_dir + "/fig8.gp", plot_x + "\n" + plot_c + "\n");
+    if (std::system(("gnuplot '" + out_dir + "/fig8.gp'").c_str()) != 0) {
+      std::fprintf(stderr, "gnuplot failed: see %s/fig8.gp\n", out_dir.c_str());
+    }
+  } else {
+    std::fprintf(stderr, "gnuplot not installed: no PNG plots (data in %s)\n", out_dir.c_str());
+  }
+  std::printf("summary: %s/summary.json, %s/summary.csv\n", out_dir.c_str(), out_dir.c_str());
+  return 0;
+}
