@@ -11,7 +11,7 @@ PACKAGES=(
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools openjdk-17-jre-headless
   coinor-libipopt-dev
-  iproute2 python3
+  iproute2 python3 gnuplot-nox
 )
 
 missing=()
