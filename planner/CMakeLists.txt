@@ -10,6 +10,8 @@ add_library(harrier_planner
   src/clf.cpp
   src/hover_mpc.cpp
   src/min_time.cpp
+  src/van_der_pol.cpp
+  src/van_der_pol_cost.cpp
 )
 add_library(harrier::planner ALIAS harrier_planner)
 target_include_directories(harrier_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -25,4 +27,11 @@ if(BUILD_TESTING)
       test/min_time_test.cpp
     LIBS harrier::planner
   )
+endif()
+
+# ntg_solve CLI (planner/app): problem files in protobuf text format, read through
+# services::LoadConfig, so it needs the services tree (HARRIER_BUILD_DDS, the default).
+if(HARRIER_BUILD_DDS)
+  add_subdirectory(proto)
+  add_subdirectory(app)
 endif()
