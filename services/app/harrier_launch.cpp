@@ -12,6 +12,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <fstream>
+#include <algorithm>
 #include <map>
 #include <string>
 #include <vector>
@@ -34,9 +35,18 @@ constexpr double kPi = 3.14159265358979323846;
 
 struct Child {
   std::string name;
+  std::vector<std::string> argv;
   pid_t pid = -1;
   bool exited = false;
   int status = 0;
+  bool end_expected = false;  // a fault ended it on purpose
+};
+
+struct FaultRecord {
+  double at_s = 0.0;
+  std::string process;
+  std::string action;
+  int64_t wall_ns = 0;
 };
 
 std::string Dirname(const std::string& path) {
@@ -90,6 +100,10 @@ bool ReapChildren(std::vector<Child>* children, std::string* what) {
     if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
       c.exited = true;
       c.status = status;
+      if (c.end_expected) {
+        spdlog::info("{} (pid {}) {}, as injected", c.name, c.pid, DescribeStatus(status));
+        continue;
+      }
       if (!died) *what = c.name + " (pid " + std::to_string(c.pid) + ") " + DescribeStatus(status);
       died = true;
     }
@@ -100,7 +114,10 @@ bool ReapChildren(std::vector<Child>* children, std::string* what) {
 void StopChildren(std::vector<Child>* children) {
   // Reverse start order: the tracker stops before the plant notices it went quiet.
   for (auto it = children->rbegin(); it != children->rend(); ++it) {
-    if (!it->exited) kill(it->pid, SIGINT);
+    if (!it->exited) {
+      kill(it->pid, SIGCONT);  // a process stopped by a fault could not take the SIGINT
+      kill(it->pid, SIGINT);
+    }
   }
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   for (Child& c : *children) {
@@ -190,6 +207,25 @@ int Run(const NodeOptions& node, const Flags& flags) {
     commands.push_back(argv);
   }
 
+  for (const auto& f : launch.fault()) {
+    static const std::vector<std::string> kActions = {"KILL", "STOP", "CONT", "TERM", "INT",
+                                                      "FAIL", "RECOVER", "RESTART"};
+    if (names.count(f.process()) == 0) {
+      throw ConfigError("invalid configuration:\n" + node.config_path + ": fault at " +
+                        std::to_string(f.at_s()) + " s: no process named '" + f.process() + "'");
+    }
+    if (std::find(kActions.begin(), kActions.end(), f.action()) == kActions.end()) {
+      throw ConfigError("invalid configuration:\n" + node.config_path + ": fault action '" +
+                        f.action() + "': must be one of KILL STOP CONT TERM INT FAIL RECOVER RESTART");
+    }
+  }
+  std::vector<const config::Fault*> faults;
+  for (const auto& f : launch.fault()) faults.push_back(&f);
+  std::stable_sort(faults.begin(), faults.end(),
+                   [](const config::Fault* a, const config::Fault* b) { return a->at_s() < b->at_s(); });
+  std::size_t next_fault = 0;
+  std::vector<FaultRecord> fault_log;
+
   Participant participant(MakeParticipantOptions(node));
   StackMonitor monitor(participant);
   Writer<msg::MissionPubSubType> mission_writer(participant, topics::kMission,
@@ -209,6 +245,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
   for (std::size_t i = 0; i < commands.size(); ++i) {
     Child c;
     c.name = launch.process(static_cast<int>(i)).name();
+    c.argv = commands[i];
     c.pid = Spawn(commands[i]);
     if (c.pid < 0) throw std::runtime_error("fork failed for " + c.name);
     children.push_back(c);
@@ -269,6 +306,37 @@ int Run(const NodeOptions& node, const Flags& flags) {
       spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission.mission_id(), target_x,
                    target_z);
     }
+    while (live && next_fault < faults.size() && t_live >= faults[next_fault]->at_s()) {
+      const config::Fault& f = *faults[next_fault++];
+      auto it = std::find_if(children.begin(), children.end(),
+                             [&](const Child& c) { return c.name == f.process(); });
+      FaultRecord record{t_live, f.process(), f.action(), NowNs()};
+      if (f.action() == "RESTART") {
+        if (!it->exited) {
+          spdlog::warn("fault RESTART {}: still running, not restarted", f.process());
+        } else {
+          std::vector<std::string> argv = it->argv;
+          if (f.has_restart_config()) {
+            auto cfg = std::find(argv.begin(), argv.end(), "--config");
+            if (cfg != argv.end()) *(cfg + 1) = Absolute(launch_dir, f.restart_config());
+          }
+          it->argv = argv;
+          it->pid = Spawn(argv);
+          it->exited = false;
+          it->end_expected = false;
+          spdlog::warn("fault at {:.3f} s: RESTART {} (pid {})", t_live, f.process(), it->pid);
+        }
+      } else if (!it->exited) {
+        const std::map<std::string, int> kSignals = {
+            {"KILL", SIGKILL}, {"STOP", SIGSTOP}, {"CONT", SIGCONT}, {"TERM", SIGTERM},
+            {"INT", SIGINT},   {"FAIL", SIGUSR1}, {"RECOVER", SIGUSR2}};
+        const int sig = kSignals.at(f.action());
+        if (sig == SIGKILL || sig == SIGTERM || sig == SIGINT) it->end_expected = true;
+        kill(it->pid, sig);
+        spdlog::warn("fault at {:.3f} s: {} -> {} (pid {})", t_live, f.action(), f.process(), it->pid);
+      }
+      fault_log.push_back(record);
+    }
     if (live && snap.truths != last_truth_count) {
       last_truth_count = snap.truths;
       if (t_live - check_from_s >= check_after_s) {
@@ -302,6 +370,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
   StopChildren(&children);
   // A process that was asked to stop and did so cleanly ended with 0.
   for (const Child& c : children) {
+    if (c.end_expected) continue;
     if (exit_code == kExitOk && !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0)) {
       spdlog::error("{} {} on shutdown", c.name, DescribeStatus(c.status));
       exit_code = kExitFailure;
@@ -371,6 +440,13 @@ int Run(const NodeOptions& node, const Flags& flags) {
           << ", \"max_theta_error_deg\": " << worst_theta_err_deg
           << ", \"samples\": " << checked_samples << "}";
     }
+    out << ", \"faults\": [";
+    for (std::size_t i = 0; i < fault_log.size(); ++i) {
+      const FaultRecord& f = fault_log[i];
+      out << (i ? ", " : "") << "{\"at_s\": " << f.at_s << ", \"process\": \"" << f.process
+          << "\", \"action\": \"" << f.action << "\", \"wall_ns\": " << f.wall_ns << "}";
+    }
+    out << "]";
     out << ", \"latency\": " << monitor.LatencyJson() << "}\n";
   }
   if (exit_code != kExitOk) return exit_code;
