@@ -35,3 +35,20 @@ if(HARRIER_BUILD_DDS)
   add_subdirectory(proto)
   add_subdirectory(app)
 endif()
+
+# Peer comparator (issue 3): direct collocation (Hargraves & Paris) with IPOPT, apart from
+# harrier_planner so that library stays lean.
+add_library(harrier_collocation
+  src/collocation_ipopt.cpp
+  src/collocation_van_der_pol.cpp
+  src/collocation_ducted_fan.cpp
+)
+add_library(harrier::collocation ALIAS harrier_collocation)
+target_link_libraries(harrier_collocation PUBLIC harrier::planner PRIVATE PkgConfig::IPOPT)
+target_compile_options(harrier_collocation PRIVATE ${HARRIER_WARNINGS})
+if(BUILD_TESTING)
+  harrier_test(harrier_collocation_test
+    SOURCES test/collocation_test.cpp
+    LIBS harrier::collocation
+  )
+endif()
