@@ -14,7 +14,16 @@ add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_latency PRIVATE harrier_monitor CLI11::CLI11)
 
+add_library(harrier_tool_util STATIC tool_util.cpp)
+target_include_directories(harrier_tool_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(harrier_tool_util PRIVATE ${HARRIER_WARNINGS})
+
 add_executable(harrier_experiment harrier_experiment.cpp)
 target_compile_options(harrier_experiment PRIVATE ${HARRIER_WARNINGS})
 target_compile_definitions(harrier_experiment PRIVATE HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
-target_link_libraries(harrier_experiment PRIVATE harrier::services CLI11::CLI11)
+target_link_libraries(harrier_experiment PRIVATE harrier::services harrier_tool_util CLI11::CLI11)
+
+add_executable(harrier_failover harrier_failover.cpp)
+target_compile_options(harrier_failover PRIVATE ${HARRIER_WARNINGS})
+target_compile_definitions(harrier_failover PRIVATE HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
+target_link_libraries(harrier_failover PRIVATE harrier::services harrier_tool_util CLI11::CLI11)

@@ -6,8 +6,6 @@
 // settling time (|x error| < 5 cm for good), overshoot, peak inputs, solve time mean and
 // p99 and solves per second: summary.json, summary.csv, and fig8_x.png /
 // fig8_compute.png (gnuplot) in --out.
-#include <sys/wait.h>
-#include <unistd.h>
 
 #include <algorithm>
 #include <cmath>
@@ -20,8 +18,14 @@
 #include <CLI/CLI.hpp>
 
 #include "harrier/services/latency.hpp"
+#include "tool_util.hpp"
 
 namespace {
+
+using harrier::tools::Fmt;
+using harrier::tools::JsonNumber;
+using harrier::tools::SplitCsv;
+using harrier::tools::WriteFile;
 
 struct RunSpec {
   double horizon_s;
@@ -48,54 +52,6 @@ struct RunResult {
   bool diverged = false;
 };
 
-std::vector<std::string> Split(const std::string& line) {
-  std::vector<std::string> out;
-  std::stringstream ss(line);
-  std::string item;
-  while (std::getline(ss, item, ',')) out.push_back(item);
-  return out;
-}
-
-void WriteFile(const std::string& path, const std::string& text) {
-  std::ofstream out(path);
-  if (!out) throw std::runtime_error("cannot write " + path);
-  out << text;
-}
-
-std::string Fmt(const char* format, double v) {
-  char buffer[64];
-  std::snprintf(buffer, sizeof(buffer), format, v);
-  return buffer;
-}
-
-int Spawn(const std::vector<std::string>& argv, const std::string& log_path) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::FILE* log = std::fopen(log_path.c_str(), "w");
-    if (log != nullptr) {
-      dup2(fileno(log), 1);
-      dup2(fileno(log), 2);
-    }
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    execv(args[0], args.data());
-    _exit(127);
-  }
-  int status = 0;
-  waitpid(pid, &status, 0);
-  return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-std::string SelfDir() {
-  char buffer[4096];
-  const ssize_t n = readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
-  if (n <= 0) return ".";
-  buffer[n] = '\0';
-  std::string path(buffer);
-  return path.substr(0, path.find_last_of('/'));
-}
-
 RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
   RunResult r;
   r.spec = spec;
@@ -109,7 +65,7 @@ RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
   std::ofstream response(spec.dir + "/x_response.csv");
   response << "t_s,x_m,z_m,theta_deg,f_xb_n,f_zb_n\n";
   while (std::getline(truth, line)) {
-    const auto f = Split(line);
+    const auto f = SplitCsv(line);
     if (f.size() < 11 || f[9] != "1") continue;  // only once the plant is live
     const double t = std::stod(f[0]);
     if (std::isnan(t0)) t0 = t;
@@ -143,7 +99,7 @@ RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
   harrier::services::SampleStats solve_ms;
   std::vector<std::pair<double, double>> solves;  // (t_live, ms)
   while (std::getline(traj, line)) {
-    const auto f = Split(line);
+    const auto f = SplitCsv(line);
     if (f.size() < 5) continue;
     const double t = std::stod(f[0]) - t0;
     if (t < 0) continue;
@@ -170,8 +126,6 @@ RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
   }
   return r;
 }
-
-std::string JsonNumber(double v) { return std::isfinite(v) ? Fmt("%.6g", v) : "null"; }
 
 }  // namespace
 
@@ -207,11 +161,11 @@ int main(int argc, char** argv) {
       specs.push_back(s);
     }
   }
-  if (std::system(("mkdir -p '" + out_dir + "'").c_str()) != 0) return 2;
-  const std::string bin = SelfDir();
+  harrier::tools::MakeDirs(out_dir);
+  const std::string bin = harrier::tools::SelfDir();
   std::vector<RunResult> results;
   for (const RunSpec& s : specs) {
-    if (std::system(("mkdir -p '" + s.dir + "'").c_str()) != 0) return 2;
+    harrier::tools::MakeDirs(s.dir);
     WriteFile(s.dir + "/io_bridge.pbtxt",
               "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
               "command_timeout_s: 0.05\nhold_until_first_command: true\n"
@@ -235,7 +189,7 @@ int main(int argc, char** argv) {
               "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n");
     std::printf("run %-12s ...", s.name.c_str());
     std::fflush(stdout);
-    const int rc = Spawn({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt", "--domain",
+    const int rc = harrier::tools::RunAndWait({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt", "--domain",
                           std::to_string(domain), "--trace", s.dir + "/", "--summary-json",
                           s.dir + "/launch_summary.json"},
                          s.dir + "/launch.log");

@@ -264,9 +264,10 @@ int Run(const NodeOptions& node, const Flags& flags) {
 
   int exit_code = kExitOk;
   std::string died;
+  const int64_t trace_epoch_ns = NowNs();
   if (!flags.trace_prefix.empty()) {
     monitor.StartTrace(flags.trace_prefix + "truth.csv", flags.trace_prefix + "trajectory.csv",
-                       NowNs());
+                       flags.trace_prefix + "command.csv", trace_epoch_ns);
   }
   const auto start = std::chrono::steady_clock::now();
   std::chrono::steady_clock::time_point live_at{};
@@ -417,7 +418,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
   std::fflush(stdout);
   if (!flags.summary_json.empty()) {
     std::ofstream out(flags.summary_json);
-    out << "{\"exit_code\": " << (exit_code != kExitOk ? exit_code : (checking && !check_ok ? 3 : 0))
+    out << "{\"trace_epoch_ns\": " << trace_epoch_ns << ", \"exit_code\": " << (exit_code != kExitOk ? exit_code : (checking && !check_ok ? 3 : 0))
         << ", \"flight_time_s\": " << run_s << ", \"domain_id\": " << node.domain_id;
     if (final_snap.have_truth) {
       const auto& t = final_snap.truth;
@@ -477,8 +478,9 @@ int main(int argc, char** argv) {
         app.add_flag("--keep-flying", flags.keep_flying, "fly until Ctrl-C");
         app.add_option("--summary-json", flags.summary_json, "also write the summary as JSON");
         app.add_option("--trace", flags.trace_prefix,
-                       "write every truth sample and owned trajectory to PREFIXtruth.csv and "
-                       "PREFIXtrajectory.csv (times from the start of the launcher)");
+                       "write every truth sample, owned trajectory and command to PREFIXtruth.csv, "
+                       "PREFIXtrajectory.csv and PREFIXcommand.csv (times from the launcher's "
+                       "start, trace_epoch_ns in the summary)");
       },
       [&flags](const harrier::services::NodeOptions& node) {
         return harrier::services::Run(node, flags);

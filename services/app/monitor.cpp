@@ -47,6 +47,12 @@ StackMonitor::StackMonitor(Participant& participant) {
     if (c.measurement_stamp_ns() > 0) {
       meas_to_command_ms_.Add(1e-6 * static_cast<double>(info.receive_ns - c.measurement_stamp_ns()));
     }
+    if (command_trace_ != nullptr) {
+      std::fprintf(command_trace_, "%.6f,%d,%s,%llu,%.5f,%.5f\n",
+                   1e-9 * static_cast<double>(info.receive_ns - trace_epoch_ns_),
+                   static_cast<int>(c.mode()), c.trajectory_source().c_str(),
+                   static_cast<unsigned long long>(c.trajectory_seq()), c.f_xb_n(), c.f_zb_n());
+    }
   };
   ReaderCallbacks<msg::Trajectory> trajectory_cb;
   trajectory_cb.on_sample = [this](const msg::Trajectory& t, const ReceivedInfo& info) {
@@ -87,7 +93,7 @@ StackMonitor::~StackMonitor() {
 }
 
 void StackMonitor::StartTrace(const std::string& truth_csv, const std::string& trajectory_csv,
-                              int64_t epoch_ns) {
+                              const std::string& command_csv, int64_t epoch_ns) {
   std::lock_guard<std::mutex> lock(mutex_);
   trace_epoch_ns_ = epoch_ns;
   auto open = [](const std::string& path, const char* header) -> std::FILE* {
@@ -103,14 +109,17 @@ void StackMonitor::StartTrace(const std::string& truth_csv, const std::string& t
   trajectory_trace_ = open(trajectory_csv,
                            "t_rx_s,t_start_s,source,seq,solve_time_s,cost,max_violation,"
                            "iterations\n");
+  command_trace_ = open(command_csv, "t_rx_s,mode,trajectory_source,trajectory_seq,f_xb_n,f_zb_n\n");
 }
 
 void StackMonitor::StopTrace() {
   std::lock_guard<std::mutex> lock(mutex_);
   if (truth_trace_ != nullptr) std::fclose(truth_trace_);
   if (trajectory_trace_ != nullptr) std::fclose(trajectory_trace_);
+  if (command_trace_ != nullptr) std::fclose(command_trace_);
   truth_trace_ = nullptr;
   trajectory_trace_ = nullptr;
+  command_trace_ = nullptr;
 }
 
 std::map<std::string, msg::PlannerStatus> StackMonitor::PlannerStatuses() const {

@@ -1,0 +1,309 @@
+// harrier_failover: fault-injection campaign for the hot standby planners (issue 5).
+//
+// For each phase (the 6 m maneuver, steady hover) it flies one no-fault run, then N trials
+// per fault kind, each on the real multi-process stack (io_bridge, estimator, planner_a
+// primary, planner_b standby, tracker) with the fault at a seeded random time:
+//   kill       SIGKILL of the primary
+//   hang       SIGSTOP of the primary, SIGCONT 1 s later
+//   fail       the primary's solver starts failing (SIGUSR1), recovers 1 s later
+//   kill_both  SIGKILL of the primary, then of the standby 1 s later (hover LQR fallback)
+// Measured per trial from the launcher's traces and summary:
+//   switch latency: fault -> first command computed from the standby's trajectory
+//     (kill_both: second kill -> first hover-mode command);
+//   longest gap between commands seen by io_bridge;
+//   RMS x error over the run against the no-fault run with the same seed;
+//   non-owner samples that reached the control law: commands computed from the standby's
+//     trajectory while the primary was healthy (before the fault, or after it took the
+//     plan back), or from the primary while it was dead or hung;
+//   converged: |x error| < 5 cm at the end.
+// Prints per fault kind p50 / p99 / max of the switch latency and the rest; writes
+// summary.json and trials.csv in --out.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <random>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "harrier/services/latency.hpp"
+#include "tool_util.hpp"
+
+namespace {
+
+using harrier::tools::Fmt;
+using harrier::tools::JsonNumber;
+using harrier::tools::SplitCsv;
+using harrier::tools::WriteFile;
+
+struct Phase {
+  std::string name;
+  double initial_x_m;
+  double duration_s;
+  double fault_min_s;
+  double fault_max_s;
+};
+
+struct Trial {
+  std::string phase;
+  std::string kind;
+  int index = 0;
+  double fault_s = 0.0;   // plant-live time of the (first) fault
+  double recover_s = NAN; // CONT / RECOVER / second kill
+  int launch_exit = -1;
+  double switch_latency_ms = NAN;
+  double max_command_gap_ms = NAN;
+  double rms_x_err_m = NAN;
+  double final_abs_x_m = NAN;
+  int non_owner_samples = 0;
+  int owner_changes = 0;
+  bool converged = false;
+};
+
+struct TraceSummary {
+  double rms_x_err = NAN;
+  double final_abs_x = NAN;
+  double live_t0 = NAN;  // trace time at which the plant went live
+};
+
+TraceSummary ReadTruth(const std::string& dir) {
+  TraceSummary t;
+  std::ifstream in(dir + "/truth.csv");
+  std::string line;
+  std::getline(in, line);
+  double sum = 0.0;
+  std::size_t n = 0;
+  while (std::getline(in, line)) {
+    const auto f = SplitCsv(line);
+    if (f.size() < 11 || f[9] != "1") continue;
+    if (std::isnan(t.live_t0)) t.live_t0 = std::stod(f[0]);
+    const double x = std::stod(f[1]);
+    sum += x * x;
+    ++n;
+    t.final_abs_x = std::abs(x);
+  }
+  if (n > 0) t.rms_x_err = std::sqrt(sum / static_cast<double>(n));
+  return t;
+}
+
+std::string ReadAll(const std::string& path) {
+  std::ifstream in(path);
+  std::stringstream s;
+  s << in.rdbuf();
+  return s.str();
+}
+
+// Plant-live time of the launcher's n-th fault, on the trace time axis.
+double FaultTraceTime(const std::string& summary, int n) {
+  const double epoch = harrier::tools::JsonField(summary, "trace_epoch_ns", NAN);
+  std::size_t pos = 0;
+  for (int k = 0; k <= n; ++k) {
+    pos = summary.find("\"wall_ns\": ", pos);
+    if (pos == std::string::npos) return NAN;
+    pos += 11;
+  }
+  const double wall = std::strtod(summary.c_str() + pos, nullptr);
+  return 1e-9 * (wall - epoch);
+}
+
+void AnalyseCommands(const std::string& dir, const std::string& kind, double fault_t,
+                     double second_t, Trial* trial) {
+  std::ifstream in(dir + "/command.csv");
+  std::string line;
+  std::getline(in, line);
+  std::string last_source;
+  bool primary_back = false;  // after hang/fail: the primary took the plan back
+  while (std::getline(in, line)) {
+    const auto f = SplitCsv(line);
+    if (f.size() < 3) continue;
+    const double t = std::stod(f[0]);
+    const int mode = std::stoi(f[1]);
+    const std::string source = f[2];
+    if (!source.empty() && !last_source.empty() && source != last_source) ++trial->owner_changes;
+    if (!source.empty()) last_source = source;
+    if (t < fault_t) {
+      if (source == "planner_b") ++trial->non_owner_samples;
+      continue;
+    }
+    if (kind == "kill_both") {
+      if (t >= second_t && std::isnan(trial->switch_latency_ms) && mode == 0) {
+        trial->switch_latency_ms = 1e3 * (t - second_t);
+      }
+      if (source == "planner_a") ++trial->non_owner_samples;
+      if (t >= second_t + 0.3 && source == "planner_b") ++trial->non_owner_samples;
+      continue;
+    }
+    if (source == "planner_b" && std::isnan(trial->switch_latency_ms)) {
+      trial->switch_latency_ms = 1e3 * (t - fault_t);
+    }
+    if (kind == "kill") {
+      if (source == "planner_a") ++trial->non_owner_samples;
+    } else {
+      if (source == "planner_a" && t < second_t) ++trial->non_owner_samples;
+      if (source == "planner_a" && t >= second_t) primary_back = true;
+      if (source == "planner_b" && primary_back) ++trial->non_owner_samples;
+    }
+  }
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Harrier: hot standby planner failover campaign"};
+  int trials = 30;
+  unsigned seed = 1;
+  std::vector<std::string> kinds = {"kill", "hang", "fail", "kill_both"};
+  std::vector<std::string> phases = {"maneuver", "hover"};
+  std::string out_dir = "failover";
+  int domain = 160;
+  std::string deploy_dir = HARRIER_DEPLOY_DIR;
+  app.add_option("--trials", trials, "trials per fault kind and phase")->check(CLI::Range(1, 10000));
+  app.add_option("--seed", seed, "seed of the fault times");
+  app.add_option("--faults", kinds, "fault kinds")->delimiter(',')
+      ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both"}));
+  app.add_option("--phases", phases, "maneuver and/or hover")->delimiter(',')
+      ->check(CLI::IsMember({"maneuver", "hover"}));
+  app.add_option("--out", out_dir, "output directory");
+  app.add_option("--domain", domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
+  app.add_option("--deploy-dir", deploy_dir, "where the process configs are");
+  CLI11_PARSE(app, argc, argv);
+
+  const std::vector<Phase> all_phases = {{"maneuver", -6.0, 14.0, 1.0, 7.0},
+                                         {"hover", 0.0, 8.0, 2.0, 5.0}};
+  std::mt19937 rng(seed);
+  const std::string bin = harrier::tools::SelfDir();
+  harrier::tools::MakeDirs(out_dir);
+  std::vector<Trial> results;
+  std::ofstream csv(out_dir + "/trials.csv");
+  csv << "phase,kind,trial,fault_s,launch_exit,switch_latency_ms,max_command_gap_ms,rms_x_err_m,"
+         "baseline_rms_x_err_m,final_abs_x_m,non_owner_samples,owner_changes,converged\n";
+
+  for (const Phase& phase : all_phases) {
+    if (std::find(phases.begin(), phases.end(), phase.name) == phases.end()) continue;
+    auto write_launch = [&](const std::string& dir, const std::string& faults) {
+      harrier::tools::MakeDirs(dir);
+      WriteFile(dir + "/io_bridge.pbtxt",
+                "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
+                "command_timeout_s: 0.05\nhold_until_first_command: true\n"
+                "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: " +
+                    std::to_string(seed) + " initial_state: [" + Fmt("%.6f", phase.initial_x_m) +
+                    ", 0, 1.5707963267948966, 0, 0, 0] }\n");
+      WriteFile(dir + "/launch.pbtxt",
+                "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" }\n"
+                "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" + deploy_dir + "/estimator.pbtxt\" }\n"
+                "process { name: \"planner_a\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_a.pbtxt\" }\n"
+                "process { name: \"planner_b\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_b.pbtxt\" }\n"
+                "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" + deploy_dir + "/mpc_tracker.pbtxt\" }\n"
+                "duration_s: " + Fmt("%.3f", phase.duration_s) + "\nprogress_period_s: 5\n"
+                "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n" + faults);
+    };
+    auto fly = [&](const std::string& dir) {
+      return harrier::tools::RunAndWait(
+          {bin + "/harrier_launch", "--config", dir + "/launch.pbtxt", "--domain",
+           std::to_string(domain), "--trace", dir + "/", "--summary-json", dir + "/summary.json"},
+          dir + "/launch.log");
+    };
+    const std::string base_dir = out_dir + "/" + phase.name + "_nofault";
+    write_launch(base_dir, "");
+    const int base_rc = fly(base_dir);
+    const TraceSummary baseline = ReadTruth(base_dir);
+    std::printf("%s: no-fault run exit %d, RMS x error %.4f m, final |x| %.4f m\n",
+                phase.name.c_str(), base_rc, baseline.rms_x_err, baseline.final_abs_x);
+    std::fflush(stdout);
+    std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
+    for (const std::string& kind : kinds) {
+      for (int i = 0; i < trials; ++i) {
+        Trial t;
+        t.phase = phase.name;
+        t.kind = kind;
+        t.index = i;
+        t.fault_s = fault_time(rng);
+        const double second = t.fault_s + 1.0;
+        std::string faults;
+        auto fault = [&](double at, const char* process, const char* action) {
+          faults += "fault { at_s: " + Fmt("%.4f", at) + " process: \"" + process +
+                    "\" action: \"" + action + "\" }\n";
+        };
+        if (kind == "kill") {
+          fault(t.fault_s, "planner_a", "KILL");
+        } else if (kind == "hang") {
+          fault(t.fault_s, "planner_a", "STOP");
+          fault(second, "planner_a", "CONT");
+        } else if (kind == "fail") {
+          fault(t.fault_s, "planner_a", "FAIL");
+          fault(second, "planner_a", "RECOVER");
+        } else {
+          fault(t.fault_s, "planner_a", "KILL");
+          fault(second, "planner_b", "KILL");
+        }
+        const std::string dir = out_dir + "/" + phase.name + "_" + kind + "_" + std::to_string(i);
+        write_launch(dir, faults);
+        t.launch_exit = fly(dir);
+        const std::string summary = ReadAll(dir + "/summary.json");
+        t.max_command_gap_ms = harrier::tools::JsonField(summary, "max_command_gap_ms", NAN);
+        const TraceSummary truth = ReadTruth(dir);
+        t.rms_x_err_m = truth.rms_x_err;
+        t.final_abs_x_m = truth.final_abs_x;
+        t.converged = std::isfinite(truth.final_abs_x) && truth.final_abs_x < 0.05;
+        const double fault_trace_t = FaultTraceTime(summary, 0);
+        const double second_trace_t = FaultTraceTime(summary, 1);
+        t.recover_s = second;
+        AnalyseCommands(dir, kind, fault_trace_t, std::isfinite(second_trace_t) ? second_trace_t : 1e18, &t);
+        csv << t.phase << "," << t.kind << "," << i << "," << t.fault_s << "," << t.launch_exit << ","
+            << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.rms_x_err_m << ","
+            << baseline.rms_x_err << "," << t.final_abs_x_m << "," << t.non_owner_samples << ","
+            << t.owner_changes << "," << (t.converged ? 1 : 0) << "\n";
+        csv.flush();
+        std::printf("  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms, max gap %6.1f ms, RMS x "
+                    "%.4f m (no fault %.4f), non-owner %d, owner changes %d, %s\n",
+                    phase.name.c_str(), kind.c_str(), i, t.fault_s, t.switch_latency_ms,
+                    t.max_command_gap_ms, t.rms_x_err_m, baseline.rms_x_err, t.non_owner_samples,
+                    t.owner_changes, t.converged ? "converged" : "NOT converged");
+        std::fflush(stdout);
+        results.push_back(t);
+      }
+    }
+    // Per fault kind of this phase.
+    for (const std::string& kind : kinds) {
+      harrier::services::SampleStats latency;
+      double max_gap = 0.0, worst_ratio = 0.0;
+      int non_owner = 0, converged = 0, n = 0, missing = 0;
+      for (const Trial& t : results) {
+        if (t.phase != phase.name || t.kind != kind) continue;
+        ++n;
+        if (std::isfinite(t.switch_latency_ms)) latency.Add(t.switch_latency_ms); else ++missing;
+        if (std::isfinite(t.max_command_gap_ms)) max_gap = std::max(max_gap, t.max_command_gap_ms);
+        if (std::isfinite(t.rms_x_err_m) && baseline.rms_x_err > 0) {
+          worst_ratio = std::max(worst_ratio, t.rms_x_err_m / baseline.rms_x_err);
+        }
+        non_owner += t.non_owner_samples;
+        converged += t.converged ? 1 : 0;
+      }
+      std::printf("%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d "
+                  "without a switch); longest command gap %.1f ms; worst RMS x error %.3f x the "
+                  "no-fault run; non-owner samples %d; converged %d/%d\n",
+                  phase.name.c_str(), kind.c_str(), n, latency.Percentile(50),
+                  latency.Percentile(99), latency.Max(), missing, max_gap, worst_ratio, non_owner,
+                  converged, n);
+    }
+  }
+  std::ofstream json(out_dir + "/summary.json");
+  json << "{\"seed\": " << seed << ", \"trials\": [";
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const Trial& t = results[i];
+    json << (i ? ", " : "") << "{\"phase\": \"" << t.phase << "\", \"kind\": \"" << t.kind
+         << "\", \"trial\": " << t.index << ", \"fault_s\": " << t.fault_s
+         << ", \"launch_exit\": " << t.launch_exit
+         << ", \"switch_latency_ms\": " << JsonNumber(t.switch_latency_ms)
+         << ", \"max_command_gap_ms\": " << JsonNumber(t.max_command_gap_ms)
+         << ", \"rms_x_err_m\": " << JsonNumber(t.rms_x_err_m)
+         << ", \"non_owner_samples\": " << t.non_owner_samples
+         << ", \"owner_changes\": " << t.owner_changes
+         << ", \"converged\": " << (t.converged ? "true" : "false") << "}";
+  }
+  json << "]}\n";
+  return 0;
+}
