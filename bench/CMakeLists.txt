@@ -2,3 +2,8 @@
 add_executable(harrier_ntg_bench ntg_bench.cpp)
 target_link_libraries(harrier_ntg_bench PRIVATE harrier::planner harrier::model benchmark::benchmark)
 target_compile_options(harrier_ntg_bench PRIVATE ${HARRIER_WARNINGS})
+
+# The IPOPT collocation comparator on the same problems (collocation.hpp).
+add_executable(harrier_collocation_bench collocation_bench.cpp)
+target_link_libraries(harrier_collocation_bench PRIVATE harrier::collocation harrier::model benchmark::benchmark)
+target_compile_options(harrier_collocation_bench PRIVATE ${HARRIER_WARNINGS})
