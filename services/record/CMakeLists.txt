@@ -48,3 +48,13 @@ target_link_libraries(harrier_record PRIVATE harrier::record CLI11::CLI11)
 add_executable(harrier_bag app/harrier_bag.cpp)
 target_compile_options(harrier_bag PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_bag PRIVATE harrier::mcap harrier::idl CLI11::CLI11)
+
+add_executable(harrier_replay app/harrier_replay.cpp)
+target_compile_options(harrier_replay PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_replay PRIVATE harrier::record CLI11::CLI11)
+
+# Component replay: an app (it depends on the estimator library, STYLE.md 3).
+add_executable(harrier_estimator_replay app/harrier_estimator_replay.cpp)
+target_compile_options(harrier_estimator_replay PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_estimator_replay PRIVATE harrier::mcap harrier::estimator
+                      harrier::services harrier_estimator_config_proto CLI11::CLI11)
