@@ -39,15 +39,19 @@ std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n) {
   for (int k = 0; k < n; ++k) {
     seq.push_back(s);
     const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
+    // A failed solve may return no trajectory: hold the last input (ntg_bench.cpp assumes
+    // every solve returns one).
+    const bool have = !sol.trajectory.outputs.empty();
     for (int m = 0; m < 50; ++m) {
-      const model::InputVector u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input;
+      const model::InputVector u =
+          have ? EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input : s.u;
       const model::StateVector k1 = plant.Derivative(s.x, u);
       const model::StateVector k2 = plant.Derivative(s.x + 5e-4 * k1, u);
       const model::StateVector k3 = plant.Derivative(s.x + 5e-4 * k2, u);
       const model::StateVector k4 = plant.Derivative(s.x + 1e-3 * k3, u);
       s.x += 1e-3 / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
     }
-    s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
+    if (have) s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
     s.t += 0.05;
   }
   return seq;
