@@ -12,7 +12,13 @@ PACKAGES=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools openjdk-17-jre-headless
   coinor-libipopt-dev
   iproute2 python3 gnuplot-nox
+  # Record and replay tests: the MCAP reader fuzzer (libFuzzer) and the independent
+  # TypeScript reader (tests/mcap_js, npm ci).
+  clang libclang-rt-14-dev nodejs
 )
+# Debian's npm, unless an npm is already there (a NodeSource nodejs bundles its own and
+# conflicts with Debian's npm package).
+if ! command -v npm > /dev/null 2>&1; then PACKAGES+=(npm); fi
 
 missing=()
 for p in "${PACKAGES[@]}"; do

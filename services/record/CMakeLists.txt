@@ -39,6 +39,11 @@ if(BUILD_TESTING)
   harrier_test(harrier_record_test
     SOURCES test/record_test.cpp
     LIBS harrier::record harrier::idl)
+  # libFuzzer on the reader (clang, outside this build's compiler): 20 s from the seed corpus.
+  add_test(NAME harrier_mcap_fuzz
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_BINARY_DIR}/mcap_fuzz 20)
+  set_tests_properties(harrier_mcap_fuzz PROPERTIES LABELS fuzz TIMEOUT 180)
 endif()
 
 add_executable(harrier_record app/harrier_record.cpp)

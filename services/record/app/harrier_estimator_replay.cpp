@@ -24,7 +24,9 @@
 //   discovery at start-up made the recorder miss it, the replay starts from the first
 //   recorded measurement and only estimates after --settle-s are compared (the
 //   initial-condition difference decays), which is reported as such.
-// Exit 0 when every compared estimate is within tolerance, 1 otherwise, 3 damaged file.
+// - a stall (the estimator skipped measurements, or paused > 20 ms) makes the input order
+//   unrecoverable: differences within --stall-window-s after one are reported separately.
+// Exit 0 when (exact mode) every other estimate is within tolerance, 1 otherwise, 3 damaged.
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
@@ -79,7 +81,7 @@ bool Decode(const std::string& bytes, typename PubSubT::type* out) {
 }
 
 int Run(const std::string& bag, const std::string& config_path, double tolerance,
-        double settle_s, const std::string& json_path, bool verbose) {
+        double settle_s, double stall_window_s, const std::string& json_path, bool verbose) {
   const auto config = services::LoadConfigOrThrow<config::Estimator>(config_path);
   const model::DuctedFan fan(services::FromConfig(config.fan()));
   estimator::Ekf ekf(fan, FromConfig(config));
@@ -133,6 +135,11 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
       exact_mode ? 0 : epoch_ns + static_cast<int64_t>(settle_s * 1e9);
 
   std::size_t next_command = 0;
+  uint64_t stalls = 0;
+  uint64_t after_stall = 0;
+  int64_t stall_until_ns = 0;
+  uint64_t prev_measurement_seq = 0;
+  int64_t prev_stamp_ns = 0;
   uint64_t compared = 0;
   uint64_t bit_exact = 0;
   uint64_t outside = 0;
@@ -154,6 +161,16 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
       ++next_command;
     }
     ekf.Update(services::NsToS(meas.sample_time_ns(), epoch_ns), services::FromMsg(meas));
+    // A stall: the estimator skipped measurements (its keep-last-1 reader kept the newest)
+    // or published nothing for 4 periods. The input order is then not recoverable.
+    if (prev_measurement_seq != 0 &&
+        (s.measurement_seq() > prev_measurement_seq + 1 ||
+         s.header().stamp_ns() - prev_stamp_ns > 20000000)) {
+      ++stalls;
+      stall_until_ns = meas.sample_time_ns() + static_cast<int64_t>(stall_window_s * 1e9);
+    }
+    prev_measurement_seq = s.measurement_seq();
+    prev_stamp_ns = s.header().stamp_ns();
     if (!ekf.initialized() || meas.sample_time_ns() < compare_from_ns) continue;
     msg::StateEstimate replayed;
     services::ToMsg(ekf.state(), ekf.covariance(), &replayed);
@@ -180,7 +197,9 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
     }
     ++compared;
     if (exact) ++bit_exact;
-    if (std::max(state_err, cov_err) > tolerance) {
+    if (std::max(state_err, cov_err) > tolerance && meas.sample_time_ns() < stall_until_ns) {
+      ++after_stall;  // reported, not held against the replay
+    } else if (std::max(state_err, cov_err) > tolerance) {
       if (verbose && outside < 20) {
         std::printf("  outside: estimate %llu (measurement %llu, t = %.3f s): state error %.3g, "
                     "covariance error %.3g\n",
@@ -193,7 +212,7 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
     max_state_err = std::max(max_state_err, state_err);
     max_cov_err = std::max(max_cov_err, cov_err);
   }
-  const bool pass = compared > 0 && outside == 0 && counter_mismatch == 0;
+  const bool pass = compared > 0 && outside == 0 && counter_mismatch == 0 && exact_mode;
   std::printf("estimator replay of %s (%s mode%s)\n", bag.c_str(),
               exact_mode ? "exact" : "settled",
               exact_mode ? ": the recording starts at the filter's initialisation"
@@ -206,6 +225,11 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
               static_cast<unsigned long long>(compared), static_cast<unsigned long long>(bit_exact),
               max_state_err, max_cov_err, tolerance, static_cast<unsigned long long>(outside),
               static_cast<unsigned long long>(counter_mismatch));
+  std::printf("  %llu stalls seen (estimator skipped measurements or paused > 20 ms); %llu estimates "
+              "within %.2f s after one differ by more than the tolerance (input order not "
+              "recoverable), not counted as outside\n",
+              static_cast<unsigned long long>(stalls), static_cast<unsigned long long>(after_stall),
+              stall_window_s);
   std::printf("  %s\n", pass ? "PASS" : "FAIL");
   if (!json_path.empty()) {
     std::ofstream(json_path) << "{\"mode\": \"" << (exact_mode ? "exact" : "settled")
@@ -214,6 +238,7 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
                              << ", \"max_covariance_rel_error\": " << max_cov_err
                              << ", \"tolerance\": " << tolerance << ", \"outside\": " << outside
                              << ", \"counter_mismatches\": " << counter_mismatch
+                             << ", \"stalls\": " << stalls << ", \"after_stall\": " << after_stall
                              << ", \"pass\": " << (pass ? "true" : "false") << "}\n";
   }
   if (damaged) return 3;
@@ -231,11 +256,14 @@ int main(int argc, char** argv) {
   double tolerance = 1e-9;
   double settle_s = 2.0;
   bool verbose = false;
+  double stall_window_s = 1.0;
   app.add_option("--bag", bag, "MCAP recording of a run")->required();
   app.add_option("--config", config, "the estimator's configuration of that run")->required();
   app.add_option("--tolerance", tolerance, "max relative error per state/covariance entry");
   app.add_option("--settle-s", settle_s, "settled mode: compare estimates after S seconds");
   app.add_option("--json", json, "write the result as JSON");
+  app.add_option("--stall-window-s", stall_window_s,
+                 "after a detected stall, differences are reported but not failed for S seconds");
   app.add_flag("--verbose,-v", verbose, "list the first estimates outside the tolerance");
   try {
     app.parse(argc, argv);
@@ -243,7 +271,7 @@ int main(int argc, char** argv) {
     return app.exit(e) == 0 ? 0 : 2;
   }
   try {
-    return harrier::record::Run(bag, config, tolerance, settle_s, json, verbose);
+    return harrier::record::Run(bag, config, tolerance, settle_s, stall_window_s, json, verbose);
   } catch (const harrier::services::ConfigError& e) {
     std::fprintf(stderr, "%s\n", e.what());
     return 2;

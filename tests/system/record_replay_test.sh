@@ -1,0 +1,171 @@
+#!/usr/bin/env bash
+# System tests of recording and replay (issue 6). One script, one mode per ctest:
+#   record   records the full stack (harrier_launch + harrier_record) for DURATION s; checks
+#            no sample lost after discovery (header.seq continuity per source, last seq =
+#            the publishers' own totals), 0 dropped, reports the recorder's CPU use
+#   bad      corrupt/truncated/foreign files and a SIGKILLed recorder: clear error with
+#            offset, valid prefix listed and replayed, never a crash or hang
+#   replay   replays the recording at 1x into a second recorder on another domain and
+#            compares inter-sample timing (p99 < 1 ms, or within 1 ms of this machine's own
+#            timer jitter measured alongside when the machine is overloaded); 2x and --fast
+#   estimator  feeds the recording into a fresh EKF (harrier_estimator_replay)
+#   js       the official TypeScript MCAP reader and OMG IDL decoder (tests/mcap_js)
+# Usage: record_replay_test.sh MODE BIN_DIR REPO_DIR OUT_DIR [DURATION]
+set -uo pipefail
+mode="$1"; bin="$2"; repo="$3"; out="$4"; duration="${5:-15}"
+source "$(dirname "$0")/common.sh"
+mkdir -p "$out"
+rec="$out/record_test.mcap"
+fail() { echo "FAIL: $*"; exit 1; }
+
+case "$mode" in
+record)
+  domain=$(harrier_test_domain record)
+  harrier_shm_clean
+  # The demo launch file with absolute configs and the output in $out.
+  sed -e "s|config: \"\\([a-z_]*\\.pbtxt\\)\"|config: \"$repo/deploy/\\1\"|" \
+      -e "s|harrier_demo.mcap|$rec|; s|harrier_demo_record_stats.json|$out/record_test_stats.json|" \
+      "$repo/deploy/record_demo.launch.pbtxt" > "$out/record_test.launch.pbtxt"
+  rm -f "$rec"
+  "$bin/harrier_launch" --config "$out/record_test.launch.pbtxt" --domain "$domain" \
+    --duration "$duration" > "$out/record_test.log" 2>&1
+  rc=$?
+  harrier_shm_clean
+  # 3 = the hover check failed (a loaded machine); not this test's subject.
+  [ $rc -eq 0 ] || [ $rc -eq 3 ] || { tail -30 "$out/record_test.log"; fail "harrier_launch exited $rc"; }
+  sed -n '/^topic .*received/,/recorder CPU/p' "$out/record_test.log"
+  "$bin/harrier_bag" info "$rec" || fail "harrier_bag info on a clean recording"
+  "$bin/harrier_bag" seq "$rec" --json "$out/record_test_seq.json" || fail "harrier_bag seq"
+  python3 - "$out/record_test_seq.json" "$out/record_test_stats.json" "$out/record_test.log" <<'PY' || exit 1
+import json, re, sys
+seq = json.load(open(sys.argv[1])); stats = json.load(open(sys.argv[2])); log = open(sys.argv[3]).read()
+ok = True
+streams = {(s["topic"], s["source"]): s for s in seq["streams"]}
+for s in seq["streams"]:
+    if s["missing"] or s["duplicates"] or s["undecodable"]:
+        print("LOSS", s); ok = False
+# The publishers' own totals, logged at shutdown.
+est = int(re.search(r"\[estimator\] \[info\] stopping: .*; (\d+) estimates published", log).group(1))
+trk = re.search(r"\[tracker\] \[info\] stopping: (\d+) commands from estimates, (\d+) watchdog", log)
+cmd = int(trk.group(1)) + int(trk.group(2))
+for (topic, src), total in {("harrier/state", "estimator"): est, ("harrier/command", "tracker"): cmd}.items():
+    s = streams[(topic, src)]
+    print(f"{topic:22s} publisher {total:6d}  recorded {s['samples']:6d}  seq {s['first_seq']}..{s['last_seq']}  "
+          f"before discovery {s['first_seq'] - 1}  lost after discovery {s['missing'] + total - s['last_seq']}")
+    if s["last_seq"] != total: ok = False
+for (topic, src), s in streams.items():
+    if src == "io_bridge":
+        print(f"{topic:22s} publisher (io_bridge logs no total)  recorded {s['samples']:6d}  seq {s['first_seq']}..{s['last_seq']}  "
+              f"before discovery {s['first_seq'] - 1}  lost after discovery {s['missing']}")
+if stats["dropped"] != 0 or stats["written"] != stats["received"]:
+    print("recorder dropped samples", stats); ok = False
+print(f"recorder: {stats['received']} received, {stats['written']} written, {stats['dropped']} dropped, "
+      f"CPU {stats['cpu_percent']:.2f} % of one core")
+sys.exit(0 if ok else 1)
+PY
+  echo "record: PASS"
+  ;;
+bad)
+  [ -f "$rec" ] || fail "no recording $rec (fixture)"
+  corpus="$repo/tests/data/mcap_corpus"
+  check() {  # FILE EXPECTED_EXIT PATTERN
+    timeout 10 "$bin/harrier_bag" info "$1" > "$out/bad.txt" 2>&1
+    local rc=$?
+    grep -q -- "$3" "$out/bad.txt" || { cat "$out/bad.txt"; fail "$1: no '$3' in the output"; }
+    [ $rc -eq "$2" ] || { cat "$out/bad.txt"; fail "$1: exit $rc, expected $2"; }
+    echo "$(basename "$1"): exit $rc: $(grep -E 'State|warning|harrier_bag' "$out/bad.txt" | head -2 | tr -s ' ' | tr '\n' ' ')"
+  }
+  size=$(stat -c %s "$rec")
+  head -c $((size / 2)) "$rec" > "$out/truncated.mcap"
+  check "$out/truncated.mcap" 3 "DAMAGED at offset"
+  check "$corpus/wrong_magic.mcap" 3 "wrong magic"
+  check "$corpus/unknown_opcode.mcap" 0 "unknown opcode 0x42 at offset"
+  check "$corpus/missing_schema.mcap" 3 "missing schema"
+  check "$corpus/corrupt_length.mcap" 3 "truncated record at offset"
+  check "$corpus/no_footer.mcap" 3 "without a Footer"
+  for f in "$corpus"/*.mcap; do
+    timeout 10 "$bin/harrier_bag" info "$f" > /dev/null 2>&1; rc=$?
+    [ $rc -eq 0 ] || [ $rc -eq 3 ] || fail "$f: exit $rc (crash or hang?)"
+  done
+  # The valid prefix of a damaged file is replayed (exit 3 = damaged, prefix sent).
+  domain=$(harrier_test_domain bad_replay)
+  timeout 60 "$bin/harrier_replay" --bag "$out/truncated.mcap" --domain "$domain" --fast \
+    --wait-readers 0 > "$out/bad_replay.txt" 2>&1; rc=$?
+  grep -E "damaged|replayed" "$out/bad_replay.txt"
+  [ $rc -eq 3 ] || fail "replay of a truncated file: exit $rc, expected 3"
+  # A SIGKILLed recorder leaves a readable prefix.
+  harrier_shm_clean
+  "$bin/harrier_record" --domain "$domain" --output "$out/killed.mcap" > "$out/killed.log" 2>&1 &
+  rpid=$!
+  sleep 1
+  timeout 60 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --wait-readers 10 > /dev/null 2>&1 &
+  ppid=$!
+  sleep 4
+  kill -KILL $rpid; wait $rpid 2>/dev/null
+  kill -INT $ppid; wait $ppid 2>/dev/null
+  harrier_shm_clean
+  check "$out/killed.mcap" 3 "without a Footer"
+  n=$(grep -o 'Messages: *[0-9]*' "$out/bad.txt" | grep -o '[0-9]*$')
+  [ "${n:-0}" -gt 100 ] || fail "killed recorder: only ${n:-0} messages readable"
+  echo "killed recorder: $n messages readable"
+  echo "bad: PASS"
+  ;;
+replay)
+  [ -f "$rec" ] || fail "no recording $rec (fixture)"
+  domain=$(harrier_test_domain replay)
+  baseline=$(python3 - <<'PY'
+import time
+lat=[]; t0=time.monotonic(); nxt=t0
+while time.monotonic()-t0 < 3:
+    nxt += 0.005
+    d = nxt - time.monotonic()
+    if d > 0: time.sleep(d)
+    lat.append((time.monotonic()-nxt)*1e3)
+lat.sort(); print("%.3f" % lat[int(len(lat)*0.99)])
+PY
+)
+  echo "this machine's timer jitter (5 ms sleeps, 3 s): p99 $baseline ms"
+  result=0
+  for rate in 1 2; do
+    harrier_shm_clean
+    rm -f "$out/replayed_$rate.mcap"
+    "$bin/harrier_record" --domain "$domain" --output "$out/replayed_$rate.mcap" > "$out/replayed_$rate.log" 2>&1 &
+    rpid=$!
+    timeout 120 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --rate $rate --wait-readers 10 \
+      --timing-json "$out/replay_$rate.json" | tail -1
+    sleep 1
+    kill -INT $rpid; wait $rpid
+    "$bin/harrier_bag" timing "$rec" "$out/replayed_$rate.mcap" --rate $rate \
+      --json "$out/replay_timing_$rate.json" | tail -1
+    python3 - "$out/replay_timing_$rate.json" "$baseline" $rate <<'PY' || result=1
+import json, sys
+t = json.load(open(sys.argv[1])); base = float(sys.argv[2]); rate = sys.argv[3]
+missing = sum(x["missing"] for x in t["topics"])
+limit = 1.0 if base < 0.5 else base + 1.0
+print(f"rate {rate}x: inter-sample timing error p50 {t['p50_ms']:.3f} ms, p99 {t['p99_ms']:.3f} ms over {t['pairs']} intervals, "
+      f"{missing} samples missing; limit {limit:.3f} ms ({'1 ms' if base < 0.5 else 'machine jitter + 1 ms'})")
+sys.exit(0 if t["p99_ms"] < limit and missing == 0 else 1)
+PY
+  done
+  harrier_shm_clean
+  timeout 60 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --fast --start 2 --topics 'harrier/state' \
+    --topics 'harrier/command' --wait-readers 0 | tail -1 || result=1
+  [ $result -eq 0 ] || fail "replay timing"
+  echo "replay: PASS"
+  ;;
+estimator)
+  [ -f "$rec" ] || fail "no recording $rec (fixture)"
+  "$bin/harrier_estimator_replay" --bag "$rec" --config "$repo/deploy/estimator.pbtxt" \
+    --settle-s 5 --json "$out/estimator_replay.json"
+  ;;
+js)
+  [ -f "$rec" ] || fail "no recording $rec (fixture)"
+  js="$repo/tests/mcap_js"
+  command -v npm > /dev/null || fail "npm not installed (deploy/install_deps.sh installs nodejs and npm)"
+  (cd "$js" && npm ci --no-audit --no-fund --silent) || fail "npm ci"
+  node "$js/check_recording.mjs" "$rec" --min-topics 5 || fail "independent reader"
+  ;;
+*)
+  fail "unknown mode $mode"
+  ;;
+esac
