@@ -5,7 +5,16 @@
 // trajectory's input at t_i. A failed or non-converged solve is never published as a
 // trajectory: it is counted and reported in the planner status, and the tracker keeps
 // the last good trajectory or falls back to hover.
+//
+// Fault injection (failover tests): SIGUSR1 makes every solve fail (reported as
+// SOLVE_STATUS_INJECTED_FAILURE, nothing published) until SIGUSR2. A solve whose
+// result would arrive older than max_state_age_s + its solve time (the process was
+// stopped mid-solve) is dropped, and a loop that stalled for longer than
+// rewarm_after_stall_s warms up again before it publishes: a resumed or restarted
+// planner never publishes a stale plan, and takes ownership only once it is current.
+#include <atomic>
 #include <cmath>
+#include <csignal>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -29,6 +38,9 @@
 
 namespace harrier::planner {
 namespace {
+
+std::atomic<bool> g_inject_failure{false};
+extern "C" void OnInjectSignal(int sig) { g_inject_failure.store(sig == SIGUSR1); }
 
 namespace topics = services::topics;
 using services::NowNs;
@@ -108,6 +120,14 @@ int Run(const services::NodeOptions& node) {
   services::Writer<msg::PlannerStatusPubSubType> status_writer(
       participant, topics::kPlannerStatus, topics::kPlannerStatusWriter);
 
+  struct sigaction inject {};
+  inject.sa_handler = OnInjectSignal;
+  sigemptyset(&inject.sa_mask);
+  sigaction(SIGUSR1, &inject, nullptr);
+  sigaction(SIGUSR2, &inject, nullptr);
+  constexpr double kRewarmAfterStallS = 0.5;
+  bool injecting = false;
+
   Inbox inbox;
   services::ReaderCallbacks<msg::StateEstimate> state_cb;
   state_cb.on_sample = [&inbox](const msg::StateEstimate& s, const services::ReceivedInfo&) {
@@ -156,8 +176,24 @@ int Run(const services::NodeOptions& node) {
   services::LogThrottle fail_log(1.0);
   services::SampleStats solve_ms;
 
+  auto last_loop = std::chrono::steady_clock::now();
+  uint64_t dropped_stale = 0;
   while (!services::ShutdownRequested()) {
     const auto loop_start = std::chrono::steady_clock::now();
+    if (loop_start - last_loop > std::chrono::duration<double>(kRewarmAfterStallS)) {
+      if (publishing) {
+        spdlog::warn("loop stalled for {:.0f} ms: warming up again before publishing",
+                     std::chrono::duration<double, std::milli>(loop_start - last_loop).count());
+      }
+      publishing = false;
+      consecutive_ok = 0;
+    }
+    last_loop = loop_start;
+    if (g_inject_failure.load() != injecting) {
+      injecting = g_inject_failure.load();
+      spdlog::warn(injecting ? "failure injection ON: every solve fails" : "failure injection OFF");
+      if (!injecting) consecutive_ok = 0;
+    }
     std::optional<model::StateVector> x0;
     int64_t t0_ns = 0;
     HoverTarget target;
@@ -191,8 +227,15 @@ int Run(const services::NodeOptions& node) {
     const double t0_s = services::NsToS(t0_ns, epoch_ns);
     PlannerSolution solution = planner.Solve(t0_s, *x0, u_prev, target);
     ++solves;
+    if (injecting) {
+      solution.status = NtgStatus::kNumericalFailure;
+      solution.message = "injected failure (SIGUSR1)";
+    }
+    // (The solve's own clock would include a stop, so the bound is on the result's age.)
+    constexpr int64_t kMaxSolveNs = 250'000'000;  // the paper's slowest delta_c(i)
+    const bool stale_result = NowNs() - t0_ns > max_age_ns + kMaxSolveNs;
     solve_ms.Add(1e3 * solution.solve_time_s);
-    status.last_status(ToMsgStatus(solution.status));
+    status.last_status(injecting ? msg::SOLVE_STATUS_INJECTED_FAILURE : ToMsgStatus(solution.status));
     status.last_solve_time_s(solution.solve_time_s);
     status.last_cost(solution.cost);
     std::string error;
@@ -201,7 +244,12 @@ int Run(const services::NodeOptions& node) {
       solution.message = error;
       status.last_status(msg::SOLVE_STATUS_FAILED);
     }
-    if (!solution.ok()) {
+    if (solution.ok() && stale_result) {
+      // Stopped mid-solve: the plan starts in the past. Not a solver failure.
+      ++dropped_stale;
+      publishing = false;
+      consecutive_ok = 0;
+    } else if (!solution.ok()) {
       ++failures;
       consecutive_ok = 0;
       uint64_t held = 0;
@@ -229,10 +277,11 @@ int Run(const services::NodeOptions& node) {
       }
     }
     std::this_thread::sleep_until(loop_start + min_period);
+    last_loop = std::chrono::steady_clock::now();
   }
-  spdlog::info("stopping: {} solves, {} failures, {} published, {} skipped on stale state; solve "
-               "time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
-               solves, failures, published, skipped_stale, solve_ms.Percentile(50),
+  spdlog::info("stopping: {} solves, {} failures, {} published, {} skipped on stale state, {} "
+               "stale results dropped; solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
+               solves, failures, published, skipped_stale, dropped_stale, solve_ms.Percentile(50),
                solve_ms.Percentile(99), solve_ms.Max());
   return services::kExitOk;
 }

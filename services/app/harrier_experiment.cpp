@@ -136,7 +136,7 @@ int main(int argc, char** argv) {
   std::string terminal = "both";
   double duration_s = 30.0;
   double offset_m = 6.0;
-  int breakpoints = 11;
+  int breakpoints = 16;
   double clf_gamma = 0.075;
   int domain = 150;
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
@@ -174,7 +174,7 @@ int main(int argc, char** argv) {
     WriteFile(s.dir + "/planner.pbtxt",
               "ownership_strength: 20\nhorizon_s: " + Fmt("%.4f", s.horizon_s) +
                   "\nnum_breakpoints: " + std::to_string(breakpoints) +
-                  "\nspline_order: 5\nspline_intervals: 4\nspline_multiplicity: 4\n"
+                  "\nspline_order: 5\nspline_intervals: 8\nspline_multiplicity: 4\n"
                   "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
                   Fmt("%.6g", clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
                   "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: 100\nwarmup_solves: 3\n");
@@ -186,7 +186,7 @@ int main(int argc, char** argv) {
               "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" +
                   deploy_dir + "/mpc_tracker.pbtxt\" }\n"
               "duration_s: " + Fmt("%.3f", duration_s) + "\nprogress_period_s: 5\n"
-              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n");
+              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nrealtime_priority: 10\n");
     std::printf("run %-12s ...", s.name.c_str());
     std::fflush(stdout);
     const int rc = harrier::tools::RunAndWait({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt", "--domain",

@@ -203,6 +203,8 @@ int Run(const NodeOptions& node, const Flags& flags) {
     }
     argv.insert(argv.end(), {"--domain", std::to_string(node.domain_id), "--dds-profiles",
                              node.profiles_file, "--name", p.name()});
+    const uint32_t priority = p.realtime_priority() > 0 ? p.realtime_priority() : launch.realtime_priority();
+    if (priority > 0) argv.insert(argv.end(), {"--realtime-priority", std::to_string(priority)});
     argv.insert(argv.end(), p.args().begin(), p.args().end());
     commands.push_back(argv);
   }

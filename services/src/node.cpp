@@ -1,6 +1,10 @@
 #include "harrier/services/node.hpp"
 
+#include <sched.h>
+
+#include <cerrno>
 #include <cstdlib>
+#include <cstring>
 #include <exception>
 
 #include <CLI/CLI.hpp>
@@ -29,6 +33,9 @@ int RunNode(const std::string& process_name, int argc, char** argv, bool config_
                  "Fast DDS XML profiles (default: $HARRIER_DDS_PROFILES, else deploy/dds_profiles.xml)");
   app.add_option("--log-level", options.log_level, "trace, debug, info, warn, error");
   app.add_option("--name", options.name, "participant name, written as the source of samples");
+  app.add_option("--realtime-priority", options.realtime_priority,
+                 "SCHED_FIFO priority 1-99 for this process (0: default scheduler)")
+      ->check(CLI::Range(0, 99));
   if (extend) extend(app);
   try {
     app.parse(argc, argv);
@@ -45,6 +52,14 @@ int RunNode(const std::string& process_name, int argc, char** argv, bool config_
           (env != nullptr && *env != '\0') ? env : DefaultDeployDir() + "/dds_profiles.xml";
     }
     InstallShutdownHandlers();
+    if (options.realtime_priority > 0) {
+      sched_param param{};
+      param.sched_priority = options.realtime_priority;
+      if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
+        spdlog::warn("SCHED_FIFO priority {} refused ({}): running with the default scheduler",
+                     options.realtime_priority, std::strerror(errno));
+      }
+    }
     return body(options);
   } catch (const ConfigError& e) {
     spdlog::critical("{}", e.what());

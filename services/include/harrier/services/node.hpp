@@ -21,6 +21,9 @@ struct NodeOptions {
   std::string profiles_file;  // --dds-profiles, else $HARRIER_DDS_PROFILES, else the repo's
   std::string log_level = "info";
   std::string name;  // participant name and header source
+  // SCHED_FIFO priority for the process (threads created later, Fast DDS's included,
+  // inherit it); 0 keeps the default scheduler. Refused (EPERM): a warning, no failure.
+  int realtime_priority = 0;
 };
 
 enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitBadConfig = 2 };
