@@ -6,6 +6,7 @@ add_library(harrier_planner
   src/spline_trajectory.cpp
   src/ntg_evaluator.cpp
   src/ntg_solver.cpp
+  src/sqp.cpp
   src/pvtol_flat.cpp
   src/clf.cpp
   src/hover_mpc.cpp

@@ -278,6 +278,11 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       double dlogw = 0.0;  // d log(w) / d log T
       if (term.kind == Kind::kConstraint) {
         for (int r = 0; r < nv; ++r) {
+          if (raw_constraints) {  // SQP: g itself
+            residuals[term.residual_offset + r] = values_(r);
+            row_scale(r) = 1.0;
+            continue;
+          }
           double dr_dg = 0.0;
           double lambda_new = 0.0;
           residuals[term.residual_offset + r] =
@@ -313,6 +318,92 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
     }
   }
   return true;
+}
+
+bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
+                                       Eigen::MatrixXd* s) const {
+  const double horizon = Horizon(v);
+  for (int j = 0; j < num_outputs_; ++j) {
+    for (int f = 0; f < num_free_[j]; ++f) c_[j](free_index_[j][f]) = v[var_offset_[j] + f];
+  }
+  FillFixedCoefficients(horizon, &c_, nullptr);
+  s->setZero(num_variables_, num_variables_);
+  const int nf = num_flat_;
+  Eigen::MatrixXd bz = Eigen::MatrixXd::Zero(nf, num_variables_);
+  Eigen::MatrixXd hz(nf, nf);
+  Eigen::VectorXd zp(nf), gamma0(nf), gamma(nf), vals;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf;
+  std::vector<Eigen::VectorXd> weights(8);
+  for (int i = 0; i < problem_.num_breakpoints; ++i) {
+    bz.setZero();
+    for (int j = 0; j < num_outputs_; ++j) {
+      for (int d = 0; d <= max_der_[j]; ++d) {
+        const double scale = std::pow(horizon, -d);
+        z_(flat_offset_[j] + d) = scale * basis_[i][j].row(d).dot(c_[j]);
+        if (num_free_[j] > 0) {
+          bz.block(flat_offset_[j] + d, var_offset_[j], 1, num_free_[j]) =
+              scale * basis_free_[i][j].row(d);
+        }
+      }
+    }
+    // Fixed weights per term: w^2 r(Z_i) for costs, the multipliers for constraints.
+    const auto& point_terms = terms_[i];
+    if (weights.size() < point_terms.size()) weights.resize(point_terms.size());
+    bool any = false;
+    for (size_t t = 0; t < point_terms.size(); ++t) {
+      const Term& term = point_terms[t];
+      const int nv = term.function->NumValues();
+      weights[t].resize(nv);
+      if (term.kind == Kind::kConstraint) {
+        weights[t] = multipliers.segment(term.row_offset, nv);
+      } else {
+        if (!term.function->Evaluate(z_.data(), horizon, weights[t].data(), nullptr)) return false;
+        weights[t] *= term.kind == Kind::kQuadratureCost ? quad_w_[i] * horizon : 1.0;
+      }
+      any = any || weights[t].squaredNorm() > 0.0;
+    }
+    if (!any) continue;
+    // gamma(Z) = sum_terms dF/dZ(Z)' weights; hz = d gamma / dZ by forward differences.
+    auto eval_gamma = [&](const Eigen::VectorXd& z, Eigen::VectorXd* g) {
+      g->setZero();
+      for (size_t t = 0; t < point_terms.size(); ++t) {
+        if (weights[t].squaredNorm() == 0.0) continue;
+        const PointFunction& f = *point_terms[t].function;
+        const int nv = f.NumValues();
+        vals.resize(nv);
+        jf.resize(nv, nf + 1);
+        if (!f.Evaluate(z.data(), horizon, vals.data(), jf.data())) return false;
+        g->noalias() += jf.leftCols(nf).transpose() * weights[t];
+      }
+      return true;
+    };
+    if (!eval_gamma(z_, &gamma0)) return false;
+    hz.setZero();
+    for (int k = 0; k < nf; ++k) {
+      if (bz.row(k).squaredNorm() == 0.0) continue;  // fixed at this point
+      const double h = 1e-7 * (1.0 + std::abs(z_(k)));
+      zp = z_;
+      zp(k) += h;
+      if (!eval_gamma(zp, &gamma)) return false;
+      hz.col(k) = (gamma - gamma0) / h;
+    }
+    const Eigen::MatrixXd hs = 0.5 * (hz + hz.transpose());
+    s->noalias() += bz.transpose() * hs * bz;
+  }
+  return s->allFinite();
+}
+
+void NtgEvaluator::ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const {
+  lower->resize(num_constraint_rows_);
+  upper->resize(num_constraint_rows_);
+  for (const auto& point_terms : terms_) {
+    for (const Term& term : point_terms) {
+      if (term.kind != Kind::kConstraint) continue;
+      const int nv = term.function->NumValues();
+      lower->segment(term.row_offset, nv) = *term.lower;
+      upper->segment(term.row_offset, nv) = *term.upper;
+    }
+  }
 }
 
 bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,

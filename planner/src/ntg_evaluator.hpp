@@ -49,9 +49,24 @@ class NtgEvaluator final : public ceres::CostFunction {
   Eigen::VectorXd RefitShifted(int output, const SplineTrajectory& old, double dt_s,
                                double new_horizon_s) const;
 
+  /// Second-order part of the Hessian of the Lagrangian 1/2|r|^2 + multipliers' g over the
+  /// coefficient variables (n x n; the log T row and column are left zero):
+  ///   S = sum_i B_i' [ sum_costs w_i^2 sum_j r_j d2r_j/dZ2 + sum_rows lambda_k d2g_k/dZ2 ] B_i
+  /// with B_i = dZ(t_i)/dv; the Z-space second derivatives by forward differences of the
+  /// analytic Z-Jacobians (nflat + 1 point evaluations per term and breakpoint).
+  bool LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
+                           Eigen::MatrixXd* s) const;
+  /// Residuals before the first constraint row (the cost part of r).
+  int NumCostResiduals() const { return num_residuals() - num_constraint_rows_; }
+  /// Bounds of every constraint row, in row order (lower == upper for an equality).
+  void ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const;
+
   // Augmented Lagrangian state, one multiplier per constraint row.
   Eigen::VectorXd lambda;
   double mu = 10.0;
+  /// When true, constraint rows of EvaluateColMajor() hold the raw values g (and dg/dv)
+  /// instead of the AL residuals: the SQP back end's evaluation. Cost rows are unchanged.
+  bool raw_constraints = false;
 
  private:
   enum class Kind { kCost, kQuadratureCost, kConstraint };

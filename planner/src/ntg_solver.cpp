@@ -1,16 +1,27 @@
 #include "harrier/planner/ntg_solver.hpp"
 
+#include <algorithm>
 #include <chrono>
-#include <cstdio>
-#include <cstdlib>
 #include <cmath>
+#include <exception>
+#include <cstdio>
 #include <stdexcept>
 
 #include <ceres/problem.h>
 #include <ceres/solver.h>
 #include <ceres/tiny_solver.h>
+#include <Eigen/Cholesky>
+#include <Eigen/Eigenvalues>
 
 #include "ntg_evaluator.hpp"
+#include "sqp.hpp"
+
+// Developer trace of the SQP iterations: build with -DHARRIER_SQP_TRACE_ON.
+#ifdef HARRIER_SQP_TRACE_ON
+#define HARRIER_SQP_TRACE(...) std::fprintf(stderr, __VA_ARGS__)
+#else
+#define HARRIER_SQP_TRACE(...) ((void)0)
+#endif
 
 namespace harrier::planner {
 namespace {
@@ -52,6 +63,10 @@ std::string NtgOptions::Validate() const {
   if (!(gradient_tolerance >= 0.0)) return bad("gradient_tolerance", gradient_tolerance, "must be >= 0");
   if (!(function_tolerance >= 0.0)) return bad("function_tolerance", function_tolerance, "must be >= 0");
   if (!(parameter_tolerance >= 0.0)) return bad("parameter_tolerance", parameter_tolerance, "must be >= 0");
+  if (sqp_max_iterations < 1) return bad("sqp_max_iterations", sqp_max_iterations, "must be >= 1");
+  if (!(sqp_step_tolerance > 0.0)) return bad("sqp_step_tolerance", sqp_step_tolerance, "must be > 0");
+  if (!(sqp_function_tolerance > 0.0)) return bad("sqp_function_tolerance", sqp_function_tolerance, "must be > 0");
+  if (!(sqp_damping > 0.0) || !std::isfinite(sqp_damping)) return bad("sqp_damping", sqp_damping, "must be finite and > 0");
   return {};
 }
 
@@ -63,6 +78,15 @@ struct NtgSolver::Backend {
   // kCeresProblem: one Problem alive across solves, parameters written in place.
   std::unique_ptr<ceres::Problem> problem;
   ceres::Solver::Options ceres_options;
+  // kSqp: the constraint rows as QP rows (fixed per problem, so active sets carry over
+  // between iterations and solves), and the active set of the last QP.
+  Eigen::VectorXd lower, upper;
+  std::vector<int> eq_rows;
+  std::vector<std::pair<int, double>> in_rows;  // (row, +1: g >= lb, -1: g <= ub)
+  std::vector<int> sqp_active;
+  // kSqp scratch.
+  Eigen::VectorXd res, res_trial;
+  Eigen::MatrixXd jac, jac_trial;
 };
 
 NtgSolver::NtgSolver(OcpProblem problem, const NtgOptions& options) : options_(options) {
@@ -78,6 +102,24 @@ NtgSolver::NtgSolver(OcpProblem problem, const NtgOptions& options) : options_(o
     backend_->v(evaluator_->NumVariables() - 1) = std::log(evaluator_->problem().horizon_s);
   }
   backend_->tiny_function.evaluator = evaluator_.get();
+  {
+    Backend& b = *backend_;
+    evaluator_->ConstraintBounds(&b.lower, &b.upper);
+    for (int k = 0; k < b.lower.size(); ++k) {
+      if (b.lower(k) == b.upper(k)) {
+        b.eq_rows.push_back(k);
+        continue;
+      }
+      if (std::isfinite(b.lower(k))) b.in_rows.emplace_back(k, 1.0);
+      if (std::isfinite(b.upper(k))) b.in_rows.emplace_back(k, -1.0);
+    }
+    const int m = evaluator_->NumResiduals();
+    const int n = evaluator_->NumVariables();
+    b.res.resize(m);
+    b.res_trial.resize(m);
+    b.jac.resize(m, n);
+    b.jac_trial.resize(m, n);
+  }
   if (options_.backend == NtgBackend::kCeresProblem) {
     ceres::Problem::Options po;
     po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
@@ -144,25 +186,294 @@ void NtgSolver::ShiftGuess(double dt_s) {
 }
 
 void NtgSolver::ResetMultipliers() {
+  backend_->sqp_active.clear();
   evaluator_->lambda.setZero();
   evaluator_->mu = options_.initial_penalty;
 }
 
+namespace {
+
+void Finish(const NtgEvaluator& e, const Eigen::VectorXd& v,
+            std::chrono::steady_clock::time_point start, NtgStatus status, std::string message,
+            NtgResult* result) {
+  result->status = status;
+  result->message = std::move(message);
+  result->horizon_s = e.Horizon(v.data());
+  result->trajectory = e.Trajectory(v.data());
+  result->solve_time_s =
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
+// Sets raw constraint rows for the SQP and restores the AL rows on every exit.
+class RawConstraintsScope {
+ public:
+  explicit RawConstraintsScope(NtgEvaluator* e) : e_(e) { e_->raw_constraints = true; }
+  ~RawConstraintsScope() { e_->raw_constraints = false; }
+  RawConstraintsScope(const RawConstraintsScope&) = delete;
+  RawConstraintsScope& operator=(const RawConstraintsScope&) = delete;
+
+ private:
+  NtgEvaluator* e_;
+};
+
+}  // namespace
+
 NtgResult NtgSolver::Solve() {
   const auto start = std::chrono::steady_clock::now();
+  try {
+    if (!backend_->v.allFinite()) {
+      NtgResult result;
+      Finish(*evaluator_, backend_->v, start, NtgStatus::kInvalidInput, "non-finite initial guess",
+             &result);
+      return result;
+    }
+    return options_.backend == NtgBackend::kSqp ? SolveSqp(start) : SolveAl(start);
+  } catch (const std::exception& ex) {  // e.g. std::bad_alloc: reported, never thrown
+    evaluator_->raw_constraints = false;
+    NtgResult result;
+    result.status = NtgStatus::kNumericalFailure;
+    result.message = std::string("exception: ") + ex.what();
+    result.horizon_s = evaluator_->Horizon(backend_->v.data());
+    result.trajectory = evaluator_->Trajectory(backend_->v.data());
+    return result;
+  }
+}
+
+NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
+  NtgResult result;
+  Backend& b = *backend_;
+  NtgEvaluator& e = *evaluator_;
+  if (!options_.keep_multipliers) ResetMultipliers();
+  const RawConstraintsScope raw(&e);
+  const int n = e.NumVariables();
+  const int m_r = e.NumCostResiduals();
+  const int m_g = e.NumConstraintRows();
+  const int n_eq = static_cast<int>(b.eq_rows.size());
+  const int n_in = static_cast<int>(b.in_rows.size());
+
+  // Cost, max violation and l1 violation from the raw residual vector.
+  auto stats = [&](const Eigen::VectorXd& res, double* cost, double* max_viol, double* l1) {
+    *cost = 0.5 * res.head(m_r).squaredNorm();
+    *max_viol = 0.0;
+    *l1 = 0.0;
+    for (int k = 0; k < m_g; ++k) {
+      const double g = res(m_r + k);
+      const double viol = std::max({0.0, g - b.upper(k), b.lower(k) - g});
+      *max_viol = std::max(*max_viol, viol);
+      *l1 += viol;
+    }
+  };
+  auto evaluate = [&](const Eigen::VectorXd& v, Eigen::VectorXd* res, Eigen::MatrixXd* jac) {
+    return e.EvaluateColMajor(v.data(), res->data(), jac->data()) && res->allFinite() &&
+           jac->allFinite();
+  };
+  if (!evaluate(b.v, &b.res, &b.jac)) {
+    Finish(e, b.v, start, NtgStatus::kNumericalFailure, "non-finite residuals at the guess", &result);
+    return result;
+  }
+
+  Eigen::MatrixXd h(n, n), a_eq(n_eq, n), a_in(n_in, n);
+  Eigen::VectorXd q(n), b_eq(n_eq), b_in(n_in);
+  // QP right-hand sides for constraint values g (g = g(v), or g(v + d) - G d for the
+  // second-order correction).
+  auto fill_rhs = [&](const Eigen::VectorXd& g) {
+    for (int i = 0; i < n_eq; ++i) b_eq(i) = b.lower(b.eq_rows[i]) - g(b.eq_rows[i]);
+    for (int i = 0; i < n_in; ++i) {
+      const auto [row, sign] = b.in_rows[i];
+      b_in(i) = sign > 0 ? b.lower(row) - g(row) : g(row) - b.upper(row);
+    }
+  };
+  double rho = 0.0;          // l1 merit penalty
+  double rho_regular = 0.0;  // the part of rho from non-elastic QP multipliers
+  double damping = options_.sqp_damping;  // LM parameter u: H = J'J + u D
+  double damping_growth = 2.0;
+  double cost = 0.0, max_viol = 0.0, l1 = 0.0;
+  stats(b.res, &cost, &max_viol, &l1);
+  std::string failure;
+  Eigen::MatrixXd jtj(n, n), h_model(n, n), curvature(n, n);
+  Eigen::VectorXd q_qp(n);
+  Eigen::VectorXd scale(n), g(m_g);
+  bool relinearise = true;
+  for (int it = 1; it <= options_.sqp_max_iterations; ++it) {
+    result.outer_iterations = it;
+    const auto jg = b.jac.bottomRows(m_g);
+    if (relinearise) {
+      const auto jr = b.jac.topRows(m_r);
+      jtj.noalias() = jr.transpose() * jr;
+      scale = jtj.diagonal().cwiseMax(1e-6).cwiseMin(1e32);  // Marquardt scaling, as TinySolver
+      q.noalias() = jr.transpose() * b.res.head(m_r);
+      for (int i = 0; i < n_eq; ++i) a_eq.row(i) = jg.row(b.eq_rows[i]);
+      for (int i = 0; i < n_in; ++i) a_in.row(i) = b.in_rows[i].second * jg.row(b.in_rows[i].first);
+      g = b.res.tail(m_g);
+      relinearise = false;
+      h_model = jtj;
+      if (options_.sqp_second_order && e.LagrangianCurvature(b.v.data(), e.lambda, &curvature)) {
+        h_model += curvature;
+      }
+    }
+    h = h_model;
+    h.diagonal() += damping * scale;
+    fill_rhs(g);
+    // The QP needs a positive definite H, the Lagrangian's Hessian is only positive on the
+    // equalities' null space near a regular minimum. Adding 1/2 sigma |A_eq d - b_eq|^2
+    // changes neither the QP's solution nor its multipliers; if that is not enough, the
+    // eigenvalues are clipped.
+    q_qp = q;
+    double sigma = 0.0;
+    if (options_.sqp_second_order) {
+      if (n_eq > 0) {
+        sigma = 1e2 * (1.0 + h.diagonal().maxCoeff()) /
+                             std::max(1e-12, a_eq.colwise().squaredNorm().maxCoeff());
+        h.noalias() += sigma * a_eq.transpose() * a_eq;
+        q_qp.noalias() -= sigma * a_eq.transpose() * b_eq;
+      }
+      if (Eigen::LLT<Eigen::MatrixXd>(h).info() != Eigen::Success) {
+        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h);
+        const double floor = 1e-8 * std::max(1.0, eig.eigenvalues().cwiseAbs().maxCoeff());
+        h = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() *
+            eig.eigenvectors().transpose();
+      }
+    }
+    std::vector<int> active = b.sqp_active;
+    DenseQpResult qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
+    result.inner_iterations += qp.iterations;
+    double elastic_penalty = 0.0;
+    if (!qp.ok && n_in > 0) {
+      // Inconsistent linearisation (far from a solution): elastic inequality rows.
+      elastic_penalty = std::max(1e4, 10.0 * rho_regular);
+      qp = SolveElasticQp(h, q_qp, a_eq, b_eq, a_in, b_in, elastic_penalty, &active);
+      result.inner_iterations += qp.iterations;
+    }
+    if (!qp.ok) {
+      failure = "QP infeasible or singular at SQP iteration " + std::to_string(it);
+      break;
+    }
+    b.sqp_active = active;
+    // Multipliers in the AL convention (grad J + G' lambda = 0).
+    e.lambda.setZero();
+    for (int i = 0; i < n_eq; ++i) e.lambda(b.eq_rows[i]) -= qp.u_eq(i);
+    for (int i = 0; i < n_in; ++i) e.lambda(b.in_rows[i].first) -= b.in_rows[i].second * qp.u_in(i);
+    const Eigen::VectorXd& d = qp.x;
+    const double pred = -(q.dot(d) + 0.5 * d.dot(h_model * d));  // predicted decrease of J
+    HARRIER_SQP_TRACE("it %d cost %.9g viol %.3g |d| %.3g pred %.3g u %.3g act %zu qpit %d\n", it, cost, max_viol, d.lpNorm<Eigen::Infinity>(), pred, damping, b.sqp_active.size(), qp.iterations);
+    const double pred_merit_now = pred + rho * l1;
+    if (max_viol <= options_.constraint_tolerance && damping <= 1.0 &&
+        (d.lpNorm<Eigen::Infinity>() <= options_.sqp_step_tolerance * (1.0 + b.v.lpNorm<Eigen::Infinity>()) ||
+         pred_merit_now <= options_.sqp_function_tolerance * (1.0 + cost))) {
+      result.cost = cost;
+      result.max_violation = max_viol;
+      Finish(e, b.v, start, NtgStatus::kConverged, "", &result);
+      HARRIER_SQP_TRACE("CONVERGED %d its %.0f us\n", it, 1e6 * result.solve_time_s);
+      return result;
+    }
+    const double u_max = std::max(qp.u_eq.size() ? qp.u_eq.lpNorm<Eigen::Infinity>() : 0.0,
+                                  qp.u_in.size() ? qp.u_in.lpNorm<Eigen::Infinity>() : 0.0);
+    if (elastic_penalty == 0.0) rho_regular = std::max(rho_regular, 1.5 * u_max + 1e-6);
+    rho = std::max({rho, rho_regular, elastic_penalty});
+    const double merit0 = cost + rho * l1;
+    // The QP step meets the linearised rows (up to the elastic slacks).
+    const double pred_merit = pred + rho * (l1 - qp.slack_l1);
+    // Trial step: accepted when the merit falls by a fraction of the model's prediction.
+    double ratio = -1.0;
+    auto try_step = [&](const Eigen::VectorXd& step) {
+      const Eigen::VectorXd v_trial = b.v + step;
+      if (!evaluate(v_trial, &b.res_trial, &b.jac_trial)) return false;
+      double c_t = 0.0, mv_t = 0.0, l1_t = 0.0;
+      stats(b.res_trial, &c_t, &mv_t, &l1_t);
+      ratio = (merit0 - (c_t + rho * l1_t)) / std::max(pred_merit, 1e-300);
+      if (!(ratio > 1e-4)) return false;
+      b.v = v_trial;
+      b.res.swap(b.res_trial);
+      b.jac.swap(b.jac_trial);
+      cost = c_t;
+      max_viol = mv_t;
+      l1 = l1_t;
+      return true;
+    };
+    bool accepted = pred_merit > 0.0 && try_step(d);
+    bool full_step = accepted;
+    if (!accepted && pred_merit > 0.0 && l1 > 0.0 && b.res_trial.allFinite()) {
+      // Second-order correction: the same QP with the constraints linearised through the
+      // values at v + d (counters the Maratos effect of the l1 merit).
+      const Eigen::VectorXd g_soc = b.res_trial.tail(m_g) - jg * d;
+      fill_rhs(g_soc);
+      std::vector<int> active_soc = b.sqp_active;
+      // The sigma term's linear part follows the corrected right-hand side.
+      Eigen::VectorXd q_soc = q;
+      if (sigma > 0.0) q_soc.noalias() -= sigma * a_eq.transpose() * b_eq;
+      const DenseQpResult soc = SolveDenseQp(h, q_soc, a_eq, b_eq, a_in, b_in, &active_soc);
+      result.inner_iterations += soc.iterations;
+      if (soc.ok) accepted = full_step = try_step(soc.x);
+    }
+    // Backtracking along d (Armijo on the merit). The linearised constraints fix the part
+    // of d that restores feasibility whatever the damping, so damping alone cannot
+    // shorten a step that the constraints' curvature spoils.
+    const double slope = q.dot(d) - rho * (l1 - qp.slack_l1);  // merit directional derivative
+    for (double alpha = 0.5; !accepted && slope < 0.0 && alpha >= 1e-3; alpha *= 0.5) {
+      const Eigen::VectorXd v_trial = b.v + alpha * d;
+      if (!evaluate(v_trial, &b.res_trial, &b.jac_trial)) continue;
+      double c_t = 0.0, mv_t = 0.0, l1_t = 0.0;
+      stats(b.res_trial, &c_t, &mv_t, &l1_t);
+      if (!(c_t + rho * l1_t <= merit0 + 1e-4 * alpha * slope)) continue;
+      b.v = v_trial;
+      b.res.swap(b.res_trial);
+      b.jac.swap(b.jac_trial);
+      cost = c_t;
+      max_viol = mv_t;
+      l1 = l1_t;
+      accepted = true;
+    }
+    HARRIER_SQP_TRACE("  accepted %d full %d ratio %.3g rho %.3g\n", accepted ? 1 : 0, full_step ? 1 : 0, ratio, rho);
+    if (accepted) {
+      relinearise = true;
+      if (full_step) {
+        // Levenberg-Marquardt update of the damping (as ceres::TinySolver).
+        const double t = 2.0 * std::min(ratio, 1.0) - 1.0;
+        damping = std::max(damping * std::max(1.0 / 3.0, 1.0 - t * t * t), 1e-12);
+        damping_growth = 2.0;
+      } else {
+        damping = std::min(std::max(damping * 8.0, 1e-3), 1e8);
+      }
+    } else {
+      damping *= damping_growth;
+      damping_growth *= 2.0;
+      if (!(damping < 1e8)) {
+        failure = "no acceptable step at SQP iteration " + std::to_string(it);
+        break;
+      }
+    }
+  }
+  if (failure.empty()) failure = "SQP iterations exhausted";
+  HARRIER_SQP_TRACE("FAIL %s\n", failure.c_str());
+  result.cost = cost;
+  result.max_violation = max_viol;
+  if (!options_.sqp_fallback) {
+    Finish(e, b.v, start, NtgStatus::kMaxIterations, failure + ": max violation " + std::to_string(max_viol),
+           &result);
+    return result;
+  }
+  // Fallback: the augmented Lagrangian from the SQP's last iterate and multipliers.
+  e.raw_constraints = false;
+  const int sqp_iterations = result.outer_iterations;
+  const int qp_iterations = result.inner_iterations;
+  b.sqp_active.clear();
+  ResetMultipliers();  // the QP multipliers of a failed SQP are no guide
+  NtgResult al = SolveAl(start);
+  al.outer_iterations += sqp_iterations;
+  al.inner_iterations += qp_iterations;
+  al.message = "sqp: " + failure + "; augmented Lagrangian fallback" +
+               (al.message.empty() ? "" : ": " + al.message);
+  return al;
+}
+
+NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start) {
   NtgResult result;
   Backend& b = *backend_;
   NtgEvaluator& e = *evaluator_;
   auto finish = [&](NtgStatus status, std::string message) {
-    result.status = status;
-    result.message = std::move(message);
-    result.horizon_s = e.Horizon(b.v.data());
-    result.trajectory = e.Trajectory(b.v.data());
-    result.solve_time_s =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    Finish(e, b.v, start, status, std::move(message), &result);
     return result;
   };
-  if (!b.v.allFinite()) return finish(NtgStatus::kInvalidInput, "non-finite initial guess");
   if (!options_.keep_multipliers) ResetMultipliers();
   // Multipliers carry over; the penalty restarts (a large mu from the last solve would make
   // the warm inner problem ill-conditioned).
@@ -175,7 +486,7 @@ NtgResult NtgSolver::Solve() {
   for (int outer = 1; outer <= options_.max_outer_iterations; ++outer) {
     result.outer_iterations = outer;
     bool inner_converged = true;
-    if (options_.backend == NtgBackend::kTinySolver) {
+    if (options_.backend != NtgBackend::kCeresProblem) {
       Eigen::VectorXd r(e.NumResiduals());
       if (!e.EvaluateColMajor(b.v.data(), r.data(), nullptr) || !r.allFinite()) {
         return finish(NtgStatus::kNumericalFailure, "non-finite residuals at the start of an inner solve");
@@ -208,10 +519,6 @@ NtgResult NtgSolver::Solve() {
     if (violation <= best_violation) {
       best_violation = violation;
       best_v = b.v;
-    }
-    if (std::getenv("HARRIER_NTG_DEBUG") != nullptr) {
-      std::fprintf(stderr, "outer %d: cost %.9g viol %.3g mu %.3g inner_conv %d its %d\n", outer, cost,
-                   violation, e.mu, inner_converged ? 1 : 0, result.inner_iterations);
     }
     e.lambda = lambda_new;
     if (violation <= options_.constraint_tolerance && inner_converged) {

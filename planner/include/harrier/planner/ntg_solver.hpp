@@ -1,25 +1,37 @@
 #pragma once
 // NTG solver (paper sec. 4.2, eq. 19): the problem of ocp.hpp transcribed over the
-// B-spline coefficients y and solved as a nonlinear least-squares problem with an
-// augmented Lagrangian for the constraints.
+// B-spline coefficients y and solved as a constrained nonlinear least-squares problem.
 //
 // Variables v = (free coefficients of every output, [log T if the final time is free]).
 // The coefficients fixed by OcpProblem::initial_values / final_values are solved for
 // (triangular systems of the clamped basis at s = 0 and s = 1), so those conditions hold
-// to rounding. Residual vector r(v) (Ceres minimises 1/2 |r|^2):
+// to rounding. Cost residuals r(v), cost J = 1/2 |r|^2:
 //
 //   initial cost:      r_0(Z(0))
 //   integrated cost:   sqrt(w_i T) r_L(Z(t_i)),  i = 0..N-1 (trapezoid weights w_i on [0,1])
 //   final cost:        r_f(Z(T))
-//   constraints:       (v_u + v_l) / sqrt(mu) per constraint row g in [lb, ub], with
-//                      v_u = max(0, lambda_u + mu (g - ub)), v_l = min(0, lambda_l + mu (g - lb))
-//                      (Powell-Hestenes-Rockafellar augmented Lagrangian; an equality uses
-//                      lambda + mu (g - b)); multiplier update lambda <- v_u + v_l.
+//   constraints:       lb <= g(v) <= ub, one row per constraint value and breakpoint
 //
-// Outer loop: inner LM solve; multiplier update; penalty x penalty_growth when the
-// violation fell by less than 4x. Converged when max violation <= constraint_tolerance
-// and the inner solve converged. Multipliers are kept across Solve() calls (warm
-// receding-horizon solves). Solve() never throws: failures come back as a status.
+// Back ends (NtgOptions::backend):
+//   kSqp (default): Gauss-Newton SQP (src/sqp.hpp). Each iteration solves the dense QP
+//     min 1/2 |J d + r|^2 + 1/2 delta |d|^2 s.t. the linearised constraints, by a dual
+//     active-set method warm-started with the previous active set; l1 merit line search
+//     with a second-order correction. Converged when max violation <= constraint_tolerance
+//     and the step is below sqp_step_tolerance. On a QP failure or no progress it falls
+//     back to the augmented Lagrangian (kTinySolver) from its best iterate, when
+//     sqp_fallback is set.
+//   kTinySolver / kCeresProblem: Powell-Hestenes-Rockafellar augmented Lagrangian with
+//     the residual (v_u + v_l) / sqrt(mu) per constraint row, where
+//     v_u = max(0, lambda_u + mu (g - ub)), v_l = min(0, lambda_l + mu (g - lb)) (an
+//     equality uses lambda + mu (g - b)); multiplier update lambda <- v_u + v_l. Outer
+//     loop: inner LM solve (ceres::TinySolver, or one ceres::Problem kept alive);
+//     multiplier update; penalty x penalty_growth when the violation fell by less than
+//     4x. Converged when max violation <= constraint_tolerance and the inner solve
+//     converged.
+// Multipliers (and the SQP active set) are kept across Solve() calls (warm receding-
+// horizon solves); the SQP writes its QP multipliers into lambda, so an AL fallback or a
+// later AL solve starts from them. Solve() never throws: failures come back as a status.
+#include <chrono>
 #include <memory>
 #include <string>
 #include <vector>
@@ -33,12 +45,13 @@
 namespace harrier::planner {
 
 enum class NtgBackend {
-  kTinySolver,    // ceres::TinySolver (dense LM on the normal equations), fastest here
-  kCeresProblem,  // one ceres::Problem kept alive, DENSE_NORMAL_CHOLESKY
+  kSqp,           // Gauss-Newton SQP with a dense active-set QP (default, fastest)
+  kTinySolver,    // AL with ceres::TinySolver (dense LM on the normal equations)
+  kCeresProblem,  // AL with one ceres::Problem kept alive, DENSE_NORMAL_CHOLESKY
 };
 
 struct NtgOptions {
-  NtgBackend backend = NtgBackend::kTinySolver;
+  NtgBackend backend = NtgBackend::kSqp;
   double constraint_tolerance = 1e-6;  // max violation accepted, constraint units
   double initial_penalty = 10.0;       // mu at a cold start (10-100 works, ARCHITECTURE.md)
   double penalty_growth = 10.0;
@@ -50,6 +63,13 @@ struct NtgOptions {
   double parameter_tolerance = 1e-10;   // inner: |dv| <= this * (|v| + this)
   bool keep_multipliers = true;         // warm Solve() keeps lambda
   bool reset_penalty = false;           // warm Solve() restarts mu at initial_penalty
+  // kSqp only.
+  int sqp_max_iterations = 100;         // QP solves (accepted and rejected steps)
+  double sqp_step_tolerance = 1e-8;     // converged when |d|_inf <= this * (1 + |v|_inf)
+  double sqp_function_tolerance = 1e-9;  // or the predicted decrease <= this * (1 + J)
+  double sqp_damping = 1e-4;            // initial LM u: H = J'J + u diag(J'J) (clamped)
+  bool sqp_second_order = true;         // H = J'J + the Lagrangian's second-order part (else Gauss-Newton)
+  bool sqp_fallback = true;             // on SQP failure, finish with the AL (kTinySolver)
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
@@ -68,8 +88,8 @@ struct NtgResult {
   std::string message;
   double cost = 0.0;           // J = phi_0 + int L + phi_f (quadrature), constraints excluded
   double max_violation = 0.0;  // max over constraint rows of the bound violation
-  int outer_iterations = 0;
-  int inner_iterations = 0;
+  int outer_iterations = 0;    // AL rounds, or SQP iterations
+  int inner_iterations = 0;    // LM iterations, or QP active-set iterations (+ any fallback's LM)
   double solve_time_s = 0.0;
   double horizon_s = 0.0;      // T (optimised when the final time is free)
   SplineTrajectory trajectory;
@@ -115,6 +135,9 @@ class NtgSolver {
   std::unique_ptr<NtgEvaluator> evaluator_;
   struct Backend;
   std::unique_ptr<Backend> backend_;
+
+  NtgResult SolveAl(std::chrono::steady_clock::time_point start);
+  NtgResult SolveSqp(std::chrono::steady_clock::time_point start);
 };
 
 }  // namespace harrier::planner
