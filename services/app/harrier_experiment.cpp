@@ -179,14 +179,14 @@ int main(int argc, char** argv) {
                   Fmt("%.6g", clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
                   "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: 100\nwarmup_solves: 3\n");
     WriteFile(s.dir + "/launch.pbtxt",
-              "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" }\n"
+              "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
               "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" +
-                  deploy_dir + "/estimator.pbtxt\" }\n"
-              "process { name: \"planner\" executable: \"" + bin + "/planner\" config: \"planner.pbtxt\" }\n"
+                  deploy_dir + "/estimator.pbtxt\" realtime_priority: 25 }\n"
+              "process { name: \"planner\" executable: \"" + bin + "/planner\" config: \"planner.pbtxt\" realtime_priority: 1 }\n"
               "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" +
-                  deploy_dir + "/mpc_tracker.pbtxt\" }\n"
+                  deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
               "duration_s: " + Fmt("%.3f", duration_s) + "\nprogress_period_s: 5\n"
-              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nrealtime_priority: 10\n");
+              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n");
     std::printf("run %-12s ...", s.name.c_str());
     std::fflush(stdout);
     const int rc = harrier::tools::RunAndWait({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt", "--domain",

@@ -192,13 +192,13 @@ int main(int argc, char** argv) {
                     std::to_string(seed) + " initial_state: [" + Fmt("%.6f", phase.initial_x_m) +
                     ", 0, 1.5707963267948966, 0, 0, 0] }\n");
       WriteFile(dir + "/launch.pbtxt",
-                "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" }\n"
-                "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" + deploy_dir + "/estimator.pbtxt\" }\n"
-                "process { name: \"planner_a\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_a.pbtxt\" }\n"
-                "process { name: \"planner_b\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_b.pbtxt\" }\n"
-                "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" + deploy_dir + "/mpc_tracker.pbtxt\" }\n"
+                "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
+                "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" + deploy_dir + "/estimator.pbtxt\" realtime_priority: 25 }\n"
+                "process { name: \"planner_a\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_a.pbtxt\" realtime_priority: 1 }\n"
+                "process { name: \"planner_b\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_b.pbtxt\" realtime_priority: 1 }\n"
+                "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" + deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
                 "duration_s: " + Fmt("%.3f", phase.duration_s) + "\nprogress_period_s: 5\n"
-                "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nrealtime_priority: 10\n" + faults);
+                "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n" + faults);
     };
     auto fly = [&](const std::string& dir) {
       return harrier::tools::RunAndWait(
