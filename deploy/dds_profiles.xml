@@ -5,7 +5,11 @@
      (200 Hz), offered 2 periods and requested 4 so that scheduling jitter on a loaded
      2-core machine is reported (deadline-missed counters) without unmatching anything.
      Trajectory ownership is EXCLUSIVE: failover rests on its 50 ms deadline, since writer
-     liveliness does not hand ownership over in 2.9.1 (eProsima/Fast-DDS#4373). -->
+     liveliness does not hand ownership over in 2.9.1 (eProsima/Fast-DDS#4373).
+     Writers keep about a second of samples TRANSIENT_LOCAL: a reader that asks for it (the
+     recorder) gets what was published while discovery was still matching it, so a
+     recording starts at sequence 1; control readers stay VOLATILE, KEEP_LAST 1 and only
+     ever see the newest sample. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
     <participant profile_name="harrier_participant" is_default_profile="true">
@@ -21,10 +25,10 @@
       </rtps>
     </participant>
     <data_writer profile_name="measurement_writer">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>200</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
       </qos>
     </data_writer>
@@ -37,10 +41,10 @@
       </qos>
     </data_reader>
     <data_writer profile_name="truth_writer">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
       </qos>
     </data_writer>
@@ -53,10 +57,10 @@
       </qos>
     </data_reader>
     <data_writer profile_name="command_writer">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>200</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
       </qos>
     </data_writer>
@@ -69,10 +73,10 @@
       </qos>
     </data_reader>
     <data_writer profile_name="state_writer">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>200</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>10000000</nanosec></period></deadline>
       </qos>
     </data_writer>
@@ -99,10 +103,10 @@
       </qos>
     </data_reader>
     <data_writer profile_name="trajectory_writer">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>50000000</nanosec></period></deadline>
         <ownership><kind>EXCLUSIVE</kind></ownership>
       </qos>
@@ -117,10 +121,10 @@
       </qos>
     </data_reader>
     <data_writer profile_name="planner_status_writer">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>10</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
-        <durability><kind>VOLATILE</kind></durability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
         <deadline><period><sec>0</sec><nanosec>200000000</nanosec></period></deadline>
       </qos>
     </data_writer>

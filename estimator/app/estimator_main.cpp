@@ -5,6 +5,7 @@
 
 #include <spdlog/spdlog.h>
 
+#include "ekf_config_from_proto.hpp"
 #include "estimator_config.pb.h"
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/msg/commandPubSubTypes.h"
@@ -22,31 +23,10 @@ namespace {
 
 namespace topics = services::topics;
 
-EkfConfig FromConfig(const config::Estimator& c) {
-  EkfConfig e;
-  if (c.has_position_sigma_m()) e.position_sigma_m = c.position_sigma_m();
-  if (c.has_theta_sigma_rad()) e.theta_sigma_rad = c.theta_sigma_rad();
-  if (c.has_linear_accel_psd_m2_s3()) e.linear_accel_psd_m2_s3 = c.linear_accel_psd_m2_s3();
-  if (c.has_angular_accel_psd_rad2_s3()) e.angular_accel_psd_rad2_s3 = c.angular_accel_psd_rad2_s3();
-  if (c.has_initial_position_sigma_m()) e.initial_position_sigma_m = c.initial_position_sigma_m();
-  if (c.has_initial_theta_sigma_rad()) e.initial_theta_sigma_rad = c.initial_theta_sigma_rad();
-  if (c.has_initial_velocity_sigma_m_s()) e.initial_velocity_sigma_m_s = c.initial_velocity_sigma_m_s();
-  if (c.has_initial_rate_sigma_rad_s()) e.initial_rate_sigma_rad_s = c.initial_rate_sigma_rad_s();
-  if (c.has_gate_chi2()) e.gate_chi2 = c.gate_chi2();
-  if (c.has_max_prediction_step_s()) e.max_prediction_step_s = c.max_prediction_step_s();
-  if (c.has_max_gap_s()) e.max_gap_s = c.max_gap_s();
-  if (c.has_max_consecutive_rejections()) {
-    e.max_consecutive_rejections = static_cast<int>(c.max_consecutive_rejections());
-  }
-  e.u_min = services::VectorOr<2>(c.u_min_n(), e.u_min);
-  e.u_max = services::VectorOr<2>(c.u_max_n(), e.u_max);
-  return e;
-}
-
 int Run(const services::NodeOptions& node) {
   const auto config = services::LoadConfigOrThrow<config::Estimator>(node.config_path);
   const model::DuctedFan fan(services::FromConfig(config.fan()));
-  Ekf ekf(fan, FromConfig(config));  // throws std::invalid_argument on a bad config
+  Ekf ekf(fan, EkfConfigFromProto(config));  // throws std::invalid_argument on a bad config
 
   services::Participant participant(services::MakeParticipantOptions(node));
   services::Writer<msg::StateEstimatePubSubType> state_writer(participant, topics::kState,
@@ -56,11 +36,14 @@ int Run(const services::NodeOptions& node) {
   msg::StateEstimate out;
   services::LogThrottle reject_log(1.0);
   services::LogThrottle input_log(1.0);
+  uint64_t input_command_seq = 0;
 
   services::ReaderCallbacks<msg::Command> command_callbacks;
   command_callbacks.on_sample = [&](const msg::Command& c, const services::ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex);
-    if (!ekf.SetInput(services::FromMsg(c)) && input_log.Allow(info.receive_ns)) {
+    if (ekf.SetInput(services::FromMsg(c))) {
+      input_command_seq = c.header().seq();
+    } else if (input_log.Allow(info.receive_ns)) {
       spdlog::warn("ignored a non-finite command as EKF input");
     }
   };
@@ -94,6 +77,10 @@ int Run(const services::NodeOptions& node) {
     out.rejected_non_finite(s.rejected_non_finite);
     out.rejected_gate(s.rejected_gate);
     out.rejected_stale(s.rejected_stale);
+    out.filter_epoch_ns(epoch_ns);
+    out.input_used()[0] = ekf.input()(0);
+    out.input_used()[1] = ekf.input()(1);
+    out.input_command_seq(input_command_seq);
     state_writer.Publish(out);
   };
   services::Reader<msg::CommandPubSubType> command_reader(

@@ -34,6 +34,7 @@ struct BridgeSettings {
   double command_timeout_s = 0.05;
   model::InputVector safe_command;
   bool hold_until_first_command = true;
+  int min_readers = 0;
 };
 
 BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
@@ -63,6 +64,7 @@ BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
   s.safe_command = services::VectorOr<2>(
       c.safe_command_n(), model::InputVector(s.sim.fan.mg_eff_n, 0.0));
   if (c.has_hold_until_first_command()) s.hold_until_first_command = c.hold_until_first_command();
+  s.min_readers = static_cast<int>(c.min_readers_before_start());
   if (s.sim.integration_rate_hz < s.measurement_rate_hz) {
     throw services::ConfigError("invalid configuration:\n" + path +
                                 ": field 'measurement_rate_hz': must not exceed "
@@ -120,6 +122,18 @@ int Run(const services::NodeOptions& node) {
   };
   services::Reader<msg::CommandPubSubType> command_reader(participant, topics::kCommand,
                                                           topics::kCommandReader, callbacks);
+
+  if (settings.min_readers > 0) {
+    // Discovery, not a fixed sleep: wait for the readers, saying so every 5 s.
+    spdlog::info("waiting for {} readers of measurement and truth before publishing",
+                 settings.min_readers);
+    while (!measurement_writer.WaitForMatched(settings.min_readers, std::chrono::seconds(5)) ||
+           !truth_writer.WaitForMatched(settings.min_readers, std::chrono::seconds(5))) {
+      if (services::ShutdownRequested()) return services::kExitOk;
+      spdlog::info("still waiting: measurement has {} readers, truth {}",
+                   measurement_writer.matched(), truth_writer.matched());
+    }
+  }
 
   using Clock = std::chrono::steady_clock;
   const double dt_s = 1.0 / settings.sim.integration_rate_hz;
@@ -223,10 +237,10 @@ int Run(const services::NodeOptions& node) {
     }
     std::this_thread::sleep_until(start + (tick + 1) * period);
   }
-  spdlog::info("stopping after {:.1f} s: {} commands accepted, {} refused, safe command entered "
-               "{} times, {} loop resynchronisations",
-               1e-9 * static_cast<double>(NowNs() - epoch_ns), inbox.accepted, inbox.rejected,
-               safe_entries, overruns);
+  spdlog::info("stopping after {:.1f} s: {} measurements and {} truth samples published, {} "
+               "commands accepted, {} refused, safe command entered {} times, {} stalls",
+               1e-9 * static_cast<double>(NowNs() - epoch_ns), measurement_writer.published(),
+               truth_writer.published(), inbox.accepted, inbox.rejected, safe_entries, overruns);
   return services::kExitOk;
 }
 

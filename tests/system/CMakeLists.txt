@@ -20,13 +20,11 @@ set(rr_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
 add_test(NAME system_record_full_stack COMMAND ${rr_script} record ${rr_args} 15)
 add_test(NAME system_record_bad_files COMMAND ${rr_script} bad ${rr_args})
 add_test(NAME system_replay_timing COMMAND ${rr_script} replay ${rr_args})
-# The estimator replay (record_replay_test.sh estimator) is not registered: on this loaded
-# 2-core machine scheduling stalls make the estimator's input order unrecoverable from the
-# recording (docs: README "Record and replay"); run it by hand.
+add_test(NAME system_estimator_replay COMMAND ${rr_script} estimator ${rr_args})
 add_test(NAME system_mcap_independent_reader COMMAND ${rr_script} js ${rr_args})
 set_tests_properties(system_record_full_stack PROPERTIES FIXTURES_SETUP harrier_recording)
-set_tests_properties(system_record_bad_files system_replay_timing
+set_tests_properties(system_record_bad_files system_replay_timing system_estimator_replay
                      system_mcap_independent_reader PROPERTIES FIXTURES_REQUIRED harrier_recording)
 set_tests_properties(system_record_full_stack system_record_bad_files system_replay_timing
-                     system_mcap_independent_reader PROPERTIES
+                     system_estimator_replay system_mcap_independent_reader PROPERTIES
                      LABELS system TIMEOUT 120 RUN_SERIAL TRUE)

@@ -48,15 +48,15 @@ for s in seq["streams"]:
 est = int(re.search(r"\[estimator\] \[info\] stopping: .*; (\d+) estimates published", log).group(1))
 trk = re.search(r"\[tracker\] \[info\] stopping: (\d+) commands from estimates, (\d+) watchdog", log)
 cmd = int(trk.group(1)) + int(trk.group(2))
-for (topic, src), total in {("harrier/state", "estimator"): est, ("harrier/command", "tracker"): cmd}.items():
+iob = re.search(r"\[io_bridge\] \[info\] stopping after .*: (\d+) measurements and (\d+) truth samples published", log)
+totals = {("harrier/state", "estimator"): est, ("harrier/command", "tracker"): cmd,
+          ("harrier/measurement", "io_bridge"): int(iob.group(1)), ("harrier/truth", "io_bridge"): int(iob.group(2))}
+for (topic, src), total in totals.items():
     s = streams[(topic, src)]
     print(f"{topic:22s} publisher {total:6d}  recorded {s['samples']:6d}  seq {s['first_seq']}..{s['last_seq']}  "
           f"before discovery {s['first_seq'] - 1}  lost after discovery {s['missing'] + total - s['last_seq']}")
     if s["last_seq"] != total: ok = False
-for (topic, src), s in streams.items():
-    if src == "io_bridge":
-        print(f"{topic:22s} publisher (io_bridge logs no total)  recorded {s['samples']:6d}  seq {s['first_seq']}..{s['last_seq']}  "
-              f"before discovery {s['first_seq'] - 1}  lost after discovery {s['missing']}")
+    if s["first_seq"] != 1: ok = False  # io_bridge waits for the recorder; the rest follow it
 if stats["dropped"] != 0 or stats["written"] != stats["received"]:
     print("recorder dropped samples", stats); ok = False
 print(f"recorder: {stats['received']} received, {stats['written']} written, {stats['dropped']} dropped, "
@@ -104,7 +104,9 @@ bad)
   kill -KILL $rpid; wait $rpid 2>/dev/null
   kill -INT $ppid; wait $ppid 2>/dev/null
   harrier_shm_clean
-  check "$out/killed.mcap" 3 "without a Footer"
+  # Killed between records: no footer; killed mid-record: a damaged tail. Either way the
+  # prefix stays readable.
+  check "$out/killed.mcap" 3 "without a Footer\\|DAMAGED at offset"
   n=$(grep -o 'Messages: *[0-9]*' "$out/bad.txt" | grep -o '[0-9]*$')
   [ "${n:-0}" -gt 100 ] || fail "killed recorder: only ${n:-0} messages readable"
   echo "killed recorder: $n messages readable"

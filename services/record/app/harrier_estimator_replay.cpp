@@ -10,22 +10,19 @@
 // - each recorded StateEstimate names the measurement it came from (measurement_seq), so
 //   the replay follows the estimator's own sequence of Update() calls, skipped samples
 //   included;
-// - the EKF input is the latest command the estimator had received; it is taken as every
-//   command whose header.stamp_ns precedes the estimate's own header.stamp_ns (a command
-//   follows its state by ~0.5 ms and the next measurement comes 5 ms later). Where a
-//   process stalled (100+ ms scheduling stalls happen on a loaded 2-core VM) the arrival
-//   order can differ from the stamps and the replay diverges for ~0.1 s;
-// - the live process runs the EKF on seconds since its own start (an epoch it does not
-//   publish); the replay uses the first measurement's time instead. t = 1e-9 (t_ns - epoch)
-//   therefore rounds differently at the 1e-15 s level: the estimates agree to ~1e-12, not
-//   bit for bit. Hence a tolerance (default 1e-9 on every state and covariance entry,
-//   relative to max(1, |value|)) instead of exact equality; the counters must match exactly.
+// - each estimate also records the filter's time base (filter_epoch_ns) and the input its
+//   prediction held (input_used): the replay sets that input and runs on that time base,
+//   so it repeats the live arithmetic and agrees bit for bit, however the live process
+//   interleaved commands and measurements (stalls included);
+// - recordings made before those fields existed fall back to the order of the stamps and
+//   the first measurement's time: agreement to ~1e-12 until a scheduling stall reorders
+//   commands and measurements; hence a tolerance (default 1e-9 on every state and
+//   covariance entry, relative to max(1, |value|)) rather than equality, and counters
+//   that must match exactly;
 // - exact mode needs the estimator's first estimate (fused == 0) in the recording; when
 //   discovery at start-up made the recorder miss it, the replay starts from the first
 //   recorded measurement and only estimates after --settle-s are compared (the
 //   initial-condition difference decays), which is reported as such.
-// - a stall (the estimator skipped measurements, or paused > 20 ms) makes the input order
-//   unrecoverable: differences within --stall-window-s after one are reported separately.
 // Exit 0 when (exact mode) every other estimate is within tolerance, 1 otherwise, 3 damaged.
 #include <algorithm>
 #include <cmath>
@@ -36,7 +33,7 @@
 
 #include <CLI/CLI.hpp>
 
-#include "estimator_config.pb.h"
+#include "ekf_config_from_proto.hpp"
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
@@ -48,28 +45,6 @@
 namespace harrier::record {
 namespace {
 
-// Same mapping as estimator/app/estimator_main.cpp (kept in step by hand: that one lives in
-// the process's anonymous namespace).
-estimator::EkfConfig FromConfig(const config::Estimator& c) {
-  estimator::EkfConfig e;
-  if (c.has_position_sigma_m()) e.position_sigma_m = c.position_sigma_m();
-  if (c.has_theta_sigma_rad()) e.theta_sigma_rad = c.theta_sigma_rad();
-  if (c.has_linear_accel_psd_m2_s3()) e.linear_accel_psd_m2_s3 = c.linear_accel_psd_m2_s3();
-  if (c.has_angular_accel_psd_rad2_s3()) e.angular_accel_psd_rad2_s3 = c.angular_accel_psd_rad2_s3();
-  if (c.has_initial_position_sigma_m()) e.initial_position_sigma_m = c.initial_position_sigma_m();
-  if (c.has_initial_theta_sigma_rad()) e.initial_theta_sigma_rad = c.initial_theta_sigma_rad();
-  if (c.has_initial_velocity_sigma_m_s()) e.initial_velocity_sigma_m_s = c.initial_velocity_sigma_m_s();
-  if (c.has_initial_rate_sigma_rad_s()) e.initial_rate_sigma_rad_s = c.initial_rate_sigma_rad_s();
-  if (c.has_gate_chi2()) e.gate_chi2 = c.gate_chi2();
-  if (c.has_max_prediction_step_s()) e.max_prediction_step_s = c.max_prediction_step_s();
-  if (c.has_max_gap_s()) e.max_gap_s = c.max_gap_s();
-  if (c.has_max_consecutive_rejections()) {
-    e.max_consecutive_rejections = static_cast<int>(c.max_consecutive_rejections());
-  }
-  e.u_min = services::VectorOr<2>(c.u_min_n(), e.u_min);
-  e.u_max = services::VectorOr<2>(c.u_max_n(), e.u_max);
-  return e;
-}
 
 template <typename PubSubT>
 bool Decode(const std::string& bytes, typename PubSubT::type* out) {
@@ -84,7 +59,7 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
         double settle_s, double stall_window_s, const std::string& json_path, bool verbose) {
   const auto config = services::LoadConfigOrThrow<config::Estimator>(config_path);
   const model::DuctedFan fan(services::FromConfig(config.fan()));
-  estimator::Ekf ekf(fan, FromConfig(config));
+  estimator::Ekf ekf(fan, estimator::EkfConfigFromProto(config));
 
   mcap::Reader reader;
   if (!reader.Open(bag)) throw std::runtime_error(reader.error().what);
@@ -127,8 +102,12 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
   const bool exact_mode = states.front().fused() == 0 && states.front().rejected_gate() == 0 &&
                           states.front().rejected_stale() == 0 &&
                           states.front().rejected_non_finite() == 0;
+  // The live filter's own time base when the estimator publishes it (bit-exact replay);
+  // else the first measurement's time (agreement to ~1e-12, see the header).
+  const bool have_epoch = states.front().filter_epoch_ns() != 0;
   const int64_t epoch_ns =
-      measurements.count(states.front().measurement_seq()) != 0
+      have_epoch ? states.front().filter_epoch_ns()
+      : measurements.count(states.front().measurement_seq()) != 0
           ? measurements.at(states.front().measurement_seq()).sample_time_ns()
           : measurements.begin()->second.sample_time_ns();
   const int64_t compare_from_ns =
@@ -154,11 +133,17 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
       continue;
     }
     const msg::Measurement& meas = mit->second;
-    // Commands published before the estimator published this estimate were its input.
-    while (next_command < commands.size() &&
-           commands[next_command].header().stamp_ns() < s.header().stamp_ns()) {
-      ekf.SetInput(services::FromMsg(commands[next_command]));
-      ++next_command;
+    if (have_epoch) {
+      // The estimate records the input its prediction held: exact, whatever the order in
+      // which commands and measurements reached the live process.
+      ekf.SetInput(model::InputVector(s.input_used()[0], s.input_used()[1]));
+    } else {
+      // Older recordings: commands published before this estimate were its input.
+      while (next_command < commands.size() &&
+             commands[next_command].header().stamp_ns() < s.header().stamp_ns()) {
+        ekf.SetInput(services::FromMsg(commands[next_command]));
+        ++next_command;
+      }
     }
     ekf.Update(services::NsToS(meas.sample_time_ns(), epoch_ns), services::FromMsg(meas));
     // A stall: the estimator skipped measurements (its keep-last-1 reader kept the newest)
