@@ -1,0 +1,138 @@
+// In-process receding horizon loop, the DDS-free core of the paper's experiment
+// (sec. 5.3, Fig. 7-8):
+//   Simulator (1 kHz) -> Ekf (200 Hz) -> RecedingHorizonPlanner (every solve_period, from
+//   the newest estimate; the trajectory applies from when the solve "arrives", one period
+//   later, evaluated at the current time) -> TwoDofController (trajectory reference,
+//   gain schedule, inner theta loop) -> Simulator.
+// From the 6 m horizontal offset the fan must reach hover: |x error| < 5 cm within 20 s.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>  // getenv: HARRIER_MPC_LOOP_TRACE=1 prints the loop every 0.2 s
+#include <optional>
+
+#include "harrier/estimator/ekf.hpp"
+#include "harrier/io_bridge/simulator.hpp"
+#include "harrier/model/ducted_fan.hpp"
+#include "harrier/planner/hover_mpc.hpp"
+#include "harrier/tracker/controller.hpp"
+
+namespace harrier {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kControlPeriodS = 0.005;
+
+struct MpcRun {
+  double max_abs_x_after_20s = 0.0;
+  double max_theta_err_deg_after_20s = 0.0;
+  double peak_fxb_n = 0.0;
+  int solves = 0;
+  int failures = 0;
+  double final_x = 0.0;
+  double final_z = 0.0;
+};
+
+MpcRun RunMpcLoop(double horizon_s, double clf_gamma, double solve_period_s, double duration_s) {
+  io_bridge::SimConfig sim_config;
+  sim_config.initial_state = model::DuctedFan::HoverState(-6.0, 0.0);
+  io_bridge::Simulator sim(sim_config);
+  const model::DuctedFan fan(sim_config.fan);
+  estimator::EkfConfig ekf_config;
+  estimator::Ekf ekf(fan, ekf_config);
+  tracker::TrackerConfig tracker_config;
+  tracker_config.theta_kp_n_per_rad = 1.0;
+  tracker_config.theta_kd_n_s_per_rad = 0.2;
+  const tracker::TwoDofController ctrl(fan, tracker_config);
+  planner::HoverMpcConfig mpc;
+  mpc.horizon_s = horizon_s;
+  mpc.clf_gamma = clf_gamma;
+  // The deployed sizing (deploy/planner_a.pbtxt): 16 breakpoints, 12 coefficients per
+  // output. With 4 intervals (8 coefficients) at 11 breakpoints the plan violates the pitch
+  // dynamics between breakpoints and this loop limit-cycles at +-0.3 m even from hover.
+  mpc.num_breakpoints = 16;
+  mpc.spline.intervals = 8;
+  planner::RecedingHorizonPlanner rhc(mpc);
+
+  std::optional<planner::PlannerSolution> active;   // applied trajectory
+  std::optional<planner::PlannerSolution> pending;  // computed, not yet arrived
+  double pending_arrival_s = 0.0;
+  double next_solve_s = 0.0;
+  MpcRun run;
+  const planner::HoverTarget target{0.0, 0.0};
+  const int steps = static_cast<int>(std::lround(duration_s / kControlPeriodS));
+  for (int k = 0; k < steps; ++k) {
+    const double t = sim.time_s();
+    ekf.Update(t, sim.Measure());
+    if (pending && t >= pending_arrival_s) {
+      active = std::move(pending);
+      pending.reset();
+    }
+    if (ekf.initialized() && t >= next_solve_s) {
+      model::InputVector u_prev = fan.HoverInput();
+      if (active) {
+        const double tau = t - active->t0_s;
+        if (tau <= active->trajectory.horizon_s) {
+          u_prev = planner::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, tau).input;
+        }
+      }
+      planner::PlannerSolution s = rhc.Solve(t, ekf.state(), u_prev, target);
+      ++run.solves;
+      if (s.ok()) {
+        s.t0_s = t;
+        pending = std::move(s);
+        pending_arrival_s = t + solve_period_s;  // delta_c(i): applied from when it arrives
+      } else {
+        ++run.failures;
+      }
+      next_solve_s = t + solve_period_s;
+    }
+    tracker::Reference ref = ctrl.HoverReference(target.x_m, target.z_m);
+    if (active && t - active->t0_s <= active->trajectory.horizon_s) {
+      const planner::DesiredPoint d =
+          planner::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, t - active->t0_s);
+      ref = tracker::Reference{d.state, d.input, true};
+    }
+    const model::InputVector u = ctrl.Compute(ekf.state(), ref);
+    if (std::getenv("HARRIER_MPC_LOOP_TRACE") != nullptr && k % 40 == 0) {
+      std::printf("t %6.2f x %+7.3f z %+7.3f th %+7.2f vx %+6.3f thdot %+6.3f | xd %+7.3f zd %+7.3f thd %+7.2f vxd %+6.3f thdotd %+6.3f | ud %5.2f %+5.2f u %5.2f %+5.2f %s\n",
+                  t, sim.truth()(0), sim.truth()(1), sim.truth()(2) * 180 / kPi, sim.truth()(3), sim.truth()(5), ref.x_d(0),
+                  ref.x_d(1), ref.x_d(2) * 180 / kPi, ref.x_d(3), ref.x_d(5), ref.u_d(0), ref.u_d(1), u(0), u(1),
+                  ref.inner_loop ? "traj" : "hover");
+    }
+    sim.SetCommand(u);
+    ekf.SetInput(u);
+    sim.Step(kControlPeriodS);
+    run.peak_fxb_n = std::max(run.peak_fxb_n, sim.applied()(0));
+    if (sim.time_s() >= 20.0) {
+      run.max_abs_x_after_20s = std::max(run.max_abs_x_after_20s, std::abs(sim.truth()(model::kX)));
+      run.max_theta_err_deg_after_20s =
+          std::max(run.max_theta_err_deg_after_20s,
+                   std::abs(sim.truth()(model::kTheta) - kPi / 2) * 180.0 / kPi);
+    }
+  }
+  run.final_x = sim.truth()(model::kX);
+  run.final_z = sim.truth()(model::kZ);
+  return run;
+}
+
+class MpcClosedLoopTest : public ::testing::TestWithParam<double> {};
+
+TEST_P(MpcClosedLoopTest, SixMetreOffsetReachesHoverWithTheClf) {
+  const double horizon_s = GetParam();
+  const MpcRun run = RunMpcLoop(horizon_s, 0.075, 0.02, 24.0);
+  RecordProperty("max_abs_x_after_20s", std::to_string(run.max_abs_x_after_20s));
+  std::printf("T = %.1f s: max |x| after 20 s = %.4f m, max |theta err| = %.3f deg, final (%.4f, "
+              "%.4f), peak F_Xb %.2f N, %d solves, %d failures\n",
+              horizon_s, run.max_abs_x_after_20s, run.max_theta_err_deg_after_20s, run.final_x,
+              run.final_z, run.peak_fxb_n, run.solves, run.failures);
+  EXPECT_LT(run.max_abs_x_after_20s, 0.05);
+  EXPECT_LE(run.peak_fxb_n, 12.0 + 1e-9);  // the actuator limit (the plan's own bound is 9 N)
+  EXPECT_LT(run.failures, run.solves / 20);
+}
+
+INSTANTIATE_TEST_SUITE_P(PaperHorizon, MpcClosedLoopTest, ::testing::Values(1.5, 2.0, 3.0, 4.0, 6.0));
+
+}  // namespace
+}  // namespace harrier
