@@ -131,6 +131,7 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
   }
   z_.resize(num_flat_);
   dz_dlogt_.resize(num_flat_);
+  inv_pow_.assign(*std::max_element(max_der_.begin(), max_der_.end()) + 1, 1.0);
   jac_scratch_.resize(res, num_variables_);
 }
 
@@ -254,12 +255,15 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
   if (jacobian != nullptr) jac.setZero();
 
   const int n_pts = problem_.num_breakpoints;
+  std::vector<double>& inv_pow = inv_pow_;  // T^-d
+  inv_pow[0] = 1.0;
+  for (size_t d = 1; d < inv_pow.size(); ++d) inv_pow[d] = inv_pow[d - 1] / horizon;
   for (int i = 0; i < n_pts; ++i) {
     // Flat vector Z(t_i) in physical time and its dependence on log T.
     for (int j = 0; j < num_outputs_; ++j) {
       const Eigen::MatrixXd& b = basis_[i][j];
       for (int d = 0; d <= max_der_[j]; ++d) {
-        const double scale = std::pow(horizon, -d);
+        const double scale = inv_pow[d];
         const double zs = b.row(d).dot(c_[j]);
         z_(flat_offset_[j] + d) = scale * zs;
         if (free_t) dz_dlogt_(flat_offset_[j] + d) = scale * (b.row(d).dot(dc_[j]) - d * zs);
@@ -274,7 +278,8 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
         return false;
       }
       // Row weights: residual = w * values (costs) or the AL residual (constraints).
-      Eigen::VectorXd row_scale(nv);
+      row_scale_.resize(nv);
+      Eigen::VectorXd& row_scale = row_scale_;
       double dlogw = 0.0;  // d log(w) / d log T
       if (term.kind == Kind::kConstraint) {
         for (int r = 0; r < nv; ++r) {
@@ -303,12 +308,12 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       auto rows = jac.middleRows(term.residual_offset, nv);
       for (int j = 0; j < num_outputs_; ++j) {
         if (num_free_[j] == 0) continue;
-        // d Z_j / d v_j = diag(T^-d) * basis_free.
-        Eigen::MatrixXd dz = basis_free_[i][j];
-        for (int d = 0; d <= max_der_[j]; ++d) dz.row(d) *= std::pow(horizon, -d);
-        rows.middleCols(var_offset_[j], num_free_[j]).noalias() =
-            row_scale.asDiagonal() *
-            (jf_.middleCols(flat_offset_[j], max_der_[j] + 1) * dz);
+        // d Z_j / d v_j = diag(T^-d) * basis_free: scale the (few) columns of jf instead.
+        jz_.resize(nv, max_der_[j] + 1);
+        for (int d = 0; d <= max_der_[j]; ++d) {
+          jz_.col(d) = row_scale.cwiseProduct(jf_.col(flat_offset_[j] + d)) * inv_pow[d];
+        }
+        rows.middleCols(var_offset_[j], num_free_[j]).noalias() = jz_ * basis_free_[i][j];
       }
       if (free_t) {
         Eigen::VectorXd dval = jf_.leftCols(num_flat_) * dz_dlogt_ + jf_.col(num_flat_) * horizon;
@@ -338,7 +343,7 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
       for (int d = 0; d <= max_der_[j]; ++d) {
-        const double scale = std::pow(horizon, -d);
+        const double scale = d == 0 ? 1.0 : (d == 1 ? 1.0 / horizon : std::pow(horizon, -d));
         z_(flat_offset_[j] + d) = scale * basis_[i][j].row(d).dot(c_[j]);
         if (num_free_[j] > 0) {
           bz.block(flat_offset_[j] + d, var_offset_[j], 1, num_free_[j]) =

@@ -105,6 +105,9 @@ class NtgEvaluator final : public ceres::CostFunction {
   mutable Eigen::VectorXd z_, dz_dlogt_, values_;
   mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf_;
   mutable Eigen::MatrixXd jac_scratch_;
+  mutable Eigen::VectorXd row_scale_;
+  mutable std::vector<double> inv_pow_;
+  mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic> jz_;
 };
 
 }  // namespace harrier::planner

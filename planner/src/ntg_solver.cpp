@@ -12,6 +12,7 @@
 #include <ceres/tiny_solver.h>
 #include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
+#include <Eigen/LU>
 
 #include "ntg_evaluator.hpp"
 #include "sqp.hpp"
@@ -65,6 +66,7 @@ std::string NtgOptions::Validate() const {
   if (!(parameter_tolerance >= 0.0)) return bad("parameter_tolerance", parameter_tolerance, "must be >= 0");
   if (sqp_max_iterations < 1) return bad("sqp_max_iterations", sqp_max_iterations, "must be >= 1");
   if (!(sqp_step_tolerance > 0.0)) return bad("sqp_step_tolerance", sqp_step_tolerance, "must be > 0");
+  if (!(sqp_cold_start_al_tolerance >= 0.0)) return bad("sqp_cold_start_al_tolerance", sqp_cold_start_al_tolerance, "must be >= 0");
   if (!(sqp_function_tolerance > 0.0)) return bad("sqp_function_tolerance", sqp_function_tolerance, "must be > 0");
   if (!(sqp_damping > 0.0) || !std::isfinite(sqp_damping)) return bad("sqp_damping", sqp_damping, "must be finite and > 0");
   return {};
@@ -84,6 +86,7 @@ struct NtgSolver::Backend {
   std::vector<int> eq_rows;
   std::vector<std::pair<int, double>> in_rows;  // (row, +1: g >= lb, -1: g <= ub)
   std::vector<int> sqp_active;
+  bool cold = true;  // no multipliers yet (construction or ResetMultipliers())
   // kSqp scratch.
   Eigen::VectorXd res, res_trial;
   Eigen::MatrixXd jac, jac_trial;
@@ -187,6 +190,7 @@ void NtgSolver::ShiftGuess(double dt_s) {
 
 void NtgSolver::ResetMultipliers() {
   backend_->sqp_active.clear();
+  backend_->cold = true;
   evaluator_->lambda.setZero();
   evaluator_->mu = options_.initial_penalty;
 }
@@ -244,6 +248,21 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   Backend& b = *backend_;
   NtgEvaluator& e = *evaluator_;
   if (!options_.keep_multipliers) ResetMultipliers();
+  int al_outer = 0, al_inner = 0;
+  if (b.cold && options_.sqp_cold_start_al_tolerance > 0.0) {
+    // Cold start: a loose augmented Lagrangian solve first. Its penalty path finds the
+    // basin the AL back end finds (from a poor guess the SQP can converge to another,
+    // worse local minimum), and its multipliers seed the second-order model.
+    NtgOptions& o = options_;
+    const double tol = o.constraint_tolerance;
+    o.constraint_tolerance = std::max(tol, o.sqp_cold_start_al_tolerance);
+    const NtgResult al = SolveAl(start);
+    o.constraint_tolerance = tol;
+    al_outer = al.outer_iterations;
+    al_inner = al.inner_iterations;
+    if (al.status == NtgStatus::kNumericalFailure) ResetMultipliers();
+  }
+  b.cold = false;
   const RawConstraintsScope raw(&e);
   const int n = e.NumVariables();
   const int m_r = e.NumCostResiduals();
@@ -294,6 +313,8 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   Eigen::VectorXd q_qp(n);
   Eigen::VectorXd scale(n), g(m_g);
   bool relinearise = true;
+  bool use_curvature = false;
+
   for (int it = 1; it <= options_.sqp_max_iterations; ++it) {
     result.outer_iterations = it;
     const auto jg = b.jac.bottomRows(m_g);
@@ -307,40 +328,59 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       g = b.res.tail(m_g);
       relinearise = false;
       h_model = jtj;
-      if (options_.sqp_second_order && e.LagrangianCurvature(b.v.data(), e.lambda, &curvature)) {
-        h_model += curvature;
-      }
+      // Second-order model only with multipliers of a sensible size (far from a solution,
+      // nearly inconsistent linearisations give huge ones): else Gauss-Newton.
+      use_curvature = options_.sqp_second_order &&
+                      e.lambda.lpNorm<Eigen::Infinity>() <= 1e2 * (1.0 + q.lpNorm<Eigen::Infinity>()) &&
+                      e.LagrangianCurvature(b.v.data(), e.lambda, &curvature);
+      if (use_curvature) h_model += curvature;
     }
     h = h_model;
     h.diagonal() += damping * scale;
     fill_rhs(g);
+    std::vector<int> active = b.sqp_active;
     // The QP needs a positive definite H, the Lagrangian's Hessian is only positive on the
     // equalities' null space near a regular minimum. Adding 1/2 sigma |A_eq d - b_eq|^2
     // changes neither the QP's solution nor its multipliers; if that is not enough, the
     // eigenvalues are clipped.
     q_qp = q;
     double sigma = 0.0;
-    if (options_.sqp_second_order) {
-      if (n_eq > 0) {
-        sigma = 1e2 * (1.0 + h.diagonal().maxCoeff()) /
-                             std::max(1e-12, a_eq.colwise().squaredNorm().maxCoeff());
-        h.noalias() += sigma * a_eq.transpose() * a_eq;
-        q_qp.noalias() -= sigma * a_eq.transpose() * b_eq;
+    if (use_curvature) {
+      // The Lagrangian's Hessian need only be positive on the equalities' null space
+      // (near a regular minimum): 1/2 sigma |A_eq d - b_eq|^2 is added, which changes
+      // neither the QP's solution nor its multipliers; sigma grows (x100) until the
+      // Cholesky factorisation succeeds, and the eigenvalues are clipped last.
+      const double base = 1e2 * (1.0 + h_model.diagonal().maxCoeff());
+      const Eigen::MatrixXd h_damped = h;
+      bool pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
+      for (int tries = 0; !pd && n_eq > 0 && tries < 3; ++tries) {
+        sigma = base * std::pow(1e2, tries);
+        h = h_damped;
+        q_qp = q;
+        for (int i = 0; i < n_eq; ++i) {
+          const double s_k = sigma / std::max(1e-12, a_eq.row(i).squaredNorm());
+          h.noalias() += s_k * a_eq.row(i).transpose() * a_eq.row(i);
+          q_qp.noalias() -= s_k * b_eq(i) * a_eq.row(i).transpose();
+        }
+        pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
       }
-      if (Eigen::LLT<Eigen::MatrixXd>(h).info() != Eigen::Success) {
+      if (!pd) {
         const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h);
+        HARRIER_SQP_TRACE("  clip: min eig %.3g max %.3g\n", eig.eigenvalues().minCoeff(), eig.eigenvalues().maxCoeff());
         const double floor = 1e-8 * std::max(1.0, eig.eigenvalues().cwiseAbs().maxCoeff());
         h = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() *
             eig.eigenvectors().transpose();
       }
     }
-    std::vector<int> active = b.sqp_active;
     DenseQpResult qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
     result.inner_iterations += qp.iterations;
     double elastic_penalty = 0.0;
     if (!qp.ok && n_in > 0) {
       // Inconsistent linearisation (far from a solution): elastic inequality rows.
+      // Its step is not limited by the constraints: damped harder (u >= 0.1), or far from
+      // a solution it jumps to another basin.
       elastic_penalty = std::max(1e4, 10.0 * rho_regular);
+      h.diagonal() += std::max(0.0, 0.1 - damping) * scale;
       qp = SolveElasticQp(h, q_qp, a_eq, b_eq, a_in, b_in, elastic_penalty, &active);
       result.inner_iterations += qp.iterations;
     }
@@ -349,19 +389,25 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       break;
     }
     b.sqp_active = active;
-    // Multipliers in the AL convention (grad J + G' lambda = 0).
+    // Multipliers in the AL convention (grad J + G' lambda = 0). An elastic QP's are
+    // penalty-sized, no guide to the curvature: the next model is Gauss-Newton.
     e.lambda.setZero();
-    for (int i = 0; i < n_eq; ++i) e.lambda(b.eq_rows[i]) -= qp.u_eq(i);
-    for (int i = 0; i < n_in; ++i) e.lambda(b.in_rows[i].first) -= b.in_rows[i].second * qp.u_in(i);
+    if (elastic_penalty == 0.0) {
+      for (int i = 0; i < n_eq; ++i) e.lambda(b.eq_rows[i]) -= qp.u_eq(i);
+      for (int i = 0; i < n_in; ++i) e.lambda(b.in_rows[i].first) -= b.in_rows[i].second * qp.u_in(i);
+    }
     const Eigen::VectorXd& d = qp.x;
     const double pred = -(q.dot(d) + 0.5 * d.dot(h_model * d));  // predicted decrease of J
     HARRIER_SQP_TRACE("it %d cost %.9g viol %.3g |d| %.3g pred %.3g u %.3g act %zu qpit %d\n", it, cost, max_viol, d.lpNorm<Eigen::Infinity>(), pred, damping, b.sqp_active.size(), qp.iterations);
     const double pred_merit_now = pred + rho * l1;
+    // (A small step under heavy damping is no evidence of a stationary point.)
     if (max_viol <= options_.constraint_tolerance && damping <= 1.0 &&
         (d.lpNorm<Eigen::Infinity>() <= options_.sqp_step_tolerance * (1.0 + b.v.lpNorm<Eigen::Infinity>()) ||
          pred_merit_now <= options_.sqp_function_tolerance * (1.0 + cost))) {
       result.cost = cost;
       result.max_violation = max_viol;
+      result.outer_iterations += al_outer;
+      result.inner_iterations += al_inner;
       Finish(e, b.v, start, NtgStatus::kConverged, "", &result);
       HARRIER_SQP_TRACE("CONVERGED %d its %.0f us\n", it, 1e6 * result.solve_time_s);
       return result;
@@ -400,7 +446,11 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       std::vector<int> active_soc = b.sqp_active;
       // The sigma term's linear part follows the corrected right-hand side.
       Eigen::VectorXd q_soc = q;
-      if (sigma > 0.0) q_soc.noalias() -= sigma * a_eq.transpose() * b_eq;
+      if (sigma > 0.0) {
+        for (int i = 0; i < n_eq; ++i) {
+          q_soc.noalias() -= sigma / std::max(1e-12, a_eq.row(i).squaredNorm()) * b_eq(i) * a_eq.row(i).transpose();
+        }
+      }
       const DenseQpResult soc = SolveDenseQp(h, q_soc, a_eq, b_eq, a_in, b_in, &active_soc);
       result.inner_iterations += soc.iterations;
       if (soc.ok) accepted = full_step = try_step(soc.x);
@@ -444,6 +494,8 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     }
   }
   if (failure.empty()) failure = "SQP iterations exhausted";
+  result.outer_iterations += al_outer;
+  result.inner_iterations += al_inner;
   HARRIER_SQP_TRACE("FAIL %s\n", failure.c_str());
   result.cost = cost;
   result.max_violation = max_viol;

@@ -70,6 +70,9 @@ struct NtgOptions {
   double sqp_damping = 1e-4;            // initial LM u: H = J'J + u diag(J'J) (clamped)
   bool sqp_second_order = true;         // H = J'J + the Lagrangian's second-order part (else Gauss-Newton)
   bool sqp_fallback = true;             // on SQP failure, finish with the AL (kTinySolver)
+  /// Cold Solve() (no multipliers yet): the AL back end first, to this max violation,
+  /// then the SQP from there (0 = SQP only). See docs/ntg.md.
+  double sqp_cold_start_al_tolerance = 1e-2;
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
