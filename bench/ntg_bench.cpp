@@ -91,6 +91,43 @@ BENCHMARK(BM_HoverMpc)
     ->Iterations(400)
     ->Unit(benchmark::kMicrosecond);
 
+// The planner process's sizing (deploy/planner_*.pbtxt, T = 3 s) for the paper's Fig. 8
+// experiment: 16 breakpoints with 8 (square, docs/ntg.md) or 12 coefficients per output
+// (order 5, multiplicity 4, 4 or 8 intervals), warm started.
+void BM_HoverMpc16(benchmark::State& state) {
+  HoverMpcConfig cfg;
+  cfg.horizon_s = 3.0;
+  cfg.num_breakpoints = static_cast<int>(state.range(0));
+  cfg.spline.intervals = static_cast<int>(state.range(1));
+  const std::vector<Sample> seq = HoverSequence(cfg, 40);
+  RecedingHorizonPlanner planner(cfg);
+  std::vector<double> us;
+  int ok = 0;
+  size_t k = 0;
+  for (auto _ : state) {
+    const Sample& s = seq[k % seq.size()];
+    if (k % seq.size() == 0) {
+      planner.Reset();
+      state.PauseTiming();
+      planner.Solve(s.t, s.x, s.u, {});
+      state.ResumeTiming();
+      ++k;
+      continue;
+    }
+    const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
+    us.push_back(1e6 * sol.solve_time_s);
+    ok += sol.ok() ? 1 : 0;
+    ++k;
+  }
+  Report(state, us, ok);
+}
+BENCHMARK(BM_HoverMpc16)
+    ->Args({16, 4})
+    ->Args({16, 8})
+    ->ArgNames({"breakpoints", "intervals"})
+    ->Iterations(400)
+    ->Unit(benchmark::kMicrosecond);
+
 void BM_MinTime(benchmark::State& state) {
   const bool warm = state.range(0) != 0;
   MinTimeConfig cfg;
