@@ -7,17 +7,24 @@
 // the last good trajectory or falls back to hover.
 //
 // Fault injection (failover tests): SIGUSR1 makes every solve fail (reported as
-// SOLVE_STATUS_INJECTED_FAILURE, nothing published) until SIGUSR2. A solve whose
-// result would arrive older than max_state_age_s + its solve time (the process was
-// stopped mid-solve) is dropped, and a loop that stalled for longer than
-// rewarm_after_stall_s warms up again before it publishes: a resumed or restarted
-// planner never publishes a stale plan, and takes ownership only once it is current.
+// SOLVE_STATUS_INJECTED_FAILURE, nothing published) until SIGUSR2. A solve whose result
+// would arrive older than max_state_age_s + 250 ms (the process was stopped mid-solve)
+// is dropped, and a loop that stalled for longer than 0.5 s warms up again before it
+// publishes: a resumed or restarted planner never publishes a stale plan, and takes
+// ownership only once it is current.
+//
+// Keep-alive: while a solve runs, a second thread republishes the newest converged plan
+// every 20 ms (same plan, next sequence number), so that a healthy primary whose solve
+// takes longer than the 50 ms trajectory deadline keeps ownership, and ownership moves
+// only when the planner is dead, hung or failing: a failed solve, a stop or a plan older
+// than 250 ms ends the republishing, and the deadline hands the vehicle to the standby.
 #include <atomic>
 #include <cmath>
 #include <csignal>
 #include <mutex>
 #include <optional>
 #include <thread>
+#include <utility>
 
 #include <spdlog/spdlog.h>
 
@@ -165,6 +172,35 @@ int Run(const services::NodeOptions& node) {
   msg::Trajectory out;
   out.vehicle_id(settings.vehicle_id);
   out.planner_id(node.name);
+
+  // The newest publishable plan, shared with the keep-alive thread.
+  struct KeepAlive {
+    std::mutex mutex;  // also serialises trajectory_writer.Publish()
+    msg::Trajectory plan;
+    bool valid = false;
+    int64_t last_publish_ns = 0;
+    uint64_t republished = 0;
+  } keep;
+  constexpr int64_t kKeepAlivePeriodNs = 20'000'000;  // 2.5 per 50 ms deadline
+  constexpr int64_t kMaxPlanAgeNs = 250'000'000;
+  auto invalidate = [&keep] {
+    std::lock_guard<std::mutex> lock(keep.mutex);
+    keep.valid = false;
+  };
+  std::thread keepalive([&] {
+    while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
+      std::lock_guard<std::mutex> lock(keep.mutex);
+      const int64_t now = NowNs();
+      if (!keep.valid || now - keep.last_publish_ns < kKeepAlivePeriodNs) continue;
+      if (now - keep.plan.t_start_ns() > kMaxPlanAgeNs) {
+        keep.valid = false;  // the solver is stuck: let the deadline hand over
+        continue;
+      }
+      trajectory_writer.Publish(keep.plan);
+      keep.last_publish_ns = now;
+      ++keep.republished;
+    }
+  });
   msg::PlannerStatus status;
   status.planner_id(node.name);
   status.ownership_strength(settings.ownership_strength);
@@ -187,6 +223,7 @@ int Run(const services::NodeOptions& node) {
       }
       publishing = false;
       consecutive_ok = 0;
+      invalidate();
     }
     last_loop = loop_start;
     if (g_inject_failure.load() != injecting) {
@@ -249,9 +286,11 @@ int Run(const services::NodeOptions& node) {
       ++dropped_stale;
       publishing = false;
       consecutive_ok = 0;
+      invalidate();
     } else if (!solution.ok()) {
       ++failures;
       consecutive_ok = 0;
+      invalidate();
       uint64_t held = 0;
       if (fail_log.Allow(now_ns, &held)) {
         spdlog::warn("solve {} not published: {} ({}); {} failures in all ({} not logged)", solves,
@@ -272,17 +311,23 @@ int Run(const services::NodeOptions& node) {
         out.max_violation(previous->max_violation);
         out.solve_time_s(previous->solve_time_s);
         out.iterations(static_cast<uint32_t>(previous->iterations));
+        std::lock_guard<std::mutex> lock(keep.mutex);
         trajectory_writer.Publish(out);
+        keep.plan = out;
+        keep.valid = true;
+        keep.last_publish_ns = NowNs();
         ++published;
       }
     }
     std::this_thread::sleep_until(loop_start + min_period);
     last_loop = std::chrono::steady_clock::now();
   }
-  spdlog::info("stopping: {} solves, {} failures, {} published, {} skipped on stale state, {} "
-               "stale results dropped; solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
-               solves, failures, published, skipped_stale, dropped_stale, solve_ms.Percentile(50),
-               solve_ms.Percentile(99), solve_ms.Max());
+  keepalive.join();
+  spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} skipped on "
+               "stale state, {} stale results dropped; solve time p50 {:.3f} ms, p99 {:.3f} ms, "
+               "max {:.3f} ms",
+               solves, failures, published, keep.republished, skipped_stale, dropped_stale,
+               solve_ms.Percentile(50), solve_ms.Percentile(99), solve_ms.Max());
   return services::kExitOk;
 }
 

@@ -98,11 +98,14 @@ RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
   std::getline(traj, line);
   harrier::services::SampleStats solve_ms;
   std::vector<std::pair<double, double>> solves;  // (t_live, ms)
+  std::string last_plan;  // keep-alive republications repeat (source, t_start): count once
   while (std::getline(traj, line)) {
     const auto f = SplitCsv(line);
     if (f.size() < 5) continue;
     const double t = std::stod(f[0]) - t0;
     if (t < 0) continue;
+    if (f[2] + f[1] == last_plan) continue;
+    last_plan = f[2] + f[1];
     solve_ms.Add(1e3 * std::stod(f[4]));
     solves.emplace_back(t, 1e3 * std::stod(f[4]));
   }
@@ -140,7 +143,11 @@ int main(int argc, char** argv) {
   double clf_gamma = 0.075;
   int domain = 150;
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
+  bool require_converged = false;
   app.add_option("--out", out_dir, "output directory");
+  app.add_flag("--require-converged", require_converged,
+               "exit 1 unless every run with the terminal cost settles (|x error| < 5 cm) "
+               "within 20 s with inputs within the actuator limits (for ctest)");
   app.add_option("--horizons", horizons, "horizons T [s]")->delimiter(',');
   app.add_option("--terminal-cost", terminal, "on, off or both")
       ->check(CLI::IsMember({"on", "off", "both"}));
@@ -244,10 +251,13 @@ int main(int argc, char** argv) {
   if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
     std::string plot_x = "set terminal pngcairo size 1000,600\nset output '" + out_dir +
                          "/fig8_x.png'\nset datafile separator ','\nset key bottom right\n"
+                         "set termoption noenhanced\nset yrange [" + Fmt("%.1f", -1.5 * offset_m) + ":" +
+                         Fmt("%.1f", 1.5 * offset_m) + "]\nset grid\n"
                          "set xlabel 'time [s]'\nset ylabel 'x [m]'\nset title 'x response to a " +
                          Fmt("%.0f", offset_m) + " m offset'\nplot ";
     std::string plot_c = "set terminal pngcairo size 1000,600\nset output '" + out_dir +
                          "/fig8_compute.png'\nset datafile separator ','\nset key top right\n"
+                         "set termoption noenhanced\nset grid\n"
                          "set xlabel 'time [s]'\nset ylabel 'mean solve time over the last second [ms]'\n"
                          "set title 'computation time (1 s moving average)'\nplot ";
     for (std::size_t i = 0; i < results.size(); ++i) {
@@ -266,5 +276,16 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "gnuplot not installed: no PNG plots (data in %s)\n", out_dir.c_str());
   }
   std::printf("summary: %s/summary.json, %s/summary.csv\n", out_dir.c_str(), out_dir.c_str());
+  if (require_converged) {
+    for (const RunResult& r : results) {
+      const bool converged = std::isfinite(r.settling_time_s) && r.settling_time_s <= 20.0;
+      // Actuator limits of the sim (io_bridge defaults): F_Xb in [0, 12] N, |F_Zb| <= 4 N.
+      const bool within_limits = r.peak_fxb_n <= 12.0 + 1e-9 && r.peak_abs_fzb_n <= 4.0 + 1e-9;
+      if (r.spec.terminal_cost && (!converged || !within_limits || r.launch_exit == 1)) {
+        std::printf("FAIL: %s did not settle within 20 s inside the limits\n", r.spec.name.c_str());
+        return 1;
+      }
+    }
+  }
   return 0;
 }

@@ -7,14 +7,18 @@
 //   hang       SIGSTOP of the primary, SIGCONT 1 s later
 //   fail       the primary's solver starts failing (SIGUSR1), recovers 1 s later
 //   kill_both  SIGKILL of the primary, then of the standby 1 s later (hover LQR fallback)
+//   restart    SIGKILL of the primary, restarted 1 s later: it warms up, then takes the
+//              plan back once (no flapping: owner changes are counted)
 // Measured per trial from the launcher's traces and summary:
 //   switch latency: fault -> first command computed from the standby's trajectory
 //     (kill_both: second kill -> first hover-mode command);
 //   longest gap between commands seen by io_bridge;
 //   RMS x error over the run against the no-fault run with the same seed;
 //   non-owner samples that reached the control law: commands computed from the standby's
-//     trajectory while the primary was healthy (before the fault, or after it took the
-//     plan back), or from the primary while it was dead or hung;
+//     trajectory while the primary was healthy (after its first plan and before the
+//     fault, or after it took the plan back), or from the primary while it was dead or
+//     hung (a conservative count: a primary that misses its deadline under load loses
+//     the plan legitimately, and such samples are counted too);
 //   converged: |x error| < 5 cm at the end.
 // Prints per fault kind p50 / p99 / max of the switch latency and the rest; writes
 // summary.json and trials.csv in --out.
@@ -116,6 +120,8 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
   std::getline(in, line);
   std::string last_source;
   bool primary_back = false;  // after hang/fail: the primary took the plan back
+  bool primary_seen = false;  // the standby owns the plan legitimately until the primary
+                              // has warmed up and published for the first time
   while (std::getline(in, line)) {
     const auto f = SplitCsv(line);
     if (f.size() < 3) continue;
@@ -124,8 +130,9 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
     const std::string source = f[2];
     if (!source.empty() && !last_source.empty() && source != last_source) ++trial->owner_changes;
     if (!source.empty()) last_source = source;
+    if (source == "planner_a") primary_seen = true;
     if (t < fault_t) {
-      if (source == "planner_b") ++trial->non_owner_samples;
+      if (source == "planner_b" && primary_seen) ++trial->non_owner_samples;
       continue;
     }
     if (kind == "kill_both") {
@@ -155,7 +162,8 @@ int main(int argc, char** argv) {
   CLI::App app{"Harrier: hot standby planner failover campaign"};
   int trials = 30;
   unsigned seed = 1;
-  std::vector<std::string> kinds = {"kill", "hang", "fail", "kill_both"};
+  std::vector<std::string> kinds = {"kill", "hang", "fail", "kill_both", "restart"};
+  bool check = false;
   std::vector<std::string> phases = {"maneuver", "hover"};
   std::string out_dir = "failover";
   int domain = 160;
@@ -163,7 +171,11 @@ int main(int argc, char** argv) {
   app.add_option("--trials", trials, "trials per fault kind and phase")->check(CLI::Range(1, 10000));
   app.add_option("--seed", seed, "seed of the fault times");
   app.add_option("--faults", kinds, "fault kinds")->delimiter(',')
-      ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both"}));
+      ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart"}));
+  app.add_flag("--check", check,
+               "exit 1 unless every trial switched, converged, kept its processes alive and "
+               "let no non-owner sample reach the control law (for ctest; timing is reported, "
+               "not checked)");
   app.add_option("--phases", phases, "maneuver and/or hover")->delimiter(',')
       ->check(CLI::IsMember({"maneuver", "hover"}));
   app.add_option("--out", out_dir, "output directory");
@@ -235,9 +247,12 @@ int main(int argc, char** argv) {
         } else if (kind == "fail") {
           fault(t.fault_s, "planner_a", "FAIL");
           fault(second, "planner_a", "RECOVER");
-        } else {
+        } else if (kind == "kill_both") {
           fault(t.fault_s, "planner_a", "KILL");
           fault(second, "planner_b", "KILL");
+        } else {
+          fault(t.fault_s, "planner_a", "KILL");
+          fault(second, "planner_a", "RESTART");
         }
         const std::string dir = out_dir + "/" + phase.name + "_" + kind + "_" + std::to_string(i);
         write_launch(dir, faults);
@@ -305,5 +320,21 @@ int main(int argc, char** argv) {
          << ", \"converged\": " << (t.converged ? "true" : "false") << "}";
   }
   json << "]}\n";
+  if (check) {
+    int bad = 0;
+    for (const Trial& t : results) {
+      const int max_changes = t.kind == "kill" || t.kind == "kill_both" ? 1 : 2;
+      if (!std::isfinite(t.switch_latency_ms) || t.non_owner_samples > 0 || !t.converged ||
+          t.launch_exit == 1 || t.owner_changes > max_changes) {
+        std::printf("FAIL: %s %s #%d (switch %.1f ms, non-owner %d, owner changes %d, %s, "
+                    "launch exit %d)\n",
+                    t.phase.c_str(), t.kind.c_str(), t.index, t.switch_latency_ms,
+                    t.non_owner_samples, t.owner_changes, t.converged ? "converged" : "not converged",
+                    t.launch_exit);
+        ++bad;
+      }
+    }
+    if (bad > 0) return 1;
+  }
   return 0;
 }

@@ -28,3 +28,17 @@ set_tests_properties(system_record_bad_files system_replay_timing system_estimat
 set_tests_properties(system_record_full_stack system_record_bad_files system_replay_timing
                      system_estimator_replay system_mcap_independent_reader PROPERTIES
                      LABELS system TIMEOUT 120 RUN_SERIAL TRUE)
+
+# Receding horizon flight (issue 4): the short Fig. 8 experiment and a mission change.
+set(mpc_script ${CMAKE_CURRENT_SOURCE_DIR}/mpc_flight_test.sh)
+set(mpc_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
+add_test(NAME system_mpc_experiment COMMAND ${mpc_script} experiment ${mpc_args})
+add_test(NAME system_mpc_mission_change COMMAND ${mpc_script} mission ${mpc_args})
+set_tests_properties(system_mpc_experiment system_mpc_mission_change PROPERTIES
+                     LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
+
+# Hot standby failover (issue 5): one trial of each fault kind in steady hover; the long
+# campaign (30+ trials, both phases) is the documented harrier_failover command.
+add_test(NAME system_failover_short
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/failover_test.sh $<TARGET_FILE_DIR:harrier_launch> ${out_dir})
+set_tests_properties(system_failover_short PROPERTIES LABELS system TIMEOUT 300 RUN_SERIAL TRUE)
