@@ -314,6 +314,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   Eigen::VectorXd scale(n), g(m_g);
   bool relinearise = true;
   bool use_curvature = false;
+  double last_step = kInf;  // |accepted step|_inf
 
   for (int it = 1; it <= options_.sqp_max_iterations; ++it) {
     result.outer_iterations = it;
@@ -330,9 +331,12 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       h_model = jtj;
       // Second-order model only with multipliers of a sensible size (far from a solution,
       // nearly inconsistent linearisations give huge ones): else Gauss-Newton.
+      // Near convergence (last step below 1e-3 (1 + |v|)) the previous S is reused: it
+      // is a model only, and the differencing is a third of an iteration.
+      const bool reuse = use_curvature && last_step < 1e-3 * (1.0 + b.v.lpNorm<Eigen::Infinity>());
       use_curvature = options_.sqp_second_order &&
                       e.lambda.lpNorm<Eigen::Infinity>() <= 1e2 * (1.0 + q.lpNorm<Eigen::Infinity>()) &&
-                      e.LagrangianCurvature(b.v.data(), e.lambda, &curvature);
+                      (reuse || e.LagrangianCurvature(b.v.data(), e.lambda, &curvature));
       if (use_curvature) h_model += curvature;
     }
     h = h_model;
@@ -436,6 +440,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       l1 = l1_t;
       return true;
     };
+    const Eigen::VectorXd v_before = b.v;
     bool accepted = pred_merit > 0.0 && try_step(d);
     bool full_step = accepted;
     if (!accepted && pred_merit > 0.0 && l1 > 0.0 && b.res_trial.allFinite()) {
@@ -476,6 +481,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     HARRIER_SQP_TRACE("  accepted %d full %d ratio %.3g rho %.3g\n", accepted ? 1 : 0, full_step ? 1 : 0, ratio, rho);
     if (accepted) {
       relinearise = true;
+      last_step = (b.v - v_before).lpNorm<Eigen::Infinity>();
       if (full_step) {
         // Levenberg-Marquardt update of the damping (as ceres::TinySolver).
         const double t = 2.0 * std::min(ratio, 1.0) - 1.0;
