@@ -193,7 +193,7 @@ int main(int argc, char** argv) {
               "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" +
                   deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
               "duration_s: " + Fmt("%.3f", duration_s) + "\nprogress_period_s: 5\n"
-              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n");
+              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n");
     std::printf("run %-12s ...", s.name.c_str());
     std::fflush(stdout);
     const int rc = harrier::tools::RunAndWait({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt", "--domain",

@@ -210,7 +210,7 @@ int main(int argc, char** argv) {
                 "process { name: \"planner_b\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_b.pbtxt\" realtime_priority: 1 }\n"
                 "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" + deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
                 "duration_s: " + Fmt("%.3f", phase.duration_s) + "\nprogress_period_s: 5\n"
-                "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\n" + faults);
+                "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n" + faults);
     };
     auto fly = [&](const std::string& dir) {
       return harrier::tools::RunAndWait(

@@ -3,11 +3,14 @@
 // cleanly at the end (or on Ctrl-C) and prints a summary with the hover check and the
 // per-hop latency. Exit: 0 ok, 1 a process died or start-up failed, 2 bad configuration,
 // 3 the hover check failed.
+#include <sched.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <cerrno>
 #include <cmath>
+#include <cstring>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -228,6 +231,15 @@ int Run(const NodeOptions& node, const Flags& flags) {
   std::size_t next_fault = 0;
   std::vector<FaultRecord> fault_log;
 
+  if (launch.monitor_realtime_priority() > 0) {
+    sched_param param{};
+    param.sched_priority = static_cast<int>(launch.monitor_realtime_priority());
+    if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &param) != 0) {
+      spdlog::warn("monitor SCHED_FIFO priority {} refused ({}): latency figures include the "
+                   "monitor's own scheduling",
+                   param.sched_priority, std::strerror(errno));
+    }
+  }
   Participant participant(MakeParticipantOptions(node));
   StackMonitor monitor(participant);
   Writer<msg::MissionPubSubType> mission_writer(participant, topics::kMission,
