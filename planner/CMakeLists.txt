@@ -26,6 +26,7 @@ if(BUILD_TESTING)
       test/pvtol_ntg_test.cpp
       test/hover_mpc_test.cpp
       test/min_time_test.cpp
+      test/sqp_test.cpp
     LIBS harrier::planner
   )
 endif()
