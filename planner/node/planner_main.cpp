@@ -78,6 +78,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_fxb_max_n()) s.mpc.fxb_max_n = c.fxb_max_n();
   if (c.has_tie_initial_input()) s.mpc.tie_initial_input = c.tie_initial_input();
   if (c.has_constraint_tolerance()) s.mpc.solver.constraint_tolerance = c.constraint_tolerance();
+  if (c.has_max_z_excursion_m()) s.mpc.max_z_excursion_m = c.max_z_excursion_m();
   s.vehicle_id = c.vehicle_id();
   if (c.has_ownership_strength()) s.ownership_strength = c.ownership_strength();
   if (c.has_max_rate_hz()) s.max_rate_hz = c.max_rate_hz();

@@ -84,6 +84,9 @@ std::string HoverMpcConfig::Validate() const {
   if ((r_diag.array() <= 0).any()) return "r_diag: entries must be > 0";
   if (!(clf_gamma >= 0.0)) return bad("clf_gamma", clf_gamma, "must be >= 0");
   if (!(fxb_min_n < fxb_max_n)) return bad("fxb_min_n", fxb_min_n, "must be < fxb_max_n");
+  if (!(max_z_excursion_m > 0.0)) {
+    return bad("max_z_excursion_m", max_z_excursion_m, "must be > 0 (kInf: none)");
+  }
   if (!(fzb_min_n < fzb_max_n)) return bad("fzb_min_n", fzb_min_n, "must be < fzb_max_n");
   if (!(params.mg_eff_n > fxb_min_n && params.mg_eff_n < fxb_max_n)) {
     return bad("fxb_max_n", fxb_max_n, "hover thrust m g_eff must lie strictly inside the F_Xb bounds");
@@ -117,6 +120,17 @@ OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
   c.lower = Eigen::Vector3d(0.0, cfg.fxb_min_n, cfg.fzb_min_n);
   c.upper = Eigen::Vector3d(0.0, cfg.fxb_max_n, cfg.fzb_max_n);
   p.trajectory_constraints.push_back(std::move(c));
+  if (std::isfinite(cfg.max_z_excursion_m)) {
+    // Target-relative z is flat entry 3 (outputs x, z, theta, each with 2 derivatives).
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(1, kDuctedFanFlatDim);
+    a(0, 3) = 1.0;
+    PointConstraint zc;
+    zc.function = std::make_unique<LinearPointFunction>(a, Eigen::VectorXd::Zero(1),
+                                                        Eigen::VectorXd::Zero(1));
+    zc.lower = Eigen::VectorXd::Constant(1, -cfg.max_z_excursion_m);
+    zc.upper = Eigen::VectorXd::Constant(1, cfg.max_z_excursion_m);
+    p.trajectory_constraints.push_back(std::move(zc));
+  }
   return p;
 }
 

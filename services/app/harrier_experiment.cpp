@@ -184,7 +184,7 @@ int main(int argc, char** argv) {
                   "\nspline_order: 5\nspline_intervals: 8\nspline_multiplicity: 4\n"
                   "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
                   Fmt("%.6g", clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
-                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: 100\nwarmup_solves: 3\n");
+                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: 100\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\n");
     WriteFile(s.dir + "/launch.pbtxt",
               "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
               "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" +

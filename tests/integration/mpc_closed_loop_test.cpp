@@ -53,6 +53,7 @@ MpcRun RunMpcLoop(double horizon_s, double clf_gamma, double solve_period_s, dou
   // dynamics between breakpoints and this loop limit-cycles at +-0.3 m even from hover.
   mpc.num_breakpoints = 16;
   mpc.spline.intervals = 8;
+  mpc.max_z_excursion_m = 0.7;  // the stand's travel, as deployed
   planner::RecedingHorizonPlanner rhc(mpc);
 
   std::optional<planner::PlannerSolution> active;   // applied trajectory

@@ -40,6 +40,10 @@ struct HoverMpcConfig {
   double fzb_min_n = -kInf;   // the paper bounds only F_Xb
   double fzb_max_n = kInf;
   bool tie_initial_input = true;
+  // |z - z_target| <= this at every breakpoint [m]: keeps plans inside the stand's
+  // vertical travel (2 m; the target at mid-height). ASSUMPTION: the paper states no state
+  // constraint; without one, long horizons climb into the stand's end stop. kInf: none.
+  double max_z_excursion_m = kInf;
   NtgOptions solver;
 
   /// Empty when valid, else "field = value: rule".
