@@ -25,6 +25,7 @@
 
 #include "harrier/msg/missionPubSubTypes.h"
 #include "harrier/services/config.hpp"
+#include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/node.hpp"
 #include "harrier/services/topics.hpp"
@@ -142,18 +143,6 @@ void StopChildren(std::vector<Child>* children) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
-}
-
-const char* ModeName(msg::ControlMode mode) {
-  switch (mode) {
-    case msg::CONTROL_MODE_HOVER:
-      return "hover";
-    case msg::CONTROL_MODE_TRAJECTORY:
-      return "trajectory";
-    case msg::CONTROL_MODE_WATCHDOG:
-      return "watchdog";
-  }
-  return "?";
 }
 
 struct Flags {
@@ -369,7 +358,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
         std::printf("[t=%6.2f s] x=%+8.4f m  z=%+8.4f m  theta=%7.2f deg  mode=%-10s cmds=%llu%s\n",
                     t_live, snap.truth.state()[0], snap.truth.state()[1],
                     snap.truth.state()[2] * 180.0 / kPi,
-                    snap.have_command ? ModeName(snap.command.mode()) : "none",
+                    snap.have_command ? ToString(snap.command.mode()) : "none",
                     static_cast<unsigned long long>(snap.truth.commands_received()),
                     snap.truth.safe_command_active() ? "  SAFE COMMAND" : "");
         std::fflush(stdout);

@@ -45,6 +45,18 @@ model::StateMatrix CovarianceFromMsg(const msg::StateEstimate& in) {
   return p;
 }
 
+const char* ToString(msg::ControlMode mode) {
+  switch (mode) {
+    case msg::CONTROL_MODE_HOVER:
+      return "hover";
+    case msg::CONTROL_MODE_TRAJECTORY:
+      return "trajectory";
+    case msg::CONTROL_MODE_WATCHDOG:
+      return "watchdog";
+  }
+  return "?";
+}
+
 model::DuctedFanParams FromConfig(const config::DuctedFan& c) {
   model::DuctedFanParams p;
   if (c.has_mass_kg()) p.mass_kg = c.mass_kg();

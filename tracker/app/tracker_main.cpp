@@ -34,18 +34,6 @@ namespace {
 namespace topics = services::topics;
 using services::NowNs;
 
-const char* ModeName(msg::ControlMode mode) {
-  switch (mode) {
-    case msg::CONTROL_MODE_HOVER:
-      return "hover";
-    case msg::CONTROL_MODE_TRAJECTORY:
-      return "trajectory";
-    case msg::CONTROL_MODE_WATCHDOG:
-      return "watchdog";
-  }
-  return "?";
-}
-
 int Run(const services::NodeOptions& node) {
   const auto config = services::LoadConfigOrThrow<config::Tracker>(node.config_path);
   const model::DuctedFan fan(services::FromConfig(config.fan()));
@@ -100,7 +88,7 @@ int Run(const services::NodeOptions& node) {
 
   auto set_mode = [&](msg::ControlMode next, const char* why) {
     if (next == mode && announced) return;
-    spdlog::info("mode {} -> {}: {}", ModeName(mode), ModeName(next), why);
+    spdlog::info("mode {} -> {}: {}", services::ToString(mode), services::ToString(next), why);
     mode = next;
     announced = true;
   };

@@ -22,6 +22,9 @@ void ToMsg(const model::StateVector& x, const model::StateMatrix& covariance,
 model::StateVector FromMsg(const msg::StateEstimate& in);
 model::StateMatrix CovarianceFromMsg(const msg::StateEstimate& in);
 
+/// "hover", "trajectory" or "watchdog" (logs and progress lines).
+const char* ToString(msg::ControlMode mode);
+
 /// Library defaults overridden by the fields present in `config`.
 model::DuctedFanParams FromConfig(const config::DuctedFan& config);
 
