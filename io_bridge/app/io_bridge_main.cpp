@@ -145,6 +145,8 @@ int Run(const services::NodeOptions& node) {
   const int64_t timeout_ns = static_cast<int64_t>(settings.command_timeout_s * 1e9);
 
   bool armed = !settings.hold_until_first_command;
+  int64_t stall_ns = 0;      // length of this loop's last late wake-up
+  int64_t stall_end_ns = 0;  // when it ended
   bool safe_active = false;
   uint64_t safe_entries = 0;
   msg::Measurement measurement;
@@ -160,6 +162,11 @@ int Run(const services::NodeOptions& node) {
   if (!armed) spdlog::info("holding the initial state until the first command");
   while (!services::ShutdownRequested()) {
     const int64_t now_ns = NowNs();
+    // How late this wake-up is: a stall of this process (or of the whole machine) delays
+    // the commands' arrival just as much, and is not the tracker's silence.
+    const int64_t lateness_ns = std::max<int64_t>(
+        0, std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - (start + tick * period))
+               .count() - period.count());
     model::InputVector u_cmd;
     int64_t last_rx_ns = 0;
     uint64_t accepted = 0;
@@ -180,7 +187,14 @@ int Run(const services::NodeOptions& node) {
       spdlog::info("first command received: the plant is live");
     }
     if (armed) {
-      const bool stale = last_rx_ns == 0 || now_ns - last_rx_ns > timeout_ns;
+      // The chain (measurement -> estimate -> command) needs one round after a stall to
+      // catch up, so a stall's length stays credited for one timeout after it.
+      if (lateness_ns > 0) {
+        stall_ns = lateness_ns;
+        stall_end_ns = now_ns;
+      }
+      const int64_t slack_ns = now_ns - stall_end_ns <= timeout_ns ? stall_ns : 0;
+      const bool stale = last_rx_ns == 0 || now_ns - last_rx_ns > timeout_ns + slack_ns;
       if (stale != safe_active) {
         safe_active = stale;
         if (stale) {

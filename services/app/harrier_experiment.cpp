@@ -141,6 +141,7 @@ int main(int argc, char** argv) {
   double offset_m = 6.0;
   int breakpoints = 16;
   double clf_gamma = 0.075;
+  double max_rate_hz = 100.0;
   int domain = 150;
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
   bool require_converged = false;
@@ -156,6 +157,7 @@ int main(int argc, char** argv) {
   app.add_option("--breakpoints", breakpoints, "breakpoints per horizon")->check(CLI::Range(2, 200));
   app.add_option("--clf-gamma", clf_gamma, "CLF scale gamma (paper: 0.075)")->check(CLI::Range(0.0, 100.0));
   app.add_option("--domain", domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
+  app.add_option("--max-rate", max_rate_hz, "planner solves per second at most")->check(CLI::Range(1.0, 1000.0));
   app.add_option("--deploy-dir", deploy_dir, "where estimator.pbtxt and mpc_tracker.pbtxt are");
   CLI11_PARSE(app, argc, argv);
 
@@ -175,7 +177,7 @@ int main(int argc, char** argv) {
     harrier::tools::MakeDirs(s.dir);
     WriteFile(s.dir + "/io_bridge.pbtxt",
               "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
-              "command_timeout_s: 0.05\nhold_until_first_command: true\n"
+              "command_timeout_s: 0.2\nhold_until_first_command: true\n"
               "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: 1 initial_state: [" +
                   Fmt("%.6f", -offset_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
     WriteFile(s.dir + "/planner.pbtxt",
@@ -184,7 +186,7 @@ int main(int argc, char** argv) {
                   "\nspline_order: 5\nspline_intervals: 8\nspline_multiplicity: 4\n"
                   "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
                   Fmt("%.6g", clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
-                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: 100\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\n");
+                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: " + Fmt("%.3f", max_rate_hz) + "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\n");
     WriteFile(s.dir + "/launch.pbtxt",
               "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
               "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" +

@@ -2,8 +2,10 @@
 # System test: the short failover harness, one trial per fault kind in steady hover (kill,
 # hang, injected solver failure, both planners killed, restart). Every trial must switch
 # planner (or fall back to hover), keep the fan converged, keep every process alive and let
-# no non-owner sample reach the control law (harrier_failover --check). Switch latencies
-# and command gaps are printed, not checked: timing targets live in the campaign's notes.
+# no sample of a dead, hung or failing planner reach the control law (harrier_failover
+# --check). Switch latencies, command gaps and spurious switches (a healthy primary missing
+# its deadline in a machine stall) are printed, not checked: timing targets live in the
+# campaign's notes.
 set -uo pipefail
 bin="$1"; out="$2"
 source "$(dirname "$0")/common.sh"

@@ -5,6 +5,7 @@
 // hover LQR at the mission target when there is no trajectory, or it is stale or past
 // its horizon. A watchdog publishes the safe command (mode WATCHDOG) while estimates are
 // missing.
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <mutex>
@@ -191,9 +192,24 @@ int Run(const services::NodeOptions& node) {
   // Watchdog at the command rate: estimates stopped -> the safe command, said once.
   const int64_t timeout_ns = static_cast<int64_t>(state_timeout_s * 1e9);
   uint64_t watchdog_commands = 0;
+  // A late wake-up of this loop (the process or the machine stalled) delays the estimates'
+  // arrival as much; it is added to the timeout so that only the estimator's silence trips
+  // the watchdog.
+  // The credit lasts one timeout after the stall: the estimator needs a round to catch up.
+  int64_t last_wake_ns = NowNs();
+  int64_t stall_ns = 0;
+  int64_t stall_end_ns = 0;
   while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
+    const int64_t now_ns = NowNs();
+    const int64_t lateness_ns = std::max<int64_t>(0, now_ns - last_wake_ns - 10'000'000);
+    last_wake_ns = now_ns;
+    if (lateness_ns > 0) {
+      stall_ns = lateness_ns;
+      stall_end_ns = now_ns;
+    }
+    const int64_t slack_ns = now_ns - stall_end_ns <= timeout_ns ? stall_ns : 0;
     std::lock_guard<std::mutex> lock(mutex);
-    if (last_state_rx_ns == 0 || NowNs() - last_state_rx_ns <= timeout_ns) continue;
+    if (last_state_rx_ns == 0 || now_ns - last_state_rx_ns <= timeout_ns + slack_ns) continue;
     set_mode(msg::CONTROL_MODE_WATCHDOG, "no state estimate within the state timeout");
     services::ToMsg(safe_command, &command);
     command.mode(mode);
