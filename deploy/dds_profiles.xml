@@ -12,8 +12,20 @@
      ever see the newest sample. -->
 <dds xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <profiles>
+    <!-- UDPv4 only, no shared memory: a SIGSTOPped (hung) process's full shared-memory
+         port stalled its peers' writers for the whole stop (measured: commands stopped
+         for 1.09 s at io_bridge when a planner was stopped for 1 s); a full UDP socket
+         only drops that peer's datagrams. It also works unchanged across hosts. -->
+    <transport_descriptors>
+      <transport_descriptor>
+        <transport_id>harrier_udp</transport_id>
+        <type>UDPv4</type>
+      </transport_descriptor>
+    </transport_descriptors>
     <participant profile_name="harrier_participant" is_default_profile="true">
       <rtps>
+        <userTransports><transport_id>harrier_udp</transport_id></userTransports>
+        <useBuiltinTransports>false</useBuiltinTransports>
         <builtin>
           <discovery_config>
             <!-- A SIGKILLed peer is dropped after 1 s instead of the 20 s default. -->

@@ -79,6 +79,10 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_tie_initial_input()) s.mpc.tie_initial_input = c.tie_initial_input();
   if (c.has_constraint_tolerance()) s.mpc.solver.constraint_tolerance = c.constraint_tolerance();
   if (c.has_max_z_excursion_m()) s.mpc.max_z_excursion_m = c.max_z_excursion_m();
+  if (c.has_fzb_max_abs_n()) {
+    s.mpc.fzb_min_n = -c.fzb_max_abs_n();
+    s.mpc.fzb_max_n = c.fzb_max_abs_n();
+  }
   s.vehicle_id = c.vehicle_id();
   if (c.has_ownership_strength()) s.ownership_strength = c.ownership_strength();
   if (c.has_max_rate_hz()) s.max_rate_hz = c.max_rate_hz();

@@ -52,7 +52,7 @@ struct RunResult {
   bool diverged = false;
 };
 
-RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
+RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s, double band_m) {
   RunResult r;
   r.spec = spec;
   std::ifstream truth(spec.dir + "/truth.csv");
@@ -77,7 +77,7 @@ RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s) {
     const double progress = (x + offset_m) / offset_m;
     if (std::isnan(t10) && progress >= 0.1) t10 = tl;
     if (std::isnan(t90) && progress >= 0.9) t90 = tl;
-    if (std::abs(err) >= 0.05) last_outside = tl;
+    if (std::abs(err) >= band_m) last_outside = tl;
     if (tl >= duration_s - 2.0) max_err_end = std::max(max_err_end, std::abs(err));
     r.overshoot_m = std::max(r.overshoot_m, x);
     r.peak_fxb_n = std::max(r.peak_fxb_n, std::stod(f[7]));
@@ -145,10 +145,13 @@ int main(int argc, char** argv) {
   int domain = 150;
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
   bool require_converged = false;
+  double settle_band_m = 0.05;
   app.add_option("--out", out_dir, "output directory");
+  app.add_option("--settle-band", settle_band_m, "|x error| band of the settling time [m]")
+      ->check(CLI::Range(0.001, 10.0));
   app.add_flag("--require-converged", require_converged,
-               "exit 1 unless every run with the terminal cost settles (|x error| < 5 cm) "
-               "within 20 s with inputs within the actuator limits (for ctest)");
+               "exit 1 unless every run with the terminal cost settles (|x error| inside "
+               "--settle-band) within 20 s with inputs within the actuator limits (for ctest)");
   app.add_option("--horizons", horizons, "horizons T [s]")->delimiter(',');
   app.add_option("--terminal-cost", terminal, "on, off or both")
       ->check(CLI::IsMember({"on", "off", "both"}));
@@ -186,7 +189,7 @@ int main(int argc, char** argv) {
                   "\nspline_order: 5\nspline_intervals: 8\nspline_multiplicity: 4\n"
                   "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
                   Fmt("%.6g", clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
-                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: " + Fmt("%.3f", max_rate_hz) + "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\n");
+                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: " + Fmt("%.3f", max_rate_hz) + "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\nfzb_max_abs_n: 3.0\n");
     WriteFile(s.dir + "/launch.pbtxt",
               "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
               "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" +
@@ -202,7 +205,7 @@ int main(int argc, char** argv) {
                           std::to_string(domain), "--trace", s.dir + "/", "--summary-json",
                           s.dir + "/launch_summary.json"},
                          s.dir + "/launch.log");
-    RunResult r = Analyse(s, offset_m, duration_s);
+    RunResult r = Analyse(s, offset_m, duration_s, settle_band_m);
     r.launch_exit = rc;
     std::printf(" exit %d, rise %.2f s, settling %s s, overshoot %.3f m, |x err| last 2 s %.4f m, "
                 "solve mean %.2f ms p99 %.2f ms, %.1f solves/s\n",
@@ -230,7 +233,7 @@ int main(int argc, char** argv) {
         << r.peak_fxb_n << "," << r.peak_abs_fzb_n << "," << r.solve_mean_ms << ","
         << r.solve_p99_ms << "," << r.solves_per_s << "," << (converged ? 1 : 0) << ","
         << (r.diverged ? 1 : 0) << "\n";
-    json << (i ? ", " : "") << "{\"run\": \"" << r.spec.name << "\", \"horizon_s\": "
+    json << (i ? ", " : "") << "{\"settle_band_m\": " << settle_band_m << ", \"run\": \"" << r.spec.name << "\", \"horizon_s\": "
          << r.spec.horizon_s << ", \"terminal_cost\": " << (r.spec.terminal_cost ? "true" : "false")
          << ", \"launch_exit\": " << r.launch_exit << ", \"rise_time_s\": " << JsonNumber(r.rise_time_s)
          << ", \"settling_time_s\": " << JsonNumber(r.settling_time_s)

@@ -187,6 +187,7 @@ int main(int argc, char** argv) {
   unsigned seed = 1;
   std::vector<std::string> kinds = {"kill", "hang", "fail", "kill_both", "restart"};
   bool check = false;
+  double converged_band_m = 0.05;
   std::vector<std::string> phases = {"maneuver", "hover"};
   std::string out_dir = "failover";
   int domain = 160;
@@ -195,6 +196,8 @@ int main(int argc, char** argv) {
   app.add_option("--seed", seed, "seed of the fault times");
   app.add_option("--faults", kinds, "fault kinds")->delimiter(',')
       ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart"}));
+  app.add_option("--converged-band", converged_band_m, "final |x error| counted as converged [m]")
+      ->check(CLI::Range(0.001, 10.0));
   app.add_flag("--check", check,
                "exit 1 unless every trial switched, converged, kept its processes alive and "
                "let no sample of a dead, hung or failing planner reach the control law (for "
@@ -286,7 +289,7 @@ int main(int argc, char** argv) {
         const TraceSummary truth = ReadTruth(dir);
         t.rms_x_err_m = truth.rms_x_err;
         t.final_abs_x_m = truth.final_abs_x;
-        t.converged = std::isfinite(truth.final_abs_x) && truth.final_abs_x < 0.05;
+        t.converged = std::isfinite(truth.final_abs_x) && truth.final_abs_x < converged_band_m;
         const double fault_trace_t = FaultTraceTime(summary, 0);
         const double second_trace_t = FaultTraceTime(summary, 1);
         t.recover_s = second;

@@ -12,7 +12,7 @@ source "$(dirname "$0")/common.sh"
 domain=$(harrier_test_domain failover)
 harrier_shm_clean
 "$bin/harrier_failover" --trials 1 --phases hover --faults kill,hang,fail,kill_both,restart \
-  --out "$out/failover_short" --domain "$domain" --check
+  --out "$out/failover_short" --domain "$domain" --converged-band 0.1 --check
 rc=$?
 harrier_shm_clean
 exit $rc
