@@ -315,7 +315,7 @@ int Run(const services::NodeOptions& node) {
         out.cost(previous->cost);
         out.max_violation(previous->max_violation);
         out.solve_time_s(previous->solve_time_s);
-        out.iterations(static_cast<uint32_t>(previous->iterations));
+        out.iterations(static_cast<uint32_t>(previous->outer_iterations));
         std::lock_guard<std::mutex> lock(keep.mutex);
         trajectory_writer.Publish(out);
         keep.plan = out;
