@@ -4,6 +4,7 @@
 // converged_frac. Run pinned beside harrier_ntg_bench for the side-by-side table:
 //   taskset -c 1 harrier_collocation_bench --benchmark_out=collocation.json --benchmark_out_format=json
 #include <algorithm>
+#include <utility>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -12,59 +13,18 @@
 #include "harrier/planner/collocation.hpp"
 #include "harrier/planner/hover_mpc.hpp"
 #include "harrier/planner/min_time.hpp"
+#include "hover_sequence.hpp"
 
 namespace harrier::planner {
 namespace {
 
-struct Sample {
-  double t;
-  model::StateVector x;
-  model::InputVector u;
-};
-
-model::StateVector Hover(double x) {
-  model::StateVector q;
-  q << x, 0, M_PI / 2, 0, 0, 0;
-  return q;
-}
-
-// The closed-loop sequence of the 6 m offset test, generated exactly as in ntg_bench.cpp
-// (NTG planner, plant following its feedforward for 50 ms per solve), so both binaries time
-// the same states.
-std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n) {
-  RecedingHorizonPlanner planner(cfg);
-  const model::DuctedFan plant(cfg.params);
-  std::vector<Sample> seq;
-  Sample s{0.0, Hover(-6.0), plant.HoverInput()};
-  for (int k = 0; k < n; ++k) {
-    seq.push_back(s);
-    const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
-    // A failed solve may return no trajectory: hold the last input (ntg_bench.cpp assumes
-    // every solve returns one).
-    const bool have = !sol.trajectory.outputs.empty();
-    for (int m = 0; m < 50; ++m) {
-      const model::InputVector u =
-          have ? EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input : s.u;
-      const model::StateVector k1 = plant.Derivative(s.x, u);
-      const model::StateVector k2 = plant.Derivative(s.x + 5e-4 * k1, u);
-      const model::StateVector k3 = plant.Derivative(s.x + 5e-4 * k2, u);
-      const model::StateVector k4 = plant.Derivative(s.x + 1e-3 * k3, u);
-      s.x += 1e-3 / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
-    }
-    if (have) s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
-    s.t += 0.05;
-  }
-  return seq;
-}
+using bench::HoverSequence;
+using bench::Sample;
 
 void Report(benchmark::State& state, std::vector<double> us, int ok, long iterations) {
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))]; };
-  state.counters["median_us"] = at(0.5);
-  state.counters["p99_us"] = at(0.99);
-  state.counters["converged_frac"] = static_cast<double>(ok) / us.size();
-  state.counters["solves"] = static_cast<double>(us.size());
-  state.counters["ipopt_its_mean"] = static_cast<double>(iterations) / us.size();
+  const double n = static_cast<double>(us.size());
+  bench::Report(state, std::move(us), ok);
+  state.counters["ipopt_its_mean"] = static_cast<double>(iterations) / n;
 }
 
 void BM_CollocationHoverMpc(benchmark::State& state) {

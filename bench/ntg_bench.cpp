@@ -10,53 +10,14 @@
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/hover_mpc.hpp"
 #include "harrier/planner/min_time.hpp"
+#include "hover_sequence.hpp"
 
 namespace harrier::planner {
 namespace {
 
-struct Sample {
-  double t;
-  model::StateVector x;
-  model::InputVector u;
-};
-
-model::StateVector Hover(double x) {
-  model::StateVector q;
-  q << x, 0, M_PI / 2, 0, 0, 0;
-  return q;
-}
-
-// The closed-loop sequence of the 6 m offset test (plant follows the feedforward, 50 ms).
-std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n) {
-  RecedingHorizonPlanner planner(cfg);
-  const model::DuctedFan plant(cfg.params);
-  std::vector<Sample> seq;
-  Sample s{0.0, Hover(-6.0), plant.HoverInput()};
-  for (int k = 0; k < n; ++k) {
-    seq.push_back(s);
-    const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
-    for (int m = 0; m < 50; ++m) {
-      const model::InputVector u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input;
-      const model::StateVector k1 = plant.Derivative(s.x, u);
-      const model::StateVector k2 = plant.Derivative(s.x + 5e-4 * k1, u);
-      const model::StateVector k3 = plant.Derivative(s.x + 5e-4 * k2, u);
-      const model::StateVector k4 = plant.Derivative(s.x + 1e-3 * k3, u);
-      s.x += 1e-3 / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
-    }
-    s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
-    s.t += 0.05;
-  }
-  return seq;
-}
-
-void Report(benchmark::State& state, std::vector<double> us, int ok) {
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) { return us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))]; };
-  state.counters["median_us"] = at(0.5);
-  state.counters["p99_us"] = at(0.99);
-  state.counters["converged_frac"] = static_cast<double>(ok) / us.size();
-  state.counters["solves"] = static_cast<double>(us.size());
-}
+using bench::HoverSequence;
+using bench::Report;
+using bench::Sample;
 
 void BM_HoverMpc(benchmark::State& state) {
   HoverMpcConfig cfg;
