@@ -23,7 +23,7 @@
 //     apart: none may ever reach the control law (--check asserts it); the rest are a
 //     healthy primary losing the plan for a moment because it missed its 50 ms deadline
 //     (this machine stalls threads for ~100 ms at p99), which --check reports only;
-//   converged: |x error| < 5 cm at the end.
+//   converged: mean |x error| over the last 2 s < --converged-band (5 cm).
 // Prints per fault kind p50 / p99 / max of the switch latency and the rest; writes
 // summary.json and trials.csv in --out.
 #include <algorithm>
@@ -74,7 +74,7 @@ struct Trial {
 
 struct TraceSummary {
   double rms_x_err = NAN;
-  double final_abs_x = NAN;
+  double final_abs_x = NAN;   // mean |x error| over the last 2 s of the run
   double live_t0 = NAN;  // trace time at which the plant went live
 };
 
@@ -85,16 +85,29 @@ TraceSummary ReadTruth(const std::string& dir) {
   std::getline(in, line);
   double sum = 0.0;
   std::size_t n = 0;
+  std::vector<std::pair<double, double>> tail;  // (t, |x|)
   while (std::getline(in, line)) {
     const auto f = SplitCsv(line);
     if (f.size() < 11 || f[9] != "1") continue;
-    if (std::isnan(t.live_t0)) t.live_t0 = std::stod(f[0]);
+    const double ts = std::stod(f[0]);
+    if (std::isnan(t.live_t0)) t.live_t0 = ts;
     const double x = std::stod(f[1]);
     sum += x * x;
     ++n;
-    t.final_abs_x = std::abs(x);
+    tail.emplace_back(ts, std::abs(x));
   }
   if (n > 0) t.rms_x_err = std::sqrt(sum / static_cast<double>(n));
+  if (!tail.empty()) {
+    double acc = 0.0;
+    int count = 0;
+    for (const auto& [ts, ax] : tail) {
+      if (ts >= tail.back().first - 2.0) {
+        acc += ax;
+        ++count;
+      }
+    }
+    t.final_abs_x = acc / count;
+  }
   return t;
 }
 
@@ -249,7 +262,7 @@ int main(int argc, char** argv) {
     write_launch(base_dir, "");
     const int base_rc = fly(base_dir);
     const TraceSummary baseline = ReadTruth(base_dir);
-    std::printf("%s: no-fault run exit %d, RMS x error %.4f m, final |x| %.4f m\n",
+    std::printf("%s: no-fault run exit %d, RMS x error %.4f m, mean |x| over the last 2 s %.4f m\n",
                 phase.name.c_str(), base_rc, baseline.rms_x_err, baseline.final_abs_x);
     std::fflush(stdout);
     std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
