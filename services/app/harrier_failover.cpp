@@ -132,7 +132,7 @@ double FaultTraceTime(const std::string& summary, int n) {
 }
 
 void AnalyseCommands(const std::string& dir, const std::string& kind, double fault_t,
-                     double second_t, Trial* trial) {
+                     double second_t, double grace_s, Trial* trial) {
   std::ifstream in(dir + "/command.csv");
   std::string line;
   std::getline(in, line);
@@ -155,10 +155,11 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
     }
     // A plan published before the fault stays the owner's until the 50 ms deadline expires
     // after its last (re)publication (keep-alive every 20 ms, plus one solve in flight):
-    // commands computed from it within 100 ms of the fault are the switch itself. After
-    // both planners died the tracker flies the last plan for trajectory_timeout (0.25 s).
-    constexpr double kGraceS = 0.1;
-    constexpr double kLastPlanS = 0.25 + kGraceS;
+    // commands computed from it within the grace (--grace-ms, 100 ms) of the fault are the
+    // switch itself. After both planners died the tracker flies the last plan for
+    // trajectory_timeout (0.25 s).
+    const double kGraceS = grace_s;
+    const double kLastPlanS = 0.25 + kGraceS;
     if (kind == "kill_both") {
       if (t >= second_t && std::isnan(trial->switch_latency_ms) && mode == 0) {
         trial->switch_latency_ms = 1e3 * (t - second_t);
@@ -201,6 +202,7 @@ int main(int argc, char** argv) {
   std::vector<std::string> kinds = {"kill", "hang", "fail", "kill_both", "restart"};
   bool check = false;
   double converged_band_m = 0.05;
+  double grace_ms = 100.0;
   std::vector<std::string> phases = {"maneuver", "hover"};
   std::string out_dir = "failover";
   int domain = 160;
@@ -211,6 +213,10 @@ int main(int argc, char** argv) {
       ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart"}));
   app.add_option("--converged-band", converged_band_m, "final |x error| counted as converged [m]")
       ->check(CLI::Range(0.001, 10.0));
+  app.add_option("--grace-ms", grace_ms,
+                 "after a fault, commands from the failed planner's last plan within this time "
+                 "are the switch itself, later ones count as from a failed planner")
+      ->check(CLI::Range(0.0, 10000.0));
   app.add_flag("--check", check,
                "exit 1 unless every trial switched, converged, kept its processes alive and "
                "let no sample of a dead, hung or failing planner reach the control law (for "
@@ -306,7 +312,8 @@ int main(int argc, char** argv) {
         const double fault_trace_t = FaultTraceTime(summary, 0);
         const double second_trace_t = FaultTraceTime(summary, 1);
         t.recover_s = second;
-        AnalyseCommands(dir, kind, fault_trace_t, std::isfinite(second_trace_t) ? second_trace_t : 1e18, &t);
+        AnalyseCommands(dir, kind, fault_trace_t,
+                        std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * grace_ms, &t);
         csv << t.phase << "," << t.kind << "," << i << "," << t.fault_s << "," << t.launch_exit << ","
             << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.rms_x_err_m << ","
             << baseline.rms_x_err << "," << t.final_abs_x_m << "," << t.non_owner_samples << ","
