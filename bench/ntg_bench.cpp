@@ -19,10 +19,9 @@ using bench::HoverSequence;
 using bench::Report;
 using bench::Sample;
 
-void BM_HoverMpc(benchmark::State& state) {
-  HoverMpcConfig cfg;
-  cfg.horizon_s = state.range(0) / 10.0;
-  const bool warm = state.range(1) != 0;
+// Times the planner over the 6 m sequence. Cold: reset before every solve. Warm: each pass
+// of the sequence starts with an untimed solve at the 6 m offset to prime the warm start.
+void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm) {
   const std::vector<Sample> seq = HoverSequence(cfg, 40);
   RecedingHorizonPlanner planner(cfg);
   std::vector<double> us;
@@ -32,7 +31,7 @@ void BM_HoverMpc(benchmark::State& state) {
     const Sample& s = seq[k % seq.size()];
     if (!warm) planner.Reset();
     if (warm && k % seq.size() == 0) {
-      planner.Reset();  // the sequence restarts at the 6 m offset: prime it, untimed
+      planner.Reset();
       state.PauseTiming();
       planner.Solve(s.t, s.x, s.u, {});
       state.ResumeTiming();
@@ -45,6 +44,12 @@ void BM_HoverMpc(benchmark::State& state) {
     ++k;
   }
   Report(state, us, ok);
+}
+
+void BM_HoverMpc(benchmark::State& state) {
+  HoverMpcConfig cfg;
+  cfg.horizon_s = state.range(0) / 10.0;
+  TimeSequence(state, cfg, state.range(1) != 0);
 }
 BENCHMARK(BM_HoverMpc)
     ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}})
@@ -60,27 +65,7 @@ void BM_HoverMpc16(benchmark::State& state) {
   cfg.horizon_s = 3.0;
   cfg.num_breakpoints = static_cast<int>(state.range(0));
   cfg.spline.intervals = static_cast<int>(state.range(1));
-  const std::vector<Sample> seq = HoverSequence(cfg, 40);
-  RecedingHorizonPlanner planner(cfg);
-  std::vector<double> us;
-  int ok = 0;
-  size_t k = 0;
-  for (auto _ : state) {
-    const Sample& s = seq[k % seq.size()];
-    if (k % seq.size() == 0) {
-      planner.Reset();
-      state.PauseTiming();
-      planner.Solve(s.t, s.x, s.u, {});
-      state.ResumeTiming();
-      ++k;
-      continue;
-    }
-    const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
-    us.push_back(1e6 * sol.solve_time_s);
-    ok += sol.ok() ? 1 : 0;
-    ++k;
-  }
-  Report(state, us, ok);
+  TimeSequence(state, cfg, /*warm=*/true);
 }
 BENCHMARK(BM_HoverMpc16)
     ->Args({16, 4})
