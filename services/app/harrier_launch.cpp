@@ -17,6 +17,7 @@
 #include <fstream>
 #include <algorithm>
 #include <map>
+#include <memory>
 #include <string>
 #include <vector>
 
@@ -229,16 +230,17 @@ int Run(const NodeOptions& node, const Flags& flags) {
                    param.sched_priority, std::strerror(errno));
     }
   }
-  Participant participant(MakeParticipantOptions(node));
-  StackMonitor monitor(participant);
-  Writer<msg::MissionPubSubType> mission_writer(participant, topics::kMission,
-                                                topics::kMissionWriter);
+  // Owned by pointer so that they can be deleted before the children stop (see below).
+  auto participant = std::make_unique<Participant>(MakeParticipantOptions(node));
+  auto monitor = std::make_unique<StackMonitor>(*participant);
+  auto mission_writer = std::make_unique<Writer<msg::MissionPubSubType>>(
+      *participant, topics::kMission, topics::kMissionWriter);
   msg::Mission mission;
   mission.vehicle_id(launch.mission().vehicle_id());
   mission.mission_id(1);
   mission.target_x_m(target_x);
   mission.target_z_m(target_z);
-  mission_writer.Publish(mission);  // TRANSIENT_LOCAL: late joiners get it too
+  mission_writer->Publish(mission);  // TRANSIENT_LOCAL: late joiners get it too
   int next_change = 0;
   double check_from_s = 0.0;  // the check restarts its clock at each target change
 
@@ -269,7 +271,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
   std::string died;
   const int64_t trace_epoch_ns = NowNs();
   if (!flags.trace_prefix.empty()) {
-    monitor.StartTrace(flags.trace_prefix + "truth.csv", flags.trace_prefix + "trajectory.csv",
+    monitor->StartTrace(flags.trace_prefix + "truth.csv", flags.trace_prefix + "trajectory.csv",
                        flags.trace_prefix + "command.csv", trace_epoch_ns);
   }
   const auto start = std::chrono::steady_clock::now();
@@ -283,11 +285,11 @@ int Run(const NodeOptions& node, const Flags& flags) {
       break;
     }
     const auto now = std::chrono::steady_clock::now();
-    const StackMonitor::Snapshot snap = monitor.Get();
+    const StackMonitor::Snapshot snap = monitor->Get();
     if (!live && snap.have_truth && snap.truth.armed()) {
       live = true;
       live_at = now;
-      monitor.ResetLatency();  // start-up transients are not the loop's latency
+      monitor->ResetLatency();  // start-up transients are not the loop's latency
       spdlog::info("plant live after {:.2f} s of start-up (discovery included)",
                    std::chrono::duration<double>(now - start).count());
     }
@@ -305,7 +307,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
       mission.mission_id(mission.mission_id() + 1);
       mission.target_x_m(target_x);
       mission.target_z_m(target_z);
-      mission_writer.Publish(mission);
+      mission_writer->Publish(mission);
       check_from_s = t_live;
       spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission.mission_id(), target_x,
                    target_z);
@@ -367,9 +369,18 @@ int Run(const NodeOptions& node, const Flags& flags) {
     if (live && duration_s > 0 && t_live >= duration_s) break;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  const StackMonitor::Snapshot final_snap = monitor.Get();
-  monitor.StopTrace();
-  const auto planner_statuses = monitor.PlannerStatuses();
+  const StackMonitor::Snapshot final_snap = monitor->Get();
+  monitor->StopTrace();
+  const auto planner_statuses = monitor->PlannerStatuses();
+  const std::string latency_report = monitor->LatencyReport();
+  const std::string latency_json = monitor->LatencyJson();
+  // Leave the domain before the children do. Fast DDS 2.9.1 (Debian builds keep asserts)
+  // can abort in PDP::check_remote_participant_liveliness when a remote participant's
+  // lease timer fires while that participant's graceful removal is clearing its proxy;
+  // a launcher that is already gone cannot see the children leave.
+  monitor.reset();
+  mission_writer.reset();
+  participant.reset();
   const double run_s = live ? std::chrono::duration<double>(std::chrono::steady_clock::now() - live_at).count() : 0.0;
   StopChildren(&children);
   // A process that was asked to stop and did so cleanly ended with 0.
@@ -417,7 +428,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
                 worst_theta_err_deg, max_theta_err_deg,
                 static_cast<unsigned long long>(checked_samples));
   }
-  std::printf("latency (loop, after the plant went live):\n%s", monitor.LatencyReport().c_str());
+  std::printf("latency (loop, after the plant went live):\n%s", latency_report.c_str());
   std::fflush(stdout);
   if (!flags.summary_json.empty()) {
     std::ofstream out(flags.summary_json);
@@ -451,7 +462,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
           << "\", \"action\": \"" << f.action << "\", \"wall_ns\": " << f.wall_ns << "}";
     }
     out << "]";
-    out << ", \"latency\": " << monitor.LatencyJson() << "}\n";
+    out << ", \"latency\": " << latency_json << "}\n";
   }
   if (exit_code != kExitOk) return exit_code;
   if (checking && !check_ok) return 3;
