@@ -73,14 +73,17 @@ NtgOptions SolverFrom(const config::NtgProblem& p, const std::string& path) {
   if (s.has_initial_penalty()) o.initial_penalty = s.initial_penalty();
   if (s.has_max_outer_iterations()) o.max_outer_iterations = static_cast<int>(s.max_outer_iterations());
   if (s.has_max_inner_iterations()) o.max_inner_iterations = static_cast<int>(s.max_inner_iterations());
+  if (s.has_max_solve_time_s()) o.max_solve_time_s = s.max_solve_time_s();
   if (s.has_backend()) {
-    if (s.backend() == "tiny") {
+    if (s.backend() == "sqp") {
+      o.backend = NtgBackend::kSqp;
+    } else if (s.backend() == "tiny") {
       o.backend = NtgBackend::kTinySolver;
     } else if (s.backend() == "ceres") {
       o.backend = NtgBackend::kCeresProblem;
     } else {
       throw services::ConfigError("invalid configuration:\n" + path + ": field 'solver.backend' = \"" +
-                                  s.backend() + "\": must be \"tiny\" or \"ceres\"\n");
+                                  s.backend() + "\": must be \"sqp\", \"tiny\" or \"ceres\"\n");
     }
   }
   if (o.max_penalty < o.initial_penalty) o.max_penalty = o.initial_penalty;

@@ -62,6 +62,8 @@ struct NodeSettings {
   double status_rate_hz = 10.0;
 };
 
+constexpr double kDefaultMaxSolveTimeS = 0.1;  // planner_config.proto: max_solve_time_s
+
 NodeSettings FromConfig(const config::Planner& c) {
   NodeSettings s;
   s.mpc.params = services::FromConfig(c.fan());
@@ -78,6 +80,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_fxb_max_n()) s.mpc.fxb_max_n = c.fxb_max_n();
   if (c.has_tie_initial_input()) s.mpc.tie_initial_input = c.tie_initial_input();
   if (c.has_constraint_tolerance()) s.mpc.solver.constraint_tolerance = c.constraint_tolerance();
+  s.mpc.solver.max_solve_time_s = c.has_max_solve_time_s() ? c.max_solve_time_s() : kDefaultMaxSolveTimeS;
   if (c.has_max_z_excursion_m()) s.mpc.max_z_excursion_m = c.max_z_excursion_m();
   if (c.has_fzb_max_abs_n()) {
     s.mpc.fzb_min_n = -c.fzb_max_abs_n();
@@ -98,6 +101,8 @@ msg::SolveStatus ToMsgStatus(NtgStatus status) {
       return msg::SOLVE_STATUS_CONVERGED;
     case NtgStatus::kMaxIterations:
       return msg::SOLVE_STATUS_NOT_CONVERGED;
+    case NtgStatus::kTimeLimit:
+      return msg::SOLVE_STATUS_TIME_LIMIT;
     default:
       return msg::SOLVE_STATUS_FAILED;
   }

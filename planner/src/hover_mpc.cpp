@@ -211,13 +211,15 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
     ColdGuess(x_rel);
   }
   NtgResult r = solver_->Solve();
-  if (!r.ok() && out.warm_started) {
-    // One cold retry before reporting a failure.
+  // One cold retry before reporting a failure, inside what is left of the time budget.
+  const double budget_s = config_.solver.max_solve_time_s;
+  if (!r.ok() && out.warm_started && r.status != NtgStatus::kTimeLimit &&
+      (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
     solver_->ResetMultipliers();
     ColdGuess(x_rel);
     const double warm_time = r.solve_time_s;
     const int warm_its = r.inner_iterations;
-    r = solver_->Solve();
+    r = solver_->Solve(budget_s > 0.0 ? budget_s - warm_time : 0.0);
     r.solve_time_s += warm_time;
     r.inner_iterations += warm_its;
     out.warm_started = false;

@@ -39,6 +39,10 @@ struct TinyFunction {
   }
 };
 
+double SecondsSince(std::chrono::steady_clock::time_point start) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+}
+
 }  // namespace
 
 const char* ToString(NtgStatus status) {
@@ -47,6 +51,7 @@ const char* ToString(NtgStatus status) {
     case NtgStatus::kMaxIterations: return "max_iterations";
     case NtgStatus::kNumericalFailure: return "numerical_failure";
     case NtgStatus::kInvalidInput: return "invalid_input";
+    case NtgStatus::kTimeLimit: return "time_limit";
   }
   return "unknown";
 }
@@ -69,6 +74,9 @@ std::string NtgOptions::Validate() const {
   if (!(sqp_cold_start_al_tolerance >= 0.0)) return bad("sqp_cold_start_al_tolerance", sqp_cold_start_al_tolerance, "must be >= 0");
   if (!(sqp_function_tolerance > 0.0)) return bad("sqp_function_tolerance", sqp_function_tolerance, "must be > 0");
   if (!(sqp_damping > 0.0) || !std::isfinite(sqp_damping)) return bad("sqp_damping", sqp_damping, "must be finite and > 0");
+  if (!(max_solve_time_s >= 0.0) || !std::isfinite(max_solve_time_s)) {
+    return bad("max_solve_time_s", max_solve_time_s, "must be finite and >= 0 (0 = no limit)");
+  }
   return {};
 }
 
@@ -204,8 +212,7 @@ void Finish(const NtgEvaluator& e, const Eigen::VectorXd& v,
   result->message = std::move(message);
   result->horizon_s = e.Horizon(v.data());
   result->trajectory = e.Trajectory(v.data());
-  result->solve_time_s =
-      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+  result->solve_time_s = SecondsSince(start);
 }
 
 // Sets raw constraint rows for the SQP and restores the AL rows on every exit.
@@ -221,6 +228,14 @@ class RawConstraintsScope {
 };
 
 }  // namespace
+
+NtgResult NtgSolver::Solve(double max_solve_time_s) {
+  const double configured = options_.max_solve_time_s;
+  options_.max_solve_time_s = std::isfinite(max_solve_time_s) ? std::max(0.0, max_solve_time_s) : 0.0;
+  NtgResult result = Solve();
+  options_.max_solve_time_s = configured;
+  return result;
+}
 
 NtgResult NtgSolver::Solve() {
   const auto start = std::chrono::steady_clock::now();
@@ -256,8 +271,10 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     NtgOptions& o = options_;
     const double tol = o.constraint_tolerance;
     o.constraint_tolerance = std::max(tol, o.sqp_cold_start_al_tolerance);
-    const NtgResult al = SolveAl(start);
+    NtgResult al = SolveAl(start);
     o.constraint_tolerance = tol;
+    // Out of time already: the next Solve() is a cold start again, from this iterate.
+    if (al.status == NtgStatus::kTimeLimit) return al;
     al_outer = al.outer_iterations;
     al_inner = al.inner_iterations;
     if (al.status == NtgStatus::kNumericalFailure) ResetMultipliers();
@@ -316,7 +333,14 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   bool use_curvature = false;
   double last_step = kInf;  // |accepted step|_inf
 
+  const double budget_s = options_.max_solve_time_s;
+  bool timed_out = false;
   for (int it = 1; it <= options_.sqp_max_iterations; ++it) {
+    if (budget_s > 0.0 && SecondsSince(start) >= budget_s) {
+      failure = "time limit of " + std::to_string(budget_s) + " s at SQP iteration " + std::to_string(it);
+      timed_out = true;
+      break;
+    }
     result.outer_iterations = it;
     const auto jg = b.jac.bottomRows(m_g);
     if (relinearise) {
@@ -505,9 +529,9 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   HARRIER_SQP_TRACE("FAIL %s\n", failure.c_str());
   result.cost = cost;
   result.max_violation = max_viol;
-  if (!options_.sqp_fallback) {
-    Finish(e, b.v, start, NtgStatus::kMaxIterations, failure + ": max violation " + std::to_string(max_viol),
-           &result);
+  if (timed_out || !options_.sqp_fallback) {
+    Finish(e, b.v, start, timed_out ? NtgStatus::kTimeLimit : NtgStatus::kMaxIterations,
+           failure + ": max violation " + std::to_string(max_viol), &result);
     return result;
   }
   // Fallback: the augmented Lagrangian from the SQP's last iterate and multipliers.
@@ -541,9 +565,18 @@ NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start) {
   double prev_violation = kInf;
   Eigen::VectorXd best_v = b.v;
   double best_violation = kInf;
+  const double budget_s = options_.max_solve_time_s;
+  double inner_s = 0.0;  // time in inner solves, for their measured cost per iteration
+  auto time_limit = [&]() {
+    return finish(NtgStatus::kTimeLimit, "time limit of " + std::to_string(budget_s) +
+                                             " s: max violation " + std::to_string(result.max_violation));
+  };
   for (int outer = 1; outer <= options_.max_outer_iterations; ++outer) {
+    const double remaining_s = budget_s - SecondsSince(start);
+    if (budget_s > 0.0 && remaining_s <= 0.0) return time_limit();
     result.outer_iterations = outer;
     bool inner_converged = true;
+    const auto inner_start = std::chrono::steady_clock::now();
     if (options_.backend != NtgBackend::kCeresProblem) {
       Eigen::VectorXd r(e.NumResiduals());
       if (!e.EvaluateColMajor(b.v.data(), r.data(), nullptr) || !r.allFinite()) {
@@ -551,6 +584,22 @@ NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start) {
       }
       auto& o = b.tiny.options;
       o.max_num_iterations = options_.max_inner_iterations;
+      if (budget_s > 0.0) {
+        // TinySolver cannot be interrupted: give it the iterations the budget still buys,
+        // at the rate measured so far (before any: twice one Jacobian evaluation).
+        double per_iteration_s = 0.0;
+        if (result.inner_iterations > 0) {
+          per_iteration_s = inner_s / result.inner_iterations;
+        } else {
+          const auto t = std::chrono::steady_clock::now();
+          Eigen::MatrixXd jac(e.NumResiduals(), e.NumVariables());
+          e.EvaluateColMajor(b.v.data(), r.data(), jac.data());
+          per_iteration_s = 2.0 * SecondsSince(t);
+        }
+        const double affordable = remaining_s / std::max(per_iteration_s, 1e-9);
+        if (affordable < 1.0) return time_limit();
+        o.max_num_iterations = static_cast<int>(std::min<double>(o.max_num_iterations, affordable));
+      }
       o.gradient_tolerance = options_.gradient_tolerance;
       o.parameter_tolerance = options_.parameter_tolerance;
       o.function_tolerance = options_.function_tolerance * (1.0 + 0.5 * r.squaredNorm());
@@ -559,6 +608,7 @@ NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start) {
       inner_converged = summary.status != ceres::TinySolver<TinyFunction>::HIT_MAX_ITERATIONS;
     } else {
       ceres::Solver::Summary summary;
+      b.ceres_options.max_solver_time_in_seconds = budget_s > 0.0 ? remaining_s : 1e9;
       ceres::Solve(b.ceres_options, b.problem.get(), &summary);
       result.inner_iterations += static_cast<int>(summary.iterations.size());
       if (!summary.IsSolutionUsable()) {
@@ -566,6 +616,7 @@ NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start) {
       }
       inner_converged = summary.termination_type == ceres::CONVERGENCE;
     }
+    inner_s += SecondsSince(inner_start);
     double cost = 0.0;
     double violation = 0.0;
     if (!b.v.allFinite() || !e.Stats(b.v.data(), &cost, &violation, &lambda_new)) {

@@ -64,7 +64,9 @@ TEST_P(HoverMpcHorizonTest, SixMetreOffsetConvergesColdAndWarmInClosedLoop) {
   const int solves = 40;
   for (int k = 0; k < solves; ++k) {
     const PlannerSolution s = planner.Solve(t, x, u_prev, target);
-    if (k == 0) ASSERT_TRUE(s.ok()) << "cold: " << ToString(s.status) << " " << s.message;
+    if (k == 0) {
+      ASSERT_TRUE(s.ok()) << "cold: " << ToString(s.status) << " " << s.message;
+    }
     // Known limitation (docs/ntg.md): an occasional warm solve (and its cold retry) stalls
     // at a violation of ~1e-2; it is returned as kMaxIterations, never thrown.
     if (!s.ok()) {

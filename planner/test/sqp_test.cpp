@@ -1,9 +1,13 @@
 // The dense QP of the SQP back end (src/sqp.hpp) and the SQP against the AL back end.
 #include "../src/sqp.hpp"
 
+#include <cmath>
+#include <limits>
+
 #include <gtest/gtest.h>
 
 #include "harrier/planner/hover_mpc.hpp"
+#include "harrier/planner/min_time.hpp"
 #include "harrier/planner/pvtol_flat.hpp"
 
 namespace harrier::planner {
@@ -83,6 +87,62 @@ TEST(SqpBackendTest, PureSqpWithoutFallbackConvergesOnPvtol) {
   const NtgResult r = solver.Solve();
   ASSERT_TRUE(r.ok()) << r.message;
   EXPECT_NEAR(r.cost, 5.632241, 1e-5);
+}
+
+class SolveTimeBudgetTest : public ::testing::TestWithParam<NtgBackend> {};
+
+TEST_P(SolveTimeBudgetTest, ARunOutBudgetStopsTheSolveWithTheBestIterate) {
+  // Given the minimum-time problem cold (about 10 ms of work without a budget).
+  MinTimeConfig cfg;
+  NtgOptions o;
+  o.backend = GetParam();
+  NtgSolver solver(MakeMinTimeProblem(cfg), o);
+  ASSERT_TRUE(solver.SetGuess(MinTimeLinearGuess(cfg)));
+  // When it may take 1 us only.
+  const NtgResult r = solver.Solve(1e-6);
+  // Then it stops with kTimeLimit, a finite trajectory, and before a full solve's time
+  // (the bound is generous: this machine stalls threads for ~100 ms).
+  EXPECT_EQ(r.status, NtgStatus::kTimeLimit) << r.message;
+  EXPECT_FALSE(r.ok());
+  EXPECT_NE(r.message.find("time limit"), std::string::npos) << r.message;
+  EXPECT_TRUE(std::isfinite(r.horizon_s));
+  EXPECT_LT(r.solve_time_s, 0.5);
+  // And the solver is still usable: without the budget it converges from there.
+  const NtgResult full = solver.Solve(0.0);
+  ASSERT_TRUE(full.ok()) << full.message;
+  EXPECT_EQ(solver.options().max_solve_time_s, 0.0);  // the per-call budget did not stick
+}
+
+TEST_P(SolveTimeBudgetTest, AGenerousBudgetChangesNothing) {
+  MinTimeConfig cfg;
+  NtgOptions unlimited;
+  unlimited.backend = GetParam();
+  NtgOptions budgeted = unlimited;
+  budgeted.max_solve_time_s = 30.0;
+  NtgSolver a(MakeMinTimeProblem(cfg), unlimited);
+  NtgSolver b(MakeMinTimeProblem(cfg), budgeted);
+  ASSERT_TRUE(a.SetGuess(MinTimeLinearGuess(cfg)));
+  ASSERT_TRUE(b.SetGuess(MinTimeLinearGuess(cfg)));
+  const NtgResult ra = a.Solve();
+  const NtgResult rb = b.Solve();
+  ASSERT_TRUE(ra.ok()) << ra.message;
+  ASSERT_TRUE(rb.ok()) << rb.message;
+  EXPECT_EQ(ra.outer_iterations, rb.outer_iterations);
+  EXPECT_NEAR(ra.horizon_s, rb.horizon_s, 1e-9);
+}
+
+INSTANTIATE_TEST_SUITE_P(Backends, SolveTimeBudgetTest,
+                         ::testing::Values(NtgBackend::kSqp, NtgBackend::kTinySolver,
+                                           NtgBackend::kCeresProblem));
+
+TEST(NtgOptionsTest, NegativeOrNonFiniteBudgetIsRefused) {
+  NtgOptions o;
+  o.max_solve_time_s = -1.0;
+  EXPECT_NE(o.Validate().find("max_solve_time_s"), std::string::npos);
+  o.max_solve_time_s = std::numeric_limits<double>::infinity();
+  EXPECT_NE(o.Validate().find("max_solve_time_s"), std::string::npos);
+  o.max_solve_time_s = 0.05;
+  EXPECT_EQ(o.Validate(), "");
 }
 
 }  // namespace

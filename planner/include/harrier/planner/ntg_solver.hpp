@@ -73,6 +73,10 @@ struct NtgOptions {
   /// Cold Solve() (no multipliers yet): the AL back end first, to this max violation,
   /// then the SQP from there (0 = SQP only). See docs/ntg.md.
   double sqp_cold_start_al_tolerance = 1e-2;
+  /// Wall-clock budget of one Solve() [s] (0 = none). Checked at every SQP iteration and
+  /// AL outer iteration; an AL inner solve gets only the iterations the budget still
+  /// buys, at the rate measured so far. When it runs out: kTimeLimit, best iterate.
+  double max_solve_time_s = 0.0;
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
@@ -83,6 +87,7 @@ enum class NtgStatus {
   kMaxIterations,     // outer iterations exhausted; best iterate returned
   kNumericalFailure,  // non-finite values or the inner solver failed
   kInvalidInput,      // e.g. a non-finite initial value
+  kTimeLimit,         // max_solve_time_s ran out; best iterate returned
 };
 const char* ToString(NtgStatus status);
 
@@ -124,6 +129,9 @@ class NtgSolver {
   void ResetMultipliers();
 
   NtgResult Solve();
+  /// Solve() with a wall-clock budget for this call only (0 = none), in place of
+  /// options().max_solve_time_s.
+  NtgResult Solve(double max_solve_time_s);
 
   const OcpProblem& problem() const;
   const NtgOptions& options() const { return options_; }
