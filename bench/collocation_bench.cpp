@@ -21,10 +21,9 @@ namespace {
 using bench::HoverSequence;
 using bench::Sample;
 
-void Report(benchmark::State& state, std::vector<double> us, int ok, long iterations) {
-  const double n = static_cast<double>(us.size());
-  bench::Report(state, std::move(us), ok);
-  state.counters["ipopt_its_mean"] = static_cast<double>(iterations) / n;
+void Report(benchmark::State& state, const bench::Times& t, int ok, long iterations) {
+  bench::Report(state, t, ok);
+  state.counters["ipopt_its_mean"] = static_cast<double>(iterations) / t.wall_us.size();
 }
 
 void BM_CollocationHoverMpc(benchmark::State& state) {
@@ -33,7 +32,7 @@ void BM_CollocationHoverMpc(benchmark::State& state) {
   const bool warm = state.range(1) != 0;
   const std::vector<Sample> seq = HoverSequence(cfg, 40);
   HoverMpcCollocation col(cfg);
-  std::vector<double> us;
+  bench::Times times;
   int ok = 0;
   long its = 0;
   size_t k = 0;
@@ -48,13 +47,14 @@ void BM_CollocationHoverMpc(benchmark::State& state) {
       ++k;
       continue;
     }
+    const double cpu0 = bench::ThreadCpuUs();
     const CollocationResult r = col.Solve(s.t, s.x, s.u, {});
-    us.push_back(1e6 * r.solve_time_s);
+    times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0);
     ok += r.ok() ? 1 : 0;
     its += r.iterations;
     ++k;
   }
-  Report(state, us, ok, its);
+  Report(state, times, ok, its);
 }
 BENCHMARK(BM_CollocationHoverMpc)
     ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}})
@@ -67,7 +67,7 @@ void BM_CollocationMinTime(benchmark::State& state) {
   const MinTimeConfig cfg;
   MinTimeCollocation col(cfg);
   col.Solve();
-  std::vector<double> us;
+  bench::Times times;
   int ok = 0;
   long its = 0;
   int k = 0;
@@ -75,12 +75,13 @@ void BM_CollocationMinTime(benchmark::State& state) {
     // Goal alternates between xf and xf + 10 cm, as in ntg_bench.cpp.
     const double xf = cfg.xf_m + ((k++ % 2) ? 0.1 : 0.0);
     col.SetFinalPosition(xf, cfg.zf_m);
+    const double cpu0 = bench::ThreadCpuUs();
     const CollocationResult r = col.Solve(warm);
-    us.push_back(1e6 * r.solve_time_s);
+    times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0);
     ok += r.ok() ? 1 : 0;
     its += r.iterations;
   }
-  Report(state, us, ok, its);
+  Report(state, times, ok, its);
 }
 BENCHMARK(BM_CollocationMinTime)->Arg(0)->Arg(1)->ArgName("warm")->Iterations(40)->Unit(benchmark::kMicrosecond);
 

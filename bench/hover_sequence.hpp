@@ -2,6 +2,8 @@
 // Shared by ntg_bench.cpp and collocation_bench.cpp, so that NTG and the IPOPT comparator
 // are timed on exactly the same states: the closed-loop sequence of the 6 m offset (NTG
 // planner, the plant following its feedforward for 50 ms per solve), and the counters.
+#include <time.h>
+
 #include <algorithm>
 #include <cmath>
 #include <vector>
@@ -48,16 +50,38 @@ inline std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n) {
   return seq;
 }
 
-/// median_us, p99_us (nearest rank), converged_frac and solves of per-solve wall times.
-inline void Report(benchmark::State& state, std::vector<double> us, int ok) {
-  std::sort(us.begin(), us.end());
-  const auto at = [&](double q) {
-    return us[std::min(us.size() - 1, static_cast<size_t>(q * us.size()))];
-  };
-  state.counters["median_us"] = at(0.5);
-  state.counters["p99_us"] = at(0.99);
-  state.counters["converged_frac"] = static_cast<double>(ok) / us.size();
-  state.counters["solves"] = static_cast<double>(us.size());
+/// This thread's CPU time [us]. Beside the wall time it separates the solver's own tail
+/// from time the thread spent descheduled (this VM stalls threads for ~100 ms at p99).
+inline double ThreadCpuUs() {
+  timespec ts{};
+  clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
+  return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
+}
+
+/// Per-solve times [us]: wall (the solver's own solve_time_s) and this thread's CPU.
+struct Times {
+  std::vector<double> wall_us;
+  std::vector<double> cpu_us;
+  void Add(double wall, double cpu) {
+    wall_us.push_back(wall);
+    cpu_us.push_back(cpu);
+  }
+};
+
+inline double Quantile(std::vector<double> v, double q) {
+  std::sort(v.begin(), v.end());
+  return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];  // nearest rank
+}
+
+/// median_us, p99_us (wall), cpu_median_us, cpu_p99_us, converged_frac and solves.
+inline void Report(benchmark::State& state, const Times& t, int ok) {
+  if (t.wall_us.empty()) return;
+  state.counters["median_us"] = Quantile(t.wall_us, 0.5);
+  state.counters["p99_us"] = Quantile(t.wall_us, 0.99);
+  state.counters["cpu_median_us"] = Quantile(t.cpu_us, 0.5);
+  state.counters["cpu_p99_us"] = Quantile(t.cpu_us, 0.99);
+  state.counters["converged_frac"] = static_cast<double>(ok) / t.wall_us.size();
+  state.counters["solves"] = static_cast<double>(t.wall_us.size());
 }
 
 }  // namespace harrier::planner::bench

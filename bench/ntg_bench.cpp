@@ -1,6 +1,7 @@
 // NTG timing (issue 3): the paper's hover MPC (6 m offset, T in {1.5, 2, 3, 4, 6} s) cold and
 // warm, and the minimum-time problem cold and warm. Per-solve wall times are collected and
-// reported as counters median_us / p99_us / converged_frac (one core: taskset -c 1).
+// reported as counters median_us / p99_us (wall), cpu_median_us / cpu_p99_us (thread CPU) and
+// converged_frac (one core: taskset -c 1).
 #include <algorithm>
 #include <chrono>
 #include <vector>
@@ -24,7 +25,7 @@ using bench::Sample;
 void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm) {
   const std::vector<Sample> seq = HoverSequence(cfg, 40);
   RecedingHorizonPlanner planner(cfg);
-  std::vector<double> us;
+  bench::Times times;
   int ok = 0;
   size_t k = 0;
   for (auto _ : state) {
@@ -38,22 +39,27 @@ void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm)
       ++k;
       continue;
     }
+    const double cpu0 = bench::ThreadCpuUs();
     const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
-    us.push_back(1e6 * sol.solve_time_s);
+    times.Add(1e6 * sol.solve_time_s, bench::ThreadCpuUs() - cpu0);
     ok += sol.ok() ? 1 : 0;
     ++k;
   }
-  Report(state, us, ok);
+  Report(state, times, ok);
 }
 
+// gn = 1: Gauss-Newton on iterations whose second-order model is indefinite (default);
+// gn = 0: the eigenvalue clip it replaced, warm only, for comparison (docs/ntg.md).
 void BM_HoverMpc(benchmark::State& state) {
   HoverMpcConfig cfg;
   cfg.horizon_s = state.range(0) / 10.0;
+  cfg.solver.sqp_indefinite_gauss_newton = state.range(2) != 0;
   TimeSequence(state, cfg, state.range(1) != 0);
 }
 BENCHMARK(BM_HoverMpc)
-    ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}})
-    ->ArgNames({"T_ds", "warm"})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}, {1}})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {0}})
+    ->ArgNames({"T_ds", "warm", "gn"})
     ->Iterations(400)
     ->Unit(benchmark::kMicrosecond);
 
@@ -81,7 +87,7 @@ void BM_MinTime(benchmark::State& state) {
   solver.SetGuess(MinTimeLinearGuess(cfg));
   solver.Solve();
   const SplineTrajectory base = solver.CurrentTrajectory();
-  std::vector<double> us;
+  bench::Times times;
   int ok = 0;
   int k = 0;
   for (auto _ : state) {
@@ -93,11 +99,12 @@ void BM_MinTime(benchmark::State& state) {
       solver.SetHorizon(cfg.horizon_guess_s);
       solver.SetGuess(MinTimeLinearGuess(cfg));
     }
+    const double cpu0 = bench::ThreadCpuUs();
     const NtgResult r = solver.Solve();
-    us.push_back(1e6 * r.solve_time_s);
+    times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0);
     ok += r.ok() ? 1 : 0;
   }
-  Report(state, us, ok);
+  Report(state, times, ok);
 }
 BENCHMARK(BM_MinTime)->Arg(0)->Arg(1)->ArgName("warm")->Iterations(200)->Unit(benchmark::kMicrosecond);
 

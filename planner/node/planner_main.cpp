@@ -81,6 +81,8 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_tie_initial_input()) s.mpc.tie_initial_input = c.tie_initial_input();
   if (c.has_constraint_tolerance()) s.mpc.solver.constraint_tolerance = c.constraint_tolerance();
   s.mpc.solver.max_solve_time_s = c.has_max_solve_time_s() ? c.max_solve_time_s() : kDefaultMaxSolveTimeS;
+  if (c.has_cold_check_ratio()) s.mpc.cold_check_ratio = c.cold_check_ratio();
+  if (c.has_cold_check_floor()) s.mpc.cold_check_floor = c.cold_check_floor();
   if (c.has_max_z_excursion_m()) s.mpc.max_z_excursion_m = c.max_z_excursion_m();
   if (c.has_fzb_max_abs_n()) {
     s.mpc.fzb_min_n = -c.fzb_max_abs_n();
@@ -215,6 +217,7 @@ int Run(const services::NodeOptions& node) {
   status.planner_id(node.name);
   status.ownership_strength(settings.ownership_strength);
   uint64_t solves = 0, failures = 0, consecutive_ok = 0, published = 0, skipped_stale = 0;
+  uint64_t cold_checks = 0, cold_kept = 0;
   bool publishing = false;
   std::optional<PlannerSolution> previous;  // last converged solution (for the input tie)
   int64_t previous_t0_ns = 0;
@@ -274,6 +277,8 @@ int Run(const services::NodeOptions& node) {
     const double t0_s = services::NsToS(t0_ns, epoch_ns);
     PlannerSolution solution = planner.Solve(t0_s, *x0, u_prev, target);
     ++solves;
+    cold_checks += solution.cold_checked ? 1 : 0;
+    cold_kept += solution.cold_kept ? 1 : 0;
     if (injecting) {
       solution.status = NtgStatus::kNumericalFailure;
       solution.message = "injected failure (SIGUSR1)";
@@ -334,9 +339,10 @@ int Run(const services::NodeOptions& node) {
   }
   keepalive.join();
   spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} skipped on "
-               "stale state, {} stale results dropped; solve time p50 {:.3f} ms, p99 {:.3f} ms, "
-               "max {:.3f} ms",
+               "stale state, {} stale results dropped, {} Lyapunov checks ({} cold plans kept); "
+               "solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
                solves, failures, published, keep.republished, skipped_stale, dropped_stale,
+               cold_checks, cold_kept,
                solve_ms.Percentile(50), solve_ms.Percentile(99), solve_ms.Max());
   return services::kExitOk;
 }

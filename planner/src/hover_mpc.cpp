@@ -88,6 +88,12 @@ std::string HoverMpcConfig::Validate() const {
     return bad("max_z_excursion_m", max_z_excursion_m, "must be > 0 (kInf: none)");
   }
   if (!(fzb_min_n < fzb_max_n)) return bad("fzb_min_n", fzb_min_n, "must be < fzb_max_n");
+  if (!(cold_check_ratio == 0.0 || cold_check_ratio >= 1.0) || !std::isfinite(cold_check_ratio)) {
+    return bad("cold_check_ratio", cold_check_ratio, "must be 0 (off) or finite and >= 1");
+  }
+  if (!(cold_check_floor >= 0.0) || !std::isfinite(cold_check_floor)) {
+    return bad("cold_check_floor", cold_check_floor, "must be finite and >= 0");
+  }
   if (!(params.mg_eff_n > fxb_min_n && params.mg_eff_n < fxb_max_n)) {
     return bad("fxb_max_n", fxb_max_n, "hover thrust m g_eff must lie strictly inside the F_Xb bounds");
   }
@@ -223,6 +229,29 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
     r.solve_time_s += warm_time;
     r.inner_iterations += warm_its;
     out.warm_started = false;
+  } else if (r.ok() && out.warm_started && config_.cold_check_ratio > 0.0 &&
+             r.cost > config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor &&
+             (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
+    // Lyapunov check (see HoverMpcConfig::cold_check_ratio).
+    std::vector<Eigen::VectorXd> warm_coefficients;
+    for (const auto& o : r.trajectory.outputs) warm_coefficients.push_back(o.coefficients);
+    solver_->ResetMultipliers();
+    ColdGuess(x_rel);
+    NtgResult cold = solver_->Solve(budget_s > 0.0 ? budget_s - r.solve_time_s : 0.0);
+    out.cold_checked = true;
+    cold.solve_time_s += r.solve_time_s;
+    cold.inner_iterations += r.inner_iterations;
+    if (cold.ok() && cold.cost < r.cost) {
+      r = std::move(cold);
+      out.cold_kept = true;
+      out.warm_started = false;
+    } else {
+      // The warm plan stays; so does the solver's guess for the next warm start.
+      solver_->SetGuess(warm_coefficients);
+      r.solve_time_s = cold.solve_time_s;
+      r.inner_iterations = cold.inner_iterations;
+    }
+    reference_cost_ = r.cost;
   }
   out.status = r.status;
   out.message = r.message;
@@ -234,6 +263,7 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
   out.trajectory = r.trajectory;
   out.trajectory.outputs[0].coefficients.array() += target.x_m;
   out.trajectory.outputs[1].coefficients.array() += target.z_m;
+  if (r.ok()) reference_cost_ = has_previous_ ? std::min(reference_cost_, r.cost) : r.cost;
   has_previous_ = r.ok();
   t_prev_s_ = t_s;
   target_prev_ = target;

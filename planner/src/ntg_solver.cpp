@@ -392,7 +392,16 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
         }
         pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
       }
-      if (!pd) {
+      if (!pd && options_.sqp_indefinite_gauss_newton) {
+        // This iteration's model is Gauss-Newton (positive definite with the damping):
+        // a clipped Lagrangian Hessian can be a worse model than none (docs/ntg.md).
+        h_model = jtj;
+        h = jtj;
+        h.diagonal() += damping * scale;
+        q_qp = q;
+        sigma = 0.0;
+        use_curvature = false;
+      } else if (!pd) {
         const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h);
         HARRIER_SQP_TRACE("  clip: min eig %.3g max %.3g\n", eig.eigenvalues().minCoeff(), eig.eigenvalues().maxCoeff());
         const double floor = 1e-8 * std::max(1.0, eig.eigenvalues().cwiseAbs().maxCoeff());

@@ -268,8 +268,12 @@ int main(int argc, char** argv) {
     write_launch(base_dir, "");
     const int base_rc = fly(base_dir);
     const TraceSummary baseline = ReadTruth(base_dir);
-    std::printf("%s: no-fault run exit %d, RMS x error %.4f m, mean |x| over the last 2 s %.4f m\n",
-                phase.name.c_str(), base_rc, baseline.rms_x_err, baseline.final_abs_x);
+    // The no-fault run's own longest command gap: what the machine does without a fault.
+    const double base_gap_ms = harrier::tools::JsonField(
+        ReadAll(base_dir + "/summary.json"), "max_command_gap_ms", NAN);
+    std::printf("%s: no-fault run exit %d, RMS x error %.4f m, mean |x| over the last 2 s %.4f m, "
+                "longest command gap %.1f ms\n",
+                phase.name.c_str(), base_rc, baseline.rms_x_err, baseline.final_abs_x, base_gap_ms);
     std::fflush(stdout);
     std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
     for (const std::string& kind : kinds) {
@@ -347,10 +351,10 @@ int main(int argc, char** argv) {
         converged += t.converged ? 1 : 0;
       }
       std::printf("%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d "
-                  "without a switch); longest command gap %.1f ms; worst RMS x error %.3f x the "
+                  "without a switch); longest command gap %.1f ms (no-fault run %.1f ms); worst RMS x error %.3f x the "
                   "no-fault run; non-owner samples %d (from a failed planner %d); converged %d/%d\n",
                   phase.name.c_str(), kind.c_str(), n, latency.Percentile(50),
-                  latency.Percentile(99), latency.Max(), missing, max_gap, worst_ratio, non_owner,
+                  latency.Percentile(99), latency.Max(), missing, max_gap, base_gap_ms, worst_ratio, non_owner,
                   from_failed, converged, n);
     }
   }

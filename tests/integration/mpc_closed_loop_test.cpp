@@ -4,12 +4,15 @@
 //   the newest estimate; the trajectory applies from when the solve "arrives", one period
 //   later, evaluated at the current time) -> TwoDofController (trajectory reference,
 //   gain schedule, inner theta loop) -> Simulator.
-// From the 6 m horizontal offset the fan must reach hover: |x error| < 5 cm within 20 s.
+// From the 6 m horizontal offset the fan must reach hover: |x error| < 5 cm within 20 s,
+// also after a 0.2 s stall of the control side near hover. HARRIER_MPC_LOOP_TRACE=1
+// prints the loop every 0.2 s.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>  // getenv: HARRIER_MPC_LOOP_TRACE=1 prints the loop every 0.2 s
+#include <limits>
 #include <optional>
 
 #include "harrier/estimator/ekf.hpp"
@@ -30,11 +33,30 @@ struct MpcRun {
   double peak_fxb_n = 0.0;
   int solves = 0;
   int failures = 0;
+  int cold_checks = 0;
+  int cold_kept = 0;
   double final_x = 0.0;
   double final_z = 0.0;
 };
 
-MpcRun RunMpcLoop(double horizon_s, double clf_gamma, double solve_period_s, double duration_s) {
+// Defaults as deployed (deploy/planner_a.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
+struct LoopOptions {
+  double horizon_s = 3.0;
+  double clf_gamma = 0.075;
+  double solve_period_s = 0.01;
+  double duration_s = 24.0;
+  double fzb_max_abs_n = 3.0;
+  double cold_check_ratio = planner::HoverMpcConfig{}.cold_check_ratio;
+  // A scheduling stall of the whole control side (this VM stalls threads ~100 ms at p99):
+  // from stall_at_s for stall_s the plant runs on with the last command, nothing else runs.
+  double stall_at_s = -1.0;
+  double stall_s = 0.0;
+};
+
+MpcRun RunMpcLoop(const LoopOptions& opt) {
+  const double horizon_s = opt.horizon_s;
+  const double solve_period_s = opt.solve_period_s;
+  const double duration_s = opt.duration_s;
   io_bridge::SimConfig sim_config;
   sim_config.initial_state = model::DuctedFan::HoverState(-6.0, 0.0);
   io_bridge::Simulator sim(sim_config);
@@ -47,13 +69,16 @@ MpcRun RunMpcLoop(double horizon_s, double clf_gamma, double solve_period_s, dou
   const tracker::TwoDofController ctrl(fan, tracker_config);
   planner::HoverMpcConfig mpc;
   mpc.horizon_s = horizon_s;
-  mpc.clf_gamma = clf_gamma;
+  mpc.clf_gamma = opt.clf_gamma;
+  mpc.fzb_min_n = -opt.fzb_max_abs_n;
+  mpc.fzb_max_n = opt.fzb_max_abs_n;
   // The deployed sizing (deploy/planner_a.pbtxt): 16 breakpoints, 12 coefficients per
   // output. With 4 intervals (8 coefficients) at 11 breakpoints the plan violates the pitch
   // dynamics between breakpoints and this loop limit-cycles at +-0.3 m even from hover.
   mpc.num_breakpoints = 16;
   mpc.spline.intervals = 8;
   mpc.max_z_excursion_m = 0.7;  // the stand's travel, as deployed
+  mpc.cold_check_ratio = opt.cold_check_ratio;
   planner::RecedingHorizonPlanner rhc(mpc);
 
   std::optional<planner::PlannerSolution> active;   // applied trajectory
@@ -63,8 +88,15 @@ MpcRun RunMpcLoop(double horizon_s, double clf_gamma, double solve_period_s, dou
   MpcRun run;
   const planner::HoverTarget target{0.0, 0.0};
   const int steps = static_cast<int>(std::lround(duration_s / kControlPeriodS));
+  bool stalled = false;
   for (int k = 0; k < steps; ++k) {
     const double t = sim.time_s();
+    if (!stalled && opt.stall_at_s >= 0.0 && t >= opt.stall_at_s) {
+      stalled = true;
+      while (sim.time_s() < t + opt.stall_s) sim.Step(kControlPeriodS);
+      k += static_cast<int>(std::lround(opt.stall_s / kControlPeriodS));
+      continue;
+    }
     ekf.Update(t, sim.Measure());
     if (pending && t >= pending_arrival_s) {
       active = std::move(pending);
@@ -80,6 +112,8 @@ MpcRun RunMpcLoop(double horizon_s, double clf_gamma, double solve_period_s, dou
       }
       planner::PlannerSolution s = rhc.Solve(t, ekf.state(), u_prev, target);
       ++run.solves;
+      run.cold_checks += s.cold_checked ? 1 : 0;
+      run.cold_kept += s.cold_kept ? 1 : 0;
       if (s.ok()) {
         s.t0_s = t;
         pending = std::move(s);
@@ -122,18 +156,40 @@ class MpcClosedLoopTest : public ::testing::TestWithParam<double> {};
 
 TEST_P(MpcClosedLoopTest, SixMetreOffsetReachesHoverWithTheClf) {
   const double horizon_s = GetParam();
-  const MpcRun run = RunMpcLoop(horizon_s, 0.075, 0.02, 24.0);
+  LoopOptions opt;
+  opt.horizon_s = horizon_s;
+  const MpcRun run = RunMpcLoop(opt);
   RecordProperty("max_abs_x_after_20s", std::to_string(run.max_abs_x_after_20s));
   std::printf("T = %.1f s: max |x| after 20 s = %.4f m, max |theta err| = %.3f deg, final (%.4f, "
-              "%.4f), peak F_Xb %.2f N, %d solves, %d failures\n",
+              "%.4f), peak F_Xb %.2f N, %d solves, %d failures, %d Lyapunov checks (%d cold plans kept)\n",
               horizon_s, run.max_abs_x_after_20s, run.max_theta_err_deg_after_20s, run.final_x,
-              run.final_z, run.peak_fxb_n, run.solves, run.failures);
+              run.final_z, run.peak_fxb_n, run.solves, run.failures, run.cold_checks, run.cold_kept);
   EXPECT_LT(run.max_abs_x_after_20s, 0.05);
   EXPECT_LE(run.peak_fxb_n, 12.0 + 1e-9);  // the actuator limit (the plan's own bound is 9 N)
   EXPECT_LT(run.failures, run.solves / 20);
 }
 
 INSTANTIATE_TEST_SUITE_P(PaperHorizon, MpcClosedLoopTest, ::testing::Values(1.5, 2.0, 3.0, 4.0, 6.0));
+
+TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
+  // Given T = 2 s in hover after the 6 m move, when the whole control side stalls for
+  // 0.2 s at t = 15 s (the plant flies on with the last command: this VM's p99 stall).
+  // Without the Lyapunov check of the warm start (HoverMpcConfig::cold_check_ratio) the
+  // warm-started plans followed a diverging local minimum here: 14 cm and 14 deg after
+  // 20 s (measured; on the DDS stack the same run fell to hover LQR at 1 m).
+  LoopOptions opt;
+  opt.horizon_s = 2.0;
+  opt.stall_at_s = 15.0;
+  opt.stall_s = 0.2;
+  const MpcRun run = RunMpcLoop(opt);
+  std::printf("T = 2.0 s, 0.2 s stall at 15 s: max |x| after 20 s = %.4f m, max |theta err| = "
+              "%.3f deg, %d solves, %d failures, %d Lyapunov checks (%d cold plans kept)\n",
+              run.max_abs_x_after_20s, run.max_theta_err_deg_after_20s, run.solves, run.failures,
+              run.cold_checks, run.cold_kept);
+  // Then the fan is back in hover: |x| < 5 cm from 20 s on.
+  EXPECT_LT(run.max_abs_x_after_20s, 0.05);
+  EXPECT_LT(run.max_theta_err_deg_after_20s, 5.0);
+}
 
 }  // namespace
 }  // namespace harrier

@@ -44,6 +44,15 @@ struct HoverMpcConfig {
   // vertical travel (2 m; the target at mid-height). ASSUMPTION: the paper states no state
   // constraint; without one, long horizons climb into the stand's end stop. kInf: none.
   double max_z_excursion_m = kInf;
+  // Lyapunov check of the warm start. With the CLF terminal cost the optimal cost is a
+  // Lyapunov function of the closed loop (it cannot grow without a disturbance), so a
+  // warm-started cost above cold_check_ratio x the lowest cost since the last check, plus
+  // cold_check_floor, means a disturbance or a warm start that followed a bad local
+  // minimum (seen after a 0.2 s stall: converged plans whose cost grew 1000x while the
+  // fan diverged). The same state is then also solved cold and the cheaper plan kept.
+  // 0: never.
+  double cold_check_ratio = 2.0;
+  double cold_check_floor = 0.02;
   NtgOptions solver;
 
   /// Empty when valid, else "field = value: rule".
@@ -69,6 +78,8 @@ struct PlannerSolution {
   double solve_time_s = 0.0;
   double t0_s = 0.0;          // trajectory time 0 corresponds to this time
   bool warm_started = false;
+  bool cold_checked = false;    // the Lyapunov check ran a cold solve as well
+  bool cold_kept = false;       // ... and the cold plan was the cheaper one
   SplineTrajectory trajectory;  // absolute coordinates; outputs (x, z, theta)
   bool ok() const { return status == NtgStatus::kConverged; }
 };
@@ -109,6 +120,7 @@ class RecedingHorizonPlanner {
   HoverClf clf_;
   std::unique_ptr<NtgSolver> solver_;
   bool has_previous_ = false;
+  double reference_cost_ = 0.0;  // lowest cost since the last Lyapunov check
   double t_prev_s_ = 0.0;
   HoverTarget target_prev_;
 };

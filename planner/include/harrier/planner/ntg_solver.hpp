@@ -70,6 +70,9 @@ struct NtgOptions {
   double sqp_damping = 1e-4;            // initial LM u: H = J'J + u diag(J'J) (clamped)
   bool sqp_second_order = true;         // H = J'J + the Lagrangian's second-order part (else Gauss-Newton)
   bool sqp_fallback = true;             // on SQP failure, finish with the AL (kTinySolver)
+  /// When the second-order model is not positive definite even on the equalities' null
+  /// space: true = Gauss-Newton for that iteration, false = clip its eigenvalues.
+  bool sqp_indefinite_gauss_newton = true;
   /// Cold Solve() (no multipliers yet): the AL back end first, to this max violation,
   /// then the SQP from there (0 = SQP only). See docs/ntg.md.
   double sqp_cold_start_al_tolerance = 1e-2;
