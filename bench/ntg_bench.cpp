@@ -48,18 +48,21 @@ void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm)
   Report(state, times, ok);
 }
 
-// gn = 1: Gauss-Newton on iterations whose second-order model is indefinite (default);
-// gn = 0: the eigenvalue clip it replaced, warm only, for comparison (docs/ntg.md).
+// The NTG solve alone (check = 0) and the planner's Solve() with its Lyapunov check
+// (check = 1: sometimes a second, cold solve; hover_mpc.hpp). gn = 1: Gauss-Newton on
+// iterations whose second-order model is indefinite; gn = 0: eigenvalue clip (docs/ntg.md).
 void BM_HoverMpc(benchmark::State& state) {
   HoverMpcConfig cfg;
   cfg.horizon_s = state.range(0) / 10.0;
   cfg.solver.sqp_indefinite_gauss_newton = state.range(2) != 0;
+  if (state.range(3) == 0) cfg.cold_check_ratio = 0.0;
   TimeSequence(state, cfg, state.range(1) != 0);
 }
 BENCHMARK(BM_HoverMpc)
-    ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}, {1}})
-    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {0}})
-    ->ArgNames({"T_ds", "warm", "gn"})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}, {0}, {0}})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {0}, {1}})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {1}, {0}})
+    ->ArgNames({"T_ds", "warm", "gn", "check"})
     ->Iterations(400)
     ->Unit(benchmark::kMicrosecond);
 

@@ -233,8 +233,7 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
              r.cost > config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor &&
              (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
     // Lyapunov check (see HoverMpcConfig::cold_check_ratio).
-    std::vector<Eigen::VectorXd> warm_coefficients;
-    for (const auto& o : r.trajectory.outputs) warm_coefficients.push_back(o.coefficients);
+    const NtgSolver::Snapshot warm = solver_->Save();
     solver_->ResetMultipliers();
     ColdGuess(x_rel);
     NtgResult cold = solver_->Solve(budget_s > 0.0 ? budget_s - r.solve_time_s : 0.0);
@@ -246,8 +245,8 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
       out.cold_kept = true;
       out.warm_started = false;
     } else {
-      // The warm plan stays; so does the solver's guess for the next warm start.
-      solver_->SetGuess(warm_coefficients);
+      // The warm plan stays; so does the solver's state for the next warm start.
+      solver_->Restore(warm);
       r.solve_time_s = cold.solve_time_s;
       r.inner_iterations = cold.inner_iterations;
     }

@@ -196,6 +196,20 @@ void NtgSolver::ShiftGuess(double dt_s) {
   evaluator_->SetVariablesFromCoefficients(c, old.horizon_s, backend_->v.data());
 }
 
+NtgSolver::Snapshot NtgSolver::Save() const {
+  return Snapshot{backend_->v, evaluator_->lambda, evaluator_->mu, backend_->sqp_active,
+                  backend_->cold};
+}
+
+void NtgSolver::Restore(const Snapshot& s) {
+  if (s.v.size() != backend_->v.size() || s.lambda.size() != evaluator_->lambda.size()) return;
+  backend_->v = s.v;  // same size: in place (a ceres::Problem holds this memory)
+  evaluator_->lambda = s.lambda;
+  evaluator_->mu = s.mu;
+  backend_->sqp_active = s.sqp_active;
+  backend_->cold = s.cold;
+}
+
 void NtgSolver::ResetMultipliers() {
   backend_->sqp_active.clear();
   backend_->cold = true;

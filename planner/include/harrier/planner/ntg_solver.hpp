@@ -71,8 +71,9 @@ struct NtgOptions {
   bool sqp_second_order = true;         // H = J'J + the Lagrangian's second-order part (else Gauss-Newton)
   bool sqp_fallback = true;             // on SQP failure, finish with the AL (kTinySolver)
   /// When the second-order model is not positive definite even on the equalities' null
-  /// space: true = Gauss-Newton for that iteration, false = clip its eigenvalues.
-  bool sqp_indefinite_gauss_newton = true;
+  /// space: true = Gauss-Newton for that iteration, false = clip its eigenvalues (default:
+  /// Gauss-Newton failed 5 % of the warm T = 1.5 s hover solves, docs/ntg.md).
+  bool sqp_indefinite_gauss_newton = false;
   /// Cold Solve() (no multipliers yet): the AL back end first, to this max violation,
   /// then the SQP from there (0 = SQP only). See docs/ntg.md.
   double sqp_cold_start_al_tolerance = 1e-2;
@@ -130,6 +131,19 @@ class NtgSolver {
   /// z_old(t + dt) (least squares over a fixed grid; held constant past T).
   void ShiftGuess(double dt_s);
   void ResetMultipliers();
+
+  /// Everything a warm start carries over (variables, multipliers, penalty, SQP active
+  /// set), to try another start and come back to this one.
+  struct Snapshot {
+    Eigen::VectorXd v;
+    Eigen::VectorXd lambda;
+    double mu = 0.0;
+    std::vector<int> sqp_active;
+    bool cold = true;
+  };
+  Snapshot Save() const;
+  /// Restores a Snapshot of this solver (a size mismatch is ignored: nothing changes).
+  void Restore(const Snapshot& snapshot);
 
   NtgResult Solve();
   /// Solve() with a wall-clock budget for this call only (0 = none), in place of
