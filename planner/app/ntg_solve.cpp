@@ -74,6 +74,7 @@ NtgOptions SolverFrom(const config::NtgProblem& p, const std::string& path) {
   if (s.has_max_outer_iterations()) o.max_outer_iterations = static_cast<int>(s.max_outer_iterations());
   if (s.has_max_inner_iterations()) o.max_inner_iterations = static_cast<int>(s.max_inner_iterations());
   if (s.has_max_solve_time_s()) o.max_solve_time_s = s.max_solve_time_s();
+  if (s.has_cold_start_al_tolerance()) o.sqp_cold_start_al_tolerance = s.cold_start_al_tolerance();
   if (s.has_backend()) {
     if (s.backend() == "sqp") {
       o.backend = NtgBackend::kSqp;
