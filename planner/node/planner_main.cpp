@@ -62,7 +62,7 @@ struct NodeSettings {
   double status_rate_hz = 10.0;
 };
 
-constexpr double kDefaultMaxSolveTimeS = 0.1;  // planner_config.proto: max_solve_time_s
+constexpr double kDefaultMaxSolveTimeS = 0.2;  // planner_config.proto: max_solve_time_s
 
 NodeSettings FromConfig(const config::Planner& c) {
   NodeSettings s;
