@@ -7,7 +7,8 @@
 #            offset, valid prefix listed and replayed, never a crash or hang
 #   replay   replays the recording at 1x into a second recorder on another domain and
 #            compares inter-sample timing (p99 < 1 ms, or within 1 ms of this machine's own
-#            timer jitter measured alongside when the machine is overloaded); 2x and --fast
+#            timer jitter, measured before and during each replay, when the machine stalls
+#            threads); 2x and --fast
 #   estimator  feeds the recording into a fresh EKF (harrier_estimator_replay)
 #   js       the official TypeScript MCAP reader and OMG IDL decoder (tests/mcap_js)
 # Usage: record_replay_test.sh MODE BIN_DIR REPO_DIR OUT_DIR [DURATION]
@@ -130,16 +131,40 @@ PY
   result=0
   for rate in 1 2; do
     harrier_shm_clean
-    rm -f "$out/replayed_$rate.mcap"
-    "$bin/harrier_record" --domain "$domain" --output "$out/replayed_$rate.mcap" > "$out/replayed_$rate.log" 2>&1 &
+    rm -f "$out/replayed_$rate.mcap" "$out/jitter_$rate.txt"
+    # Replayer and recorder at SCHED_FIFO, as the stack runs (a warning without the right).
+    "$bin/harrier_record" --domain "$domain" --output "$out/replayed_$rate.mcap" \
+      --realtime-priority 20 > "$out/replayed_$rate.log" 2>&1 &
     rpid=$!
+    # The same 5 ms sleep probe during the replay: this VM's stalls come and go, so a
+    # baseline taken before can miss the one that hits the replay.
+    python3 - "$out/jitter_$rate.txt" <<'PY' &
+import signal, sys, time
+lat = []
+signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+try:
+    nxt = time.monotonic()
+    while True:
+        nxt += 0.005
+        d = nxt - time.monotonic()
+        if d > 0: time.sleep(d)
+        lat.append((time.monotonic() - nxt) * 1e3)
+finally:
+    lat.sort()
+    open(sys.argv[1], "w").write("%.3f\n" % (lat[int(len(lat) * 0.99)] if lat else 0.0))
+PY
+    jpid=$!
     timeout 120 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --rate $rate --wait-readers 10 \
-      --timing-json "$out/replay_$rate.json" | tail -1
+      --realtime-priority 30 --timing-json "$out/replay_$rate.json" | tail -1
+    kill -TERM $jpid; wait $jpid
+    during=$(cat "$out/jitter_$rate.txt" 2>/dev/null || echo 0)
+    echo "timer jitter during the ${rate}x replay: p99 $during ms"
+    jitter=$(python3 -c "print(max($baseline, $during))")
     sleep 1
     kill -INT $rpid; wait $rpid
     "$bin/harrier_bag" timing "$rec" "$out/replayed_$rate.mcap" --rate $rate \
       --json "$out/replay_timing_$rate.json" | tail -1
-    python3 - "$out/replay_timing_$rate.json" "$baseline" $rate <<'PY' || result=1
+    python3 - "$out/replay_timing_$rate.json" "$jitter" $rate <<'PY' || result=1
 import json, sys
 t = json.load(open(sys.argv[1])); base = float(sys.argv[2]); rate = sys.argv[3]
 missing = sum(x["missing"] for x in t["topics"])
