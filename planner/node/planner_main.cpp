@@ -18,6 +18,10 @@
 // takes longer than the 50 ms trajectory deadline keeps ownership, and ownership moves
 // only when the planner is dead, hung or failing: a failed solve, a stop or a plan older
 // than 250 ms ends the republishing, and the deadline hands the vehicle to the standby.
+#include <pthread.h>
+#include <sched.h>
+
+#include <algorithm>
 #include <atomic>
 #include <cmath>
 #include <csignal>
@@ -200,6 +204,17 @@ int Run(const services::NodeOptions& node) {
     keep.valid = false;
   };
   std::thread keepalive([&] {
+    // One step above the solve loop. Under SCHED_FIFO a thread of equal priority waits
+    // until the running one blocks: a long solve on each core (both planners, a cold
+    // Lyapunov check) would starve the keep-alive past the 50 ms deadline.
+    int policy = 0;
+    sched_param param{};
+    if (pthread_getschedparam(pthread_self(), &policy, &param) == 0 && policy == SCHED_FIFO) {
+      param.sched_priority = std::min(param.sched_priority + 1, sched_get_priority_max(SCHED_FIFO));
+      if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) != 0) {
+        spdlog::warn("keep-alive thread: SCHED_FIFO {} refused", param.sched_priority);
+      }
+    }
     while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
       std::lock_guard<std::mutex> lock(keep.mutex);
       const int64_t now = NowNs();
