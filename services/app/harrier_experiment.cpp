@@ -194,7 +194,7 @@ int main(int argc, char** argv) {
               "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
               "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" +
                   deploy_dir + "/estimator.pbtxt\" realtime_priority: 25 }\n"
-              "process { name: \"planner\" executable: \"" + bin + "/planner\" config: \"planner.pbtxt\" }\n"  // default scheduler: docs/design.md
+              "process { name: \"planner\" executable: \"" + bin + "/planner\" config: \"planner.pbtxt\" realtime_priority: 1 }\n"
               "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" +
                   deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
               "duration_s: " + Fmt("%.3f", duration_s) + "\nprogress_period_s: 5\n"

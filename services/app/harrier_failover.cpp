@@ -226,10 +226,6 @@ int main(int argc, char** argv) {
   app.add_option("--out", out_dir, "output directory");
   app.add_option("--domain", domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
   app.add_option("--deploy-dir", deploy_dir, "where the process configs are");
-  int planner_priority = 0;  // default scheduler, as deployed (docs/design.md)
-  app.add_option("--planner-priority", planner_priority,
-                 "SCHED_FIFO priority of both planners (0: the default scheduler)")
-      ->check(CLI::Range(0, 99));
   CLI11_PARSE(app, argc, argv);
 
   const std::vector<Phase> all_phases = {{"maneuver", -6.0, 14.0, 1.0, 7.0},
@@ -256,8 +252,8 @@ int main(int argc, char** argv) {
       WriteFile(dir + "/launch.pbtxt",
                 "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
                 "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" + deploy_dir + "/estimator.pbtxt\" realtime_priority: 25 }\n"
-                "process { name: \"planner_a\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_a.pbtxt\" realtime_priority: " + std::to_string(planner_priority) + " }\n"
-                "process { name: \"planner_b\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_b.pbtxt\" realtime_priority: " + std::to_string(planner_priority) + " }\n"
+                "process { name: \"planner_a\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_a.pbtxt\" realtime_priority: 1 }\n"
+                "process { name: \"planner_b\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_b.pbtxt\" realtime_priority: 1 }\n"
                 "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" + deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
                 "duration_s: " + Fmt("%.3f", phase.duration_s) + "\nprogress_period_s: 5\n"
                 "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n" + faults);
