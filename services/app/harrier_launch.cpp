@@ -374,10 +374,10 @@ int Run(const NodeOptions& node, const Flags& flags) {
   const auto planner_statuses = monitor->PlannerStatuses();
   const std::string latency_report = monitor->LatencyReport();
   const std::string latency_json = monitor->LatencyJson();
-  // Leave the domain before the children do. Fast DDS 2.9.1 (Debian builds keep asserts)
-  // can abort in PDP::check_remote_participant_liveliness when a remote participant's
-  // lease timer fires while that participant's graceful removal is clearing its proxy;
-  // a launcher that is already gone cannot see the children leave.
+  // Stop watching before the children stop. No Harrier process announces its departure
+  // (LeaveDomainsWithoutNotice(), dds.hpp: a Fast DDS 2.9.1 assert can abort a process that
+  // handles one), so the children leave by lease expiry, which the launcher would
+  // otherwise see as a lost plant and planners.
   monitor.reset();
   mission_writer.reset();
   participant.reset();

@@ -1,5 +1,7 @@
 #include "harrier/services/dds.hpp"
 
+#include <atomic>
+
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
 #include <spdlog/spdlog.h>
 
@@ -11,7 +13,10 @@ using eprosima::fastrtps::types::ReturnCode_t;
 // profiles and Fast DDS logs an error for each.
 std::mutex g_profiles_mutex;
 std::string g_profiles_loaded;
+std::atomic<bool> g_leave_without_notice{false};
 }  // namespace
+
+void LeaveDomainsWithoutNotice() { g_leave_without_notice = true; }
 
 Participant::Participant(const ParticipantOptions& options) : options_(options) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
@@ -50,6 +55,7 @@ Participant::~Participant() {
   // Writers and readers are owned (and deleted) by their wrappers, which must not outlive
   // this object; whatever is left (topics, publisher, subscriber) goes here.
   participant_->delete_contained_entities();
+  if (g_leave_without_notice) return;  // the process ends with _Exit() (see the header)
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }
 

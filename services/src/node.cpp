@@ -3,6 +3,7 @@
 #include <sched.h>
 
 #include <cerrno>
+#include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
@@ -18,9 +19,35 @@ namespace harrier::services {
 
 std::string DefaultDeployDir() { return HARRIER_DEPLOY_DIR; }
 
-int RunNode(const std::string& process_name, int argc, char** argv, bool config_required,
-            const std::function<void(CLI::App&)>& extend,
-            const std::function<int(const NodeOptions&)>& body) {
+namespace {
+
+// Flushes what the process wrote and ends it without static destructors: the DDS
+// participant factory's would delete the participants RunNode() left in the domain
+// (LeaveDomainsWithoutNotice()).
+[[noreturn]] void EndProcess(int code) {
+  spdlog::shutdown();
+  std::fflush(nullptr);
+  std::_Exit(code);
+}
+
+int RunNodeBody(const std::string& process_name, int argc, char** argv, bool config_required,
+                const std::function<void(CLI::App&)>& extend,
+                const std::function<int(const NodeOptions&)>& body);
+
+}  // namespace
+
+[[noreturn]] int RunNode(const std::string& process_name, int argc, char** argv,
+                         bool config_required, const std::function<void(CLI::App&)>& extend,
+                         const std::function<int(const NodeOptions&)>& body) {
+  LeaveDomainsWithoutNotice();
+  EndProcess(RunNodeBody(process_name, argc, argv, config_required, extend, body));
+}
+
+namespace {
+
+int RunNodeBody(const std::string& process_name, int argc, char** argv, bool config_required,
+                const std::function<void(CLI::App&)>& extend,
+                const std::function<int(const NodeOptions&)>& body) {
   NodeOptions options;
   options.name = process_name;
   CLI::App app{"Harrier " + process_name};
@@ -72,6 +99,8 @@ int RunNode(const std::string& process_name, int argc, char** argv, bool config_
     return kExitFailure;
   }
 }
+
+}  // namespace
 
 ParticipantOptions MakeParticipantOptions(const NodeOptions& node) {
   ParticipantOptions p;

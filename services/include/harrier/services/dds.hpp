@@ -32,6 +32,18 @@ namespace harrier::services {
 
 namespace fdds = eprosima::fastdds::dds;
 
+/// From this call on, a destroyed Participant deletes its entities (peers still see its
+/// writers and readers go at once) but not the DDS participant itself, which then leaves
+/// without its dispose announcement: peers drop it when its lease runs out (1 s,
+/// deploy/dds_profiles.xml). RunNode() calls it and ends the process with _Exit(), so the
+/// participant factory's static destructor does not delete it either.
+/// Why: Fast DDS 2.9.1 (Debian builds keep asserts) can abort with "Assertion
+/// 'GUID_t::unknown() != remote_participant->m_guid'" in PDP::check_remote_participant_
+/// liveliness when a process handles a peer's announced departure while that peer's lease
+/// timer fires (docs/design.md, "Shutdown"). If no process announces its departure, no
+/// process handles one; a lease expiry is handled inside that timer, with no race.
+void LeaveDomainsWithoutNotice();
+
 struct ParticipantOptions {
   int domain_id = 0;
   /// Fast DDS XML profiles (deploy/dds_profiles.xml). Empty: library defaults.

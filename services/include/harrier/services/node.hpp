@@ -31,7 +31,10 @@ enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitBadConfig = 2 };
 /// Parses the common options (plus any the caller adds in `extend`), resolves the
 /// domain and the profiles file, sets up logging and signals, and runs `body`.
 /// `config_required`: whether --config must be given.
-int RunNode(const std::string& process_name, int argc, char** argv, bool config_required,
+/// Does not return: it ends the process with body's exit code, after flushing the logs,
+/// without static destructors and with the process's DDS participants left to expire
+/// (LeaveDomainsWithoutNotice(), dds.hpp). A process's main is `return RunNode(...);`.
+[[noreturn]] int RunNode(const std::string& process_name, int argc, char** argv, bool config_required,
             const std::function<void(CLI::App&)>& extend,
             const std::function<int(const NodeOptions&)>& body);
 
