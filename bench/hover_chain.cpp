@@ -1,0 +1,52 @@
+// The warm-started chain of hover MPC solves over the 6 m sequence, one line per solve
+// (docs/ntg.md, "Where the p99 comes from"): status, SQP iterations, cost, the residual of
+// the third row of eq. (20) at the breakpoints and on a 600-point grid, the F_Xb range on
+// that grid, and the solve time. The same states and solver settings as harrier_ntg_bench's
+// BM_HoverMpc/warm:1/check:0.
+//   harrier_hover_chain [T_s [breakpoints [intervals]]]      (defaults 3 11 4)
+#include <cmath>
+#include <cstdio>
+#include <cstdlib>
+
+#include "hover_sequence.hpp"
+
+int main(int argc, char** argv) {
+  using namespace harrier::planner;
+  HoverMpcConfig cfg;
+  cfg.cold_check_ratio = 0.0;  // the solve alone
+  if (argc > 1) cfg.horizon_s = std::atof(argv[1]);
+  if (argc > 2) cfg.num_breakpoints = std::atoi(argv[2]);
+  if (argc > 3) cfg.spline.intervals = std::atoi(argv[3]);
+  if (const std::string err = cfg.Validate(); !err.empty()) {
+    std::fprintf(stderr, "harrier_hover_chain: %s\n", err.c_str());
+    return 2;
+  }
+  const std::vector<bench::Sample> seq = bench::HoverSequence(cfg, 40);
+  RecedingHorizonPlanner planner(cfg);
+  planner.Solve(seq[0].t, seq[0].x, seq[0].u, {});  // primes the warm start, as the bench
+  std::printf("%3s %-6s %5s %9s %10s %10s %15s %9s\n", "k", "status", "iters", "cost",
+              "|Phi| bp", "|Phi| fine", "F_Xb fine [N]", "time [ms]");
+  for (size_t k = 1; k < seq.size(); ++k) {
+    const bench::Sample& s = seq[k];
+    const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
+    const SplineTrajectory& tr = sol.trajectory;
+    double res_fine = 0.0, res_bp = 0.0, f_min = INFINITY, f_max = -INFINITY;
+    if (!tr.outputs.empty()) {
+      constexpr int kGrid = 600;
+      for (int i = 0; i <= kGrid; ++i) {
+        const DesiredPoint p = EvaluateDuctedFanTrajectory(cfg.params, tr, tr.horizon_s * i / kGrid);
+        res_fine = std::max(res_fine, std::abs(p.dynamics_residual_n_m));
+        f_min = std::min(f_min, p.input(0));
+        f_max = std::max(f_max, p.input(0));
+      }
+      for (int i = 0; i < cfg.num_breakpoints; ++i) {
+        const double t = tr.horizon_s * i / (cfg.num_breakpoints - 1);
+        res_bp = std::max(res_bp, std::abs(EvaluateDuctedFanTrajectory(cfg.params, tr, t).dynamics_residual_n_m));
+      }
+    }
+    std::printf("%3zu %-6s %5d %9.2f %10.1e %10.2f  [%5.2f, %5.2f] %9.2f\n", k,
+                sol.ok() ? "ok" : "failed", sol.outer_iterations, sol.cost, res_bp, res_fine,
+                f_min, f_max, 1e3 * sol.solve_time_s);
+  }
+  return 0;
+}
