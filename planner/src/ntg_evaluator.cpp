@@ -313,11 +313,14 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
         for (int d = 0; d <= max_der_[j]; ++d) {
           jz_.col(d) = row_scale.cwiseProduct(jf_.col(flat_offset_[j] + d)) * inv_pow[d];
         }
-        rows.middleCols(var_offset_[j], num_free_[j]).noalias() = jz_ * basis_free_[i][j];
+        // Tiny operands (nv x (d+1) times (d+1) x p): the coefficient-based product; the
+        // general one packs its operands for blocked kernels, half the evaluation's time.
+        rows.middleCols(var_offset_[j], num_free_[j]).noalias() = jz_.lazyProduct(basis_free_[i][j]);
       }
       if (free_t) {
-        Eigen::VectorXd dval = jf_.leftCols(num_flat_) * dz_dlogt_ + jf_.col(num_flat_) * horizon;
-        rows.col(t_col) = row_scale.asDiagonal() * dval;
+        dval_.noalias() = jf_.leftCols(num_flat_).lazyProduct(dz_dlogt_);
+        dval_ += jf_.col(num_flat_) * horizon;
+        rows.col(t_col) = row_scale.cwiseProduct(dval_);
         if (dlogw != 0.0) rows.col(t_col) += dlogw * row_scale.cwiseProduct(values_);
       }
     }

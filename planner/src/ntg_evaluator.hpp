@@ -102,7 +102,7 @@ class NtgEvaluator final : public ceres::CostFunction {
 
   // Scratch.
   mutable std::vector<Eigen::VectorXd> c_, dc_;
-  mutable Eigen::VectorXd z_, dz_dlogt_, values_;
+  mutable Eigen::VectorXd z_, dz_dlogt_, values_, dval_;
   mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf_;
   mutable Eigen::MatrixXd jac_scratch_;
   mutable Eigen::VectorXd row_scale_;
