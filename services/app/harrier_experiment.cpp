@@ -130,12 +130,34 @@ RunResult Analyse(const RunSpec& spec, double offset_m, double duration_s, doubl
   return r;
 }
 
+bool SettledWithin20s(const RunResult& r) {
+  return std::isfinite(r.settling_time_s) && r.settling_time_s <= 20.0;
+}
+
+// What flying without the terminal cost did, against the same horizon with it.
+std::string TerminalCostEffect(const RunResult& with, const RunResult& without) {
+  const std::string errors = Fmt("|x err| over the last 2 s %.3f m", without.max_abs_x_err_end_m) +
+                             Fmt(", with it %.3f m", with.max_abs_x_err_end_m);
+  if (without.diverged && !with.diverged) return "worse: diverged (" + errors + ")";
+  if (!SettledWithin20s(with)) {
+    return "no verdict: the run with the terminal cost did not settle within 20 s either";
+  }
+  if (!SettledWithin20s(without)) return "worse: did not settle within 20 s (" + errors + ")";
+  const double slower_s = without.settling_time_s - with.settling_time_s;
+  if (slower_s > 5.0) return Fmt("worse: settled %.1f s later", slower_s);
+  if (slower_s < -5.0) return Fmt("better: settled %.1f s sooner", -slower_s);
+  return Fmt("no measurable difference: settled at %.1f s", without.settling_time_s) +
+         Fmt(", with it at %.1f s", with.settling_time_s);
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   CLI::App app{"Harrier: the paper's Figure 8 experiment on the multi-process stack"};
   std::string out_dir = "fig8";
-  std::vector<double> horizons = {1.5, 2.0, 3.0, 4.0, 6.0};
+  // The paper's Fig. 8 horizons plus its shortest, 1 s: in this loop the CLF's effect shows
+  // there (docs/ntg.md, "Without the terminal cost").
+  std::vector<double> horizons = {1.0, 1.5, 2.0, 3.0, 4.0, 6.0};
   std::string terminal = "both";
   double duration_s = 30.0;
   double offset_m = 6.0;
@@ -226,7 +248,7 @@ int main(int argc, char** argv) {
        << ", \"paper_rise_time_s\": \"8-9\", \"runs\": [";
   for (std::size_t i = 0; i < results.size(); ++i) {
     const RunResult& r = results[i];
-    const bool converged = std::isfinite(r.settling_time_s) && r.settling_time_s <= 20.0;
+    const bool converged = SettledWithin20s(r);
     csv << r.spec.name << "," << r.spec.horizon_s << "," << (r.spec.terminal_cost ? 1 : 0) << ","
         << r.launch_exit << "," << r.rise_time_s << "," << r.settling_time_s << ","
         << r.overshoot_m << "," << r.max_abs_x_err_end_m << "," << r.rms_x_err_m << ","
@@ -247,6 +269,20 @@ int main(int argc, char** argv) {
          << ", \"solves_per_s\": " << JsonNumber(r.solves_per_s)
          << ", \"converged_within_20s\": " << (converged ? "true" : "false")
          << ", \"diverged\": " << (r.diverged ? "true" : "false") << "}";
+  }
+  // Per horizon flown both ways: what leaving the terminal cost out did.
+  json << "], \"terminal_cost_effect\": [";
+  bool first_effect = true;
+  for (const RunResult& on : results) {
+    if (!on.spec.terminal_cost) continue;
+    for (const RunResult& off : results) {
+      if (off.spec.terminal_cost || off.spec.horizon_s != on.spec.horizon_s) continue;
+      const std::string verdict = TerminalCostEffect(on, off);
+      std::printf("T = %.1f s without the terminal cost: %s\n", on.spec.horizon_s, verdict.c_str());
+      json << (first_effect ? "" : ", ") << "{\"horizon_s\": " << on.spec.horizon_s
+           << ", \"verdict\": \"" << verdict << "\"}";
+      first_effect = false;
+    }
   }
   json << "]}\n";
   csv.close();

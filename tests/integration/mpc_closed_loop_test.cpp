@@ -171,6 +171,23 @@ TEST_P(MpcClosedLoopTest, SixMetreOffsetReachesHoverWithTheClf) {
 
 INSTANTIATE_TEST_SUITE_P(PaperHorizon, MpcClosedLoopTest, ::testing::Values(1.5, 2.0, 3.0, 4.0, 6.0));
 
+TEST(MpcClosedLoopTest, WithoutTheClfAOneSecondHorizonDoesNotSettle) {
+  // Paper sec. 5.3: "tests omitting the terminal cost ... lead to instability". In this loop
+  // the horizons of Fig. 8 (1.5-6 s) settle with or without it (docs/ntg.md); the paper's
+  // shortest, T = 1 s, shows the CLF's effect. Measured: max |x| after 20 s 0.025 m with the
+  // CLF, 0.475 m without.
+  LoopOptions with_clf;
+  with_clf.horizon_s = 1.0;
+  LoopOptions without_clf = with_clf;
+  without_clf.clf_gamma = 0.0;
+  const MpcRun a = RunMpcLoop(with_clf);
+  const MpcRun b = RunMpcLoop(without_clf);
+  std::printf("T = 1.0 s: max |x| after 20 s = %.4f m with the CLF, %.4f m without\n",
+              a.max_abs_x_after_20s, b.max_abs_x_after_20s);
+  EXPECT_LT(a.max_abs_x_after_20s, 0.05);
+  EXPECT_GT(b.max_abs_x_after_20s, 0.15);
+}
+
 TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
   // Given T = 2 s in hover after the 6 m move, when the whole control side stalls for
   // 0.2 s at t = 15 s (the plant flies on with the last command: this VM's p99 stall).
