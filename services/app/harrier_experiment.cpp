@@ -135,12 +135,17 @@ bool SettledWithin20s(const RunResult& r) {
 }
 
 // What flying without the terminal cost did, against the same horizon with it.
-std::string TerminalCostEffect(const RunResult& with, const RunResult& without) {
+std::string TerminalCostEffect(const RunResult& with, const RunResult& without, double band_m) {
   const std::string errors = Fmt("|x err| over the last 2 s %.3f m", without.max_abs_x_err_end_m) +
                              Fmt(", with it %.3f m", with.max_abs_x_err_end_m);
   if (without.diverged && !with.diverged) return "worse: diverged (" + errors + ")";
   if (!SettledWithin20s(with)) {
-    return "no verdict: the run with the terminal cost did not settle within 20 s either";
+    // Neither settled: still worse when the error at the end is clearly larger.
+    if (without.max_abs_x_err_end_m > 2.0 * with.max_abs_x_err_end_m &&
+        without.max_abs_x_err_end_m > band_m) {
+      return "worse: " + errors + " (neither settled within 20 s)";
+    }
+    return "no verdict: neither settled within 20 s (" + errors + ")";
   }
   if (!SettledWithin20s(without)) return "worse: did not settle within 20 s (" + errors + ")";
   const double slower_s = without.settling_time_s - with.settling_time_s;
@@ -277,7 +282,7 @@ int main(int argc, char** argv) {
     if (!on.spec.terminal_cost) continue;
     for (const RunResult& off : results) {
       if (off.spec.terminal_cost || off.spec.horizon_s != on.spec.horizon_s) continue;
-      const std::string verdict = TerminalCostEffect(on, off);
+      const std::string verdict = TerminalCostEffect(on, off, settle_band_m);
       std::printf("T = %.1f s without the terminal cost: %s\n", on.spec.horizon_s, verdict.c_str());
       json << (first_effect ? "" : ", ") << "{\"horizon_s\": " << on.spec.horizon_s
            << ", \"verdict\": \"" << verdict << "\"}";
