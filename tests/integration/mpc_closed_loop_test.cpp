@@ -26,6 +26,7 @@ namespace {
 
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kControlPeriodS = 0.005;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 struct MpcRun {
   double max_abs_x_after_20s = 0.0;
@@ -51,6 +52,7 @@ struct LoopOptions {
   // from stall_at_s for stall_s the plant runs on with the last command, nothing else runs.
   double stall_at_s = -1.0;
   double stall_s = 0.0;
+  double stall_every_s = 0.0;  // > 0: the stall repeats with this period from stall_at_s
 };
 
 MpcRun RunMpcLoop(const LoopOptions& opt) {
@@ -88,11 +90,11 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   MpcRun run;
   const planner::HoverTarget target{0.0, 0.0};
   const int steps = static_cast<int>(std::lround(duration_s / kControlPeriodS));
-  bool stalled = false;
+  double next_stall_s = opt.stall_at_s >= 0.0 ? opt.stall_at_s : kInf;
   for (int k = 0; k < steps; ++k) {
     const double t = sim.time_s();
-    if (!stalled && opt.stall_at_s >= 0.0 && t >= opt.stall_at_s) {
-      stalled = true;
+    if (t >= next_stall_s) {
+      next_stall_s = opt.stall_every_s > 0.0 ? next_stall_s + opt.stall_every_s : kInf;
       while (sim.time_s() < t + opt.stall_s) sim.Step(kControlPeriodS);
       k += static_cast<int>(std::lround(opt.stall_s / kControlPeriodS));
       continue;
@@ -186,6 +188,26 @@ TEST(MpcClosedLoopTest, WithoutTheClfAOneSecondHorizonDoesNotSettle) {
               a.max_abs_x_after_20s, b.max_abs_x_after_20s);
   EXPECT_LT(a.max_abs_x_after_20s, 0.05);
   EXPECT_GT(b.max_abs_x_after_20s, 0.15);
+}
+
+TEST(MpcClosedLoopTest, StaysInHoverThroughThisVmsStallPattern) {
+  // harrier_jitter on this VM: ~100 ms stalls once a second (docs/design.md). Given T = 3 s
+  // and the whole control side stalled for 0.1 s every second from 5 s on (the plant flying
+  // on with the last command), the fan stays near hover. Measured: max |x| after 20 s
+  // 0.047 m and 2.0 deg with the Lyapunov check; 0.485 m and 30 deg without it. With no
+  // stalls: 0.005 m. This is the +-5 cm wobble of the DDS runs on this machine.
+  LoopOptions opt;
+  opt.horizon_s = 3.0;
+  opt.stall_at_s = 5.0;
+  opt.stall_s = 0.1;
+  opt.stall_every_s = 1.0;
+  const MpcRun run = RunMpcLoop(opt);
+  std::printf("T = 3.0 s, 0.1 s stall every 1 s: max |x| after 20 s = %.4f m, max |theta err| = "
+              "%.3f deg, %d solves, %d failures, %d Lyapunov checks (%d cold plans kept)\n",
+              run.max_abs_x_after_20s, run.max_theta_err_deg_after_20s, run.solves, run.failures,
+              run.cold_checks, run.cold_kept);
+  EXPECT_LT(run.max_abs_x_after_20s, 0.1);
+  EXPECT_LT(run.max_theta_err_deg_after_20s, 5.0);
 }
 
 TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
