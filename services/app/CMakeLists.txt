@@ -17,6 +17,8 @@ target_link_libraries(harrier_latency PRIVATE harrier_monitor CLI11::CLI11)
 add_library(harrier_tool_util STATIC tool_util.cpp)
 target_include_directories(harrier_tool_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_tool_util PRIVATE ${HARRIER_WARNINGS})
+find_package(Threads REQUIRED)
+target_link_libraries(harrier_tool_util PUBLIC Threads::Threads)
 
 add_executable(harrier_experiment harrier_experiment.cpp)
 target_compile_options(harrier_experiment PRIVATE ${HARRIER_WARNINGS})

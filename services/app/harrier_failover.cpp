@@ -12,7 +12,9 @@
 // Measured per trial from the launcher's traces and summary:
 //   switch latency: fault -> first command computed from the standby's trajectory
 //     (kill_both: second kill -> first hover-mode command);
-//   longest gap between commands seen by io_bridge;
+//   longest gap between commands seen by io_bridge, beside the machine's own longest stall
+//     in the same run (a 5 ms SCHED_FIFO sleep probe in this process, StallProbe): a gap
+//     can only be laid at the stack's door by what it adds to that;
 //   RMS x error over the run against the no-fault run with the same seed;
 //   non-owner samples that reached the control law: commands computed from the standby's
 //     trajectory while the primary was healthy (after its first plan and before the
@@ -64,6 +66,7 @@ struct Trial {
   int launch_exit = -1;
   double switch_latency_ms = NAN;
   double max_command_gap_ms = NAN;
+  double machine_gap_ms = NAN;  // the machine's own longest stall in the same run (StallProbe)
   double rms_x_err_m = NAN;
   double final_abs_x_m = NAN;
   int non_owner_samples = 0;    // all: see the header
@@ -235,7 +238,7 @@ int main(int argc, char** argv) {
   harrier::tools::MakeDirs(out_dir);
   std::vector<Trial> results;
   std::ofstream csv(out_dir + "/trials.csv");
-  csv << "phase,kind,trial,fault_s,launch_exit,switch_latency_ms,max_command_gap_ms,rms_x_err_m,"
+  csv << "phase,kind,trial,fault_s,launch_exit,switch_latency_ms,max_command_gap_ms,machine_gap_ms,rms_x_err_m,"
          "baseline_rms_x_err_m,final_abs_x_m,non_owner_samples,from_failed_planner,owner_changes,"
          "converged\n";
 
@@ -258,22 +261,29 @@ int main(int argc, char** argv) {
                 "duration_s: " + Fmt("%.3f", phase.duration_s) + "\nprogress_period_s: 5\n"
                 "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n" + faults);
     };
-    auto fly = [&](const std::string& dir) {
-      return harrier::tools::RunAndWait(
+    // Each run with a probe of the machine's own stalls beside it: a command gap at
+    // io_bridge cannot be shorter than the longest stall of the machine in that window.
+    auto fly = [&](const std::string& dir, double* machine_gap_ms) {
+      const harrier::tools::StallProbe probe;
+      const int rc = harrier::tools::RunAndWait(
           {bin + "/harrier_launch", "--config", dir + "/launch.pbtxt", "--domain",
            std::to_string(domain), "--trace", dir + "/", "--summary-json", dir + "/summary.json"},
           dir + "/launch.log");
+      *machine_gap_ms = probe.MaxGapMs();
+      return rc;
     };
     const std::string base_dir = out_dir + "/" + phase.name + "_nofault";
     write_launch(base_dir, "");
-    const int base_rc = fly(base_dir);
+    double base_machine_ms = NAN;
+    const int base_rc = fly(base_dir, &base_machine_ms);
     const TraceSummary baseline = ReadTruth(base_dir);
     // The no-fault run's own longest command gap: what the machine does without a fault.
     const double base_gap_ms = harrier::tools::JsonField(
         ReadAll(base_dir + "/summary.json"), "max_command_gap_ms", NAN);
     std::printf("%s: no-fault run exit %d, RMS x error %.4f m, mean |x| over the last 2 s %.4f m, "
-                "longest command gap %.1f ms\n",
-                phase.name.c_str(), base_rc, baseline.rms_x_err, baseline.final_abs_x, base_gap_ms);
+                "longest command gap %.1f ms (the machine's own longest stall %.1f ms)\n",
+                phase.name.c_str(), base_rc, baseline.rms_x_err, baseline.final_abs_x, base_gap_ms,
+                base_machine_ms);
     std::fflush(stdout);
     std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
     for (const std::string& kind : kinds) {
@@ -306,7 +316,7 @@ int main(int argc, char** argv) {
         }
         const std::string dir = out_dir + "/" + phase.name + "_" + kind + "_" + std::to_string(i);
         write_launch(dir, faults);
-        t.launch_exit = fly(dir);
+        t.launch_exit = fly(dir, &t.machine_gap_ms);
         const std::string summary = ReadAll(dir + "/summary.json");
         t.max_command_gap_ms = harrier::tools::JsonField(summary, "max_command_gap_ms", NAN);
         const TraceSummary truth = ReadTruth(dir);
@@ -319,15 +329,16 @@ int main(int argc, char** argv) {
         AnalyseCommands(dir, kind, fault_trace_t,
                         std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * grace_ms, &t);
         csv << t.phase << "," << t.kind << "," << i << "," << t.fault_s << "," << t.launch_exit << ","
-            << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.rms_x_err_m << ","
+            << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.machine_gap_ms << ","
+            << t.rms_x_err_m << ","
             << baseline.rms_x_err << "," << t.final_abs_x_m << "," << t.non_owner_samples << ","
             << t.from_failed_planner << "," << t.owner_changes << "," << (t.converged ? 1 : 0) << "\n";
         csv.flush();
-        std::printf("  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms, max gap %6.1f ms, RMS x "
-                    "%.4f m (no fault %.4f), non-owner %d (from a failed planner %d), owner "
-                    "changes %d, %s\n",
+        std::printf("  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms, max gap %6.1f ms (machine "
+                    "%5.1f ms), RMS x %.4f m (no fault %.4f), non-owner %d (from a failed planner "
+                    "%d), owner changes %d, %s\n",
                     phase.name.c_str(), kind.c_str(), i, t.fault_s, t.switch_latency_ms,
-                    t.max_command_gap_ms, t.rms_x_err_m, baseline.rms_x_err, t.non_owner_samples,
+                    t.max_command_gap_ms, t.machine_gap_ms, t.rms_x_err_m, baseline.rms_x_err, t.non_owner_samples,
                     t.from_failed_planner, t.owner_changes, t.converged ? "converged" : "NOT converged");
         std::fflush(stdout);
         results.push_back(t);
@@ -336,13 +347,18 @@ int main(int argc, char** argv) {
     // Per fault kind of this phase.
     for (const std::string& kind : kinds) {
       harrier::services::SampleStats latency;
-      double max_gap = 0.0, worst_ratio = 0.0;
+      double max_gap = 0.0, worst_ratio = 0.0, max_machine = 0.0;
       int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
+      int within_2_periods = 0;  // longest gap <= 10 ms
+      int beyond_machine = 0;    // longest gap > the machine's own stall + 10 ms
       for (const Trial& t : results) {
         if (t.phase != phase.name || t.kind != kind) continue;
         ++n;
         if (std::isfinite(t.switch_latency_ms)) latency.Add(t.switch_latency_ms); else ++missing;
         if (std::isfinite(t.max_command_gap_ms)) max_gap = std::max(max_gap, t.max_command_gap_ms);
+        if (std::isfinite(t.machine_gap_ms)) max_machine = std::max(max_machine, t.machine_gap_ms);
+        within_2_periods += t.max_command_gap_ms <= 10.0 ? 1 : 0;
+        beyond_machine += t.max_command_gap_ms > t.machine_gap_ms + 10.0 ? 1 : 0;
         if (std::isfinite(t.rms_x_err_m) && baseline.rms_x_err > 0) {
           worst_ratio = std::max(worst_ratio, t.rms_x_err_m / baseline.rms_x_err);
         }
@@ -351,10 +367,13 @@ int main(int argc, char** argv) {
         converged += t.converged ? 1 : 0;
       }
       std::printf("%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d "
-                  "without a switch); longest command gap %.1f ms (no-fault run %.1f ms); worst RMS x error %.3f x the "
+                  "without a switch); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
+                  "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
+                  "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
                   "no-fault run; non-owner samples %d (from a failed planner %d); converged %d/%d\n",
                   phase.name.c_str(), kind.c_str(), n, latency.Percentile(50),
-                  latency.Percentile(99), latency.Max(), missing, max_gap, base_gap_ms, worst_ratio, non_owner,
+                  latency.Percentile(99), latency.Max(), missing, max_gap, base_gap_ms,
+                  within_2_periods, n, max_machine, beyond_machine, n, worst_ratio, non_owner,
                   from_failed, converged, n);
     }
   }
@@ -367,6 +386,7 @@ int main(int argc, char** argv) {
          << ", \"launch_exit\": " << t.launch_exit
          << ", \"switch_latency_ms\": " << JsonNumber(t.switch_latency_ms)
          << ", \"max_command_gap_ms\": " << JsonNumber(t.max_command_gap_ms)
+         << ", \"machine_gap_ms\": " << JsonNumber(t.machine_gap_ms)
          << ", \"rms_x_err_m\": " << JsonNumber(t.rms_x_err_m)
          << ", \"non_owner_samples\": " << t.non_owner_samples
          << ", \"from_failed_planner\": " << t.from_failed_planner

@@ -1,9 +1,14 @@
 #include "tool_util.hpp"
 
+#include <pthread.h>
+#include <sched.h>
 #include <sys/stat.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <time.h>
+
+#include <algorithm>
 #include <cerrno>
 #include <cmath>
 #include <cstdio>
@@ -85,6 +90,37 @@ double JsonField(const std::string& json, const std::string& key, double fallbac
   const auto pos = json.find(needle);
   if (pos == std::string::npos) return fallback;
   return std::strtod(json.c_str() + pos + needle.size(), nullptr);
+}
+
+StallProbe::StallProbe(int priority, double period_ms) {
+  const auto period_ns = static_cast<long long>(period_ms * 1e6);
+  thread_ = std::thread([this, priority, period_ns] {
+    sched_param param{};
+    param.sched_priority = priority;
+    realtime_ = priority > 0 && pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) == 0;
+    const auto now_ns = [] {
+      timespec t{};
+      clock_gettime(CLOCK_MONOTONIC, &t);
+      return t.tv_sec * 1000000000LL + t.tv_nsec;
+    };
+    long long prev = now_ns();
+    long long due = prev;
+    while (!stop_) {
+      due += period_ns;
+      const timespec d{static_cast<time_t>(due / 1000000000LL), static_cast<long>(due % 1000000000LL)};
+      while (clock_nanosleep(CLOCK_MONOTONIC, TIMER_ABSTIME, &d, nullptr) == EINTR) {
+      }
+      const long long t = now_ns();
+      if (t - prev > max_gap_ns_) max_gap_ns_ = t - prev;
+      prev = t;
+      due = std::max(due, t - period_ns);  // after a stall, resume the grid from now
+    }
+  });
+}
+
+StallProbe::~StallProbe() {
+  stop_ = true;
+  thread_.join();
 }
 
 }  // namespace harrier::tools

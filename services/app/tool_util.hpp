@@ -1,6 +1,8 @@
 #pragma once
 // Small helpers shared by the experiment and failover runners (process spawning, files).
+#include <atomic>
 #include <string>
+#include <thread>
 #include <vector>
 
 namespace harrier::tools {
@@ -22,5 +24,26 @@ void MakeDirs(const std::string& path);
 std::string JsonNumber(double value);
 /// Reads one numeric field "key": value from a flat JSON text (the launcher's summary).
 double JsonField(const std::string& json, const std::string& key, double fallback);
+
+/// While alive, a thread at SCHED_FIFO `priority` (io_bridge's) sleeps to 5 ms deadlines
+/// and keeps the longest gap between its wake-ups: the machine's own stall, which bounds
+/// from below any command gap the stack can show in the same window (harrier_jitter).
+class StallProbe {
+ public:
+  explicit StallProbe(int priority = 30, double period_ms = 5.0);
+  ~StallProbe();
+  StallProbe(const StallProbe&) = delete;
+  StallProbe& operator=(const StallProbe&) = delete;
+  /// Longest gap between wake-ups so far [ms].
+  double MaxGapMs() const { return 1e-6 * static_cast<double>(max_gap_ns_.load()); }
+  /// False when SCHED_FIFO was refused (the probe then runs at the default scheduler).
+  bool realtime() const { return realtime_.load(); }
+
+ private:
+  std::atomic<bool> stop_{false};
+  std::atomic<bool> realtime_{false};
+  std::atomic<long long> max_gap_ns_{0};
+  std::thread thread_;
+};
 
 }  // namespace harrier::tools
