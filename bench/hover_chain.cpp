@@ -44,13 +44,6 @@ int main(int argc, char** argv) {
         res_bp = std::max(res_bp, std::abs(EvaluateDuctedFanTrajectory(cfg.params, tr, t).dynamics_residual_n_m));
       }
     }
-    if (std::getenv("XPLAN") && !tr.outputs.empty()) {  // XEXP
-      for (int i = 0; i <= 6; ++i) {
-        const DesiredPoint p = EvaluateDuctedFanTrajectory(cfg.params, tr, tr.horizon_s * i / 6);
-        std::printf("    t %.2f x %+.2f z %+.2f th %6.1f vx %+.2f fx %.2f fz %+.2f\n", tr.horizon_s * i / 6,
-                    p.state(0), p.state(1), p.state(2) * 57.3, p.state(3), p.input(0), p.input(1));
-      }
-    }
     std::printf("%3zu %-6s %5d %9.2f %10.1e %10.2f  [%5.2f, %5.2f] %9.2f\n", k,
                 sol.ok() ? "ok" : "failed", sol.outer_iterations, sol.cost, res_bp, res_fine,
                 f_min, f_max, 1e3 * sol.solve_time_s);
