@@ -14,7 +14,9 @@
 //     (kill_both: second kill -> first hover-mode command);
 //   longest gap between commands seen by io_bridge, beside the machine's own longest stall
 //     in the same run (a 5 ms SCHED_FIFO sleep probe in this process, StallProbe): a gap
-//     can only be laid at the stack's door by what it adds to that;
+//     can only be laid at the stack's door by what it adds to that. The probe's stalls
+//     (gaps over 2 periods) go to machine_stalls.csv on the trace time axis, and the part of
+//     the switch window they cover is reported beside each switch;
 //   RMS x error over the run against the no-fault run with the same seed;
 //   non-owner samples that reached the control law: commands computed from the standby's
 //     trajectory while the primary was healthy (after its first plan and before the
@@ -67,6 +69,7 @@ struct Trial {
   double switch_latency_ms = NAN;
   double max_command_gap_ms = NAN;
   double machine_gap_ms = NAN;  // the machine's own longest stall in the same run (StallProbe)
+  double stall_in_switch_ms = 0.0;  // machine stall time inside [fault, fault + switch]
   double rms_x_err_m = NAN;
   double final_abs_x_m = NAN;
   int non_owner_samples = 0;    // all: see the header
@@ -263,19 +266,22 @@ int main(int argc, char** argv) {
     };
     // Each run with a probe of the machine's own stalls beside it: a command gap at
     // io_bridge cannot be shorter than the longest stall of the machine in that window.
-    auto fly = [&](const std::string& dir, double* machine_gap_ms) {
+    auto fly = [&](const std::string& dir, double* machine_gap_ms,
+                   std::vector<harrier::tools::StallProbe::Stall>* stalls) {
       const harrier::tools::StallProbe probe;
       const int rc = harrier::tools::RunAndWait(
           {bin + "/harrier_launch", "--config", dir + "/launch.pbtxt", "--domain",
            std::to_string(domain), "--trace", dir + "/", "--summary-json", dir + "/summary.json"},
           dir + "/launch.log");
       *machine_gap_ms = probe.MaxGapMs();
+      *stalls = probe.Stalls();
       return rc;
     };
     const std::string base_dir = out_dir + "/" + phase.name + "_nofault";
     write_launch(base_dir, "");
     double base_machine_ms = NAN;
-    const int base_rc = fly(base_dir, &base_machine_ms);
+    std::vector<harrier::tools::StallProbe::Stall> base_stalls;
+    const int base_rc = fly(base_dir, &base_machine_ms, &base_stalls);
     const TraceSummary baseline = ReadTruth(base_dir);
     // The no-fault run's own longest command gap: what the machine does without a fault.
     const double base_gap_ms = harrier::tools::JsonField(
@@ -316,7 +322,8 @@ int main(int argc, char** argv) {
         }
         const std::string dir = out_dir + "/" + phase.name + "_" + kind + "_" + std::to_string(i);
         write_launch(dir, faults);
-        t.launch_exit = fly(dir, &t.machine_gap_ms);
+        std::vector<harrier::tools::StallProbe::Stall> stalls;
+        t.launch_exit = fly(dir, &t.machine_gap_ms, &stalls);
         const std::string summary = ReadAll(dir + "/summary.json");
         t.max_command_gap_ms = harrier::tools::JsonField(summary, "max_command_gap_ms", NAN);
         const TraceSummary truth = ReadTruth(dir);
@@ -328,17 +335,33 @@ int main(int argc, char** argv) {
         t.recover_s = second;
         AnalyseCommands(dir, kind, fault_trace_t,
                         std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * grace_ms, &t);
+        // The machine's stalls on the trace time axis: which of them fell in the switch.
+        {
+          const double epoch_ns = harrier::tools::JsonField(summary, "trace_epoch_ns", NAN);
+          const double from_t = kind == "kill_both" ? second_trace_t : fault_trace_t;
+          const double to_t = from_t + 1e-3 * t.switch_latency_ms;
+          std::ofstream out(dir + "/machine_stalls.csv");
+          out << "start_s,end_s,gap_ms\n";
+          for (const auto& st : stalls) {
+            const double end_t = 1e-9 * (static_cast<double>(st.end_ns) - epoch_ns);
+            const double start_t = end_t - 1e-3 * st.gap_ms;
+            out << start_t << "," << end_t << "," << st.gap_ms << "\n";
+            if (std::isfinite(to_t)) {
+              t.stall_in_switch_ms += 1e3 * std::max(0.0, std::min(end_t, to_t) - std::max(start_t, from_t));
+            }
+          }
+        }
         csv << t.phase << "," << t.kind << "," << i << "," << t.fault_s << "," << t.launch_exit << ","
             << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.machine_gap_ms << ","
             << t.rms_x_err_m << ","
             << baseline.rms_x_err << "," << t.final_abs_x_m << "," << t.non_owner_samples << ","
             << t.from_failed_planner << "," << t.owner_changes << "," << (t.converged ? 1 : 0) << "\n";
         csv.flush();
-        std::printf("  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms, max gap %6.1f ms (machine "
-                    "%5.1f ms), RMS x %.4f m (no fault %.4f), non-owner %d (from a failed planner "
-                    "%d), owner changes %d, %s\n",
+        std::printf("  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms (machine stalled %.0f ms of "
+                    "it), max gap %6.1f ms (machine %5.1f ms), RMS x %.4f m (no fault %.4f), "
+                    "non-owner %d (from a failed planner %d), owner changes %d, %s\n",
                     phase.name.c_str(), kind.c_str(), i, t.fault_s, t.switch_latency_ms,
-                    t.max_command_gap_ms, t.machine_gap_ms, t.rms_x_err_m, baseline.rms_x_err, t.non_owner_samples,
+                    t.stall_in_switch_ms, t.max_command_gap_ms, t.machine_gap_ms, t.rms_x_err_m, baseline.rms_x_err, t.non_owner_samples,
                     t.from_failed_planner, t.owner_changes, t.converged ? "converged" : "NOT converged");
         std::fflush(stdout);
         results.push_back(t);
@@ -351,6 +374,7 @@ int main(int argc, char** argv) {
       int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
       int within_2_periods = 0;  // longest gap <= 10 ms
       int beyond_machine = 0;    // longest gap > the machine's own stall + 10 ms
+      int slow = 0, slow_stalled = 0;  // switches > 100 ms; of them, with >= 20 ms of stall
       for (const Trial& t : results) {
         if (t.phase != phase.name || t.kind != kind) continue;
         ++n;
@@ -359,6 +383,10 @@ int main(int argc, char** argv) {
         if (std::isfinite(t.machine_gap_ms)) max_machine = std::max(max_machine, t.machine_gap_ms);
         within_2_periods += t.max_command_gap_ms <= 10.0 ? 1 : 0;
         beyond_machine += t.max_command_gap_ms > t.machine_gap_ms + 10.0 ? 1 : 0;
+        if (t.switch_latency_ms > 100.0) {
+          ++slow;
+          slow_stalled += t.stall_in_switch_ms >= 20.0 ? 1 : 0;
+        }
         if (std::isfinite(t.rms_x_err_m) && baseline.rms_x_err > 0) {
           worst_ratio = std::max(worst_ratio, t.rms_x_err_m / baseline.rms_x_err);
         }
@@ -367,12 +395,13 @@ int main(int argc, char** argv) {
         converged += t.converged ? 1 : 0;
       }
       std::printf("%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d "
-                  "without a switch); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
+                  "without a switch; %d over 100 ms, %d of them with >= 20 ms of machine stall "
+                  "inside); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
                   "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
                   "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
                   "no-fault run; non-owner samples %d (from a failed planner %d); converged %d/%d\n",
                   phase.name.c_str(), kind.c_str(), n, latency.Percentile(50),
-                  latency.Percentile(99), latency.Max(), missing, max_gap, base_gap_ms,
+                  latency.Percentile(99), latency.Max(), missing, slow, slow_stalled, max_gap, base_gap_ms,
                   within_2_periods, n, max_machine, beyond_machine, n, worst_ratio, non_owner,
                   from_failed, converged, n);
     }
@@ -387,6 +416,7 @@ int main(int argc, char** argv) {
          << ", \"switch_latency_ms\": " << JsonNumber(t.switch_latency_ms)
          << ", \"max_command_gap_ms\": " << JsonNumber(t.max_command_gap_ms)
          << ", \"machine_gap_ms\": " << JsonNumber(t.machine_gap_ms)
+         << ", \"stall_in_switch_ms\": " << JsonNumber(t.stall_in_switch_ms)
          << ", \"rms_x_err_m\": " << JsonNumber(t.rms_x_err_m)
          << ", \"non_owner_samples\": " << t.non_owner_samples
          << ", \"from_failed_planner\": " << t.from_failed_planner

@@ -1,6 +1,7 @@
 #pragma once
 // Small helpers shared by the experiment and failover runners (process spawning, files).
 #include <atomic>
+#include <mutex>
 #include <string>
 #include <thread>
 #include <vector>
@@ -38,9 +39,17 @@ class StallProbe {
   double MaxGapMs() const { return 1e-6 * static_cast<double>(max_gap_ns_.load()); }
   /// False when SCHED_FIFO was refused (the probe then runs at the default scheduler).
   bool realtime() const { return realtime_.load(); }
+  struct Stall {
+    long long end_ns;  // system clock (as the launcher's trace_epoch_ns) at the late wake-up
+    double gap_ms;     // time since the previous wake-up
+  };
+  /// Every gap longer than two periods so far.
+  std::vector<Stall> Stalls() const;
 
  private:
   std::atomic<bool> stop_{false};
+  mutable std::mutex mutex_;
+  std::vector<Stall> stalls_;
   std::atomic<bool> realtime_{false};
   std::atomic<long long> max_gap_ns_{0};
   std::thread thread_;
