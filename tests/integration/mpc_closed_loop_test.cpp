@@ -190,6 +190,13 @@ TEST(MpcClosedLoopTest, WithoutTheClfAOneSecondHorizonDoesNotSettle) {
   EXPECT_GT(b.max_abs_x_after_20s, 0.15);
 }
 
+void PrintStallRun(const char* label, const MpcRun& run) {
+  std::printf("%s: max |x| after 20 s = %.4f m, max |theta err| = %.3f deg, %d solves, %d "
+              "failures, %d Lyapunov checks (%d cold plans kept)\n",
+              label, run.max_abs_x_after_20s, run.max_theta_err_deg_after_20s, run.solves,
+              run.failures, run.cold_checks, run.cold_kept);
+}
+
 TEST(MpcClosedLoopTest, StaysInHoverThroughThisVmsStallPattern) {
   // harrier_jitter on this VM: ~100 ms stalls once a second (docs/design.md). Given T = 3 s
   // and the whole control side stalled for 0.1 s every second from 5 s on (the plant flying
@@ -202,10 +209,7 @@ TEST(MpcClosedLoopTest, StaysInHoverThroughThisVmsStallPattern) {
   opt.stall_s = 0.1;
   opt.stall_every_s = 1.0;
   const MpcRun run = RunMpcLoop(opt);
-  std::printf("T = 3.0 s, 0.1 s stall every 1 s: max |x| after 20 s = %.4f m, max |theta err| = "
-              "%.3f deg, %d solves, %d failures, %d Lyapunov checks (%d cold plans kept)\n",
-              run.max_abs_x_after_20s, run.max_theta_err_deg_after_20s, run.solves, run.failures,
-              run.cold_checks, run.cold_kept);
+  PrintStallRun("T = 3.0 s, 0.1 s stall every 1 s", run);
   EXPECT_LT(run.max_abs_x_after_20s, 0.1);
   EXPECT_LT(run.max_theta_err_deg_after_20s, 5.0);
 }
@@ -221,10 +225,7 @@ TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
   opt.stall_at_s = 15.0;
   opt.stall_s = 0.2;
   const MpcRun run = RunMpcLoop(opt);
-  std::printf("T = 2.0 s, 0.2 s stall at 15 s: max |x| after 20 s = %.4f m, max |theta err| = "
-              "%.3f deg, %d solves, %d failures, %d Lyapunov checks (%d cold plans kept)\n",
-              run.max_abs_x_after_20s, run.max_theta_err_deg_after_20s, run.solves, run.failures,
-              run.cold_checks, run.cold_kept);
+  PrintStallRun("T = 2.0 s, 0.2 s stall at 15 s", run);
   // Then the fan is back in hover: |x| < 5 cm from 20 s on.
   EXPECT_LT(run.max_abs_x_after_20s, 0.05);
   EXPECT_LT(run.max_theta_err_deg_after_20s, 5.0);
