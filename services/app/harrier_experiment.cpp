@@ -324,7 +324,7 @@ int main(int argc, char** argv) {
   std::printf("summary: %s/summary.json, %s/summary.csv\n", out_dir.c_str(), out_dir.c_str());
   if (require_converged) {
     for (const RunResult& r : results) {
-      const bool converged = std::isfinite(r.settling_time_s) && r.settling_time_s <= 20.0;
+      const bool converged = SettledWithin20s(r);
       // Actuator limits of the sim (io_bridge defaults): F_Xb in [0, 12] N, |F_Zb| <= 4 N.
       const bool within_limits = r.peak_fxb_n <= 12.0 + 1e-9 && r.peak_abs_fzb_n <= 4.0 + 1e-9;
       if (r.spec.terminal_cost && (!converged || !within_limits || r.launch_exit == 1)) {

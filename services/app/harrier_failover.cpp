@@ -78,6 +78,13 @@ struct Trial {
   bool converged = false;
 };
 
+// A stall of the machine (StallProbe) on the launcher's trace time axis [s].
+struct StallInterval {
+  double start_s;
+  double end_s;
+  double gap_ms;
+};
+
 struct TraceSummary {
   double rms_x_err = NAN;
   double final_abs_x = NAN;   // mean |x error| over the last 2 s of the run
@@ -266,21 +273,31 @@ int main(int argc, char** argv) {
     };
     // Each run with a probe of the machine's own stalls beside it: a command gap at
     // io_bridge cannot be shorter than the longest stall of the machine in that window.
+    // The stalls go to DIR/machine_stalls.csv on the launcher's trace time axis.
     auto fly = [&](const std::string& dir, double* machine_gap_ms,
-                   std::vector<harrier::tools::StallProbe::Stall>* stalls) {
+                   std::vector<StallInterval>* stalls) {
       const harrier::tools::StallProbe probe;
       const int rc = harrier::tools::RunAndWait(
           {bin + "/harrier_launch", "--config", dir + "/launch.pbtxt", "--domain",
            std::to_string(domain), "--trace", dir + "/", "--summary-json", dir + "/summary.json"},
           dir + "/launch.log");
       *machine_gap_ms = probe.MaxGapMs();
-      *stalls = probe.Stalls();
+      const double epoch_ns =
+          harrier::tools::JsonField(ReadAll(dir + "/summary.json"), "trace_epoch_ns", NAN);
+      std::ofstream out(dir + "/machine_stalls.csv");
+      out << "start_s,end_s,gap_ms\n";
+      stalls->clear();
+      for (const auto& st : probe.Stalls()) {
+        const double end_s = 1e-9 * (static_cast<double>(st.end_ns) - epoch_ns);
+        stalls->push_back({end_s - 1e-3 * st.gap_ms, end_s, st.gap_ms});
+        out << stalls->back().start_s << "," << end_s << "," << st.gap_ms << "\n";
+      }
       return rc;
     };
     const std::string base_dir = out_dir + "/" + phase.name + "_nofault";
     write_launch(base_dir, "");
     double base_machine_ms = NAN;
-    std::vector<harrier::tools::StallProbe::Stall> base_stalls;
+    std::vector<StallInterval> base_stalls;
     const int base_rc = fly(base_dir, &base_machine_ms, &base_stalls);
     const TraceSummary baseline = ReadTruth(base_dir);
     // The no-fault run's own longest command gap: what the machine does without a fault.
@@ -322,7 +339,7 @@ int main(int argc, char** argv) {
         }
         const std::string dir = out_dir + "/" + phase.name + "_" + kind + "_" + std::to_string(i);
         write_launch(dir, faults);
-        std::vector<harrier::tools::StallProbe::Stall> stalls;
+        std::vector<StallInterval> stalls;
         t.launch_exit = fly(dir, &t.machine_gap_ms, &stalls);
         const std::string summary = ReadAll(dir + "/summary.json");
         t.max_command_gap_ms = harrier::tools::JsonField(summary, "max_command_gap_ms", NAN);
@@ -335,21 +352,13 @@ int main(int argc, char** argv) {
         t.recover_s = second;
         AnalyseCommands(dir, kind, fault_trace_t,
                         std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * grace_ms, &t);
-        // The machine's stalls on the trace time axis: which of them fell in the switch.
-        {
-          const double epoch_ns = harrier::tools::JsonField(summary, "trace_epoch_ns", NAN);
-          const double from_t = kind == "kill_both" ? second_trace_t : fault_trace_t;
-          const double to_t = from_t + 1e-3 * t.switch_latency_ms;
-          std::ofstream out(dir + "/machine_stalls.csv");
-          out << "start_s,end_s,gap_ms\n";
-          for (const auto& st : stalls) {
-            const double end_t = 1e-9 * (static_cast<double>(st.end_ns) - epoch_ns);
-            const double start_t = end_t - 1e-3 * st.gap_ms;
-            out << start_t << "," << end_t << "," << st.gap_ms << "\n";
-            if (std::isfinite(to_t)) {
-              t.stall_in_switch_ms += 1e3 * std::max(0.0, std::min(end_t, to_t) - std::max(start_t, from_t));
-            }
-          }
+        // How much of the switch window the machine spent stalled.
+        const double switch_from_s = kind == "kill_both" ? second_trace_t : fault_trace_t;
+        const double switch_to_s = switch_from_s + 1e-3 * t.switch_latency_ms;
+        for (const StallInterval& st : stalls) {
+          if (!std::isfinite(switch_to_s)) break;
+          t.stall_in_switch_ms += 1e3 * std::max(0.0, std::min(st.end_s, switch_to_s) -
+                                                          std::max(st.start_s, switch_from_s));
         }
         csv << t.phase << "," << t.kind << "," << i << "," << t.fault_s << "," << t.launch_exit << ","
             << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.machine_gap_ms << ","

@@ -112,11 +112,14 @@ StallProbe::StallProbe(int priority, double period_ms) {
       }
       const long long t = now_ns();
       if (t - prev > max_gap_ns_) max_gap_ns_ = t - prev;
-      if (t - prev > 2 * period_ns) {
-        timespec wall{};
-        clock_gettime(CLOCK_REALTIME, &wall);
+      {
         std::lock_guard<std::mutex> lock(mutex_);
-        stalls_.push_back({wall.tv_sec * 1000000000LL + wall.tv_nsec, 1e-6 * static_cast<double>(t - prev)});
+        lateness_ms_.push_back(1e-6 * static_cast<double>(t - due));
+        if (t - prev > 2 * period_ns) {
+          timespec wall{};
+          clock_gettime(CLOCK_REALTIME, &wall);
+          stalls_.push_back({wall.tv_sec * 1000000000LL + wall.tv_nsec, 1e-6 * static_cast<double>(t - prev)});
+        }
       }
       prev = t;
       due = std::max(due, t - period_ns);  // after a stall, resume the grid from now
@@ -127,6 +130,11 @@ StallProbe::StallProbe(int priority, double period_ms) {
 std::vector<StallProbe::Stall> StallProbe::Stalls() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return stalls_;
+}
+
+std::vector<double> StallProbe::LatenessMs() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return lateness_ms_;
 }
 
 StallProbe::~StallProbe() {

@@ -28,7 +28,8 @@ double JsonField(const std::string& json, const std::string& key, double fallbac
 
 /// While alive, a thread at SCHED_FIFO `priority` (io_bridge's) sleeps to 5 ms deadlines
 /// and keeps the longest gap between its wake-ups: the machine's own stall, which bounds
-/// from below any command gap the stack can show in the same window (harrier_jitter).
+/// from below any command gap the stack can show in the same window. harrier_jitter is
+/// this probe on its own; harrier_failover runs one beside every flight.
 class StallProbe {
  public:
   explicit StallProbe(int priority = 30, double period_ms = 5.0);
@@ -45,11 +46,14 @@ class StallProbe {
   };
   /// Every gap longer than two periods so far.
   std::vector<Stall> Stalls() const;
+  /// How late each wake-up was against its deadline [ms], in order.
+  std::vector<double> LatenessMs() const;
 
  private:
   std::atomic<bool> stop_{false};
   mutable std::mutex mutex_;
   std::vector<Stall> stalls_;
+  std::vector<double> lateness_ms_;
   std::atomic<bool> realtime_{false};
   std::atomic<long long> max_gap_ns_{0};
   std::thread thread_;

@@ -32,21 +32,6 @@ namespace {
 
 int RunNodeBody(const std::string& process_name, int argc, char** argv, bool config_required,
                 const std::function<void(CLI::App&)>& extend,
-                const std::function<int(const NodeOptions&)>& body);
-
-}  // namespace
-
-[[noreturn]] int RunNode(const std::string& process_name, int argc, char** argv,
-                         bool config_required, const std::function<void(CLI::App&)>& extend,
-                         const std::function<int(const NodeOptions&)>& body) {
-  LeaveDomainsWithoutNotice();
-  EndProcess(RunNodeBody(process_name, argc, argv, config_required, extend, body));
-}
-
-namespace {
-
-int RunNodeBody(const std::string& process_name, int argc, char** argv, bool config_required,
-                const std::function<void(CLI::App&)>& extend,
                 const std::function<int(const NodeOptions&)>& body) {
   NodeOptions options;
   options.name = process_name;
@@ -101,6 +86,13 @@ int RunNodeBody(const std::string& process_name, int argc, char** argv, bool con
 }
 
 }  // namespace
+
+[[noreturn]] int RunNode(const std::string& process_name, int argc, char** argv,
+                         bool config_required, const std::function<void(CLI::App&)>& extend,
+                         const std::function<int(const NodeOptions&)>& body) {
+  LeaveDomainsWithoutNotice();
+  EndProcess(RunNodeBody(process_name, argc, argv, config_required, extend, body));
+}
 
 ParticipantOptions MakeParticipantOptions(const NodeOptions& node) {
   ParticipantOptions p;

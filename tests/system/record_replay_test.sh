@@ -116,17 +116,27 @@ bad)
 replay)
   [ -f "$rec" ] || fail "no recording $rec (fixture)"
   domain=$(harrier_test_domain replay)
-  baseline=$(python3 - <<'PY'
-import time
-lat=[]; t0=time.monotonic(); nxt=t0
-while time.monotonic()-t0 < 3:
-    nxt += 0.005
-    d = nxt - time.monotonic()
-    if d > 0: time.sleep(d)
-    lat.append((time.monotonic()-nxt)*1e3)
-lat.sort(); print("%.3f" % lat[int(len(lat)*0.99)])
+  # This machine's timer jitter: 5 ms sleeps, p99 lateness [ms] written to FILE, for
+  # SECONDS or (0) until SIGTERM.   python3 "$probe" SECONDS FILE
+  probe="$out/jitter_probe.py"
+  cat > "$probe" <<'PY'
+import signal, sys, time
+seconds, path = float(sys.argv[1]), sys.argv[2]
+lat = []
+signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
+try:
+    t0 = nxt = time.monotonic()
+    while seconds == 0 or time.monotonic() - t0 < seconds:
+        nxt += 0.005
+        d = nxt - time.monotonic()
+        if d > 0: time.sleep(d)
+        lat.append((time.monotonic() - nxt) * 1e3)
+finally:
+    lat.sort()
+    open(path, "w").write("%.3f\n" % (lat[int(len(lat) * 0.99)] if lat else 0.0))
 PY
-)
+  python3 "$probe" 3 "$out/jitter_before.txt"
+  baseline=$(cat "$out/jitter_before.txt")
   echo "this machine's timer jitter (5 ms sleeps, 3 s): p99 $baseline ms"
   result=0
   for rate in 1 2; do
@@ -138,21 +148,7 @@ PY
     rpid=$!
     # The same 5 ms sleep probe during the replay: this VM's stalls come and go, so a
     # baseline taken before can miss the one that hits the replay.
-    python3 - "$out/jitter_$rate.txt" <<'PY' &
-import signal, sys, time
-lat = []
-signal.signal(signal.SIGTERM, lambda *_: sys.exit(0))
-try:
-    nxt = time.monotonic()
-    while True:
-        nxt += 0.005
-        d = nxt - time.monotonic()
-        if d > 0: time.sleep(d)
-        lat.append((time.monotonic() - nxt) * 1e3)
-finally:
-    lat.sort()
-    open(sys.argv[1], "w").write("%.3f\n" % (lat[int(len(lat) * 0.99)] if lat else 0.0))
-PY
+    python3 "$probe" 0 "$out/jitter_$rate.txt" &
     jpid=$!
     timeout 120 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --rate $rate --wait-readers 10 \
       --realtime-priority 30 --timing-json "$out/replay_$rate.json" | tail -1
