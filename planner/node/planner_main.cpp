@@ -353,11 +353,11 @@ int Run(const services::NodeOptions& node) {
     last_loop = std::chrono::steady_clock::now();
   }
   keepalive.join();
-  spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} skipped on "
-               "stale state, {} stale results dropped, {} Lyapunov checks ({} cold plans kept); "
-               "solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
-               solves, failures, published, keep.republished, skipped_stale, dropped_stale,
-               cold_checks, cold_kept,
+  spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} status "
+               "samples, {} skipped on stale state, {} stale results dropped, {} Lyapunov checks "
+               "({} cold plans kept); solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
+               solves, failures, published, keep.republished, status_writer.published(),
+               skipped_stale, dropped_stale, cold_checks, cold_kept,
                solve_ms.Percentile(50), solve_ms.Percentile(99), solve_ms.Max());
   return services::kExitOk;
 }

@@ -17,7 +17,8 @@ set_tests_properties(system_bad_config_refused PROPERTIES LABELS system TIMEOUT 
 # Record and replay (issue 6): the record test makes the recording the others use.
 set(rr_script ${CMAKE_CURRENT_SOURCE_DIR}/record_replay_test.sh)
 set(rr_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
-add_test(NAME system_record_full_stack COMMAND ${rr_script} record ${rr_args} 15)
+# Issue 6's acceptance run: 60 s of the full stack, both planners included.
+add_test(NAME system_record_full_stack COMMAND ${rr_script} record ${rr_args} 60)
 add_test(NAME system_record_bad_files COMMAND ${rr_script} bad ${rr_args})
 add_test(NAME system_replay_timing COMMAND ${rr_script} replay ${rr_args})
 add_test(NAME system_estimator_replay COMMAND ${rr_script} estimator ${rr_args})
@@ -27,7 +28,7 @@ set_tests_properties(system_record_bad_files system_replay_timing system_estimat
                      system_mcap_independent_reader PROPERTIES FIXTURES_REQUIRED harrier_recording)
 set_tests_properties(system_record_full_stack system_record_bad_files system_replay_timing
                      system_estimator_replay system_mcap_independent_reader PROPERTIES
-                     LABELS system TIMEOUT 120 RUN_SERIAL TRUE)
+                     LABELS system TIMEOUT 240 RUN_SERIAL TRUE)
 
 # Receding horizon flight (issue 4): the short Fig. 8 experiment and a mission change.
 set(mpc_script ${CMAKE_CURRENT_SOURCE_DIR}/mpc_flight_test.sh)

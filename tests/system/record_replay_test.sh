@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # System tests of recording and replay (issue 6). One script, one mode per ctest:
-#   record   records the full stack (harrier_launch + harrier_record) for DURATION s; checks
-#            no sample lost after discovery (header.seq continuity per source, last seq =
-#            the publishers' own totals), 0 dropped, reports the recorder's CPU use
+#   record   records the full stack (deploy/record_mpc.launch.pbtxt: plant, EKF, both
+#            planners, tracker, and harrier_record) for DURATION s; checks that no sample is
+#            lost (header.seq continuity per source from seq 1, last seq = the publishers'
+#            own totals), 0 dropped, reports the recorder's CPU use
 #   bad      corrupt/truncated/foreign files and a SIGKILLed recorder: clear error with
 #            offset, valid prefix listed and replayed, never a crash or hang
 #   replay   replays the recording at 1x into a second recorder on another domain and
@@ -13,7 +14,7 @@
 #   js       the official TypeScript MCAP reader and OMG IDL decoder (tests/mcap_js)
 # Usage: record_replay_test.sh MODE BIN_DIR REPO_DIR OUT_DIR [DURATION]
 set -uo pipefail
-mode="$1"; bin="$2"; repo="$3"; out="$4"; duration="${5:-15}"
+mode="$1"; bin="$2"; repo="$3"; out="$4"; duration="${5:-60}"
 source "$(dirname "$0")/common.sh"
 mkdir -p "$out"
 rec="$out/record_test.mcap"
@@ -23,10 +24,10 @@ case "$mode" in
 record)
   domain=$(harrier_test_domain record)
   harrier_shm_clean
-  # The demo launch file with absolute configs and the output in $out.
+  # The full-stack launch file with absolute configs and the output in $out.
   sed -e "s|config: \"\\([a-z_]*\\.pbtxt\\)\"|config: \"$repo/deploy/\\1\"|" \
-      -e "s|harrier_demo.mcap|$rec|; s|harrier_demo_record_stats.json|$out/record_test_stats.json|" \
-      "$repo/deploy/record_demo.launch.pbtxt" > "$out/record_test.launch.pbtxt"
+      -e "s|harrier_mpc.mcap|$rec|; s|harrier_mpc_record_stats.json|$out/record_test_stats.json|" \
+      "$repo/deploy/record_mpc.launch.pbtxt" > "$out/record_test.launch.pbtxt"
   rm -f "$rec"
   "$bin/harrier_launch" --config "$out/record_test.launch.pbtxt" --domain "$domain" \
     --duration "$duration" > "$out/record_test.log" 2>&1
@@ -52,9 +53,24 @@ cmd = int(trk.group(1)) + int(trk.group(2))
 iob = re.search(r"\[io_bridge\] \[info\] stopping after .*: (\d+) measurements and (\d+) truth samples published", log)
 totals = {("harrier/state", "estimator"): est, ("harrier/command", "tracker"): cmd,
           ("harrier/measurement", "io_bridge"): int(iob.group(1)), ("harrier/truth", "io_bridge"): int(iob.group(2))}
+planners = re.findall(r"\[(planner_\w+)\] \[info\] stopping: .*? (\d+) published \(\+(\d+) keep-alive\), (\d+) status", log)
+if len(planners) != 2:
+    print("expected the shutdown lines of two planners, found", planners); ok = False
+for name, plans, keepalive, status in planners:
+    totals[("harrier/planner_status", name)] = int(status)
+    # trajectory is EXCLUSIVE: every reader, the recorder too, gets the strongest live
+    # writer's samples only. The primary (planner_a, strength 20) owns the whole run.
+    if name == "planner_a":
+        totals[("harrier/trajectory", name)] = int(plans) + int(keepalive)
+    else:
+        s = streams.get(("harrier/trajectory", name))
+        print(f"harrier/trajectory     {name}: {int(plans) + int(keepalive)} published, "
+              f"{s['samples'] if s else 0} recorded (the standby owns only while the primary is away)")
 for (topic, src), total in totals.items():
-    s = streams[(topic, src)]
-    print(f"{topic:22s} publisher {total:6d}  recorded {s['samples']:6d}  seq {s['first_seq']}..{s['last_seq']}  "
+    s = streams.get((topic, src))
+    if s is None:
+        print(f"{topic} from {src}: {total} published, none recorded"); ok = False; continue
+    print(f"{topic:22s} {src:9s} publisher {total:6d}  recorded {s['samples']:6d}  seq {s['first_seq']}..{s['last_seq']}  "
           f"before discovery {s['first_seq'] - 1}  lost after discovery {s['missing'] + total - s['last_seq']}")
     if s["last_seq"] != total: ok = False
     if s["first_seq"] != 1: ok = False  # io_bridge waits for the recorder; the rest follow it
@@ -150,7 +166,7 @@ PY
     # baseline taken before can miss the one that hits the replay.
     python3 "$probe" 0 "$out/jitter_$rate.txt" &
     jpid=$!
-    timeout 120 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --rate $rate --wait-readers 10 \
+    timeout 180 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --rate $rate --wait-readers 10 \
       --realtime-priority 30 --timing-json "$out/replay_$rate.json" | tail -1
     kill -TERM $jpid; wait $jpid
     during=$(cat "$out/jitter_$rate.txt" 2>/dev/null || echo 0)
@@ -186,7 +202,7 @@ js)
   js="$repo/tests/mcap_js"
   command -v npm > /dev/null || fail "npm not installed (deploy/install_deps.sh installs nodejs and npm)"
   (cd "$js" && npm ci --no-audit --no-fund --silent) || fail "npm ci"
-  node "$js/check_recording.mjs" "$rec" --min-topics 5 || fail "independent reader"
+  node "$js/check_recording.mjs" "$rec" --min-topics 7 || fail "independent reader"
   ;;
 *)
   fail "unknown mode $mode"
