@@ -10,5 +10,5 @@ target_compile_options(harrier_collocation_bench PRIVATE ${HARRIER_WARNINGS})
 
 # The warm-started hover MPC chain, solve by solve (docs/ntg.md: where the p99 comes from).
 add_executable(harrier_hover_chain hover_chain.cpp)
-target_link_libraries(harrier_hover_chain PRIVATE harrier::planner harrier::model benchmark::benchmark)
+target_link_libraries(harrier_hover_chain PRIVATE harrier::planner harrier::model harrier::tracker benchmark::benchmark)
 target_compile_options(harrier_hover_chain PRIVATE ${HARRIER_WARNINGS})

@@ -3,15 +3,26 @@
 // the third row of eq. (20) at the breakpoints and on a 600-point grid, the F_Xb range on
 // that grid, and the solve time. The same states and solver settings as harrier_ntg_bench's
 // BM_HoverMpc/warm:1/check:0.
-//   harrier_hover_chain [T_s [breakpoints [intervals]]]      (defaults 3 11 4)
+//   harrier_hover_chain [--tracked] [T_s [breakpoints [intervals]]]      (defaults 3 11 4)
+// --tracked: the sequence's plant flies the tracker's 2-DOF law (feedback on the true
+// state, as the deployed stack) in place of the plan's feedforward alone.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
+#include <cstring>
 
+#include "harrier/tracker/controller.hpp"
 #include "hover_sequence.hpp"
 
 int main(int argc, char** argv) {
+  using namespace harrier;
   using namespace harrier::planner;
+  bool tracked = false;
+  if (argc > 1 && std::strcmp(argv[1], "--tracked") == 0) {
+    tracked = true;
+    --argc;
+    ++argv;
+  }
   HoverMpcConfig cfg;
   cfg.cold_check_ratio = 0.0;  // the solve alone
   if (argc > 1) cfg.horizon_s = std::atof(argv[1]);
@@ -21,7 +32,17 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "harrier_hover_chain: %s\n", err.c_str());
     return 2;
   }
-  const std::vector<bench::Sample> seq = bench::HoverSequence(cfg, 40);
+  tracker::TrackerConfig tracker_config;  // the gains of deploy/mpc_tracker.pbtxt
+  tracker_config.theta_kp_n_per_rad = 1.0;
+  tracker_config.theta_kd_n_s_per_rad = 0.2;
+  const tracker::TwoDofController ctrl(model::DuctedFan(cfg.params), tracker_config);
+  bench::Feedback feedback;
+  if (tracked) {
+    feedback = [&](const model::StateVector& x, const DesiredPoint& d) {
+      return ctrl.Compute(x, tracker::Reference{d.state, d.input, true});
+    };
+  }
+  const std::vector<bench::Sample> seq = bench::HoverSequence(cfg, 40, feedback);
   RecedingHorizonPlanner planner(cfg);
   planner.Solve(seq[0].t, seq[0].x, seq[0].u, {});  // primes the warm start, as the bench
   std::printf("%3s %-6s %5s %9s %10s %10s %15s %9s\n", "k", "status", "iters", "cost",

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -28,7 +29,11 @@ inline model::StateVector Hover(double x) {
   return q;
 }
 
-inline std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n) {
+/// The input applied to the plant at time t into a plan: by default its feedforward;
+/// harrier_hover_chain --tracked passes the tracker's 2-DOF law on the true state.
+using Feedback = std::function<model::InputVector(const model::StateVector& x, const DesiredPoint& d)>;
+
+inline std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n, const Feedback& feedback = {}) {
   RecedingHorizonPlanner planner(cfg);
   const model::DuctedFan plant(cfg.params);
   std::vector<Sample> seq;
@@ -39,9 +44,12 @@ inline std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n) {
     // A failed solve may return no trajectory: the plant then holds the last input.
     const bool have = !sol.trajectory.outputs.empty();
     for (int m = 0; m < 50; ++m) {
-      const model::InputVector u =
-          have ? EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input
-               : s.u;
+      model::InputVector u = s.u;
+      if (have && feedback) {
+        u = feedback(s.x, EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3));
+      } else if (have) {
+        u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input;
+      }
       s.x = model::Rk4Step(plant, s.x, u, 1e-3);
     }
     if (have) s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
