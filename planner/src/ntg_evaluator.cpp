@@ -144,23 +144,29 @@ void NtgEvaluator::FillFixedCoefficients(double horizon_s, std::vector<Eigen::Ve
   for (int j = 0; j < num_outputs_; ++j) {
     if (dc) (*dc)[j].setZero();
     // s-derivatives a_d = T^d z^(d) (physical -> normalised time).
+    Eigen::VectorXd& a = fill_a_;
+    Eigen::VectorXd& da = fill_da_;
     if (r0_[j] > 0) {
-      Eigen::VectorXd a(r0_[j]), da(r0_[j]);
-      for (int d = 0; d < r0_[j]; ++d) {
-        a(d) = std::pow(horizon_s, d) * init_values_[j](d);
+      a.resize(r0_[j]);
+      da.resize(r0_[j]);
+      double t_pow = 1.0;
+      for (int d = 0; d < r0_[j]; ++d, t_pow *= horizon_s) {
+        a(d) = t_pow * init_values_[j](d);
         da(d) = d * a(d);  // d a_d / d log T
       }
-      (*c)[j].head(r0_[j]) = l0_inv_[j] * a;
-      if (dc) (*dc)[j].head(r0_[j]) = l0_inv_[j] * da;
+      (*c)[j].head(r0_[j]).noalias() = l0_inv_[j] * a;
+      if (dc) (*dc)[j].head(r0_[j]).noalias() = l0_inv_[j] * da;
     }
     if (r1_[j] > 0) {
-      Eigen::VectorXd a(r1_[j]), da(r1_[j]);
-      for (int d = 0; d < r1_[j]; ++d) {
-        a(d) = std::pow(horizon_s, d) * final_values_[j](d);
+      a.resize(r1_[j]);
+      da.resize(r1_[j]);
+      double t_pow = 1.0;
+      for (int d = 0; d < r1_[j]; ++d, t_pow *= horizon_s) {
+        a(d) = t_pow * final_values_[j](d);
         da(d) = d * a(d);
       }
-      (*c)[j].tail(r1_[j]) = l1_inv_[j] * a;
-      if (dc) (*dc)[j].tail(r1_[j]) = l1_inv_[j] * da;
+      (*c)[j].tail(r1_[j]).noalias() = l1_inv_[j] * a;
+      if (dc) (*dc)[j].tail(r1_[j]).noalias() = l1_inv_[j] * da;
     }
   }
 }
@@ -261,7 +267,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
   for (int i = 0; i < n_pts; ++i) {
     // Flat vector Z(t_i) in physical time and its dependence on log T.
     for (int j = 0; j < num_outputs_; ++j) {
-      const Eigen::MatrixXd& b = basis_[i][j];
+      const auto& b = basis_[i][j];
       for (int d = 0; d <= max_der_[j]; ++d) {
         const double scale = inv_pow[d];
         const double zs = b.row(d).dot(c_[j]);
@@ -436,10 +442,13 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
     for (int f = 0; f < num_free_[j]; ++f) c_[j](free_index_[j][f]) = v[var_offset_[j] + f];
   }
   FillFixedCoefficients(horizon, &c_, nullptr);
+  std::vector<double>& inv_pow = inv_pow_;  // T^-d
+  inv_pow[0] = 1.0;
+  for (size_t d = 1; d < inv_pow.size(); ++d) inv_pow[d] = inv_pow[d - 1] / horizon;
   for (int i = 0; i < problem_.num_breakpoints; ++i) {
     for (int j = 0; j < num_outputs_; ++j) {
       for (int d = 0; d <= max_der_[j]; ++d) {
-        z_(flat_offset_[j] + d) = std::pow(horizon, -d) * basis_[i][j].row(d).dot(c_[j]);
+        z_(flat_offset_[j] + d) = inv_pow[d] * basis_[i][j].row(d).dot(c_[j]);
       }
     }
     for (const Term& term : terms_[i]) {

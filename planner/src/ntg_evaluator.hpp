@@ -95,7 +95,9 @@ class NtgEvaluator final : public ceres::CostFunction {
   std::vector<Eigen::VectorXd> init_values_, final_values_;
   std::vector<double> s_, quad_w_;
   // basis_[i][j]: (d_j + 1) x p_j at breakpoint i; basis_free_[i][j]: its free columns.
-  std::vector<std::vector<Eigen::MatrixXd>> basis_, basis_free_;
+  // Row-major: the flat vector takes row d of basis_[i][j] times c_j (contiguous rows).
+  std::vector<std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>> basis_;
+  std::vector<std::vector<Eigen::MatrixXd>> basis_free_;
   std::vector<std::vector<Term>> terms_;  // per breakpoint
   std::vector<Eigen::MatrixXd> shift_pinv_;
   std::vector<Eigen::VectorXd> shift_grid_;
@@ -107,6 +109,7 @@ class NtgEvaluator final : public ceres::CostFunction {
   mutable Eigen::MatrixXd jac_scratch_;
   mutable Eigen::VectorXd row_scale_;
   mutable std::vector<double> inv_pow_;
+  mutable Eigen::VectorXd fill_a_, fill_da_;  // FillFixedCoefficients scratch
   mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic> jz_;
 };
 
