@@ -3,9 +3,11 @@
 // the third row of eq. (20) at the breakpoints and on a 600-point grid, the F_Xb range on
 // that grid, and the solve time. The same states and solver settings as harrier_ntg_bench's
 // BM_HoverMpc/warm:1/check:0.
-//   harrier_hover_chain [--tracked] [T_s [breakpoints [intervals]]]      (defaults 3 11 4)
+//   harrier_hover_chain [--tracked] [--cold] [T_s [breakpoints [intervals]]]  (defaults 3 11 4)
 // --tracked: the sequence's plant flies the tracker's 2-DOF law (feedback on the true
 // state, as the deployed stack) in place of the plan's feedforward alone.
+// --cold: every state solved from a cold start (BM_HoverMpc/warm:0), with the message of
+// each failure.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -17,9 +19,9 @@
 int main(int argc, char** argv) {
   using namespace harrier;
   using namespace harrier::planner;
-  bool tracked = false;
-  if (argc > 1 && std::strcmp(argv[1], "--tracked") == 0) {
-    tracked = true;
+  bool tracked = false, cold = false;
+  while (argc > 1 && (std::strcmp(argv[1], "--tracked") == 0 || std::strcmp(argv[1], "--cold") == 0)) {
+    (std::strcmp(argv[1], "--tracked") == 0 ? tracked : cold) = true;
     --argc;
     ++argv;
   }
@@ -49,6 +51,7 @@ int main(int argc, char** argv) {
               "|Phi| bp", "|Phi| fine", "F_Xb fine [N]", "time [ms]");
   for (size_t k = 1; k < seq.size(); ++k) {
     const bench::Sample& s = seq[k];
+    if (cold) planner.Reset();
     const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
     const SplineTrajectory& tr = sol.trajectory;
     double res_fine = 0.0, res_bp = 0.0, f_min = INFINITY, f_max = -INFINITY;
@@ -68,6 +71,7 @@ int main(int argc, char** argv) {
     std::printf("%3zu %-6s %5d %9.2f %10.1e %10.2f  [%5.2f, %5.2f] %9.2f\n", k,
                 sol.ok() ? "ok" : "failed", sol.outer_iterations, sol.cost, res_bp, res_fine,
                 f_min, f_max, 1e3 * sol.solve_time_s);
+    if (cold && !sol.ok()) std::printf("    %s\n", sol.message.c_str());
   }
   return 0;
 }
