@@ -564,9 +564,6 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   b.sqp_active.clear();
   ResetMultipliers();  // the QP multipliers of a failed SQP are no guide
   NtgResult al = SolveAl(start);
-  // A converged AL leaves multipliers for the next warm SQP: no cold start (its AL prefix
-  // cost 1.7-7 ms on the solve after each fold of the benchmark's chain, docs/ntg.md).
-  if (al.status == NtgStatus::kConverged) b.cold = false;
   al.outer_iterations += sqp_iterations;
   al.inner_iterations += qp_iterations;
   al.message = "sqp: " + failure + "; augmented Lagrangian fallback" +
