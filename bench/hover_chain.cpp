@@ -4,14 +4,16 @@
 // that grid, and the solve time. The same states and solver settings as harrier_ntg_bench's
 // BM_HoverMpc/warm:1/check:0.
 //   harrier_hover_chain [--tracked] [--cold] [T_s [breakpoints [intervals]]]  (defaults 3 11 4)
-// --tracked: the sequence's plant flies the tracker's 2-DOF law (feedback on the true
-// state, as the deployed stack) in place of the plan's feedforward alone.
+// --tracked: the sequence's plant flies the tracker's 2-DOF law in place of the plan's
+// feedforward alone (at the plant's 1 kHz on the true state; the deployed tracker runs at
+// 200 Hz on the estimate).
 // --cold: every state solved from a cold start (BM_HoverMpc/warm:0), with the message of
 // each failure.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <vector>
 
 #include "harrier/tracker/controller.hpp"
 #include "hover_sequence.hpp"
@@ -20,16 +22,24 @@ int main(int argc, char** argv) {
   using namespace harrier;
   using namespace harrier::planner;
   bool tracked = false, cold = false;
-  while (argc > 1 && (std::strcmp(argv[1], "--tracked") == 0 || std::strcmp(argv[1], "--cold") == 0)) {
-    (std::strcmp(argv[1], "--tracked") == 0 ? tracked : cold) = true;
-    --argc;
-    ++argv;
+  std::vector<const char*> args;  // the positional ones
+  for (int i = 1; i < argc; ++i) {
+    if (std::strcmp(argv[i], "--tracked") == 0) {
+      tracked = true;
+    } else if (std::strcmp(argv[i], "--cold") == 0) {
+      cold = true;
+    } else if (argv[i][0] == '-' && argv[i][1] == '-') {
+      std::fprintf(stderr, "harrier_hover_chain: unknown option %s\n", argv[i]);
+      return 2;
+    } else {
+      args.push_back(argv[i]);
+    }
   }
   HoverMpcConfig cfg;
   cfg.cold_check_ratio = 0.0;  // the solve alone
-  if (argc > 1) cfg.horizon_s = std::atof(argv[1]);
-  if (argc > 2) cfg.num_breakpoints = std::atoi(argv[2]);
-  if (argc > 3) cfg.spline.intervals = std::atoi(argv[3]);
+  if (args.size() > 0) cfg.horizon_s = std::atof(args[0]);
+  if (args.size() > 1) cfg.num_breakpoints = std::atoi(args[1]);
+  if (args.size() > 2) cfg.spline.intervals = std::atoi(args[2]);
   if (const std::string err = cfg.Validate(); !err.empty()) {
     std::fprintf(stderr, "harrier_hover_chain: %s\n", err.c_str());
     return 2;

@@ -65,7 +65,8 @@ for name, plans, keepalive, status in planners:
     else:
         s = streams.get(("harrier/trajectory", name))
         print(f"harrier/trajectory     {name}: {int(plans) + int(keepalive)} published, "
-              f"{s['samples'] if s else 0} recorded (the standby owns only while the primary is away)")
+              f"{s['samples'] if s else 0} recorded (the recorder asks for no deadline: the standby's samples "
+              f"reach it only before the primary's first or after the primary leaves)")
 for (topic, src), total in totals.items():
     s = streams.get((topic, src))
     if s is None:
