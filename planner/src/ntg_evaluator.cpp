@@ -437,14 +437,9 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
     }
   }
   *cost = 0.5 * r.head(first_constraint).squaredNorm();
-  // Constraint values: re-evaluate g at each point (cheap, no Jacobian).
-  for (int j = 0; j < num_outputs_; ++j) {
-    for (int f = 0; f < num_free_[j]; ++f) c_[j](free_index_[j][f]) = v[var_offset_[j] + f];
-  }
-  FillFixedCoefficients(horizon, &c_, nullptr);
-  std::vector<double>& inv_pow = inv_pow_;  // T^-d
-  inv_pow[0] = 1.0;
-  for (size_t d = 1; d < inv_pow.size(); ++d) inv_pow[d] = inv_pow[d - 1] / horizon;
+  // Constraint values: re-evaluate g at each point (cheap, no Jacobian). EvaluateColMajor()
+  // above has left c_ (the full coefficients) and inv_pow_ (T^-d) set for v.
+  const std::vector<double>& inv_pow = inv_pow_;
   for (int i = 0; i < problem_.num_breakpoints; ++i) {
     for (int j = 0; j < num_outputs_; ++j) {
       for (int d = 0; d <= max_der_[j]; ++d) {
