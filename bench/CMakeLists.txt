@@ -1,4 +1,7 @@
-# Google Benchmark binaries (run pinned: taskset -c 1, --benchmark_out=FILE.json).
+# Google Benchmark binaries (run pinned: taskset -c 1, --benchmark_out=FILE.json). The hover
+# rows time the stored states of data/hover_sequence_6m.csv (hover_sequence.hpp).
+set(HARRIER_BENCH_DATA_DIR "${CMAKE_CURRENT_SOURCE_DIR}/data")
+add_compile_definitions(HARRIER_BENCH_DATA_DIR="${HARRIER_BENCH_DATA_DIR}")
 add_executable(harrier_ntg_bench ntg_bench.cpp)
 target_link_libraries(harrier_ntg_bench PRIVATE harrier::planner harrier::model benchmark::benchmark)
 target_compile_options(harrier_ntg_bench PRIVATE ${HARRIER_WARNINGS})
@@ -12,3 +15,14 @@ target_compile_options(harrier_collocation_bench PRIVATE ${HARRIER_WARNINGS})
 add_executable(harrier_hover_chain hover_chain.cpp)
 target_link_libraries(harrier_hover_chain PRIVATE harrier::planner harrier::model harrier::tracker benchmark::benchmark)
 target_compile_options(harrier_hover_chain PRIVATE ${HARRIER_WARNINGS})
+
+# Writes (--out) or checks (--check) the stored sequences.
+add_executable(harrier_hover_sequence hover_sequence_tool.cpp)
+target_link_libraries(harrier_hover_sequence PRIVATE harrier::planner harrier::model benchmark::benchmark)
+target_compile_options(harrier_hover_sequence PRIVATE ${HARRIER_WARNINGS})
+if(BUILD_TESTING)
+  add_test(NAME hover_sequence_file_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hover_sequence_file_test.sh
+                   $<TARGET_FILE:harrier_hover_sequence> ${HARRIER_BENCH_DATA_DIR}/hover_sequence_6m.csv)
+  set_tests_properties(hover_sequence_file_test PROPERTIES LABELS fast TIMEOUT 60)
+endif()

@@ -18,7 +18,6 @@
 namespace harrier::planner {
 namespace {
 
-using bench::HoverSequence;
 using bench::Sample;
 
 void Report(benchmark::State& state, const bench::Times& t, int ok, long iterations) {
@@ -30,7 +29,8 @@ void BM_CollocationHoverMpc(benchmark::State& state) {
   HoverMpcConfig cfg;
   cfg.horizon_s = state.range(0) / 10.0;
   const bool warm = state.range(1) != 0;
-  const std::vector<Sample> seq = HoverSequence(cfg, 40);
+  const std::vector<Sample> seq = bench::StoredSequence(state, cfg);
+  if (seq.empty()) return;
   HoverMpcCollocation col(cfg);
   bench::Times times;
   int ok = 0;

@@ -3,16 +3,21 @@
 // the third row of eq. (20) at the breakpoints and on a 600-point grid, the F_Xb range on
 // that grid, and the solve time. The same states and solver settings as harrier_ntg_bench's
 // BM_HoverMpc/warm:1/check:0.
-//   harrier_hover_chain [--tracked] [--cold] [T_s [breakpoints [intervals]]]  (defaults 3 11 4)
+//   harrier_hover_chain [--tracked] [--cold] [--generate] [T_s [breakpoints [intervals]]]
+//   (defaults 3 11 4)
 // --tracked: the sequence's plant flies the tracker's 2-DOF law in place of the plan's
 // feedforward alone (at the plant's 1 kHz on the true state; the deployed tracker runs at
 // 200 Hz on the estimate).
 // --cold: every state solved from a cold start (BM_HoverMpc/warm:0), with the message of
 // each failure.
+// The states are the stored sequence the benchmark times (hover_sequence.hpp) for the
+// sizings it stores; --generate (implied by --tracked, and by a sizing not stored) flies
+// the sequence with the current planner instead.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <string>
 #include <vector>
 
 #include "harrier/tracker/controller.hpp"
@@ -21,13 +26,15 @@
 int main(int argc, char** argv) {
   using namespace harrier;
   using namespace harrier::planner;
-  bool tracked = false, cold = false;
+  bool tracked = false, cold = false, generate = false;
   std::vector<const char*> args;  // the positional ones
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--tracked") == 0) {
       tracked = true;
     } else if (std::strcmp(argv[i], "--cold") == 0) {
       cold = true;
+    } else if (std::strcmp(argv[i], "--generate") == 0) {
+      generate = true;
     } else if (argv[i][0] == '-' && argv[i][1] == '-') {
       std::fprintf(stderr, "harrier_hover_chain: unknown option %s\n", argv[i]);
       return 2;
@@ -54,7 +61,21 @@ int main(int argc, char** argv) {
       return ctrl.Compute(x, tracker::Reference{d.state, d.input, true});
     };
   }
-  const std::vector<bench::Sample> seq = bench::HoverSequence(cfg, 40, feedback);
+  std::vector<bench::Sample> seq;
+  bool stored = false;
+  for (const HoverMpcConfig& c : bench::StoredSizings()) stored = stored || bench::SequenceKey(c) == bench::SequenceKey(cfg);
+  if (stored && !generate && !tracked) {
+    std::string error;
+    seq = bench::LoadHoverSequence(bench::DefaultSequencePath(), bench::SequenceKey(cfg), &error);
+    if (seq.empty()) {
+      std::fprintf(stderr, "harrier_hover_chain: %s\n", error.c_str());
+      return 1;
+    }
+    std::printf("states: %s of %s\n", bench::SequenceKey(cfg).c_str(), bench::DefaultSequencePath().c_str());
+  } else {
+    seq = bench::HoverSequence(cfg, bench::kSequenceLength, feedback);
+    std::printf("states: flown with this planner%s\n", tracked ? " under the tracker" : "");
+  }
   RecedingHorizonPlanner planner(cfg);
   planner.Solve(seq[0].t, seq[0].x, seq[0].u, {});  // primes the warm start, as the bench
   std::printf("%3s %-6s %5s %9s %10s %10s %15s %9s\n", "k", "status", "iters", "cost",

@@ -2,11 +2,22 @@
 // Shared by ntg_bench.cpp and collocation_bench.cpp, so that NTG and the IPOPT comparator
 // are timed on exactly the same states: the closed-loop sequence of the 6 m offset (NTG
 // planner, the plant following its feedforward for 50 ms per solve), and the counters.
+//
+// The benchmarks read the sequence from a stored file (bench/data/hover_sequence_6m.csv,
+// written by harrier_hover_sequence), not from a planner run: a generated sequence depends
+// on the solver under test (after its first fold, docs/ntg.md), so two solvers, or two
+// versions of one, would be timed on different states.
 #include <time.h>
 
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
+#include <cstdio>
+#include <cstdlib>
+#include <fstream>
 #include <functional>
+#include <sstream>
+#include <string>
 #include <vector>
 
 #include <benchmark/benchmark.h>
@@ -55,6 +66,115 @@ inline std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n, const
     if (have) s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
     s.t += 0.05;
   }
+  return seq;
+}
+
+/// The sizing a stored sequence belongs to, e.g. "T3_bp11_l4" (horizon, breakpoints,
+/// spline intervals: what changes the planner's plans).
+inline std::string SequenceKey(const HoverMpcConfig& cfg) {
+  char buf[64];
+  std::snprintf(buf, sizeof buf, "T%g_bp%d_l%d", cfg.horizon_s, cfg.num_breakpoints, cfg.spline.intervals);
+  return buf;
+}
+
+inline constexpr const char* kSequenceHeader =
+    "key,k,t_s,x_m,z_m,theta_rad,xdot_m_s,zdot_m_s,thetadot_rad_s,fxb_n,fzb_n";
+
+/// The sizings the benchmarks time, each with its own stored sequence (40 states): the
+/// paper's horizons at 11 breakpoints, and the planner process's 16-breakpoint sizings at
+/// T = 3 s (8 and 12 coefficients per output). Stored from the NTG solve alone (no
+/// Lyapunov check), the plant following each plan's feedforward.
+inline std::vector<HoverMpcConfig> StoredSizings() {
+  std::vector<HoverMpcConfig> out;
+  for (const double t : {1.5, 2.0, 3.0, 4.0, 6.0}) {
+    HoverMpcConfig cfg;
+    cfg.horizon_s = t;
+    out.push_back(cfg);
+  }
+  for (const int intervals : {4, 8}) {
+    HoverMpcConfig cfg;
+    cfg.horizon_s = 3.0;
+    cfg.num_breakpoints = 16;
+    cfg.spline.intervals = intervals;
+    out.push_back(cfg);
+  }
+  for (HoverMpcConfig& cfg : out) cfg.cold_check_ratio = 0.0;
+  return out;
+}
+inline constexpr int kSequenceLength = 40;
+
+/// The stored file: $HARRIER_HOVER_SEQUENCE if set, else the source tree's copy.
+inline std::string DefaultSequencePath() {
+  if (const char* env = std::getenv("HARRIER_HOVER_SEQUENCE"); env != nullptr && *env != '\0') return env;
+  return HARRIER_BENCH_DATA_DIR "/hover_sequence_6m.csv";
+}
+
+/// Appends seq as rows of key (17 significant digits: the states read back bit for bit).
+inline void WriteHoverSequence(std::FILE* f, const std::string& key, const std::vector<Sample>& seq) {
+  for (size_t k = 0; k < seq.size(); ++k) {
+    const Sample& s = seq[k];
+    std::fprintf(f, "%s,%zu,%.17g", key.c_str(), k, s.t);
+    for (int i = 0; i < 6; ++i) std::fprintf(f, ",%.17g", s.x(i));
+    std::fprintf(f, ",%.17g,%.17g\n", s.u(0), s.u(1));
+  }
+}
+
+/// The rows of key in the file at path, in order. On any error (no file, wrong header, a
+/// malformed or non-finite field, k not 0, 1, 2, ..., no rows for key) returns an empty
+/// vector and says what and where in *error.
+inline std::vector<Sample> LoadHoverSequence(const std::string& path, const std::string& key,
+                                             std::string* error) {
+  std::ifstream in(path);
+  auto fail = [&](int line, const std::string& what) {
+    *error = path + (line > 0 ? ":" + std::to_string(line) : std::string()) + ": " + what;
+    return std::vector<Sample>{};
+  };
+  if (!in) return fail(0, "cannot open (regenerate it with harrier_hover_sequence --out FILE)");
+  std::string text;
+  if (!std::getline(in, text) || text != kSequenceHeader) {
+    return fail(1, std::string("header is not \"") + kSequenceHeader + "\"");
+  }
+  std::vector<Sample> seq;
+  for (int line = 2; std::getline(in, text); ++line) {
+    if (text.empty()) continue;
+    std::stringstream row(text);
+    std::string field;
+    std::getline(row, field, ',');
+    if (field != key) continue;
+    double v[10];
+    int n = 0;
+    while (std::getline(row, field, ',')) {
+      if (n == 10) return fail(line, "more than 11 fields");
+      char* end = nullptr;
+      errno = 0;
+      v[n] = std::strtod(field.c_str(), &end);
+      if (field.empty() || *end != '\0' || errno == ERANGE || !std::isfinite(v[n])) {
+        return fail(line, "field " + std::to_string(n + 2) + " \"" + field + "\" is not a finite number");
+      }
+      ++n;
+    }
+    if (n != 10) return fail(line, "expected 11 fields, found " + std::to_string(n + 1));
+    if (v[0] != static_cast<double>(seq.size())) {
+      char k[32];
+      std::snprintf(k, sizeof k, "%g", v[0]);
+      return fail(line, std::string("k = ") + k + " out of order: expected " + std::to_string(seq.size()));
+    }
+    Sample s;
+    s.t = v[1];
+    for (int i = 0; i < 6; ++i) s.x(i) = v[2 + i];
+    s.u << v[8], v[9];
+    seq.push_back(s);
+  }
+  if (seq.empty()) return fail(0, "no rows for " + key + " (regenerate it with harrier_hover_sequence --out FILE)");
+  return seq;
+}
+
+/// The stored sequence of cfg's sizing for a benchmark; on error the benchmark is skipped
+/// with the loader's message, and the result is empty.
+inline std::vector<Sample> StoredSequence(benchmark::State& state, const HoverMpcConfig& cfg) {
+  static std::string error;  // SkipWithError keeps the pointer
+  std::vector<Sample> seq = LoadHoverSequence(DefaultSequencePath(), SequenceKey(cfg), &error);
+  if (seq.empty()) state.SkipWithError(error.c_str());
   return seq;
 }
 

@@ -16,14 +16,14 @@
 namespace harrier::planner {
 namespace {
 
-using bench::HoverSequence;
 using bench::Report;
 using bench::Sample;
 
 // Times the planner over the 6 m sequence. Cold: reset before every solve. Warm: each pass
 // of the sequence starts with an untimed solve at the 6 m offset to prime the warm start.
 void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm) {
-  const std::vector<Sample> seq = HoverSequence(cfg, 40);
+  const std::vector<Sample> seq = bench::StoredSequence(state, cfg);
+  if (seq.empty()) return;
   RecedingHorizonPlanner planner(cfg);
   bench::Times times;
   int ok = 0;
