@@ -3,13 +3,16 @@
 // the third row of eq. (20) at the breakpoints and on a 600-point grid, the F_Xb range on
 // that grid, and the solve time. The same states and solver settings as harrier_ntg_bench's
 // BM_HoverMpc/warm:1/check:0.
-//   harrier_hover_chain [--tracked] [--cold] [--generate] [T_s [breakpoints [intervals]]]
+//   harrier_hover_chain [--tracked] [--cold] [--branches] [--generate] [T_s [breakpoints [intervals]]]
 //   (defaults 3 11 4)
 // --tracked: the sequence's plant flies the tracker's 2-DOF law in place of the plan's
 // feedforward alone (at the plant's 1 kHz on the true state; the deployed tracker runs at
 // 200 Hz on the estimate).
 // --cold: every state solved from a cold start (BM_HoverMpc/warm:0), with the message of
 // each failure.
+// --branches: the map of local minima behind the chain (docs/ntg.md, session 5): per state
+// the warm chain's cost beside a cold solve's; then, from every state where the cold
+// solve is over 2 % cheaper, the warm chain started there, until it meets the first chain.
 // The states are the stored sequence the benchmark times (hover_sequence.hpp) for the
 // sizings it stores; --generate (implied by --tracked, and by a sizing not stored) flies
 // the sequence with the current planner instead.
@@ -23,10 +26,53 @@
 #include "harrier/tracker/controller.hpp"
 #include "hover_sequence.hpp"
 
+namespace {
+
+using harrier::planner::HoverMpcConfig;
+using harrier::planner::PlannerSolution;
+using harrier::planner::RecedingHorizonPlanner;
+
+// A failed solve's cost is printed negative.
+double SignedCost(const PlannerSolution& s) { return s.ok() ? s.cost : -s.cost; }
+
+int PrintBranches(const HoverMpcConfig& cfg, const std::vector<harrier::planner::bench::Sample>& seq) {
+  const size_t n = seq.size();
+  std::vector<double> warm(n), cold(n), cold_ms(n);
+  RecedingHorizonPlanner chain(cfg), fresh(cfg);
+  for (size_t k = 0; k < n; ++k) {
+    warm[k] = SignedCost(chain.Solve(seq[k].t, seq[k].x, seq[k].u, {}));
+    fresh.Reset();
+    const PlannerSolution c = fresh.Solve(seq[k].t, seq[k].x, seq[k].u, {});
+    cold[k] = SignedCost(c);
+    cold_ms[k] = 1e3 * c.solve_time_s;
+  }
+  std::printf("%3s %10s %10s %12s\n", "k", "warm cost", "cold cost", "cold [ms]");
+  for (size_t k = 0; k < n; ++k) std::printf("%3zu %10.2f %10.2f %12.2f\n", k, warm[k], cold[k], cold_ms[k]);
+  std::printf("warm chains from the cold solves over 2 %% cheaper (k:cost(ms), F = failed, "
+              "'= warm' where it meets the first chain):\n");
+  for (size_t k0 = 0; k0 < n; ++k0) {
+    if (!(cold[k0] > 0.0 && cold[k0] < 0.98 * warm[k0])) continue;
+    RecedingHorizonPlanner branch(cfg);
+    std::printf("from %zu:", k0);
+    for (size_t k = k0; k < n; ++k) {
+      const PlannerSolution s = branch.Solve(seq[k].t, seq[k].x, seq[k].u, {});
+      std::printf(" %zu:%.1f%s(%.1f)", k, s.cost, s.ok() ? "" : "F", 1e3 * s.solve_time_s);
+      if (k > k0 && s.ok() && std::abs(s.cost - warm[k]) < 1e-3 * std::abs(warm[k])) {
+        std::printf(" = warm");
+        break;
+      }
+    }
+    std::printf("\n");
+  }
+  return 0;
+}
+
+}  // namespace
+
 int main(int argc, char** argv) {
   using namespace harrier;
   using namespace harrier::planner;
-  bool tracked = false, cold = false, generate = false;
+  bool tracked = false, cold = false, generate = false, branches = false;
   std::vector<const char*> args;  // the positional ones
   for (int i = 1; i < argc; ++i) {
     if (std::strcmp(argv[i], "--tracked") == 0) {
@@ -35,6 +81,8 @@ int main(int argc, char** argv) {
       cold = true;
     } else if (std::strcmp(argv[i], "--generate") == 0) {
       generate = true;
+    } else if (std::strcmp(argv[i], "--branches") == 0) {
+      branches = true;
     } else if (argv[i][0] == '-' && argv[i][1] == '-') {
       std::fprintf(stderr, "harrier_hover_chain: unknown option %s\n", argv[i]);
       return 2;
@@ -76,6 +124,7 @@ int main(int argc, char** argv) {
     seq = bench::HoverSequence(cfg, bench::kSequenceLength, feedback);
     std::printf("states: flown with this planner%s\n", tracked ? " under the tracker" : "");
   }
+  if (branches) return PrintBranches(cfg, seq);
   RecedingHorizonPlanner planner(cfg);
   planner.Solve(seq[0].t, seq[0].x, seq[0].u, {});  // primes the warm start, as the bench
   std::printf("%3s %-6s %5s %9s %10s %10s %15s %9s\n", "k", "status", "iters", "cost",
