@@ -186,13 +186,21 @@ inline double ThreadCpuUs() {
   return 1e6 * static_cast<double>(ts.tv_sec) + 1e-3 * static_cast<double>(ts.tv_nsec);
 }
 
-/// Per-solve times [us]: wall (the solver's own solve_time_s) and this thread's CPU.
+/// Per-solve times [us]: wall (the solver's own solve_time_s) and this thread's CPU; and,
+/// where the solver reports them, its outer iterations (SQP iterations plus any fallback's
+/// AL rounds). Iterations do not depend on the machine's load: on this VM, whose stalls
+/// reach the time tails, they are what compares two solver versions.
 struct Times {
   std::vector<double> wall_us;
   std::vector<double> cpu_us;
+  std::vector<double> iterations;
   void Add(double wall, double cpu) {
     wall_us.push_back(wall);
     cpu_us.push_back(cpu);
+  }
+  void Add(double wall, double cpu, int outer_iterations) {
+    Add(wall, cpu);
+    iterations.push_back(outer_iterations);
   }
 };
 
@@ -201,7 +209,9 @@ inline double Quantile(std::vector<double> v, double q) {
   return v[std::min(v.size() - 1, static_cast<size_t>(q * v.size()))];  // nearest rank
 }
 
-/// median_us, p99_us (wall), cpu_median_us, cpu_p99_us, converged_frac and solves.
+/// median_us, p99_us (wall), cpu_median_us, cpu_p99_us, converged_frac and solves; with
+/// iterations, outer_its_median, outer_its_max and slow_frac (the fraction of solves over
+/// 15 outer iterations: about 1 ms at 60-70 us an iteration).
 inline void Report(benchmark::State& state, const Times& t, int ok) {
   if (t.wall_us.empty()) return;
   state.counters["median_us"] = Quantile(t.wall_us, 0.5);
@@ -210,6 +220,13 @@ inline void Report(benchmark::State& state, const Times& t, int ok) {
   state.counters["cpu_p99_us"] = Quantile(t.cpu_us, 0.99);
   state.counters["converged_frac"] = static_cast<double>(ok) / t.wall_us.size();
   state.counters["solves"] = static_cast<double>(t.wall_us.size());
+  if (!t.iterations.empty()) {
+    state.counters["outer_its_median"] = Quantile(t.iterations, 0.5);
+    state.counters["outer_its_max"] = *std::max_element(t.iterations.begin(), t.iterations.end());
+    state.counters["slow_frac"] =
+        static_cast<double>(std::count_if(t.iterations.begin(), t.iterations.end(), [](double i) { return i > 15; })) /
+        t.iterations.size();
+  }
 }
 
 }  // namespace harrier::planner::bench

@@ -41,7 +41,7 @@ void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm)
     }
     const double cpu0 = bench::ThreadCpuUs();
     const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
-    times.Add(1e6 * sol.solve_time_s, bench::ThreadCpuUs() - cpu0);
+    times.Add(1e6 * sol.solve_time_s, bench::ThreadCpuUs() - cpu0, sol.outer_iterations);
     ok += sol.ok() ? 1 : 0;
     ++k;
   }
@@ -104,7 +104,7 @@ void BM_MinTime(benchmark::State& state) {
     }
     const double cpu0 = bench::ThreadCpuUs();
     const NtgResult r = solver.Solve();
-    times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0);
+    times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0, r.outer_iterations);
     ok += r.ok() ? 1 : 0;
   }
   Report(state, times, ok);
