@@ -45,6 +45,7 @@ struct Child {
   bool exited = false;
   int status = 0;
   bool end_expected = false;  // a fault ended it on purpose
+  bool stop_last = false;     // Process.stop_last
 };
 
 struct FaultRecord {
@@ -116,16 +117,19 @@ bool ReapChildren(std::vector<Child>* children, std::string* what) {
   return died;
 }
 
-void StopChildren(std::vector<Child>* children) {
-  // Reverse start order: the tracker stops before the plant notices it went quiet.
+// SIGINT to the children with stop_last == last, then waits (SIGKILL after 5 s) for them.
+void StopGroup(std::vector<Child>* children, bool last) {
+  // Reverse start order, all signalled at once: the tracker stops before the plant notices
+  // it went quiet.
   for (auto it = children->rbegin(); it != children->rend(); ++it) {
-    if (!it->exited) {
+    if (!it->exited && it->stop_last == last) {
       kill(it->pid, SIGCONT);  // a process stopped by a fault could not take the SIGINT
       kill(it->pid, SIGINT);
     }
   }
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
   for (Child& c : *children) {
+    if (c.stop_last != last) continue;
     while (!c.exited) {
       int status = 0;
       if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
@@ -144,6 +148,13 @@ void StopChildren(std::vector<Child>* children) {
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
   }
+}
+
+// The stop_last children (a recorder) only once the others have exited: it then holds
+// every sample they published, their last ones included.
+void StopChildren(std::vector<Child>* children) {
+  StopGroup(children, false);
+  StopGroup(children, true);
 }
 
 struct Flags {
@@ -250,6 +261,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
   for (std::size_t i = 0; i < commands.size(); ++i) {
     Child c;
     c.name = launch.process(static_cast<int>(i)).name();
+    c.stop_last = launch.process(static_cast<int>(i)).stop_last();
     c.argv = commands[i];
     c.pid = Spawn(commands[i]);
     if (c.pid < 0) throw std::runtime_error("fork failed for " + c.name);

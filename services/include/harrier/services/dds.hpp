@@ -126,6 +126,9 @@ class Writer {
     }
   }
   ~Writer() {
+    // A clean stop delivers what was written: the matched readers get up to 200 ms to
+    // acknowledge the last reliable samples before the writer and its history go.
+    writer_->wait_for_acknowledgments(eprosima::fastrtps::Duration_t(0, 200000000));
     writer_->set_listener(nullptr);
     participant_.publisher()->delete_datawriter(writer_);
   }
