@@ -172,7 +172,7 @@ inline std::vector<Sample> LoadHoverSequence(const std::string& path, const std:
 /// The stored sequence of cfg's sizing for a benchmark; on error the benchmark is skipped
 /// with the loader's message, and the result is empty.
 inline std::vector<Sample> StoredSequence(benchmark::State& state, const HoverMpcConfig& cfg) {
-  static std::string error;  // SkipWithError keeps the pointer
+  std::string error;  // SkipWithError copies it
   std::vector<Sample> seq = LoadHoverSequence(DefaultSequencePath(), SequenceKey(cfg), &error);
   if (seq.empty()) state.SkipWithError(error.c_str());
   return seq;
