@@ -49,8 +49,9 @@ void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm)
 }
 
 // The NTG solve alone (check = 0) and the planner's Solve() with its Lyapunov check
-// (check = 1: sometimes a second, cold solve; hover_mpc.hpp). gn = 1: Gauss-Newton on
-// iterations whose second-order model is indefinite; gn = 0: eigenvalue clip (docs/ntg.md).
+// (check = 1: sometimes a second, cold solve; hover_mpc.hpp). gn = 1 (the default):
+// Gauss-Newton on iterations whose second-order model is indefinite; gn = 0: eigenvalue
+// clip, the default before session 6 (docs/ntg.md).
 void BM_HoverMpc(benchmark::State& state) {
   HoverMpcConfig cfg;
   cfg.horizon_s = state.range(0) / 10.0;
@@ -59,9 +60,9 @@ void BM_HoverMpc(benchmark::State& state) {
   TimeSequence(state, cfg, state.range(1) != 0);
 }
 BENCHMARK(BM_HoverMpc)
-    ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}, {0}, {0}})
-    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {0}, {1}})
-    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {1}, {0}})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}, {1}, {0}})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {1}, {1}})
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {1}, {0}, {0}})
     ->ArgNames({"T_ds", "warm", "gn", "check"})
     ->Iterations(400)
     ->Unit(benchmark::kMicrosecond);

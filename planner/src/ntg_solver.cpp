@@ -39,6 +39,34 @@ struct TinyFunction {
   }
 };
 
+// The constraint part of the PHR augmented Lagrangian, sum_k psi_k(g_k), for rows
+// lower <= g <= upper and multipliers lambda (grad J + G' lambda = 0: lambda > 0 pushes
+// on the upper bound). An equality row gives lambda c + rho c^2 / 2, c = g - b; an
+// inequality side (max(0, lambda_side + rho viol_side)^2 - lambda_side^2) / (2 rho).
+double AugmentedLagrangianTerm(const Eigen::VectorXd& g, const Eigen::VectorXd& lambda,
+                               const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
+                               double rho) {
+  double sum = 0.0;
+  for (int k = 0; k < g.size(); ++k) {
+    if (lower(k) == upper(k)) {
+      const double c = g(k) - lower(k);
+      sum += lambda(k) * c + 0.5 * rho * c * c;
+      continue;
+    }
+    if (std::isfinite(upper(k))) {
+      const double l = std::max(lambda(k), 0.0);
+      const double t = std::max(0.0, l + rho * (g(k) - upper(k)));
+      sum += (t * t - l * l) / (2.0 * rho);
+    }
+    if (std::isfinite(lower(k))) {
+      const double l = std::max(-lambda(k), 0.0);
+      const double t = std::max(0.0, l + rho * (lower(k) - g(k)));
+      sum += (t * t - l * l) / (2.0 * rho);
+    }
+  }
+  return sum;
+}
+
 double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
@@ -335,6 +363,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   };
   double rho = 0.0;          // l1 merit penalty
   double rho_regular = 0.0;  // the part of rho from non-elastic QP multipliers
+  double rho_al = 0.0;       // augmented-Lagrangian merit penalty
   double damping = options_.sqp_damping;  // LM parameter u: H = J'J + u D
   double damping_growth = 2.0;
   double cost = 0.0, max_viol = 0.0, l1 = 0.0;
@@ -342,6 +371,16 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   std::string failure;
   Eigen::MatrixXd jtj(n, n), h_model(n, n), curvature(n, n);
   Eigen::VectorXd q_qp(n);
+  Eigen::MatrixXd h_eq(n, n);  // h with the equalities' sigma term only
+  Eigen::VectorXd q_eq(n);
+  std::vector<int> augmented;  // the bound rows in the sigma term (active in the last QP)
+  // The last resort for an indefinite model: its eigenvalues clipped at a floor.
+  auto clip = [](Eigen::MatrixXd* hm) {
+    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(*hm);
+    HARRIER_SQP_TRACE("  clip: min eig %.3g max %.3g\n", eig.eigenvalues().minCoeff(), eig.eigenvalues().maxCoeff());
+    const double floor = 1e-8 * std::max(1.0, eig.eigenvalues().cwiseAbs().maxCoeff());
+    *hm = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() * eig.eigenvectors().transpose();
+  };
   Eigen::VectorXd scale(n), g(m_g);
   bool relinearise = true;
   bool use_curvature = false;
@@ -387,6 +426,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     // eigenvalues are clipped.
     q_qp = q;
     double sigma = 0.0;
+    augmented.clear();
     if (use_curvature) {
       // The Lagrangian's Hessian need only be positive on the equalities' null space
       // (near a regular minimum): 1/2 sigma |A_eq d - b_eq|^2 is added, which changes
@@ -406,6 +446,35 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
         }
         pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
       }
+      // With bounds active the Hessian need only be positive on the null space of the
+      // equalities and those bounds: their rows join the sigma term, which is exact while
+      // the QP keeps them active (checked after the QP).
+      h_eq = h;
+      q_eq = q_qp;
+      const double sigma_eq = sigma;
+      for (int tries = 0; !pd && options_.sqp_augment_active_bounds && !active.empty() && tries < 3; ++tries) {
+        sigma = base * std::pow(1e2, tries);
+        h = h_damped;
+        q_qp = q;
+        augmented = active;
+        for (int i = 0; i < n_eq; ++i) {
+          const double s_k = sigma / std::max(1e-12, a_eq.row(i).squaredNorm());
+          h.noalias() += s_k * a_eq.row(i).transpose() * a_eq.row(i);
+          q_qp.noalias() -= s_k * b_eq(i) * a_eq.row(i).transpose();
+        }
+        for (const int i : augmented) {
+          const double s_k = sigma / std::max(1e-12, a_in.row(i).squaredNorm());
+          h.noalias() += s_k * a_in.row(i).transpose() * a_in.row(i);
+          q_qp.noalias() -= s_k * b_in(i) * a_in.row(i).transpose();
+        }
+        pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
+      }
+      if (!pd && !augmented.empty()) {
+        augmented.clear();
+        h = h_eq;
+        q_qp = q_eq;
+        sigma = sigma_eq;
+      }
       if (!pd && options_.sqp_indefinite_gauss_newton) {
         // This iteration's model is Gauss-Newton (positive definite with the damping):
         // a clipped Lagrangian Hessian can be a worse model than none (docs/ntg.md).
@@ -416,15 +485,29 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
         sigma = 0.0;
         use_curvature = false;
       } else if (!pd) {
-        const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(h);
-        HARRIER_SQP_TRACE("  clip: min eig %.3g max %.3g\n", eig.eigenvalues().minCoeff(), eig.eigenvalues().maxCoeff());
-        const double floor = 1e-8 * std::max(1.0, eig.eigenvalues().cwiseAbs().maxCoeff());
-        h = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() *
-            eig.eigenvectors().transpose();
+        clip(&h);
       }
     }
+    const std::vector<int> active_start = active;
     DenseQpResult qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
     result.inner_iterations += qp.iterations;
+    if (!augmented.empty()) {
+      // A bound the QP dropped was not in the null space the sigma term assumed, so this
+      // model was not the Lagrangian's: solve again with the equalities' term, clipped
+      // (measured better here than Gauss-Newton, docs/ntg.md).
+      bool kept = qp.ok;
+      for (const int i : augmented) kept = kept && std::find(active.begin(), active.end(), i) != active.end();
+      if (!kept) {
+        HARRIER_SQP_TRACE("  augmented bounds left the active set\n");
+        augmented.clear();
+        h = h_eq;
+        q_qp = q_eq;
+        clip(&h);
+        active = active_start;
+        qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
+        result.inner_iterations += qp.iterations;
+      }
+    }
     double elastic_penalty = 0.0;
     if (!qp.ok && n_in > 0) {
       // Inconsistent linearisation (far from a solution): elastic inequality rows.
@@ -470,7 +553,33 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     const double merit0 = cost + rho * l1;
     // The QP step meets the linearised rows (up to the elastic slacks).
     const double pred_merit = pred + rho * (l1 - qp.slack_l1);
-    // Trial step: accepted when the merit falls by a fraction of the model's prediction.
+    // The second merit: the augmented Lagrangian J + psi(g) with the new multipliers (PHR
+    // form, penalty rho_al). Near a solution the tangential steps regenerate a violation
+    // of O(|d|^2), which the l1 merit charges at rho (its Maratos effect: ratios of
+    // 0.4-0.55 that freeze the damping); the AL merit's lambda'g term is in the model
+    // through the curvature, so its ratio goes to 1. rho_al doubles until its predicted
+    // decrease is at least a quarter of its quadratic term.
+    double pred_al = -1.0;
+    if (elastic_penalty == 0.0) {
+      const Eigen::VectorXd g_lin = g + jg * d;
+      double c2 = 0.0;
+      for (int k = 0; k < m_g; ++k) {
+        const double c = b.lower(k) == b.upper(k) ? g(k) - b.lower(k)
+                                                  : std::max({0.0, g(k) - b.upper(k), b.lower(k) - g(k)});
+        c2 += c * c;
+      }
+      rho_al = std::max(rho_al, 1e-6);
+      for (int tries = 0; tries < 60; ++tries) {
+        pred_al = pred + AugmentedLagrangianTerm(g, e.lambda, b.lower, b.upper, rho_al) -
+                  AugmentedLagrangianTerm(g_lin, e.lambda, b.lower, b.upper, rho_al);
+        if (pred_al > 0.0 && pred_al >= 0.25 * rho_al * c2) break;
+        rho_al *= 2.0;
+      }
+    }
+    const double merit0_al =
+        pred_al > 0.0 ? cost + AugmentedLagrangianTerm(g, e.lambda, b.lower, b.upper, rho_al) : 0.0;
+    // Trial step: accepted when either merit falls by a fraction of its model's
+    // prediction; the larger ratio drives the damping.
     double ratio = -1.0;
     auto try_step = [&](const Eigen::VectorXd& step) {
       const Eigen::VectorXd v_trial = b.v + step;
@@ -478,6 +587,12 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       double c_t = 0.0, mv_t = 0.0, l1_t = 0.0;
       stats(b.res_trial, &c_t, &mv_t, &l1_t);
       ratio = (merit0 - (c_t + rho * l1_t)) / std::max(pred_merit, 1e-300);
+      if (pred_al > 0.0) {
+        const double merit_al =
+            c_t + AugmentedLagrangianTerm(b.res_trial.tail(m_g), e.lambda, b.lower, b.upper, rho_al);
+        HARRIER_SQP_TRACE("  ratio l1 %.3g al %.3g\n", ratio, (merit0_al - merit_al) / pred_al);
+        ratio = std::max(ratio, (merit0_al - merit_al) / pred_al);
+      }
       if (!(ratio > 1e-4)) return false;
       b.v = v_trial;
       b.res.swap(b.res_trial);
@@ -501,6 +616,9 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       if (sigma > 0.0) {
         for (int i = 0; i < n_eq; ++i) {
           q_soc.noalias() -= sigma / std::max(1e-12, a_eq.row(i).squaredNorm()) * b_eq(i) * a_eq.row(i).transpose();
+        }
+        for (const int i : augmented) {
+          q_soc.noalias() -= sigma / std::max(1e-12, a_in.row(i).squaredNorm()) * b_in(i) * a_in.row(i).transpose();
         }
       }
       const DenseQpResult soc = SolveDenseQp(h, q_soc, a_eq, b_eq, a_in, b_in, &active_soc);

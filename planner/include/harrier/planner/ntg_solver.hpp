@@ -70,10 +70,13 @@ struct NtgOptions {
   double sqp_damping = 1e-4;            // initial LM u: H = J'J + u diag(J'J) (clamped)
   bool sqp_second_order = true;         // H = J'J + the Lagrangian's second-order part (else Gauss-Newton)
   bool sqp_fallback = true;             // on SQP failure, finish with the AL (kTinySolver)
-  /// When the second-order model is not positive definite even on the equalities' null
-  /// space: true = Gauss-Newton for that iteration, false = clip its eigenvalues (default:
-  /// Gauss-Newton failed 5 % of the warm T = 1.5 s hover solves, docs/ntg.md).
-  bool sqp_indefinite_gauss_newton = false;
+  /// When the second-order model is not positive definite on the null space of the
+  /// equalities (and of the bounds active in the previous QP, below): true = Gauss-Newton
+  /// for that iteration, false = clip its eigenvalues (docs/ntg.md, "Session 6").
+  bool sqp_indefinite_gauss_newton = true;
+  /// Before that, also add 1/2 sigma |a'd - b|^2 for the bounds active in the previous QP
+  /// (exact while they stay active; docs/ntg.md).
+  bool sqp_augment_active_bounds = true;
   /// Cold Solve() (no multipliers yet): the AL back end first, to this max violation,
   /// then the SQP from there (0 = SQP only). See docs/ntg.md.
   double sqp_cold_start_al_tolerance = 1e-2;
