@@ -371,7 +371,8 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
   std::string failure;
   Eigen::MatrixXd jtj(n, n), h_model(n, n), curvature(n, n);
   Eigen::VectorXd q_qp(n);
-  Eigen::MatrixXd h_eq(n, n);  // h with the equalities' sigma term only
+  Eigen::MatrixXd h_damped(n, n);  // h before any sigma term
+  Eigen::MatrixXd h_eq(n, n);      // h with the equalities' sigma term only
   Eigen::VectorXd q_eq(n);
   std::vector<int> augmented;  // the bound rows in the sigma term (active in the last QP)
   // The last resort for an indefinite model: its eigenvalues clipped at a floor.
@@ -427,15 +428,12 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     q_qp = q;
     double sigma = 0.0;
     augmented.clear();
-    if (use_curvature) {
-      // The Lagrangian's Hessian need only be positive on the equalities' null space
-      // (near a regular minimum): 1/2 sigma |A_eq d - b_eq|^2 is added, which changes
-      // neither the QP's solution nor its multipliers; sigma grows (x100) until the
-      // Cholesky factorisation succeeds, and the eigenvalues are clipped last.
-      const double base = 1e2 * (1.0 + h_model.diagonal().maxCoeff());
-      const Eigen::MatrixXd h_damped = h;
-      bool pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
-      for (int tries = 0; !pd && n_eq > 0 && tries < 3; ++tries) {
+    // h = h_damped + sigma sum_k a_k a_k' / |a_k|^2 over the equalities and the bound rows
+    // `rows` (q_qp to match), sigma = base, 100 base, 1e4 base until Cholesky succeeds.
+    const double base = 1e2 * (1.0 + h_model.diagonal().maxCoeff());
+    h_damped = h;
+    auto augment = [&](const std::vector<int>& rows) {
+      for (int tries = 0; tries < 3; ++tries) {
         sigma = base * std::pow(1e2, tries);
         h = h_damped;
         q_qp = q;
@@ -444,36 +442,37 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
           h.noalias() += s_k * a_eq.row(i).transpose() * a_eq.row(i);
           q_qp.noalias() -= s_k * b_eq(i) * a_eq.row(i).transpose();
         }
-        pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
-      }
-      // With bounds active the Hessian need only be positive on the null space of the
-      // equalities and those bounds: their rows join the sigma term, which is exact while
-      // the QP keeps them active (checked after the QP).
-      h_eq = h;
-      q_eq = q_qp;
-      const double sigma_eq = sigma;
-      for (int tries = 0; !pd && options_.sqp_augment_active_bounds && !active.empty() && tries < 3; ++tries) {
-        sigma = base * std::pow(1e2, tries);
-        h = h_damped;
-        q_qp = q;
-        augmented = active;
-        for (int i = 0; i < n_eq; ++i) {
-          const double s_k = sigma / std::max(1e-12, a_eq.row(i).squaredNorm());
-          h.noalias() += s_k * a_eq.row(i).transpose() * a_eq.row(i);
-          q_qp.noalias() -= s_k * b_eq(i) * a_eq.row(i).transpose();
-        }
-        for (const int i : augmented) {
+        for (const int i : rows) {
           const double s_k = sigma / std::max(1e-12, a_in.row(i).squaredNorm());
           h.noalias() += s_k * a_in.row(i).transpose() * a_in.row(i);
           q_qp.noalias() -= s_k * b_in(i) * a_in.row(i).transpose();
         }
-        pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
+        if (Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success) return true;
       }
-      if (!pd && !augmented.empty()) {
-        augmented.clear();
-        h = h_eq;
-        q_qp = q_eq;
-        sigma = sigma_eq;
+      return false;
+    };
+    double sigma_eq = 0.0;
+    if (use_curvature) {
+      // The Lagrangian's Hessian need only be positive on the equalities' null space
+      // (near a regular minimum): 1/2 sigma |A_eq d - b_eq|^2 is added, which changes
+      // neither the QP's solution nor its multipliers.
+      bool pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
+      if (!pd && n_eq > 0) pd = augment({});
+      h_eq = h;
+      q_eq = q_qp;
+      sigma_eq = sigma;
+      // With bounds active the Hessian need only be positive on the null space of the
+      // equalities and those bounds: their rows join the sigma term, which is exact while
+      // the QP keeps them active (checked after the QP).
+      if (!pd && options_.sqp_augment_active_bounds && !active.empty()) {
+        pd = augment(active);
+        if (pd) {
+          augmented = active;
+        } else {
+          h = h_eq;
+          q_qp = q_eq;
+          sigma = sigma_eq;
+        }
       }
       if (!pd && options_.sqp_indefinite_gauss_newton) {
         // This iteration's model is Gauss-Newton (positive definite with the damping):
@@ -493,8 +492,9 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     result.inner_iterations += qp.iterations;
     if (!augmented.empty()) {
       // A bound the QP dropped was not in the null space the sigma term assumed, so this
-      // model was not the Lagrangian's: solve again with the equalities' term, clipped
-      // (measured better here than Gauss-Newton, docs/ntg.md).
+      // model was not the Lagrangian's: solve again with the equalities' term, clipped.
+      // (Measured against Gauss-Newton here, and against augmenting again with the bounds
+      // kept: each moved the slow solves, neither removed them; docs/ntg.md "Session 6".)
       bool kept = qp.ok;
       for (const int i : augmented) kept = kept && std::find(active.begin(), active.end(), i) != active.end();
       if (!kept) {
@@ -502,6 +502,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
         augmented.clear();
         h = h_eq;
         q_qp = q_eq;
+        sigma = sigma_eq;
         clip(&h);
         active = active_start;
         qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
