@@ -25,4 +25,8 @@ if(BUILD_TESTING)
            COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/hover_sequence_file_test.sh
                    $<TARGET_FILE:harrier_hover_sequence> ${HARRIER_BENCH_DATA_DIR}/hover_sequence_6m.csv)
   set_tests_properties(hover_sequence_file_test PROPERTIES LABELS fast TIMEOUT 60)
+  # The warm solves' iteration tail on the stored states (issue 3's p99).
+  add_test(NAME warm_tail_test
+           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/warm_tail_test.sh $<TARGET_FILE:harrier_hover_chain>)
+  set_tests_properties(warm_tail_test PROPERTIES LABELS fast TIMEOUT 120)
 endif()

@@ -1,0 +1,42 @@
+#!/bin/bash
+# The warm-started hover MPC's tail, in iterations (deterministic, unlike times on this VM):
+# over the stored states (data/hover_sequence_6m.csv), every warm solve converges, and
+# within LIMIT SQP iterations at the benchmark sizing (11 breakpoints, T = 1.5-6 s). The
+# solver of sessions 2-5 took up to 110-111 (the AL fallback) at four of the five horizons,
+# i.e. 10-20 ms; the p99 target of issue 3 is 2 ms, about 25 iterations (docs/ntg.md).
+# Usage: warm_tail_test.sh harrier_hover_chain [LIMIT]
+set -u
+chain=$1 limit=${2:-25}
+failures=0
+check() {  # check LIMIT ARGS...: every row ok, at most LIMIT iterations
+  local lim=$1
+  shift
+  local out
+  if ! out=$("$chain" "$@" 2>&1); then
+    echo "FAIL: $chain $* exited non-zero:"
+    echo "$out"
+    failures=$((failures + 1))
+    return
+  fi
+  local verdict
+  verdict=$(awk -v lim="$lim" 'NR > 2 {
+      n++; if ($2 != "ok") bad = bad " k=" $1 ":" $2; if ($3 + 0 > lim) slow = slow " k=" $1 ":" $3
+      if ($3 + 0 > max) max = $3 + 0 }
+    END { printf "%d solves, max %d iterations", n, max
+          if (n < 39) printf "; only %d rows", n
+          if (bad != "") printf "; not converged:%s", bad
+          if (slow != "") printf "; over %d iterations:%s", lim, slow
+          if (n < 39 || bad != "" || slow != "") exit 1 }' <<<"$out")
+  local rc=$?
+  if [[ $rc -ne 0 ]]; then
+    echo "FAIL: $*: $verdict"
+    failures=$((failures + 1))
+  else
+    echo "ok: $*: $verdict"
+  fi
+}
+for T in 1.5 2 3 4 6; do check "$limit" "$T"; done
+# The planner process's sizing (16 breakpoints, 12 coefficients per output): every warm
+# solve converges in the SQP (its 100 iterations), none needs the AL fallback.
+check 100 3 16 8
+exit $((failures > 0))
