@@ -127,7 +127,7 @@ int main(int argc, char** argv) {
   if (branches) return PrintBranches(cfg, seq);
   RecedingHorizonPlanner planner(cfg);
   planner.Solve(seq[0].t, seq[0].x, seq[0].u, {});  // primes the warm start, as the bench
-  std::printf("%3s %-6s %5s %9s %10s %10s %15s %9s\n", "k", "status", "iters", "cost",
+  std::printf("%3s %-7s %5s %9s %10s %10s %15s %9s\n", "k", "status", "iters", "cost",
               "|Phi| bp", "|Phi| fine", "F_Xb fine [N]", "time [ms]");
   for (size_t k = 1; k < seq.size(); ++k) {
     const bench::Sample& s = seq[k];
@@ -148,9 +148,14 @@ int main(int argc, char** argv) {
         res_bp = std::max(res_bp, std::abs(EvaluateDuctedFanTrajectory(cfg.params, tr, t).dynamics_residual_n_m));
       }
     }
-    std::printf("%3zu %-6s %5d %9.2f %10.1e %10.2f  [%5.2f, %5.2f] %9.2f\n", k,
-                sol.ok() ? "ok" : "failed", sol.outer_iterations, sol.cost, res_bp, res_fine,
-                f_min, f_max, 1e3 * sol.solve_time_s);
+    // ok, or how it came about: "ok-al" (the SQP failed, its AL fallback converged),
+    // "ok-cold" (a warm solve failed, the planner's cold retry converged).
+    const char* status = !sol.ok() ? "failed"
+                         : sol.message.find("augmented Lagrangian fallback") != std::string::npos ? "ok-al"
+                         : !cold && !sol.warm_started ? "ok-cold"
+                                                      : "ok";
+    std::printf("%3zu %-7s %5d %9.2f %10.1e %10.2f  [%5.2f, %5.2f] %9.2f\n", k, status,
+                sol.outer_iterations, sol.cost, res_bp, res_fine, f_min, f_max, 1e3 * sol.solve_time_s);
     if (cold && !sol.ok()) std::printf("    %s\n", sol.message.c_str());
   }
   return 0;

@@ -7,26 +7,30 @@
 # Usage: warm_tail_test.sh harrier_hover_chain [LIMIT]
 set -u
 chain=$1 limit=${2:-25}
+tmp=$(mktemp -d)
+trap 'rm -rf "$tmp"' EXIT
 failures=0
 check() {  # check LIMIT ARGS...: every row ok, at most LIMIT iterations
   local lim=$1
   shift
   local out
-  if ! out=$("$chain" "$@" 2>&1); then
+  if ! out=$("$chain" "$@" 2>"$tmp/stderr"); then
     echo "FAIL: $chain $* exited non-zero:"
-    echo "$out"
+    cat "$tmp/stderr"
     failures=$((failures + 1))
     return
   fi
+  # Rows: k status iters ...; status "ok" only (not "ok-al": the SQP failed and its AL
+  # fallback converged; not "ok-cold": the warm solve failed and the cold retry converged).
   local verdict
-  verdict=$(awk -v lim="$lim" 'NR > 2 {
+  verdict=$(awk -v lim="$lim" '$1 ~ /^[0-9]+$/ {
       n++; if ($2 != "ok") bad = bad " k=" $1 ":" $2; if ($3 + 0 > lim) slow = slow " k=" $1 ":" $3
       if ($3 + 0 > max) max = $3 + 0 }
     END { printf "%d solves, max %d iterations", n, max
-          if (n < 39) printf "; only %d rows", n
-          if (bad != "") printf "; not converged:%s", bad
+          if (n != 39) printf "; %d rows, not 39", n
+          if (bad != "") printf "; not plain warm solves:%s", bad
           if (slow != "") printf "; over %d iterations:%s", lim, slow
-          if (n < 39 || bad != "" || slow != "") exit 1 }' <<<"$out")
+          if (n != 39 || bad != "" || slow != "") exit 1 }' <<<"$out")
   local rc=$?
   if [[ $rc -ne 0 ]]; then
     echo "FAIL: $*: $verdict"
@@ -37,6 +41,6 @@ check() {  # check LIMIT ARGS...: every row ok, at most LIMIT iterations
 }
 for T in 1.5 2 3 4 6; do check "$limit" "$T"; done
 # The planner process's sizing (16 breakpoints, 12 coefficients per output): every warm
-# solve converges in the SQP (its 100 iterations), none needs the AL fallback.
+# solve converges in the SQP (its 100 iterations: none needs the AL fallback).
 check 100 3 16 8
 exit $((failures > 0))

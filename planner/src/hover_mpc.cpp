@@ -225,9 +225,11 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
     ColdGuess(x_rel);
     const double warm_time = r.solve_time_s;
     const int warm_its = r.inner_iterations;
+    const int warm_outer = r.outer_iterations;
     r = solver_->Solve(budget_s > 0.0 ? budget_s - warm_time : 0.0);
     r.solve_time_s += warm_time;
     r.inner_iterations += warm_its;
+    r.outer_iterations += warm_outer;
     out.warm_started = false;
   } else if (r.ok() && out.warm_started && config_.cold_check_ratio > 0.0 &&
              r.cost > config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor &&
@@ -240,6 +242,7 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
     out.cold_checked = true;
     cold.solve_time_s += r.solve_time_s;
     cold.inner_iterations += r.inner_iterations;
+    cold.outer_iterations += r.outer_iterations;
     if (cold.ok() && cold.cost < r.cost) {
       r = std::move(cold);
       out.cold_kept = true;
@@ -249,6 +252,7 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
       solver_->Restore(warm);
       r.solve_time_s = cold.solve_time_s;
       r.inner_iterations = cold.inner_iterations;
+      r.outer_iterations = cold.outer_iterations;
     }
     reference_cost_ = r.cost;
   }

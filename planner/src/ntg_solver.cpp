@@ -42,7 +42,8 @@ struct TinyFunction {
 // The constraint part of the PHR augmented Lagrangian, sum_k psi_k(g_k), for rows
 // lower <= g <= upper and multipliers lambda (grad J + G' lambda = 0: lambda > 0 pushes
 // on the upper bound). An equality row gives lambda c + rho c^2 / 2, c = g - b; an
-// inequality side (max(0, lambda_side + rho viol_side)^2 - lambda_side^2) / (2 rho).
+// inequality side (max(0, lambda_side + rho viol_side)^2 - lambda_side^2) / (2 rho). A row
+// whose lower and upper bounds are the same infinity is refused by OcpProblem::Validate.
 double AugmentedLagrangianTerm(const Eigen::VectorXd& g, const Eigen::VectorXd& lambda,
                                const Eigen::VectorXd& lower, const Eigen::VectorXd& upper,
                                double rho) {
@@ -53,16 +54,14 @@ double AugmentedLagrangianTerm(const Eigen::VectorXd& g, const Eigen::VectorXd& 
       sum += lambda(k) * c + 0.5 * rho * c * c;
       continue;
     }
-    if (std::isfinite(upper(k))) {
-      const double l = std::max(lambda(k), 0.0);
-      const double t = std::max(0.0, l + rho * (g(k) - upper(k)));
-      sum += (t * t - l * l) / (2.0 * rho);
-    }
-    if (std::isfinite(lower(k))) {
-      const double l = std::max(-lambda(k), 0.0);
-      const double t = std::max(0.0, l + rho * (lower(k) - g(k)));
-      sum += (t * t - l * l) / (2.0 * rho);
-    }
+    // A side with v = its violation (negative inside): v (l + rho v / 2) while l + rho v > 0,
+    // else -l^2 / (2 rho). (The same as (t^2 - l^2) / (2 rho), t = max(0, l + rho v),
+    // without its cancellation at small rho.)
+    auto side = [rho](double l, double v) {
+      return l + rho * v > 0.0 ? v * (l + 0.5 * rho * v) : -l * l / (2.0 * rho);
+    };
+    if (std::isfinite(upper(k))) sum += side(std::max(lambda(k), 0.0), g(k) - upper(k));
+    if (std::isfinite(lower(k))) sum += side(std::max(-lambda(k), 0.0), lower(k) - g(k));
   }
   return sum;
 }
@@ -557,9 +556,9 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     // The second merit: the augmented Lagrangian J + psi(g) with the new multipliers (PHR
     // form, penalty rho_al). Near a solution the tangential steps regenerate a violation
     // of O(|d|^2), which the l1 merit charges at rho (its Maratos effect: ratios of
-    // 0.4-0.55 that freeze the damping); the AL merit's lambda'g term is in the model
-    // through the curvature, so its ratio goes to 1. rho_al doubles until its predicted
-    // decrease is at least a quarter of its quadratic term.
+    // 0.4-0.55 that freeze the damping); the AL merit charges it through lambda'g, which
+    // the second-order model (the Lagrangian curvature) predicts, so its ratio goes to 1.
+    // rho_al doubles until its predicted decrease is positive and >= rho_al sum c^2 / 4.
     double pred_al = -1.0;
     if (elastic_penalty == 0.0) {
       const Eigen::VectorXd g_lin = g + jg * d;
@@ -569,12 +568,17 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
                                                   : std::max({0.0, g(k) - b.upper(k), b.lower(k) - g(k)});
         c2 += c * c;
       }
-      rho_al = std::max(rho_al, 1e-6);
-      for (int tries = 0; tries < 60; ++tries) {
-        pred_al = pred + AugmentedLagrangianTerm(g, e.lambda, b.lower, b.upper, rho_al) -
-                  AugmentedLagrangianTerm(g_lin, e.lambda, b.lower, b.upper, rho_al);
-        if (pred_al > 0.0 && pred_al >= 0.25 * rho_al * c2) break;
-        rho_al *= 2.0;
+      // rho_al only grows (at most to about 1e12); an iteration where no penalty passes the
+      // test leaves it as it was and is judged on the l1 merit alone.
+      double rho_try = std::max(rho_al, 1e-6);
+      for (int tries = 0; tries < 60; ++tries, rho_try *= 2.0) {
+        const double p = pred + AugmentedLagrangianTerm(g, e.lambda, b.lower, b.upper, rho_try) -
+                         AugmentedLagrangianTerm(g_lin, e.lambda, b.lower, b.upper, rho_try);
+        if (p > 0.0 && p >= 0.25 * rho_try * c2) {
+          pred_al = p;
+          rho_al = rho_try;
+          break;
+        }
       }
     }
     const double merit0_al =

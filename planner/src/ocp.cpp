@@ -51,6 +51,10 @@ std::string CheckConstraint(const PointConstraint& c, int num_flat, const std::s
       return name + ".lower(" + std::to_string(i) + ") = " + std::to_string(c.lower(i)) +
              ", upper = " + std::to_string(c.upper(i)) + ": need lower <= upper, no NaN";
     }
+    if (c.lower(i) == c.upper(i) && std::isinf(c.lower(i))) {
+      return name + ".lower(" + std::to_string(i) + ") = upper = " + std::to_string(c.lower(i)) +
+             ": an equality needs a finite value";
+    }
   }
   return {};
 }

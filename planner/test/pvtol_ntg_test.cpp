@@ -1,3 +1,5 @@
+#include <limits>
+
 #include <gtest/gtest.h>
 
 #include "harrier/model/pvtol.hpp"
@@ -79,6 +81,17 @@ TEST(PvtolNtgTest, CeresProblemBackendReachesTheSameOptimum) {
   ASSERT_TRUE(ra.ok()) << ra.message;
   ASSERT_TRUE(rb.ok()) << rb.message;
   EXPECT_NEAR(ra.cost, rb.cost, 1e-5 * ra.cost);
+}
+
+TEST(PvtolNtgTest, AnEqualityRowAtInfinityIsRefused) {
+  // Given the PVTOL problem with one input-bound row made an "equality" at +inf.
+  OcpProblem p = MakePvtolPointToPoint(PvtolPointToPointConfig{});
+  ASSERT_EQ(p.Validate(), "");
+  ASSERT_FALSE(p.trajectory_constraints.empty());
+  p.trajectory_constraints[0].lower(0) = std::numeric_limits<double>::infinity();
+  p.trajectory_constraints[0].upper(0) = std::numeric_limits<double>::infinity();
+  // Then Validate() names the row (the merit functions would be infinite on it).
+  EXPECT_NE(p.Validate().find("an equality needs a finite value"), std::string::npos) << p.Validate();
 }
 
 }  // namespace

@@ -73,8 +73,8 @@ struct PlannerSolution {
   std::string message;
   double cost = 0.0;
   double max_violation = 0.0;
-  int iterations = 0;         // inner LM iterations (all outer rounds)
-  int outer_iterations = 0;
+  int iterations = 0;         // inner iterations (all outer rounds)
+  int outer_iterations = 0;   // of every solve this call ran (a cold retry or check too)
   double solve_time_s = 0.0;
   double t0_s = 0.0;          // trajectory time 0 corresponds to this time
   bool warm_started = false;
