@@ -149,7 +149,8 @@ int main(int argc, char** argv) {
       }
     }
     // ok, or how it came about: "ok-al" (the SQP failed, its AL fallback converged),
-    // "ok-cold" (a warm solve failed, the planner's cold retry converged).
+    // "ok-cold" (solved from a cold start: the warm solve failed and the planner retried
+    // cold, or the previous solve had failed).
     const char* status = !sol.ok() ? "failed"
                          : sol.message.find("augmented Lagrangian fallback") != std::string::npos ? "ok-al"
                          : !cold && !sol.warm_started ? "ok-cold"
