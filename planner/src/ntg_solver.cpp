@@ -344,6 +344,9 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     return e.EvaluateColMajor(v.data(), res->data(), jac->data()) && res->allFinite() &&
            jac->allFinite();
   };
+  auto evaluate_values = [&](const Eigen::VectorXd& v, Eigen::VectorXd* res) {
+    return e.EvaluateColMajor(v.data(), res->data(), nullptr) && res->allFinite();
+  };
   if (!evaluate(b.v, &b.res, &b.jac)) {
     Finish(e, b.v, start, NtgStatus::kNumericalFailure, "non-finite residuals at the guess", &result);
     return result;
@@ -586,9 +589,14 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     // Trial step: accepted when either merit falls by a fraction of its model's
     // prediction; the larger ratio drives the damping.
     double ratio = -1.0;
-    auto try_step = [&](const Eigen::VectorXd& step) {
+    // values_first: the Jacobian only once the step is accepted (for the trial points that
+    // are often rejected: the second-order correction's and the backtracking's).
+    auto try_step = [&](const Eigen::VectorXd& step, bool values_first) {
       const Eigen::VectorXd v_trial = b.v + step;
-      if (!evaluate(v_trial, &b.res_trial, &b.jac_trial)) return false;
+      if (values_first ? !evaluate_values(v_trial, &b.res_trial)
+                       : !evaluate(v_trial, &b.res_trial, &b.jac_trial)) {
+        return false;
+      }
       double c_t = 0.0, mv_t = 0.0, l1_t = 0.0;
       stats(b.res_trial, &c_t, &mv_t, &l1_t);
       ratio = (merit0 - (c_t + rho * l1_t)) / std::max(pred_merit, 1e-300);
@@ -599,6 +607,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
         ratio = std::max(ratio, (merit0_al - merit_al) / pred_al);
       }
       if (!(ratio > 1e-4)) return false;
+      if (values_first && !evaluate(v_trial, &b.res_trial, &b.jac_trial)) return false;
       b.v = v_trial;
       b.res.swap(b.res_trial);
       b.jac.swap(b.jac_trial);
@@ -608,7 +617,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       return true;
     };
     const Eigen::VectorXd v_before = b.v;
-    bool accepted = pred_merit > 0.0 && try_step(d);
+    bool accepted = pred_merit > 0.0 && try_step(d, false);
     bool full_step = accepted;
     if (!accepted && pred_merit > 0.0 && l1 > 0.0 && b.res_trial.allFinite()) {
       // Second-order correction: the same QP with the constraints linearised through the
@@ -628,7 +637,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       }
       const DenseQpResult soc = SolveDenseQp(h, q_soc, a_eq, b_eq, a_in, b_in, &active_soc);
       result.inner_iterations += soc.iterations;
-      if (soc.ok) accepted = full_step = try_step(soc.x);
+      if (soc.ok) accepted = full_step = try_step(soc.x, true);
     }
     // Backtracking along d (Armijo on the merit). The linearised constraints fix the part
     // of d that restores feasibility whatever the damping, so damping alone cannot
@@ -636,10 +645,11 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     const double slope = q.dot(d) - rho * (l1 - qp.slack_l1);  // merit directional derivative
     for (double alpha = 0.5; !accepted && slope < 0.0 && alpha >= 1e-3; alpha *= 0.5) {
       const Eigen::VectorXd v_trial = b.v + alpha * d;
-      if (!evaluate(v_trial, &b.res_trial, &b.jac_trial)) continue;
+      if (!evaluate_values(v_trial, &b.res_trial)) continue;
       double c_t = 0.0, mv_t = 0.0, l1_t = 0.0;
       stats(b.res_trial, &c_t, &mv_t, &l1_t);
       if (!(c_t + rho * l1_t <= merit0 + 1e-4 * alpha * slope)) continue;
+      if (!evaluate(v_trial, &b.res_trial, &b.jac_trial)) continue;
       b.v = v_trial;
       b.res.swap(b.res_trial);
       b.jac.swap(b.jac_trial);
