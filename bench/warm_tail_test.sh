@@ -21,7 +21,8 @@ check() {  # check LIMIT ARGS...: every row ok, at most LIMIT iterations
     return
   fi
   # Rows: k status iters ...; status "ok" only (not "ok-al": the SQP failed and its AL
-  # fallback converged; not "ok-cold": the warm solve failed and the cold retry converged).
+  # fallback converged; not "ok-cold": solved from a cold start, after a failed warm solve
+  # or a failed previous solve).
   local verdict
   verdict=$(awk -v lim="$lim" '$1 ~ /^[0-9]+$/ {
       n++; if ($2 != "ok") bad = bad " k=" $1 ":" $2; if ($3 + 0 > lim) slow = slow " k=" $1 ":" $3

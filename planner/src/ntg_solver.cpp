@@ -426,29 +426,38 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     // The QP needs a positive definite H, the Lagrangian's Hessian is only positive on the
     // equalities' null space near a regular minimum. Adding 1/2 sigma |A_eq d - b_eq|^2
     // changes neither the QP's solution nor its multipliers; if that is not enough, the
-    // eigenvalues are clipped.
+    // iteration is Gauss-Newton (or, with sqp_indefinite_gauss_newton off, clipped).
     q_qp = q;
     double sigma = 0.0;
     augmented.clear();
-    // h = h_damped + sigma sum_k a_k a_k' / |a_k|^2 over the equalities and the bound rows
-    // `rows` (q_qp to match), sigma = base, 100 base, 1e4 base until Cholesky succeeds.
-    const double base = 1e2 * (1.0 + h_model.diagonal().maxCoeff());
-    h_damped = h;
+    // The sigma term 1/2 sigma sum_k |a_k'd - b_k|^2 / |a_k|^2 over the equalities and the
+    // bound rows `rows`: its quadratic part is added to h by augment(), its linear part is
+    // q - sigma sum_k b_k a_k / |a_k|^2 (also for the second-order correction's b).
+    auto sigma_linear = [&](const std::vector<int>& rows) {
+      Eigen::VectorXd out = q;
+      if (sigma == 0.0) return out;
+      for (int i = 0; i < n_eq; ++i) {
+        out.noalias() -= sigma / std::max(1e-12, a_eq.row(i).squaredNorm()) * b_eq(i) * a_eq.row(i).transpose();
+      }
+      for (const int i : rows) {
+        out.noalias() -= sigma / std::max(1e-12, a_in.row(i).squaredNorm()) * b_in(i) * a_in.row(i).transpose();
+      }
+      return out;
+    };
+    // h = h_damped + the sigma term for `rows`, sigma = base, 100 base, 1e4 base until the
+    // Cholesky factorisation succeeds.
+    double base = 0.0;
     auto augment = [&](const std::vector<int>& rows) {
       for (int tries = 0; tries < 3; ++tries) {
         sigma = base * std::pow(1e2, tries);
         h = h_damped;
-        q_qp = q;
         for (int i = 0; i < n_eq; ++i) {
-          const double s_k = sigma / std::max(1e-12, a_eq.row(i).squaredNorm());
-          h.noalias() += s_k * a_eq.row(i).transpose() * a_eq.row(i);
-          q_qp.noalias() -= s_k * b_eq(i) * a_eq.row(i).transpose();
+          h.noalias() += sigma / std::max(1e-12, a_eq.row(i).squaredNorm()) * a_eq.row(i).transpose() * a_eq.row(i);
         }
         for (const int i : rows) {
-          const double s_k = sigma / std::max(1e-12, a_in.row(i).squaredNorm());
-          h.noalias() += s_k * a_in.row(i).transpose() * a_in.row(i);
-          q_qp.noalias() -= s_k * b_in(i) * a_in.row(i).transpose();
+          h.noalias() += sigma / std::max(1e-12, a_in.row(i).squaredNorm()) * a_in.row(i).transpose() * a_in.row(i);
         }
+        q_qp = sigma_linear(rows);
         if (Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success) return true;
       }
       return false;
@@ -458,6 +467,8 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       // The Lagrangian's Hessian need only be positive on the equalities' null space
       // (near a regular minimum): 1/2 sigma |A_eq d - b_eq|^2 is added, which changes
       // neither the QP's solution nor its multipliers.
+      base = 1e2 * (1.0 + h_model.diagonal().maxCoeff());
+      h_damped = h;
       bool pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
       if (!pd && n_eq > 0) pd = augment({});
       h_eq = h;
@@ -567,12 +578,11 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       const Eigen::VectorXd g_lin = g + jg * d;
       double c2 = 0.0;
       for (int k = 0; k < m_g; ++k) {
-        const double c = b.lower(k) == b.upper(k) ? g(k) - b.lower(k)
-                                                  : std::max({0.0, g(k) - b.upper(k), b.lower(k) - g(k)});
+        const double c = std::max({0.0, g(k) - b.upper(k), b.lower(k) - g(k)});  // |g - b| on an equality
         c2 += c * c;
       }
-      // rho_al only grows (at most to about 1e12); an iteration where no penalty passes the
-      // test leaves it as it was and is judged on the l1 merit alone.
+      // rho_al only grows (at most 60 doublings an iteration); an iteration where no penalty
+      // passes the test leaves it as it was and is judged on the l1 merit alone.
       double rho_try = std::max(rho_al, 1e-6);
       for (int tries = 0; tries < 60; ++tries, rho_try *= 2.0) {
         const double p = pred + AugmentedLagrangianTerm(g, e.lambda, b.lower, b.upper, rho_try) -
@@ -626,15 +636,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       fill_rhs(g_soc);
       std::vector<int> active_soc = b.sqp_active;
       // The sigma term's linear part follows the corrected right-hand side.
-      Eigen::VectorXd q_soc = q;
-      if (sigma > 0.0) {
-        for (int i = 0; i < n_eq; ++i) {
-          q_soc.noalias() -= sigma / std::max(1e-12, a_eq.row(i).squaredNorm()) * b_eq(i) * a_eq.row(i).transpose();
-        }
-        for (const int i : augmented) {
-          q_soc.noalias() -= sigma / std::max(1e-12, a_in.row(i).squaredNorm()) * b_in(i) * a_in.row(i).transpose();
-        }
-      }
+      const Eigen::VectorXd q_soc = sigma_linear(augmented);
       const DenseQpResult soc = SolveDenseQp(h, q_soc, a_eq, b_eq, a_in, b_in, &active_soc);
       result.inner_iterations += soc.iterations;
       if (soc.ok) accepted = full_step = try_step(soc.x, true);
