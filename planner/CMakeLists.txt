@@ -51,6 +51,6 @@ target_compile_options(harrier_collocation PRIVATE ${HARRIER_WARNINGS})
 if(BUILD_TESTING)
   harrier_test(harrier_collocation_test
     SOURCES test/collocation_test.cpp
-    LIBS harrier::collocation
+    LIBS harrier::collocation PkgConfig::IPOPT  # the test drives CollocationNlp directly
   )
 endif()

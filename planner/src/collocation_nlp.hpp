@@ -14,8 +14,9 @@
 // whose indices in w are contiguous (plus T, the last variable when the time is free), so one
 // local function gives the defects, the objective share h/2 (L_k + L_{k+1}) and, on the last
 // interval, the terminal cost and final constraints. Values and first derivatives: one
-// Jet pass per new x (cached for eval_f/grad_f/g/jac_g); Hessian of the Lagrangian: one
-// SecondOrderJet pass, accumulated into the lower triangle.
+// Jet pass per new x (cached for eval_f/grad_f/g/jac_g); Hessian of the Lagrangian: node
+// terms in SecondOrderJet<kNode>, composed for the midpoint (eval_h), accumulated into the
+// lower triangle.
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -159,20 +160,58 @@ class CollocationNlp final : public Ipopt::TNLP {
       }
       return true;
     }
-    using H = SecondOrderJet<kLocal>;
+    // Structured second-order pass (the one-pass SecondOrderJet<kLocal> over Local() did
+    // the same sums with every operation on a kLocal x kLocal Hessian, 40 % of a comparator
+    // iteration). f and L at a node depend on that node's kNode values only, so they are
+    // expanded in SecondOrderJet<kNode>, once per node; f at the midpoint y(v) is expanded
+    // in y and composed with y's expansion in v (Compose). x_{k+1} - x_k is linear and adds
+    // nothing. Only the terminal terms use the full local expansion, on the last interval.
+    using HN = SecondOrderJet<kNode>;
+    using HL = SecondOrderJet<kLocal>;
     std::fill(values, values + nele_hess, 0.0);
-    std::array<H, kLocal> v;
+    const double horizon = Horizon(x);
+    const double h_value = horizon / static_cast<double>(num_nodes_ - 1);
+    const HL h_free = HL(horizon, 2 * kNode) / static_cast<double>(num_nodes_ - 1);
+    auto times_h = [&](const HL& g) { return free_time_ ? h_free * g : g * h_value; };
+    node_f_.resize(static_cast<size_t>(num_nodes_));
+    node_l_.resize(static_cast<size_t>(num_nodes_));
+    for (int k = 0; k < num_nodes_; ++k) {
+      std::array<HN, kNode> z;
+      for (int a = 0; a < kNode; ++a) z[a] = HN(x[k * kNode + a], a);
+      model_.Dynamics(z.data(), z.data() + kNx, node_f_[k].data());
+      node_l_[k] = model_.StageCost(z.data(), z.data() + kNx);
+    }
     for (int k = 0; k + 1 < num_nodes_; ++k) {
-      const bool last = k + 2 == num_nodes_;
-      for (int a = 0; a < 2 * kNode; ++a) v[a] = H(x[k * kNode + a], a);
-      v[2 * kNode] = H(Horizon(x), 2 * kNode);
-      std::array<H, kNx> defect;
-      std::array<H, kNf> fin;
-      H obj;
-      if (!Local(v.data(), last, defect.data(), &obj, fin.data())) return false;
-      H s = obj * obj_factor;
-      for (int i = 0; i < kNx; ++i) s += defect[i] * lambda_in[k * kNx + i];
-      if (last) {
+      const double* lambda = lambda_in + k * kNx;
+      const std::array<HN, kNx>& f0 = node_f_[k];
+      const std::array<HN, kNx>& f1 = node_f_[k + 1];
+      // Midpoint y = ((x0 + x1)/2 + h (f0 - f1)/8, (u0 + u1)/2) in the local variables.
+      std::array<HL, kNode> y;
+      for (int i = 0; i < kNode; ++i) {
+        y[i] = HL(0.5 * (x[k * kNode + i] + x[(k + 1) * kNode + i]));
+        y[i].v(i) = y[i].v(kNode + i) = 0.5;
+        if (i < kNx) y[i] += times_h(Lift(f0[i], 0) - Lift(f1[i], 1)) / 8.0;
+      }
+      std::array<HN, kNode> ym;
+      for (int a = 0; a < kNode; ++a) ym[a] = HN(y[a].a, a);
+      std::array<HN, kNx> fc;
+      model_.Dynamics(ym.data(), ym.data() + kNx, fc.data());
+      // Lagrangian share: -h/6 lambda'(f0 + 4 fc + f1) + obj_factor h/2 (L0 + L1).
+      HN l0 = node_l_[k] * (0.5 * obj_factor), l1 = node_l_[k + 1] * (0.5 * obj_factor);
+      HN lc = HN(0.0);
+      for (int i = 0; i < kNx; ++i) {
+        l0 += f0[i] * (-lambda[i] / 6.0);
+        l1 += f1[i] * (-lambda[i] / 6.0);
+        lc += fc[i] * (-4.0 * lambda[i] / 6.0);
+      }
+      HL s = times_h(Lift(l0, 0) + Lift(l1, 1) + Compose(lc, y));
+      if (k + 2 == num_nodes_) {
+        std::array<HL, kLocal> v;
+        for (int a = 0; a < 2 * kNode; ++a) v[a] = HL(x[k * kNode + a], a);
+        v[2 * kNode] = HL(horizon, 2 * kNode);
+        std::array<HL, kNf> fin;
+        s += model_.TerminalCost(v.data() + kNode, v[2 * kNode]) * obj_factor;
+        model_.FinalConstraint(v.data() + kNode, v[2 * kNode], fin.data());
         for (int j = 0; j < kNf; ++j) s += fin[j] * lambda_in[(num_nodes_ - 1) * kNx + j];
       }
       const int* table = &hess_table_[static_cast<size_t>(k) * kLocal * kLocal];
@@ -247,6 +286,26 @@ class CollocationNlp final : public Ipopt::TNLP {
     }
   }
 
+  // g, expanded in the kNode values of node `node` (0 or 1), in the local variables.
+  static SecondOrderJet<kLocal> Lift(const SecondOrderJet<kNode>& g, int node) {
+    SecondOrderJet<kLocal> r(g.a);
+    r.v.template segment<kNode>(node * kNode) = g.v;
+    r.h.template block<kNode, kNode>(node * kNode, node * kNode) = g.h;
+    return r;
+  }
+  // phi(y(v)) from phi expanded in y and each y_a expanded in v (the chain rule):
+  //   d phi = J' dphi/dy,  d2 phi = J' (d2phi/dy2) J + sum_a dphi/dy_a d2 y_a,  J = dy/dv.
+  static SecondOrderJet<kLocal> Compose(const SecondOrderJet<kNode>& phi,
+                                        const std::array<SecondOrderJet<kLocal>, kNode>& y) {
+    Eigen::Matrix<double, kNode, kLocal> jac;
+    for (int a = 0; a < kNode; ++a) jac.row(a) = y[a].v.transpose();
+    SecondOrderJet<kLocal> r(phi.a);
+    r.v.noalias() = jac.transpose() * phi.v;
+    r.h.noalias() = jac.transpose() * (phi.h * jac);
+    for (int a = 0; a < kNode; ++a) r.h += phi.v(a) * y[a].h;
+    return r;
+  }
+
   template <typename T>
   bool Local(const T* v, bool last, T* defect, T* objective_out, T* final_values) const {
     const T& horizon = v[2 * kNode];
@@ -314,6 +373,9 @@ class CollocationNlp final : public Ipopt::TNLP {
   Eigen::VectorXd grad_, g_, jac_;
   std::vector<Index> hess_rows_, hess_cols_;
   std::vector<int> hess_table_;  // per interval, kLocal x kLocal -> entry (or -1)
+  // eval_h's node expansions of f and L, kept to reuse their memory.
+  std::vector<std::array<SecondOrderJet<kNode>, kNx>> node_f_;
+  std::vector<SecondOrderJet<kNode>> node_l_;
 };
 
 }  // namespace harrier::planner::internal

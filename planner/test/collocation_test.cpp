@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 #include <ceres/jet.h>
 
+#include "../src/collocation_nlp.hpp"
 #include "../src/collocation_second_order.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/collocation.hpp"
@@ -62,6 +63,97 @@ TEST(CollocationTest, SecondOrderJetMatchesDifferencedJetGradient) {
     const Eigen::Matrix<double, 5, 1> d = (f(jp).v - f(jm).v) / (2 * step);
     for (int a = 0; a < 5; ++a) EXPECT_NEAR(s.h(a, b), d(a), 1e-6 * (1.0 + std::abs(d(a))));
   }
+}
+
+// A model nonlinear in every state, input and T, to test the NLP's assembled Hessian.
+struct HessianTestModel {
+  static constexpr int kNx = 3;
+  static constexpr int kNu = 2;
+  static constexpr int kNumFinal = 2;
+  template <typename T>
+  void Dynamics(const T* x, const T* u, T* x_dot) const {
+    using std::cos;
+    using std::sin;
+    x_dot[0] = x[1] * cos(x[2]) + u[0] * u[1];
+    x_dot[1] = sin(x[0]) * u[0] - x[1] * x[1] / (1.0 + x[2] * x[2]);
+    x_dot[2] = x[0] * x[1] * u[1] + cos(u[0]);
+  }
+  template <typename T>
+  T StageCost(const T* x, const T* u) const {
+    using std::sin;
+    return x[0] * x[0] * x[1] + sin(x[2]) * u[0] + u[1] * u[1] * u[0];
+  }
+  template <typename T>
+  T TerminalCost(const T* x, const T& horizon) const {
+    return x[0] * x[1] * horizon + x[2] * x[2] / horizon;
+  }
+  template <typename T>
+  void FinalConstraint(const T* x, const T& horizon, T* g) const {
+    using std::sin;
+    g[0] = x[0] * horizon * horizon + sin(x[1]);
+    g[1] = x[2] * x[1] * x[0];
+  }
+};
+
+// eval_h against central differences of the NLP's exact Lagrangian gradient
+// obj_factor grad f + jac_g' lambda (from eval_grad_f and eval_jac_g).
+void ExpectHessianMatchesDifferencedGradient(bool free_time) {
+  using Nlp = internal::CollocationNlp<HessianTestModel>;
+  using Index = Ipopt::Index;
+  Nlp nlp(HessianTestModel{}, 5, free_time);
+  nlp.horizon_s = 1.7;
+  Index n = 0, m = 0, nnz_jac = 0, nnz_h = 0;
+  Nlp::IndexStyleEnum style;
+  ASSERT_TRUE(nlp.get_nlp_info(n, m, nnz_jac, nnz_h, style));
+  Eigen::VectorXd x(n), lambda(m);
+  for (Index i = 0; i < n; ++i) x(i) = 0.3 + 0.7 * std::sin(1.3 * i + 0.4);
+  if (free_time) x(n - 1) = 1.7;
+  for (Index r = 0; r < m; ++r) lambda(r) = std::cos(0.9 * r + 0.2);
+  const double obj_factor = 0.8;
+  std::vector<Index> jr(nnz_jac), jc(nnz_jac), hr(nnz_h), hc(nnz_h);
+  ASSERT_TRUE(nlp.eval_jac_g(n, x.data(), true, m, nnz_jac, jr.data(), jc.data(), nullptr));
+  ASSERT_TRUE(nlp.eval_h(n, x.data(), true, obj_factor, m, lambda.data(), true, nnz_h, hr.data(),
+                         hc.data(), nullptr));
+  auto lagrangian_gradient = [&](const Eigen::VectorXd& at) {
+    Eigen::VectorXd grad(n);
+    std::vector<double> jac(nnz_jac);
+    EXPECT_TRUE(nlp.eval_grad_f(n, at.data(), true, grad.data()));
+    EXPECT_TRUE(nlp.eval_jac_g(n, at.data(), false, m, nnz_jac, nullptr, nullptr, jac.data()));
+    grad *= obj_factor;
+    for (Index e = 0; e < nnz_jac; ++e) grad(jc[e]) += jac[e] * lambda(jr[e]);
+    return grad;
+  };
+  // When the Hessian of the Lagrangian is evaluated.
+  std::vector<double> h(nnz_h);
+  ASSERT_TRUE(nlp.eval_h(n, x.data(), true, obj_factor, m, lambda.data(), true, nnz_h, nullptr,
+                         nullptr, h.data()));
+  Eigen::MatrixXd hess = Eigen::MatrixXd::Zero(n, n);
+  for (Index e = 0; e < nnz_h; ++e) {
+    ASSERT_GE(hr[e], hc[e]) << "lower triangle only";
+    hess(hr[e], hc[e]) = hess(hc[e], hr[e]) = h[e];
+  }
+  // Then every entry, in the sparsity pattern or not, matches the differenced gradient.
+  const double step = 1e-6;
+  double max_entry = 0.0;
+  for (Index b = 0; b < n; ++b) {
+    Eigen::VectorXd xp = x, xm = x;
+    xp(b) += step;
+    xm(b) -= step;
+    const Eigen::VectorXd d = (lagrangian_gradient(xp) - lagrangian_gradient(xm)) / (2 * step);
+    for (Index a = 0; a < n; ++a) {
+      EXPECT_NEAR(hess(a, b), d(a), 1e-6 * (1.0 + std::abs(d(a)))) << "entry (" << a << ", " << b << ")";
+      max_entry = std::max(max_entry, std::abs(d(a)));
+    }
+  }
+  EXPECT_GT(max_entry, 1.0);  // the test model is not near-linear at this point
+}
+
+TEST(CollocationTest, NlpHessianMatchesDifferencedGradientFixedTime) {
+  ExpectHessianMatchesDifferencedGradient(false);
+}
+
+TEST(CollocationTest, NlpHessianMatchesDifferencedGradientFreeTime) {
+  ExpectHessianMatchesDifferencedGradient(true);
 }
 
 TEST(CollocationTest, VanDerPolNtgCostWithinOnePercentOfFineCollocation) {
