@@ -118,11 +118,14 @@ OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
     p.initial_values = {{0, 0}, {0, 0}, {M_PI / 2, 0}};
   }
   p.integrated_cost = MakeAutoDiffPointFunction<8, kDuctedFanFlatDim>(
-      HoverStageCost{cfg.params, cfg.q_diag.cwiseSqrt(), cfg.r_diag.cwiseSqrt()});
+      HoverStageCost{cfg.params, cfg.q_diag.cwiseSqrt(), cfg.r_diag.cwiseSqrt()},
+      kDuctedFanNonlinearFlat);
+  // Linear in Z: x_hat is Z's state part.
   p.final_cost = MakeAutoDiffPointFunction<6, kDuctedFanFlatDim>(
-      HoverTerminalCost{cfg.params, clf.residual_matrix});
+      HoverTerminalCost{cfg.params, clf.residual_matrix}, 0);
   PointConstraint c;
-  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(DynamicsAndInputs{cfg.params});
+  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(DynamicsAndInputs{cfg.params},
+                                                                 kDuctedFanNonlinearFlat);
   c.lower = Eigen::Vector3d(0.0, cfg.fxb_min_n, cfg.fzb_min_n);
   c.upper = Eigen::Vector3d(0.0, cfg.fxb_max_n, cfg.fzb_max_n);
   p.trajectory_constraints.push_back(std::move(c));

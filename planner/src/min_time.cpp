@@ -53,9 +53,10 @@ OcpProblem MakeMinTimeProblem(const MinTimeConfig& cfg) {
   p.free_final_time = true;
   p.initial_values = {{cfg.x0_m, 0, 0}, {cfg.z0_m, 0, 0}, {M_PI / 2, 0}};
   p.final_values = {{cfg.xf_m, 0, 0}, {cfg.zf_m, 0, 0}, {M_PI / 2, 0}};
-  p.final_cost = MakeAutoDiffPointFunction<1, kDuctedFanFlatDim>(TimeCost{});
+  p.final_cost = MakeAutoDiffPointFunction<1, kDuctedFanFlatDim>(TimeCost{}, 0);  // no Z
   PointConstraint c;
-  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(MinTimeConstraints{cfg.params});
+  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(MinTimeConstraints{cfg.params},
+                                                                 kDuctedFanNonlinearFlat);
   c.lower = Eigen::Vector3d(0.0, cfg.fxb_min_n, cfg.fzb_min_n);
   c.upper = Eigen::Vector3d(0.0, cfg.fxb_max_n, cfg.fzb_max_n);
   p.trajectory_constraints.push_back(std::move(c));

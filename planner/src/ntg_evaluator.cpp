@@ -377,28 +377,49 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       any = any || weights[t].squaredNorm() > 0.0;
     }
     if (!any) continue;
-    // gamma(Z) = sum_terms dF/dZ(Z)' weights; hz = d gamma / dZ by forward differences.
-    auto eval_gamma = [&](const Eigen::VectorXd& z, Eigen::VectorXd* g) {
-      g->setZero();
-      for (size_t t = 0; t < point_terms.size(); ++t) {
-        if (weights[t].squaredNorm() == 0.0) continue;
-        const PointFunction& f = *point_terms[t].function;
-        const int nv = f.NumValues();
-        vals.resize(nv);
-        jf.resize(nv, nf + 1);
-        if (!f.Evaluate(z.data(), horizon, vals.data(), jf.data())) return false;
-        g->noalias() += jf.leftCols(nf).transpose() * weights[t];
-      }
+    // gamma(Z) = sum_terms dF/dZ(Z)' weights; hz = d gamma / dZ by forward differences,
+    // over the entries some term is nonlinear in (PointFunction::NonlinearFlatMask). A term
+    // affine in entry k keeps its base gamma_t: the same sum, in the same order, as
+    // evaluating it again.
+    uint64_t nonlinear = 0;
+    if (gamma_terms_.size() < point_terms.size()) gamma_terms_.resize(point_terms.size());
+    auto eval_term = [&](size_t t, const Eigen::VectorXd& z, Eigen::VectorXd* g) {
+      const PointFunction& f = *point_terms[t].function;
+      const int nv = f.NumValues();
+      vals.resize(nv);
+      jf.resize(nv, nf + 1);
+      if (!f.Evaluate(z.data(), horizon, vals.data(), jf.data())) return false;
+      g->noalias() = jf.leftCols(nf).transpose() * weights[t];
       return true;
     };
-    if (!eval_gamma(z_, &gamma0)) return false;
+    for (size_t t = 0; t < point_terms.size(); ++t) {
+      if (weights[t].squaredNorm() == 0.0) continue;
+      const uint64_t mask = point_terms[t].function->NonlinearFlatMask();
+      if (mask == 0) continue;  // affine: no curvature
+      nonlinear |= mask;
+      if (!eval_term(t, z_, &gamma_terms_[t])) return false;
+    }
     hz.setZero();
     for (int k = 0; k < nf; ++k) {
       if (bz.row(k).squaredNorm() == 0.0) continue;  // fixed at this point
+      if (k < 64 && !((nonlinear >> k) & 1u)) continue;
       const double h = 1e-7 * (1.0 + std::abs(z_(k)));
       zp = z_;
       zp(k) += h;
-      if (!eval_gamma(zp, &gamma)) return false;
+      gamma0.setZero();
+      gamma.setZero();
+      for (size_t t = 0; t < point_terms.size(); ++t) {
+        if (weights[t].squaredNorm() == 0.0) continue;
+        const uint64_t mask = point_terms[t].function->NonlinearFlatMask();
+        if (mask == 0) continue;
+        gamma0 += gamma_terms_[t];
+        if (k >= 64 || ((mask >> k) & 1u)) {
+          if (!eval_term(t, zp, &gamma_t_)) return false;
+          gamma += gamma_t_;
+        } else {
+          gamma += gamma_terms_[t];
+        }
+      }
       hz.col(k) = (gamma - gamma0) / h;
     }
     const Eigen::MatrixXd hs = 0.5 * (hz + hz.transpose());

@@ -111,6 +111,8 @@ class NtgEvaluator final : public ceres::CostFunction {
   mutable std::vector<double> inv_pow_;
   mutable Eigen::VectorXd fill_a_, fill_da_;  // FillFixedCoefficients scratch
   mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic> jz_;
+  mutable std::vector<Eigen::VectorXd> gamma_terms_;  // LagrangianCurvature: per-term base
+  mutable Eigen::VectorXd gamma_t_;
 };
 
 }  // namespace harrier::planner

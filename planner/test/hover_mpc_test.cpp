@@ -122,6 +122,48 @@ double JacobianError(const ceres::GradientChecker::ProbeResults& r) {
          r.jacobians[0].cwiseAbs().maxCoeff();
 }
 
+TEST(HoverMpcTest, NonlinearFlatMasksAreExact) {
+  // Given the hover MPC's point functions and the flat entries each declares itself affine
+  // in (a clear bit of NonlinearFlatMask: the SQP's curvature skips those entries).
+  HoverMpcConfig cfg;
+  cfg.max_z_excursion_m = 1.0;  // the linear z row too
+  const HoverClf clf = ComputeHoverClf(cfg.params, cfg.q_diag, cfg.r_diag, cfg.clf_gamma);
+  ASSERT_TRUE(clf.ok) << clf.message;
+  const OcpProblem p = MakeHoverMpcProblem(cfg, clf);
+  std::vector<const PointFunction*> functions{p.integrated_cost.get(), p.final_cost.get()};
+  for (const PointConstraint& c : p.trajectory_constraints) functions.push_back(c.function.get());
+  for (const PointFunction* f : functions) {
+    ASSERT_NE(f, nullptr);
+    const int nf = f->NumFlat(), nv = f->NumValues();
+    const uint64_t mask = f->NonlinearFlatMask();
+    int nonlinear_seen = 0;
+    for (int trial = 0; trial < 3; ++trial) {
+      Eigen::VectorXd z(nf);
+      for (int i = 0; i < nf; ++i) z(i) = 0.8 * std::sin(1.7 * i + 2.3 * trial + 0.5);
+      z(6) += M_PI / 2;  // theta near hover
+      std::vector<double> values(nv), jac(nv * (nf + 1)), values_k(nv), jac_k(nv * (nf + 1));
+      ASSERT_TRUE(f->Evaluate(z.data(), 3.0, values.data(), jac.data()));
+      for (int k = 0; k < nf; ++k) {
+        // When entry k moves far.
+        Eigen::VectorXd zk = z;
+        zk(k) += 0.37;
+        ASSERT_TRUE(f->Evaluate(zk.data(), 3.0, values_k.data(), jac_k.data()));
+        double change = 0.0;
+        for (size_t e = 0; e < jac.size(); ++e) change = std::max(change, std::abs(jac_k[e] - jac[e]));
+        // Then the Jacobian stays where the bit is clear, and moves somewhere it is set.
+        if (!((mask >> k) & 1u)) {
+          EXPECT_LE(change, 1e-12) << "entry " << k << " is declared affine";
+        } else if (change > 1e-6) {
+          ++nonlinear_seen;
+        }
+      }
+    }
+    if (mask != 0) {
+      EXPECT_GT(nonlinear_seen, 0) << "a set bit that no probe needed";
+    }
+  }
+}
+
 TEST(HoverMpcTest, GradientCheckerAcceptsTheJacobian) {
   // Given the hover MPC residuals at a forward-flight guess (V well above the smoothing
   // speed of the aero model) with lambda = 0, mu = 10 (no AL row near its kink).

@@ -13,6 +13,8 @@
 // simulated plant share one model. z points DOWN, theta = pi/2 at hover.
 #include <cmath>
 
+#include <cstdint>
+
 #include <Eigen/Core>
 
 #include "harrier/model/ducted_fan.hpp"
@@ -21,6 +23,12 @@ namespace harrier::planner {
 
 constexpr int kDuctedFanFlatDim = 9;
 constexpr int kDuctedFanMaxDerivative = 2;
+// Flat entries Z = (x, x', x'', z, z', z'', theta, theta', theta'') that DuctedFanFromFlat's
+// inputs and residual are nonlinear in (PointFunction::NonlinearFlatMask): the aerodynamic
+// loads depend on (x', z', theta), the inputs rotate (x'', z'') by theta; the positions,
+// theta' and theta'' enter linearly, and the state is Z itself.
+constexpr uint64_t kDuctedFanNonlinearFlat =
+    (uint64_t{1} << 1) | (uint64_t{1} << 2) | (uint64_t{1} << 4) | (uint64_t{1} << 5) | (uint64_t{1} << 6);
 
 /// state (6), input (2) and the residual of the third equation of eq. (20) from Z.
 template <typename T>

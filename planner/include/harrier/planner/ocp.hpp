@@ -19,6 +19,7 @@
 // eliminates the first (last) r coefficients of output j, so those conditions hold
 // exactly (clamped spline: derivative d at an end depends only on the d + 1 end
 // coefficients).
+#include <cstdint>
 #include <limits>
 #include <memory>
 #include <string>
@@ -50,6 +51,10 @@ class PointFunction {
   /// the last column is d/dT. Returns false on a numerical failure.
   virtual bool Evaluate(const double* z, double horizon_s, double* values,
                         double* jacobian) const = 0;
+  /// Bit i set: flat entry i may enter nonlinearly. A clear bit promises that the Jacobian
+  /// does not depend on entry i (the function is affine in it), so the SQP's curvature
+  /// differences skip it (NtgEvaluator::LagrangianCurvature). Default: every entry.
+  virtual uint64_t NonlinearFlatMask() const { return ~uint64_t{0}; }
 };
 
 /// Forward-mode automatic differentiation of a functor
@@ -57,8 +62,10 @@ class PointFunction {
 template <typename Functor, int kNumValues, int kNumFlat>
 class AutoDiffPointFunction final : public PointFunction {
  public:
-  explicit AutoDiffPointFunction(Functor functor) : functor_(std::move(functor)) {}
+  explicit AutoDiffPointFunction(Functor functor, uint64_t nonlinear_mask = ~uint64_t{0})
+      : functor_(std::move(functor)), nonlinear_mask_(nonlinear_mask) {}
   int NumValues() const override { return kNumValues; }
+  uint64_t NonlinearFlatMask() const override { return nonlinear_mask_; }
   int NumFlat() const override { return kNumFlat; }
   bool Evaluate(const double* z, double horizon_s, double* values,
                 double* jacobian) const override {
@@ -78,12 +85,14 @@ class AutoDiffPointFunction final : public PointFunction {
 
  private:
   Functor functor_;
+  uint64_t nonlinear_mask_;
 };
 
 template <int kNumValues, int kNumFlat, typename Functor>
-std::unique_ptr<PointFunction> MakeAutoDiffPointFunction(Functor functor) {
+std::unique_ptr<PointFunction> MakeAutoDiffPointFunction(Functor functor,
+                                                         uint64_t nonlinear_mask = ~uint64_t{0}) {
   return std::make_unique<AutoDiffPointFunction<Functor, kNumValues, kNumFlat>>(
-      std::move(functor));
+      std::move(functor), nonlinear_mask);
 }
 
 /// values = A Z + b T + c (a linear constraint or cost residual).
@@ -94,6 +103,7 @@ class LinearPointFunction final : public PointFunction {
   int NumFlat() const override { return static_cast<int>(a_.cols()); }
   bool Evaluate(const double* z, double horizon_s, double* values,
                 double* jacobian) const override;
+  uint64_t NonlinearFlatMask() const override { return 0; }
 
  private:
   Eigen::MatrixXd a_;
