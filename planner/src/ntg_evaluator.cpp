@@ -319,9 +319,20 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
         for (int d = 0; d <= max_der_[j]; ++d) {
           jz_.col(d) = row_scale.cwiseProduct(jf_.col(flat_offset_[j] + d)) * inv_pow[d];
         }
-        // Tiny operands (nv x (d+1) times (d+1) x p): the coefficient-based product; the
-        // general one packs its operands for blocked kernels, half the evaluation's time.
-        rows.middleCols(var_offset_[j], num_free_[j]).noalias() = jz_.lazyProduct(basis_free_[i][j]);
+        // Tiny operands (nv x (d+1) times (d+1) x p): a plain loop (the general product
+        // packs its operands for blocked kernels, half the evaluation's time; the lazy one
+        // pays Eigen's dynamic-size overhead per coefficient).
+        const Eigen::MatrixXd& basis = basis_free_[i][j];
+        const int nd = max_der_[j] + 1;
+        for (int c = 0; c < num_free_[j]; ++c) {
+          double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals() +
+                        term.residual_offset;
+          for (int r = 0; r < nv; ++r) {
+            double sum = jz_(r, 0) * basis(0, c);
+            for (int d = 1; d < nd; ++d) sum += jz_(r, d) * basis(d, c);
+            out[r] = sum;
+          }
+        }
       }
       if (free_t) {
         dval_.noalias() = jf_.leftCols(num_flat_).lazyProduct(dz_dlogt_);
@@ -348,6 +359,9 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
   Eigen::VectorXd zp(nf), gamma0(nf), gamma(nf), vals;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf;
   std::vector<Eigen::VectorXd> weights(8);
+  std::vector<int> differenced;
+  differenced.reserve(nf);
+  Eigen::MatrixXd bk, hk, hb;
   for (int i = 0; i < problem_.num_breakpoints; ++i) {
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
@@ -400,9 +414,11 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       if (!eval_term(t, z_, &gamma_terms_[t])) return false;
     }
     hz.setZero();
+    differenced.clear();
     for (int k = 0; k < nf; ++k) {
       if (bz.row(k).squaredNorm() == 0.0) continue;  // fixed at this point
       if (k < 64 && !((nonlinear >> k) & 1u)) continue;
+      differenced.push_back(k);
       const double h = 1e-7 * (1.0 + std::abs(z_(k)));
       zp = z_;
       zp(k) += h;
@@ -422,8 +438,20 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       }
       hz.col(k) = (gamma - gamma0) / h;
     }
-    const Eigen::MatrixXd hs = 0.5 * (hz + hz.transpose());
-    s->noalias() += bz.transpose() * hs * bz;
+    // hz is zero outside the differenced rows and columns (an affine entry's Jacobian
+    // column is constant), so s += B_K' hs_K B_K; lazy products, as these are a few rows.
+    const int nk = static_cast<int>(differenced.size());
+    if (nk == 0) continue;
+    bk.resize(nk, num_variables_);
+    hk.resize(nk, nk);
+    for (int a = 0; a < nk; ++a) {
+      bk.row(a) = bz.row(differenced[a]);
+      for (int c = 0; c < nk; ++c) {
+        hk(a, c) = 0.5 * (hz(differenced[a], differenced[c]) + hz(differenced[c], differenced[a]));
+      }
+    }
+    hb.noalias() = hk.lazyProduct(bk);
+    s->noalias() += bk.transpose().lazyProduct(hb);
   }
   return s->allFinite();
 }
