@@ -55,15 +55,12 @@ struct DuctedFanParams {
   double GravityEff() const { return mg_eff_n / mass_kg; }
 };
 
-/// Aerodynamic loads (F_Xa, F_Za, M_a) of eq. (20) [N, N, N m]; T may be a Ceres Jet.
+/// Aerodynamic loads (F_Xa, F_Za, M_a) of eq. (20) [N, N, N m] from s = sin(theta),
+/// c = cos(theta) (callers that need them too compute them once); T may be a Ceres Jet.
 template <typename T>
-Eigen::Matrix<T, 3, 1> DuctedFanAeroLoads(const DuctedFanParams& p, const T& theta, const T& x_dot,
-                                          const T& z_dot) {
-  using std::cos;
-  using std::sin;
+Eigen::Matrix<T, 3, 1> DuctedFanAeroLoadsSinCos(const DuctedFanParams& p, const T& s, const T& c,
+                                                const T& x_dot, const T& z_dot) {
   using std::sqrt;
-  const T s = sin(theta);
-  const T c = cos(theta);
   const T a = s * x_dot + c * z_dot;  // V sin(alpha)
   const T b = c * x_dot - s * z_dot;  // V cos(alpha)
   const T v2 = x_dot * x_dot + z_dot * z_dot;
@@ -77,6 +74,15 @@ Eigen::Matrix<T, 3, 1> DuctedFanAeroLoads(const DuctedFanParams& p, const T& the
   return loads;
 }
 
+/// The same at pitch theta.
+template <typename T>
+Eigen::Matrix<T, 3, 1> DuctedFanAeroLoads(const DuctedFanParams& p, const T& theta, const T& x_dot,
+                                          const T& z_dot) {
+  using std::cos;
+  using std::sin;
+  return DuctedFanAeroLoadsSinCos(p, T(sin(theta)), T(cos(theta)), x_dot, z_dot);
+}
+
 /// Accelerations (x'', z'', theta'') of eq. (20) for state q and input u; T may be a Jet.
 template <typename T>
 Eigen::Matrix<T, 3, 1> DuctedFanAccelerations(const DuctedFanParams& p,
@@ -86,7 +92,7 @@ Eigen::Matrix<T, 3, 1> DuctedFanAccelerations(const DuctedFanParams& p,
   using std::sin;
   const T s = sin(q(kTheta));
   const T c = cos(q(kTheta));
-  const Eigen::Matrix<T, 3, 1> aero = DuctedFanAeroLoads(p, q(kTheta), q(kXDot), q(kZDot));
+  const Eigen::Matrix<T, 3, 1> aero = DuctedFanAeroLoadsSinCos(p, s, c, q(kXDot), q(kZDot));
   Eigen::Matrix<T, 3, 1> acc;
   acc(0) = (-aero(0) + u(kU0) * c + u(kU1) * s) / p.mass_kg;
   acc(1) = (p.mg_eff_n - aero(1) - u(kU0) * s + u(kU1) * c) / p.mass_kg;

@@ -39,9 +39,9 @@ void DuctedFanFromFlat(const model::DuctedFanParams& p, const T* z, T* state, T*
   const T& x_d = z[1];
   const T& z_d = z[4];
   const T& theta = z[6];
-  const Eigen::Matrix<T, 3, 1> aero = model::DuctedFanAeroLoads(p, theta, x_d, z_d);
   const T s = sin(theta);
   const T c = cos(theta);
+  const Eigen::Matrix<T, 3, 1> aero = model::DuctedFanAeroLoadsSinCos(p, s, c, x_d, z_d);
   const T a1 = p.mass_kg * z[2] + aero(0);
   const T a2 = p.mass_kg * z[5] + aero(1) - p.mg_eff_n;
   const T f_xb = a1 * c - a2 * s;
