@@ -2,50 +2,105 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
+#include <memory>
 #include <stdexcept>
+#include <type_traits>
 
 #include "harrier/planner/ducted_fan_flat.hpp"
 
 namespace harrier::planner {
 namespace {
 
-// x_hat, u_hat of eq. (21) from the flat vector (target-relative positions).
-template <typename T>
-void HoverErrors(const model::DuctedFanParams& p, const T* z, T* x_hat, T* u_hat, T* phi) {
-  T u[2];
-  DuctedFanFromFlat(p, z, x_hat, u, phi);
-  x_hat[2] -= M_PI / 2;
-  if (u_hat != nullptr) {
-    u_hat[0] = u[0] - p.mg_eff_n;
-    u_hat[1] = u[1];
+// DuctedFanFromFlat at the last Z it was asked for, shared by the stage cost and the
+// constraint rows: the evaluator calls both at every breakpoint, in turn, at the same Z (and
+// at the same perturbed Z in the curvature's differences), so the second call reuses the
+// first's inputs and residual. Keyed on the whole argument (values and, for Jets, their
+// derivatives), so a hit returns bitwise what the call would. One per problem; the
+// evaluator using it is single-threaded (ntg_evaluator.hpp).
+class FlatMapMemo {
+ public:
+  explicit FlatMapMemo(const model::DuctedFanParams& p) : params_(p) {}
+  const model::DuctedFanParams& params() const { return params_; }
+  // input (2) and residual of Z; T = double or the Jet of AutoDiffPointFunction are memoised.
+  template <typename T>
+  void InputsAndResidual(const T* z, T* input, T* residual) {
+    if constexpr (std::is_same_v<T, double>) {
+      Lookup(&double_, z, input, residual);
+    } else if constexpr (std::is_same_v<T, Jet>) {
+      Lookup(&jet_, z, input, residual);
+    } else {
+      DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), input, residual);
+    }
   }
+
+ private:
+  using Jet = ceres::Jet<double, kDuctedFanFlatDim + 1>;
+  template <typename T>
+  struct Entry {
+    bool valid = false;
+    T z[kDuctedFanFlatDim];
+    T input[2];
+    T residual;
+  };
+  static bool Same(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
+  static bool Same(const Jet& a, const Jet& b) {
+    return Same(a.a, b.a) && std::memcmp(a.v.data(), b.v.data(), sizeof(double) * Jet::DIMENSION) == 0;
+  }
+  template <typename T>
+  void Lookup(Entry<T>* e, const T* z, T* input, T* residual) {
+    bool hit = e->valid;
+    for (int i = 0; hit && i < kDuctedFanFlatDim; ++i) hit = Same(e->z[i], z[i]);
+    if (!hit) {
+      std::copy(z, z + kDuctedFanFlatDim, e->z);
+      DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), e->input, &e->residual);
+      e->valid = true;
+    }
+    input[0] = e->input[0];
+    input[1] = e->input[1];
+    *residual = e->residual;
+  }
+
+  model::DuctedFanParams params_;
+  Entry<double> double_;
+  Entry<Jet> jet_;
+};
+
+// x_hat of eq. (21): Z's state part (target-relative positions), theta from hover.
+template <typename T>
+void HoverStateError(const T* z, T* x_hat) {
+  x_hat[0] = z[0];
+  x_hat[1] = z[3];
+  x_hat[2] = z[6] - M_PI / 2;
+  x_hat[3] = z[1];
+  x_hat[4] = z[4];
+  x_hat[5] = z[7];
 }
 
 // Residuals (sqrt(Q) x_hat, sqrt(R) u_hat): 1/2 |r|^2 = q(x, u) of eq. (21).
 struct HoverStageCost {
-  model::DuctedFanParams params;
+  std::shared_ptr<FlatMapMemo> flat;
   Eigen::Matrix<double, 6, 1> sqrt_q;
   Eigen::Vector2d sqrt_r;
   template <typename T>
   bool operator()(const T* z, const T& /*horizon*/, T* r) const {
-    T x_hat[6], u_hat[2];
-    HoverErrors(params, z, x_hat, u_hat, static_cast<T*>(nullptr));
+    T x_hat[6], u[2], phi;
+    HoverStateError(z, x_hat);
+    flat->InputsAndResidual(z, u, &phi);
     for (int i = 0; i < 6; ++i) r[i] = sqrt_q(i) * x_hat[i];
-    for (int i = 0; i < 2; ++i) r[6 + i] = sqrt_r(i) * u_hat[i];
+    r[6] = sqrt_r(0) * (u[0] - flat->params().mg_eff_n);
+    r[7] = sqrt_r(1) * u[1];
     return true;
   }
 };
 
 // Residuals sqrt(2 gamma) L' x_hat(T): 1/2 |r|^2 = V = gamma x_hat'P x_hat.
 struct HoverTerminalCost {
-  model::DuctedFanParams params;
   model::StateMatrix m;
   template <typename T>
   bool operator()(const T* z, const T& /*horizon*/, T* r) const {
     Eigen::Matrix<T, 6, 1> x_hat;
-    T u[2];
-    DuctedFanFromFlat(params, z, x_hat.data(), u, static_cast<T*>(nullptr));
-    x_hat(2) -= M_PI / 2;
+    HoverStateError(z, x_hat.data());
     Eigen::Map<Eigen::Matrix<T, 6, 1>> out(r);
     out = m.cast<T>() * x_hat;
     return true;
@@ -54,11 +109,11 @@ struct HoverTerminalCost {
 
 // Values (Phi / r_f, F_Xb, F_Zb) for the trajectory constraint rows.
 struct DynamicsAndInputs {
-  model::DuctedFanParams params;
+  std::shared_ptr<FlatMapMemo> flat;
   template <typename T>
   bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    DuctedFanFromFlat(params, z, static_cast<T*>(nullptr), g + 1, g);
-    g[0] /= params.r_f_m;  // Phi / r_f [N]: the same units and scale as the input rows
+    flat->InputsAndResidual(z, g + 1, g);
+    g[0] /= flat->params().r_f_m;  // Phi / r_f [N]: the same units and scale as the input rows
     return true;
   }
 };
@@ -117,14 +172,15 @@ OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
   } else {
     p.initial_values = {{0, 0}, {0, 0}, {M_PI / 2, 0}};
   }
+  const auto flat = std::make_shared<FlatMapMemo>(cfg.params);
   p.integrated_cost = MakeAutoDiffPointFunction<8, kDuctedFanFlatDim>(
-      HoverStageCost{cfg.params, cfg.q_diag.cwiseSqrt(), cfg.r_diag.cwiseSqrt()},
+      HoverStageCost{flat, cfg.q_diag.cwiseSqrt(), cfg.r_diag.cwiseSqrt()},
       kDuctedFanNonlinearFlat);
   // Linear in Z: x_hat is Z's state part.
   p.final_cost = MakeAutoDiffPointFunction<6, kDuctedFanFlatDim>(
-      HoverTerminalCost{cfg.params, clf.residual_matrix}, 0);
+      HoverTerminalCost{clf.residual_matrix}, 0);
   PointConstraint c;
-  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(DynamicsAndInputs{cfg.params},
+  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(DynamicsAndInputs{flat},
                                                                  kDuctedFanNonlinearFlat);
   c.lower = Eigen::Vector3d(0.0, cfg.fxb_min_n, cfg.fzb_min_n);
   c.upper = Eigen::Vector3d(0.0, cfg.fxb_max_n, cfg.fzb_max_n);
