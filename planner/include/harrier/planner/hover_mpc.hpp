@@ -61,6 +61,8 @@ struct HoverMpcConfig {
 
 /// The NTG problem in target-relative coordinates with x0 = hover at the origin (set the
 /// initial values before solving). Throws std::invalid_argument on a bad config or CLF.
+/// Its stage cost and constraint rows share a memo of the flat map: evaluate one problem
+/// from one thread at a time (as NtgSolver does).
 OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& config, const HoverClf& clf);
 
 struct HoverTarget {
