@@ -45,6 +45,7 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
     const OutputSpec& out = problem_.outputs[j];
     flat_offset_.push_back(problem_.FlatOffset(j));
     max_der_.push_back(out.max_derivative);
+    flat_output_.insert(flat_output_.end(), out.max_derivative + 1, j);
     num_coef_.push_back(out.spline.NumCoefficients());
     knots_.push_back(MakeClampedKnots(out.spline));
     const int p = num_coef_.back();
@@ -361,7 +362,6 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
   std::vector<Eigen::VectorXd> weights(8);
   std::vector<int> differenced;
   differenced.reserve(nf);
-  Eigen::MatrixXd bk, hk, hb;
   for (int i = 0; i < problem_.num_breakpoints; ++i) {
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
@@ -439,19 +439,23 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       hz.col(k) = (gamma - gamma0) / h;
     }
     // hz is zero outside the differenced rows and columns (an affine entry's Jacobian
-    // column is constant), so s += B_K' hs_K B_K; lazy products, as these are a few rows.
-    const int nk = static_cast<int>(differenced.size());
-    if (nk == 0) continue;
-    bk.resize(nk, num_variables_);
-    hk.resize(nk, nk);
-    for (int a = 0; a < nk; ++a) {
-      bk.row(a) = bz.row(differenced[a]);
-      for (int c = 0; c < nk; ++c) {
-        hk(a, c) = 0.5 * (hz(differenced[a], differenced[c]) + hz(differenced[c], differenced[a]));
+    // column is constant), and the row of B for flat entry k of output j is the basis row
+    // over j's coefficients only: s += B_K' hs_K B_K block by block, in plain loops (a few
+    // rows of at most a dozen columns: a general product's overhead would dominate).
+    for (const int ka : differenced) {
+      const int ja = flat_output_[ka];
+      for (const int kc : differenced) {
+        const double w = 0.5 * (hz(ka, kc) + hz(kc, ka));
+        if (w == 0.0) continue;
+        const int jc = flat_output_[kc];
+        for (int q = 0; q < num_free_[jc]; ++q) {
+          const double wq = w * bz(kc, var_offset_[jc] + q);
+          double* col = s->data() + static_cast<Eigen::Index>(var_offset_[jc] + q) * num_variables_ +
+                        var_offset_[ja];
+          for (int r = 0; r < num_free_[ja]; ++r) col[r] += wq * bz(ka, var_offset_[ja] + r);
+        }
       }
     }
-    hb.noalias() = hk.lazyProduct(bk);
-    s->noalias() += bk.transpose().lazyProduct(hb);
   }
   return s->allFinite();
 }

@@ -88,6 +88,7 @@ class NtgEvaluator final : public ceres::CostFunction {
   int num_variables_ = 0;
   int num_constraint_rows_ = 0;
   double fixed_horizon_s_ = 1.0;
+  std::vector<int> flat_output_;  // the output of each flat entry
   std::vector<int> flat_offset_, max_der_, num_coef_, var_offset_, num_free_, r0_, r1_;
   std::vector<std::vector<double>> knots_;
   std::vector<std::vector<int>> free_index_;
