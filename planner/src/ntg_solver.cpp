@@ -401,7 +401,10 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
     const auto jg = b.jac.bottomRows(m_g);
     if (relinearise) {
       const auto jr = b.jac.topRows(m_r);
-      jtj.noalias() = jr.transpose() * jr;
+      // J'J: the symmetric rank update computes one triangle (half the product's work).
+      jtj.setZero();
+      jtj.selfadjointView<Eigen::Lower>().rankUpdate(jr.transpose());
+      jtj.triangularView<Eigen::StrictlyUpper>() = jtj.transpose();
       scale = jtj.diagonal().cwiseMax(1e-6).cwiseMin(1e32);  // Marquardt scaling, as TinySolver
       q.noalias() = jr.transpose() * b.res.head(m_r);
       for (int i = 0; i < n_eq; ++i) a_eq.row(i) = jg.row(b.eq_rows[i]);
