@@ -52,8 +52,9 @@ class FlatMapMemo {
     bool hit = e->valid;
     for (int i = 0; hit && i < kDuctedFanFlatDim; ++i) hit = Same(e->z[i], z[i]);
     if (!hit) {
-      std::copy(z, z + kDuctedFanFlatDim, e->z);
+      e->valid = false;  // until the values match the key
       DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), e->input, &e->residual);
+      std::copy(z, z + kDuctedFanFlatDim, e->z);
       e->valid = true;
     }
     input[0] = e->input[0];

@@ -53,7 +53,7 @@ OcpProblem MakeMinTimeProblem(const MinTimeConfig& cfg) {
   p.free_final_time = true;
   p.initial_values = {{cfg.x0_m, 0, 0}, {cfg.z0_m, 0, 0}, {M_PI / 2, 0}};
   p.final_values = {{cfg.xf_m, 0, 0}, {cfg.zf_m, 0, 0}, {M_PI / 2, 0}};
-  p.final_cost = MakeAutoDiffPointFunction<1, kDuctedFanFlatDim>(TimeCost{}, 0);  // no Z
+  p.final_cost = MakeAutoDiffPointFunction<1, kDuctedFanFlatDim>(TimeCost{}, 0);  // no Z at all
   PointConstraint c;
   c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(MinTimeConstraints{cfg.params},
                                                                  kDuctedFanNonlinearFlat);

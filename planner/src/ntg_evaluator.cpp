@@ -438,10 +438,10 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       }
       hz.col(k) = (gamma - gamma0) / h;
     }
-    // hz is zero outside the differenced rows and columns (an affine entry's Jacobian
-    // column is constant), and the row of B for flat entry k of output j is the basis row
-    // over j's coefficients only: s += B_K' hs_K B_K block by block, in plain loops (a few
-    // rows of at most a dozen columns: a general product's overhead would dominate).
+    // hz is zero outside the differenced rows and columns (no Jacobian entry depends on an
+    // entry whose mask bit is clear), and the row of B for flat entry k of output j is the
+    // basis row over j's coefficients only: s += B_K' hs_K B_K block by block, in plain loops
+    // (a few rows of at most a dozen columns: a general product's overhead would dominate).
     for (const int ka : differenced) {
       const int ja = flat_output_[ka];
       for (const int kc : differenced) {

@@ -53,7 +53,8 @@ class NtgEvaluator final : public ceres::CostFunction {
   /// coefficient variables (n x n; the log T row and column are left zero):
   ///   S = sum_i B_i' [ sum_costs w_i^2 sum_j r_j d2r_j/dZ2 + sum_rows lambda_k d2g_k/dZ2 ] B_i
   /// with B_i = dZ(t_i)/dv; the Z-space second derivatives by forward differences of the
-  /// analytic Z-Jacobians (nflat + 1 point evaluations per term and breakpoint).
+  /// analytic Z-Jacobians (1 + one per entry in the terms' NonlinearFlatMask evaluations
+  /// per term and breakpoint).
   bool LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
                            Eigen::MatrixXd* s) const;
   /// Residuals before the first constraint row (the cost part of r).

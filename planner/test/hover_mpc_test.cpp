@@ -7,6 +7,8 @@
 
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/ducted_fan_flat.hpp"
+#include "harrier/planner/min_time.hpp"
+#include "../src/ntg_evaluator.hpp"
 
 namespace harrier::planner {
 namespace {
@@ -122,18 +124,13 @@ double JacobianError(const ceres::GradientChecker::ProbeResults& r) {
          r.jacobians[0].cwiseAbs().maxCoeff();
 }
 
-TEST(HoverMpcTest, NonlinearFlatMasksAreExact) {
-  // Given the hover MPC's point functions and the flat entries each declares itself affine
-  // in (a clear bit of NonlinearFlatMask: the SQP's curvature skips those entries).
-  HoverMpcConfig cfg;
-  cfg.max_z_excursion_m = 1.0;  // the linear z row too
-  const HoverClf clf = ComputeHoverClf(cfg.params, cfg.q_diag, cfg.r_diag, cfg.clf_gamma);
-  ASSERT_TRUE(clf.ok) << clf.message;
-  const OcpProblem p = MakeHoverMpcProblem(cfg, clf);
+// Every clear bit of each function's NonlinearFlatMask: moving that entry far leaves the
+// Jacobian (d/dZ and d/dT) unchanged. And some set bit is seen to move it.
+void ExpectNonlinearFlatMasksExact(const OcpProblem& p) {
   std::vector<const PointFunction*> functions{p.integrated_cost.get(), p.final_cost.get()};
   for (const PointConstraint& c : p.trajectory_constraints) functions.push_back(c.function.get());
   for (const PointFunction* f : functions) {
-    ASSERT_NE(f, nullptr);
+    if (f == nullptr) continue;
     const int nf = f->NumFlat(), nv = f->NumValues();
     const uint64_t mask = f->NonlinearFlatMask();
     int nonlinear_seen = 0;
@@ -150,7 +147,7 @@ TEST(HoverMpcTest, NonlinearFlatMasksAreExact) {
         ASSERT_TRUE(f->Evaluate(zk.data(), 3.0, values_k.data(), jac_k.data()));
         double change = 0.0;
         for (size_t e = 0; e < jac.size(); ++e) change = std::max(change, std::abs(jac_k[e] - jac[e]));
-        // Then the Jacobian stays where the bit is clear, and moves somewhere it is set.
+        // Then the Jacobian stays where the bit is clear.
         if (!((mask >> k) & 1u)) {
           EXPECT_LE(change, 1e-12) << "entry " << k << " is declared affine";
         } else if (change > 1e-6) {
@@ -159,9 +156,67 @@ TEST(HoverMpcTest, NonlinearFlatMasksAreExact) {
       }
     }
     if (mask != 0) {
-      EXPECT_GT(nonlinear_seen, 0) << "a set bit that no probe needed";
+      EXPECT_GT(nonlinear_seen, 0) << "a mask with bits set, but no set bit moved the Jacobian";
     }
   }
+}
+
+TEST(HoverMpcTest, NonlinearFlatMasksAreExact) {
+  // Given the hover MPC's point functions (with the linear z row) and the minimum-time
+  // problem's.
+  HoverMpcConfig cfg;
+  cfg.max_z_excursion_m = 1.0;
+  const HoverClf clf = ComputeHoverClf(cfg.params, cfg.q_diag, cfg.r_diag, cfg.clf_gamma);
+  ASSERT_TRUE(clf.ok) << clf.message;
+  ExpectNonlinearFlatMasksExact(MakeHoverMpcProblem(cfg, clf));
+  ExpectNonlinearFlatMasksExact(MakeMinTimeProblem(MinTimeConfig{}));
+}
+
+TEST(HoverMpcTest, LagrangianCurvatureMatchesDifferencedGradient) {
+  // Given the hover MPC's evaluator (raw constraint rows, as the SQP uses it) at a
+  // forward-flight point and multipliers of both signs on every row.
+  HoverMpcConfig cfg;
+  const HoverClf clf = ComputeHoverClf(cfg.params, cfg.q_diag, cfg.r_diag, cfg.clf_gamma);
+  ASSERT_TRUE(clf.ok) << clf.message;
+  NtgEvaluator e(MakeHoverMpcProblem(cfg, clf));
+  ASSERT_TRUE(e.SetInitialValues(0, {-6.0, 1.5, 0.2}));
+  ASSERT_TRUE(e.SetInitialValues(1, {0.3, -0.4, 0.1}));
+  ASSERT_TRUE(e.SetInitialValues(2, {1.2, 0.2}));
+  e.raw_constraints = true;
+  const int n = e.NumVariables(), m = e.NumResiduals(), m_r = e.NumCostResiduals();
+  Eigen::VectorXd v(n);
+  for (int i = 0; i < n; ++i) v(i) = 0.4 * std::sin(0.9 * i + 0.3) - (i % 3 == 0 ? 3.0 : 0.0);
+  Eigen::VectorXd lambda(e.NumConstraintRows());
+  for (int k = 0; k < lambda.size(); ++k) lambda(k) = 2.0 * std::cos(1.1 * k + 0.2);
+  // When its curvature S is computed, and the Hessian of 1/2 |r_cost|^2 + lambda'g by central
+  // differences of the exact gradient J_r'r + G'lambda, less the Gauss-Newton part J_r'J_r.
+  Eigen::MatrixXd s;
+  ASSERT_TRUE(e.LagrangianCurvature(v.data(), lambda, &s));
+  auto gradient = [&](const Eigen::VectorXd& at, Eigen::MatrixXd* jac_out) {
+    Eigen::VectorXd r(m);
+    Eigen::MatrixXd jac(m, n);
+    EXPECT_TRUE(e.EvaluateColMajor(at.data(), r.data(), jac.data()));
+    if (jac_out != nullptr) *jac_out = jac;
+    return Eigen::VectorXd(jac.topRows(m_r).transpose() * r.head(m_r) +
+                           jac.bottomRows(m - m_r).transpose() * lambda);
+  };
+  Eigen::MatrixXd jac0;
+  gradient(v, &jac0);
+  Eigen::MatrixXd hessian(n, n);
+  const double step = 1e-5;
+  for (int b = 0; b < n; ++b) {
+    Eigen::VectorXd vp = v, vm = v;
+    vp(b) += step;
+    vm(b) -= step;
+    hessian.col(b) = (gradient(vp, nullptr) - gradient(vm, nullptr)) / (2 * step);
+  }
+  const Eigen::MatrixXd reference =
+      hessian - jac0.topRows(m_r).transpose() * jac0.topRows(m_r);
+  // Then they agree entry by entry, to the differencing's accuracy.
+  const double scale = std::max(1.0, reference.cwiseAbs().maxCoeff());
+  EXPECT_GT(scale, 10.0);  // the point is well off linear
+  EXPECT_LT((s - reference).cwiseAbs().maxCoeff(), 1e-5 * scale)
+      << "max |S| " << s.cwiseAbs().maxCoeff() << ", max |reference| " << scale;
 }
 
 TEST(HoverMpcTest, GradientCheckerAcceptsTheJacobian) {

@@ -9,7 +9,7 @@
 //   residual Phi(Z) = J theta'' - M_a + (I_p Omega / r_s) x' cos(theta) - F_Zb r_f   [N m]
 //            (the third equation, enforced at every breakpoint as Phi = 0)
 //
-// The aerodynamic loads come from model::DuctedFanAeroLoads, so the planner and the
+// The aerodynamic loads come from model::DuctedFanAeroLoadsSinCos, so the planner and the
 // simulated plant share one model. z points DOWN, theta = pi/2 at hover.
 #include <cmath>
 

@@ -51,9 +51,11 @@ class PointFunction {
   /// the last column is d/dT. Returns false on a numerical failure.
   virtual bool Evaluate(const double* z, double horizon_s, double* values,
                         double* jacobian) const = 0;
-  /// Bit i set: flat entry i may enter nonlinearly. A clear bit promises that the Jacobian
-  /// does not depend on entry i (the function is affine in it), so the SQP's curvature
-  /// differences skip it (NtgEvaluator::LagrangianCurvature). Default: every entry.
+  /// Bit i set: flat entry i may have second derivatives. A clear bit promises that no
+  /// Jacobian entry depends on entry i (it enters only as c z_i, added to terms without
+  /// it: z_0 z_1 is affine in z_0 but needs both bits), so the SQP's curvature differences
+  /// skip it (NtgEvaluator::LagrangianCurvature). Entries from 64 on are always differenced
+  /// unless the mask is 0 (a function affine in every entry, skipped). Default: every entry.
   virtual uint64_t NonlinearFlatMask() const { return ~uint64_t{0}; }
 };
 
