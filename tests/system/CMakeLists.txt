@@ -29,6 +29,8 @@ set_tests_properties(system_record_bad_files system_replay_timing system_estimat
 set_tests_properties(system_record_full_stack system_record_bad_files system_replay_timing
                      system_estimator_replay system_mcap_independent_reader PROPERTIES
                      LABELS system TIMEOUT 240 RUN_SERIAL TRUE)
+# Two replays (1x, 2x) of ~45 s and ~25 s, each run once more after a machine stall.
+set_tests_properties(system_replay_timing PROPERTIES TIMEOUT 400)
 
 # Receding horizon flight (issue 4): the short Fig. 8 experiment and a mission change.
 set(mpc_script ${CMAKE_CURRENT_SOURCE_DIR}/mpc_flight_test.sh)

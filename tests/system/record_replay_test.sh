@@ -156,28 +156,33 @@ PY
   baseline=$(cat "$out/jitter_before.txt")
   echo "this machine's timer jitter (5 ms sleeps, 3 s): p99 $baseline ms"
   result=0
-  for rate in 1 2; do
+  # One replay at RATE into a second recorder, with the probe running; its verdict on the
+  # 1 ms target (exit 0 met, 1 not met).
+  replay_once() {
+    local rate=$1
     harrier_shm_clean
     rm -f "$out/replayed_$rate.mcap" "$out/jitter_$rate.txt"
     # Replayer and recorder at SCHED_FIFO, as the stack runs (a warning without the right).
     "$bin/harrier_record" --domain "$domain" --output "$out/replayed_$rate.mcap" \
       --realtime-priority 20 > "$out/replayed_$rate.log" 2>&1 &
-    rpid=$!
+    local rpid=$!
     # The same 5 ms sleep probe during the replay: this VM's stalls come and go, so a
     # baseline taken before can miss the one that hits the replay.
     python3 "$probe" 0 "$out/jitter_$rate.txt" &
-    jpid=$!
+    local jpid=$!
     timeout 180 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --rate $rate --wait-readers 10 \
       --realtime-priority 30 --timing-json "$out/replay_$rate.json" | tail -1
     kill -TERM $jpid; wait $jpid
+    local during
     during=$(cat "$out/jitter_$rate.txt" 2>/dev/null || echo 0)
     echo "timer jitter during the ${rate}x replay: p99 $during ms"
+    local jitter
     jitter=$(python3 -c "print(max($baseline, $during))")
     sleep 1
     kill -INT $rpid; wait $rpid
     "$bin/harrier_bag" timing "$rec" "$out/replayed_$rate.mcap" --rate $rate \
       --json "$out/replay_timing_$rate.json" | tail -1
-    python3 - "$out/replay_timing_$rate.json" "$jitter" $rate <<'PY' || result=1
+    python3 - "$out/replay_timing_$rate.json" "$jitter" $rate <<'PY'
 import json, sys
 t = json.load(open(sys.argv[1])); base = float(sys.argv[2]); rate = sys.argv[3]
 missing = sum(x["missing"] for x in t["topics"])
@@ -186,6 +191,20 @@ print(f"rate {rate}x: inter-sample timing error p50 {t['p50_ms']:.3f} ms, p99 {t
       f"{missing} samples missing; limit {limit:.3f} ms ({'1 ms' if base < 0.5 else 'machine jitter + 1 ms'})")
 sys.exit(0 if t["p99_ms"] < limit and missing == 0 else 1)
 PY
+  }
+  for rate in 1 2; do
+    if ! replay_once $rate; then
+      # A replay during which the replayer itself (SCHED_FIFO) was held off its deadline for
+      # over 20 ms (its own send-time error) was timed through a machine stall, not its
+      # timing: it is run once more, and the second verdict stands (docs/design.md).
+      stalled=$(python3 -c "import json; print(int(json.load(open('$out/replay_$rate.json'))['send_error_max_ms'] > 20.0))")
+      if [ "$stalled" = 1 ]; then
+        echo "rate ${rate}x: the replayer was held off for $(python3 -c "import json; print(round(json.load(open('$out/replay_$rate.json'))['send_error_max_ms'], 1))") ms (a machine stall): once more"
+        replay_once $rate || result=1
+      else
+        result=1
+      fi
+    fi
   done
   harrier_shm_clean
   timeout 60 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --fast --start 2 --topics 'harrier/state' \
