@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <utility>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -357,11 +358,12 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
   const int nf = num_flat_;
   Eigen::MatrixXd bz = Eigen::MatrixXd::Zero(nf, num_variables_);
   Eigen::MatrixXd hz(nf, nf);
-  Eigen::VectorXd zp(nf), gamma0(nf), gamma(nf), vals;
+  Eigen::VectorXd zp(nf), vals;
   Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf;
   std::vector<Eigen::VectorXd> weights(8);
-  std::vector<int> differenced;
+  std::vector<int> differenced;  // the flat entries differenced at a breakpoint
   differenced.reserve(nf);
+  std::vector<std::pair<size_t, uint64_t>> curved;  // (term, mask) with curvature there
   for (int i = 0; i < problem_.num_breakpoints; ++i) {
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
@@ -391,12 +393,9 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       any = any || weights[t].squaredNorm() > 0.0;
     }
     if (!any) continue;
-    // gamma(Z) = sum_terms dF/dZ(Z)' weights; hz = d gamma / dZ by forward differences,
-    // over the entries some term is nonlinear in (PointFunction::NonlinearFlatMask). A term
-    // affine in entry k keeps its base gamma_t: the same sum, in the same order, as
-    // evaluating it again.
-    uint64_t nonlinear = 0;
-    if (gamma_terms_.size() < point_terms.size()) gamma_terms_.resize(point_terms.size());
+    // gamma_t(Z) = dF_t/dZ(Z)' weights_t per term; hz = d(sum_t gamma_t)/dZ by forward
+    // differences, over the entries some term is nonlinear in (NonlinearFlatMask): column k
+    // sums the differences of the terms nonlinear in entry k (the others' gamma_t stay put).
     auto eval_term = [&](size_t t, const Eigen::VectorXd& z, Eigen::VectorXd* g) {
       const PointFunction& f = *point_terms[t].function;
       const int nv = f.NumValues();
@@ -406,10 +405,13 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       g->noalias() = jf.leftCols(nf).transpose() * weights[t];
       return true;
     };
+    if (gamma_terms_.size() < point_terms.size()) gamma_terms_.resize(point_terms.size());
+    curved.clear();
+    uint64_t nonlinear = 0;
     for (size_t t = 0; t < point_terms.size(); ++t) {
-      if (weights[t].squaredNorm() == 0.0) continue;
       const uint64_t mask = point_terms[t].function->NonlinearFlatMask();
-      if (mask == 0) continue;  // affine: no curvature
+      if (mask == 0 || weights[t].squaredNorm() == 0.0) continue;  // no curvature
+      curved.emplace_back(t, mask);
       nonlinear |= mask;
       if (!eval_term(t, z_, &gamma_terms_[t])) return false;
     }
@@ -422,21 +424,12 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
       const double h = 1e-7 * (1.0 + std::abs(z_(k)));
       zp = z_;
       zp(k) += h;
-      gamma0.setZero();
-      gamma.setZero();
-      for (size_t t = 0; t < point_terms.size(); ++t) {
-        if (weights[t].squaredNorm() == 0.0) continue;
-        const uint64_t mask = point_terms[t].function->NonlinearFlatMask();
-        if (mask == 0) continue;
-        gamma0 += gamma_terms_[t];
-        if (k >= 64 || ((mask >> k) & 1u)) {
-          if (!eval_term(t, zp, &gamma_t_)) return false;
-          gamma += gamma_t_;
-        } else {
-          gamma += gamma_terms_[t];
-        }
+      for (const auto& [t, mask] : curved) {
+        if (k < 64 && !((mask >> k) & 1u)) continue;
+        if (!eval_term(t, zp, &gamma_t_)) return false;
+        hz.col(k) += gamma_t_ - gamma_terms_[t];
       }
-      hz.col(k) = (gamma - gamma0) / h;
+      hz.col(k) /= h;
     }
     // hz is zero outside the differenced rows and columns (no Jacobian entry depends on an
     // entry whose mask bit is clear), and the row of B for flat entry k of output j is the

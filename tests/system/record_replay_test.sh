@@ -197,9 +197,9 @@ PY
       # A replay during which the replayer itself (SCHED_FIFO) was held off its deadline for
       # over 20 ms (its own send-time error) was timed through a machine stall, not its
       # timing: it is run once more, and the second verdict stands (docs/design.md).
-      stalled=$(python3 -c "import json; print(int(json.load(open('$out/replay_$rate.json'))['send_error_max_ms'] > 20.0))")
-      if [ "$stalled" = 1 ]; then
-        echo "rate ${rate}x: the replayer was held off for $(python3 -c "import json; print(round(json.load(open('$out/replay_$rate.json'))['send_error_max_ms'], 1))") ms (a machine stall): once more"
+      held=$(python3 -c "import json; print(json.load(open('$out/replay_$rate.json'))['send_error_max_ms'])")
+      if awk -v h="$held" 'BEGIN { exit !(h > 20.0) }'; then
+        echo "rate ${rate}x: the replayer was held off for $held ms (a machine stall): once more"
         replay_once $rate || result=1
       else
         result=1
