@@ -466,6 +466,11 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       return false;
     };
     double sigma_eq = 0.0;
+    auto use_eq_model = [&]() {  // back to h with the equalities' sigma term only
+      h = h_eq;
+      q_qp = q_eq;
+      sigma = sigma_eq;
+    };
     if (use_curvature) {
       // The Lagrangian's Hessian need only be positive on the equalities' null space
       // (near a regular minimum): 1/2 sigma |A_eq d - b_eq|^2 is added, which changes
@@ -485,9 +490,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
         if (pd) {
           augmented = active;
         } else {
-          h = h_eq;
-          q_qp = q_eq;
-          sigma = sigma_eq;
+          use_eq_model();
         }
       }
       if (!pd && options_.sqp_indefinite_gauss_newton) {
@@ -516,9 +519,7 @@ NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
       if (!kept) {
         HARRIER_SQP_TRACE("  augmented bounds left the active set\n");
         augmented.clear();
-        h = h_eq;
-        q_qp = q_eq;
-        sigma = sigma_eq;
+        use_eq_model();
         clip(&h);
         active = active_start;
         qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
