@@ -51,20 +51,20 @@ function(harrier_test name)
   set_tests_properties(${name} PROPERTIES LABELS "${T_LABELS}" TIMEOUT 300)
 endfunction()
 
-# services <- components <- apps (STYLE.md 3): the DDS runtime comes first so each
-# component's app/ can link it; the algorithm libraries never do.
+# Layers, bottom up (docs/design.md "Layout"; tests/deps/check_layers.py enforces them):
+# model <- planner/ntg <- planner; config and the DDS runtime (services/) <- the processes
+# in each component's app/ and the tools. Algorithm libraries never see DDS or protobuf.
+add_subdirectory(model)
+add_subdirectory(services/config)
 if(HARRIER_BUILD_DDS)
   add_subdirectory(idl)
   add_subdirectory(services)
 endif()
-add_subdirectory(model)
+add_subdirectory(planner)
 add_subdirectory(estimator)
 add_subdirectory(tracker)
-add_subdirectory(planner)
-if(HARRIER_BUILD_DDS)
-  add_subdirectory(planner/node)  # the planner process; planner/app holds the NTG tools
-endif()
 add_subdirectory(io_bridge)
+add_subdirectory(tools)
 add_subdirectory(tests)
 if(HARRIER_BUILD_BENCH)
   add_subdirectory(bench)

@@ -30,7 +30,7 @@ namespace {
 
 using harrier::planner::HoverMpcConfig;
 using harrier::planner::PlannerSolution;
-using harrier::planner::RecedingHorizonPlanner;
+using harrier::planner::HoverMpc;
 
 // A failed solve's cost is printed negative.
 double SignedCost(const PlannerSolution& s) { return s.ok() ? s.cost : -s.cost; }
@@ -38,7 +38,7 @@ double SignedCost(const PlannerSolution& s) { return s.ok() ? s.cost : -s.cost; 
 int PrintBranches(const HoverMpcConfig& cfg, const std::vector<harrier::planner::bench::Sample>& seq) {
   const size_t n = seq.size();
   std::vector<double> warm(n), cold(n), cold_ms(n);
-  RecedingHorizonPlanner chain(cfg), fresh(cfg);
+  HoverMpc chain(cfg), fresh(cfg);
   for (size_t k = 0; k < n; ++k) {
     warm[k] = SignedCost(chain.Solve(seq[k].t, seq[k].x, seq[k].u, {}));
     fresh.Reset();
@@ -52,7 +52,7 @@ int PrintBranches(const HoverMpcConfig& cfg, const std::vector<harrier::planner:
               "'= warm' where it meets the first chain):\n");
   for (size_t k0 = 0; k0 < n; ++k0) {
     if (!(cold[k0] > 0.0 && cold[k0] < 0.98 * warm[k0])) continue;
-    RecedingHorizonPlanner branch(cfg);
+    HoverMpc branch(cfg);
     std::printf("from %zu:", k0);
     for (size_t k = k0; k < n; ++k) {
       const PlannerSolution s = branch.Solve(seq[k].t, seq[k].x, seq[k].u, {});
@@ -105,7 +105,7 @@ int main(int argc, char** argv) {
   const tracker::TwoDofController ctrl(model::DuctedFan(cfg.params), tracker_config);
   bench::Feedback feedback;
   if (tracked) {
-    feedback = [&](const model::StateVector& x, const DesiredPoint& d) {
+    feedback = [&](const model::StateVector& x, const model::DesiredPoint& d) {
       return ctrl.Compute(x, tracker::Reference{d.state, d.input, true});
     };
   }
@@ -125,7 +125,7 @@ int main(int argc, char** argv) {
     std::printf("states: flown with this planner%s\n", tracked ? " under the tracker" : "");
   }
   if (branches) return PrintBranches(cfg, seq);
-  RecedingHorizonPlanner planner(cfg);
+  HoverMpc planner(cfg);
   planner.Solve(seq[0].t, seq[0].x, seq[0].u, {});  // primes the warm start, as the bench
   std::printf("%3s %-7s %5s %9s %10s %10s %15s %9s\n", "k", "status", "iters", "cost",
               "|Phi| bp", "|Phi| fine", "F_Xb fine [N]", "time [ms]");
@@ -133,19 +133,19 @@ int main(int argc, char** argv) {
     const bench::Sample& s = seq[k];
     if (cold) planner.Reset();
     const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
-    const SplineTrajectory& tr = sol.trajectory;
+    const model::SplineTrajectory& tr = sol.trajectory;
     double res_fine = 0.0, res_bp = 0.0, f_min = INFINITY, f_max = -INFINITY;
     if (!tr.outputs.empty()) {
       constexpr int kGrid = 600;
       for (int i = 0; i <= kGrid; ++i) {
-        const DesiredPoint p = EvaluateDuctedFanTrajectory(cfg.params, tr, tr.horizon_s * i / kGrid);
+        const model::DesiredPoint p = model::EvaluateDuctedFanTrajectory(cfg.params, tr, tr.horizon_s * i / kGrid);
         res_fine = std::max(res_fine, std::abs(p.dynamics_residual_n_m));
         f_min = std::min(f_min, p.input(0));
         f_max = std::max(f_max, p.input(0));
       }
       for (int i = 0; i < cfg.num_breakpoints; ++i) {
         const double t = tr.horizon_s * i / (cfg.num_breakpoints - 1);
-        res_bp = std::max(res_bp, std::abs(EvaluateDuctedFanTrajectory(cfg.params, tr, t).dynamics_residual_n_m));
+        res_bp = std::max(res_bp, std::abs(model::EvaluateDuctedFanTrajectory(cfg.params, tr, t).dynamics_residual_n_m));
       }
     }
     // ok, or how it came about: "ok-al" (the SQP failed, its AL fallback converged),

@@ -7,6 +7,7 @@
 // written by harrier_hover_sequence), not from a planner run: a generated sequence depends
 // on the solver under test (after its first fold, docs/ntg.md), so two solvers, or two
 // versions of one, would be timed on different states.
+#include <benchmark/benchmark.h>
 #include <time.h>
 
 #include <algorithm>
@@ -19,8 +20,6 @@
 #include <sstream>
 #include <string>
 #include <vector>
-
-#include <benchmark/benchmark.h>
 
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/integrator.hpp"
@@ -42,10 +41,10 @@ inline model::StateVector Hover(double x) {
 
 /// The input applied to the plant at time t into a plan: by default its feedforward;
 /// harrier_hover_chain --tracked passes the tracker's 2-DOF law on the true state.
-using Feedback = std::function<model::InputVector(const model::StateVector& x, const DesiredPoint& d)>;
+using Feedback = std::function<model::InputVector(const model::StateVector& x, const model::DesiredPoint& d)>;
 
 inline std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n, const Feedback& feedback = {}) {
-  RecedingHorizonPlanner planner(cfg);
+  HoverMpc planner(cfg);
   const model::DuctedFan plant(cfg.params);
   std::vector<Sample> seq;
   Sample s{0.0, Hover(-6.0), plant.HoverInput()};
@@ -57,13 +56,13 @@ inline std::vector<Sample> HoverSequence(const HoverMpcConfig& cfg, int n, const
     for (int m = 0; m < 50; ++m) {
       model::InputVector u = s.u;
       if (have && feedback) {
-        u = feedback(s.x, EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3));
+        u = feedback(s.x, model::EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3));
       } else if (have) {
-        u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input;
+        u = model::EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, m * 1e-3 + 5e-4).input;
       }
       s.x = model::Rk4Step(plant, s.x, u, 1e-3);
     }
-    if (have) s.u = EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
+    if (have) s.u = model::EvaluateDuctedFanTrajectory(cfg.params, sol.trajectory, 0.05).input;
     s.t += 0.05;
   }
   return seq;

@@ -2,15 +2,15 @@
 // warm, and the minimum-time problem cold and warm. Per-solve wall times are collected and
 // reported as counters median_us / p99_us (wall), cpu_median_us / cpu_p99_us (thread CPU) and
 // converged_frac (one core: taskset -c 1).
+#include <benchmark/benchmark.h>
+
 #include <algorithm>
 #include <chrono>
 #include <vector>
 
-#include <benchmark/benchmark.h>
-
+#include "harrier/examples/min_time.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/hover_mpc.hpp"
-#include "harrier/planner/min_time.hpp"
 #include "hover_sequence.hpp"
 
 namespace harrier::planner {
@@ -24,7 +24,7 @@ using bench::Sample;
 void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm) {
   const std::vector<Sample> seq = bench::StoredSequence(state, cfg);
   if (seq.empty()) return;
-  RecedingHorizonPlanner planner(cfg);
+  HoverMpc planner(cfg);
   bench::Times times;
   int ok = 0;
   size_t k = 0;
@@ -86,11 +86,11 @@ BENCHMARK(BM_HoverMpc16)
 
 void BM_MinTime(benchmark::State& state) {
   const bool warm = state.range(0) != 0;
-  MinTimeConfig cfg;
-  NtgSolver solver(MakeMinTimeProblem(cfg));
-  solver.SetGuess(MinTimeLinearGuess(cfg));
+  examples::MinTimeConfig cfg;
+  ntg::NtgSolver solver(examples::MakeMinTimeProblem(cfg));
+  solver.SetGuess(examples::MinTimeLinearGuess(cfg));
   solver.Solve();
-  const SplineTrajectory base = solver.CurrentTrajectory();
+  const model::SplineTrajectory base = solver.CurrentTrajectory();
   bench::Times times;
   int ok = 0;
   int k = 0;
@@ -101,10 +101,10 @@ void BM_MinTime(benchmark::State& state) {
     if (!warm) {
       solver.ResetMultipliers();
       solver.SetHorizon(cfg.horizon_guess_s);
-      solver.SetGuess(MinTimeLinearGuess(cfg));
+      solver.SetGuess(examples::MinTimeLinearGuess(cfg));
     }
     const double cpu0 = bench::ThreadCpuUs();
-    const NtgResult r = solver.Solve();
+    const ntg::NtgResult r = solver.Solve();
     times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0, r.outer_iterations);
     ok += r.ok() ? 1 : 0;
   }

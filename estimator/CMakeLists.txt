@@ -13,6 +13,10 @@ if(BUILD_TESTING)
   )
 endif()
 
-if(HARRIER_BUILD_DDS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
+# The estimator's configuration schema and its translation to EkfConfig: shared by the
+# estimator process and the replay tool, so that both build the same filter.
+add_subdirectory(config)
+
+if(HARRIER_BUILD_DDS)
   add_subdirectory(app)
 endif()

@@ -1,5 +1,6 @@
 add_library(harrier_io_bridge
   src/simulator.cpp
+  src/plant_loop.cpp
 )
 add_library(harrier::io_bridge ALIAS harrier_io_bridge)
 target_include_directories(harrier_io_bridge PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -8,11 +9,11 @@ target_compile_options(harrier_io_bridge PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_io_bridge_test
-    SOURCES test/simulator_test.cpp
+    SOURCES test/simulator_test.cpp test/plant_loop_test.cpp
     LIBS harrier::io_bridge
   )
 endif()
 
-if(HARRIER_BUILD_DDS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
+if(HARRIER_BUILD_DDS)
   add_subdirectory(app)
 endif()

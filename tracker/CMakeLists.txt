@@ -1,5 +1,6 @@
 add_library(harrier_tracker
   src/controller.cpp
+  src/mode_manager.cpp
 )
 add_library(harrier::tracker ALIAS harrier_tracker)
 target_include_directories(harrier_tracker PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -8,11 +9,11 @@ target_compile_options(harrier_tracker PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_tracker_test
-    SOURCES test/controller_test.cpp
+    SOURCES test/controller_test.cpp test/mode_manager_test.cpp
     LIBS harrier::tracker
   )
 endif()
 
-if(HARRIER_BUILD_DDS AND EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/app/CMakeLists.txt)
+if(HARRIER_BUILD_DDS)
   add_subdirectory(app)
 endif()

@@ -1,17 +1,18 @@
 // estimator: the EKF process. Fuses each position measurement as it arrives (on the DDS
 // listener thread, for the lowest latency) with the latest applied command as the input,
 // and publishes the estimate with its covariance and provenance.
-#include <mutex>
-
 #include <spdlog/spdlog.h>
 
-#include "ekf_config_from_proto.hpp"
+#include <mutex>
+
 #include "estimator_config.pb.h"
+#include "harrier/config/config.hpp"
+#include "harrier/config/model_config.hpp"
 #include "harrier/estimator/ekf.hpp"
+#include "harrier/estimator/ekf_config_from_proto.hpp"
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
-#include "harrier/services/config.hpp"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/log.hpp"
@@ -24,8 +25,8 @@ namespace {
 namespace topics = services::topics;
 
 int Run(const services::NodeOptions& node) {
-  const auto config = services::LoadConfigOrThrow<config::Estimator>(node.config_path);
-  const model::DuctedFan fan(services::FromConfig(config.fan()));
+  const auto config = config::LoadConfigOrThrow<config::Estimator>(node.config_path);
+  const model::DuctedFan fan(config::FromConfig(config.fan()));
   Ekf ekf(fan, EkfConfigFromProto(config));  // throws std::invalid_argument on a bad config
 
   services::Participant participant(services::MakeParticipantOptions(node));

@@ -2,17 +2,19 @@
 // fan of paper eq. (20) integrated in real time; publishes encoder-like measurements and
 // ground truth, applies commands as they arrive, and the configured safe command when
 // they stop for longer than command_timeout_s.
+#include <spdlog/spdlog.h>
+
 #include <algorithm>
 #include <chrono>
 #include <mutex>
 #include <thread>
 
-#include <spdlog/spdlog.h>
-
+#include "harrier/config/config.hpp"
+#include "harrier/config/model_config.hpp"
+#include "harrier/io_bridge/plant_loop.hpp"
 #include "harrier/io_bridge/simulator.hpp"
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
-#include "harrier/services/config.hpp"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/log.hpp"
@@ -31,42 +33,40 @@ struct BridgeSettings {
   SimConfig sim;
   double measurement_rate_hz = 200.0;
   double truth_rate_hz = 100.0;
-  double command_timeout_s = 0.05;
-  model::InputVector safe_command;
-  bool hold_until_first_command = true;
+  CommandGateConfig gate;
   int min_readers = 0;
 };
 
 BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
   if (c.has_backend() && c.backend() != "sim") {
-    throw services::ConfigError("invalid configuration:\n" + path + ": field 'backend' = '" +
+    throw config::ConfigError("invalid configuration:\n" + path + ": field 'backend' = '" +
                                 c.backend() + "': only \"sim\" is built in");
   }
   BridgeSettings s;
   const config::SimBackend& b = c.sim();
-  s.sim.fan = services::FromConfig(b.fan());
+  s.sim.fan = config::FromConfig(b.fan());
   if (b.has_integration_rate_hz()) s.sim.integration_rate_hz = b.integration_rate_hz();
-  s.sim.u_min = services::VectorOr<2>(b.u_min_n(), s.sim.u_min);
-  s.sim.u_max = services::VectorOr<2>(b.u_max_n(), s.sim.u_max);
+  s.sim.u_min = config::VectorOr<2>(b.u_min_n(), s.sim.u_min);
+  s.sim.u_max = config::VectorOr<2>(b.u_max_n(), s.sim.u_max);
   if (b.has_actuator_tau_s()) s.sim.actuator_tau_s = b.actuator_tau_s();
   if (b.has_position_noise_sigma_m()) s.sim.position_noise_sigma_m = b.position_noise_sigma_m();
   if (b.has_theta_noise_sigma_rad()) s.sim.theta_noise_sigma_rad = b.theta_noise_sigma_rad();
   if (b.has_position_quantum_m()) s.sim.position_quantum_m = b.position_quantum_m();
   if (b.has_theta_quantum_rad()) s.sim.theta_quantum_rad = b.theta_quantum_rad();
   if (b.has_seed()) s.sim.seed = b.seed();
-  s.sim.initial_state = services::VectorOr<6>(b.initial_state(), s.sim.initial_state);
-  s.sim.disturbance = services::VectorOr<3>(b.disturbance(), s.sim.disturbance);
+  s.sim.initial_state = config::VectorOr<6>(b.initial_state(), s.sim.initial_state);
+  s.sim.disturbance = config::VectorOr<3>(b.disturbance(), s.sim.disturbance);
   if (b.has_z_min_m()) s.sim.z_min_m = b.z_min_m();
   if (b.has_z_max_m()) s.sim.z_max_m = b.z_max_m();
   if (c.has_measurement_rate_hz()) s.measurement_rate_hz = c.measurement_rate_hz();
   if (c.has_truth_rate_hz()) s.truth_rate_hz = c.truth_rate_hz();
-  if (c.has_command_timeout_s()) s.command_timeout_s = c.command_timeout_s();
-  s.safe_command = services::VectorOr<2>(
+  if (c.has_command_timeout_s()) s.gate.command_timeout_s = c.command_timeout_s();
+  s.gate.safe_command = config::VectorOr<2>(
       c.safe_command_n(), model::InputVector(s.sim.fan.mg_eff_n, 0.0));
-  if (c.has_hold_until_first_command()) s.hold_until_first_command = c.hold_until_first_command();
+  if (c.has_hold_until_first_command()) s.gate.hold_until_first_command = c.hold_until_first_command();
   s.min_readers = static_cast<int>(c.min_readers_before_start());
   if (s.sim.integration_rate_hz < s.measurement_rate_hz) {
-    throw services::ConfigError("invalid configuration:\n" + path +
+    throw config::ConfigError("invalid configuration:\n" + path +
                                 ": field 'measurement_rate_hz': must not exceed "
                                 "sim.integration_rate_hz");
   }
@@ -85,14 +85,14 @@ struct CommandInbox {
 };
 
 int Run(const services::NodeOptions& node) {
-  const auto config = services::LoadConfigOrThrow<config::IoBridge>(node.config_path);
+  const auto config = config::LoadConfigOrThrow<config::IoBridge>(node.config_path);
   const BridgeSettings settings = FromConfig(config, node.config_path);
   Simulator sim(settings.sim);  // validates the plant configuration
   spdlog::info("sim backend: {:.0f} Hz RK4, measurements {:.0f} Hz, command timeout {:.0f} ms, "
                "safe command ({:.2f}, {:.2f}) N",
                settings.sim.integration_rate_hz, settings.measurement_rate_hz,
-               settings.command_timeout_s * 1e3, settings.safe_command(0),
-               settings.safe_command(1));
+               settings.gate.command_timeout_s * 1e3, settings.gate.safe_command(0),
+               settings.gate.safe_command(1));
 
   services::Participant participant(services::MakeParticipantOptions(node));
   services::Writer<msg::MeasurementPubSubType> measurement_writer(
@@ -136,37 +136,29 @@ int Run(const services::NodeOptions& node) {
   }
 
   using Clock = std::chrono::steady_clock;
+  auto steady_ns = [] {
+    return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
+  };
   const double dt_s = 1.0 / settings.sim.integration_rate_hz;
-  const auto period = std::chrono::nanoseconds(static_cast<int64_t>(dt_s * 1e9));
+  const int64_t period_ns = static_cast<int64_t>(dt_s * 1e9);
   const int64_t measurement_every =
       std::max<int64_t>(1, std::llround(settings.sim.integration_rate_hz / settings.measurement_rate_hz));
   const int64_t truth_every =
       std::max<int64_t>(1, std::llround(settings.sim.integration_rate_hz / settings.truth_rate_hz));
-  const int64_t timeout_ns = static_cast<int64_t>(settings.command_timeout_s * 1e9);
-
-  bool armed = !settings.hold_until_first_command;
-  int64_t stall_ns = 0;      // length of this loop's last late wake-up
-  int64_t stall_end_ns = 0;  // when it ended
-  bool safe_active = false;
-  uint64_t safe_entries = 0;
+  CommandGate gate(settings.gate);
   msg::Measurement measurement;
   msg::Truth truth;
   const int64_t epoch_ns = NowNs();
-  int64_t tick = 0;
-  uint64_t overruns = 0;
   services::LogThrottle overrun_log(5.0);
   constexpr int64_t kMaxCatchUpSteps = 200;
-  const auto start0 = Clock::now();
-  auto start = start0;  // tick k is due at start + k * period
+  CatchUpStepper stepper(period_ns, kMaxCatchUpSteps, steady_ns());
 
-  if (!armed) spdlog::info("holding the initial state until the first command");
+  if (!gate.armed()) spdlog::info("holding the initial state until the first command");
   while (!services::ShutdownRequested()) {
     const int64_t now_ns = NowNs();
     // How late this wake-up is: a stall of this process (or of the whole machine) delays
     // the commands' arrival just as much, and is not the tracker's silence.
-    const int64_t lateness_ns = std::max<int64_t>(
-        0, std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now() - (start + tick * period))
-               .count() - period.count());
+    const int64_t lateness_ns = stepper.LatenessNs(steady_ns());
     model::InputVector u_cmd;
     int64_t last_rx_ns = 0;
     uint64_t accepted = 0;
@@ -180,57 +172,36 @@ int Run(const services::NodeOptions& node) {
       rejected = inbox.rejected;
       max_gap_ns = inbox.max_gap_ns;
     }
-    if (!armed && last_rx_ns != 0) {
-      armed = true;
+    const CommandGate::Output gated = gate.Update(now_ns, lateness_ns, last_rx_ns, u_cmd);
+    if (gated.just_armed) {
       std::lock_guard<std::mutex> lock(inbox.mutex);
       inbox.max_gap_ns = 0;  // gaps count from arming on
       spdlog::info("first command received: the plant is live");
     }
-    if (armed) {
-      // The chain (measurement -> estimate -> command) needs one round after a stall to
-      // catch up, so a stall's length stays credited for one timeout after it.
-      if (lateness_ns > 0) {
-        stall_ns = lateness_ns;
-        stall_end_ns = now_ns;
-      }
-      const int64_t slack_ns = now_ns - stall_end_ns <= timeout_ns ? stall_ns : 0;
-      const bool stale = last_rx_ns == 0 || now_ns - last_rx_ns > timeout_ns + slack_ns;
-      if (stale != safe_active) {
-        safe_active = stale;
-        if (stale) {
-          ++safe_entries;
-          spdlog::warn("no command for {:.1f} ms (timeout {:.0f} ms): applying the safe command "
-                       "({:.2f}, {:.2f}) N",
-                       1e-6 * static_cast<double>(now_ns - last_rx_ns),
-                       settings.command_timeout_s * 1e3, settings.safe_command(0),
-                       settings.safe_command(1));
-        } else {
-          spdlog::info("commands resumed: leaving the safe command");
-        }
-      }
-      sim.SetCommand(safe_active ? settings.safe_command : u_cmd);
+    if (gated.safe_changed == true) {
+      spdlog::warn("no command for {:.1f} ms (timeout {:.0f} ms): applying the safe command "
+                   "({:.2f}, {:.2f}) N",
+                   1e-6 * static_cast<double>(gated.silence_ns), settings.gate.command_timeout_s * 1e3,
+                   settings.gate.safe_command(0), settings.gate.safe_command(1));
+    } else if (gated.safe_changed == false) {
+      spdlog::info("commands resumed: leaving the safe command");
     }
-    // Keep plant time locked to the wall clock: a late wake-up is made up with extra steps
-    // under the current command, as the real fan would keep flying. Only a stall longer
-    // than kMaxCatchUp (the process was stopped or starved) pauses the plant, and we say so.
-    const auto now = Clock::now();
-    int64_t owed = (now - start) / period - tick;
-    if (owed > kMaxCatchUpSteps) {
-      ++overruns;
+    if (gated.armed) sim.SetCommand(gated.command);
+    const CatchUpStepper::Steps steps = stepper.Owed(steady_ns());
+    if (steps.paused) {
       uint64_t held = 0;
       if (overrun_log.Allow(now_ns, &held)) {
         spdlog::warn("real-time loop stalled for {:.1f} ms: plant paused ({} stalls)",
-                     1e-6 * static_cast<double>(owed * period.count()), overruns);
+                     1e-6 * static_cast<double>(steps.stalled_ns), stepper.pauses());
       }
-      start += (owed - 1) * period;
-      owed = 1;
     }
-    for (int64_t k = 0; k < std::max<int64_t>(owed, 1); ++k) {
-      if (armed) sim.Step(dt_s);
-      ++tick;
+    for (int64_t k = 0; k < steps.count; ++k) {
+      if (gated.armed) sim.Step(dt_s);
+      stepper.Stepped();
+      const int64_t tick = stepper.tick();
       // Sample times are plant time on the wall-clock axis.
       const int64_t sample_ns =
-          SToNs(static_cast<double>(tick) * dt_s, epoch_ns + (start - start0).count());
+          SToNs(static_cast<double>(tick) * dt_s, epoch_ns + stepper.ScheduleShiftNs());
       if (tick % measurement_every == 0) {
         services::ToMsg(sim.Measure(), &measurement);
         measurement.sample_time_ns(sample_ns);
@@ -241,20 +212,21 @@ int Run(const services::NodeOptions& node) {
         for (int i = 0; i < model::kStateDim; ++i) truth.state()[i] = sim.truth()(i);
         truth.applied_input()[0] = sim.applied()(0);
         truth.applied_input()[1] = sim.applied()(1);
-        truth.armed(armed);
-        truth.safe_command_active(safe_active);
+        truth.armed(gated.armed);
+        truth.safe_command_active(gate.safe_active());
         truth.commands_received(accepted);
         truth.commands_rejected(rejected);
         truth.max_command_gap_ns(max_gap_ns);
         truth_writer.Publish(truth);
       }
     }
-    std::this_thread::sleep_until(start + (tick + 1) * period);
+    std::this_thread::sleep_until(Clock::time_point(std::chrono::nanoseconds(stepper.NextWakeNs())));
   }
   spdlog::info("stopping after {:.1f} s: {} measurements and {} truth samples published, {} "
                "commands accepted, {} refused, safe command entered {} times, {} stalls",
                1e-9 * static_cast<double>(NowNs() - epoch_ns), measurement_writer.published(),
-               truth_writer.published(), inbox.accepted, inbox.rejected, safe_entries, overruns);
+               truth_writer.published(), inbox.accepted, inbox.rejected, gate.safe_entries(),
+               stepper.pauses());
   return services::kExitOk;
 }
 

@@ -1,14 +1,6 @@
-# NTG tools. ntg_solve reads its problem files through services::LoadConfig (protobuf text
-# format with the schema's rules), so it is built with the DDS tree (HARRIER_BUILD_DDS).
-add_executable(ntg_solve ntg_solve.cpp)
-target_compile_options(ntg_solve PRIVATE ${HARRIER_WARNINGS})
-target_link_libraries(ntg_solve PRIVATE harrier::planner harrier::services
-                      harrier_ntg_problem_proto CLI11::CLI11)
-
-if(BUILD_TESTING)
-  add_test(NAME ntg_solve_cli_test
-           COMMAND bash ${CMAKE_CURRENT_SOURCE_DIR}/../test/ntg_solve_cli_test.sh
-                   $<TARGET_FILE:ntg_solve> ${CMAKE_CURRENT_SOURCE_DIR}/../examples
-                   ${CMAKE_CURRENT_SOURCE_DIR}/../test/data)
-  set_tests_properties(ntg_solve_cli_test PROPERTIES LABELS fast TIMEOUT 120)
-endif()
+# The planner process: the DDS node around harrier::planner.
+harrier_proto(harrier_planner_config_proto planner_config.proto)
+add_executable(planner planner_main.cpp)
+target_compile_options(planner PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(planner PRIVATE harrier::planner harrier::services harrier::config
+                      harrier_planner_config_proto)

@@ -7,7 +7,7 @@
 #include <stdexcept>
 #include <type_traits>
 
-#include "harrier/planner/ducted_fan_flat.hpp"
+#include "harrier/model/ducted_fan_flat.hpp"
 
 namespace harrier::planner {
 namespace {
@@ -30,16 +30,16 @@ class FlatMapMemo {
     } else if constexpr (std::is_same_v<T, Jet>) {
       Lookup(&jet_, z, input, residual);
     } else {
-      DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), input, residual);
+      model::DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), input, residual);
     }
   }
 
  private:
-  using Jet = ceres::Jet<double, kDuctedFanFlatDim + 1>;
+  using Jet = ceres::Jet<double, model::kDuctedFanFlatDim + 1>;
   template <typename T>
   struct Entry {
     bool valid = false;
-    T z[kDuctedFanFlatDim];
+    T z[model::kDuctedFanFlatDim];
     T input[2];
     T residual;
   };
@@ -50,11 +50,11 @@ class FlatMapMemo {
   template <typename T>
   void Lookup(Entry<T>* e, const T* z, T* input, T* residual) {
     bool hit = e->valid;
-    for (int i = 0; hit && i < kDuctedFanFlatDim; ++i) hit = Same(e->z[i], z[i]);
+    for (int i = 0; hit && i < model::kDuctedFanFlatDim; ++i) hit = Same(e->z[i], z[i]);
     if (!hit) {
       e->valid = false;  // until the values match the key
-      DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), e->input, &e->residual);
-      std::copy(z, z + kDuctedFanFlatDim, e->z);
+      model::DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), e->input, &e->residual);
+      std::copy(z, z + model::kDuctedFanFlatDim, e->z);
       e->valid = true;
     }
     input[0] = e->input[0];
@@ -158,12 +158,12 @@ std::string HoverMpcConfig::Validate() const {
   return {};
 }
 
-OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
+ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
   const std::string err = cfg.Validate();
   if (!err.empty()) throw std::invalid_argument("MakeHoverMpcProblem(): config." + err);
   if (!clf.ok) throw std::invalid_argument("MakeHoverMpcProblem(): " + clf.message);
-  OcpProblem p;
-  const OutputSpec out{cfg.spline, kDuctedFanMaxDerivative};
+  ntg::OcpProblem p;
+  const ntg::OutputSpec out{cfg.spline, model::kDuctedFanMaxDerivative};
   p.outputs = {out, out, out};
   p.num_breakpoints = cfg.num_breakpoints;
   p.horizon_s = cfg.horizon_s;
@@ -174,24 +174,24 @@ OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
     p.initial_values = {{0, 0}, {0, 0}, {M_PI / 2, 0}};
   }
   const auto flat = std::make_shared<FlatMapMemo>(cfg.params);
-  p.integrated_cost = MakeAutoDiffPointFunction<8, kDuctedFanFlatDim>(
+  p.integrated_cost = ntg::MakeAutoDiffPointFunction<8, model::kDuctedFanFlatDim>(
       HoverStageCost{flat, cfg.q_diag.cwiseSqrt(), cfg.r_diag.cwiseSqrt()},
-      kDuctedFanNonlinearFlat);
+      model::kDuctedFanNonlinearFlat);
   // Linear in Z: x_hat is Z's state part.
-  p.final_cost = MakeAutoDiffPointFunction<6, kDuctedFanFlatDim>(
+  p.final_cost = ntg::MakeAutoDiffPointFunction<6, model::kDuctedFanFlatDim>(
       HoverTerminalCost{clf.residual_matrix}, 0);
-  PointConstraint c;
-  c.function = MakeAutoDiffPointFunction<3, kDuctedFanFlatDim>(DynamicsAndInputs{flat},
-                                                                 kDuctedFanNonlinearFlat);
+  ntg::PointConstraint c;
+  c.function = ntg::MakeAutoDiffPointFunction<3, model::kDuctedFanFlatDim>(DynamicsAndInputs{flat},
+                                                                 model::kDuctedFanNonlinearFlat);
   c.lower = Eigen::Vector3d(0.0, cfg.fxb_min_n, cfg.fzb_min_n);
   c.upper = Eigen::Vector3d(0.0, cfg.fxb_max_n, cfg.fzb_max_n);
   p.trajectory_constraints.push_back(std::move(c));
   if (std::isfinite(cfg.max_z_excursion_m)) {
     // Target-relative z is flat entry 3 (outputs x, z, theta, each with 2 derivatives).
-    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(1, kDuctedFanFlatDim);
+    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(1, model::kDuctedFanFlatDim);
     a(0, 3) = 1.0;
-    PointConstraint zc;
-    zc.function = std::make_unique<LinearPointFunction>(a, Eigen::VectorXd::Zero(1),
+    ntg::PointConstraint zc;
+    zc.function = std::make_unique<ntg::LinearPointFunction>(a, Eigen::VectorXd::Zero(1),
                                                         Eigen::VectorXd::Zero(1));
     zc.lower = Eigen::VectorXd::Constant(1, -cfg.max_z_excursion_m);
     zc.upper = Eigen::VectorXd::Constant(1, cfg.max_z_excursion_m);
@@ -200,28 +200,20 @@ OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
   return p;
 }
 
-DesiredPoint EvaluateDuctedFanTrajectory(const model::DuctedFanParams& params,
-                                         const SplineTrajectory& trajectory, double t_s) {
-  const Eigen::VectorXd z = trajectory.EvaluateFlat(t_s, {2, 2, 2});
-  DesiredPoint d;
-  DuctedFanFromFlat(params, z.data(), d.state.data(), d.input.data(), &d.dynamics_residual_n_m);
-  return d;
-}
-
-RecedingHorizonPlanner::RecedingHorizonPlanner(const HoverMpcConfig& config) : config_(config) {
+HoverMpc::HoverMpc(const HoverMpcConfig& config) : config_(config) {
   const std::string err = config_.Validate();
-  if (!err.empty()) throw std::invalid_argument("RecedingHorizonPlanner(): config." + err);
+  if (!err.empty()) throw std::invalid_argument("HoverMpc(): config." + err);
   clf_ = ComputeHoverClf(config_.params, config_.q_diag, config_.r_diag, config_.clf_gamma);
-  if (!clf_.ok) throw std::invalid_argument("RecedingHorizonPlanner(): " + clf_.message);
-  solver_ = std::make_unique<NtgSolver>(MakeHoverMpcProblem(config_, clf_), config_.solver);
+  if (!clf_.ok) throw std::invalid_argument("HoverMpc(): " + clf_.message);
+  solver_ = std::make_unique<ntg::NtgSolver>(MakeHoverMpcProblem(config_, clf_), config_.solver);
 }
 
-void RecedingHorizonPlanner::Reset() {
+void HoverMpc::Reset() {
   has_previous_ = false;
   solver_->ResetMultipliers();
 }
 
-void RecedingHorizonPlanner::ColdGuess(const model::StateVector& x0_rel) {
+void HoverMpc::ColdGuess(const model::StateVector& x0_rel) {
   const int n = config_.spline.NumCoefficients();
   // Positions ramp from x0 to the target over the horizon; theta at hover.
   const Eigen::VectorXd ramp = Eigen::VectorXd::LinSpaced(n, 1.0, 0.0);
@@ -229,14 +221,14 @@ void RecedingHorizonPlanner::ColdGuess(const model::StateVector& x0_rel) {
                      Eigen::VectorXd::Constant(n, M_PI / 2)});
 }
 
-PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVector& x0,
+PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
                                               const model::InputVector& u_prev_at_t0,
                                               const HoverTarget& target) {
   PlannerSolution out;
   out.t0_s = t_s;
   if (!std::isfinite(t_s) || !x0.allFinite() || !std::isfinite(target.x_m) ||
       !std::isfinite(target.z_m) || (config_.tie_initial_input && !u_prev_at_t0.allFinite())) {
-    out.status = NtgStatus::kInvalidInput;
+    out.status = ntg::NtgStatus::kInvalidInput;
     out.message = "Solve(): non-finite time, state, input or target";
     return out;
   }
@@ -257,7 +249,7 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
   }
   if (!solver_->SetInitialValues(0, vx) || !solver_->SetInitialValues(1, vz) ||
       !solver_->SetInitialValues(2, {x_rel(model::kTheta), x_rel(model::kThetaDot)})) {
-    out.status = NtgStatus::kInvalidInput;
+    out.status = ntg::NtgStatus::kInvalidInput;
     out.message = "Solve(): initial values rejected";
     return out;
   }
@@ -266,7 +258,7 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
   if (out.warm_started) {
     solver_->ShiftGuess(dt);
     // Re-express the previous (relative) guess relative to the new target.
-    SplineTrajectory g = solver_->CurrentTrajectory();
+    model::SplineTrajectory g = solver_->CurrentTrajectory();
     std::vector<Eigen::VectorXd> c;
     for (const auto& o : g.outputs) c.push_back(o.coefficients);
     c[0].array() += target_prev_.x_m - target.x_m;
@@ -276,10 +268,10 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
     solver_->ResetMultipliers();
     ColdGuess(x_rel);
   }
-  NtgResult r = solver_->Solve();
+  ntg::NtgResult r = solver_->Solve();
   // One cold retry before reporting a failure, inside what is left of the time budget.
   const double budget_s = config_.solver.max_solve_time_s;
-  if (!r.ok() && out.warm_started && r.status != NtgStatus::kTimeLimit &&
+  if (!r.ok() && out.warm_started && r.status != ntg::NtgStatus::kTimeLimit &&
       (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
     solver_->ResetMultipliers();
     ColdGuess(x_rel);
@@ -295,10 +287,10 @@ PlannerSolution RecedingHorizonPlanner::Solve(double t_s, const model::StateVect
              r.cost > config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor &&
              (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
     // Lyapunov check (see HoverMpcConfig::cold_check_ratio).
-    const NtgSolver::Snapshot warm = solver_->Save();
+    const ntg::NtgSolver::Snapshot warm = solver_->Save();
     solver_->ResetMultipliers();
     ColdGuess(x_rel);
-    NtgResult cold = solver_->Solve(budget_s > 0.0 ? budget_s - r.solve_time_s : 0.0);
+    ntg::NtgResult cold = solver_->Solve(budget_s > 0.0 ? budget_s - r.solve_time_s : 0.0);
     out.cold_checked = true;
     cold.solve_time_s += r.solve_time_s;
     cold.inner_iterations += r.inner_iterations;

@@ -1,14 +1,12 @@
 #include "harrier/planner/hover_mpc.hpp"
 
-#include <cstdio>
-
 #include <ceres/gradient_checker.h>
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "harrier/model/ducted_fan.hpp"
-#include "harrier/planner/ducted_fan_flat.hpp"
-#include "harrier/planner/min_time.hpp"
-#include "../src/ntg_evaluator.hpp"
+#include "harrier/model/ducted_fan_flat.hpp"
 
 namespace harrier::planner {
 namespace {
@@ -29,7 +27,7 @@ TEST(DuctedFanFlatTest, InverseDynamicsMatchesTheModel) {
   const Eigen::Vector3d acc = model::DuctedFanAccelerations<double>(p, q, u);
   double z[9] = {q(0), q(3), acc(0), q(1), q(4), acc(1), q(2), q(5), acc(2)};
   double x[6], uu[2], phi;
-  DuctedFanFromFlat(p, z, x, uu, &phi);
+  model::DuctedFanFromFlat(p, z, x, uu, &phi);
   EXPECT_NEAR(uu[0], u(0), 1e-12);
   EXPECT_NEAR(uu[1], u(1), 1e-12);
   EXPECT_NEAR(phi, 0.0, 1e-12);
@@ -52,7 +50,7 @@ TEST_P(HoverMpcHorizonTest, SixMetreOffsetConvergesColdAndWarmInClosedLoop) {
   // Given the paper's hover MPC with horizon T and the fan hovering 6 m from the target.
   HoverMpcConfig cfg;
   cfg.horizon_s = GetParam();
-  RecedingHorizonPlanner planner(cfg);
+  HoverMpc planner(cfg);
   const model::DuctedFan plant(cfg.params);
   const HoverTarget target{0.0, 0.0};
   model::StateVector x = Hover(-6.0, 0.0);
@@ -84,27 +82,27 @@ TEST_P(HoverMpcHorizonTest, SixMetreOffsetConvergesColdAndWarmInClosedLoop) {
                   s.iterations, 1e6 * s.solve_time_s);
       // The input bound holds at every breakpoint and the start matches x0 exactly.
       for (int i = 0; i < cfg.num_breakpoints; ++i) {
-        const DesiredPoint d = EvaluateDuctedFanTrajectory(
+        const model::DesiredPoint d = model::EvaluateDuctedFanTrajectory(
             cfg.params, s.trajectory, cfg.horizon_s * i / (cfg.num_breakpoints - 1));
         EXPECT_LE(d.input(0), cfg.fxb_max_n + 1e-6);
         EXPECT_GE(d.input(0), cfg.fxb_min_n - 1e-6);
         EXPECT_NEAR(d.dynamics_residual_n_m, 0.0, 1e-6);
       }
-      const DesiredPoint d0 = EvaluateDuctedFanTrajectory(cfg.params, s.trajectory, 0.0);
+      const model::DesiredPoint d0 = model::EvaluateDuctedFanTrajectory(cfg.params, s.trajectory, 0.0);
       EXPECT_LT((d0.state - x).norm(), 1e-9);
       EXPECT_LT((d0.input - u_prev).norm(), 1e-9);  // the initial-input tie
     }
     // The plant follows the trajectory's feedforward for dt (RK4, 1 ms steps).
     for (int m = 0; m < 50; ++m) {
       const double tau = m * 1e-3;
-      const model::InputVector u = EvaluateDuctedFanTrajectory(cfg.params, s.trajectory, tau + 5e-4).input;
+      const model::InputVector u = model::EvaluateDuctedFanTrajectory(cfg.params, s.trajectory, tau + 5e-4).input;
       const model::StateVector k1 = plant.Derivative(x, u);
       const model::StateVector k2 = plant.Derivative(x + 5e-4 * k1, u);
       const model::StateVector k3 = plant.Derivative(x + 5e-4 * k2, u);
       const model::StateVector k4 = plant.Derivative(x + 1e-3 * k3, u);
       x += 1e-3 / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
     }
-    u_prev = EvaluateDuctedFanTrajectory(cfg.params, s.trajectory, dt).input;
+    u_prev = model::EvaluateDuctedFanTrajectory(cfg.params, s.trajectory, dt).input;
     t += dt;
   }
   std::printf("T = %.1f: %d/%d converged, %d warm-started, worst %.0f us, x after %.1f s = %.3f m\n",
@@ -124,107 +122,12 @@ double JacobianError(const ceres::GradientChecker::ProbeResults& r) {
          r.jacobians[0].cwiseAbs().maxCoeff();
 }
 
-// Every clear bit of each function's NonlinearFlatMask: moving that entry far leaves the
-// Jacobian (d/dZ and d/dT) unchanged. And some set bit is seen to move it.
-void ExpectNonlinearFlatMasksExact(const OcpProblem& p) {
-  std::vector<const PointFunction*> functions{p.integrated_cost.get(), p.final_cost.get()};
-  for (const PointConstraint& c : p.trajectory_constraints) functions.push_back(c.function.get());
-  for (const PointFunction* f : functions) {
-    if (f == nullptr) continue;
-    const int nf = f->NumFlat(), nv = f->NumValues();
-    const uint64_t mask = f->NonlinearFlatMask();
-    int nonlinear_seen = 0;
-    for (int trial = 0; trial < 3; ++trial) {
-      Eigen::VectorXd z(nf);
-      for (int i = 0; i < nf; ++i) z(i) = 0.8 * std::sin(1.7 * i + 2.3 * trial + 0.5);
-      z(6) += M_PI / 2;  // theta near hover
-      std::vector<double> values(nv), jac(nv * (nf + 1)), values_k(nv), jac_k(nv * (nf + 1));
-      ASSERT_TRUE(f->Evaluate(z.data(), 3.0, values.data(), jac.data()));
-      for (int k = 0; k < nf; ++k) {
-        // When entry k moves far.
-        Eigen::VectorXd zk = z;
-        zk(k) += 0.37;
-        ASSERT_TRUE(f->Evaluate(zk.data(), 3.0, values_k.data(), jac_k.data()));
-        double change = 0.0;
-        for (size_t e = 0; e < jac.size(); ++e) change = std::max(change, std::abs(jac_k[e] - jac[e]));
-        // Then the Jacobian stays where the bit is clear.
-        if (!((mask >> k) & 1u)) {
-          EXPECT_LE(change, 1e-12) << "entry " << k << " is declared affine";
-        } else if (change > 1e-6) {
-          ++nonlinear_seen;
-        }
-      }
-    }
-    if (mask != 0) {
-      EXPECT_GT(nonlinear_seen, 0) << "a mask with bits set, but no set bit moved the Jacobian";
-    }
-  }
-}
-
-TEST(HoverMpcTest, NonlinearFlatMasksAreExact) {
-  // Given the hover MPC's point functions (with the linear z row) and the minimum-time
-  // problem's.
-  HoverMpcConfig cfg;
-  cfg.max_z_excursion_m = 1.0;
-  const HoverClf clf = ComputeHoverClf(cfg.params, cfg.q_diag, cfg.r_diag, cfg.clf_gamma);
-  ASSERT_TRUE(clf.ok) << clf.message;
-  ExpectNonlinearFlatMasksExact(MakeHoverMpcProblem(cfg, clf));
-  ExpectNonlinearFlatMasksExact(MakeMinTimeProblem(MinTimeConfig{}));
-}
-
-TEST(HoverMpcTest, LagrangianCurvatureMatchesDifferencedGradient) {
-  // Given the hover MPC's evaluator (raw constraint rows, as the SQP uses it) at a
-  // forward-flight point and multipliers of both signs on every row.
-  HoverMpcConfig cfg;
-  const HoverClf clf = ComputeHoverClf(cfg.params, cfg.q_diag, cfg.r_diag, cfg.clf_gamma);
-  ASSERT_TRUE(clf.ok) << clf.message;
-  NtgEvaluator e(MakeHoverMpcProblem(cfg, clf));
-  ASSERT_TRUE(e.SetInitialValues(0, {-6.0, 1.5, 0.2}));
-  ASSERT_TRUE(e.SetInitialValues(1, {0.3, -0.4, 0.1}));
-  ASSERT_TRUE(e.SetInitialValues(2, {1.2, 0.2}));
-  e.raw_constraints = true;
-  const int n = e.NumVariables(), m = e.NumResiduals(), m_r = e.NumCostResiduals();
-  Eigen::VectorXd v(n);
-  for (int i = 0; i < n; ++i) v(i) = 0.4 * std::sin(0.9 * i + 0.3) - (i % 3 == 0 ? 3.0 : 0.0);
-  Eigen::VectorXd lambda(e.NumConstraintRows());
-  for (int k = 0; k < lambda.size(); ++k) lambda(k) = 2.0 * std::cos(1.1 * k + 0.2);
-  // When its curvature S is computed, and the Hessian of 1/2 |r_cost|^2 + lambda'g by central
-  // differences of the exact gradient J_r'r + G'lambda, less the Gauss-Newton part J_r'J_r.
-  Eigen::MatrixXd s;
-  ASSERT_TRUE(e.LagrangianCurvature(v.data(), lambda, &s));
-  auto gradient = [&](const Eigen::VectorXd& at, Eigen::MatrixXd* jac_out) {
-    Eigen::VectorXd r(m);
-    Eigen::MatrixXd jac(m, n);
-    EXPECT_TRUE(e.EvaluateColMajor(at.data(), r.data(), jac.data()));
-    if (jac_out != nullptr) *jac_out = jac;
-    return Eigen::VectorXd(jac.topRows(m_r).transpose() * r.head(m_r) +
-                           jac.bottomRows(m - m_r).transpose() * lambda);
-  };
-  Eigen::MatrixXd jac0;
-  gradient(v, &jac0);
-  Eigen::MatrixXd hessian(n, n);
-  const double step = 1e-5;
-  for (int b = 0; b < n; ++b) {
-    Eigen::VectorXd vp = v, vm = v;
-    vp(b) += step;
-    vm(b) -= step;
-    hessian.col(b) = (gradient(vp, nullptr) - gradient(vm, nullptr)) / (2 * step);
-  }
-  const Eigen::MatrixXd reference =
-      hessian - jac0.topRows(m_r).transpose() * jac0.topRows(m_r);
-  // Then they agree entry by entry, to the differencing's accuracy.
-  const double scale = std::max(1.0, reference.cwiseAbs().maxCoeff());
-  EXPECT_GT(scale, 10.0);  // the point is well off linear
-  EXPECT_LT((s - reference).cwiseAbs().maxCoeff(), 1e-5 * scale)
-      << "max |S| " << s.cwiseAbs().maxCoeff() << ", max |reference| " << scale;
-}
-
 TEST(HoverMpcTest, GradientCheckerAcceptsTheJacobian) {
   // Given the hover MPC residuals at a forward-flight guess (V well above the smoothing
   // speed of the aero model) with lambda = 0, mu = 10 (no AL row near its kink).
   HoverMpcConfig cfg;
-  RecedingHorizonPlanner planner(cfg);
-  NtgSolver& solver = planner.solver();
+  HoverMpc planner(cfg);
+  ntg::NtgSolver& solver = planner.solver();
   ASSERT_TRUE(solver.SetInitialValues(0, {-6.0, 1.5, 0.2}));
   ASSERT_TRUE(solver.SetInitialValues(1, {0.3, -0.4, 0.1}));
   ASSERT_TRUE(solver.SetInitialValues(2, {1.2, 0.2}));
@@ -256,10 +159,10 @@ TEST(HoverMpcTest, GradientCheckerAtASaturatedSolution) {
   // the optimum with lambda = 0, mu = 10.
   HoverMpcConfig cfg;
   cfg.horizon_s = 1.5;
-  RecedingHorizonPlanner planner(cfg);
+  HoverMpc planner(cfg);
   const PlannerSolution s = planner.Solve(0.0, Hover(-6.0, 0.0), model::InputVector(4.0, 0.0), {});
   ASSERT_TRUE(s.ok()) << s.message;
-  NtgSolver& solver = planner.solver();
+  ntg::NtgSolver& solver = planner.solver();
   solver.ResetMultipliers();
   Eigen::VectorXd v = solver.variables();
   for (int i = 0; i < v.size(); ++i) v(i) += 1e-2 * std::sin(1.0 + i);
@@ -274,17 +177,17 @@ TEST(HoverMpcTest, GradientCheckerAtASaturatedSolution) {
 }
 
 TEST(HoverMpcTest, NonFiniteStateIsReportedNotThrown) {
-  RecedingHorizonPlanner planner(HoverMpcConfig{});
+  HoverMpc planner(HoverMpcConfig{});
   model::StateVector x = Hover(0, 0);
   x(3) = std::nan("");
   const PlannerSolution s = planner.Solve(0.0, x, model::InputVector(4.0, 0.0), {});
-  EXPECT_EQ(s.status, NtgStatus::kInvalidInput);
+  EXPECT_EQ(s.status, ntg::NtgStatus::kInvalidInput);
 }
 
 TEST(HoverMpcTest, BadConfigThrowsAtConstruction) {
   HoverMpcConfig cfg;
   cfg.fxb_max_n = 3.0;  // below hover thrust
-  EXPECT_THROW(RecedingHorizonPlanner{cfg}, std::invalid_argument);
+  EXPECT_THROW(HoverMpc{cfg}, std::invalid_argument);
 }
 
 }  // namespace

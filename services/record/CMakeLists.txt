@@ -1,7 +1,7 @@
-# services/record: MCAP recording and replay of DDS traffic (issue 6).
+# services/record: MCAP recording and replay of DDS traffic.
 #   harrier_mcap        MCAP writer/reader, no DDS (tools, tests, fuzzer)
 #   harrier_record_dds  type-agnostic DDS type, topic catalogue with the embedded IDL
-#   harrier_record / harrier_replay / harrier_bag / harrier_estimator_replay  (app/)
+#   harrier_record / harrier_replay / harrier_bag  (app/)
 
 add_library(harrier_mcap STATIC src/mcap_writer.cpp src/mcap_reader.cpp)
 add_library(harrier::mcap ALIAS harrier_mcap)
@@ -57,9 +57,3 @@ target_link_libraries(harrier_bag PRIVATE harrier::mcap harrier::idl CLI11::CLI1
 add_executable(harrier_replay app/harrier_replay.cpp)
 target_compile_options(harrier_replay PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_replay PRIVATE harrier::record CLI11::CLI11)
-
-# Component replay: an app (it depends on the estimator library, STYLE.md 3).
-add_executable(harrier_estimator_replay app/harrier_estimator_replay.cpp)
-target_compile_options(harrier_estimator_replay PRIVATE ${HARRIER_WARNINGS})
-target_link_libraries(harrier_estimator_replay PRIVATE harrier::mcap harrier::estimator
-                      harrier::services harrier_estimator_config_proto CLI11::CLI11)

@@ -57,21 +57,4 @@ const char* ToString(msg::ControlMode mode) {
   return "?";
 }
 
-model::DuctedFanParams FromConfig(const config::DuctedFan& c) {
-  model::DuctedFanParams p;
-  if (c.has_mass_kg()) p.mass_kg = c.mass_kg();
-  if (c.has_inertia_kg_m2()) p.inertia_kg_m2 = c.inertia_kg_m2();
-  if (c.has_r_f_m()) p.r_f_m = c.r_f_m();
-  if (c.has_mg_eff_n()) p.mg_eff_n = c.mg_eff_n();
-  if (c.has_rho_kg_m3()) p.rho_kg_m3 = c.rho_kg_m3();
-  if (c.has_wing_area_m2()) p.wing_area_m2 = c.wing_area_m2();
-  if (c.has_chord_m()) p.chord_m = c.chord_m();
-  if (c.has_cl_alpha()) p.cl_alpha = c.cl_alpha();
-  if (c.has_cd0()) p.cd0 = c.cd0();
-  if (c.has_cd_alpha()) p.cd_alpha = c.cd_alpha();
-  if (c.has_cm_alpha()) p.cm_alpha = c.cm_alpha();
-  if (c.has_gyro_coeff()) p.gyro_coeff = c.gyro_coeff();
-  return p;
-}
-
 }  // namespace harrier::services

@@ -1,17 +1,16 @@
 #include "harrier/services/node.hpp"
 
 #include <sched.h>
+#include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
 #include <exception>
 
-#include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
-
-#include "harrier/services/config.hpp"
+#include "harrier/config/config.hpp"
 #include "harrier/services/log.hpp"
 #include "harrier/services/runtime.hpp"
 
@@ -73,7 +72,7 @@ int RunNodeBody(const std::string& process_name, int argc, char** argv, bool con
       }
     }
     return body(options);
-  } catch (const ConfigError& e) {
+  } catch (const config::ConfigError& e) {
     spdlog::critical("{}", e.what());
     return kExitBadConfig;
   } catch (const std::invalid_argument& e) {

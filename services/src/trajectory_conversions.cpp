@@ -8,14 +8,14 @@ constexpr std::size_t kMaxKnots = 64;          // idl/trajectory.idl bounds
 constexpr std::size_t kMaxCoefficients = 192;
 }  // namespace
 
-bool ToMsg(const planner::SplineTrajectory& t, msg::Trajectory* out, std::string* error) {
+bool ToMsg(const model::SplineTrajectory& t, msg::Trajectory* out, std::string* error) {
   if (t.outputs.empty()) {
     *error = "trajectory has no outputs";
     return false;
   }
-  const planner::SplineOutput& first = t.outputs.front();
+  const model::SplineOutput& first = t.outputs.front();
   std::size_t total = 0;
-  for (const planner::SplineOutput& o : t.outputs) {
+  for (const model::SplineOutput& o : t.outputs) {
     if (o.order != first.order || o.knots_s != first.knots_s ||
         o.coefficients.size() != first.coefficients.size()) {
       *error = "outputs differ in order, knots or size: one knot vector per message";
@@ -33,14 +33,14 @@ bool ToMsg(const planner::SplineTrajectory& t, msg::Trajectory* out, std::string
   out->num_outputs(static_cast<uint32_t>(t.outputs.size()));
   out->knots() = first.knots_s;
   out->coefficients().clear();
-  for (const planner::SplineOutput& o : t.outputs) {
+  for (const model::SplineOutput& o : t.outputs) {
     out->coefficients().insert(out->coefficients().end(), o.coefficients.data(),
                                o.coefficients.data() + o.coefficients.size());
   }
   return true;
 }
 
-bool FromMsg(const msg::Trajectory& in, planner::SplineTrajectory* out, std::string* error) {
+bool FromMsg(const msg::Trajectory& in, model::SplineTrajectory* out, std::string* error) {
   const std::size_t outputs = in.num_outputs();
   const std::size_t order = in.order();
   const std::size_t knots = in.knots().size();
@@ -73,9 +73,9 @@ bool FromMsg(const msg::Trajectory& in, planner::SplineTrajectory* out, std::str
     }
   }
   out->horizon_s = in.horizon_s();
-  out->outputs.assign(outputs, planner::SplineOutput{});
+  out->outputs.assign(outputs, model::SplineOutput{});
   for (std::size_t j = 0; j < outputs; ++j) {
-    planner::SplineOutput& o = out->outputs[j];
+    model::SplineOutput& o = out->outputs[j];
     o.order = static_cast<int>(order);
     o.knots_s = in.knots();
     o.coefficients =

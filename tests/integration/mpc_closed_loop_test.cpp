@@ -1,6 +1,6 @@
 // In-process receding horizon loop, the DDS-free core of the paper's experiment
 // (sec. 5.3, Fig. 7-8):
-//   Simulator (1 kHz) -> Ekf (200 Hz) -> RecedingHorizonPlanner (every solve_period, from
+//   Simulator (1 kHz) -> Ekf (200 Hz) -> HoverMpc (every solve_period, from
 //   the newest estimate; the trajectory applies from when the solve "arrives", one period
 //   later, evaluated at the current time) -> TwoDofController (trajectory reference,
 //   gain schedule, inner theta loop) -> Simulator.
@@ -81,7 +81,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   mpc.spline.intervals = 8;
   mpc.max_z_excursion_m = 0.7;  // the stand's travel, as deployed
   mpc.cold_check_ratio = opt.cold_check_ratio;
-  planner::RecedingHorizonPlanner rhc(mpc);
+  planner::HoverMpc rhc(mpc);
 
   std::optional<planner::PlannerSolution> active;   // applied trajectory
   std::optional<planner::PlannerSolution> pending;  // computed, not yet arrived
@@ -109,7 +109,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
       if (active) {
         const double tau = t - active->t0_s;
         if (tau <= active->trajectory.horizon_s) {
-          u_prev = planner::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, tau).input;
+          u_prev = model::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, tau).input;
         }
       }
       planner::PlannerSolution s = rhc.Solve(t, ekf.state(), u_prev, target);
@@ -127,8 +127,8 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     }
     tracker::Reference ref = ctrl.HoverReference(target.x_m, target.z_m);
     if (active && t - active->t0_s <= active->trajectory.horizon_s) {
-      const planner::DesiredPoint d =
-          planner::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, t - active->t0_s);
+      const model::DesiredPoint d =
+          model::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, t - active->t0_s);
       ref = tracker::Reference{d.state, d.input, true};
     }
     const model::InputVector u = ctrl.Compute(ekf.state(), ref);

@@ -11,14 +11,14 @@
 // The model does not depend on the position (x, z), so the problem is solved in
 // target-relative coordinates and the returned spline is shifted back (a B-spline plus a
 // constant is the same spline with every coefficient plus that constant).
+#include <Eigen/Core>
 #include <string>
 
-#include <Eigen/Core>
-
 #include "harrier/model/ducted_fan.hpp"
+#include "harrier/model/ducted_fan_trajectory.hpp"
 #include "harrier/model/types.hpp"
+#include "harrier/ntg/solver.hpp"
 #include "harrier/planner/clf.hpp"
-#include "harrier/planner/ntg_solver.hpp"
 
 namespace harrier::planner {
 
@@ -30,20 +30,20 @@ struct HoverMpcConfig {
   // input tie eliminated): a square system with no freedom left for the cost, which the
   // AL cannot drive below ~3e-5 (docs/ntg.md). 11 leaves 5 degrees of freedom.
   int num_breakpoints = 11;
-  BSplineSpec spline{5, 4, 4};  // quartic, C3, 4 intervals: 8 coefficients per output
+  model::BSplineSpec spline{5, 4, 4};  // quartic, C3, 4 intervals: 8 coefficients per output
   Eigen::Matrix<double, 6, 1> q_diag =
       (Eigen::Matrix<double, 6, 1>() << 4, 15, 4, 1, 3, 0.3).finished();
   Eigen::Vector2d r_diag{0.5, 0.5};
   double clf_gamma = 0.075;
   double fxb_min_n = 0.0;     // ASSUMPTION: thrust cannot reverse
   double fxb_max_n = 9.0;     // paper: F_Xb^max = 9 N
-  double fzb_min_n = -kInf;   // the paper bounds only F_Xb
-  double fzb_max_n = kInf;
+  double fzb_min_n = -ntg::kInf;   // the paper bounds only F_Xb
+  double fzb_max_n = ntg::kInf;
   bool tie_initial_input = true;
   // |z - z_target| <= this at every breakpoint [m]: keeps plans inside the stand's
   // vertical travel (2 m; the target at mid-height). ASSUMPTION: the paper states no state
   // constraint; without one, long horizons climb into the stand's end stop. kInf: none.
-  double max_z_excursion_m = kInf;
+  double max_z_excursion_m = ntg::kInf;
   // Lyapunov check of the warm start. With the CLF terminal cost the optimal cost is a
   // Lyapunov function of the closed loop (it cannot grow without a disturbance), so a
   // warm-started cost above cold_check_ratio x the lowest cost since the last check, plus
@@ -53,7 +53,7 @@ struct HoverMpcConfig {
   // 0: never.
   double cold_check_ratio = 2.0;
   double cold_check_floor = 0.02;
-  NtgOptions solver;
+  ntg::NtgOptions solver;
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
@@ -63,7 +63,7 @@ struct HoverMpcConfig {
 /// initial values before solving). Throws std::invalid_argument on a bad config or CLF.
 /// Its stage cost and constraint rows share a memo of the flat map: evaluate one problem
 /// from one thread at a time (as NtgSolver does).
-OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& config, const HoverClf& clf);
+ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& config, const HoverClf& clf);
 
 struct HoverTarget {
   double x_m = 0.0;  // hover position, world frame (z down)
@@ -71,7 +71,7 @@ struct HoverTarget {
 };
 
 struct PlannerSolution {
-  NtgStatus status = NtgStatus::kInvalidInput;
+  ntg::NtgStatus status = ntg::NtgStatus::kInvalidInput;
   std::string message;
   double cost = 0.0;
   double max_violation = 0.0;
@@ -82,27 +82,17 @@ struct PlannerSolution {
   bool warm_started = false;
   bool cold_checked = false;    // the Lyapunov check ran a cold solve as well
   bool cold_kept = false;       // ... and the cold plan was the cheaper one
-  SplineTrajectory trajectory;  // absolute coordinates; outputs (x, z, theta)
-  bool ok() const { return status == NtgStatus::kConverged; }
+  model::SplineTrajectory trajectory;  // absolute coordinates; outputs (x, z, theta)
+  bool ok() const { return status == ntg::NtgStatus::kConverged; }
 };
-
-/// State and input of a solved trajectory at trajectory time t in [0, T] (clamped), with
-/// the residual of the third equation of eq. (20).
-struct DesiredPoint {
-  model::StateVector state;
-  model::InputVector input;
-  double dynamics_residual_n_m = 0.0;
-};
-DesiredPoint EvaluateDuctedFanTrajectory(const model::DuctedFanParams& params,
-                                         const SplineTrajectory& trajectory, double t_s);
 
 /// Receding-horizon hover planner (paper sec. 5.3), for the planner process (issue 4).
 /// Keeps one NTG solver alive; each Solve() warm-starts from the previous solution
 /// shifted by the elapsed time and keeps the AL multipliers. Never throws in Solve().
-class RecedingHorizonPlanner {
+class HoverMpc {
  public:
-  /// Throws std::invalid_argument("RecedingHorizonPlanner(): ...") on a bad config.
-  explicit RecedingHorizonPlanner(const HoverMpcConfig& config);
+  /// Throws std::invalid_argument("HoverMpc(): ...") on a bad config.
+  explicit HoverMpc(const HoverMpcConfig& config);
 
   /// t_s: time of the state estimate x0 [s]; u_prev_at_t0: the previous trajectory's input
   /// at t_s (used when tie_initial_input).
@@ -113,14 +103,14 @@ class RecedingHorizonPlanner {
 
   const HoverMpcConfig& config() const { return config_; }
   const HoverClf& clf() const { return clf_; }
-  NtgSolver& solver() { return *solver_; }
+  ntg::NtgSolver& solver() { return *solver_; }
 
  private:
   void ColdGuess(const model::StateVector& x0_rel);
 
   HoverMpcConfig config_;
   HoverClf clf_;
-  std::unique_ptr<NtgSolver> solver_;
+  std::unique_ptr<ntg::NtgSolver> solver_;
   bool has_previous_ = false;
   double reference_cost_ = 0.0;  // lowest cost since the last Lyapunov check
   double t_prev_s_ = 0.0;

@@ -7,7 +7,6 @@
 #include "harrier/msg/measurement.h"
 #include "harrier/msg/mission.h"
 #include "harrier/msg/state.h"
-#include "model_config.pb.h"
 
 namespace harrier::services {
 
@@ -24,18 +23,6 @@ model::StateMatrix CovarianceFromMsg(const msg::StateEstimate& in);
 
 /// "hover", "trajectory" or "watchdog" (logs and progress lines).
 const char* ToString(msg::ControlMode mode);
-
-/// Library defaults overridden by the fields present in `config`.
-model::DuctedFanParams FromConfig(const config::DuctedFan& config);
-
-/// `repeated double` of a configuration, when present (size checked by the schema).
-template <int N, typename Repeated>
-Eigen::Matrix<double, N, 1> VectorOr(const Repeated& values, const Eigen::Matrix<double, N, 1>& fallback) {
-  if (values.size() != N) return fallback;
-  Eigen::Matrix<double, N, 1> v;
-  for (int i = 0; i < N; ++i) v(i) = values.Get(i);
-  return v;
-}
 
 /// Nanoseconds of the system clock <-> seconds (double keeps ~0.2 us at 1.7e9 s; the
 /// libraries run on seconds relative to a process epoch to keep full precision).

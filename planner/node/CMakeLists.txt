@@ -1,6 +1,0 @@
-# The planner process (DDS node around harrier::planner).
-harrier_proto(harrier_planner_config_proto planner_config.proto)
-add_executable(planner planner_main.cpp)
-target_compile_options(planner PRIVATE ${HARRIER_WARNINGS})
-target_link_libraries(planner PRIVATE harrier::planner harrier::services
-                      harrier_trajectory_conversions harrier_planner_config_proto)

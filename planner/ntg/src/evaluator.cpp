@@ -1,0 +1,514 @@
+#include "evaluator.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/LU>
+#include <algorithm>
+#include <cmath>
+#include <utility>
+
+namespace harrier::ntg {
+namespace {
+
+// AL residual of one constraint row (see ntg_solver.hpp): returns r, writes dr/dg and the
+// multiplier estimate.
+double AlResidual(double g, double lb, double ub, double lambda, double mu, double* dr_dg,
+                  double* lambda_new) {
+  const double sqrt_mu = std::sqrt(mu);
+  if (lb == ub) {
+    const double t = lambda + mu * (g - lb);
+    *dr_dg = sqrt_mu;
+    *lambda_new = t;
+    return t / sqrt_mu;
+  }
+  const double vu = std::isfinite(ub) ? std::max(0.0, std::max(lambda, 0.0) + mu * (g - ub)) : 0.0;
+  const double vl = std::isfinite(lb) ? std::min(0.0, std::min(lambda, 0.0) + mu * (g - lb)) : 0.0;
+  *dr_dg = sqrt_mu * ((vu > 0.0 ? 1.0 : 0.0) + (vl < 0.0 ? 1.0 : 0.0));
+  *lambda_new = vu + vl;
+  return (vu + vl) / sqrt_mu;
+}
+
+}  // namespace
+
+NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
+  num_outputs_ = static_cast<int>(problem_.outputs.size());
+  num_flat_ = problem_.NumFlat();
+  fixed_horizon_s_ = problem_.horizon_s;
+  const int n_pts = problem_.num_breakpoints;
+  s_.resize(n_pts);
+  quad_w_.resize(n_pts);
+  for (int i = 0; i < n_pts; ++i) {
+    s_[i] = static_cast<double>(i) / (n_pts - 1);
+    quad_w_[i] = (i == 0 || i == n_pts - 1 ? 0.5 : 1.0) / (n_pts - 1);  // trapezoid on [0,1]
+  }
+  int var = 0;
+  for (int j = 0; j < num_outputs_; ++j) {
+    const OutputSpec& out = problem_.outputs[j];
+    flat_offset_.push_back(problem_.FlatOffset(j));
+    max_der_.push_back(out.max_derivative);
+    flat_output_.insert(flat_output_.end(), out.max_derivative + 1, j);
+    num_coef_.push_back(out.spline.NumCoefficients());
+    knots_.push_back(model::MakeClampedKnots(out.spline));
+    const int p = num_coef_.back();
+    const int r0 = j < static_cast<int>(problem_.initial_values.size())
+                       ? static_cast<int>(problem_.initial_values[j].size()) : 0;
+    const int r1 = j < static_cast<int>(problem_.final_values.size())
+                       ? static_cast<int>(problem_.final_values[j].size()) : 0;
+    r0_.push_back(r0);
+    r1_.push_back(r1);
+    init_values_.push_back(r0 ? Eigen::Map<const Eigen::VectorXd>(problem_.initial_values[j].data(), r0)
+                              : Eigen::VectorXd());
+    final_values_.push_back(r1 ? Eigen::Map<const Eigen::VectorXd>(problem_.final_values[j].data(), r1)
+                               : Eigen::VectorXd());
+    const int k = out.spline.order;
+    const Eigen::MatrixXd b0 = model::BasisDerivatives(knots_[j], k, 0.0, std::max(r0 - 1, 0));
+    const Eigen::MatrixXd b1 = model::BasisDerivatives(knots_[j], k, 1.0, std::max(r1 - 1, 0));
+    l0_inv_.push_back(r0 ? Eigen::MatrixXd(b0.topLeftCorner(r0, r0).inverse()) : Eigen::MatrixXd());
+    l1_inv_.push_back(r1 ? Eigen::MatrixXd(b1.topRightCorner(r1, r1).inverse()) : Eigen::MatrixXd());
+    std::vector<int> free;
+    for (int c = r0; c < p - r1; ++c) free.push_back(c);
+    free_index_.push_back(free);
+    var_offset_.push_back(var);
+    num_free_.push_back(static_cast<int>(free.size()));
+    var += static_cast<int>(free.size());
+    // Time-shift refit on a grid of 3p points.
+    const int n_grid = 3 * p;
+    Eigen::MatrixXd b(n_grid, p);
+    Eigen::VectorXd grid(n_grid);
+    for (int g = 0; g < n_grid; ++g) {
+      grid(g) = static_cast<double>(g) / (n_grid - 1);
+      b.row(g) = model::BasisDerivatives(knots_[j], k, grid(g), 0).row(0);
+    }
+    shift_grid_.push_back(grid);
+    shift_pinv_.push_back((b.transpose() * b).ldlt().solve(b.transpose()));
+  }
+  num_variables_ = var + (problem_.free_final_time ? 1 : 0);
+
+  basis_.resize(n_pts);
+  basis_free_.resize(n_pts);
+  for (int i = 0; i < n_pts; ++i) {
+    for (int j = 0; j < num_outputs_; ++j) {
+      const Eigen::MatrixXd b =
+          model::BasisDerivatives(knots_[j], problem_.outputs[j].spline.order, s_[i], max_der_[j]);
+      Eigen::MatrixXd bf(b.rows(), num_free_[j]);
+      for (int c = 0; c < num_free_[j]; ++c) bf.col(c) = b.col(free_index_[j][c]);
+      basis_[i].push_back(b);
+      basis_free_[i].push_back(bf);
+    }
+  }
+
+  // Residual layout: costs first, then constraint rows.
+  terms_.resize(n_pts);
+  int res = 0;
+  auto add_cost = [&](const PointFunction* f, int point, Kind kind) {
+    if (f == nullptr) return;
+    terms_[point].push_back({f, kind, res, -1, nullptr, nullptr});
+    res += f->NumValues();
+  };
+  add_cost(problem_.initial_cost.get(), 0, Kind::kCost);
+  for (int i = 0; i < n_pts; ++i) add_cost(problem_.integrated_cost.get(), i, Kind::kQuadratureCost);
+  add_cost(problem_.final_cost.get(), n_pts - 1, Kind::kCost);
+  int rows = 0;
+  auto add_constraint = [&](const PointConstraint& c, int point) {
+    terms_[point].push_back({c.function.get(), Kind::kConstraint, res, rows, &c.lower, &c.upper});
+    res += c.function->NumValues();
+    rows += c.function->NumValues();
+  };
+  for (const auto& c : problem_.initial_constraints) add_constraint(c, 0);
+  for (int i = 0; i < n_pts; ++i) {
+    for (const auto& c : problem_.trajectory_constraints) add_constraint(c, i);
+  }
+  for (const auto& c : problem_.final_constraints) add_constraint(c, n_pts - 1);
+  num_constraint_rows_ = rows;
+  lambda = Eigen::VectorXd::Zero(rows);
+
+  set_num_residuals(res);
+  mutable_parameter_block_sizes()->push_back(num_variables_);
+
+  c_.resize(num_outputs_);
+  dc_.resize(num_outputs_);
+  for (int j = 0; j < num_outputs_; ++j) {
+    c_[j] = Eigen::VectorXd::Zero(num_coef_[j]);
+    dc_[j] = Eigen::VectorXd::Zero(num_coef_[j]);
+  }
+  z_.resize(num_flat_);
+  dz_dlogt_.resize(num_flat_);
+  inv_pow_.assign(*std::max_element(max_der_.begin(), max_der_.end()) + 1, 1.0);
+  jac_scratch_.resize(res, num_variables_);
+}
+
+double NtgEvaluator::Horizon(const double* v) const {
+  return problem_.free_final_time ? std::exp(v[num_variables_ - 1]) : fixed_horizon_s_;
+}
+
+void NtgEvaluator::FillFixedCoefficients(double horizon_s, std::vector<Eigen::VectorXd>* c,
+                                         std::vector<Eigen::VectorXd>* dc) const {
+  for (int j = 0; j < num_outputs_; ++j) {
+    if (dc) (*dc)[j].setZero();
+    // s-derivatives a_d = T^d z^(d) (physical -> normalised time).
+    Eigen::VectorXd& a = fill_a_;
+    Eigen::VectorXd& da = fill_da_;
+    if (r0_[j] > 0) {
+      a.resize(r0_[j]);
+      da.resize(r0_[j]);
+      double t_pow = 1.0;
+      for (int d = 0; d < r0_[j]; ++d, t_pow *= horizon_s) {
+        a(d) = t_pow * init_values_[j](d);
+        da(d) = d * a(d);  // d a_d / d log T
+      }
+      (*c)[j].head(r0_[j]).noalias() = l0_inv_[j] * a;
+      if (dc) (*dc)[j].head(r0_[j]).noalias() = l0_inv_[j] * da;
+    }
+    if (r1_[j] > 0) {
+      a.resize(r1_[j]);
+      da.resize(r1_[j]);
+      double t_pow = 1.0;
+      for (int d = 0; d < r1_[j]; ++d, t_pow *= horizon_s) {
+        a(d) = t_pow * final_values_[j](d);
+        da(d) = d * a(d);
+      }
+      (*c)[j].tail(r1_[j]).noalias() = l1_inv_[j] * a;
+      if (dc) (*dc)[j].tail(r1_[j]).noalias() = l1_inv_[j] * da;
+    }
+  }
+}
+
+std::vector<Eigen::VectorXd> NtgEvaluator::FullCoefficients(const double* v) const {
+  std::vector<Eigen::VectorXd> c(num_outputs_);
+  for (int j = 0; j < num_outputs_; ++j) {
+    c[j] = Eigen::VectorXd::Zero(num_coef_[j]);
+    for (int f = 0; f < num_free_[j]; ++f) c[j](free_index_[j][f]) = v[var_offset_[j] + f];
+  }
+  FillFixedCoefficients(Horizon(v), &c, nullptr);
+  return c;
+}
+
+void NtgEvaluator::SetVariablesFromCoefficients(const std::vector<Eigen::VectorXd>& c,
+                                                double horizon_s, double* v) const {
+  for (int j = 0; j < num_outputs_; ++j) {
+    for (int f = 0; f < num_free_[j]; ++f) v[var_offset_[j] + f] = c[j](free_index_[j][f]);
+  }
+  if (problem_.free_final_time) v[num_variables_ - 1] = std::log(horizon_s);
+}
+
+model::SplineTrajectory NtgEvaluator::Trajectory(const double* v) const {
+  model::SplineTrajectory traj;
+  traj.horizon_s = Horizon(v);
+  const std::vector<Eigen::VectorXd> c = FullCoefficients(v);
+  for (int j = 0; j < num_outputs_; ++j) {
+    model::SplineOutput out;
+    out.order = problem_.outputs[j].spline.order;
+    out.knots_s = knots_[j];
+    for (double& k : out.knots_s) k *= traj.horizon_s;
+    out.coefficients = c[j];
+    traj.outputs.push_back(std::move(out));
+  }
+  return traj;
+}
+
+bool NtgEvaluator::SetInitialValues(int output, const std::vector<double>& values) {
+  if (output < 0 || output >= num_outputs_ || static_cast<int>(values.size()) != r0_[output]) {
+    return false;
+  }
+  for (double x : values) {
+    if (!std::isfinite(x)) return false;
+  }
+  for (int d = 0; d < r0_[output]; ++d) init_values_[output](d) = values[d];
+  return true;
+}
+
+bool NtgEvaluator::SetFinalValues(int output, const std::vector<double>& values) {
+  if (output < 0 || output >= num_outputs_ || static_cast<int>(values.size()) != r1_[output]) {
+    return false;
+  }
+  for (double x : values) {
+    if (!std::isfinite(x)) return false;
+  }
+  for (int d = 0; d < r1_[output]; ++d) final_values_[output](d) = values[d];
+  return true;
+}
+
+Eigen::VectorXd NtgEvaluator::RefitShifted(int output, const model::SplineTrajectory& old, double dt_s,
+                                           double new_horizon_s) const {
+  const Eigen::VectorXd& grid = shift_grid_[output];
+  Eigen::VectorXd samples(grid.size());
+  for (int g = 0; g < grid.size(); ++g) {
+    samples(g) = old.EvaluateOutput(output, dt_s + grid(g) * new_horizon_s, 0)(0);
+  }
+  return shift_pinv_[output] * samples;
+}
+
+bool NtgEvaluator::Evaluate(double const* const* parameters, double* residuals,
+                            double** jacobians) const {
+  const bool want_jac = jacobians != nullptr && jacobians[0] != nullptr;
+  if (!EvaluateColMajor(parameters[0], residuals, want_jac ? jac_scratch_.data() : nullptr)) {
+    return false;
+  }
+  if (want_jac) {
+    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
+        jacobians[0], num_residuals(), num_variables_) = jac_scratch_;
+  }
+  return true;
+}
+
+bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* jacobian) const {
+  const bool free_t = problem_.free_final_time;
+  const double horizon = Horizon(v);
+  const int t_col = num_variables_ - 1;
+  for (int j = 0; j < num_outputs_; ++j) {
+    for (int f = 0; f < num_free_[j]; ++f) c_[j](free_index_[j][f]) = v[var_offset_[j] + f];
+  }
+  FillFixedCoefficients(horizon, &c_, free_t ? &dc_ : nullptr);
+  Eigen::Map<Eigen::MatrixXd> jac(jacobian, num_residuals(), num_variables_);
+  if (jacobian != nullptr) jac.setZero();
+
+  const int n_pts = problem_.num_breakpoints;
+  std::vector<double>& inv_pow = inv_pow_;  // T^-d
+  inv_pow[0] = 1.0;
+  for (size_t d = 1; d < inv_pow.size(); ++d) inv_pow[d] = inv_pow[d - 1] / horizon;
+  for (int i = 0; i < n_pts; ++i) {
+    // Flat vector Z(t_i) in physical time and its dependence on log T.
+    for (int j = 0; j < num_outputs_; ++j) {
+      const auto& b = basis_[i][j];
+      for (int d = 0; d <= max_der_[j]; ++d) {
+        const double scale = inv_pow[d];
+        const double zs = b.row(d).dot(c_[j]);
+        z_(flat_offset_[j] + d) = scale * zs;
+        if (free_t) dz_dlogt_(flat_offset_[j] + d) = scale * (b.row(d).dot(dc_[j]) - d * zs);
+      }
+    }
+    for (const Term& term : terms_[i]) {
+      const PointFunction& f = *term.function;
+      const int nv = f.NumValues();
+      values_.resize(nv);
+      if (jacobian != nullptr) jf_.resize(nv, num_flat_ + 1);
+      if (!f.Evaluate(z_.data(), horizon, values_.data(), jacobian ? jf_.data() : nullptr)) {
+        return false;
+      }
+      // Row weights: residual = w * values (costs) or the AL residual (constraints).
+      row_scale_.resize(nv);
+      Eigen::VectorXd& row_scale = row_scale_;
+      double dlogw = 0.0;  // d log(w) / d log T
+      if (term.kind == Kind::kConstraint) {
+        for (int r = 0; r < nv; ++r) {
+          if (raw_constraints) {  // SQP: g itself
+            residuals[term.residual_offset + r] = values_(r);
+            row_scale(r) = 1.0;
+            continue;
+          }
+          double dr_dg = 0.0;
+          double lambda_new = 0.0;
+          residuals[term.residual_offset + r] =
+              AlResidual(values_(r), (*term.lower)(r), (*term.upper)(r),
+                         lambda(term.row_offset + r), mu, &dr_dg, &lambda_new);
+          row_scale(r) = dr_dg;
+        }
+      } else {
+        double w = 1.0;
+        if (term.kind == Kind::kQuadratureCost) {
+          w = std::sqrt(quad_w_[i] * horizon);
+          dlogw = 0.5;
+        }
+        row_scale.setConstant(w);
+        for (int r = 0; r < nv; ++r) residuals[term.residual_offset + r] = w * values_(r);
+      }
+      if (jacobian == nullptr) continue;
+      auto rows = jac.middleRows(term.residual_offset, nv);
+      for (int j = 0; j < num_outputs_; ++j) {
+        if (num_free_[j] == 0) continue;
+        // d Z_j / d v_j = diag(T^-d) * basis_free: scale the (few) columns of jf instead.
+        jz_.resize(nv, max_der_[j] + 1);
+        for (int d = 0; d <= max_der_[j]; ++d) {
+          jz_.col(d) = row_scale.cwiseProduct(jf_.col(flat_offset_[j] + d)) * inv_pow[d];
+        }
+        // Tiny operands (nv x (d+1) times (d+1) x p): a plain loop (the general product
+        // packs its operands for blocked kernels, half the evaluation's time; the lazy one
+        // pays Eigen's dynamic-size overhead per coefficient).
+        const Eigen::MatrixXd& basis = basis_free_[i][j];
+        const int nd = max_der_[j] + 1;
+        for (int c = 0; c < num_free_[j]; ++c) {
+          double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals() +
+                        term.residual_offset;
+          for (int r = 0; r < nv; ++r) {
+            double sum = jz_(r, 0) * basis(0, c);
+            for (int d = 1; d < nd; ++d) sum += jz_(r, d) * basis(d, c);
+            out[r] = sum;
+          }
+        }
+      }
+      if (free_t) {
+        dval_.noalias() = jf_.leftCols(num_flat_).lazyProduct(dz_dlogt_);
+        dval_ += jf_.col(num_flat_) * horizon;
+        rows.col(t_col) = row_scale.cwiseProduct(dval_);
+        if (dlogw != 0.0) rows.col(t_col) += dlogw * row_scale.cwiseProduct(values_);
+      }
+    }
+  }
+  return true;
+}
+
+bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
+                                       Eigen::MatrixXd* s) const {
+  const double horizon = Horizon(v);
+  for (int j = 0; j < num_outputs_; ++j) {
+    for (int f = 0; f < num_free_[j]; ++f) c_[j](free_index_[j][f]) = v[var_offset_[j] + f];
+  }
+  FillFixedCoefficients(horizon, &c_, nullptr);
+  s->setZero(num_variables_, num_variables_);
+  const int nf = num_flat_;
+  Eigen::MatrixXd bz = Eigen::MatrixXd::Zero(nf, num_variables_);
+  Eigen::MatrixXd hz(nf, nf);
+  Eigen::VectorXd zp(nf), vals;
+  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf;
+  std::vector<Eigen::VectorXd> weights(8);
+  std::vector<int> differenced;  // the flat entries differenced at a breakpoint
+  differenced.reserve(nf);
+  std::vector<std::pair<size_t, uint64_t>> curved;  // (term, mask) with curvature there
+  for (int i = 0; i < problem_.num_breakpoints; ++i) {
+    bz.setZero();
+    for (int j = 0; j < num_outputs_; ++j) {
+      for (int d = 0; d <= max_der_[j]; ++d) {
+        const double scale = d == 0 ? 1.0 : (d == 1 ? 1.0 / horizon : std::pow(horizon, -d));
+        z_(flat_offset_[j] + d) = scale * basis_[i][j].row(d).dot(c_[j]);
+        if (num_free_[j] > 0) {
+          bz.block(flat_offset_[j] + d, var_offset_[j], 1, num_free_[j]) =
+              scale * basis_free_[i][j].row(d);
+        }
+      }
+    }
+    // Fixed weights per term: w^2 r(Z_i) for costs, the multipliers for constraints.
+    const auto& point_terms = terms_[i];
+    if (weights.size() < point_terms.size()) weights.resize(point_terms.size());
+    bool any = false;
+    for (size_t t = 0; t < point_terms.size(); ++t) {
+      const Term& term = point_terms[t];
+      const int nv = term.function->NumValues();
+      weights[t].resize(nv);
+      if (term.kind == Kind::kConstraint) {
+        weights[t] = multipliers.segment(term.row_offset, nv);
+      } else {
+        if (!term.function->Evaluate(z_.data(), horizon, weights[t].data(), nullptr)) return false;
+        weights[t] *= term.kind == Kind::kQuadratureCost ? quad_w_[i] * horizon : 1.0;
+      }
+      any = any || weights[t].squaredNorm() > 0.0;
+    }
+    if (!any) continue;
+    // gamma_t(Z) = dF_t/dZ(Z)' weights_t per term; hz = d(sum_t gamma_t)/dZ by forward
+    // differences, over the entries some term is nonlinear in (NonlinearFlatMask): column k
+    // sums the differences of the terms nonlinear in entry k (the others' gamma_t stay put).
+    auto eval_term = [&](size_t t, const Eigen::VectorXd& z, Eigen::VectorXd* g) {
+      const PointFunction& f = *point_terms[t].function;
+      const int nv = f.NumValues();
+      vals.resize(nv);
+      jf.resize(nv, nf + 1);
+      if (!f.Evaluate(z.data(), horizon, vals.data(), jf.data())) return false;
+      g->noalias() = jf.leftCols(nf).transpose() * weights[t];
+      return true;
+    };
+    if (gamma_terms_.size() < point_terms.size()) gamma_terms_.resize(point_terms.size());
+    curved.clear();
+    uint64_t nonlinear = 0;
+    for (size_t t = 0; t < point_terms.size(); ++t) {
+      const uint64_t mask = point_terms[t].function->NonlinearFlatMask();
+      if (mask == 0 || weights[t].squaredNorm() == 0.0) continue;  // no curvature
+      curved.emplace_back(t, mask);
+      nonlinear |= mask;
+      if (!eval_term(t, z_, &gamma_terms_[t])) return false;
+    }
+    hz.setZero();
+    differenced.clear();
+    for (int k = 0; k < nf; ++k) {
+      if (bz.row(k).squaredNorm() == 0.0) continue;  // fixed at this point
+      if (k < 64 && !((nonlinear >> k) & 1u)) continue;
+      differenced.push_back(k);
+      const double h = 1e-7 * (1.0 + std::abs(z_(k)));
+      zp = z_;
+      zp(k) += h;
+      for (const auto& [t, mask] : curved) {
+        if (k < 64 && !((mask >> k) & 1u)) continue;
+        if (!eval_term(t, zp, &gamma_t_)) return false;
+        hz.col(k) += gamma_t_ - gamma_terms_[t];
+      }
+      hz.col(k) /= h;
+    }
+    // hz is zero outside the differenced rows and columns (no Jacobian entry depends on an
+    // entry whose mask bit is clear), and the row of B for flat entry k of output j is the
+    // basis row over j's coefficients only: s += B_K' hs_K B_K block by block, in plain loops
+    // (a few rows of at most a dozen columns: a general product's overhead would dominate).
+    for (const int ka : differenced) {
+      const int ja = flat_output_[ka];
+      for (const int kc : differenced) {
+        const double w = 0.5 * (hz(ka, kc) + hz(kc, ka));
+        if (w == 0.0) continue;
+        const int jc = flat_output_[kc];
+        for (int q = 0; q < num_free_[jc]; ++q) {
+          const double wq = w * bz(kc, var_offset_[jc] + q);
+          double* col = s->data() + static_cast<Eigen::Index>(var_offset_[jc] + q) * num_variables_ +
+                        var_offset_[ja];
+          for (int r = 0; r < num_free_[ja]; ++r) col[r] += wq * bz(ka, var_offset_[ja] + r);
+        }
+      }
+    }
+  }
+  return s->allFinite();
+}
+
+void NtgEvaluator::ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const {
+  lower->resize(num_constraint_rows_);
+  upper->resize(num_constraint_rows_);
+  for (const auto& point_terms : terms_) {
+    for (const Term& term : point_terms) {
+      if (term.kind != Kind::kConstraint) continue;
+      const int nv = term.function->NumValues();
+      lower->segment(term.row_offset, nv) = *term.lower;
+      upper->segment(term.row_offset, nv) = *term.upper;
+    }
+  }
+}
+
+bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
+                         Eigen::VectorXd* lambda_new) const {
+  Eigen::VectorXd r(num_residuals());
+  if (!EvaluateColMajor(v, r.data(), nullptr)) return false;
+  if (!r.allFinite()) return false;
+  // Cost part: every residual before the first constraint row.
+  int first_constraint = num_residuals();
+  const double horizon = Horizon(v);
+  double viol = 0.0;
+  lambda_new->resize(num_constraint_rows_);
+  for (int i = 0; i < problem_.num_breakpoints; ++i) {
+    for (const Term& term : terms_[i]) {
+      if (term.kind != Kind::kConstraint) continue;
+      first_constraint = std::min(first_constraint, term.residual_offset);
+    }
+  }
+  *cost = 0.5 * r.head(first_constraint).squaredNorm();
+  // Constraint values: re-evaluate g at each point (cheap, no Jacobian). EvaluateColMajor()
+  // above has left c_ (the full coefficients) and inv_pow_ (T^-d) set for v.
+  const std::vector<double>& inv_pow = inv_pow_;
+  for (int i = 0; i < problem_.num_breakpoints; ++i) {
+    for (int j = 0; j < num_outputs_; ++j) {
+      for (int d = 0; d <= max_der_[j]; ++d) {
+        z_(flat_offset_[j] + d) = inv_pow[d] * basis_[i][j].row(d).dot(c_[j]);
+      }
+    }
+    for (const Term& term : terms_[i]) {
+      if (term.kind != Kind::kConstraint) continue;
+      const int nv = term.function->NumValues();
+      values_.resize(nv);
+      if (!term.function->Evaluate(z_.data(), horizon, values_.data(), nullptr)) return false;
+      for (int k = 0; k < nv; ++k) {
+        const double g = values_(k);
+        const double lb = (*term.lower)(k);
+        const double ub = (*term.upper)(k);
+        viol = std::max({viol, g - ub, lb - g});
+        double dr = 0.0;
+        AlResidual(g, lb, ub, lambda(term.row_offset + k), mu, &dr,
+                   &(*lambda_new)(term.row_offset + k));
+      }
+    }
+  }
+  *max_violation = viol;
+  return std::isfinite(*cost) && std::isfinite(viol);
+}
+
+}  // namespace harrier::ntg

@@ -1,0 +1,120 @@
+#pragma once
+// Internal: residuals and Jacobian of the NTG least-squares transcription (see
+// ntg_solver.hpp for the residual layout). Not thread-safe (mutable scratch); one
+// evaluator per solver.
+#include <ceres/cost_function.h>
+
+#include <Eigen/Core>
+#include <vector>
+
+#include "harrier/model/spline_trajectory.hpp"
+#include "harrier/ntg/ocp.hpp"
+
+namespace harrier::ntg {
+
+class NtgEvaluator final : public ceres::CostFunction {
+ public:
+  /// problem must have passed Validate().
+  explicit NtgEvaluator(OcpProblem problem);
+
+  bool Evaluate(double const* const* parameters, double* residuals,
+                double** jacobians) const override;
+  /// residuals: NumResiduals(); jacobian (may be null): column-major NumResiduals() x
+  /// NumVariables().
+  bool EvaluateColMajor(const double* v, double* residuals, double* jacobian) const;
+
+  int NumResiduals() const { return num_residuals(); }
+  int NumVariables() const { return num_variables_; }
+  int NumConstraintRows() const { return num_constraint_rows_; }
+  const OcpProblem& problem() const { return problem_; }
+
+  double Horizon(const double* v) const;
+  std::vector<Eigen::VectorXd> FullCoefficients(const double* v) const;
+  /// Writes the free entries of v from full coefficients (and log T when free).
+  void SetVariablesFromCoefficients(const std::vector<Eigen::VectorXd>& c, double horizon_s,
+                                    double* v) const;
+  model::SplineTrajectory Trajectory(const double* v) const;
+
+  /// Cost J (constraints excluded), max bound violation and the multiplier estimates
+  /// lambda_new = v_u + v_l at v.
+  bool Stats(const double* v, double* cost, double* max_violation,
+             Eigen::VectorXd* lambda_new) const;
+
+  bool SetInitialValues(int output, const std::vector<double>& values);
+  bool SetFinalValues(int output, const std::vector<double>& values);
+  void SetFixedHorizon(double horizon_s) { fixed_horizon_s_ = horizon_s; }
+  double fixed_horizon_s() const { return fixed_horizon_s_; }
+
+  /// Least-squares refit used by the time shift: c_new = pinv * samples.
+  Eigen::VectorXd RefitShifted(int output, const model::SplineTrajectory& old, double dt_s,
+                               double new_horizon_s) const;
+
+  /// Second-order part of the Hessian of the Lagrangian 1/2|r|^2 + multipliers' g over the
+  /// coefficient variables (n x n; the log T row and column are left zero):
+  ///   S = sum_i B_i' [ sum_costs w_i^2 sum_j r_j d2r_j/dZ2 + sum_rows lambda_k d2g_k/dZ2 ] B_i
+  /// with B_i = dZ(t_i)/dv; the Z-space second derivatives by forward differences of the
+  /// analytic Z-Jacobians (1 + one per entry in the terms' NonlinearFlatMask evaluations
+  /// per term and breakpoint).
+  bool LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
+                           Eigen::MatrixXd* s) const;
+  /// Residuals before the first constraint row (the cost part of r).
+  int NumCostResiduals() const { return num_residuals() - num_constraint_rows_; }
+  /// Bounds of every constraint row, in row order (lower == upper for an equality).
+  void ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const;
+
+  // Augmented Lagrangian state, one multiplier per constraint row.
+  Eigen::VectorXd lambda;
+  double mu = 10.0;
+  /// When true, constraint rows of EvaluateColMajor() hold the raw values g (and dg/dv)
+  /// instead of the AL residuals: the SQP back end's evaluation. Cost rows are unchanged.
+  bool raw_constraints = false;
+
+ private:
+  enum class Kind { kCost, kQuadratureCost, kConstraint };
+  struct Term {
+    const PointFunction* function;
+    Kind kind;
+    int residual_offset;
+    int row_offset;  // into lambda (constraints only)
+    const Eigen::VectorXd* lower;
+    const Eigen::VectorXd* upper;
+  };
+
+  void FillFixedCoefficients(double horizon_s, std::vector<Eigen::VectorXd>* c,
+                             std::vector<Eigen::VectorXd>* dc_dlogt) const;
+
+  OcpProblem problem_;
+  int num_outputs_ = 0;
+  int num_flat_ = 0;
+  int num_variables_ = 0;
+  int num_constraint_rows_ = 0;
+  double fixed_horizon_s_ = 1.0;
+  std::vector<int> flat_output_;  // the output of each flat entry
+  std::vector<int> flat_offset_, max_der_, num_coef_, var_offset_, num_free_, r0_, r1_;
+  std::vector<std::vector<double>> knots_;
+  std::vector<std::vector<int>> free_index_;
+  std::vector<Eigen::MatrixXd> l0_inv_, l1_inv_;
+  std::vector<Eigen::VectorXd> init_values_, final_values_;
+  std::vector<double> s_, quad_w_;
+  // basis_[i][j]: (d_j + 1) x p_j at breakpoint i; basis_free_[i][j]: its free columns.
+  // Row-major: the flat vector takes row d of basis_[i][j] times c_j (contiguous rows).
+  std::vector<std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>> basis_;
+  std::vector<std::vector<Eigen::MatrixXd>> basis_free_;
+  std::vector<std::vector<Term>> terms_;  // per breakpoint
+  std::vector<Eigen::MatrixXd> shift_pinv_;
+  std::vector<Eigen::VectorXd> shift_grid_;
+
+  // Scratch.
+  mutable std::vector<Eigen::VectorXd> c_, dc_;
+  mutable Eigen::VectorXd z_, dz_dlogt_, values_, dval_;
+  mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf_;
+  mutable Eigen::MatrixXd jac_scratch_;
+  mutable Eigen::VectorXd row_scale_;
+  mutable std::vector<double> inv_pow_;
+  mutable Eigen::VectorXd fill_a_, fill_da_;  // FillFixedCoefficients scratch
+  mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic> jz_;
+  mutable std::vector<Eigen::VectorXd> gamma_terms_;  // LagrangianCurvature: per-term base
+  mutable Eigen::VectorXd gamma_t_;
+};
+
+}  // namespace harrier::ntg

@@ -1,0 +1,286 @@
+#include "sqp.hpp"
+
+#include <Eigen/Cholesky>
+#include <Eigen/QR>
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+
+// Developer trace of the SQP iterations: build with -DHARRIER_SQP_TRACE_ON.
+#ifdef HARRIER_SQP_TRACE_ON
+#define HARRIER_SQP_TRACE(...) std::fprintf(stderr, __VA_ARGS__)
+#else
+#define HARRIER_SQP_TRACE(...) ((void)0)
+#endif
+
+namespace harrier::ntg {
+namespace {
+
+constexpr double kQpInf = std::numeric_limits<double>::infinity();
+
+// Goldfarb-Idnani in the scaled variable y = L'x (H = LL'), where the objective is
+// 1/2 |y|^2 + qt'y and constraint k has the normal m_k = L^-1 a_k. The active normals
+// N = [m_k ...] (n x q) are factored N = Q [R; 0]; Q1 spans them, Q2 their complement.
+class ActiveSet {
+ public:
+  ActiveSet(const Eigen::MatrixXd& m_eq, const Eigen::MatrixXd& m_in)
+      : m_eq_(m_eq), m_in_(m_in), n_(static_cast<int>(m_eq.rows())) {}
+
+  // Constraint ids: 0..m_eq-1 equalities, m_eq.. inequalities.
+  const Eigen::VectorXd Normal(int id) const {
+    const int n_eq = static_cast<int>(m_eq_.cols());
+    return id < n_eq ? Eigen::VectorXd(m_eq_.col(id)) : Eigen::VectorXd(m_in_.col(id - n_eq));
+  }
+  bool IsEquality(int id) const { return id < m_eq_.cols(); }
+
+  // Refactor for the ids in `ids`; returns the position of the first dependent column
+  // (|R_ii| tiny), or -1.
+  int Factor(const std::vector<int>& ids) {
+    ids_ = ids;
+    const int q = static_cast<int>(ids.size());
+    if (q == 0) {
+      q_ = Eigen::MatrixXd::Identity(n_, n_);
+      r_.resize(0, 0);
+      return -1;
+    }
+    if (q > n_) return n_;
+    Eigen::MatrixXd n_mat(n_, q);
+    for (int c = 0; c < q; ++c) n_mat.col(c) = Normal(ids[c]);
+    qr_.compute(n_mat);
+    q_ = qr_.householderQ() * Eigen::MatrixXd::Identity(n_, n_);
+    r_ = qr_.matrixQR().topRows(q).triangularView<Eigen::Upper>();
+    double scale = 0.0;
+    for (int c = 0; c < q; ++c) scale = std::max(scale, n_mat.col(c).norm());
+    for (int c = 0; c < q; ++c) {
+      if (std::abs(r_(c, c)) <= 1e-10 * std::max(scale, 1e-300)) return c;
+    }
+    return -1;
+  }
+
+  int Size() const { return static_cast<int>(ids_.size()); }
+  const std::vector<int>& ids() const { return ids_; }
+
+  // z = Q2 Q2' m (primal direction), r = R^-1 Q1' m (dual direction).
+  void Directions(const Eigen::VectorXd& m, Eigen::VectorXd* z, Eigen::VectorXd* r) const {
+    const int q = Size();
+    const Eigen::VectorXd qt_m = q_.transpose() * m;
+    *z = q_.rightCols(n_ - q) * qt_m.tail(n_ - q);
+    if (q > 0) {
+      *r = r_.triangularView<Eigen::Upper>().solve(qt_m.head(q));
+    } else {
+      r->resize(0);
+    }
+  }
+
+  // Minimiser of 1/2|y|^2 + qt'y on the active constraints N'y = b, multipliers u.
+  void SolveEqp(const Eigen::VectorXd& qt, const Eigen::VectorXd& b, Eigen::VectorXd* y,
+                Eigen::VectorXd* u) const {
+    const int q = Size();
+    if (q == 0) {
+      *y = -qt;
+      u->resize(0);
+      return;
+    }
+    const Eigen::VectorXd w = r_.transpose().triangularView<Eigen::Lower>().solve(b);  // R^-T b
+    const Eigen::VectorXd q1t = q_.leftCols(q).transpose() * qt;
+    *y = q_.leftCols(q) * w - q_.rightCols(n_ - q) * (q_.rightCols(n_ - q).transpose() * qt);
+    *u = r_.triangularView<Eigen::Upper>().solve(w + q1t);
+  }
+
+ private:
+  const Eigen::MatrixXd& m_eq_;
+  const Eigen::MatrixXd& m_in_;
+  int n_;
+  std::vector<int> ids_;
+  Eigen::HouseholderQR<Eigen::MatrixXd> qr_;
+  Eigen::MatrixXd q_, r_;
+};
+
+}  // namespace
+
+DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
+                           const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
+                           const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
+                           std::vector<int>* active_in) {
+  DenseQpResult out;
+  const int n = static_cast<int>(h.rows());
+  const int n_eq = static_cast<int>(a_eq.rows());
+  const int n_in = static_cast<int>(a_in.rows());
+  const Eigen::LLT<Eigen::MatrixXd> llt(h);
+  if (llt.info() != Eigen::Success) return out;
+  // Scaled problem: m_k = L^-1 a_k, qt = L^-1 q.
+  const auto l = llt.matrixL();
+  const Eigen::MatrixXd m_eq = n_eq ? Eigen::MatrixXd(l.solve(a_eq.transpose())) : Eigen::MatrixXd(n, 0);
+  const Eigen::MatrixXd m_in = n_in ? Eigen::MatrixXd(l.solve(a_in.transpose())) : Eigen::MatrixXd(n, 0);
+  const Eigen::VectorXd qt = l.solve(q);
+  auto rhs = [&](int id) { return id < n_eq ? b_eq(id) : b_in(id - n_eq); };
+
+  // Rows whose normal vanishes (e.g. an input bound at t = 0 fixed by the initial-input
+  // tie) cannot be changed by x: skip them (the caller sees their violation).
+  std::vector<char> ignored(n_in, 0);
+  for (int k = 0; k < n_in; ++k) {
+    ignored[k] = a_in.row(k).squaredNorm() <= 1e-24 * (1.0 + q.squaredNorm()) ? 1 : 0;
+  }
+  ActiveSet set(m_eq, m_in);
+  // Start: every equality plus the warm-start inequalities; drop dependent columns and
+  // inequalities with negative multipliers until the start is dual feasible.
+  std::vector<int> ids;
+  std::vector<char> is_active(n_in, 0);
+  for (int k = 0; k < n_eq; ++k) ids.push_back(k);
+  for (int k : *active_in) {
+    if (k >= 0 && k < n_in && !is_active[k] && !ignored[k]) {
+      ids.push_back(n_eq + k);
+      is_active[k] = 1;
+    }
+  }
+  std::vector<int> dependent_eq;  // redundant equalities, checked at the end
+  Eigen::VectorXd y, u;
+  for (int guard = 0; guard < n_eq + n_in + 2; ++guard) {
+    const int dep = set.Factor(ids);
+    if (dep >= 0) {
+      if (set.IsEquality(ids[dep])) dependent_eq.push_back(ids[dep]);
+      if (!set.IsEquality(ids[dep])) is_active[ids[dep] - n_eq] = 0;
+      ids.erase(ids.begin() + dep);
+      continue;
+    }
+    Eigen::VectorXd b(ids.size());
+    for (size_t c = 0; c < ids.size(); ++c) b(c) = rhs(ids[c]);
+    set.SolveEqp(qt, b, &y, &u);
+    int worst = -1;
+    double worst_u = 0.0;
+    for (size_t c = 0; c < ids.size(); ++c) {
+      if (!set.IsEquality(ids[c]) && u(c) < worst_u) {
+        worst_u = u(c);
+        worst = static_cast<int>(c);
+      }
+    }
+    if (worst < 0) break;
+    is_active[ids[worst] - n_eq] = 0;
+    ids.erase(ids.begin() + worst);
+  }
+
+  // Main loop: add the most violated inequality, with partial (dual) steps that drop
+  // active inequalities whose multiplier reaches zero.
+  const int max_iterations = 4 * (n + n_in) + 10;
+  Eigen::VectorXd z, r;
+  for (out.iterations = 0; out.iterations < max_iterations; ++out.iterations) {
+    int p = -1;
+    double s_p = 0.0;
+    for (int k = 0; k < n_in; ++k) {
+      if (is_active[k] || ignored[k]) continue;
+      const double mk = m_in.col(k).norm();
+      const double s = m_in.col(k).dot(y) - b_in(k);
+      if (s < -1e-12 * (1.0 + std::abs(b_in(k))) && s / std::max(mk, 1e-300) < s_p) {
+        s_p = s / std::max(mk, 1e-300);
+        p = k;
+      }
+    }
+    if (p < 0) break;
+    const Eigen::VectorXd m_p = m_in.col(p);
+    double u_p = 0.0;
+    s_p = m_p.dot(y) - b_in(p);
+    bool added = false;
+    for (int inner = 0; inner <= n + n_eq + 1 && !added; ++inner) {
+      set.Directions(m_p, &z, &r);
+      double t1 = kQpInf;
+      int drop = -1;
+      for (int c = 0; c < set.Size(); ++c) {
+        if (set.IsEquality(ids[c]) || !(r(c) > 1e-14)) continue;
+        const double t = u(c) / r(c);
+        if (t < t1) {
+          t1 = t;
+          drop = c;
+        }
+      }
+      const double zz = z.dot(m_p);
+      const double t2 = zz > 1e-20 * std::max(1.0, m_p.squaredNorm()) ? -s_p / zz : kQpInf;
+      const double t = std::min(t1, t2);
+      if (!std::isfinite(t)) {  // infeasible
+        HARRIER_SQP_TRACE("QP infeasible: row %d s %.3g |m| %.3g active %d\n", p, s_p, m_p.norm(), set.Size());
+        return out;
+      }
+      if (set.Size() > 0) u -= t * r;
+      u_p += t;
+      if (std::isfinite(t2)) {
+        y += t * z;
+        s_p = m_p.dot(y) - b_in(p);
+      }
+      if (t2 <= t1) {
+        ids.push_back(n_eq + p);
+        is_active[p] = 1;
+        u.conservativeResize(u.size() + 1);
+        u(u.size() - 1) = u_p;
+        if (set.Factor(ids) >= 0) return out;  // cannot happen in exact arithmetic
+        added = true;
+      } else {
+        is_active[ids[drop] - n_eq] = 0;
+        ids.erase(ids.begin() + drop);
+        for (int c = drop; c + 1 < u.size(); ++c) u(c) = u(c + 1);
+        u.conservativeResize(u.size() - 1);
+        if (set.Factor(ids) >= 0) return out;
+      }
+    }
+    if (!added) return out;
+  }
+  if (out.iterations >= max_iterations) return out;
+  for (int id : dependent_eq) {
+    if (std::abs(set.Normal(id).dot(y) - rhs(id)) > 1e-9 * (1.0 + std::abs(rhs(id)))) return out;
+  }
+
+  out.x = llt.matrixU().solve(y);
+  out.u_eq = Eigen::VectorXd::Zero(n_eq);
+  out.u_in = Eigen::VectorXd::Zero(n_in);
+  active_in->clear();
+  for (size_t c = 0; c < ids.size(); ++c) {
+    if (ids[c] < n_eq) {
+      out.u_eq(ids[c]) = u(c);
+    } else {
+      out.u_in(ids[c] - n_eq) = u(c);
+      active_in->push_back(ids[c] - n_eq);
+    }
+  }
+  out.ok = out.x.allFinite();
+  return out;
+}
+
+DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
+                             const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
+                             const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
+                             double penalty, std::vector<int>* active_in) {
+  const int n = static_cast<int>(h.rows());
+  const int n_eq = static_cast<int>(a_eq.rows());
+  const int n_in = static_cast<int>(a_in.rows());
+  const int ne = n + n_in;
+  Eigen::MatrixXd he = Eigen::MatrixXd::Zero(ne, ne);
+  he.topLeftCorner(n, n) = h;
+  he.bottomRightCorner(n_in, n_in).diagonal().setConstant(1e-8 * penalty);
+  Eigen::VectorXd qe(ne);
+  qe << q, Eigen::VectorXd::Constant(n_in, penalty);
+  Eigen::MatrixXd ae_eq = Eigen::MatrixXd::Zero(n_eq, ne);
+  ae_eq.leftCols(n) = a_eq;
+  Eigen::MatrixXd ae_in = Eigen::MatrixXd::Zero(2 * n_in, ne);
+  ae_in.topLeftCorner(n_in, n) = a_in;
+  ae_in.topRightCorner(n_in, n_in).setIdentity();
+  ae_in.bottomRightCorner(n_in, n_in).setIdentity();
+  Eigen::VectorXd be_in = Eigen::VectorXd::Zero(2 * n_in);
+  be_in.head(n_in) = b_in;
+  std::vector<int> active;
+  for (int k = 0; k < n_in; ++k) active.push_back(n_in + k);  // start with every s = 0
+  DenseQpResult r = SolveDenseQp(he, qe, ae_eq, b_eq, ae_in, be_in, &active);
+  DenseQpResult out;
+  out.iterations = r.iterations;
+  if (!r.ok) return out;
+  out.x = r.x.head(n);
+  out.u_eq = r.u_eq;
+  out.u_in = r.u_in.head(n_in);
+  out.slack_l1 = r.x.tail(n_in).cwiseMax(0.0).sum();
+  out.ok = true;
+  active_in->clear();
+  for (int k : active) {
+    if (k < n_in) active_in->push_back(k);
+  }
+  return out;
+}
+
+}  // namespace harrier::ntg

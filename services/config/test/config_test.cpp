@@ -1,0 +1,91 @@
+#include "harrier/config/config.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+
+#include "test/test_config.pb.h"
+
+namespace harrier::config {
+namespace {
+
+// Returns the ConfigError text for `text`, or "" if it parsed.
+std::string ErrorOf(const std::string& text) {
+  harrier::test::TestConfig config;
+  try {
+    ParseConfig(text, "cfg.pbtxt", &config);
+  } catch (const ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(ConfigTest, AcceptsAValidFile) {
+  EXPECT_EQ(ErrorOf("must: 1 rate_hz: 200 name: 'a' vec: [0, 0.5, -1] inner { gain: 3 }"), "");
+}
+
+TEST(ConfigTest, RefusesUnknownFieldWithLine) {
+  const std::string e = ErrorOf("must: 1\nrate_hz: 200\nrat_hz: 3\n");
+  EXPECT_NE(e.find("cfg.pbtxt:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("rat_hz"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, RefusesWrongType) {
+  const std::string e = ErrorOf("must: 1\nrate_hz: \"fast\"\n");
+  EXPECT_NE(e.find("cfg.pbtxt:2:"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, RefusesOutOfRangeNamingFieldValueAndRule) {
+  const std::string e = ErrorOf("must: 1\n\nrate_hz: 5000\n");
+  EXPECT_NE(e.find("cfg.pbtxt:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("'rate_hz' = 5000"), std::string::npos) << e;
+  EXPECT_NE(e.find("<= 2000"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, RefusesExclusiveBoundAndNestedField) {
+  EXPECT_NE(ErrorOf("must: 1 rate_hz: 0").find("> 0"), std::string::npos);
+  const std::string e = ErrorOf("must: 1\ninner {\n  gain: -2\n}\n");
+  EXPECT_NE(e.find("cfg.pbtxt:3:"), std::string::npos) << e;
+  EXPECT_NE(e.find("'inner.gain' = -2"), std::string::npos) << e;
+}
+
+TEST(ConfigTest, RefusesNonFiniteValues) {
+  EXPECT_NE(ErrorOf("must: 1 rate_hz: nan").find("rate_hz"), std::string::npos);
+  EXPECT_NE(ErrorOf("must: 1 rate_hz: inf").find("rate_hz"), std::string::npos);
+}
+
+TEST(ConfigTest, RefusesSyntaxError) {
+  const std::string e = ErrorOf("must: 1\ninner { gain: 1\n");
+  EXPECT_NE(e.find("cfg.pbtxt:"), std::string::npos) << e;
+  EXPECT_FALSE(e.empty());
+}
+
+TEST(ConfigTest, RefusesMissingRequiredAndWrongCountAndEmptyString) {
+  EXPECT_NE(ErrorOf("rate_hz: 1").find("'must': is required"), std::string::npos);
+  EXPECT_NE(ErrorOf("must: 1 vec: [0, 0]").find("has 2 values, must have 3"), std::string::npos);
+  EXPECT_NE(ErrorOf("must: 1 vec: [0, 0, 2]").find("'vec[2]' = 2"), std::string::npos);
+  EXPECT_NE(ErrorOf("must: 1 name: ''").find("must not be empty"), std::string::npos);
+}
+
+TEST(ConfigTest, RefusesMissingFile) {
+  harrier::test::TestConfig config;
+  try {
+    LoadConfig("/nonexistent/harrier.pbtxt", &config);
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("/nonexistent/harrier.pbtxt: cannot open"),
+              std::string::npos);
+  }
+}
+
+TEST(ConfigTest, LoadsFromFile) {
+  const std::string path = ::testing::TempDir() + "/harrier_config_test.pbtxt";
+  std::ofstream(path) << "must: 2\nrate_hz: 100\n";
+  const auto config = LoadConfigOrThrow<harrier::test::TestConfig>(path);
+  EXPECT_EQ(config.rate_hz(), 100);
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace harrier::config

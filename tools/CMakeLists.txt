@@ -1,0 +1,9 @@
+# Tools around the stack, one folder each; each links only the libraries it uses.
+add_subdirectory(common)
+add_subdirectory(ntg_solve)
+if(HARRIER_BUILD_DDS)
+  add_subdirectory(launch)
+  add_subdirectory(campaigns)
+  add_subdirectory(jitter)
+  add_subdirectory(estimator_replay)
+endif()

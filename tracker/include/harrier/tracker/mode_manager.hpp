@@ -1,0 +1,116 @@
+#pragma once
+// The tracker's choice of reference and its mode machine.
+//
+//   TRAJECTORY  the owning planner's newest trajectory, evaluated at wall-clock time (the
+//               part that elapsed while it was computed and sent is skipped, paper sec. 5.3
+//               and Fig. 7)
+//   HOVER       the hover LQR at the mission target: before any trajectory, and whenever
+//               the trajectory is stale (no sample within trajectory_timeout), past its
+//               horizon, or evaluates to non-finite values
+//   WATCHDOG    the state estimates stopped (no estimate within state_timeout, a stall of
+//               the tracker's own loop credited, model::SilenceTimeout): the safe command
+//
+// An estimate always leaves WATCHDOG, to TRAJECTORY or HOVER. The class is not thread safe:
+// the process serialises its calls. Never throws after construction.
+#include <cstdint>
+#include <optional>
+#include <string>
+
+#include "harrier/model/ducted_fan.hpp"
+#include "harrier/model/silence_timeout.hpp"
+#include "harrier/model/spline_trajectory.hpp"
+#include "harrier/model/types.hpp"
+#include "harrier/tracker/controller.hpp"
+
+namespace harrier::tracker {
+
+enum class Mode { kHover, kTrajectory, kWatchdog };
+const char* ToString(Mode mode);
+
+struct ModeManagerConfig {
+  double trajectory_timeout_s = 0.25;  // a trajectory older than this is dropped
+  double state_timeout_s = 0.05;       // no estimate for this long: watchdog
+  // The watchdog loop runs every 5 ms; a wake-up more than this late is a stall of the
+  // tracker itself and is credited to the state timeout.
+  double watchdog_late_after_s = 0.010;
+
+  /// Empty when valid, else "field = value: rule".
+  std::string Validate() const;
+};
+
+/// A trajectory sample of the owning writer, as received.
+struct TrajectorySample {
+  model::SplineTrajectory spline;
+  int64_t t_start_ns = 0;   // trajectory time 0 on the system clock
+  int64_t received_ns = 0;
+  std::string source;       // the planner that wrote it
+  uint64_t seq = 0;
+};
+
+/// A change of mode, for the log.
+struct ModeChange {
+  Mode from;
+  Mode to;
+  const char* why;
+};
+
+/// What the tracker should do with one state estimate.
+struct ReferenceChoice {
+  Reference reference;
+  bool from_trajectory = false;
+  std::string trajectory_source;  // when from_trajectory
+  uint64_t trajectory_seq = 0;
+  std::optional<ModeChange> change;
+};
+
+/// A new trajectory sample took effect; `owner_changed` with the previous owner's name and
+/// how long its last sample was before this one.
+struct TrajectoryUpdate {
+  bool first = false;
+  bool owner_changed = false;
+  std::string previous_source;
+  double since_previous_ms = 0.0;
+};
+
+class ModeManager {
+ public:
+  /// Throws std::invalid_argument("ModeManager(): config.field = value: rule").
+  ModeManager(const model::DuctedFanParams& params, const ModeManagerConfig& config);
+
+  /// Mission target of the hover fallback (world frame, z down) [m].
+  void SetHoverTarget(double x_m, double z_m);
+
+  /// The owning writer's newest sample replaces the trajectory in use.
+  TrajectoryUpdate OnTrajectory(TrajectorySample sample);
+
+  /// A state estimate received at receive_ns, to be used at now_ns: the reference to track
+  /// and the mode change it causes, if any.
+  ReferenceChoice OnState(int64_t receive_ns, int64_t now_ns, const TwoDofController& controller);
+
+  /// A wake-up of the watchdog loop at now_ns. True when the safe command is due (the mode
+  /// is then WATCHDOG; the change, if any, in *change).
+  bool OnWatchdogTick(int64_t now_ns, std::optional<ModeChange>* change);
+
+  Mode mode() const { return mode_; }
+  uint64_t owner_changes() const { return owner_changes_; }
+
+ private:
+  /// The trajectory reference at now_ns, or nullopt with *why_not set.
+  std::optional<Reference> TrajectoryReference(int64_t now_ns, const char** why_not) const;
+  std::optional<ModeChange> SetMode(Mode next, const char* why);
+
+  model::DuctedFanParams params_;
+  int64_t trajectory_timeout_ns_;
+  int64_t watchdog_late_after_ns_;
+  model::SilenceTimeout state_silence_;
+  double target_x_m_ = 0.0;
+  double target_z_m_ = 0.0;
+  std::optional<TrajectorySample> trajectory_;
+  int64_t last_state_rx_ns_ = 0;  // 0: no estimate yet
+  int64_t last_wake_ns_ = 0;      // the watchdog loop's previous wake-up (0: none)
+  Mode mode_ = Mode::kHover;
+  bool announced_ = false;  // the first mode is reported once
+  uint64_t owner_changes_ = 0;
+};
+
+}  // namespace harrier::tracker
