@@ -9,6 +9,7 @@ add_subdirectory(examples)
 add_library(harrier_planner
   src/clf.cpp
   src/hover_mpc.cpp
+  src/receding_horizon_planner.cpp
 )
 add_library(harrier::planner ALIAS harrier_planner)
 target_include_directories(harrier_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -17,7 +18,7 @@ target_compile_options(harrier_planner PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_planner_test
-    SOURCES test/hover_mpc_test.cpp
+    SOURCES test/hover_mpc_test.cpp test/receding_horizon_planner_test.cpp
     LIBS harrier::planner
   )
 endif()

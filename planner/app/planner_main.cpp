@@ -37,7 +37,7 @@
 #include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
-#include "harrier/planner/hover_mpc.hpp"
+#include "harrier/planner/receding_horizon_planner.hpp"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/latency.hpp"
@@ -57,12 +57,10 @@ namespace topics = services::topics;
 using services::NowNs;
 
 struct NodeSettings {
-  HoverMpcConfig mpc;
+  RecedingHorizonConfig planner;
   uint32_t vehicle_id = 0;
   uint32_t ownership_strength = 10;
   double max_rate_hz = 100.0;
-  uint32_t warmup_solves = 3;
-  double max_state_age_s = 0.1;
   double status_rate_hz = 10.0;
 };
 
@@ -70,33 +68,33 @@ constexpr double kDefaultMaxSolveTimeS = 0.2;  // planner_config.proto: max_solv
 
 NodeSettings FromConfig(const config::Planner& c) {
   NodeSettings s;
-  s.mpc.params = config::FromConfig(c.fan());
-  if (c.has_horizon_s()) s.mpc.horizon_s = c.horizon_s();
-  if (c.has_num_breakpoints()) s.mpc.num_breakpoints = static_cast<int>(c.num_breakpoints());
-  if (c.has_spline_order()) s.mpc.spline.order = static_cast<int>(c.spline_order());
-  if (c.has_spline_intervals()) s.mpc.spline.intervals = static_cast<int>(c.spline_intervals());
-  if (c.has_spline_multiplicity()) s.mpc.spline.multiplicity = static_cast<int>(c.spline_multiplicity());
-  s.mpc.q_diag = config::VectorOr<6>(c.q_diag(), s.mpc.q_diag);
-  s.mpc.r_diag = config::VectorOr<2>(c.r_diag(), s.mpc.r_diag);
-  if (c.has_clf_gamma()) s.mpc.clf_gamma = c.clf_gamma();
-  if (c.has_terminal_cost() && !c.terminal_cost()) s.mpc.clf_gamma = 0.0;
-  if (c.has_fxb_min_n()) s.mpc.fxb_min_n = c.fxb_min_n();
-  if (c.has_fxb_max_n()) s.mpc.fxb_max_n = c.fxb_max_n();
-  if (c.has_tie_initial_input()) s.mpc.tie_initial_input = c.tie_initial_input();
-  if (c.has_constraint_tolerance()) s.mpc.solver.constraint_tolerance = c.constraint_tolerance();
-  s.mpc.solver.max_solve_time_s = c.has_max_solve_time_s() ? c.max_solve_time_s() : kDefaultMaxSolveTimeS;
-  if (c.has_cold_check_ratio()) s.mpc.cold_check_ratio = c.cold_check_ratio();
-  if (c.has_cold_check_floor()) s.mpc.cold_check_floor = c.cold_check_floor();
-  if (c.has_max_z_excursion_m()) s.mpc.max_z_excursion_m = c.max_z_excursion_m();
+  s.planner.mpc.params = config::FromConfig(c.fan());
+  if (c.has_horizon_s()) s.planner.mpc.horizon_s = c.horizon_s();
+  if (c.has_num_breakpoints()) s.planner.mpc.num_breakpoints = static_cast<int>(c.num_breakpoints());
+  if (c.has_spline_order()) s.planner.mpc.spline.order = static_cast<int>(c.spline_order());
+  if (c.has_spline_intervals()) s.planner.mpc.spline.intervals = static_cast<int>(c.spline_intervals());
+  if (c.has_spline_multiplicity()) s.planner.mpc.spline.multiplicity = static_cast<int>(c.spline_multiplicity());
+  s.planner.mpc.q_diag = config::VectorOr<6>(c.q_diag(), s.planner.mpc.q_diag);
+  s.planner.mpc.r_diag = config::VectorOr<2>(c.r_diag(), s.planner.mpc.r_diag);
+  if (c.has_clf_gamma()) s.planner.mpc.clf_gamma = c.clf_gamma();
+  if (c.has_terminal_cost() && !c.terminal_cost()) s.planner.mpc.clf_gamma = 0.0;
+  if (c.has_fxb_min_n()) s.planner.mpc.fxb_min_n = c.fxb_min_n();
+  if (c.has_fxb_max_n()) s.planner.mpc.fxb_max_n = c.fxb_max_n();
+  if (c.has_tie_initial_input()) s.planner.mpc.tie_initial_input = c.tie_initial_input();
+  if (c.has_constraint_tolerance()) s.planner.mpc.solver.constraint_tolerance = c.constraint_tolerance();
+  s.planner.mpc.solver.max_solve_time_s = c.has_max_solve_time_s() ? c.max_solve_time_s() : kDefaultMaxSolveTimeS;
+  if (c.has_cold_check_ratio()) s.planner.mpc.cold_check_ratio = c.cold_check_ratio();
+  if (c.has_cold_check_floor()) s.planner.mpc.cold_check_floor = c.cold_check_floor();
+  if (c.has_max_z_excursion_m()) s.planner.mpc.max_z_excursion_m = c.max_z_excursion_m();
   if (c.has_fzb_max_abs_n()) {
-    s.mpc.fzb_min_n = -c.fzb_max_abs_n();
-    s.mpc.fzb_max_n = c.fzb_max_abs_n();
+    s.planner.mpc.fzb_min_n = -c.fzb_max_abs_n();
+    s.planner.mpc.fzb_max_n = c.fzb_max_abs_n();
   }
   s.vehicle_id = c.vehicle_id();
   if (c.has_ownership_strength()) s.ownership_strength = c.ownership_strength();
   if (c.has_max_rate_hz()) s.max_rate_hz = c.max_rate_hz();
-  if (c.has_warmup_solves()) s.warmup_solves = c.warmup_solves();
-  if (c.has_max_state_age_s()) s.max_state_age_s = c.max_state_age_s();
+  if (c.has_warmup_solves()) s.planner.warmup_solves = static_cast<int>(c.warmup_solves());
+  if (c.has_max_state_age_s()) s.planner.max_state_age_s = c.max_state_age_s();
   if (c.has_status_rate_hz()) s.status_rate_hz = c.status_rate_hz();
   return s;
 }
@@ -123,15 +121,45 @@ struct Inbox {
   uint32_t mission_id = 0;
 };
 
+// The plan last published, shared with the keep-alive thread.
+struct SharedPlan {
+  std::mutex mutex;  // also serialises trajectory_writer.Publish()
+  msg::Trajectory plan;
+  KeepAlive keepalive;
+};
+
+// Raises the calling thread one step above the solve loop. Under SCHED_FIFO a thread of
+// equal priority waits until the running one blocks: a long solve on each core (both
+// planners, a cold Lyapunov check) would starve the keep-alive past the 50 ms deadline.
+void RaiseAboveSolveLoop() {
+  int policy = 0;
+  sched_param param{};
+  if (pthread_getschedparam(pthread_self(), &policy, &param) == 0 && policy == SCHED_FIFO) {
+    param.sched_priority = std::min(param.sched_priority + 1, sched_get_priority_max(SCHED_FIFO));
+    if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) != 0) {
+      spdlog::warn("keep-alive thread: SCHED_FIFO {} refused", param.sched_priority);
+    }
+  }
+}
+
+void InstallInjectionSignals() {
+  struct sigaction inject {};
+  inject.sa_handler = OnInjectSignal;
+  sigemptyset(&inject.sa_mask);
+  sigaction(SIGUSR1, &inject, nullptr);
+  sigaction(SIGUSR2, &inject, nullptr);
+}
+
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Planner>(node.config_path);
   const NodeSettings settings = FromConfig(config);
-  HoverMpc planner(settings.mpc);  // throws std::invalid_argument on bad config
+  const HoverMpcConfig& mpc = settings.planner.mpc;
+  // Throws std::invalid_argument on a bad config.
+  RecedingHorizonPlanner planner(settings.planner, NowNs(), NowNs);
   spdlog::info("horizon {:.2f} s, {} breakpoints, order {} x {} intervals (C{}), CLF gamma {}, "
                "F_Xb in [{}, {}] N, strength {}, cap {:.0f} Hz",
-               settings.mpc.horizon_s, settings.mpc.num_breakpoints, settings.mpc.spline.order,
-               settings.mpc.spline.intervals, settings.mpc.spline.multiplicity - 1,
-               settings.mpc.clf_gamma, settings.mpc.fxb_min_n, settings.mpc.fxb_max_n,
+               mpc.horizon_s, mpc.num_breakpoints, mpc.spline.order, mpc.spline.intervals,
+               mpc.spline.multiplicity - 1, mpc.clf_gamma, mpc.fxb_min_n, mpc.fxb_max_n,
                settings.ownership_strength, settings.max_rate_hz);
 
   services::Participant participant(services::MakeParticipantOptions(node));
@@ -142,14 +170,7 @@ int Run(const services::NodeOptions& node) {
       });
   services::Writer<msg::PlannerStatusPubSubType> status_writer(
       participant, topics::kPlannerStatus, topics::kPlannerStatusWriter);
-
-  struct sigaction inject {};
-  inject.sa_handler = OnInjectSignal;
-  sigemptyset(&inject.sa_mask);
-  sigaction(SIGUSR1, &inject, nullptr);
-  sigaction(SIGUSR2, &inject, nullptr);
-  constexpr double kRewarmAfterStallS = 0.5;
-  bool injecting = false;
+  InstallInjectionSignals();
 
   Inbox inbox;
   services::ReaderCallbacks<msg::StateEstimate> state_cb;
@@ -179,186 +200,113 @@ int Run(const services::NodeOptions& node) {
   services::Reader<msg::StateEstimatePubSubType> state_reader(participant, topics::kState,
                                                               topics::kStateReader, state_cb);
 
-  const int64_t epoch_ns = NowNs();
   const auto min_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / settings.max_rate_hz));
   const int64_t status_period_ns = static_cast<int64_t>(1e9 / settings.status_rate_hz);
-  const int64_t max_age_ns = static_cast<int64_t>(settings.max_state_age_s * 1e9);
-  const model::DuctedFan fan(settings.mpc.params);
 
   msg::Trajectory out;
   out.vehicle_id(settings.vehicle_id);
   out.planner_id(node.name);
-
-  // The newest publishable plan, shared with the keep-alive thread.
-  struct KeepAlive {
-    std::mutex mutex;  // also serialises trajectory_writer.Publish()
-    msg::Trajectory plan;
-    bool valid = false;
-    int64_t last_publish_ns = 0;
-    uint64_t republished = 0;
-  } keep;
-  constexpr int64_t kKeepAlivePeriodNs = 20'000'000;  // 2.5 per 50 ms deadline
-  constexpr int64_t kMaxPlanAgeNs = 250'000'000;
-  auto invalidate = [&keep] {
-    std::lock_guard<std::mutex> lock(keep.mutex);
-    keep.valid = false;
-  };
+  SharedPlan shared;
   std::thread keepalive([&] {
-    // One step above the solve loop. Under SCHED_FIFO a thread of equal priority waits
-    // until the running one blocks: a long solve on each core (both planners, a cold
-    // Lyapunov check) would starve the keep-alive past the 50 ms deadline.
-    int policy = 0;
-    sched_param param{};
-    if (pthread_getschedparam(pthread_self(), &policy, &param) == 0 && policy == SCHED_FIFO) {
-      param.sched_priority = std::min(param.sched_priority + 1, sched_get_priority_max(SCHED_FIFO));
-      if (pthread_setschedparam(pthread_self(), SCHED_FIFO, &param) != 0) {
-        spdlog::warn("keep-alive thread: SCHED_FIFO {} refused", param.sched_priority);
-      }
-    }
+    RaiseAboveSolveLoop();
     while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
-      std::lock_guard<std::mutex> lock(keep.mutex);
-      const int64_t now = NowNs();
-      if (!keep.valid || now - keep.last_publish_ns < kKeepAlivePeriodNs) continue;
-      if (now - keep.plan.t_start_ns() > kMaxPlanAgeNs) {
-        keep.valid = false;  // the solver is stuck: let the deadline hand over
-        continue;
-      }
-      trajectory_writer.Publish(keep.plan);
-      keep.last_publish_ns = now;
-      ++keep.republished;
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      if (shared.keepalive.Due(NowNs())) trajectory_writer.Publish(shared.plan);
     }
   });
   msg::PlannerStatus status;
   status.planner_id(node.name);
   status.ownership_strength(settings.ownership_strength);
-  uint64_t solves = 0, failures = 0, consecutive_ok = 0, published = 0, skipped_stale = 0;
-  uint64_t cold_checks = 0, cold_kept = 0;
-  bool publishing = false;
-  std::optional<PlannerSolution> previous;  // last converged solution (for the input tie)
-  int64_t previous_t0_ns = 0;
   int64_t next_status_ns = 0;
   services::LogThrottle fail_log(1.0);
   services::SampleStats solve_ms;
+  // The solved plan as its message; a plan the message cannot carry is a failed solve.
+  const RecedingHorizonPlanner::PublishCheck to_msg = [&out](const PlannerSolution& s,
+                                                              std::string* error) {
+    return services::ToMsg(s.trajectory, &out, error);
+  };
 
   auto last_loop = std::chrono::steady_clock::now();
-  uint64_t dropped_stale = 0;
   while (!services::ShutdownRequested()) {
     const auto loop_start = std::chrono::steady_clock::now();
-    if (loop_start - last_loop > std::chrono::duration<double>(kRewarmAfterStallS)) {
-      if (publishing) {
+    const bool was_publishing = planner.publishing();
+    if (planner.OnLoopStart(std::chrono::duration<double>(loop_start - last_loop).count())) {
+      if (was_publishing) {
         spdlog::warn("loop stalled for {:.0f} ms: warming up again before publishing",
                      std::chrono::duration<double, std::milli>(loop_start - last_loop).count());
       }
-      publishing = false;
-      consecutive_ok = 0;
-      invalidate();
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      shared.keepalive.Stop();
     }
     last_loop = loop_start;
-    if (g_inject_failure.load() != injecting) {
-      injecting = g_inject_failure.load();
-      spdlog::warn(injecting ? "failure injection ON: every solve fails" : "failure injection OFF");
-      if (!injecting) consecutive_ok = 0;
+    if (planner.SetInjectedFailure(g_inject_failure.load())) {
+      spdlog::warn(planner.injecting() ? "failure injection ON: every solve fails"
+                                       : "failure injection OFF");
     }
-    std::optional<model::StateVector> x0;
-    int64_t t0_ns = 0;
+    std::optional<Estimate> estimate;
     HoverTarget target;
     {
       std::lock_guard<std::mutex> lock(inbox.mutex);
-      x0 = inbox.state;
-      t0_ns = inbox.state_time_ns;
+      if (inbox.state) estimate = Estimate{*inbox.state, inbox.state_time_ns};
       target = inbox.target;
     }
     const int64_t now_ns = NowNs();
     if (now_ns >= next_status_ns) {
       next_status_ns = now_ns + status_period_ns;
-      status.publishing(publishing);
-      status.solves(solves);
-      status.failures(failures);
+      status.publishing(planner.publishing());
+      status.solves(planner.counters().solves);
+      status.failures(planner.counters().failures);
       status_writer.Publish(status);
     }
-    if (!x0 || now_ns - t0_ns > max_age_ns) {
-      if (x0) ++skipped_stale;
+    const PlanStep step = planner.Step(estimate, target, now_ns, to_msg);
+    if (step.outcome == StepOutcome::kNoEstimate || step.outcome == StepOutcome::kStaleEstimate) {
       services::WaitForShutdown(std::chrono::milliseconds(2));
       continue;
     }
-    // The initial input of solve i is the previous trajectory's input at t_i.
-    model::InputVector u_prev = fan.HoverInput();
-    if (previous) {
-      const double tau = 1e-9 * static_cast<double>(t0_ns - previous_t0_ns);
-      if (tau >= 0.0 && tau <= previous->trajectory.horizon_s) {
-        u_prev = model::EvaluateDuctedFanTrajectory(settings.mpc.params, previous->trajectory, tau).input;
-      }
-    }
-    const double t0_s = services::NsToS(t0_ns, epoch_ns);
-    PlannerSolution solution = planner.Solve(t0_s, *x0, u_prev, target);
-    ++solves;
-    cold_checks += solution.cold_checked ? 1 : 0;
-    cold_kept += solution.cold_kept ? 1 : 0;
-    if (injecting) {
-      solution.status = ntg::NtgStatus::kNumericalFailure;
-      solution.message = "injected failure (SIGUSR1)";
-    }
-    // (The solve's own clock would include a stop, so the bound is on the result's age.)
-    constexpr int64_t kMaxSolveNs = 250'000'000;  // the paper's slowest delta_c(i)
-    const bool stale_result = NowNs() - t0_ns > max_age_ns + kMaxSolveNs;
+    const PlannerSolution& solution = step.solution;
     solve_ms.Add(1e3 * solution.solve_time_s);
-    status.last_status(injecting ? msg::SOLVE_STATUS_INJECTED_FAILURE : ToMsgStatus(solution.status));
+    status.last_status(planner.injecting() ? msg::SOLVE_STATUS_INJECTED_FAILURE
+                                           : ToMsgStatus(solution.status));
     status.last_solve_time_s(solution.solve_time_s);
     status.last_cost(solution.cost);
-    std::string error;
-    if (solution.ok() && !services::ToMsg(solution.trajectory, &out, &error)) {
-      solution.status = ntg::NtgStatus::kNumericalFailure;
-      solution.message = error;
-      status.last_status(msg::SOLVE_STATUS_FAILED);
+    if (step.stop_keepalive) {
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      shared.keepalive.Stop();
     }
-    if (solution.ok() && stale_result) {
-      // Stopped mid-solve: the plan starts in the past. Not a solver failure.
-      ++dropped_stale;
-      publishing = false;
-      consecutive_ok = 0;
-      invalidate();
-    } else if (!solution.ok()) {
-      ++failures;
-      consecutive_ok = 0;
-      invalidate();
+    if (step.outcome == StepOutcome::kFailed) {
       uint64_t held = 0;
       if (fail_log.Allow(now_ns, &held)) {
-        spdlog::warn("solve {} not published: {} ({}); {} failures in all ({} not logged)", solves,
-                     ToString(solution.status), solution.message, failures, held);
+        spdlog::warn("solve {} not published: {} ({}); {} failures in all ({} not logged)",
+                     planner.counters().solves, ToString(solution.status), solution.message,
+                     planner.counters().failures, held);
       }
-    } else {
-      ++consecutive_ok;
-      previous = std::move(solution);
-      previous_t0_ns = t0_ns;
-      if (!publishing && consecutive_ok >= settings.warmup_solves) {
-        publishing = true;
-        spdlog::info("warmed up after {} converged solves ({:.2f} ms last): publishing",
-                     consecutive_ok, 1e3 * previous->solve_time_s);
-      }
-      if (publishing) {
-        out.t_start_ns(t0_ns);
-        out.cost(previous->cost);
-        out.max_violation(previous->max_violation);
-        out.solve_time_s(previous->solve_time_s);
-        out.iterations(static_cast<uint32_t>(previous->outer_iterations));
-        std::lock_guard<std::mutex> lock(keep.mutex);
-        trajectory_writer.Publish(out);
-        keep.plan = out;
-        keep.valid = true;
-        keep.last_publish_ns = NowNs();
-        ++published;
-      }
+    }
+    if (step.started_publishing) {
+      spdlog::info("warmed up after {} converged solves ({:.2f} ms last): publishing",
+                   planner.consecutive_ok(), 1e3 * solution.solve_time_s);
+    }
+    if (step.outcome == StepOutcome::kPublish) {
+      out.t_start_ns(step.t0_ns);
+      out.cost(solution.cost);
+      out.max_violation(solution.max_violation);
+      out.solve_time_s(solution.solve_time_s);
+      out.iterations(static_cast<uint32_t>(solution.outer_iterations));
+      std::lock_guard<std::mutex> lock(shared.mutex);
+      trajectory_writer.Publish(out);
+      shared.plan = out;
+      shared.keepalive.Published(step.t0_ns, NowNs());
     }
     std::this_thread::sleep_until(loop_start + min_period);
     last_loop = std::chrono::steady_clock::now();
   }
   keepalive.join();
+  const PlannerCounters& n = planner.counters();
   spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} status "
                "samples, {} skipped on stale state, {} stale results dropped, {} Lyapunov checks "
                "({} cold plans kept); solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
-               solves, failures, published, keep.republished, status_writer.published(),
-               skipped_stale, dropped_stale, cold_checks, cold_kept,
-               solve_ms.Percentile(50), solve_ms.Percentile(99), solve_ms.Max());
+               n.solves, n.failures, n.published, shared.keepalive.republished(),
+               status_writer.published(), n.skipped_stale, n.dropped_stale, n.cold_checks,
+               n.cold_kept, solve_ms.Percentile(50), solve_ms.Percentile(99), solve_ms.Max());
   return services::kExitOk;
 }
 
