@@ -1,9 +1,9 @@
 #!/bin/bash
-# The warm-started hover MPC's tail, in iterations (deterministic, unlike times on this VM):
-# over the stored states (data/hover_sequence_6m.csv), every warm solve converges, and
-# within LIMIT SQP iterations at the benchmark sizing (11 breakpoints, T = 1.5-6 s). The
-# solver of sessions 2-5 took up to 110-111 (the AL fallback) at four of the five horizons,
-# i.e. 10-20 ms; the p99 target of issue 3 is 2 ms, about 25 iterations (docs/ntg.md).
+# The warm-started hover MPC's tail, in iterations (deterministic, unlike times on a shared
+# machine): over the stored states (data/hover_sequence_6m.csv), every warm solve converges,
+# and within LIMIT SQP iterations at the benchmark sizing (11 breakpoints, T = 1.5-6 s).
+# 25 iterations are about 2 ms, the warm p99 target (docs/ntg.md); a solve that needs the
+# AL fallback takes over 100 (10-20 ms).
 # Usage: warm_tail_test.sh harrier_hover_chain [LIMIT]
 set -u
 chain=$1 limit=${2:-25}
@@ -23,15 +23,25 @@ check() {  # check LIMIT ARGS...: every row ok, at most LIMIT iterations
   # Rows: k status iters ...; status "ok" only (not "ok-al": the SQP failed and its AL
   # fallback converged; not "ok-cold": solved from a cold start, after a failed warm solve
   # or a failed previous solve).
+  # The chain warm-starts every stored state of its sizing after the first (k = 0, cold):
+  # the expected row count comes from the file the chain names on its first line.
+  local key file expected
+  read -r _ key _ file <<<"$(head -1 <<<"$out")"
+  expected=$(awk -F, -v key="$key" '$1 == key { n++ } END { print n - 1 }' "$file")
+  if [[ -z "$key" || ! -r "$file" || "$expected" -lt 1 ]]; then
+    echo "FAIL: $*: cannot read the stored states from its first line: $(head -1 <<<"$out")"
+    failures=$((failures + 1))
+    return
+  fi
   local verdict
-  verdict=$(awk -v lim="$lim" '$1 ~ /^[0-9]+$/ {
+  verdict=$(awk -v lim="$lim" -v expected="$expected" '$1 ~ /^[0-9]+$/ {
       n++; if ($2 != "ok") bad = bad " k=" $1 ":" $2; if ($3 + 0 > lim) slow = slow " k=" $1 ":" $3
       if ($3 + 0 > max) max = $3 + 0 }
     END { printf "%d solves, max %d iterations", n, max
-          if (n != 39) printf "; %d rows, not 39", n
+          if (n != expected) printf "; %d rows, not %d", n, expected
           if (bad != "") printf "; not plain warm solves:%s", bad
           if (slow != "") printf "; over %d iterations:%s", lim, slow
-          if (n != 39 || bad != "" || slow != "") exit 1 }' <<<"$out")
+          if (n != expected || bad != "" || slow != "") exit 1 }' <<<"$out")
   local rc=$?
   if [[ $rc -ne 0 ]]; then
     echo "FAIL: $*: $verdict"

@@ -73,8 +73,9 @@ TEST_F(EkfSimTest, ConvergesOnNoisyData) {
       ++nees_count;
     }
   }
-  // Then after 2 s the velocity error is small (RMS over [2 s, 6 s]), the 0.3 m/s initial
-  // error is gone and the NEES is near its expectation (6)
+  // Then after 2 s the velocity error is small (RMS over [2 s, 6 s]) and the 0.3 m/s initial
+  // error is gone. (This truth has no process noise, so the filter is conservative here: its
+  // consistency is NeesIsWithinTheChiSquareInterval's.)
   const StateVector err = ekf.state() - q;
   EXPECT_LT(err.head<2>().norm(), 3e-3);
   const double vel_rms = std::sqrt(vel_sq_sum / nees_count);
@@ -84,12 +85,68 @@ TEST_F(EkfSimTest, ConvergesOnNoisyData) {
   EXPECT_LT(vel_rms, 0.05);
   EXPECT_LT(rate_rms, 0.15);
   const double mean_nees = nees_sum / nees_count;
-  EXPECT_GT(mean_nees, 0.5);
-  EXPECT_LT(mean_nees, 12.0);
   // A 99.9 % gate on a consistent filter drops ~1 good sample in 1000.
   EXPECT_LE(ekf.stats().rejected_gate, 5u);
   EXPECT_EQ(ekf.stats().fused + ekf.stats().rejected_gate, 1200u);
   RecordProperty("mean_nees", std::to_string(mean_nees));
+}
+
+// The chi-square quantile by the Wilson-Hilferty approximation (relative error < 1e-3 for
+// hundreds of degrees of freedom).
+double ChiSquareQuantile(double dof, double z) {
+  const double a = 2.0 / (9.0 * dof);
+  return dof * std::pow(1.0 - a + z * std::sqrt(a), 3);
+}
+
+TEST_F(EkfSimTest, NeesIsWithinTheChiSquareInterval) {
+  // Given M independent runs whose truth has exactly the filter's process noise (white
+  // accelerations of the configured PSDs) and measurement noise
+  constexpr int kRuns = 200;
+  constexpr double kDt = 1e-3;
+  const double psd[3] = {config_.linear_accel_psd_m2_s3, config_.linear_accel_psd_m2_s3,
+                         config_.angular_accel_psd_rad2_s3};
+  const int check_steps[] = {400, 800, 1200};  // t = 2, 4, 6 s (200 Hz updates)
+  double nees_sum[3] = {0.0, 0.0, 0.0};
+  for (int run = 0; run < kRuns; ++run) {
+    rng_.seed(1000 + run);
+    Ekf ekf(fan_, config_);
+    StateVector q = model::DuctedFan::HoverState(0.0, 0.0);
+    for (int i = model::kXDot; i <= model::kThetaDot; ++i) q(i) = 0.05 * normal_(rng_);
+    ASSERT_TRUE(ekf.Initialize(Measure(q), 0.0));
+    double t = 0.0;
+    int check = 0;
+    for (int k = 1; k <= check_steps[2]; ++k) {
+      const InputVector u = InputAt(fan_, t);
+      ASSERT_TRUE(ekf.SetInput(u));
+      for (int i = 0; i < 5; ++i) {
+        q = model::Rk4Step(fan_, q, u, kDt);
+        for (int j = 0; j < 3; ++j) {
+          // A white acceleration held over the step: covariance psd dt per unit time.
+          const double a = std::sqrt(psd[j] / kDt) * normal_(rng_);
+          q(j) += 0.5 * a * kDt * kDt;
+          q(j + 3) += a * kDt;
+        }
+      }
+      t = k * 0.005;
+      ekf.Update(t, Measure(q));
+      if (k == check_steps[check]) {
+        StateVector e = ekf.state() - q;
+        e(model::kTheta) = std::remainder(e(model::kTheta), 2.0 * kPi);
+        nees_sum[check++] += e.dot(ekf.covariance().inverse() * e);
+      }
+    }
+  }
+  // Then at each check time the NEES summed over the runs lies in the 99 % interval of
+  // chi-square with 6 M degrees of freedom ([5.39, 6.65] for the mean): a filter 2x over- or
+  // under-confident (mean NEES 12 or 3) is far outside it.
+  const double dof = 6.0 * kRuns;
+  const double lo = ChiSquareQuantile(dof, -2.5758), hi = ChiSquareQuantile(dof, 2.5758);
+  for (int c = 0; c < 3; ++c) {
+    std::printf("t = %.0f s: mean NEES %.3f, 99 %% interval [%.3f, %.3f]\n",
+                check_steps[c] * 0.005, nees_sum[c] / kRuns, lo / kRuns, hi / kRuns);
+    EXPECT_GT(nees_sum[c], lo) << "t = " << check_steps[c] * 0.005 << " s: under-confident (P too large)";
+    EXPECT_LT(nees_sum[c], hi) << "t = " << check_steps[c] * 0.005 << " s: over-confident (P too small)";
+  }
 }
 
 TEST_F(EkfSimTest, NanMeasurementRejectedAndStateUnchanged) {
