@@ -1,9 +1,11 @@
 #!/usr/bin/env bash
-# System tests of receding horizon flight on the real multi-process stack (issue 4):
+# System tests of receding horizon flight on the real multi-process stack:
 #   experiment  the short version of the paper's Fig. 8 runner: one horizon (T = 3 s), the
-#               6 m offset, the CLF terminal cost; must settle to |x error| < 15 cm within
-#               20 s inside the actuator limits (the smoke bound: on this 2-core VM the loop
-#               keeps a 3-6 cm wobble; the 5 cm figures are measured by the full runner)
+#               6 m offset, the CLF terminal cost; must settle to the spec's |x error| < 5 cm
+#               within 20 s inside the actuator limits. The machine's own stalls are probed
+#               beside the flight (harrier_jitter): a flight that misses while the probe was
+#               held off for over 50 ms (ten control periods) is flown once more, and the
+#               second verdict stands (docs/design.md, "Timing on a 2-core x86-64 VM").
 #   mission     a target change in flight (deploy/mpc_mission_change.launch.pbtxt) reaches
 #               the planners and the tracker and is followed: |x - x_target| < 10 cm and
 #               |theta - 90 deg| < 10 deg from 15 s after it
@@ -16,9 +18,28 @@ harrier_shm_clean
 case "$mode" in
 experiment)
   domain=$(harrier_test_domain mpc_experiment)
-  "$bin/harrier_experiment" --out "$out/fig8_short" --horizons 3 --terminal-cost on \
-    --duration 25 --domain "$domain" --settle-band 0.15 --require-converged
+  fly() {  # fly ATTEMPT: one flight with the stall probe beside it
+    "$bin/harrier_jitter" --duration 32 --json "$out/fig8_jitter_$1.json" > /dev/null 2>&1 &
+    local probe=$!
+    "$bin/harrier_experiment" --out "$out/fig8_short" --horizons 3 --terminal-cost on \
+      --duration 25 --domain "$domain" --settle-band 0.05 --require-converged
+    local flight_rc=$?
+    wait "$probe"
+    return $flight_rc
+  }
+  fly 1
   rc=$?
+  if [ $rc -ne 0 ]; then
+    late=$(python3 -c "import json, sys; print(json.load(open(sys.argv[1]))['late_max_ms'])" \
+             "$out/fig8_jitter_1.json" 2>/dev/null || echo 0)
+    if python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) > 50 else 1)" "$late"; then
+      echo "the machine held a 5 ms SCHED_FIFO loop off for $late ms during the flight: once more"
+      fly 2
+      rc=$?
+    else
+      echo "missed the 5 cm band with no machine stall over 50 ms (longest $late ms)"
+    fi
+  fi
   ;;
 mission)
   domain=$(harrier_test_domain mpc_mission)
