@@ -1,4 +1,4 @@
-// NTG timing (issue 3): the paper's hover MPC (6 m offset, T in {1.5, 2, 3, 4, 6} s) cold and
+// NTG timing: the paper's hover MPC (6 m offset, T in {1.5, 2, 3, 4, 6} s) cold and
 // warm, and the minimum-time problem cold and warm. Per-solve wall times are collected and
 // reported as counters median_us / p99_us (wall), cpu_median_us / cpu_p99_us (thread CPU) and
 // converged_frac (one core: taskset -c 1).
@@ -51,7 +51,7 @@ void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm)
 // The NTG solve alone (check = 0) and the planner's Solve() with its Lyapunov check
 // (check = 1: sometimes a second, cold solve; hover_mpc.hpp). gn = 1 (the default):
 // Gauss-Newton on iterations whose second-order model is indefinite; gn = 0: eigenvalue
-// clip, the default before session 6 (docs/ntg.md).
+// clip (docs/ntg.md).
 void BM_HoverMpc(benchmark::State& state) {
   HoverMpcConfig cfg;
   cfg.horizon_s = state.range(0) / 10.0;

@@ -1,5 +1,5 @@
 <?xml version="1.0" encoding="UTF-8"?>
-<!-- Harrier DDS profiles (Fast DDS 2.9). QoS per topic: ARCHITECTURE.md "Topics and QoS".
+<!-- Harrier DDS profiles (Fast DDS 2.9). QoS per topic: docs/design.md "QoS".
      A deadline is offered by the writer and requested by the reader; offered must be
      <= requested or the endpoints never match. Periods: measurement/state/command 5 ms
      (200 Hz), offered 2 periods and requested 4 so that scheduling jitter on a loaded

@@ -1,4 +1,4 @@
-// IPOPT collocation comparator timing (issue 3), the counterpart of ntg_bench.cpp: the hover
+// IPOPT collocation comparator timing, the counterpart of ntg_bench.cpp: the hover
 // MPC on the same 6 m closed-loop sequence (T in {1.5, 2, 3, 4, 6} s) cold and warm, and the
 // minimum-time problem cold and warm, with the same counters median_us / p99_us /
 // converged_frac. Run pinned beside harrier_ntg_bench for the side-by-side table:

@@ -1,4 +1,4 @@
-// io_bridge: the plant interface process (ARCHITECTURE.md). Backend "sim": the ducted
+// io_bridge: the plant interface process. Backend "sim": the ducted
 // fan of paper eq. (20) integrated in real time; publishes encoder-like measurements and
 // ground truth, applies commands as they arrive, and the configured safe command when
 // they stop for longer than command_timeout_s.
@@ -84,10 +84,127 @@ struct CommandInbox {
   services::LogThrottle reject_log{1.0};
 };
 
+// What the loop reads of the inbox once per wake-up.
+struct InboxSnapshot {
+  model::InputVector u;
+  int64_t last_rx_ns = 0;
+  uint64_t accepted = 0;
+  uint64_t rejected = 0;
+  int64_t max_gap_ns = 0;
+};
+
+InboxSnapshot Read(CommandInbox* inbox) {
+  std::lock_guard<std::mutex> lock(inbox->mutex);
+  return {inbox->u, inbox->last_rx_ns, inbox->accepted, inbox->rejected, inbox->max_gap_ns};
+}
+
+// Non-finite commands are refused and counted; the previous command stays.
+services::ReaderCallbacks<msg::Command> CommandCallbacks(CommandInbox* inbox) {
+  services::ReaderCallbacks<msg::Command> callbacks;
+  callbacks.on_sample = [inbox](const msg::Command& c, const services::ReceivedInfo& info) {
+    const model::InputVector u = services::FromMsg(c);
+    std::lock_guard<std::mutex> lock(inbox->mutex);
+    if (!u.allFinite()) {
+      ++inbox->rejected;
+      uint64_t held = 0;
+      if (inbox->reject_log.Allow(info.receive_ns, &held)) {
+        spdlog::warn("refused a non-finite command from '{}' ({} refused in all, {} not logged)",
+                     c.header().source(), inbox->rejected, held);
+      }
+      return;
+    }
+    if (inbox->last_rx_ns != 0) {
+      inbox->max_gap_ns = std::max(inbox->max_gap_ns, info.receive_ns - inbox->last_rx_ns);
+    }
+    inbox->u = u;
+    inbox->last_rx_ns = info.receive_ns;
+    ++inbox->accepted;
+  };
+  return callbacks;
+}
+
+void LogGate(const CommandGate::Output& gated, const CommandGateConfig& gate) {
+  if (gated.just_armed) spdlog::info("first command received: the plant is live");
+  if (gated.safe_changed == true) {
+    spdlog::warn("no command for {:.1f} ms (timeout {:.0f} ms): applying the safe command "
+                 "({:.2f}, {:.2f}) N",
+                 1e-6 * static_cast<double>(gated.silence_ns), gate.command_timeout_s * 1e3,
+                 gate.safe_command(0), gate.safe_command(1));
+  } else if (gated.safe_changed == false) {
+    spdlog::info("commands resumed: leaving the safe command");
+  }
+}
+
+// The plant's writers and the samples they send at each tick.
+class PlantOutputs {
+ public:
+  PlantOutputs(services::Participant& participant, const BridgeSettings& settings)
+      : measurement_writer_(participant, topics::kMeasurement, topics::kMeasurementWriter),
+        truth_writer_(participant, topics::kTruth, topics::kTruthWriter),
+        measurement_every_(std::max<int64_t>(
+            1, std::llround(settings.sim.integration_rate_hz / settings.measurement_rate_hz))),
+        truth_every_(std::max<int64_t>(
+            1, std::llround(settings.sim.integration_rate_hz / settings.truth_rate_hz))) {}
+
+  /// Discovery, not a fixed sleep: waits for `readers` readers of both, saying so every 5 s.
+  /// False when a stop was requested first.
+  bool WaitForReaders(int readers) {
+    if (readers <= 0) return true;
+    spdlog::info("waiting for {} readers of measurement and truth before publishing", readers);
+    while (!measurement_writer_.WaitForMatched(readers, std::chrono::seconds(5)) ||
+           !truth_writer_.WaitForMatched(readers, std::chrono::seconds(5))) {
+      if (services::ShutdownRequested()) return false;
+      spdlog::info("still waiting: measurement has {} readers, truth {}",
+                   measurement_writer_.matched(), truth_writer_.matched());
+    }
+    return true;
+  }
+
+  /// The samples due at `tick`, stamped sample_ns.
+  void Publish(int64_t tick, int64_t sample_ns, Simulator& sim, bool armed, bool safe_active,
+               const InboxSnapshot& commands) {
+    if (tick % measurement_every_ == 0) {
+      services::ToMsg(sim.Measure(), &measurement_);
+      measurement_.sample_time_ns(sample_ns);
+      measurement_writer_.Publish(measurement_);
+    }
+    if (tick % truth_every_ == 0) {
+      truth_.sample_time_ns(sample_ns);
+      for (int i = 0; i < model::kStateDim; ++i) truth_.state()[i] = sim.truth()(i);
+      truth_.applied_input()[0] = sim.applied()(0);
+      truth_.applied_input()[1] = sim.applied()(1);
+      truth_.armed(armed);
+      truth_.safe_command_active(safe_active);
+      truth_.commands_received(commands.accepted);
+      truth_.commands_rejected(commands.rejected);
+      truth_.max_command_gap_ns(commands.max_gap_ns);
+      truth_writer_.Publish(truth_);
+    }
+  }
+
+  uint64_t measurements() const { return measurement_writer_.published(); }
+  uint64_t truths() const { return truth_writer_.published(); }
+
+ private:
+  services::Writer<msg::MeasurementPubSubType> measurement_writer_;
+  services::Writer<msg::TruthPubSubType> truth_writer_;
+  int64_t measurement_every_;
+  int64_t truth_every_;
+  msg::Measurement measurement_;
+  msg::Truth truth_;
+};
+
+int64_t SteadyNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::IoBridge>(node.config_path);
   const BridgeSettings settings = FromConfig(config, node.config_path);
   Simulator sim(settings.sim);  // validates the plant configuration
+  CommandGate gate(settings.gate);
   spdlog::info("sim backend: {:.0f} Hz RK4, measurements {:.0f} Hz, command timeout {:.0f} ms, "
                "safe command ({:.2f}, {:.2f}) N",
                settings.sim.integration_rate_hz, settings.measurement_rate_hz,
@@ -95,138 +212,56 @@ int Run(const services::NodeOptions& node) {
                settings.gate.safe_command(1));
 
   services::Participant participant(services::MakeParticipantOptions(node));
-  services::Writer<msg::MeasurementPubSubType> measurement_writer(
-      participant, topics::kMeasurement, topics::kMeasurementWriter);
-  services::Writer<msg::TruthPubSubType> truth_writer(participant, topics::kTruth,
-                                                      topics::kTruthWriter);
+  PlantOutputs outputs(participant, settings);
   CommandInbox inbox;
-  services::ReaderCallbacks<msg::Command> callbacks;
-  callbacks.on_sample = [&inbox](const msg::Command& c, const services::ReceivedInfo& info) {
-    const model::InputVector u = services::FromMsg(c);
-    std::lock_guard<std::mutex> lock(inbox.mutex);
-    if (!u.allFinite()) {
-      ++inbox.rejected;
-      uint64_t held = 0;
-      if (inbox.reject_log.Allow(info.receive_ns, &held)) {
-        spdlog::warn("refused a non-finite command from '{}' ({} refused in all, {} not logged)",
-                     c.header().source(), inbox.rejected, held);
-      }
-      return;
-    }
-    if (inbox.last_rx_ns != 0) {
-      inbox.max_gap_ns = std::max(inbox.max_gap_ns, info.receive_ns - inbox.last_rx_ns);
-    }
-    inbox.u = u;
-    inbox.last_rx_ns = info.receive_ns;
-    ++inbox.accepted;
-  };
   services::Reader<msg::CommandPubSubType> command_reader(participant, topics::kCommand,
-                                                          topics::kCommandReader, callbacks);
+                                                          topics::kCommandReader,
+                                                          CommandCallbacks(&inbox));
+  if (!outputs.WaitForReaders(settings.min_readers)) return services::kExitOk;
 
-  if (settings.min_readers > 0) {
-    // Discovery, not a fixed sleep: wait for the readers, saying so every 5 s.
-    spdlog::info("waiting for {} readers of measurement and truth before publishing",
-                 settings.min_readers);
-    while (!measurement_writer.WaitForMatched(settings.min_readers, std::chrono::seconds(5)) ||
-           !truth_writer.WaitForMatched(settings.min_readers, std::chrono::seconds(5))) {
-      if (services::ShutdownRequested()) return services::kExitOk;
-      spdlog::info("still waiting: measurement has {} readers, truth {}",
-                   measurement_writer.matched(), truth_writer.matched());
-    }
-  }
-
-  using Clock = std::chrono::steady_clock;
-  auto steady_ns = [] {
-    return std::chrono::duration_cast<std::chrono::nanoseconds>(Clock::now().time_since_epoch()).count();
-  };
   const double dt_s = 1.0 / settings.sim.integration_rate_hz;
-  const int64_t period_ns = static_cast<int64_t>(dt_s * 1e9);
-  const int64_t measurement_every =
-      std::max<int64_t>(1, std::llround(settings.sim.integration_rate_hz / settings.measurement_rate_hz));
-  const int64_t truth_every =
-      std::max<int64_t>(1, std::llround(settings.sim.integration_rate_hz / settings.truth_rate_hz));
-  CommandGate gate(settings.gate);
-  msg::Measurement measurement;
-  msg::Truth truth;
   const int64_t epoch_ns = NowNs();
   services::LogThrottle overrun_log(5.0);
   constexpr int64_t kMaxCatchUpSteps = 200;
-  CatchUpStepper stepper(period_ns, kMaxCatchUpSteps, steady_ns());
+  CatchUpStepper stepper(static_cast<int64_t>(dt_s * 1e9), kMaxCatchUpSteps, SteadyNs());
 
   if (!gate.armed()) spdlog::info("holding the initial state until the first command");
   while (!services::ShutdownRequested()) {
     const int64_t now_ns = NowNs();
     // How late this wake-up is: a stall of this process (or of the whole machine) delays
     // the commands' arrival just as much, and is not the tracker's silence.
-    const int64_t lateness_ns = stepper.LatenessNs(steady_ns());
-    model::InputVector u_cmd;
-    int64_t last_rx_ns = 0;
-    uint64_t accepted = 0;
-    uint64_t rejected = 0;
-    int64_t max_gap_ns = 0;
-    {
-      std::lock_guard<std::mutex> lock(inbox.mutex);
-      u_cmd = inbox.u;
-      last_rx_ns = inbox.last_rx_ns;
-      accepted = inbox.accepted;
-      rejected = inbox.rejected;
-      max_gap_ns = inbox.max_gap_ns;
-    }
-    const CommandGate::Output gated = gate.Update(now_ns, lateness_ns, last_rx_ns, u_cmd);
+    const int64_t lateness_ns = stepper.LatenessNs(SteadyNs());
+    const InboxSnapshot commands = Read(&inbox);
+    const CommandGate::Output gated = gate.Update(now_ns, lateness_ns, commands.last_rx_ns, commands.u);
     if (gated.just_armed) {
       std::lock_guard<std::mutex> lock(inbox.mutex);
       inbox.max_gap_ns = 0;  // gaps count from arming on
-      spdlog::info("first command received: the plant is live");
     }
-    if (gated.safe_changed == true) {
-      spdlog::warn("no command for {:.1f} ms (timeout {:.0f} ms): applying the safe command "
-                   "({:.2f}, {:.2f}) N",
-                   1e-6 * static_cast<double>(gated.silence_ns), settings.gate.command_timeout_s * 1e3,
-                   settings.gate.safe_command(0), settings.gate.safe_command(1));
-    } else if (gated.safe_changed == false) {
-      spdlog::info("commands resumed: leaving the safe command");
-    }
+    LogGate(gated, settings.gate);
     if (gated.armed) sim.SetCommand(gated.command);
-    const CatchUpStepper::Steps steps = stepper.Owed(steady_ns());
-    if (steps.paused) {
-      uint64_t held = 0;
-      if (overrun_log.Allow(now_ns, &held)) {
-        spdlog::warn("real-time loop stalled for {:.1f} ms: plant paused ({} stalls)",
-                     1e-6 * static_cast<double>(steps.stalled_ns), stepper.pauses());
-      }
+    const CatchUpStepper::Steps steps = stepper.Owed(SteadyNs());
+    uint64_t held = 0;
+    if (steps.paused && overrun_log.Allow(now_ns, &held)) {
+      spdlog::warn("real-time loop stalled for {:.1f} ms: plant paused ({} stalls)",
+                   1e-6 * static_cast<double>(steps.stalled_ns), stepper.pauses());
     }
     for (int64_t k = 0; k < steps.count; ++k) {
       if (gated.armed) sim.Step(dt_s);
       stepper.Stepped();
-      const int64_t tick = stepper.tick();
       // Sample times are plant time on the wall-clock axis.
-      const int64_t sample_ns =
-          SToNs(static_cast<double>(tick) * dt_s, epoch_ns + stepper.ScheduleShiftNs());
-      if (tick % measurement_every == 0) {
-        services::ToMsg(sim.Measure(), &measurement);
-        measurement.sample_time_ns(sample_ns);
-        measurement_writer.Publish(measurement);
-      }
-      if (tick % truth_every == 0) {
-        truth.sample_time_ns(sample_ns);
-        for (int i = 0; i < model::kStateDim; ++i) truth.state()[i] = sim.truth()(i);
-        truth.applied_input()[0] = sim.applied()(0);
-        truth.applied_input()[1] = sim.applied()(1);
-        truth.armed(gated.armed);
-        truth.safe_command_active(gate.safe_active());
-        truth.commands_received(accepted);
-        truth.commands_rejected(rejected);
-        truth.max_command_gap_ns(max_gap_ns);
-        truth_writer.Publish(truth);
-      }
+      const int64_t sample_ns = SToNs(static_cast<double>(stepper.tick()) * dt_s,
+                                      epoch_ns + stepper.ScheduleShiftNs());
+      outputs.Publish(stepper.tick(), sample_ns, sim, gated.armed, gate.safe_active(), commands);
     }
-    std::this_thread::sleep_until(Clock::time_point(std::chrono::nanoseconds(stepper.NextWakeNs())));
+    std::this_thread::sleep_until(
+        std::chrono::steady_clock::time_point(std::chrono::nanoseconds(stepper.NextWakeNs())));
   }
+  const InboxSnapshot final_counts = Read(&inbox);
   spdlog::info("stopping after {:.1f} s: {} measurements and {} truth samples published, {} "
                "commands accepted, {} refused, safe command entered {} times, {} stalls",
-               1e-9 * static_cast<double>(NowNs() - epoch_ns), measurement_writer.published(),
-               truth_writer.published(), inbox.accepted, inbox.rejected, gate.safe_entries(),
-               stepper.pauses());
+               1e-9 * static_cast<double>(NowNs() - epoch_ns), outputs.measurements(),
+               outputs.truths(), final_counts.accepted, final_counts.rejected,
+               gate.safe_entries(), stepper.pauses());
   return services::kExitOk;
 }
 

@@ -118,7 +118,6 @@ struct Inbox {
   std::optional<model::StateVector> state;
   int64_t state_time_ns = 0;
   HoverTarget target;
-  uint32_t mission_id = 0;
 };
 
 // The plan last published, shared with the keep-alive thread.
@@ -150,163 +149,206 @@ void InstallInjectionSignals() {
   sigaction(SIGUSR2, &inject, nullptr);
 }
 
+// The DDS side of the planner: inputs into the inbox, RecedingHorizonPlanner's steps out as
+// trajectories and status, and the keep-alive thread.
+class PlannerNode {
+ public:
+  PlannerNode(const services::NodeOptions& node, const NodeSettings& settings)
+      : settings_(settings),
+        planner_(settings.planner, NowNs(), NowNs),  // throws on a bad config
+        participant_(services::MakeParticipantOptions(node)),
+        trajectory_writer_(participant_, topics::kTrajectory, topics::kTrajectoryWriter,
+                           [&](services::fdds::DataWriterQos& qos) {
+                             qos.ownership_strength().value = settings.ownership_strength;
+                           }),
+        status_writer_(participant_, topics::kPlannerStatus, topics::kPlannerStatusWriter),
+        mission_reader_(participant_, topics::kMission, topics::kMissionReader, MissionCallbacks()),
+        state_reader_(participant_, topics::kState, topics::kStateReader, StateCallbacks()) {
+    out_.vehicle_id(settings.vehicle_id);
+    out_.planner_id(node.name);
+    status_.planner_id(node.name);
+    status_.ownership_strength(settings.ownership_strength);
+    keepalive_thread_ = std::thread([this] { KeepAliveLoop(); });
+  }
+  ~PlannerNode() {
+    if (keepalive_thread_.joinable()) keepalive_thread_.join();
+  }
+
+  void Loop();
+  void LogSummary() const;
+
+ private:
+  services::ReaderCallbacks<msg::StateEstimate> StateCallbacks();
+  services::ReaderCallbacks<msg::Mission> MissionCallbacks();
+  void KeepAliveLoop();
+  void PublishStatusIfDue(int64_t now_ns);
+  void Handle(const PlanStep& step, int64_t now_ns);
+  void StopKeepAlive() {
+    std::lock_guard<std::mutex> lock(shared_.mutex);
+    shared_.keepalive.Stop();
+  }
+
+  const NodeSettings settings_;
+  RecedingHorizonPlanner planner_;
+  services::Participant participant_;
+  services::Writer<msg::TrajectoryPubSubType> trajectory_writer_;
+  services::Writer<msg::PlannerStatusPubSubType> status_writer_;
+  Inbox inbox_;  // before the readers, whose callbacks fill it
+  services::Reader<msg::MissionPubSubType> mission_reader_;
+  services::Reader<msg::StateEstimatePubSubType> state_reader_;
+  msg::Trajectory out_;
+  SharedPlan shared_;
+  msg::PlannerStatus status_;
+  int64_t next_status_ns_ = 0;
+  services::LogThrottle fail_log_{1.0};
+  services::SampleStats solve_ms_;
+  std::thread keepalive_thread_;
+};
+
+services::ReaderCallbacks<msg::StateEstimate> PlannerNode::StateCallbacks() {
+  services::ReaderCallbacks<msg::StateEstimate> cb;
+  cb.on_sample = [this](const msg::StateEstimate& s, const services::ReceivedInfo&) {
+    if (!s.valid()) return;
+    const model::StateVector x = services::FromMsg(s);
+    if (!x.allFinite()) return;
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
+    inbox_.state = x;
+    inbox_.state_time_ns = s.sample_time_ns();
+  };
+  return cb;
+}
+
+services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
+  services::ReaderCallbacks<msg::Mission> cb;
+  cb.on_sample = [this](const msg::Mission& m, const services::ReceivedInfo&) {
+    if (m.vehicle_id() != settings_.vehicle_id) return;
+    if (!std::isfinite(m.target_x_m()) || !std::isfinite(m.target_z_m())) {
+      spdlog::warn("refused mission {}: non-finite target", m.mission_id());
+      return;
+    }
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
+    inbox_.target = HoverTarget{m.target_x_m(), m.target_z_m()};
+    spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", m.mission_id(), m.target_x_m(),
+                 m.target_z_m());
+  };
+  return cb;
+}
+
+void PlannerNode::KeepAliveLoop() {
+  RaiseAboveSolveLoop();
+  while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
+    std::lock_guard<std::mutex> lock(shared_.mutex);
+    if (shared_.keepalive.Due(NowNs())) trajectory_writer_.Publish(shared_.plan);
+  }
+}
+
+void PlannerNode::PublishStatusIfDue(int64_t now_ns) {
+  if (now_ns < next_status_ns_) return;
+  next_status_ns_ = now_ns + static_cast<int64_t>(1e9 / settings_.status_rate_hz);
+  status_.publishing(planner_.publishing());
+  status_.solves(planner_.counters().solves);
+  status_.failures(planner_.counters().failures);
+  status_writer_.Publish(status_);
+}
+
+void PlannerNode::Handle(const PlanStep& step, int64_t now_ns) {
+  const PlannerSolution& solution = step.solution;
+  solve_ms_.Add(1e3 * solution.solve_time_s);
+  status_.last_status(planner_.injecting() ? msg::SOLVE_STATUS_INJECTED_FAILURE
+                                           : ToMsgStatus(solution.status));
+  status_.last_solve_time_s(solution.solve_time_s);
+  status_.last_cost(solution.cost);
+  if (step.stop_keepalive) StopKeepAlive();
+  if (step.outcome == StepOutcome::kFailed) {
+    uint64_t held = 0;
+    if (fail_log_.Allow(now_ns, &held)) {
+      spdlog::warn("solve {} not published: {} ({}); {} failures in all ({} not logged)",
+                   planner_.counters().solves, ToString(solution.status), solution.message,
+                   planner_.counters().failures, held);
+    }
+  }
+  if (step.started_publishing) {
+    spdlog::info("warmed up after {} converged solves ({:.2f} ms last): publishing",
+                 planner_.consecutive_ok(), 1e3 * solution.solve_time_s);
+  }
+  if (step.outcome != StepOutcome::kPublish) return;
+  out_.t_start_ns(step.t0_ns);
+  out_.cost(solution.cost);
+  out_.max_violation(solution.max_violation);
+  out_.solve_time_s(solution.solve_time_s);
+  out_.iterations(static_cast<uint32_t>(solution.outer_iterations));
+  std::lock_guard<std::mutex> lock(shared_.mutex);
+  trajectory_writer_.Publish(out_);
+  shared_.plan = out_;
+  shared_.keepalive.Published(step.t0_ns, NowNs());
+}
+
+void PlannerNode::Loop() {
+  const auto min_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / settings_.max_rate_hz));
+  // The solved plan as its message; a plan the message cannot carry is a failed solve.
+  const RecedingHorizonPlanner::PublishCheck to_msg = [this](const PlannerSolution& s,
+                                                              std::string* error) {
+    return services::ToMsg(s.trajectory, &out_, error);
+  };
+  auto last_loop = std::chrono::steady_clock::now();
+  while (!services::ShutdownRequested()) {
+    const auto loop_start = std::chrono::steady_clock::now();
+    const bool was_publishing = planner_.publishing();
+    if (planner_.OnLoopStart(std::chrono::duration<double>(loop_start - last_loop).count())) {
+      if (was_publishing) {
+        spdlog::warn("loop stalled for {:.0f} ms: warming up again before publishing",
+                     std::chrono::duration<double, std::milli>(loop_start - last_loop).count());
+      }
+      StopKeepAlive();
+    }
+    last_loop = loop_start;
+    if (planner_.SetInjectedFailure(g_inject_failure.load())) {
+      spdlog::warn(planner_.injecting() ? "failure injection ON: every solve fails"
+                                        : "failure injection OFF");
+    }
+    std::optional<Estimate> estimate;
+    HoverTarget target;
+    {
+      std::lock_guard<std::mutex> lock(inbox_.mutex);
+      if (inbox_.state) estimate = Estimate{*inbox_.state, inbox_.state_time_ns};
+      target = inbox_.target;
+    }
+    const int64_t now_ns = NowNs();
+    PublishStatusIfDue(now_ns);
+    const PlanStep step = planner_.Step(estimate, target, now_ns, to_msg);
+    if (step.outcome == StepOutcome::kNoEstimate || step.outcome == StepOutcome::kStaleEstimate) {
+      services::WaitForShutdown(std::chrono::milliseconds(2));
+      continue;
+    }
+    Handle(step, now_ns);
+    std::this_thread::sleep_until(loop_start + min_period);
+    last_loop = std::chrono::steady_clock::now();
+  }
+}
+
+void PlannerNode::LogSummary() const {
+  const PlannerCounters& n = planner_.counters();
+  spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} status "
+               "samples, {} skipped on stale state, {} stale results dropped, {} Lyapunov checks "
+               "({} cold plans kept); solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
+               n.solves, n.failures, n.published, shared_.keepalive.republished(),
+               status_writer_.published(), n.skipped_stale, n.dropped_stale, n.cold_checks,
+               n.cold_kept, solve_ms_.Percentile(50), solve_ms_.Percentile(99), solve_ms_.Max());
+}
+
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Planner>(node.config_path);
   const NodeSettings settings = FromConfig(config);
   const HoverMpcConfig& mpc = settings.planner.mpc;
-  // Throws std::invalid_argument on a bad config.
-  RecedingHorizonPlanner planner(settings.planner, NowNs(), NowNs);
+  PlannerNode planner(node, settings);
   spdlog::info("horizon {:.2f} s, {} breakpoints, order {} x {} intervals (C{}), CLF gamma {}, "
                "F_Xb in [{}, {}] N, strength {}, cap {:.0f} Hz",
                mpc.horizon_s, mpc.num_breakpoints, mpc.spline.order, mpc.spline.intervals,
                mpc.spline.multiplicity - 1, mpc.clf_gamma, mpc.fxb_min_n, mpc.fxb_max_n,
                settings.ownership_strength, settings.max_rate_hz);
-
-  services::Participant participant(services::MakeParticipantOptions(node));
-  services::Writer<msg::TrajectoryPubSubType> trajectory_writer(
-      participant, topics::kTrajectory, topics::kTrajectoryWriter,
-      [&](services::fdds::DataWriterQos& qos) {
-        qos.ownership_strength().value = settings.ownership_strength;
-      });
-  services::Writer<msg::PlannerStatusPubSubType> status_writer(
-      participant, topics::kPlannerStatus, topics::kPlannerStatusWriter);
   InstallInjectionSignals();
-
-  Inbox inbox;
-  services::ReaderCallbacks<msg::StateEstimate> state_cb;
-  state_cb.on_sample = [&inbox](const msg::StateEstimate& s, const services::ReceivedInfo&) {
-    if (!s.valid()) return;
-    const model::StateVector x = services::FromMsg(s);
-    if (!x.allFinite()) return;
-    std::lock_guard<std::mutex> lock(inbox.mutex);
-    inbox.state = x;
-    inbox.state_time_ns = s.sample_time_ns();
-  };
-  services::ReaderCallbacks<msg::Mission> mission_cb;
-  mission_cb.on_sample = [&](const msg::Mission& m, const services::ReceivedInfo&) {
-    if (m.vehicle_id() != settings.vehicle_id) return;
-    if (!std::isfinite(m.target_x_m()) || !std::isfinite(m.target_z_m())) {
-      spdlog::warn("refused mission {}: non-finite target", m.mission_id());
-      return;
-    }
-    std::lock_guard<std::mutex> lock(inbox.mutex);
-    inbox.target = HoverTarget{m.target_x_m(), m.target_z_m()};
-    inbox.mission_id = m.mission_id();
-    spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", m.mission_id(), m.target_x_m(),
-                 m.target_z_m());
-  };
-  services::Reader<msg::MissionPubSubType> mission_reader(participant, topics::kMission,
-                                                          topics::kMissionReader, mission_cb);
-  services::Reader<msg::StateEstimatePubSubType> state_reader(participant, topics::kState,
-                                                              topics::kStateReader, state_cb);
-
-  const auto min_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / settings.max_rate_hz));
-  const int64_t status_period_ns = static_cast<int64_t>(1e9 / settings.status_rate_hz);
-
-  msg::Trajectory out;
-  out.vehicle_id(settings.vehicle_id);
-  out.planner_id(node.name);
-  SharedPlan shared;
-  std::thread keepalive([&] {
-    RaiseAboveSolveLoop();
-    while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
-      std::lock_guard<std::mutex> lock(shared.mutex);
-      if (shared.keepalive.Due(NowNs())) trajectory_writer.Publish(shared.plan);
-    }
-  });
-  msg::PlannerStatus status;
-  status.planner_id(node.name);
-  status.ownership_strength(settings.ownership_strength);
-  int64_t next_status_ns = 0;
-  services::LogThrottle fail_log(1.0);
-  services::SampleStats solve_ms;
-  // The solved plan as its message; a plan the message cannot carry is a failed solve.
-  const RecedingHorizonPlanner::PublishCheck to_msg = [&out](const PlannerSolution& s,
-                                                              std::string* error) {
-    return services::ToMsg(s.trajectory, &out, error);
-  };
-
-  auto last_loop = std::chrono::steady_clock::now();
-  while (!services::ShutdownRequested()) {
-    const auto loop_start = std::chrono::steady_clock::now();
-    const bool was_publishing = planner.publishing();
-    if (planner.OnLoopStart(std::chrono::duration<double>(loop_start - last_loop).count())) {
-      if (was_publishing) {
-        spdlog::warn("loop stalled for {:.0f} ms: warming up again before publishing",
-                     std::chrono::duration<double, std::milli>(loop_start - last_loop).count());
-      }
-      std::lock_guard<std::mutex> lock(shared.mutex);
-      shared.keepalive.Stop();
-    }
-    last_loop = loop_start;
-    if (planner.SetInjectedFailure(g_inject_failure.load())) {
-      spdlog::warn(planner.injecting() ? "failure injection ON: every solve fails"
-                                       : "failure injection OFF");
-    }
-    std::optional<Estimate> estimate;
-    HoverTarget target;
-    {
-      std::lock_guard<std::mutex> lock(inbox.mutex);
-      if (inbox.state) estimate = Estimate{*inbox.state, inbox.state_time_ns};
-      target = inbox.target;
-    }
-    const int64_t now_ns = NowNs();
-    if (now_ns >= next_status_ns) {
-      next_status_ns = now_ns + status_period_ns;
-      status.publishing(planner.publishing());
-      status.solves(planner.counters().solves);
-      status.failures(planner.counters().failures);
-      status_writer.Publish(status);
-    }
-    const PlanStep step = planner.Step(estimate, target, now_ns, to_msg);
-    if (step.outcome == StepOutcome::kNoEstimate || step.outcome == StepOutcome::kStaleEstimate) {
-      services::WaitForShutdown(std::chrono::milliseconds(2));
-      continue;
-    }
-    const PlannerSolution& solution = step.solution;
-    solve_ms.Add(1e3 * solution.solve_time_s);
-    status.last_status(planner.injecting() ? msg::SOLVE_STATUS_INJECTED_FAILURE
-                                           : ToMsgStatus(solution.status));
-    status.last_solve_time_s(solution.solve_time_s);
-    status.last_cost(solution.cost);
-    if (step.stop_keepalive) {
-      std::lock_guard<std::mutex> lock(shared.mutex);
-      shared.keepalive.Stop();
-    }
-    if (step.outcome == StepOutcome::kFailed) {
-      uint64_t held = 0;
-      if (fail_log.Allow(now_ns, &held)) {
-        spdlog::warn("solve {} not published: {} ({}); {} failures in all ({} not logged)",
-                     planner.counters().solves, ToString(solution.status), solution.message,
-                     planner.counters().failures, held);
-      }
-    }
-    if (step.started_publishing) {
-      spdlog::info("warmed up after {} converged solves ({:.2f} ms last): publishing",
-                   planner.consecutive_ok(), 1e3 * solution.solve_time_s);
-    }
-    if (step.outcome == StepOutcome::kPublish) {
-      out.t_start_ns(step.t0_ns);
-      out.cost(solution.cost);
-      out.max_violation(solution.max_violation);
-      out.solve_time_s(solution.solve_time_s);
-      out.iterations(static_cast<uint32_t>(solution.outer_iterations));
-      std::lock_guard<std::mutex> lock(shared.mutex);
-      trajectory_writer.Publish(out);
-      shared.plan = out;
-      shared.keepalive.Published(step.t0_ns, NowNs());
-    }
-    std::this_thread::sleep_until(loop_start + min_period);
-    last_loop = std::chrono::steady_clock::now();
-  }
-  keepalive.join();
-  const PlannerCounters& n = planner.counters();
-  spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} status "
-               "samples, {} skipped on stale state, {} stale results dropped, {} Lyapunov checks "
-               "({} cold plans kept); solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
-               n.solves, n.failures, n.published, shared.keepalive.republished(),
-               status_writer.published(), n.skipped_stale, n.dropped_stale, n.cold_checks,
-               n.cold_kept, solve_ms.Percentile(50), solve_ms.Percentile(99), solve_ms.Max());
+  planner.Loop();
+  planner.LogSummary();
   return services::kExitOk;
 }
 

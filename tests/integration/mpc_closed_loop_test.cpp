@@ -48,7 +48,7 @@ struct LoopOptions {
   double duration_s = 24.0;
   double fzb_max_abs_n = 3.0;
   double cold_check_ratio = planner::HoverMpcConfig{}.cold_check_ratio;
-  // A scheduling stall of the whole control side (this VM stalls threads ~100 ms at p99):
+  // A scheduling stall of the whole control side (a 2-core VM stalls threads ~100 ms at p99):
   // from stall_at_s for stall_s the plant runs on with the last command, nothing else runs.
   double stall_at_s = -1.0;
   double stall_s = 0.0;
@@ -197,8 +197,8 @@ void PrintStallRun(const char* label, const MpcRun& run) {
               run.failures, run.cold_checks, run.cold_kept);
 }
 
-TEST(MpcClosedLoopTest, StaysInHoverThroughThisVmsStallPattern) {
-  // harrier_jitter on this VM: ~100 ms stalls once a second (docs/design.md). Given T = 3 s
+TEST(MpcClosedLoopTest, StaysInHoverThroughAStallEverySecond) {
+  // harrier_jitter on a 2-core VM: ~100 ms stalls once a second (docs/design.md). Given T = 3 s
   // and the whole control side stalled for 0.1 s every second from 5 s on (the plant flying
   // on with the last command), the fan stays near hover. Measured: max |x| after 20 s
   // 0.047 m and 2.0 deg with the Lyapunov check; 0.485 m and 30 deg without it. With no
@@ -216,7 +216,7 @@ TEST(MpcClosedLoopTest, StaysInHoverThroughThisVmsStallPattern) {
 
 TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
   // Given T = 2 s in hover after the 6 m move, when the whole control side stalls for
-  // 0.2 s at t = 15 s (the plant flies on with the last command: this VM's p99 stall).
+  // 0.2 s at t = 15 s (the plant flies on with the last command: a 2-core VM's p99 stall).
   // Without the Lyapunov check of the warm start (HoverMpcConfig::cold_check_ratio) the
   // warm-started plans followed a diverging local minimum here: 14 cm and 14 deg after
   // 20 s (measured; on the DDS stack the same run fell to hover LQR at 1 m).

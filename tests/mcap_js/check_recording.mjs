@@ -1,4 +1,4 @@
-// Independent reader check (issue 6): a Harrier recording opens in the official TypeScript
+// Independent reader check: a Harrier recording opens in the official TypeScript
 // MCAP reader (@mcap/core, streaming: the files are unchunked) and every CDR payload
 // decodes with the OMG IDL schema recorded in the file (@foxglove/omgidl-parser +
 // @foxglove/omgidl-serialization). Per topic and source it also checks header.seq

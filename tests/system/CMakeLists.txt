@@ -14,10 +14,10 @@ set_tests_properties(system_hover_demo system_process_death PROPERTIES
                      LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
 set_tests_properties(system_bad_config_refused PROPERTIES LABELS system TIMEOUT 60)
 
-# Record and replay (issue 6): the record test makes the recording the others use.
+# Record and replay: the record test makes the recording the others use.
 set(rr_script ${CMAKE_CURRENT_SOURCE_DIR}/record_replay_test.sh)
 set(rr_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
-# Issue 6's acceptance run: 60 s of the full stack, both planners included.
+# 60 s of the full stack, both planners included.
 add_test(NAME system_record_full_stack COMMAND ${rr_script} record ${rr_args} 60)
 add_test(NAME system_record_bad_files COMMAND ${rr_script} bad ${rr_args})
 add_test(NAME system_replay_timing COMMAND ${rr_script} replay ${rr_args})
@@ -32,7 +32,7 @@ set_tests_properties(system_record_full_stack system_record_bad_files system_rep
 # Two replays (1x, 2x) of ~45 s and ~25 s, each run once more after a machine stall.
 set_tests_properties(system_replay_timing PROPERTIES TIMEOUT 400)
 
-# Receding horizon flight (issue 4): the short Fig. 8 experiment and a mission change.
+# Receding horizon flight: the short Fig. 8 experiment and a mission change.
 set(mpc_script ${CMAKE_CURRENT_SOURCE_DIR}/mpc_flight_test.sh)
 set(mpc_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
 add_test(NAME system_mpc_experiment COMMAND ${mpc_script} experiment ${mpc_args})
@@ -40,7 +40,7 @@ add_test(NAME system_mpc_mission_change COMMAND ${mpc_script} mission ${mpc_args
 set_tests_properties(system_mpc_experiment system_mpc_mission_change PROPERTIES
                      LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
 
-# Hot standby failover (issue 5): one trial of each fault kind in steady hover; the long
+# Hot standby failover: one trial of each fault kind in steady hover; the long
 # campaign (30+ trials, both phases) is the documented harrier_failover command.
 add_test(NAME system_failover_short
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/failover_test.sh $<TARGET_FILE_DIR:harrier_launch> ${out_dir})

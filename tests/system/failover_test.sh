@@ -3,7 +3,7 @@
 # hang, injected solver failure, both planners killed, restart). Every trial must switch
 # planner (or fall back to hover), keep the fan converged, keep every process alive and let
 # no sample of a dead, hung or failing planner reach the control law later than 0.5 s after
-# the fault (harrier_failover --check; the 0.5 s grace absorbs this VM's ~100 ms thread
+# the fault (harrier_failover --check; the 0.5 s grace absorbs a 2-core VM's ~100 ms thread
 # stalls on top of the 50 ms deadline, the campaign measures the latency itself). Switch
 # latencies, command gaps and spurious switches (a healthy primary missing
 # its deadline in a machine stall) are printed, not checked: timing targets live in the

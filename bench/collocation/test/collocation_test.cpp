@@ -1,4 +1,4 @@
-// The IPOPT collocation comparator (collocation.hpp) and its agreement with NTG (issue 3).
+// The IPOPT collocation comparator (collocation.hpp) and its agreement with NTG.
 #include "harrier/collocation/collocation.hpp"
 
 #include <ceres/jet.h>

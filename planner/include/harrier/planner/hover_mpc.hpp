@@ -86,7 +86,7 @@ struct PlannerSolution {
   bool ok() const { return status == ntg::NtgStatus::kConverged; }
 };
 
-/// Receding-horizon hover planner (paper sec. 5.3), for the planner process (issue 4).
+/// The receding-horizon hover MPC (paper sec. 5.3); RecedingHorizonPlanner drives it.
 /// Keeps one NTG solver alive; each Solve() warm-starts from the previous solution
 /// shifted by the elapsed time and keeps the AL multipliers. Never throws in Solve().
 class HoverMpc {

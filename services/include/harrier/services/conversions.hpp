@@ -1,5 +1,5 @@
 #pragma once
-// Symmetric message <-> library struct conversions (STYLE.md 2, as OCS2's
+// Symmetric message <-> library struct conversions (as OCS2's
 // RosMsgConversions.h). Libraries never see wire or configuration types.
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"

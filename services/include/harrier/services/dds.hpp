@@ -1,8 +1,8 @@
 #pragma once
-// RAII wrappers over Fast DDS 2.9 (STYLE.md 2): the one place in Harrier that touches DDS.
+// RAII wrappers over Fast DDS 2.9: the one place in Harrier that touches DDS.
 // Constructors throw std::runtime_error("Class(): what and why") on failure; destructors
 // delete what they created, so a graceful shutdown removes every entity and peers see the
-// writers go at once (ARCHITECTURE.md: ~5 ms ownership hand-over) rather than at lease.
+// writers go at once (measured: ~5 ms ownership hand-over) rather than at lease.
 #include <atomic>
 #include <chrono>
 #include <cstdint>

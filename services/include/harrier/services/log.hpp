@@ -1,5 +1,5 @@
 #pragma once
-// spdlog set-up and a throttle for logs inside loops above 1 Hz (STYLE.md 15).
+// spdlog set-up and a throttle for logs inside loops above 1 Hz (spdlog has none).
 #include <cstdint>
 #include <string>
 

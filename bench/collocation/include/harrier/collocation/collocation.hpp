@@ -1,5 +1,5 @@
 #pragma once
-// Peer comparator for NTG (issue 3): the same optimal control problems solved by direct
+// Peer comparator for NTG: the same optimal control problems solved by direct
 // collocation (Hargraves & Paris 1987; paper sec. 4.1) with IPOPT.
 //
 // Grid: the N nodes t_i = i T / (N - 1), i = 0..N-1 -- the NTG breakpoints of the same

@@ -1,5 +1,5 @@
 #pragma once
-// Configuration files in protobuf text format, validated once at start-up (STYLE.md 10).
+// Configuration files in protobuf text format, validated once at start-up.
 //
 // Refused, with "file:line:column: field: rule":
 //   - a missing or unreadable file,
