@@ -109,30 +109,6 @@ Eigen::VectorXd ShiftBlocks(const Eigen::VectorXd& values, int size, int count, 
   return out;
 }
 
-template <typename Nlp>
-CollocationResult ResultFrom(const internal::IpoptRun& run, const Nlp& nlp, double x_offset,
-                             double z_offset) {
-  CollocationResult r;
-  r.status = run.status;
-  r.message = run.message;
-  r.iterations = run.iterations;
-  r.solve_time_s = run.solve_time_s;
-  r.cost = nlp.objective;
-  r.max_violation = nlp.max_violation;
-  const int n = nlp.num_nodes();
-  const bool have = nlp.w.size() == nlp.NumVariables();
-  r.horizon_s = have ? nlp.Horizon(nlp.w.data()) : nlp.horizon_s;
-  r.times_s = Eigen::VectorXd::LinSpaced(n, 0.0, r.horizon_s);
-  r.states = Eigen::MatrixXd::Zero(n, kNx);
-  r.inputs = Eigen::MatrixXd::Zero(n, kNu);
-  for (int i = 0; i < n && have; ++i) {
-    r.states.row(i) = nlp.w.template segment<kNx>(i * kNode).transpose();
-    r.inputs.row(i) = nlp.w.template segment<kNu>(i * kNode + kNx).transpose();
-    r.states(i, model::kX) += x_offset;
-    r.states(i, model::kZ) += z_offset;
-  }
-  return r;
-}
 
 }  // namespace
 
@@ -223,7 +199,10 @@ CollocationResult HoverMpcCollocation::Solve(double t_s, const model::StateVecto
     nlp.lower(kNx + 1) = nlp.upper(kNx + 1) = nlp.w0(kNx + 1) = fz;
   }
   const internal::IpoptRun run = s.runner.Run(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(s.nlp)), warm);
-  CollocationResult r = ResultFrom(run, nlp, target.x_m, target.z_m);
+  Eigen::VectorXd offset = Eigen::VectorXd::Zero(kNx);
+  offset(model::kX) = target.x_m;
+  offset(model::kZ) = target.z_m;
+  CollocationResult r = internal::ResultFrom(run, nlp, offset);
   s.has_previous = r.ok();
   s.t_prev_s = t_s;
   s.target_prev = target;
@@ -304,7 +283,7 @@ CollocationResult MinTimeCollocation::Solve(bool warm) {
     nlp.w0((n - 1) * kNode + i) = nlp.lower((n - 1) * kNode + i);
   }
   const internal::IpoptRun run = s.runner.Run(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(s.nlp)), warm);
-  CollocationResult r = ResultFrom(run, nlp, 0.0, 0.0);
+  CollocationResult r = internal::ResultFrom(run, nlp, Eigen::VectorXd::Zero(kNx));
   s.has_previous = r.ok();
   return r;
 }

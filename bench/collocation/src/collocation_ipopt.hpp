@@ -6,6 +6,8 @@
 #include <IpTNLP.hpp>
 #include <string>
 
+#include <Eigen/Core>
+
 #include "harrier/collocation/collocation.hpp"
 
 namespace harrier::collocation::internal {
@@ -29,5 +31,31 @@ class IpoptRunner {
   Ipopt::SmartPtr<Ipopt::IpoptApplication> app_;
   bool first_ = true;
 };
+
+/// The result of a run of `nlp` (a CollocationNlp): its status, and the states (plus
+/// state_offset, the shift of a target-relative problem) and inputs at the nodes; zero
+/// trajectories when the run left no iterate.
+template <typename Nlp>
+CollocationResult ResultFrom(const IpoptRun& run, const Nlp& nlp,
+                             const Eigen::VectorXd& state_offset) {
+  CollocationResult r;
+  r.status = run.status;
+  r.message = run.message;
+  r.iterations = run.iterations;
+  r.solve_time_s = run.solve_time_s;
+  r.cost = nlp.objective;
+  r.max_violation = nlp.max_violation;
+  const int n = nlp.num_nodes();
+  const bool have = nlp.w.size() == nlp.NumVariables();
+  r.horizon_s = have ? nlp.Horizon(nlp.w.data()) : nlp.horizon_s;
+  r.times_s = Eigen::VectorXd::LinSpaced(n, 0.0, r.horizon_s);
+  r.states = Eigen::MatrixXd::Zero(n, Nlp::kNx);
+  r.inputs = Eigen::MatrixXd::Zero(n, Nlp::kNu);
+  for (int i = 0; i < n && have; ++i) {
+    r.states.row(i) = (nlp.w.template segment<Nlp::kNx>(i * Nlp::kNode) + state_offset).transpose();
+    r.inputs.row(i) = nlp.w.template segment<Nlp::kNu>(i * Nlp::kNode + Nlp::kNx).transpose();
+  }
+  return r;
+}
 
 }  // namespace harrier::collocation::internal

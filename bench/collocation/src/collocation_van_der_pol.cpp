@@ -75,21 +75,7 @@ CollocationResult VanDerPolCollocation::Solve(bool warm) {
     for (int i = 0; i < n; ++i) nlp.w0(i * Nlp::kNode) = impl_->config.x1_0;
   }
   const internal::IpoptRun run = impl_->runner.Run(Ipopt::SmartPtr<Ipopt::TNLP>(GetRawPtr(impl_->nlp)), warm);
-  CollocationResult r;
-  r.status = run.status;
-  r.message = run.message;
-  r.iterations = run.iterations;
-  r.solve_time_s = run.solve_time_s;
-  r.cost = nlp.objective;
-  r.max_violation = nlp.max_violation;
-  r.horizon_s = nlp.horizon_s;
-  r.times_s = Eigen::VectorXd::LinSpaced(n, 0.0, nlp.horizon_s);
-  r.states.resize(n, Nlp::kNx);
-  r.inputs.resize(n, Nlp::kNu);
-  for (int i = 0; i < n && nlp.w.size() == nlp.NumVariables(); ++i) {
-    r.states.row(i) = nlp.w.segment<Nlp::kNx>(i * Nlp::kNode).transpose();
-    r.inputs.row(i) = nlp.w.segment<Nlp::kNu>(i * Nlp::kNode + Nlp::kNx).transpose();
-  }
+  CollocationResult r = internal::ResultFrom(run, nlp, Eigen::VectorXd::Zero(Nlp::kNx));
   impl_->has_previous = r.ok();
   return r;
 }

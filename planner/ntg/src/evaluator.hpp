@@ -1,6 +1,6 @@
 #pragma once
 // Internal: residuals and Jacobian of the NTG least-squares transcription (see
-// ntg_solver.hpp for the residual layout). Not thread-safe (mutable scratch); one
+// solver.hpp for the residual layout). Not thread-safe (mutable scratch); one
 // evaluator per solver.
 #include <ceres/cost_function.h>
 

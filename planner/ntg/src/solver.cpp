@@ -287,7 +287,8 @@ NtgResult NtgSolver::Solve() {
              &result);
       return result;
     }
-    return options_.backend == NtgBackend::kSqp ? SolveSqp(start) : SolveAl(start);
+    return options_.backend == NtgBackend::kSqp ? SolveSqp(start)
+                                                 : SolveAl(start, options_.constraint_tolerance);
   } catch (const std::exception& ex) {  // e.g. std::bad_alloc: reported, never thrown
     evaluator_->raw_constraints = false;
     NtgResult result;
@@ -299,418 +300,566 @@ NtgResult NtgSolver::Solve() {
   }
 }
 
-NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
-  NtgResult result;
-  Backend& b = *backend_;
-  NtgEvaluator& e = *evaluator_;
-  if (!options_.keep_multipliers) ResetMultipliers();
-  int al_outer = 0, al_inner = 0;
-  if (b.cold && options_.sqp_cold_start_al_tolerance > 0.0) {
-    // Cold start: a loose augmented Lagrangian solve first. Its penalty path finds the
-    // basin the AL back end finds (from a poor guess the SQP can converge to another,
-    // worse local minimum), and its multipliers seed the second-order model.
-    NtgOptions& o = options_;
-    const double tol = o.constraint_tolerance;
-    o.constraint_tolerance = std::max(tol, o.sqp_cold_start_al_tolerance);
-    NtgResult al = SolveAl(start);
-    o.constraint_tolerance = tol;
-    // Out of time already: the next Solve() is a cold start again, from this iterate.
-    if (al.status == NtgStatus::kTimeLimit) return al;
-    al_outer = al.outer_iterations;
-    al_inner = al.inner_iterations;
-    if (al.status == NtgStatus::kNumericalFailure) ResetMultipliers();
+// The SQP iterations of one SolveSqp() call: the state the iterations share, each step
+// one function. The evaluator gives raw constraint rows while this lives.
+class NtgSolver::SqpIteration {
+ public:
+  SqpIteration(NtgSolver* solver, std::chrono::steady_clock::time_point start, NtgResult* result);
+  /// kConverged, kNumericalFailure (at the guess: nothing else in *result is set), or
+  /// kTimeLimit / kMaxIterations with the reason in *failure. result->cost and
+  /// max_violation are those of the last iterate.
+  NtgStatus Run(std::string* failure);
+
+ private:
+  struct Point {  // cost, max violation and l1 violation of a residual vector
+    double cost = 0.0, max_viol = 0.0, l1 = 0.0;
+  };
+  Point Stats(const Eigen::VectorXd& res) const;
+  bool Evaluate(const Eigen::VectorXd& v, Eigen::VectorXd* res, Eigen::MatrixXd* jac) const;
+  bool EvaluateValues(const Eigen::VectorXd& v, Eigen::VectorXd* res) const;
+
+  void Linearise();
+  void FillRhs(const Eigen::VectorXd& g);
+  void BuildQp();
+  void Convexify();
+  Eigen::VectorXd SigmaLinear(const std::vector<int>& rows) const;
+  bool Augment(const std::vector<int>& rows);
+  void UseEqModel();
+  static void Clip(Eigen::MatrixXd* h);
+  bool SolveQp();
+  void TakeMultipliers();
+  bool Converged() const;
+  void UpdatePenalties();
+  void UpdateAlPenalty();
+  bool LineSearch(bool* full_step);
+  bool TryStep(const Eigen::VectorXd& step, bool values_first);
+  bool SecondOrderCorrection();
+  bool Backtrack();
+  bool Accept(const Eigen::VectorXd& v_trial, const Point& trial, bool have_jacobian);
+  bool UpdateDamping(bool accepted, bool full_step);
+
+  const NtgOptions& options_;
+  NtgEvaluator& e_;
+  Backend& b_;
+  const std::chrono::steady_clock::time_point start_;
+  NtgResult* result_;
+  const RawConstraintsScope raw_;
+  const int n_, m_r_, m_g_, n_eq_, n_in_;
+
+  // Iterate and penalties.
+  Point now_;
+  double rho_ = 0.0;          // l1 merit penalty
+  double rho_regular_ = 0.0;  // the part of rho from non-elastic QP multipliers
+  double rho_al_ = 0.0;       // augmented-Lagrangian merit penalty
+  double damping_;            // LM parameter u: H = J'J + u D
+  double damping_growth_ = 2.0;
+  double last_step_ = kInf;   // |accepted step|_inf
+  // Linearisation at the iterate (rebuilt after an accepted step).
+  bool relinearise_ = true;
+  bool use_curvature_ = false;
+  Eigen::MatrixXd jtj_, h_model_, curvature_, a_eq_, a_in_;
+  Eigen::VectorXd q_, scale_, g_;
+  // This iteration's QP: min 1/2 d'h d + q_qp'd s.t. a_eq d = b_eq, a_in d >= b_in.
+  Eigen::MatrixXd h_;
+  Eigen::VectorXd q_qp_, b_eq_, b_in_;
+  std::vector<int> active_;    // warm start in, the QP's active set out
+  double sigma_ = 0.0;         // weight of the sigma term in h_ and q_qp_
+  double sigma_base_ = 0.0;    // Augment()'s first sigma
+  std::vector<int> augmented_;  // the bound rows in the sigma term (active in the last QP)
+  Eigen::MatrixXd h_damped_;    // h before any sigma term
+  Eigen::MatrixXd h_eq_;        // h with the equalities' sigma term only
+  Eigen::VectorXd q_eq_;
+  double sigma_eq_ = 0.0;
+  DenseQpResult qp_;
+  double elastic_penalty_ = 0.0;  // > 0: qp_ is the elastic QP's
+  // Predicted decreases and merits at the iterate.
+  double pred_ = 0.0;        // of J
+  double merit0_ = 0.0;      // l1 merit
+  double pred_merit_ = 0.0;
+  double pred_al_ = -1.0;    // of the AL merit; <= 0: not used this iteration
+  double merit0_al_ = 0.0;
+  double ratio_ = -1.0;      // actual / predicted decrease of the last trial step
+};
+
+NtgSolver::SqpIteration::SqpIteration(NtgSolver* solver,
+                                      std::chrono::steady_clock::time_point start,
+                                      NtgResult* result)
+    : options_(solver->options_),
+      e_(*solver->evaluator_),
+      b_(*solver->backend_),
+      start_(start),
+      result_(result),
+      raw_(&e_),
+      n_(e_.NumVariables()),
+      m_r_(e_.NumCostResiduals()),
+      m_g_(e_.NumConstraintRows()),
+      n_eq_(static_cast<int>(b_.eq_rows.size())),
+      n_in_(static_cast<int>(b_.in_rows.size())),
+      damping_(options_.sqp_damping),
+      jtj_(n_, n_),
+      h_model_(n_, n_),
+      curvature_(n_, n_),
+      a_eq_(n_eq_, n_),
+      a_in_(n_in_, n_),
+      q_(n_),
+      scale_(n_),
+      g_(m_g_),
+      h_(n_, n_),
+      q_qp_(n_),
+      b_eq_(n_eq_),
+      b_in_(n_in_),
+      h_damped_(n_, n_),
+      h_eq_(n_, n_),
+      q_eq_(n_) {}
+
+NtgStatus NtgSolver::SqpIteration::Run(std::string* failure) {
+  if (!Evaluate(b_.v, &b_.res, &b_.jac)) {
+    *failure = "non-finite residuals at the guess";
+    return NtgStatus::kNumericalFailure;
   }
-  b.cold = false;
-  const RawConstraintsScope raw(&e);
-  const int n = e.NumVariables();
-  const int m_r = e.NumCostResiduals();
-  const int m_g = e.NumConstraintRows();
-  const int n_eq = static_cast<int>(b.eq_rows.size());
-  const int n_in = static_cast<int>(b.in_rows.size());
-
-  // Cost, max violation and l1 violation from the raw residual vector.
-  auto stats = [&](const Eigen::VectorXd& res, double* cost, double* max_viol, double* l1) {
-    *cost = 0.5 * res.head(m_r).squaredNorm();
-    *max_viol = 0.0;
-    *l1 = 0.0;
-    for (int k = 0; k < m_g; ++k) {
-      const double g = res(m_r + k);
-      const double viol = std::max({0.0, g - b.upper(k), b.lower(k) - g});
-      *max_viol = std::max(*max_viol, viol);
-      *l1 += viol;
-    }
-  };
-  auto evaluate = [&](const Eigen::VectorXd& v, Eigen::VectorXd* res, Eigen::MatrixXd* jac) {
-    return e.EvaluateColMajor(v.data(), res->data(), jac->data()) && res->allFinite() &&
-           jac->allFinite();
-  };
-  auto evaluate_values = [&](const Eigen::VectorXd& v, Eigen::VectorXd* res) {
-    return e.EvaluateColMajor(v.data(), res->data(), nullptr) && res->allFinite();
-  };
-  if (!evaluate(b.v, &b.res, &b.jac)) {
-    Finish(e, b.v, start, NtgStatus::kNumericalFailure, "non-finite residuals at the guess", &result);
-    return result;
-  }
-
-  Eigen::MatrixXd h(n, n), a_eq(n_eq, n), a_in(n_in, n);
-  Eigen::VectorXd q(n), b_eq(n_eq), b_in(n_in);
-  // QP right-hand sides for constraint values g (g = g(v), or g(v + d) - G d for the
-  // second-order correction).
-  auto fill_rhs = [&](const Eigen::VectorXd& g) {
-    for (int i = 0; i < n_eq; ++i) b_eq(i) = b.lower(b.eq_rows[i]) - g(b.eq_rows[i]);
-    for (int i = 0; i < n_in; ++i) {
-      const auto [row, sign] = b.in_rows[i];
-      b_in(i) = sign > 0 ? b.lower(row) - g(row) : g(row) - b.upper(row);
-    }
-  };
-  double rho = 0.0;          // l1 merit penalty
-  double rho_regular = 0.0;  // the part of rho from non-elastic QP multipliers
-  double rho_al = 0.0;       // augmented-Lagrangian merit penalty
-  double damping = options_.sqp_damping;  // LM parameter u: H = J'J + u D
-  double damping_growth = 2.0;
-  double cost = 0.0, max_viol = 0.0, l1 = 0.0;
-  stats(b.res, &cost, &max_viol, &l1);
-  std::string failure;
-  Eigen::MatrixXd jtj(n, n), h_model(n, n), curvature(n, n);
-  Eigen::VectorXd q_qp(n);
-  Eigen::MatrixXd h_damped(n, n);  // h before any sigma term
-  Eigen::MatrixXd h_eq(n, n);      // h with the equalities' sigma term only
-  Eigen::VectorXd q_eq(n);
-  std::vector<int> augmented;  // the bound rows in the sigma term (active in the last QP)
-  // The last resort for an indefinite model: its eigenvalues clipped at a floor.
-  auto clip = [](Eigen::MatrixXd* hm) {
-    const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(*hm);
-    HARRIER_SQP_TRACE("  clip: min eig %.3g max %.3g\n", eig.eigenvalues().minCoeff(), eig.eigenvalues().maxCoeff());
-    const double floor = 1e-8 * std::max(1.0, eig.eigenvalues().cwiseAbs().maxCoeff());
-    *hm = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() * eig.eigenvectors().transpose();
-  };
-  Eigen::VectorXd scale(n), g(m_g);
-  bool relinearise = true;
-  bool use_curvature = false;
-  double last_step = kInf;  // |accepted step|_inf
-
+  now_ = Stats(b_.res);
+  NtgStatus status = NtgStatus::kMaxIterations;
+  *failure = "SQP iterations exhausted";
   const double budget_s = options_.max_solve_time_s;
-  bool timed_out = false;
   for (int it = 1; it <= options_.sqp_max_iterations; ++it) {
-    if (budget_s > 0.0 && SecondsSince(start) >= budget_s) {
-      failure = "time limit of " + std::to_string(budget_s) + " s at SQP iteration " + std::to_string(it);
-      timed_out = true;
+    if (budget_s > 0.0 && SecondsSince(start_) >= budget_s) {
+      *failure = "time limit of " + std::to_string(budget_s) + " s at SQP iteration " +
+                 std::to_string(it);
+      status = NtgStatus::kTimeLimit;
       break;
     }
-    result.outer_iterations = it;
-    const auto jg = b.jac.bottomRows(m_g);
-    if (relinearise) {
-      const auto jr = b.jac.topRows(m_r);
-      // J'J: the symmetric rank update computes one triangle (half the product's work).
-      jtj.setZero();
-      jtj.selfadjointView<Eigen::Lower>().rankUpdate(jr.transpose());
-      jtj.triangularView<Eigen::StrictlyUpper>() = jtj.transpose();
-      scale = jtj.diagonal().cwiseMax(1e-6).cwiseMin(1e32);  // Marquardt scaling, as TinySolver
-      q.noalias() = jr.transpose() * b.res.head(m_r);
-      for (int i = 0; i < n_eq; ++i) a_eq.row(i) = jg.row(b.eq_rows[i]);
-      for (int i = 0; i < n_in; ++i) a_in.row(i) = b.in_rows[i].second * jg.row(b.in_rows[i].first);
-      g = b.res.tail(m_g);
-      relinearise = false;
-      h_model = jtj;
-      // Second-order model only with multipliers of a sensible size (far from a solution,
-      // nearly inconsistent linearisations give huge ones): else Gauss-Newton.
-      // Near convergence (last step below 1e-3 (1 + |v|)) the previous S is reused: it
-      // is a model only, and the differencing is a third of an iteration.
-      const bool reuse = use_curvature && last_step < 1e-3 * (1.0 + b.v.lpNorm<Eigen::Infinity>());
-      use_curvature = options_.sqp_second_order &&
-                      e.lambda.lpNorm<Eigen::Infinity>() <= 1e2 * (1.0 + q.lpNorm<Eigen::Infinity>()) &&
-                      (reuse || e.LagrangianCurvature(b.v.data(), e.lambda, &curvature));
-      if (use_curvature) h_model += curvature;
-    }
-    h = h_model;
-    h.diagonal() += damping * scale;
-    fill_rhs(g);
-    std::vector<int> active = b.sqp_active;
-    // The QP needs a positive definite H, the Lagrangian's Hessian is only positive on the
-    // equalities' null space near a regular minimum. Adding 1/2 sigma |A_eq d - b_eq|^2
-    // changes neither the QP's solution nor its multipliers; if that is not enough, the
-    // iteration is Gauss-Newton (or, with sqp_indefinite_gauss_newton off, clipped).
-    q_qp = q;
-    double sigma = 0.0;
-    augmented.clear();
-    // The sigma term 1/2 sigma sum_k |a_k'd - b_k|^2 / |a_k|^2 over the equalities and the
-    // bound rows `rows`: its quadratic part is added to h by augment(), its linear part is
-    // q - sigma sum_k b_k a_k / |a_k|^2 (also for the second-order correction's b).
-    auto sigma_linear = [&](const std::vector<int>& rows) {
-      Eigen::VectorXd out = q;
-      if (sigma == 0.0) return out;
-      for (int i = 0; i < n_eq; ++i) {
-        out.noalias() -= sigma / std::max(1e-12, a_eq.row(i).squaredNorm()) * b_eq(i) * a_eq.row(i).transpose();
-      }
-      for (const int i : rows) {
-        out.noalias() -= sigma / std::max(1e-12, a_in.row(i).squaredNorm()) * b_in(i) * a_in.row(i).transpose();
-      }
-      return out;
-    };
-    // h = h_damped + the sigma term for `rows`, sigma = base, 100 base, 1e4 base until the
-    // Cholesky factorisation succeeds.
-    double base = 0.0;
-    auto augment = [&](const std::vector<int>& rows) {
-      for (int tries = 0; tries < 3; ++tries) {
-        sigma = base * std::pow(1e2, tries);
-        h = h_damped;
-        for (int i = 0; i < n_eq; ++i) {
-          h.noalias() += sigma / std::max(1e-12, a_eq.row(i).squaredNorm()) * a_eq.row(i).transpose() * a_eq.row(i);
-        }
-        for (const int i : rows) {
-          h.noalias() += sigma / std::max(1e-12, a_in.row(i).squaredNorm()) * a_in.row(i).transpose() * a_in.row(i);
-        }
-        q_qp = sigma_linear(rows);
-        if (Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success) return true;
-      }
-      return false;
-    };
-    double sigma_eq = 0.0;
-    auto use_eq_model = [&]() {  // back to h with the equalities' sigma term only
-      h = h_eq;
-      q_qp = q_eq;
-      sigma = sigma_eq;
-    };
-    if (use_curvature) {
-      // The Lagrangian's Hessian need only be positive on the equalities' null space
-      // (near a regular minimum): 1/2 sigma |A_eq d - b_eq|^2 is added, which changes
-      // neither the QP's solution nor its multipliers.
-      base = 1e2 * (1.0 + h_model.diagonal().maxCoeff());
-      h_damped = h;
-      bool pd = Eigen::LLT<Eigen::MatrixXd>(h).info() == Eigen::Success;
-      if (!pd && n_eq > 0) pd = augment({});
-      h_eq = h;
-      q_eq = q_qp;
-      sigma_eq = sigma;
-      // With bounds active the Hessian need only be positive on the null space of the
-      // equalities and those bounds: their rows join the sigma term, which is exact while
-      // the QP keeps them active (checked after the QP).
-      if (!pd && options_.sqp_augment_active_bounds && !active.empty()) {
-        pd = augment(active);
-        if (pd) {
-          augmented = active;
-        } else {
-          use_eq_model();
-        }
-      }
-      if (!pd && options_.sqp_indefinite_gauss_newton) {
-        // This iteration's model is Gauss-Newton (positive definite with the damping):
-        // a clipped Lagrangian Hessian can be a worse model than none (docs/ntg.md).
-        h_model = jtj;
-        h = jtj;
-        h.diagonal() += damping * scale;
-        q_qp = q;
-        sigma = 0.0;
-        use_curvature = false;
-      } else if (!pd) {
-        clip(&h);
-      }
-    }
-    const std::vector<int> active_start = active;
-    DenseQpResult qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
-    result.inner_iterations += qp.iterations;
-    if (!augmented.empty()) {
-      // A bound the QP dropped was not in the null space the sigma term assumed, so this
-      // model was not the Lagrangian's: solve again with the equalities' term, clipped.
-      // (Measured against Gauss-Newton here, and against augmenting again with the bounds
-      // kept: each moved the slow solves, neither removed them; docs/ntg.md "Session 6".)
-      bool kept = qp.ok;
-      for (const int i : augmented) kept = kept && std::find(active.begin(), active.end(), i) != active.end();
-      if (!kept) {
-        HARRIER_SQP_TRACE("  augmented bounds left the active set\n");
-        augmented.clear();
-        use_eq_model();
-        clip(&h);
-        active = active_start;
-        qp = SolveDenseQp(h, q_qp, a_eq, b_eq, a_in, b_in, &active);
-        result.inner_iterations += qp.iterations;
-      }
-    }
-    double elastic_penalty = 0.0;
-    if (!qp.ok && n_in > 0) {
-      // Inconsistent linearisation (far from a solution): elastic inequality rows.
-      // Its step is not limited by the constraints: damped harder (u >= 0.1), or far from
-      // a solution it jumps to another basin.
-      elastic_penalty = std::max(1e4, 10.0 * rho_regular);
-      h.diagonal() += std::max(0.0, 0.1 - damping) * scale;
-      qp = SolveElasticQp(h, q_qp, a_eq, b_eq, a_in, b_in, elastic_penalty, &active);
-      result.inner_iterations += qp.iterations;
-    }
-    if (!qp.ok) {
-      failure = "QP infeasible or singular at SQP iteration " + std::to_string(it);
+    result_->outer_iterations = it;
+    if (relinearise_) Linearise();
+    BuildQp();
+    if (!SolveQp()) {
+      *failure = "QP infeasible or singular at SQP iteration " + std::to_string(it);
       break;
     }
-    b.sqp_active = active;
-    // Multipliers in the AL convention (grad J + G' lambda = 0). An elastic QP's are
-    // penalty-sized, no guide to the curvature: the next model is Gauss-Newton.
-    e.lambda.setZero();
-    if (elastic_penalty == 0.0) {
-      for (int i = 0; i < n_eq; ++i) e.lambda(b.eq_rows[i]) -= qp.u_eq(i);
-      for (int i = 0; i < n_in; ++i) e.lambda(b.in_rows[i].first) -= b.in_rows[i].second * qp.u_in(i);
+    TakeMultipliers();
+    const Eigen::VectorXd& d = qp_.x;
+    pred_ = -(q_.dot(d) + 0.5 * d.dot(h_model_ * d));  // predicted decrease of J
+    HARRIER_SQP_TRACE("it %d cost %.9g viol %.3g |d| %.3g pred %.3g u %.3g act %zu qpit %d\n", it, now_.cost, now_.max_viol, d.lpNorm<Eigen::Infinity>(), pred_, damping_, b_.sqp_active.size(), qp_.iterations);
+    if (Converged()) {
+      HARRIER_SQP_TRACE("CONVERGED %d its %.0f us\n", it, 1e6 * SecondsSince(start_));
+      status = NtgStatus::kConverged;
+      failure->clear();
+      break;
     }
-    const Eigen::VectorXd& d = qp.x;
-    const double pred = -(q.dot(d) + 0.5 * d.dot(h_model * d));  // predicted decrease of J
-    HARRIER_SQP_TRACE("it %d cost %.9g viol %.3g |d| %.3g pred %.3g u %.3g act %zu qpit %d\n", it, cost, max_viol, d.lpNorm<Eigen::Infinity>(), pred, damping, b.sqp_active.size(), qp.iterations);
-    const double pred_merit_now = pred + rho * l1;
-    // (A small step under heavy damping is no evidence of a stationary point.)
-    if (max_viol <= options_.constraint_tolerance && damping <= 1.0 &&
-        (d.lpNorm<Eigen::Infinity>() <= options_.sqp_step_tolerance * (1.0 + b.v.lpNorm<Eigen::Infinity>()) ||
-         pred_merit_now <= options_.sqp_function_tolerance * (1.0 + cost))) {
-      result.cost = cost;
-      result.max_violation = max_viol;
-      result.outer_iterations += al_outer;
-      result.inner_iterations += al_inner;
-      Finish(e, b.v, start, NtgStatus::kConverged, "", &result);
-      HARRIER_SQP_TRACE("CONVERGED %d its %.0f us\n", it, 1e6 * result.solve_time_s);
-      return result;
+    UpdatePenalties();
+    bool full_step = false;
+    const bool accepted = LineSearch(&full_step);
+    HARRIER_SQP_TRACE("  accepted %d full %d ratio %.3g rho %.3g\n", accepted ? 1 : 0, full_step ? 1 : 0, ratio_, rho_);
+    if (!UpdateDamping(accepted, full_step)) {
+      *failure = "no acceptable step at SQP iteration " + std::to_string(it);
+      break;
     }
-    const double u_max = std::max(qp.u_eq.size() ? qp.u_eq.lpNorm<Eigen::Infinity>() : 0.0,
-                                  qp.u_in.size() ? qp.u_in.lpNorm<Eigen::Infinity>() : 0.0);
-    if (elastic_penalty == 0.0) rho_regular = std::max(rho_regular, 1.5 * u_max + 1e-6);
-    rho = std::max({rho, rho_regular, elastic_penalty});
-    const double merit0 = cost + rho * l1;
-    // The QP step meets the linearised rows (up to the elastic slacks).
-    const double pred_merit = pred + rho * (l1 - qp.slack_l1);
-    // The second merit: the augmented Lagrangian J + psi(g) with the new multipliers (PHR
-    // form, penalty rho_al). Near a solution the tangential steps regenerate a violation
-    // of O(|d|^2), which the l1 merit charges at rho (its Maratos effect: ratios of
-    // 0.4-0.55 that freeze the damping); the AL merit charges it through lambda'g, which
-    // the second-order model (the Lagrangian curvature) predicts, so its ratio goes to 1.
-    // rho_al doubles until its predicted decrease is positive and >= rho_al sum c^2 / 4.
-    double pred_al = -1.0;
-    if (elastic_penalty == 0.0) {
-      const Eigen::VectorXd g_lin = g + jg * d;
-      double c2 = 0.0;
-      for (int k = 0; k < m_g; ++k) {
-        const double c = std::max({0.0, g(k) - b.upper(k), b.lower(k) - g(k)});  // |g - b| on an equality
-        c2 += c * c;
-      }
-      // rho_al only grows (at most 60 doublings an iteration); an iteration where no penalty
-      // passes the test leaves it as it was and is judged on the l1 merit alone.
-      double rho_try = std::max(rho_al, 1e-6);
-      for (int tries = 0; tries < 60; ++tries, rho_try *= 2.0) {
-        const double p = pred + AugmentedLagrangianTerm(g, e.lambda, b.lower, b.upper, rho_try) -
-                         AugmentedLagrangianTerm(g_lin, e.lambda, b.lower, b.upper, rho_try);
-        if (p > 0.0 && p >= 0.25 * rho_try * c2) {
-          pred_al = p;
-          rho_al = rho_try;
-          break;
-        }
-      }
-    }
-    const double merit0_al =
-        pred_al > 0.0 ? cost + AugmentedLagrangianTerm(g, e.lambda, b.lower, b.upper, rho_al) : 0.0;
-    // Trial step: accepted when either merit falls by a fraction of its model's
-    // prediction; the larger ratio drives the damping.
-    double ratio = -1.0;
-    // values_first: the Jacobian only once the step is accepted (for the trial points that
-    // are often rejected: the second-order correction's and the backtracking's).
-    auto try_step = [&](const Eigen::VectorXd& step, bool values_first) {
-      const Eigen::VectorXd v_trial = b.v + step;
-      if (values_first ? !evaluate_values(v_trial, &b.res_trial)
-                       : !evaluate(v_trial, &b.res_trial, &b.jac_trial)) {
-        return false;
-      }
-      double c_t = 0.0, mv_t = 0.0, l1_t = 0.0;
-      stats(b.res_trial, &c_t, &mv_t, &l1_t);
-      ratio = (merit0 - (c_t + rho * l1_t)) / std::max(pred_merit, 1e-300);
-      if (pred_al > 0.0) {
-        const double merit_al =
-            c_t + AugmentedLagrangianTerm(b.res_trial.tail(m_g), e.lambda, b.lower, b.upper, rho_al);
-        HARRIER_SQP_TRACE("  ratio l1 %.3g al %.3g\n", ratio, (merit0_al - merit_al) / pred_al);
-        ratio = std::max(ratio, (merit0_al - merit_al) / pred_al);
-      }
-      if (!(ratio > 1e-4)) return false;
-      if (values_first && !evaluate(v_trial, &b.res_trial, &b.jac_trial)) return false;
-      b.v = v_trial;
-      b.res.swap(b.res_trial);
-      b.jac.swap(b.jac_trial);
-      cost = c_t;
-      max_viol = mv_t;
-      l1 = l1_t;
-      return true;
-    };
-    const Eigen::VectorXd v_before = b.v;
-    bool accepted = pred_merit > 0.0 && try_step(d, false);
-    bool full_step = accepted;
-    if (!accepted && pred_merit > 0.0 && l1 > 0.0 && b.res_trial.allFinite()) {
-      // Second-order correction: the same QP with the constraints linearised through the
-      // values at v + d (counters the Maratos effect of the l1 merit).
-      const Eigen::VectorXd g_soc = b.res_trial.tail(m_g) - jg * d;
-      fill_rhs(g_soc);
-      std::vector<int> active_soc = b.sqp_active;
-      // The sigma term's linear part follows the corrected right-hand side.
-      const Eigen::VectorXd q_soc = sigma_linear(augmented);
-      const DenseQpResult soc = SolveDenseQp(h, q_soc, a_eq, b_eq, a_in, b_in, &active_soc);
-      result.inner_iterations += soc.iterations;
-      if (soc.ok) accepted = full_step = try_step(soc.x, true);
-    }
-    // Backtracking along d (Armijo on the merit). The linearised constraints fix the part
-    // of d that restores feasibility whatever the damping, so damping alone cannot
-    // shorten a step that the constraints' curvature spoils.
-    const double slope = q.dot(d) - rho * (l1 - qp.slack_l1);  // merit directional derivative
-    for (double alpha = 0.5; !accepted && slope < 0.0 && alpha >= 1e-3; alpha *= 0.5) {
-      const Eigen::VectorXd v_trial = b.v + alpha * d;
-      if (!evaluate_values(v_trial, &b.res_trial)) continue;
-      double c_t = 0.0, mv_t = 0.0, l1_t = 0.0;
-      stats(b.res_trial, &c_t, &mv_t, &l1_t);
-      if (!(c_t + rho * l1_t <= merit0 + 1e-4 * alpha * slope)) continue;
-      if (!evaluate(v_trial, &b.res_trial, &b.jac_trial)) continue;
-      b.v = v_trial;
-      b.res.swap(b.res_trial);
-      b.jac.swap(b.jac_trial);
-      cost = c_t;
-      max_viol = mv_t;
-      l1 = l1_t;
-      accepted = true;
-    }
-    HARRIER_SQP_TRACE("  accepted %d full %d ratio %.3g rho %.3g\n", accepted ? 1 : 0, full_step ? 1 : 0, ratio, rho);
-    if (accepted) {
-      relinearise = true;
-      last_step = (b.v - v_before).lpNorm<Eigen::Infinity>();
-      if (full_step) {
-        // Levenberg-Marquardt update of the damping (as ceres::TinySolver).
-        const double t = 2.0 * std::min(ratio, 1.0) - 1.0;
-        damping = std::max(damping * std::max(1.0 / 3.0, 1.0 - t * t * t), 1e-12);
-        damping_growth = 2.0;
-      } else {
-        damping = std::min(std::max(damping * 8.0, 1e-3), 1e8);
-      }
+  }
+  if (status != NtgStatus::kConverged) HARRIER_SQP_TRACE("FAIL %s\n", failure->c_str());
+  result_->cost = now_.cost;
+  result_->max_violation = now_.max_viol;
+  return status;
+}
+
+NtgSolver::SqpIteration::Point NtgSolver::SqpIteration::Stats(const Eigen::VectorXd& res) const {
+  Point p;
+  p.cost = 0.5 * res.head(m_r_).squaredNorm();
+  for (int k = 0; k < m_g_; ++k) {
+    const double g = res(m_r_ + k);
+    const double viol = std::max({0.0, g - b_.upper(k), b_.lower(k) - g});
+    p.max_viol = std::max(p.max_viol, viol);
+    p.l1 += viol;
+  }
+  return p;
+}
+
+bool NtgSolver::SqpIteration::Evaluate(const Eigen::VectorXd& v, Eigen::VectorXd* res,
+                                       Eigen::MatrixXd* jac) const {
+  return e_.EvaluateColMajor(v.data(), res->data(), jac->data()) && res->allFinite() &&
+         jac->allFinite();
+}
+
+bool NtgSolver::SqpIteration::EvaluateValues(const Eigen::VectorXd& v, Eigen::VectorXd* res) const {
+  return e_.EvaluateColMajor(v.data(), res->data(), nullptr) && res->allFinite();
+}
+
+// J'J, J'r and the QP's constraint rows at the iterate, and the model h_model.
+void NtgSolver::SqpIteration::Linearise() {
+  const auto jr = b_.jac.topRows(m_r_);
+  const auto jg = b_.jac.bottomRows(m_g_);
+  // J'J: the symmetric rank update computes one triangle (half the product's work).
+  jtj_.setZero();
+  jtj_.selfadjointView<Eigen::Lower>().rankUpdate(jr.transpose());
+  jtj_.triangularView<Eigen::StrictlyUpper>() = jtj_.transpose();
+  scale_ = jtj_.diagonal().cwiseMax(1e-6).cwiseMin(1e32);  // Marquardt scaling, as TinySolver
+  q_.noalias() = jr.transpose() * b_.res.head(m_r_);
+  for (int i = 0; i < n_eq_; ++i) a_eq_.row(i) = jg.row(b_.eq_rows[i]);
+  for (int i = 0; i < n_in_; ++i) a_in_.row(i) = b_.in_rows[i].second * jg.row(b_.in_rows[i].first);
+  g_ = b_.res.tail(m_g_);
+  relinearise_ = false;
+  h_model_ = jtj_;
+  // Second-order model only with multipliers of a sensible size (far from a solution,
+  // nearly inconsistent linearisations give huge ones): else Gauss-Newton.
+  // Near convergence (last step below 1e-3 (1 + |v|)) the previous S is reused: it
+  // is a model only, and the differencing is a third of an iteration.
+  const bool reuse = use_curvature_ && last_step_ < 1e-3 * (1.0 + b_.v.lpNorm<Eigen::Infinity>());
+  use_curvature_ =
+      options_.sqp_second_order &&
+      e_.lambda.lpNorm<Eigen::Infinity>() <= 1e2 * (1.0 + q_.lpNorm<Eigen::Infinity>()) &&
+      (reuse || e_.LagrangianCurvature(b_.v.data(), e_.lambda, &curvature_));
+  if (use_curvature_) h_model_ += curvature_;
+}
+
+// QP right-hand sides for constraint values g (g = g(v), or g(v + d) - G d for the
+// second-order correction).
+void NtgSolver::SqpIteration::FillRhs(const Eigen::VectorXd& g) {
+  for (int i = 0; i < n_eq_; ++i) b_eq_(i) = b_.lower(b_.eq_rows[i]) - g(b_.eq_rows[i]);
+  for (int i = 0; i < n_in_; ++i) {
+    const auto [row, sign] = b_.in_rows[i];
+    b_in_(i) = sign > 0 ? b_.lower(row) - g(row) : g(row) - b_.upper(row);
+  }
+}
+
+// The damped model, the right-hand sides and the warm start; then positive definite.
+void NtgSolver::SqpIteration::BuildQp() {
+  h_ = h_model_;
+  h_.diagonal() += damping_ * scale_;
+  FillRhs(g_);
+  active_ = b_.sqp_active;
+  q_qp_ = q_;
+  sigma_ = 0.0;
+  augmented_.clear();
+  sigma_base_ = 0.0;
+  sigma_eq_ = 0.0;
+  if (use_curvature_) Convexify();
+}
+
+// The QP needs a positive definite H, the Lagrangian's Hessian is only positive on the
+// equalities' null space near a regular minimum. Adding 1/2 sigma |A_eq d - b_eq|^2
+// changes neither the QP's solution nor its multipliers; if that is not enough, the
+// iteration is Gauss-Newton (or, with sqp_indefinite_gauss_newton off, clipped).
+void NtgSolver::SqpIteration::Convexify() {
+  sigma_base_ = 1e2 * (1.0 + h_model_.diagonal().maxCoeff());
+  h_damped_ = h_;
+  bool pd = Eigen::LLT<Eigen::MatrixXd>(h_).info() == Eigen::Success;
+  if (!pd && n_eq_ > 0) pd = Augment({});
+  h_eq_ = h_;
+  q_eq_ = q_qp_;
+  sigma_eq_ = sigma_;
+  // With bounds active the Hessian need only be positive on the null space of the
+  // equalities and those bounds: their rows join the sigma term, which is exact while
+  // the QP keeps them active (checked after the QP).
+  if (!pd && options_.sqp_augment_active_bounds && !active_.empty()) {
+    pd = Augment(active_);
+    if (pd) {
+      augmented_ = active_;
     } else {
-      damping *= damping_growth;
-      damping_growth *= 2.0;
-      if (!(damping < 1e8)) {
-        failure = "no acceptable step at SQP iteration " + std::to_string(it);
+      UseEqModel();
+    }
+  }
+  if (!pd && options_.sqp_indefinite_gauss_newton) {
+    // This iteration's model is Gauss-Newton (positive definite with the damping):
+    // a clipped Lagrangian Hessian can be a worse model than none (docs/ntg.md).
+    h_model_ = jtj_;
+    h_ = jtj_;
+    h_.diagonal() += damping_ * scale_;
+    q_qp_ = q_;
+    sigma_ = 0.0;
+    use_curvature_ = false;
+  } else if (!pd) {
+    Clip(&h_);
+  }
+}
+
+// The sigma term 1/2 sigma sum_k |a_k'd - b_k|^2 / |a_k|^2 over the equalities and the
+// bound rows `rows`: its quadratic part is added to h by Augment(), its linear part is
+// q - sigma sum_k b_k a_k / |a_k|^2 (also for the second-order correction's b).
+Eigen::VectorXd NtgSolver::SqpIteration::SigmaLinear(const std::vector<int>& rows) const {
+  Eigen::VectorXd out = q_;
+  if (sigma_ == 0.0) return out;
+  for (int i = 0; i < n_eq_; ++i) {
+    out.noalias() -= sigma_ / std::max(1e-12, a_eq_.row(i).squaredNorm()) * b_eq_(i) * a_eq_.row(i).transpose();
+  }
+  for (const int i : rows) {
+    out.noalias() -= sigma_ / std::max(1e-12, a_in_.row(i).squaredNorm()) * b_in_(i) * a_in_.row(i).transpose();
+  }
+  return out;
+}
+
+// h = h_damped + the sigma term for `rows`, sigma = base, 100 base, 1e4 base until the
+// Cholesky factorisation succeeds.
+bool NtgSolver::SqpIteration::Augment(const std::vector<int>& rows) {
+  for (int tries = 0; tries < 3; ++tries) {
+    sigma_ = sigma_base_ * std::pow(1e2, tries);
+    h_ = h_damped_;
+    for (int i = 0; i < n_eq_; ++i) {
+      h_.noalias() += sigma_ / std::max(1e-12, a_eq_.row(i).squaredNorm()) * a_eq_.row(i).transpose() * a_eq_.row(i);
+    }
+    for (const int i : rows) {
+      h_.noalias() += sigma_ / std::max(1e-12, a_in_.row(i).squaredNorm()) * a_in_.row(i).transpose() * a_in_.row(i);
+    }
+    q_qp_ = SigmaLinear(rows);
+    if (Eigen::LLT<Eigen::MatrixXd>(h_).info() == Eigen::Success) return true;
+  }
+  return false;
+}
+
+// Back to h with the equalities' sigma term only.
+void NtgSolver::SqpIteration::UseEqModel() {
+  h_ = h_eq_;
+  q_qp_ = q_eq_;
+  sigma_ = sigma_eq_;
+}
+
+// The last resort for an indefinite model: its eigenvalues clipped at a floor.
+void NtgSolver::SqpIteration::Clip(Eigen::MatrixXd* h) {
+  const Eigen::SelfAdjointEigenSolver<Eigen::MatrixXd> eig(*h);
+  HARRIER_SQP_TRACE("  clip: min eig %.3g max %.3g\n", eig.eigenvalues().minCoeff(), eig.eigenvalues().maxCoeff());
+  const double floor = 1e-8 * std::max(1.0, eig.eigenvalues().cwiseAbs().maxCoeff());
+  *h = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() * eig.eigenvectors().transpose();
+}
+
+// The QP from the last active set; again without the bounds' sigma term if the QP
+// dropped one of them; elastic when infeasible. False when no QP could be solved.
+bool NtgSolver::SqpIteration::SolveQp() {
+  const std::vector<int> active_start = active_;
+  qp_ = SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_);
+  result_->inner_iterations += qp_.iterations;
+  if (!augmented_.empty()) {
+    // A bound the QP dropped was not in the null space the sigma term assumed, so this
+    // model was not the Lagrangian's: solve again with the equalities' term, clipped.
+    // (Measured against Gauss-Newton here, and against augmenting again with the bounds
+    // kept: each moved the slow solves, neither removed them; docs/ntg.md, "Alternatives
+    // considered".)
+    bool kept = qp_.ok;
+    for (const int i : augmented_) kept = kept && std::find(active_.begin(), active_.end(), i) != active_.end();
+    if (!kept) {
+      HARRIER_SQP_TRACE("  augmented bounds left the active set\n");
+      augmented_.clear();
+      UseEqModel();
+      Clip(&h_);
+      active_ = active_start;
+      qp_ = SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_);
+      result_->inner_iterations += qp_.iterations;
+    }
+  }
+  elastic_penalty_ = 0.0;
+  if (!qp_.ok && n_in_ > 0) {
+    // Inconsistent linearisation (far from a solution): elastic inequality rows.
+    // Its step is not limited by the constraints: damped harder (u >= 0.1), or far from
+    // a solution it jumps to another basin.
+    elastic_penalty_ = std::max(1e4, 10.0 * rho_regular_);
+    h_.diagonal() += std::max(0.0, 0.1 - damping_) * scale_;
+    qp_ = SolveElasticQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, elastic_penalty_, &active_);
+    result_->inner_iterations += qp_.iterations;
+  }
+  if (!qp_.ok) return false;
+  b_.sqp_active = active_;
+  return true;
+}
+
+// Multipliers in the AL convention (grad J + G' lambda = 0). An elastic QP's are
+// penalty-sized, no guide to the curvature: the next model is Gauss-Newton.
+void NtgSolver::SqpIteration::TakeMultipliers() {
+  e_.lambda.setZero();
+  if (elastic_penalty_ != 0.0) return;
+  for (int i = 0; i < n_eq_; ++i) e_.lambda(b_.eq_rows[i]) -= qp_.u_eq(i);
+  for (int i = 0; i < n_in_; ++i) {
+    e_.lambda(b_.in_rows[i].first) -= b_.in_rows[i].second * qp_.u_in(i);
+  }
+}
+
+// Feasible and a negligible step or predicted decrease. (A small step under heavy
+// damping is no evidence of a stationary point.)
+bool NtgSolver::SqpIteration::Converged() const {
+  const double pred_merit_now = pred_ + rho_ * now_.l1;
+  return now_.max_viol <= options_.constraint_tolerance && damping_ <= 1.0 &&
+         (qp_.x.lpNorm<Eigen::Infinity>() <=
+              options_.sqp_step_tolerance * (1.0 + b_.v.lpNorm<Eigen::Infinity>()) ||
+          pred_merit_now <= options_.sqp_function_tolerance * (1.0 + now_.cost));
+}
+
+// The l1 merit's penalty (above the QP multipliers) and its predicted decrease.
+void NtgSolver::SqpIteration::UpdatePenalties() {
+  const double u_max = std::max(qp_.u_eq.size() ? qp_.u_eq.lpNorm<Eigen::Infinity>() : 0.0,
+                                qp_.u_in.size() ? qp_.u_in.lpNorm<Eigen::Infinity>() : 0.0);
+  if (elastic_penalty_ == 0.0) rho_regular_ = std::max(rho_regular_, 1.5 * u_max + 1e-6);
+  rho_ = std::max({rho_, rho_regular_, elastic_penalty_});
+  merit0_ = now_.cost + rho_ * now_.l1;
+  // The QP step meets the linearised rows (up to the elastic slacks).
+  pred_merit_ = pred_ + rho_ * (now_.l1 - qp_.slack_l1);
+  UpdateAlPenalty();
+}
+
+// The second merit: the augmented Lagrangian J + psi(g) with the new multipliers (PHR
+// form, penalty rho_al). Near a solution the tangential steps regenerate a violation
+// of O(|d|^2), which the l1 merit charges at rho (its Maratos effect: ratios of
+// 0.4-0.55 that freeze the damping); the AL merit charges it through lambda'g, which
+// the second-order model (the Lagrangian curvature) predicts, so its ratio goes to 1.
+// rho_al doubles until its predicted decrease is positive and >= rho_al sum c^2 / 4.
+void NtgSolver::SqpIteration::UpdateAlPenalty() {
+  pred_al_ = -1.0;
+  if (elastic_penalty_ == 0.0) {
+    const Eigen::VectorXd g_lin = g_ + b_.jac.bottomRows(m_g_) * qp_.x;
+    double c2 = 0.0;
+    for (int k = 0; k < m_g_; ++k) {
+      // |g - b| on an equality
+      const double c = std::max({0.0, g_(k) - b_.upper(k), b_.lower(k) - g_(k)});
+      c2 += c * c;
+    }
+    // rho_al only grows (at most 60 doublings an iteration); an iteration where no penalty
+    // passes the test leaves it as it was and is judged on the l1 merit alone.
+    double rho_try = std::max(rho_al_, 1e-6);
+    for (int tries = 0; tries < 60; ++tries, rho_try *= 2.0) {
+      const double p = pred_ + AugmentedLagrangianTerm(g_, e_.lambda, b_.lower, b_.upper, rho_try) -
+                       AugmentedLagrangianTerm(g_lin, e_.lambda, b_.lower, b_.upper, rho_try);
+      if (p > 0.0 && p >= 0.25 * rho_try * c2) {
+        pred_al_ = p;
+        rho_al_ = rho_try;
         break;
       }
     }
   }
-  if (failure.empty()) failure = "SQP iterations exhausted";
-  result.outer_iterations += al_outer;
-  result.inner_iterations += al_inner;
-  HARRIER_SQP_TRACE("FAIL %s\n", failure.c_str());
-  result.cost = cost;
-  result.max_violation = max_viol;
-  if (timed_out || !options_.sqp_fallback) {
-    Finish(e, b.v, start, timed_out ? NtgStatus::kTimeLimit : NtgStatus::kMaxIterations,
-           failure + ": max violation " + std::to_string(max_viol), &result);
-    return result;
-  }
-  // Fallback: the augmented Lagrangian from the SQP's last iterate and multipliers.
-  e.raw_constraints = false;
-  const int sqp_iterations = result.outer_iterations;
-  const int qp_iterations = result.inner_iterations;
-  b.sqp_active.clear();
-  ResetMultipliers();  // the QP multipliers of a failed SQP are no guide
-  NtgResult al = SolveAl(start);
-  al.outer_iterations += sqp_iterations;
-  al.inner_iterations += qp_iterations;
-  al.message = "sqp: " + failure + "; augmented Lagrangian fallback" +
-               (al.message.empty() ? "" : ": " + al.message);
-  return al;
+  merit0_al_ = pred_al_ > 0.0
+                   ? now_.cost + AugmentedLagrangianTerm(g_, e_.lambda, b_.lower, b_.upper, rho_al_)
+                   : 0.0;
 }
 
-NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start) {
+// The QP step d, else its second-order correction, else backtracking along d. True when
+// one was accepted; *full_step: d or the correction (not a backtracked step).
+bool NtgSolver::SqpIteration::LineSearch(bool* full_step) {
+  ratio_ = -1.0;
+  *full_step = (pred_merit_ > 0.0 && TryStep(qp_.x, false)) || SecondOrderCorrection();
+  return *full_step || Backtrack();
+}
+
+// Trial step: accepted when either merit falls by a fraction of its model's prediction;
+// the larger ratio drives the damping. values_first: the Jacobian only once the step is
+// accepted (for the trial points that are often rejected: the second-order correction's).
+bool NtgSolver::SqpIteration::TryStep(const Eigen::VectorXd& step, bool values_first) {
+  const Eigen::VectorXd v_trial = b_.v + step;
+  if (values_first ? !EvaluateValues(v_trial, &b_.res_trial)
+                   : !Evaluate(v_trial, &b_.res_trial, &b_.jac_trial)) {
+    return false;
+  }
+  const Point trial = Stats(b_.res_trial);
+  ratio_ = (merit0_ - (trial.cost + rho_ * trial.l1)) / std::max(pred_merit_, 1e-300);
+  if (pred_al_ > 0.0) {
+    const double merit_al = trial.cost + AugmentedLagrangianTerm(b_.res_trial.tail(m_g_), e_.lambda,
+                                                                 b_.lower, b_.upper, rho_al_);
+    HARRIER_SQP_TRACE("  ratio l1 %.3g al %.3g\n", ratio_, (merit0_al_ - merit_al) / pred_al_);
+    ratio_ = std::max(ratio_, (merit0_al_ - merit_al) / pred_al_);
+  }
+  if (!(ratio_ > 1e-4)) return false;
+  return Accept(v_trial, trial, !values_first);
+}
+
+// Second-order correction after a rejected full step: the same QP with the constraints
+// linearised through the values at v + d (counters the Maratos effect of the l1 merit).
+bool NtgSolver::SqpIteration::SecondOrderCorrection() {
+  if (!(pred_merit_ > 0.0 && now_.l1 > 0.0 && b_.res_trial.allFinite())) return false;
+  const Eigen::VectorXd g_soc = b_.res_trial.tail(m_g_) - b_.jac.bottomRows(m_g_) * qp_.x;
+  FillRhs(g_soc);
+  std::vector<int> active_soc = b_.sqp_active;
+  // The sigma term's linear part follows the corrected right-hand side.
+  const Eigen::VectorXd q_soc = SigmaLinear(augmented_);
+  const DenseQpResult soc = SolveDenseQp(h_, q_soc, a_eq_, b_eq_, a_in_, b_in_, &active_soc);
+  result_->inner_iterations += soc.iterations;
+  return soc.ok && TryStep(soc.x, true);
+}
+
+// Backtracking along d (Armijo on the merit). The linearised constraints fix the part
+// of d that restores feasibility whatever the damping, so damping alone cannot
+// shorten a step that the constraints' curvature spoils.
+bool NtgSolver::SqpIteration::Backtrack() {
+  const Eigen::VectorXd& d = qp_.x;
+  const double slope = q_.dot(d) - rho_ * (now_.l1 - qp_.slack_l1);  // merit directional derivative
+  for (double alpha = 0.5; slope < 0.0 && alpha >= 1e-3; alpha *= 0.5) {
+    const Eigen::VectorXd v_trial = b_.v + alpha * d;
+    if (!EvaluateValues(v_trial, &b_.res_trial)) continue;
+    const Point trial = Stats(b_.res_trial);
+    if (!(trial.cost + rho_ * trial.l1 <= merit0_ + 1e-4 * alpha * slope)) continue;
+    if (Accept(v_trial, trial, false)) return true;
+  }
+  return false;
+}
+
+// Moves the iterate to v_trial, whose values are in res_trial (and Jacobian in
+// jac_trial when have_jacobian). False, and no move, if the Jacobian is not finite.
+bool NtgSolver::SqpIteration::Accept(const Eigen::VectorXd& v_trial, const Point& trial,
+                                     bool have_jacobian) {
+  if (!have_jacobian && !Evaluate(v_trial, &b_.res_trial, &b_.jac_trial)) return false;
+  last_step_ = (v_trial - b_.v).lpNorm<Eigen::Infinity>();
+  b_.v = v_trial;  // in place (a ceres::Problem holds this memory)
+  b_.res.swap(b_.res_trial);
+  b_.jac.swap(b_.jac_trial);
+  now_ = trial;
+  relinearise_ = true;
+  return true;
+}
+
+// The damping after the line search. False when no step was accepted and it passed 1e8.
+bool NtgSolver::SqpIteration::UpdateDamping(bool accepted, bool full_step) {
+  if (!accepted) {
+    damping_ *= damping_growth_;
+    damping_growth_ *= 2.0;
+    return damping_ < 1e8;
+  }
+  if (full_step) {
+    // Levenberg-Marquardt update of the damping (as ceres::TinySolver).
+    const double t = 2.0 * std::min(ratio_, 1.0) - 1.0;
+    damping_ = std::max(damping_ * std::max(1.0 / 3.0, 1.0 - t * t * t), 1e-12);
+    damping_growth_ = 2.0;
+  } else {
+    damping_ = std::min(std::max(damping_ * 8.0, 1e-3), 1e8);
+  }
+  return true;
+}
+
+NtgResult NtgSolver::SolveSqp(std::chrono::steady_clock::time_point start) {
+  if (!options_.keep_multipliers) ResetMultipliers();
+  NtgResult al;  // the cold start's, for its iteration counts
+  if (backend_->cold && options_.sqp_cold_start_al_tolerance > 0.0) {
+    // Cold start: a loose augmented Lagrangian solve first. Its penalty path finds the
+    // basin the AL back end finds (from a poor guess the SQP can converge to another,
+    // worse local minimum), and its multipliers seed the second-order model.
+    al = SolveAl(start,
+                 std::max(options_.constraint_tolerance, options_.sqp_cold_start_al_tolerance));
+    // Out of time already: the next Solve() is a cold start again, from this iterate.
+    if (al.status == NtgStatus::kTimeLimit) return al;
+    if (al.status == NtgStatus::kNumericalFailure) ResetMultipliers();
+  }
+  backend_->cold = false;
+  NtgResult result;
+  std::string failure;
+  const NtgStatus status = SqpIteration(this, start, &result).Run(&failure);
+  if (status == NtgStatus::kNumericalFailure) {  // at the guess
+    Finish(*evaluator_, backend_->v, start, status, failure, &result);
+    return result;
+  }
+  result.outer_iterations += al.outer_iterations;
+  result.inner_iterations += al.inner_iterations;
+  if (status == NtgStatus::kConverged) {
+    Finish(*evaluator_, backend_->v, start, status, "", &result);
+    return result;
+  }
+  if (status == NtgStatus::kTimeLimit || !options_.sqp_fallback) {
+    Finish(*evaluator_, backend_->v, start, status,
+           failure + ": max violation " + std::to_string(result.max_violation), &result);
+    return result;
+  }
+  // Fallback: the augmented Lagrangian from the SQP's last iterate, with the multipliers
+  // and penalty reset (the QP multipliers of a failed SQP are no guide).
+  ResetMultipliers();
+  NtgResult fallback = SolveAl(start, options_.constraint_tolerance);
+  fallback.outer_iterations += result.outer_iterations;
+  fallback.inner_iterations += result.inner_iterations;
+  fallback.message = "sqp: " + failure + "; augmented Lagrangian fallback" +
+                     (fallback.message.empty() ? "" : ": " + fallback.message);
+  return fallback;
+}
+
+NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start,
+                             double constraint_tolerance) {
   NtgResult result;
   Backend& b = *backend_;
   NtgEvaluator& e = *evaluator_;
@@ -792,7 +941,7 @@ NtgResult NtgSolver::SolveAl(std::chrono::steady_clock::time_point start) {
       best_v = b.v;
     }
     e.lambda = lambda_new;
-    if (violation <= options_.constraint_tolerance && inner_converged) {
+    if (violation <= constraint_tolerance && inner_converged) {
       return finish(NtgStatus::kConverged, "");
     }
     if (violation > 0.25 * prev_violation) {

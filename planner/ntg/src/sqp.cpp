@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <utility>
 
 // Developer trace of the SQP iterations: build with -DHARRIER_SQP_TRACE_ON.
 #ifdef HARRIER_SQP_TRACE_ON
@@ -97,6 +98,145 @@ class ActiveSet {
   Eigen::MatrixXd q_, r_;
 };
 
+// The dual active-set iterations of SolveDenseQp on the scaled problem (m_k, qt), in
+// constraint ids (ActiveSet). The working set is kept dual feasible: u >= 0 on every
+// active inequality.
+class DualActiveSet {
+ public:
+  DualActiveSet(const Eigen::MatrixXd& m_eq, const Eigen::MatrixXd& m_in, const Eigen::VectorXd& qt,
+                const Eigen::VectorXd& b_eq, const Eigen::VectorXd& b_in, std::vector<char> ignored)
+      : m_in_(m_in), qt_(qt), b_eq_(b_eq), b_in_(b_in), n_eq_(static_cast<int>(m_eq.cols())),
+        n_in_(static_cast<int>(m_in.cols())), ignored_(std::move(ignored)), set_(m_eq, m_in),
+        is_active_(n_in_, 0) {}
+
+  // Start: every equality plus the warm-start inequalities; drop dependent columns and
+  // inequalities with negative multipliers until the start is dual feasible.
+  void Start(const std::vector<int>& warm) {
+    for (int k = 0; k < n_eq_; ++k) ids_.push_back(k);
+    for (int k : warm) {
+      if (k >= 0 && k < n_in_ && !is_active_[k] && !ignored_[k]) {
+        ids_.push_back(n_eq_ + k);
+        is_active_[k] = 1;
+      }
+    }
+    for (int guard = 0; guard < n_eq_ + n_in_ + 2; ++guard) {
+      const int dep = set_.Factor(ids_);
+      if (dep >= 0) {
+        if (set_.IsEquality(ids_[dep])) dependent_eq_.push_back(ids_[dep]);
+        if (!set_.IsEquality(ids_[dep])) is_active_[ids_[dep] - n_eq_] = 0;
+        ids_.erase(ids_.begin() + dep);
+        continue;
+      }
+      Eigen::VectorXd b(ids_.size());
+      for (size_t c = 0; c < ids_.size(); ++c) b(c) = Rhs(ids_[c]);
+      set_.SolveEqp(qt_, b, &y_, &u_);
+      int worst = -1;
+      double worst_u = 0.0;
+      for (size_t c = 0; c < ids_.size(); ++c) {
+        if (!set_.IsEquality(ids_[c]) && u_(c) < worst_u) {
+          worst_u = u_(c);
+          worst = static_cast<int>(c);
+        }
+      }
+      if (worst < 0) break;
+      is_active_[ids_[worst] - n_eq_] = 0;
+      ids_.erase(ids_.begin() + worst);
+    }
+  }
+
+  // The inactive inequality with the most negative scaled slack, or -1 when y is feasible.
+  int MostViolated() const {
+    int p = -1;
+    double s_p = 0.0;
+    for (int k = 0; k < n_in_; ++k) {
+      if (is_active_[k] || ignored_[k]) continue;
+      const double mk = m_in_.col(k).norm();
+      const double s = m_in_.col(k).dot(y_) - b_in_(k);
+      if (s < -1e-12 * (1.0 + std::abs(b_in_(k))) && s / std::max(mk, 1e-300) < s_p) {
+        s_p = s / std::max(mk, 1e-300);
+        p = k;
+      }
+    }
+    return p;
+  }
+
+  // Adds inequality p, with partial (dual) steps that drop active inequalities whose
+  // multiplier reaches zero. False when the QP is infeasible (or the factorisation fails).
+  bool Add(int p) {
+    const int n = static_cast<int>(m_in_.rows());
+    const Eigen::VectorXd m_p = m_in_.col(p);
+    double u_p = 0.0;
+    double s_p = m_p.dot(y_) - b_in_(p);
+    Eigen::VectorXd z, r;
+    for (int inner = 0; inner <= n + n_eq_ + 1; ++inner) {
+      set_.Directions(m_p, &z, &r);
+      double t1 = kQpInf;
+      int drop = -1;
+      for (int c = 0; c < set_.Size(); ++c) {
+        if (set_.IsEquality(ids_[c]) || !(r(c) > 1e-14)) continue;
+        const double t = u_(c) / r(c);
+        if (t < t1) {
+          t1 = t;
+          drop = c;
+        }
+      }
+      const double zz = z.dot(m_p);
+      const double t2 = zz > 1e-20 * std::max(1.0, m_p.squaredNorm()) ? -s_p / zz : kQpInf;
+      const double t = std::min(t1, t2);
+      if (!std::isfinite(t)) {  // infeasible
+        HARRIER_SQP_TRACE("QP infeasible: row %d s %.3g |m| %.3g active %d\n", p, s_p, m_p.norm(), set_.Size());
+        return false;
+      }
+      if (set_.Size() > 0) u_ -= t * r;
+      u_p += t;
+      if (std::isfinite(t2)) {
+        y_ += t * z;
+        s_p = m_p.dot(y_) - b_in_(p);
+      }
+      if (t2 <= t1) {
+        ids_.push_back(n_eq_ + p);
+        is_active_[p] = 1;
+        u_.conservativeResize(u_.size() + 1);
+        u_(u_.size() - 1) = u_p;
+        return set_.Factor(ids_) < 0;  // >= 0 cannot happen in exact arithmetic
+      }
+      is_active_[ids_[drop] - n_eq_] = 0;
+      ids_.erase(ids_.begin() + drop);
+      for (int c = drop; c + 1 < u_.size(); ++c) u_(c) = u_(c + 1);
+      u_.conservativeResize(u_.size() - 1);
+      if (set_.Factor(ids_) >= 0) return false;
+    }
+    return false;
+  }
+
+  // The equalities dropped as dependent hold at y (else the equalities are inconsistent).
+  bool DependentEqualitiesHold() const {
+    for (int id : dependent_eq_) {
+      if (std::abs(set_.Normal(id).dot(y_) - Rhs(id)) > 1e-9 * (1.0 + std::abs(Rhs(id)))) return false;
+    }
+    return true;
+  }
+
+  const Eigen::VectorXd& y() const { return y_; }
+  const Eigen::VectorXd& u() const { return u_; }
+  const std::vector<int>& ids() const { return ids_; }
+
+ private:
+  double Rhs(int id) const { return id < n_eq_ ? b_eq_(id) : b_in_(id - n_eq_); }
+
+  const Eigen::MatrixXd& m_in_;
+  const Eigen::VectorXd& qt_;
+  const Eigen::VectorXd& b_eq_;
+  const Eigen::VectorXd& b_in_;
+  const int n_eq_, n_in_;
+  const std::vector<char> ignored_;
+  ActiveSet set_;
+  std::vector<int> ids_;
+  std::vector<char> is_active_;
+  std::vector<int> dependent_eq_;  // redundant equalities, checked at the end
+  Eigen::VectorXd y_, u_;
+};
+
 }  // namespace
 
 DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
@@ -114,7 +254,6 @@ DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
   const Eigen::MatrixXd m_eq = n_eq ? Eigen::MatrixXd(l.solve(a_eq.transpose())) : Eigen::MatrixXd(n, 0);
   const Eigen::MatrixXd m_in = n_in ? Eigen::MatrixXd(l.solve(a_in.transpose())) : Eigen::MatrixXd(n, 0);
   const Eigen::VectorXd qt = l.solve(q);
-  auto rhs = [&](int id) { return id < n_eq ? b_eq(id) : b_in(id - n_eq); };
 
   // Rows whose normal vanishes (e.g. an input bound at t = 0 fixed by the initial-input
   // tie) cannot be changed by x: skip them (the caller sees their violation).
@@ -122,121 +261,27 @@ DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
   for (int k = 0; k < n_in; ++k) {
     ignored[k] = a_in.row(k).squaredNorm() <= 1e-24 * (1.0 + q.squaredNorm()) ? 1 : 0;
   }
-  ActiveSet set(m_eq, m_in);
-  // Start: every equality plus the warm-start inequalities; drop dependent columns and
-  // inequalities with negative multipliers until the start is dual feasible.
-  std::vector<int> ids;
-  std::vector<char> is_active(n_in, 0);
-  for (int k = 0; k < n_eq; ++k) ids.push_back(k);
-  for (int k : *active_in) {
-    if (k >= 0 && k < n_in && !is_active[k] && !ignored[k]) {
-      ids.push_back(n_eq + k);
-      is_active[k] = 1;
-    }
-  }
-  std::vector<int> dependent_eq;  // redundant equalities, checked at the end
-  Eigen::VectorXd y, u;
-  for (int guard = 0; guard < n_eq + n_in + 2; ++guard) {
-    const int dep = set.Factor(ids);
-    if (dep >= 0) {
-      if (set.IsEquality(ids[dep])) dependent_eq.push_back(ids[dep]);
-      if (!set.IsEquality(ids[dep])) is_active[ids[dep] - n_eq] = 0;
-      ids.erase(ids.begin() + dep);
-      continue;
-    }
-    Eigen::VectorXd b(ids.size());
-    for (size_t c = 0; c < ids.size(); ++c) b(c) = rhs(ids[c]);
-    set.SolveEqp(qt, b, &y, &u);
-    int worst = -1;
-    double worst_u = 0.0;
-    for (size_t c = 0; c < ids.size(); ++c) {
-      if (!set.IsEquality(ids[c]) && u(c) < worst_u) {
-        worst_u = u(c);
-        worst = static_cast<int>(c);
-      }
-    }
-    if (worst < 0) break;
-    is_active[ids[worst] - n_eq] = 0;
-    ids.erase(ids.begin() + worst);
-  }
-
-  // Main loop: add the most violated inequality, with partial (dual) steps that drop
-  // active inequalities whose multiplier reaches zero.
+  DualActiveSet set(m_eq, m_in, qt, b_eq, b_in, std::move(ignored));
+  set.Start(*active_in);
+  // Main loop: add the most violated inequality until none is.
   const int max_iterations = 4 * (n + n_in) + 10;
-  Eigen::VectorXd z, r;
   for (out.iterations = 0; out.iterations < max_iterations; ++out.iterations) {
-    int p = -1;
-    double s_p = 0.0;
-    for (int k = 0; k < n_in; ++k) {
-      if (is_active[k] || ignored[k]) continue;
-      const double mk = m_in.col(k).norm();
-      const double s = m_in.col(k).dot(y) - b_in(k);
-      if (s < -1e-12 * (1.0 + std::abs(b_in(k))) && s / std::max(mk, 1e-300) < s_p) {
-        s_p = s / std::max(mk, 1e-300);
-        p = k;
-      }
-    }
+    const int p = set.MostViolated();
     if (p < 0) break;
-    const Eigen::VectorXd m_p = m_in.col(p);
-    double u_p = 0.0;
-    s_p = m_p.dot(y) - b_in(p);
-    bool added = false;
-    for (int inner = 0; inner <= n + n_eq + 1 && !added; ++inner) {
-      set.Directions(m_p, &z, &r);
-      double t1 = kQpInf;
-      int drop = -1;
-      for (int c = 0; c < set.Size(); ++c) {
-        if (set.IsEquality(ids[c]) || !(r(c) > 1e-14)) continue;
-        const double t = u(c) / r(c);
-        if (t < t1) {
-          t1 = t;
-          drop = c;
-        }
-      }
-      const double zz = z.dot(m_p);
-      const double t2 = zz > 1e-20 * std::max(1.0, m_p.squaredNorm()) ? -s_p / zz : kQpInf;
-      const double t = std::min(t1, t2);
-      if (!std::isfinite(t)) {  // infeasible
-        HARRIER_SQP_TRACE("QP infeasible: row %d s %.3g |m| %.3g active %d\n", p, s_p, m_p.norm(), set.Size());
-        return out;
-      }
-      if (set.Size() > 0) u -= t * r;
-      u_p += t;
-      if (std::isfinite(t2)) {
-        y += t * z;
-        s_p = m_p.dot(y) - b_in(p);
-      }
-      if (t2 <= t1) {
-        ids.push_back(n_eq + p);
-        is_active[p] = 1;
-        u.conservativeResize(u.size() + 1);
-        u(u.size() - 1) = u_p;
-        if (set.Factor(ids) >= 0) return out;  // cannot happen in exact arithmetic
-        added = true;
-      } else {
-        is_active[ids[drop] - n_eq] = 0;
-        ids.erase(ids.begin() + drop);
-        for (int c = drop; c + 1 < u.size(); ++c) u(c) = u(c + 1);
-        u.conservativeResize(u.size() - 1);
-        if (set.Factor(ids) >= 0) return out;
-      }
-    }
-    if (!added) return out;
+    if (!set.Add(p)) return out;
   }
-  if (out.iterations >= max_iterations) return out;
-  for (int id : dependent_eq) {
-    if (std::abs(set.Normal(id).dot(y) - rhs(id)) > 1e-9 * (1.0 + std::abs(rhs(id)))) return out;
-  }
+  if (out.iterations >= max_iterations || !set.DependentEqualitiesHold()) return out;
 
-  out.x = llt.matrixU().solve(y);
+  out.x = llt.matrixU().solve(set.y());
   out.u_eq = Eigen::VectorXd::Zero(n_eq);
   out.u_in = Eigen::VectorXd::Zero(n_in);
   active_in->clear();
+  const std::vector<int>& ids = set.ids();
   for (size_t c = 0; c < ids.size(); ++c) {
     if (ids[c] < n_eq) {
-      out.u_eq(ids[c]) = u(c);
+      out.u_eq(ids[c]) = set.u()(c);
     } else {
-      out.u_in(ids[c] - n_eq) = u(c);
+      out.u_in(ids[c] - n_eq) = set.u()(c);
       active_in->push_back(ids[c] - n_eq);
     }
   }

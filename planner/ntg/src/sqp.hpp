@@ -1,21 +1,12 @@
 #pragma once
-// Internal: a small dense Gauss-Newton SQP for
-//
-//   min_v  1/2 |r(v)|^2   s.t.  lb <= g(v) <= ub   (lb_k == ub_k: an equality row)
-//
-// for the NTG back end NtgBackend::kSqp (ntg_solver.hpp). Sizes here are tiny (n <= ~40
+// Internal: the dense convex QP of the SQP back end (NtgBackend::kSqp; its iteration is
+// in solver.cpp, described in harrier/ntg/solver.hpp). Sizes here are tiny (n <= ~40
 // variables, <= ~80 constraint rows), so everything is dense.
 //
-// Iteration k at v, with J = dr/dv, G = dg/dv:
-//   QP:     min_d 1/2 d'(J'J + delta I) d + (J'r)'d
-//           s.t.  G_k d  = lb_k - g_k                  (equality rows)
-//                 lb_k - g_k <= G_k d <= ub_k - g_k    (inequality rows, each finite side)
-//           solved by the dual active-set method of Goldfarb and Idnani (1983), started
-//           from the previous iteration's (or solve's) active set.
-//   Merit:  phi(v) = 1/2 |r|^2 + rho sum_k viol_k(v), rho >= 1.5 max |lambda_QP|;
-//           backtracking (Armijo, 1e-4) along d, with one second-order correction step
-//           (the same QP with the constraint values at v + d) when the full step fails.
-//   Stop:   max violation <= tolerance and |d|_inf <= step_tolerance (1 + |v|_inf).
+//   min_x 1/2 x'Hx + q'x   s.t.  A_eq x = b_eq,  A_in x >= b_in   (H positive definite)
+//
+// by the dual active-set method of Goldfarb and Idnani (1983), started from a given
+// active set (the previous iteration's or solve's).
 #include <Eigen/Core>
 #include <vector>
 

@@ -13,13 +13,29 @@
 //   constraints:       lb <= g(v) <= ub, one row per constraint value and breakpoint
 //
 // Back ends (NtgOptions::backend):
-//   kSqp (default): Gauss-Newton SQP (src/sqp.hpp). Each iteration solves the dense QP
-//     min 1/2 |J d + r|^2 + 1/2 delta |d|^2 s.t. the linearised constraints, by a dual
-//     active-set method warm-started with the previous active set; l1 merit line search
-//     with a second-order correction. Converged when max violation <= constraint_tolerance
-//     and the step is below sqp_step_tolerance. On a QP failure or no progress it falls
-//     back to the augmented Lagrangian (kTinySolver) from its best iterate, when
-//     sqp_fallback is set.
+//   kSqp (default): SQP on the Lagrangian (src/solver.cpp; the QP in src/sqp.hpp). A cold
+//     Solve() (no multipliers yet) first runs the augmented Lagrangian below to max
+//     violation sqp_cold_start_al_tolerance, for its basin and its multipliers.
+//     Iteration at v, with J = dr/dv, G = dg/dv and lambda the last QP's multipliers:
+//       QP:    min_d 1/2 d'H d + (J'r)'d  s.t.  lb <= g + G d <= ub,
+//              H = J'J + S + u diag(J'J): S the second-order part of the Lagrangian's
+//              Hessian (sqp_second_order, while lambda is of a sensible size), u the
+//              Levenberg-Marquardt damping. If H is not positive definite, the QP gets
+//              1/2 sigma |a'd - b|^2 for the equality rows (then also for the bounds of
+//              the last active set: exact while they stay active), which changes neither
+//              its solution nor its multipliers; failing that the iteration is
+//              Gauss-Newton (S = 0), or with sqp_indefinite_gauss_newton off H's
+//              eigenvalues are clipped. Dual active-set method, warm-started with the
+//              last active set; elastic (l1 slacks) when the rows are inconsistent.
+//       Step:  accepted when the l1 merit J + rho |viol|_1 or the augmented-Lagrangian
+//              merit J + psi(g) falls by at least 1e-4 of its model's prediction; else
+//              the second-order correction step; else Armijo backtracking on the l1
+//              merit. u follows the ratio (as ceres::TinySolver) and grows on rejection.
+//     Converged when max violation <= constraint_tolerance, u <= 1 and the step is below
+//     sqp_step_tolerance or the predicted merit decrease below sqp_function_tolerance.
+//     When the QP fails, u passes 1e8 or the iterations run out, and sqp_fallback is set:
+//     the multipliers are reset and the augmented Lagrangian (kTinySolver) runs from the
+//     SQP's last iterate.
 //   kTinySolver / kCeresProblem: Powell-Hestenes-Rockafellar augmented Lagrangian with
 //     the residual (v_u + v_l) / sqrt(mu) per constraint row, where
 //     v_u = max(0, lambda_u + mu (g - ub)), v_l = min(0, lambda_l + mu (g - lb)) (an
@@ -29,8 +45,9 @@
 //     4x. Converged when max violation <= constraint_tolerance and the inner solve
 //     converged.
 // Multipliers (and the SQP active set) are kept across Solve() calls (warm receding-
-// horizon solves); the SQP writes its QP multipliers into lambda, so an AL fallback or a
-// later AL solve starts from them. Solve() never throws: failures come back as a status.
+// horizon solves); the SQP writes its QP multipliers into lambda. An SQP fallback resets
+// them, so the next Solve() is a cold start. Solve() never throws: failures come back as
+// a status.
 #include <ceres/cost_function.h>
 
 #include <Eigen/Core>
@@ -45,7 +62,7 @@
 namespace harrier::ntg {
 
 enum class NtgBackend {
-  kSqp,           // Gauss-Newton SQP with a dense active-set QP (default, fastest)
+  kSqp,           // SQP with a dense active-set QP (default, fastest)
   kTinySolver,    // AL with ceres::TinySolver (dense LM on the normal equations)
   kCeresProblem,  // AL with one ceres::Problem kept alive, DENSE_NORMAL_CHOLESKY
 };
@@ -72,7 +89,8 @@ struct NtgOptions {
   bool sqp_fallback = true;             // on SQP failure, finish with the AL (kTinySolver)
   /// When the second-order model is not positive definite on the null space of the
   /// equalities (and of the bounds active in the previous QP, below): true = Gauss-Newton
-  /// for that iteration, false = clip its eigenvalues (docs/ntg.md, "Session 6").
+  /// for that iteration, false = clip its eigenvalues (docs/ntg.md, "Alternatives
+  /// considered").
   bool sqp_indefinite_gauss_newton = true;
   /// Before that, also add 1/2 sigma |a'd - b|^2 for the bounds active in the previous QP
   /// (exact while they stay active; docs/ntg.md).
@@ -111,7 +129,7 @@ struct NtgResult {
   bool ok() const { return status == NtgStatus::kConverged; }
 };
 
-class NtgEvaluator;  // the residual/Jacobian evaluation (src/ntg_evaluator.hpp)
+class NtgEvaluator;  // the residual/Jacobian evaluation (src/evaluator.hpp)
 
 class NtgSolver {
  public:
@@ -167,7 +185,10 @@ class NtgSolver {
   struct Backend;
   std::unique_ptr<Backend> backend_;
 
-  NtgResult SolveAl(std::chrono::steady_clock::time_point start);
+  class SqpIteration;  // the SQP back end's iterations (solver.cpp)
+
+  /// The AL back end, converged at max violation <= constraint_tolerance.
+  NtgResult SolveAl(std::chrono::steady_clock::time_point start, double constraint_tolerance);
   NtgResult SolveSqp(std::chrono::steady_clock::time_point start);
 };
 
