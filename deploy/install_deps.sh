@@ -7,7 +7,7 @@ PACKAGES=(
   build-essential cmake pkg-config git
   libeigen3-dev libceres-dev
   libprotobuf-dev protobuf-compiler
-  libspdlog-dev libcli11-dev
+  libspdlog-dev libcli11-dev nlohmann-json3-dev zlib1g-dev
   libgtest-dev libgmock-dev libbenchmark-dev
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools openjdk-17-jre-headless
   coinor-libipopt-dev

@@ -4,8 +4,8 @@
 #            planners, tracker, and harrier_record) for DURATION s; checks that no sample is
 #            lost (header.seq continuity per source from seq 1, last seq = the publishers'
 #            own totals), 0 dropped, reports the recorder's CPU use
-#   bad      corrupt/truncated/foreign files and a SIGKILLed recorder: clear error with
-#            offset, valid prefix listed and replayed, never a crash or hang
+#   bad      corrupt/truncated/foreign files, CRC mismatches and a SIGKILLed recorder: clear
+#            error with offset, valid prefix listed and replayed, never a crash or hang
 #   replay   replays the recording at 1x into a second recorder on another domain and
 #            compares inter-sample timing (p99 < 1 ms, or within 1 ms of this machine's own
 #            timer jitter, measured before and during each replay, when the machine stalls
@@ -19,6 +19,38 @@ source "$(dirname "$0")/common.sh"
 mkdir -p "$out"
 rec="$out/record_test.mcap"
 fail() { echo "FAIL: $*"; exit 1; }
+
+# wait_for TIMEOUT_S WHAT PREDICATE...: runs PREDICATE every 0.1 s until it succeeds (0).
+# Returns 1 with "timed out ... waiting for WHAT" after TIMEOUT_S s, or at once when the
+# predicate returns 2 (it can no longer succeed, e.g. the process it watches is gone).
+wait_for() {
+  local timeout=$1 what=$2
+  shift 2
+  local deadline=$((${EPOCHREALTIME//[!0-9]/} + timeout * 1000000)) rc  # [us]
+  while true; do
+    "$@"; rc=$?
+    [ $rc -eq 0 ] && return 0
+    [ $rc -eq 2 ] && { echo "gave up waiting for $what"; return 1; }
+    [ "${EPOCHREALTIME//[!0-9]/}" -ge $deadline ] &&
+      { echo "timed out after $timeout s waiting for $what"; return 1; }
+    sleep 0.1
+  done
+}
+# alive PID LOG: 0 while PID runs, else 2 with the tail of its LOG.
+alive() {
+  kill -0 "$1" 2> /dev/null && return 0
+  echo "process $1 exited:"; tail -5 "$2"; return 2
+}
+# log_line PID LOG PATTERN: PATTERN is in LOG (1 while PID runs without it).
+log_line() { grep -q -- "$3" "$2" && return 0; alive "$1" "$2" || return 2; return 1; }
+# readable FILE N: harrier_bag reads at least N messages in FILE (flushed so far).
+readable() {
+  local n
+  n=$("$bin/harrier_bag" info "$1" 2> /dev/null | sed -n 's/^Messages: *//p')
+  [ "${n:-0}" -ge "$2" ]
+}
+# recording PID LOG FILE N: the recorder PID is running and FILE holds N messages.
+recording() { alive "$1" "$2" || return 2; readable "$3" "$4"; }
 
 case "$mode" in
 record)
@@ -37,6 +69,20 @@ record)
   [ $rc -eq 0 ] || [ $rc -eq 3 ] || { tail -30 "$out/record_test.log"; fail "harrier_launch exited $rc"; }
   sed -n '/^topic .*received/,/recorder CPU/p' "$out/record_test.log"
   "$bin/harrier_bag" info "$rec" || fail "harrier_bag info on a clean recording"
+  # Its CRCs as an independent implementation (Python's zlib) computes them.
+  python3 - "$rec" <<'PY' || fail "the recording's CRCs"
+import struct, sys, zlib
+b = open(sys.argv[1], "rb").read()
+footer = len(b) - 8 - 29
+summary_start, _, summary_crc = struct.unpack_from("<QQI", b, footer + 9)
+data_end = summary_start - 13
+(data_crc,) = struct.unpack_from("<I", b, data_end + 9)
+ok = b[data_end] == 0x0F and data_crc == zlib.crc32(b[:data_end]) and \
+    summary_crc == zlib.crc32(b[summary_start:footer + 25])
+print(f"CRCs: data section 0x{data_crc:08x}, summary 0x{summary_crc:08x}: "
+      f"{'match' if ok else 'MISMATCH with'} Python's zlib")
+sys.exit(0 if ok else 1)
+PY
   "$bin/harrier_bag" seq "$rec" --json "$out/record_test_seq.json" || fail "harrier_bag seq"
   python3 - "$out/record_test_seq.json" "$out/record_test_stats.json" "$out/record_test.log" <<'PY' || exit 1
 import json, re, sys
@@ -101,6 +147,12 @@ bad)
   check "$corpus/missing_schema.mcap" 3 "missing schema"
   check "$corpus/corrupt_length.mcap" 3 "truncated record at offset"
   check "$corpus/no_footer.mcap" 3 "without a Footer"
+  check "$corpus/crc_valid.mcap" 0 "complete (footer read)"
+  check "$corpus/data_crc_mismatch.mcap" 3 "data section CRC mismatch: stored 0x"
+  check "$corpus/summary_crc_mismatch.mcap" 3 "summary CRC mismatch: stored 0x"
+  timeout 10 "$bin/harrier_bag" seq "$corpus/data_crc_mismatch.mcap" > "$out/bad.txt" 2>&1; rc=$?
+  [ $rc -eq 3 ] && grep -q "data section CRC mismatch" "$out/bad.txt" ||
+    { cat "$out/bad.txt"; fail "harrier_bag seq of a data section CRC mismatch: exit $rc, expected 3"; }
   for f in "$corpus"/*.mcap; do
     timeout 10 "$bin/harrier_bag" info "$f" > /dev/null 2>&1; rc=$?
     [ $rc -eq 0 ] || [ $rc -eq 3 ] || fail "$f: exit $rc (crash or hang?)"
@@ -111,14 +163,25 @@ bad)
     --wait-readers 0 > "$out/bad_replay.txt" 2>&1; rc=$?
   grep -E "damaged|replayed" "$out/bad_replay.txt"
   [ $rc -eq 3 ] || fail "replay of a truncated file: exit $rc, expected 3"
+  # A data section CRC mismatch leaves no verified message: nothing is replayed.
+  timeout 60 "$bin/harrier_replay" --bag "$corpus/data_crc_mismatch.mcap" --domain "$domain" \
+    --fast --wait-readers 0 > "$out/bad_replay.txt" 2>&1; rc=$?
+  grep -E "CRC mismatch|replayed" "$out/bad_replay.txt"
+  [ $rc -eq 3 ] && grep -q "none of its 3 messages is replayed" "$out/bad_replay.txt" ||
+    fail "replay of a data section CRC mismatch: exit $rc, expected 3 and nothing replayed"
   # A SIGKILLed recorder leaves a readable prefix.
   harrier_shm_clean
   "$bin/harrier_record" --domain "$domain" --output "$out/killed.mcap" > "$out/killed.log" 2>&1 &
   rpid=$!
-  sleep 1
+  wait_for 20 "harrier_record to create its readers" \
+    log_line $rpid "$out/killed.log" "recording [0-9]* topics to" ||
+    { kill -KILL $rpid 2> /dev/null; fail "recorder did not start"; }
   timeout 60 "$bin/harrier_replay" --bag "$rec" --domain "$domain" --wait-readers 10 > /dev/null 2>&1 &
   ppid=$!
-  sleep 4
+  # Killed mid-stream, once well over the 100 messages checked below are on disk.
+  wait_for 30 "the recorder to write 1000 messages of the replay" \
+    recording $rpid "$out/killed.log" "$out/killed.mcap" 1000 ||
+    { kill -KILL $rpid $ppid 2> /dev/null; fail "recorder wrote too little"; }
   kill -KILL $rpid; wait $rpid 2>/dev/null
   kill -INT $ppid; wait $ppid 2>/dev/null
   harrier_shm_clean
@@ -178,7 +241,12 @@ PY
     echo "timer jitter during the ${rate}x replay: p99 $during ms"
     local jitter
     jitter=$(python3 -c "print(max($baseline, $during))")
-    sleep 1
+    # The recorder stops once it holds every sample sent; if some never arrive, the timing
+    # check below counts them missing.
+    local sent
+    sent=$(python3 -c "import json; print(json.load(open('$out/replay_$rate.json'))['sent'])" 2> /dev/null)
+    wait_for 15 "the recorder of the ${rate}x replay to hold the ${sent:-?} samples sent" \
+      recording $rpid "$out/replayed_$rate.log" "$out/replayed_$rate.mcap" "${sent:-1}"
     kill -INT $rpid; wait $rpid
     "$bin/harrier_bag" timing "$rec" "$out/replayed_$rate.mcap" --rate $rate \
       --json "$out/replay_timing_$rate.json" | tail -1

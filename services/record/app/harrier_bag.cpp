@@ -7,10 +7,14 @@
 //                                   inter-sample timing of B (a re-recording of a replay of
 //                                   A) against A: |dt_B - dt_A / R| p50/p99/max per topic
 // Exit codes: 0 file(s) complete, 1 cannot read / check failed, 2 bad command line,
-// 3 damaged or unclosed file (the valid prefix was still listed and used).
+// 3 damaged or unclosed file (the valid prefix was still listed and used; after a data
+// section CRC mismatch everything listed is unverified).
+// JSON (--json): numbers that are not finite (NaN, inf) are written as null.
 #include <algorithm>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
+#include <cstring>
 #include <ctime>
 #include <fstream>
 #include <functional>
@@ -22,6 +26,7 @@
 #include <CLI/CLI.hpp>
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>
+#include <nlohmann/json.hpp>
 
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
@@ -35,6 +40,17 @@ namespace harrier::record {
 namespace {
 
 constexpr int kExitDamaged = 3;
+
+// Field order as written; nlohmann writes a NaN or infinity as null.
+using Json = nlohmann::ordered_json;
+
+// Indented, so `grep '"key": value'` finds a field. Strings from a file (topics, decoded
+// sources) may hold invalid UTF-8: replaced, not fatal.
+void WriteJson(const std::string& path, const Json& json) {
+  std::ofstream out(path);
+  out << json.dump(2, ' ', false, Json::error_handler_t::replace) << "\n";
+  if (!out) throw std::runtime_error("cannot write '" + path + "': " + std::strerror(errno));
+}
 
 std::string FormatTime(uint64_t ns) {
   const std::time_t s = static_cast<std::time_t>(ns / 1000000000ULL);
@@ -55,12 +71,19 @@ void PrintState(const mcap::FileSummary& s, uint64_t valid_bytes) {
     std::printf("warning:           offset %llu: %s\n", static_cast<unsigned long long>(w.offset),
                 w.what.c_str());
   }
-  if (s.complete) {
+  if (s.complete && !s.error) {
     std::printf("State:             complete (footer read)\n");
+    return;
+  }
+  std::printf("State:             DAMAGED at offset %llu: %s\n",
+              static_cast<unsigned long long>(s.error_detail.offset), s.error_detail.what.c_str());
+  if (s.data_section_corrupt) {
+    std::printf(
+        "                   valid prefix: none verified (the %llu messages listed above passed "
+        "only the structural checks)\n",
+        static_cast<unsigned long long>(s.messages));
   } else {
-    std::printf("State:             DAMAGED at offset %llu: %s\n"
-                "                   valid prefix: %llu of %llu bytes, listed above\n",
-                static_cast<unsigned long long>(s.error_detail.offset), s.error_detail.what.c_str(),
+    std::printf("                   valid prefix: %llu of %llu bytes, listed above\n",
                 static_cast<unsigned long long>(valid_bytes),
                 static_cast<unsigned long long>(s.file_size));
   }
@@ -108,7 +131,7 @@ int Info(const std::string& path) {
                 qos("ownership").c_str());
   }
   PrintState(s, reader.valid_bytes());
-  return s.complete ? 0 : kExitDamaged;
+  return s.complete && !s.error ? 0 : kExitDamaged;
 }
 
 struct Header {
@@ -188,9 +211,7 @@ int Seq(const std::string& path, const std::string& json_path) {
   }
   std::printf("%-24s %-12s %9s %9s %9s %8s %8s %8s\n", "topic", "source", "samples", "first_seq",
               "last_seq", "missing", "dup", "bad");
-  std::string json = "{\"file\": \"" + path + "\", \"complete\": " +
-                     (reader.complete() ? "true" : "false") + ", \"streams\": [";
-  bool first = true;
+  Json streams = Json::array();
   for (const auto& [key, s] : stats) {
     std::printf("%-24s %-12s %9llu %9llu %9llu %8llu %8llu %8llu\n", key.first.c_str(),
                 key.second.c_str(), static_cast<unsigned long long>(s.samples),
@@ -198,19 +219,23 @@ int Seq(const std::string& path, const std::string& json_path) {
                 static_cast<unsigned long long>(s.missing),
                 static_cast<unsigned long long>(s.duplicates),
                 static_cast<unsigned long long>(s.undecodable));
-    json += std::string(first ? "" : ", ") + "{\"topic\": \"" + key.first + "\", \"source\": \"" +
-            key.second + "\", \"samples\": " + std::to_string(s.samples) +
-            ", \"first_seq\": " + std::to_string(s.first) + ", \"last_seq\": " +
-            std::to_string(s.last) + ", \"missing\": " + std::to_string(s.missing) +
-            ", \"duplicates\": " + std::to_string(s.duplicates) + ", \"undecodable\": " +
-            std::to_string(s.undecodable) + "}";
-    first = false;
+    streams.push_back({{"topic", key.first},
+                       {"source", key.second},
+                       {"samples", s.samples},
+                       {"first_seq", s.first},
+                       {"last_seq", s.last},
+                       {"missing", s.missing},
+                       {"duplicates", s.duplicates},
+                       {"undecodable", s.undecodable}});
   }
-  json += "]}\n";
-  if (!json_path.empty()) std::ofstream(json_path) << json;
+  if (!json_path.empty()) {
+    WriteJson(json_path,
+              {{"file", path}, {"complete", reader.complete()}, {"streams", std::move(streams)}});
+  }
   if (status == mcap::Reader::Status::kError) {
-    std::printf("DAMAGED at offset %llu: %s (counts above are of the valid prefix)\n",
-                static_cast<unsigned long long>(reader.error().offset), reader.error().what.c_str());
+    std::printf("DAMAGED at offset %llu: %s (counts above are of the %s)\n",
+                static_cast<unsigned long long>(reader.error().offset), reader.error().what.c_str(),
+                reader.data_section_corrupt() ? "unverified messages" : "valid prefix");
     return kExitDamaged;
   }
   return 0;
@@ -235,8 +260,9 @@ std::map<std::string, std::vector<std::pair<std::string, uint64_t>>> ReadTimelin
     out[reader.channels().at(m.channel_id).topic].emplace_back(std::move(m.data), m.log_time_ns);
   }
   if (status == mcap::Reader::Status::kError) {
-    std::printf("%s DAMAGED at offset %llu: %s (using the valid prefix)\n", path.c_str(),
-                static_cast<unsigned long long>(reader.error().offset), reader.error().what.c_str());
+    std::printf("%s DAMAGED at offset %llu: %s (using the %s)\n", path.c_str(),
+                static_cast<unsigned long long>(reader.error().offset), reader.error().what.c_str(),
+                reader.data_section_corrupt() ? "unverified messages" : "valid prefix");
     *damaged = true;
   }
   return out;
@@ -251,8 +277,7 @@ int Timing(const std::string& original, const std::string& replayed, double rate
   std::vector<double> all;
   std::printf("%-24s %8s %8s %10s %10s %10s\n", "topic", "pairs", "missing", "p50 [ms]", "p99 [ms]",
               "max [ms]");
-  std::string json = "{\"rate\": " + std::to_string(rate) + ", \"topics\": [";
-  bool first = true;
+  Json topics = Json::array();
   for (const auto& [topic, samples_b] : b) {
     const auto it = a.find(topic);
     if (it == a.end()) continue;
@@ -281,20 +306,25 @@ int Timing(const std::string& original, const std::string& replayed, double rate
     std::printf("%-24s %8zu %8llu %10.3f %10.3f %10.3f\n", topic.c_str(), err.size(),
                 static_cast<unsigned long long>(missing), Percentile(err, 0.5),
                 Percentile(err, 0.99), err.empty() ? 0.0 : *std::max_element(err.begin(), err.end()));
-    json += std::string(first ? "" : ", ") + "{\"topic\": \"" + topic + "\", \"pairs\": " +
-            std::to_string(err.size()) + ", \"missing\": " + std::to_string(missing) +
-            ", \"p50_ms\": " + std::to_string(Percentile(err, 0.5)) + ", \"p99_ms\": " +
-            std::to_string(Percentile(err, 0.99)) + "}";
-    first = false;
+    topics.push_back({{"topic", topic},
+                      {"pairs", err.size()},
+                      {"missing", missing},
+                      {"p50_ms", Percentile(err, 0.5)},
+                      {"p99_ms", Percentile(err, 0.99)}});
     all.insert(all.end(), err.begin(), err.end());
   }
   const double p50 = Percentile(all, 0.5);
   const double p99 = Percentile(all, 0.99);
   const double max = all.empty() ? 0.0 : *std::max_element(all.begin(), all.end());
   std::printf("%-24s %8zu %8s %10.3f %10.3f %10.3f\n", "all", all.size(), "", p50, p99, max);
-  json += "], \"pairs\": " + std::to_string(all.size()) + ", \"p50_ms\": " + std::to_string(p50) +
-          ", \"p99_ms\": " + std::to_string(p99) + ", \"max_ms\": " + std::to_string(max) + "}\n";
-  if (!json_path.empty()) std::ofstream(json_path) << json;
+  if (!json_path.empty()) {
+    WriteJson(json_path, {{"rate", rate},
+                          {"topics", std::move(topics)},
+                          {"pairs", all.size()},
+                          {"p50_ms", p50},
+                          {"p99_ms", p99},
+                          {"max_ms", max}});
+  }
   if (all.empty()) {
     std::printf("no sample of %s found in %s\n", original.c_str(), replayed.c_str());
     return 1;
@@ -321,7 +351,8 @@ int main(int argc, char** argv) {
   timing->add_option("original", file, "the recording that was replayed")->required();
   timing->add_option("replayed", other, "a recording of the replay")->required();
   timing->add_option("--rate", rate, "the replay rate");
-  timing->add_option("--json", json, "write the result as JSON");
+  timing->add_option("--json", json,
+                     "write the result as JSON (numbers that are not finite are null)");
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {

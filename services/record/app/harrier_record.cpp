@@ -17,6 +17,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include "harrier/record/catalog.hpp"
@@ -154,7 +155,7 @@ int Run(const services::NodeOptions& node, const RecordOptions& opt) {
   uint64_t total_received = 0;
   uint64_t total_written = 0;
   uint64_t total_dropped = 0;
-  std::string json = "{\"output\": \"" + opt.output + "\", \"topics\": [";
+  nlohmann::ordered_json topics = nlohmann::ordered_json::array();
   std::printf("%-26s %10s %10s %10s\n", "topic", "received", "written", "dropped");
   for (std::size_t i = 0; i < selected.size(); ++i) {
     const ChannelState& c = channels[i];
@@ -166,9 +167,10 @@ int Run(const services::NodeOptions& node, const RecordOptions& opt) {
     std::printf("%-26s %10llu %10llu %10llu\n", selected[i]->topic.c_str(),
                 static_cast<unsigned long long>(received), static_cast<unsigned long long>(c.written),
                 static_cast<unsigned long long>(dropped));
-    json += std::string(i == 0 ? "" : ", ") + "{\"topic\": \"" + selected[i]->topic +
-            "\", \"received\": " + std::to_string(received) + ", \"written\": " +
-            std::to_string(c.written) + ", \"dropped\": " + std::to_string(dropped) + "}";
+    topics.push_back({{"topic", selected[i]->topic},
+                      {"received", received},
+                      {"written", c.written},
+                      {"dropped", dropped}});
   }
   const double cpu_pct = wall_s > 0 ? 100.0 * cpu_s / wall_s : 0.0;
   std::printf("%-26s %10llu %10llu %10llu\n", "total",
@@ -179,19 +181,30 @@ int Run(const services::NodeOptions& node, const RecordOptions& opt) {
               wall_s, cpu_pct, static_cast<unsigned long long>(file.bytes_written()),
               closed ? "" : " (CLOSE FAILED)");
   std::fflush(stdout);
-  json += "], \"received\": " + std::to_string(total_received) +
-          ", \"written\": " + std::to_string(total_written) +
-          ", \"dropped\": " + std::to_string(total_dropped) + ", \"cpu_s\": " +
-          std::to_string(cpu_s) + ", \"wall_s\": " + std::to_string(wall_s) +
-          ", \"cpu_percent\": " + std::to_string(cpu_pct) + ", \"closed\": " +
-          (closed ? "true" : "false") + "}\n";
+  bool stats_ok = true;
   if (!opt.stats_json.empty()) {
+    // cpu_s, wall_s, cpu_percent: null if not finite (nlohmann writes NaN and inf so).
+    const nlohmann::ordered_json stats = {{"output", opt.output},
+                                          {"topics", std::move(topics)},
+                                          {"received", total_received},
+                                          {"written", total_written},
+                                          {"dropped", total_dropped},
+                                          {"cpu_s", cpu_s},
+                                          {"wall_s", wall_s},
+                                          {"cpu_percent", cpu_pct},
+                                          {"closed", closed}};
     std::ofstream out(opt.stats_json);
-    out << json;
+    // Indented, so `grep '"key": value'` finds a field; a path that is not UTF-8 is
+    // replaced, not fatal.
+    out << stats.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << "\n";
+    if (!out) {
+      spdlog::error("cannot write the statistics to '{}'", opt.stats_json);
+      stats_ok = false;
+    }
   }
   spdlog::info("stopping: {} samples received, {} written, {} dropped; CPU {:.2f} %", total_received,
                total_written, total_dropped, cpu_pct);
-  return closed ? services::kExitOk : services::kExitFailure;
+  return closed && stats_ok ? services::kExitOk : services::kExitFailure;
 }
 
 }  // namespace
@@ -208,7 +221,9 @@ int main(int argc, char** argv) {
         app.add_option("--exclude", opt.exclude, "topic glob not to record (repeatable)");
         app.add_option("--duration", opt.duration_s, "stop after S seconds (0: until SIGINT)");
         app.add_option("--flush-ms", opt.flush_ms, "hand the file buffer to the OS this often");
-        app.add_option("--stats-json", opt.stats_json, "write the counters and CPU use as JSON");
+        app.add_option("--stats-json", opt.stats_json,
+                       "write the counters and CPU use as JSON (a number that is not finite "
+                       "is written as null)");
       },
       [&opt](const harrier::services::NodeOptions& node) {
         return harrier::record::Run(node, opt);

@@ -4,11 +4,13 @@
 //
 //   harrier_replay --bag run.mcap [--rate R | --fast] [--start S] [--loop]
 //                  [--topics GLOB]... [--exclude GLOB]... [--wait-readers S]
-//                  [--timing-json FILE] [--domain N] [--dds-profiles F]
+//                  [--timing-json FILE] [--ignore-crc] [--domain N] [--dds-profiles F]
 //
 // A damaged file is replayed up to its first error, which is reported with its offset
-// (exit 3). Timing: message i goes out at w0 + (t_i - t_0) / R on the steady clock
-// (absolute sleeps, so errors do not accumulate); the send-time error is reported.
+// (exit 3). A data section CRC mismatch leaves no verified message: nothing is replayed
+// unless --ignore-crc (then all of them, exit 3). Timing: message i goes out at
+// w0 + (t_i - t_0) / R on the steady clock (absolute sleeps, so errors do not accumulate);
+// the send-time error is reported.
 #include <time.h>
 
 #include <algorithm>
@@ -21,6 +23,7 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
 #include "harrier/record/catalog.hpp"
@@ -44,6 +47,7 @@ struct ReplayOptions {
   std::vector<std::string> exclude;
   double wait_readers_s = 5.0;
   std::string timing_json;
+  bool ignore_crc = false;
 };
 
 int64_t SteadyNs() {
@@ -83,12 +87,26 @@ int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
   mcap::Reader::Status status;
   while ((status = reader.Next(&m)) == mcap::Reader::Status::kMessage) messages.push_back(std::move(m));
   const bool damaged = status == mcap::Reader::Status::kError;
-  if (damaged) {
+  if (damaged && reader.data_section_corrupt()) {
+    spdlog::error("{} is damaged at offset {}: {}", opt.bag, reader.error().offset,
+                  reader.error().what);
+  } else if (damaged) {
     spdlog::error("{} is damaged at offset {}: {}; replaying the {} messages before it", opt.bag,
                   reader.error().offset, reader.error().what, messages.size());
   }
   for (const mcap::ReadError& w : reader.warnings()) {
     spdlog::warn("{}: offset {}: {}", opt.bag, w.offset, w.what);
+  }
+  // Some byte of some message differs from what was recorded, and which one is unknown.
+  if (reader.data_section_corrupt()) {
+    if (!opt.ignore_crc) {
+      spdlog::error(
+          "{}: none of its {} messages is replayed (--ignore-crc replays them unverified)", opt.bag,
+          messages.size());
+      return kExitDamaged;
+    }
+    spdlog::warn("{}: replaying its {} unverified messages (--ignore-crc)", opt.bag,
+                 messages.size());
   }
   std::stable_sort(messages.begin(), messages.end(),
                    [](const mcap::Message& a, const mcap::Message& b) {
@@ -180,13 +198,23 @@ int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
               static_cast<unsigned long long>(sent), static_cast<unsigned long long>(refused), p50,
               p99, max);
   std::fflush(stdout);
+  bool json_ok = true;
   if (!opt.timing_json.empty()) {
-    std::ofstream(opt.timing_json) << "{\"sent\": " << sent << ", \"refused\": " << refused
-                                   << ", \"send_error_p50_ms\": " << p50
-                                   << ", \"send_error_p99_ms\": " << p99
-                                   << ", \"send_error_max_ms\": " << max << "}\n";
+    // The send errors [ms] are null if not finite (nlohmann writes NaN and inf so).
+    const nlohmann::ordered_json timing = {{"sent", sent},
+                                           {"refused", refused},
+                                           {"send_error_p50_ms", p50},
+                                           {"send_error_p99_ms", p99},
+                                           {"send_error_max_ms", max}};
+    std::ofstream out(opt.timing_json);
+    out << timing.dump(2) << "\n";  // indented: `grep '"key": value'` finds a field
+    if (!out) {
+      spdlog::error("cannot write the timing to '{}'", opt.timing_json);
+      json_ok = false;
+    }
   }
-  return damaged ? kExitDamaged : (refused == 0 ? services::kExitOk : services::kExitFailure);
+  if (damaged) return kExitDamaged;
+  return refused == 0 && json_ok ? services::kExitOk : services::kExitFailure;
 }
 
 }  // namespace
@@ -206,7 +234,11 @@ int main(int argc, char** argv) {
         app.add_option("--exclude", opt.exclude, "topic glob not to replay (repeatable)");
         app.add_option("--wait-readers", opt.wait_readers_s,
                        "wait up to S seconds for a reader on every topic before starting");
-        app.add_option("--timing-json", opt.timing_json, "write the send-time errors as JSON");
+        app.add_option("--timing-json", opt.timing_json,
+                       "write the send-time errors as JSON (a number that is not finite is "
+                       "written as null)");
+        app.add_flag("--ignore-crc", opt.ignore_crc,
+                     "replay a file whose data section CRC does not match (unverified messages)");
       },
       [&opt](const harrier::services::NodeOptions& node) {
         return harrier::record::Run(node, opt);

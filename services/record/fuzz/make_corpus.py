@@ -1,9 +1,11 @@
 #!/usr/bin/env python3
 """Writes the seed corpus of the MCAP reader fuzzer into tests/data/mcap_corpus/:
-a small valid recording and the bad-input cases of issue 6."""
+a small valid recording and the bad-input cases of issue 6, and files with CRCs
+(computed here with Python's zlib, independently of the C++ writer)."""
 import os
 import struct
 import sys
+import zlib
 
 MAGIC = b"\x89MCAP0\r\n"
 
@@ -39,6 +41,40 @@ def tail():
     return rec(0x0F, struct.pack("<I", 0)) + rec(0x02, struct.pack("<QQI", 0, 0, 0)) + MAGIC
 
 
+def statistics(messages, start, end):
+    counts = struct.pack("<HQ", 1, messages)
+    return rec(0x0B, struct.pack("<QHIIIIQQ", messages, 1, 1, 0, 0, 1, start, end) + struct.pack("<I", len(counts)) + counts)
+
+
+def crc_tail(data_section, summary):
+    """DataEnd with the CRC of data_section (every byte before it), the summary records,
+    the Footer with the CRC of the summary and its own first fields, magic."""
+    data_end = rec(0x0F, struct.pack("<I", zlib.crc32(data_section)))
+    footer_head = struct.pack("<BQQQ", 0x02, 20, len(data_section) + len(data_end), 0)
+    return data_end + summary + footer_head + struct.pack("<I", zlib.crc32(summary + footer_head)) + MAGIC
+
+
+def crc_cases():
+    """A file with every CRC set (a chunk's too), and the same with a flipped byte in a
+    message payload (data section CRC) and in the Statistics record (summary CRC)."""
+    inner = schema() + channel() + message(1)
+    chunk = rec(0x06, struct.pack("<QQQI", 1001, 1001, len(inner), zlib.crc32(inner)) + s("") + struct.pack("<Q", len(inner)) + inner)
+    data = MAGIC + header() + chunk + message(2) + message(3)
+    summary = schema() + channel() + statistics(3, 1001, 1003)
+    valid = data + crc_tail(data, summary)
+    payload_at = len(data) - 1  # last byte of message 3's payload
+    stats_at = len(data) + 9 + 4 + len(schema()) + len(channel()) + 9 + 8  # schema_count
+    return {
+        "crc_valid.mcap": valid,
+        "data_crc_mismatch.mcap": flip(valid, payload_at),
+        "summary_crc_mismatch.mcap": flip(valid, stats_at),
+    }
+
+
+def flip(data, at):
+    return data[:at] + bytes([data[at] ^ 0x01]) + data[at + 1:]
+
+
 def main(out_dir):
     body = header() + schema() + channel() + b"".join(message(i) for i in range(1, 4))
     valid = MAGIC + body + tail()
@@ -57,6 +93,7 @@ def main(out_dir):
         "chunked.mcap": MAGIC + header() + chunk + tail(),
         "compressed_chunk.mcap": MAGIC + header() + rec(0x06, struct.pack("<QQQI", 0, 0, 4, 0) + s("zstd") + struct.pack("<Q", 4) + b"abcd") + tail(),
         "bad_string_length.mcap": MAGIC + header() + rec(0x03, struct.pack("<H", 1) + struct.pack("<I", 1000) + b"t") + tail(),
+        **crc_cases(),
     }
     os.makedirs(out_dir, exist_ok=True)
     for name, data in cases.items():

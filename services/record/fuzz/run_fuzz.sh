@@ -10,7 +10,7 @@ command -v clang++ > /dev/null || { echo "clang++ missing (deploy/install_deps.s
 mkdir -p "$out/corpus"
 cp -n "$repo"/tests/data/mcap_corpus/*.mcap "$out/corpus/" 2> /dev/null || true
 clang++ -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
-  -I "$src/include" "$src/fuzz/mcap_reader_fuzz.cpp" "$src/src/mcap_reader.cpp" \
+  -I "$src/include" "$src/fuzz/mcap_reader_fuzz.cpp" "$src/src/mcap_reader.cpp" -lz \
   -o "$out/mcap_reader_fuzz"
 cd "$out"
 ./mcap_reader_fuzz -max_total_time="$seconds" -max_len=65536 -timeout=5 -print_final_stats=1 \

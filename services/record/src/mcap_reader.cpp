@@ -1,17 +1,44 @@
+#include <zlib.h>
+
 #include <algorithm>
 #include <cstring>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 #include "harrier/record/mcap.hpp"
 
 namespace harrier::record::mcap {
+
+uint32_t Crc32(uint32_t crc, const void* data, std::size_t size) {
+  // zlib takes a uInt length: larger buffers go in pieces.
+  const auto* p = static_cast<const Bytef*>(data);
+  uLong c = crc;
+  while (size > 0) {
+    const std::size_t n = std::min<std::size_t>(size, std::numeric_limits<uInt>::max());
+    c = crc32(c, p, static_cast<uInt>(n));
+    p += n;
+    size -= n;
+  }
+  return static_cast<uint32_t>(c);
+}
+
 namespace {
 
 std::string Hex(uint64_t v) {
   char buf[24];
   std::snprintf(buf, sizeof(buf), "0x%02llx", static_cast<unsigned long long>(v));
   return buf;
+}
+
+std::string Crc(uint32_t v) {
+  char buf[16];
+  std::snprintf(buf, sizeof(buf), "0x%08x", static_cast<unsigned>(v));
+  return buf;
+}
+
+std::string Range(uint64_t begin, uint64_t end) {
+  return "[" + std::to_string(begin) + ", " + std::to_string(end) + ")";
 }
 
 // Bounds-checked little-endian field decoder over one record's content. The first
@@ -44,6 +71,9 @@ class Fields {
   std::string String() {
     const uint64_t n = Int(4);
     return ok_ ? Bytes(n) : std::string();
+  }
+  void Skip(uint64_t n) {
+    if (Need(n)) pos_ += static_cast<std::size_t>(n);
   }
   std::string Rest() { return Bytes(remaining()); }
 
@@ -157,6 +187,8 @@ Reader::Status Reader::Next(Message* out) {
         Fail(0, "not an MCAP file: wrong magic (expected \\x89MCAP0\\r\\n)");
         continue;
       }
+      data_crc_ = Crc32(data_crc_, magic, kMagicSize);
+      valid_end_ = offset_;
     }
     const uint64_t record_offset = offset_;
     if (record_offset == size_) {
@@ -198,7 +230,11 @@ Reader::Status Reader::Next(Message* out) {
                               "), not the Header");
       continue;
     }
-    HandleRecord(opcode, content, record_offset, false);
+    if (!in_summary_ && opcode != kOpDataEnd) {
+      data_crc_ = Crc32(data_crc_, prefix, sizeof(prefix));
+      data_crc_ = Crc32(data_crc_, content.data(), content.size());
+    }
+    if (HandleRecord(opcode, content, record_offset, false)) valid_end_ = offset_;
   }
 }
 
@@ -299,18 +335,29 @@ bool Reader::HandleRecord(uint8_t opcode, const std::string& content, uint64_t r
     case kOpChunk:
       if (inside_chunk) return Fail(record_offset, where + ": chunk inside a chunk");
       return HandleChunk(content, record_offset);
-    case kOpDataEnd:
+    case kOpDataEnd: {
       if (inside_chunk) return Fail(record_offset, where + ": DataEnd inside a chunk");
-      f.Int(4);
+      const auto stored = static_cast<uint32_t>(f.Int(4));
       if (!f.ok()) return malformed();
+      if (in_summary_) return true;  // a repeated DataEnd: the section was checked at the first
+      if (stored != 0 && stored != data_crc_) {
+        // Only now is the damage known, after every message of the section was returned.
+        data_section_corrupt_ = true;
+        return Fail(0, "data section CRC mismatch: stored " + Crc(stored) + ", computed " +
+                           Crc(data_crc_) + " over bytes " + Range(0, record_offset) +
+                           ", up to the DataEnd record: the messages before it are unverified");
+      }
       in_summary_ = true;
+      data_end_stop_ = offset_;
       return true;
+    }
     case kOpFooter: {
       if (inside_chunk) return Fail(record_offset, where + ": Footer inside a chunk");
-      f.Int(8);
-      f.Int(8);
-      f.Int(4);
+      const uint64_t summary_start = f.Int(8);
+      f.Int(8);  // summary_offset_start
+      const auto summary_crc = static_cast<uint32_t>(f.Int(4));
       if (!f.ok()) return malformed();
+      if (!CheckSummaryCrc(summary_start, summary_crc, record_offset)) return false;
       complete_ = true;
       done_ = true;
       final_status_ = Status::kEnd;
@@ -327,9 +374,11 @@ bool Reader::HandleRecord(uint8_t opcode, const std::string& content, uint64_t r
       }
       return true;
     }
+    case kOpAttachment:
+      if (inside_chunk) return Fail(record_offset, where + ": not allowed inside a chunk");
+      return CheckAttachmentCrc(content, record_offset);
     case kOpMessageIndex:
     case kOpChunkIndex:
-    case kOpAttachment:
     case kOpAttachmentIndex:
     case kOpStatistics:
     case kOpMetadata:
@@ -355,7 +404,7 @@ bool Reader::HandleChunk(const std::string& content, uint64_t record_offset) {
   f.Int(8);  // message_start_time
   f.Int(8);  // message_end_time
   f.Int(8);  // uncompressed_size
-  f.Int(4);  // uncompressed_crc
+  const auto stored_crc = static_cast<uint32_t>(f.Int(4));
   const std::string compression = f.String();
   const uint64_t records_len = f.Int(8);
   if (!f.ok()) {
@@ -372,6 +421,16 @@ bool Reader::HandleChunk(const std::string& content, uint64_t record_offset) {
     return Fail(records_offset, "malformed Chunk record at offset " +
                                     std::to_string(record_offset) + ": records length " +
                                     std::to_string(records_len) + " runs past the record end");
+  }
+  // Before any record of the chunk is used: a mismatch leaves the valid prefix before it.
+  if (stored_crc != 0) {
+    const uint32_t computed = Crc32(0, records.data(), records.size());
+    if (computed != stored_crc) {
+      return Fail(record_offset, "Chunk CRC mismatch at offset " + std::to_string(record_offset) +
+                                     ": stored " + Crc(stored_crc) + ", computed " + Crc(computed) +
+                                     " over its records, bytes " +
+                                     Range(records_offset, records_offset + records.size()));
+    }
   }
   std::size_t pos = 0;
   while (pos < records.size()) {
@@ -398,6 +457,72 @@ bool Reader::HandleChunk(const std::string& content, uint64_t record_offset) {
   return true;
 }
 
+bool Reader::CheckAttachmentCrc(const std::string& content, uint64_t record_offset) {
+  Fields f(content, record_offset + 9);
+  f.Int(8);          // log_time
+  f.Int(8);          // create_time
+  f.String();        // name
+  f.String();        // media_type
+  f.Skip(f.Int(8));  // data
+  const std::size_t crc_pos = f.pos();
+  const auto stored = static_cast<uint32_t>(f.Int(4));
+  if (!f.ok()) {
+    return Fail(f.failed_at(), "malformed Attachment record at offset " +
+                                   std::to_string(record_offset) + ": field at offset " +
+                                   std::to_string(f.failed_at()) + " runs past the record end");
+  }
+  if (stored == 0) return true;
+  const uint32_t computed = Crc32(0, content.data(), crc_pos);
+  if (computed == stored) return true;
+  return Fail(record_offset, "Attachment CRC mismatch at offset " + std::to_string(record_offset) +
+                                 ": stored " + Crc(stored) + ", computed " + Crc(computed) +
+                                 " over bytes " +
+                                 Range(record_offset + 9, record_offset + 9 + crc_pos));
+}
+
+bool Reader::CheckSummaryCrc(uint64_t summary_start, uint32_t stored, uint64_t record_offset) {
+  if (stored == 0) return true;
+  // From the summary section's first record (right after DataEnd when the Footer names
+  // none) up to and including the Footer's summary_offset_start field.
+  const uint64_t begin = summary_start != 0    ? summary_start
+                         : data_end_stop_ != 0 ? data_end_stop_
+                                               : record_offset;
+  const uint64_t end = record_offset + 1 + 8 + 8 + 8;
+  if (begin > record_offset) {
+    return Fail(record_offset, "Footer at offset " + std::to_string(record_offset) +
+                                   ": summary_start " + std::to_string(begin) +
+                                   " lies past the Footer (summary CRC " + Crc(stored) +
+                                   " cannot be checked)");
+  }
+  uint32_t computed = 0;
+  if (!CrcOfRange(begin, end, &computed)) {
+    return Fail(begin, "read error in the summary section at offset " + std::to_string(begin));
+  }
+  if (computed == stored) return true;
+  return Fail(begin, "summary CRC mismatch: stored " + Crc(stored) + ", computed " + Crc(computed) +
+                         " over bytes " + Range(begin, end) + " (summary section and Footer)");
+}
+
+bool Reader::CrcOfRange(uint64_t begin, uint64_t end, uint32_t* crc) {
+  in_->clear();
+  in_->seekg(static_cast<std::streamoff>(begin));
+  char buf[1 << 16];
+  uint32_t c = 0;
+  uint64_t left = end - begin;
+  bool ok = static_cast<bool>(*in_);
+  while (ok && left > 0) {
+    const auto n = static_cast<std::streamsize>(std::min<uint64_t>(left, sizeof(buf)));
+    in_->read(buf, n);
+    ok = in_->gcount() == n;
+    if (ok) c = Crc32(c, buf, static_cast<std::size_t>(n));
+    left -= static_cast<uint64_t>(n);
+  }
+  in_->clear();
+  in_->seekg(static_cast<std::streamoff>(offset_));  // where the sequential read continues
+  *crc = c;
+  return ok && static_cast<bool>(*in_);
+}
+
 FileSummary Summarize(Reader& reader) {
   FileSummary s;
   Message m;
@@ -415,6 +540,7 @@ FileSummary Summarize(Reader& reader) {
   s.file_size = reader.file_size();
   s.complete = reader.complete();
   s.error = status == Reader::Status::kError;
+  s.data_section_corrupt = reader.data_section_corrupt();
   s.error_detail = reader.error();
   s.warnings = reader.warnings();
   return s;

@@ -64,6 +64,7 @@ void Writer::Open(const std::string& path, const std::string& profile) {
   std::setvbuf(file_, nullptr, _IOFBF, kFileBuffer);
   offset_ = 0;
   failed_ = false;
+  crc_ = 0;
   WriteRaw(kMagic, kMagicSize);
   std::string header;
   PutString(&header, profile);
@@ -78,6 +79,7 @@ void Writer::WriteRaw(const void* data, std::size_t size) {
     failed_ = true;
     return;
   }
+  crc_ = Crc32(crc_, data, size);
   offset_ += size;
 }
 
@@ -142,8 +144,9 @@ bool Writer::Flush() {
 bool Writer::Close() {
   if (file_ == nullptr) return false;
   std::string data_end;
-  PutU32(&data_end, 0);  // data section CRC not computed (0 = do not validate)
+  PutU32(&data_end, crc_);  // every byte written so far: magic, Header, the data records
   WriteRecord(kOpDataEnd, data_end);
+  crc_ = 0;  // from here on the summary CRC, which starts at summary_start
 
   // Summary section: one group per record kind, each indexed by a Summary Offset.
   struct Group {
@@ -191,11 +194,16 @@ bool Writer::Close() {
     PutU64(&so, g.length);
     WriteRecord(kOpSummaryOffset, so);
   }
+  // The summary CRC covers the Footer too, up to and including summary_offset_start.
   std::string footer;
+  PutU8(&footer, kOpFooter);
+  PutU64(&footer, 8 + 8 + 4);
   PutU64(&footer, summary_start);
   PutU64(&footer, summary_offset_start);
-  PutU32(&footer, 0);  // summary CRC not computed
-  WriteRecord(kOpFooter, footer);
+  WriteRaw(footer.data(), footer.size());
+  std::string summary_crc;
+  PutU32(&summary_crc, crc_);
+  WriteRaw(summary_crc.data(), summary_crc.size());
   WriteRaw(kMagic, kMagicSize);
   const bool flushed = std::fflush(file_) == 0;
   const bool closed = std::fclose(file_) == 0;

@@ -1,6 +1,7 @@
 // harrier_mcap: round trip, the killed-writer prefix, and every kind of bad input
 // (truncation at every byte, wrong magic, unknown opcode, missing schema, corrupt
-// lengths): the reader returns a valid prefix and an error with its offset, never more.
+// lengths, bytes that fail a CRC): the reader returns a valid prefix and an error with
+// its offset, never more.
 #include <dirent.h>
 
 #include <cstdio>
@@ -199,12 +200,151 @@ std::size_t RecordOffset(const std::string& bytes, int index) {
   return pos;
 }
 
+uint64_t GetInt(const std::string& bytes, std::size_t at, int size) {
+  uint64_t v = 0;
+  for (int b = 0; b < size; ++b)
+    v |= static_cast<uint64_t>(static_cast<uint8_t>(bytes[at + b])) << (8 * b);
+  return v;
+}
+uint64_t GetU64(const std::string& bytes, std::size_t at) { return GetInt(bytes, at, 8); }
+
+void PutU32At(std::string* bytes, std::size_t at, uint32_t v) {
+  for (int b = 0; b < 4; ++b) (*bytes)[at + b] = static_cast<char>(v >> (8 * b));
+}
+
+// Offset of the first record with `opcode` after the magic (npos if none).
+std::size_t FindRecord(const std::string& bytes, uint8_t opcode) {
+  std::size_t pos = kMagicSize;
+  while (pos + 9 <= bytes.size()) {
+    if (static_cast<uint8_t>(bytes[pos]) == opcode) return pos;
+    pos += 9 + GetU64(bytes, pos + 1);
+  }
+  return std::string::npos;
+}
+
+// The Footer of a clean file: the last 20 + 9 bytes before the closing magic.
+std::size_t FooterOffset(const std::string& bytes) { return bytes.size() - kMagicSize - 29; }
+
+// As a writer that computes no CRC leaves them: 0 in DataEnd and Footer. For files edited
+// by hand, whose CRCs and summary offsets no longer hold.
+void ClearCrcs(std::string* bytes) {
+  PutU32At(bytes, FindRecord(*bytes, kOpDataEnd) + 9, 0);
+  PutU32At(bytes, FooterOffset(*bytes) + 9 + 16, 0);
+}
+
+TEST(McapTest, Crc32IsTheStandardCrc) {
+  // The CRC-32 check value, in one call and appended in two.
+  EXPECT_EQ(Crc32(0, "123456789", 9), 0xCBF43926u);
+  EXPECT_EQ(Crc32(Crc32(0, "1234", 4), "56789", 5), 0xCBF43926u);
+  EXPECT_EQ(Crc32(0, "", 0), 0u);
+}
+
+TEST(McapTest, WriterSetsDataSectionAndSummaryCrcs) {
+  const std::string bytes = WriteTestFile("crcs", 3);
+  const std::size_t data_end_at = FindRecord(bytes, kOpDataEnd);
+  ASSERT_EQ(data_end_at, RecordOffset(bytes, 6));  // Header, Schema, Channel, 3 messages
+  EXPECT_EQ(GetInt(bytes, data_end_at + 9, 4), Crc32(0, bytes.data(), data_end_at));
+  const std::size_t footer_at = FooterOffset(bytes);
+  ASSERT_EQ(static_cast<uint8_t>(bytes[footer_at]), kOpFooter);
+  const uint64_t summary_start = GetU64(bytes, footer_at + 9);
+  EXPECT_EQ(summary_start, data_end_at + 9 + 4);
+  EXPECT_EQ(GetInt(bytes, footer_at + 25, 4),
+            Crc32(0, bytes.data() + summary_start, footer_at + 25 - summary_start));
+}
+
+TEST(McapTest, FlippedPayloadByteIsADataSectionCrcMismatch) {
+  // Given a clean file with one bit flipped in the payload of its second message
+  std::string bytes = WriteTestFile("datacrc", 4);
+  const std::size_t message_at = RecordOffset(bytes, 4);
+  const std::size_t flipped_at = message_at + 9 + 22 + 5;  // past the message's fixed fields
+  bytes[flipped_at] ^= 0x10;
+  const std::size_t data_end_at = FindRecord(bytes, kOpDataEnd);
+  // When read: every message still parses, but the DataEnd's CRC does not match
+  Reader r;
+  r.OpenBuffer(bytes);
+  std::vector<Message> got;
+  Message m;
+  Reader::Status s;
+  while ((s = r.Next(&m)) == Reader::Status::kMessage) got.push_back(m);
+  // Then the section [0, DataEnd) is reported damaged, holding the flipped byte, and the
+  // messages already returned are flagged unverified
+  EXPECT_EQ(s, Reader::Status::kError);
+  EXPECT_EQ(got.size(), 4u);
+  EXPECT_NE(got[1].data, TestMessages(4)[1].data);
+  EXPECT_EQ(r.error().offset, 0u);
+  EXPECT_LT(flipped_at, data_end_at);
+  EXPECT_NE(r.error().what.find("data section CRC mismatch"), std::string::npos) << r.error().what;
+  EXPECT_NE(r.error().what.find("over bytes [0, " + std::to_string(data_end_at) + ")"),
+            std::string::npos)
+      << r.error().what;
+  EXPECT_TRUE(r.data_section_corrupt());
+  EXPECT_FALSE(r.complete());
+  EXPECT_EQ(r.valid_bytes(), 0u);
+  // And Summarize (harrier_bag info) says so too
+  Reader again;
+  again.OpenBuffer(bytes);
+  const FileSummary summary = Summarize(again);
+  EXPECT_TRUE(summary.error);
+  EXPECT_TRUE(summary.data_section_corrupt);
+  EXPECT_FALSE(summary.complete);
+}
+
+TEST(McapTest, FlippedSummaryByteIsASummaryCrcMismatch) {
+  // Given a clean file with one bit flipped in its Statistics record (the summary section),
+  // read from memory and from a file
+  std::string bytes = WriteTestFile("summarycrc", 3);
+  const std::size_t stats_at = FindRecord(bytes, kOpStatistics);
+  ASSERT_NE(stats_at, std::string::npos);
+  bytes[stats_at + 9 + 8] ^= 0x01;  // schema_count, which the reader does not use
+  const std::string path = TempPath("summarycrc_flipped");
+  std::ofstream(path, std::ios::binary) << bytes;
+  const uint64_t summary_start = GetU64(bytes, FooterOffset(bytes) + 9);
+  const std::string range = "over bytes [" + std::to_string(summary_start) + ", " +
+                            std::to_string(FooterOffset(bytes) + 25) + ")";
+  for (const bool from_file : {false, true}) {
+    Reader r;
+    if (from_file) {
+      ASSERT_TRUE(r.Open(path));
+    } else {
+      r.OpenBuffer(bytes);
+    }
+    const FileSummary s = Summarize(r);
+    // Then every message is there and verified (the data section CRC held), and the
+    // summary section is reported damaged at its start
+    EXPECT_EQ(s.messages, 3u) << from_file;
+    EXPECT_TRUE(s.error) << from_file;
+    EXPECT_FALSE(s.data_section_corrupt);
+    EXPECT_FALSE(s.complete);
+    EXPECT_EQ(s.error_detail.offset, summary_start);
+    EXPECT_NE(s.error_detail.what.find("summary CRC mismatch"), std::string::npos)
+        << s.error_detail.what;
+    EXPECT_NE(s.error_detail.what.find(range), std::string::npos) << s.error_detail.what;
+    EXPECT_EQ(r.valid_bytes(), summary_start);
+  }
+}
+
+TEST(McapTest, ZeroCrcsAreNotChecked) {
+  // Given a file whose CRCs are 0 (a writer that computes none), with a flipped payload
+  // bit and a flipped summary bit that a CRC would catch
+  std::string bytes = WriteTestFile("zerocrc", 3);
+  ClearCrcs(&bytes);
+  bytes[RecordOffset(bytes, 3) + 9 + 22] ^= 0x01;
+  bytes[FindRecord(bytes, kOpStatistics) + 9 + 8] ^= 0x01;
+  // When read: a clean end, no error, no warning
+  const ReadResult r = ReadAll(bytes);
+  EXPECT_EQ(r.status, Reader::Status::kEnd) << r.error.what;
+  EXPECT_TRUE(r.complete);
+  EXPECT_TRUE(r.warnings.empty());
+  EXPECT_EQ(r.messages.size(), 3u);
+}
+
 TEST(McapTest, UnknownOpcodeIsSkippedWithAWarning) {
   // Given an unknown record (opcode 0x42) between the 2nd and 3rd message
   std::string bytes = WriteTestFile("opcode", 4);
   const std::size_t at = RecordOffset(bytes, 5);  // Header, Schema, Channel, Msg, Msg
   const std::string unknown = std::string("\x42", 1) + std::string("\x03\0\0\0\0\0\0\0", 8) + "abc";
   bytes.insert(at, unknown);
+  ClearCrcs(&bytes);
   // When read: all messages, one warning naming opcode and offset
   const ReadResult r = ReadAll(bytes);
   EXPECT_EQ(r.status, Reader::Status::kEnd) << r.error.what;
@@ -257,27 +397,100 @@ TEST(McapTest, MessageOnUnknownChannelIsAnError) {
   EXPECT_TRUE(r.messages.empty());
 }
 
-TEST(McapTest, UncompressedChunkIsRead) {
-  // Given a hand-built file whose schema, channel and message sit in an uncompressed chunk
-  const std::string clean = WriteTestFile("chunksrc", 1);
+// A clean file of one message whose schema, channel and message are moved into an
+// uncompressed chunk, with its uncompressed_crc set or 0; *records_at is where the chunk's
+// records start in the file. The outer CRCs are cleared (the file was edited).
+std::string ChunkedFile(const std::string& name, bool with_crc, std::size_t* records_at) {
+  const std::string clean = WriteTestFile(name, 1);
   const std::size_t schema_at = RecordOffset(clean, 1);
   const std::size_t data_end_at = RecordOffset(clean, 4);
   const std::string inner = clean.substr(schema_at, data_end_at - schema_at);
   std::string chunk;
   auto u64 = [&chunk](uint64_t v) { for (int i = 0; i < 8; ++i) chunk.push_back(static_cast<char>(v >> (8 * i))); };
   u64(0); u64(0); u64(inner.size());
-  chunk.append(std::string(4, '\0'));  // crc
+  const uint32_t crc = with_crc ? Crc32(0, inner.data(), inner.size()) : 0;
+  for (int i = 0; i < 4; ++i) chunk.push_back(static_cast<char>(crc >> (8 * i)));
   chunk.append(std::string(4, '\0'));  // compression ""
   u64(inner.size());
   chunk.append(inner);
   std::string record = std::string("\x06", 1);
   for (int i = 0; i < 8; ++i) record.push_back(static_cast<char>(static_cast<uint64_t>(chunk.size()) >> (8 * i)));
   record += chunk;
-  const std::string bytes = clean.substr(0, schema_at) + record + clean.substr(data_end_at);
+  *records_at = schema_at + record.size() - inner.size();
+  std::string bytes = clean.substr(0, schema_at) + record + clean.substr(data_end_at);
+  ClearCrcs(&bytes);
+  return bytes;
+}
+
+TEST(McapTest, UncompressedChunkIsRead) {
+  // Given a hand-built file whose schema, channel and message sit in an uncompressed chunk,
+  // with and without a CRC
+  for (const bool with_crc : {false, true}) {
+    std::size_t records_at = 0;
+    const ReadResult r = ReadAll(ChunkedFile("chunksrc", with_crc, &records_at));
+    EXPECT_EQ(r.status, Reader::Status::kEnd) << r.error.what;
+    ASSERT_EQ(r.messages.size(), 1u);
+    ExpectPrefix(r.messages, TestMessages(1));
+  }
+}
+
+TEST(McapTest, ChunkCrcMismatchStopsBeforeTheChunk) {
+  // Given a chunk with a CRC and one bit flipped in its message's payload
+  std::size_t records_at = 0;
+  std::string bytes = ChunkedFile("chunkcrc", true, &records_at);
+  const std::size_t chunk_at = RecordOffset(bytes, 1);
+  bytes[FindRecord(bytes, kOpDataEnd) - 1] ^= 0x04;  // the chunk's last byte: payload
+  // When read: nothing of the chunk is used, the error names the chunk and its records
   const ReadResult r = ReadAll(bytes);
-  EXPECT_EQ(r.status, Reader::Status::kEnd) << r.error.what;
-  ASSERT_EQ(r.messages.size(), 1u);
-  ExpectPrefix(r.messages, TestMessages(1));
+  EXPECT_EQ(r.status, Reader::Status::kError);
+  EXPECT_TRUE(r.messages.empty());
+  EXPECT_EQ(r.error.offset, chunk_at);
+  EXPECT_NE(r.error.what.find("Chunk CRC mismatch at offset " + std::to_string(chunk_at)),
+            std::string::npos)
+      << r.error.what;
+  EXPECT_NE(r.error.what.find("bytes [" + std::to_string(records_at) + ", "), std::string::npos)
+      << r.error.what;
+}
+
+TEST(McapTest, AttachmentCrcIsChecked) {
+  // Given an Attachment record after the first message, with its CRC set
+  std::string attachment;
+  auto u64 = [&attachment](uint64_t v) {
+    for (int i = 0; i < 8; ++i) attachment.push_back(static_cast<char>(v >> (8 * i)));
+  };
+  auto str = [&attachment](const std::string& t) {
+    for (int i = 0; i < 4; ++i) attachment.push_back(static_cast<char>(t.size() >> (8 * i)));
+    attachment += t;
+  };
+  u64(5);
+  u64(0);
+  str("calibration.txt");
+  str("text/plain");
+  u64(5);
+  attachment += "k=1.0";
+  const uint32_t crc = Crc32(0, attachment.data(), attachment.size());
+  for (int i = 0; i < 4; ++i) attachment.push_back(static_cast<char>(crc >> (8 * i)));
+  std::string record = std::string("\x09", 1);
+  for (int i = 0; i < 8; ++i)
+    record.push_back(static_cast<char>(static_cast<uint64_t>(attachment.size()) >> (8 * i)));
+  record += attachment;
+  std::string bytes = WriteTestFile("attachment", 2);
+  const std::size_t at = RecordOffset(bytes, 4);
+  bytes.insert(at, record);
+  ClearCrcs(&bytes);
+  // When read intact: both messages, a clean end
+  const ReadResult ok = ReadAll(bytes);
+  EXPECT_EQ(ok.status, Reader::Status::kEnd) << ok.error.what;
+  EXPECT_EQ(ok.messages.size(), 2u);
+  // When one bit of its data is flipped: an error at the attachment, the message before kept
+  bytes[at + record.size() - 4 - 1] ^= 0x01;
+  const ReadResult bad = ReadAll(bytes);
+  EXPECT_EQ(bad.status, Reader::Status::kError);
+  EXPECT_EQ(bad.messages.size(), 1u);
+  EXPECT_EQ(bad.error.offset, at);
+  EXPECT_NE(bad.error.what.find("Attachment CRC mismatch at offset " + std::to_string(at)),
+            std::string::npos)
+      << bad.error.what;
 }
 
 TEST(McapTest, RandomCorruptionNeverHangsOrReturnsMore) {
@@ -308,6 +521,27 @@ TEST(McapTest, CorpusFilesReadWithoutCrashing) {
   }
   closedir(dir);
   EXPECT_GT(files, 0);
+}
+
+TEST(McapTest, CorpusCrcFilesAreChecked) {
+  // CRCs computed by make_corpus.py (Python's zlib): accepted when right, and a flipped bit
+  // in the data section or in the summary reported with the section's offset.
+  const std::string dir = std::string(HARRIER_MCAP_CORPUS) + "/";
+  const ReadResult valid = ReadAll(ReadFile(dir + "crc_valid.mcap"));
+  EXPECT_EQ(valid.status, Reader::Status::kEnd) << valid.error.what;
+  EXPECT_EQ(valid.messages.size(), 3u);
+  const ReadResult data = ReadAll(ReadFile(dir + "data_crc_mismatch.mcap"));
+  EXPECT_EQ(data.status, Reader::Status::kError);
+  EXPECT_EQ(data.error.offset, 0u);
+  EXPECT_NE(data.error.what.find("data section CRC mismatch"), std::string::npos)
+      << data.error.what;
+  const std::string summary_bytes = ReadFile(dir + "summary_crc_mismatch.mcap");
+  const ReadResult summary = ReadAll(summary_bytes);
+  EXPECT_EQ(summary.status, Reader::Status::kError);
+  EXPECT_EQ(summary.messages.size(), 3u);
+  EXPECT_EQ(summary.error.offset, FindRecord(summary_bytes, kOpDataEnd) + 9 + 4);
+  EXPECT_NE(summary.error.what.find("summary CRC mismatch"), std::string::npos)
+      << summary.error.what;
 }
 
 TEST(McapTest, WriterRefusesUnknownChannelAndDuplicateIds) {

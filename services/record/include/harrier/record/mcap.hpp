@@ -14,11 +14,21 @@
 // Every record is `opcode u8, length u64, content`, little endian. Flush() hands what was
 // written to the OS, so a writer killed later leaves a file whose flushed prefix reads
 // back (the reader reports "no footer" and lists everything before).
+// CRCs (CRC-32 as zlib's crc32): DataEnd's data_section_crc covers every byte before the
+// DataEnd record, magic included; the Footer's summary_crc covers summary_start up to and
+// including the Footer's summary_offset_start field. A killed writer leaves neither.
 //
 // The reader never trusts a length: each record must fit in the file and each field in
 // its record, otherwise it stops with a ReadError naming the offset; the records before
 // stay valid. Unknown opcodes are skipped (the spec's forward-compatibility rule) and
 // reported as warnings. Uncompressed chunks are read; compressed ones are an error.
+// Every CRC present is checked (0 means "not computed" and is accepted): the data section
+// CRC at DataEnd, the summary CRC at the Footer, a Chunk's uncompressed_crc before its
+// records are used, an Attachment's crc. A mismatch is a ReadError at the offset of the
+// section or record the CRC covers. The data section CRC can only be checked after its
+// messages were returned: a mismatch there (data_section_corrupt()) makes every message
+// of the file suspect, not just what follows.
+#include <algorithm>
 #include <cstdint>
 #include <cstdio>
 #include <istream>
@@ -77,6 +87,9 @@ struct ChannelStats {
   uint64_t count = 0;
 };
 
+/// CRC-32 of `size` bytes appended to a running `crc` (0 to start), the checksum MCAP uses.
+uint32_t Crc32(uint32_t crc, const void* data, std::size_t size);
+
 /// Unchunked MCAP writer. Not thread-safe: the caller serialises access.
 class Writer {
  public:
@@ -114,6 +127,7 @@ class Writer {
 
   std::FILE* file_ = nullptr;
   uint64_t offset_ = 0;
+  uint32_t crc_ = 0;  // of what was written since the start of the file, then of the summary
   bool failed_ = false;
   std::map<uint16_t, Schema> schemas_;
   std::map<uint16_t, Channel> channels_;
@@ -125,7 +139,8 @@ class Writer {
 
 /// Where a file stops being valid.
 struct ReadError {
-  uint64_t offset = 0;  // byte offset of the offending record or field
+  uint64_t offset = 0;  // byte offset of the offending record or field, or of the section or
+                        // record a failed CRC covers
   std::string what;
 };
 
@@ -136,6 +151,7 @@ class Reader {
     kMessage,  // *out holds the next message
     kEnd,      // clean end: Footer and closing magic read
     kError,    // error() says what and where; everything returned before is valid
+               // (structurally; unverified if data_section_corrupt())
   };
 
   /// Opens a file; false (error() set) if it cannot be opened.
@@ -157,9 +173,15 @@ class Reader {
   bool complete() const { return complete_; }
   /// True once DataEnd was read: the summary section follows, not new data.
   bool in_summary() const { return in_summary_; }
+  /// True when the data section CRC did not match: some byte before DataEnd differs from
+  /// what was written, so every message returned is unverified.
+  bool data_section_corrupt() const { return data_section_corrupt_; }
   uint64_t file_size() const { return size_; }
-  /// Offset just past the last record read successfully.
-  uint64_t valid_bytes() const { return offset_; }
+  /// Length of the valid prefix: up to the last record read and checked successfully, and
+  /// not past the error (a failed CRC invalidates the bytes it covers).
+  uint64_t valid_bytes() const {
+    return final_status_ == Status::kError ? std::min(valid_end_, error_.offset) : valid_end_;
+  }
 
  private:
   bool Fail(uint64_t offset, const std::string& what);
@@ -168,16 +190,25 @@ class Reader {
   bool HandleRecord(uint8_t opcode, const std::string& content, uint64_t record_offset,
                     bool inside_chunk);
   bool HandleChunk(const std::string& content, uint64_t record_offset);
+  bool CheckAttachmentCrc(const std::string& content, uint64_t record_offset);
+  // Checks the summary_crc of the Footer at `record_offset`.
+  bool CheckSummaryCrc(uint64_t summary_start, uint32_t stored, uint64_t record_offset);
+  // CRC-32 of the file's bytes [begin, end), read again; false if they cannot be read.
+  bool CrcOfRange(uint64_t begin, uint64_t end, uint32_t* crc);
 
   std::unique_ptr<std::istream> in_;
   uint64_t size_ = 0;
   uint64_t offset_ = 0;
+  uint64_t valid_end_ = 0;
   bool started_ = false;
   bool done_ = false;
   Status final_status_ = Status::kEnd;
   bool complete_ = false;
   bool in_summary_ = false;
   bool have_header_ = false;
+  uint32_t data_crc_ = 0;       // of every byte read before DataEnd
+  uint64_t data_end_stop_ = 0;  // offset just past the DataEnd record (0: none read)
+  bool data_section_corrupt_ = false;
   std::string profile_;
   std::map<uint16_t, Schema> schemas_;
   std::map<uint16_t, Channel> channels_;
@@ -200,6 +231,7 @@ struct FileSummary {
   uint64_t file_size = 0;
   bool complete = false;
   bool error = false;
+  bool data_section_corrupt = false;  // the messages counted are unverified (Reader)
   ReadError error_detail;
   std::vector<ReadError> warnings;
 };
