@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# System tests of recording and replay (issue 6). One script, one mode per ctest:
+# System tests of recording and replay. One script, one mode per ctest:
 #   record   records the full stack (deploy/record_mpc.launch.pbtxt: plant, EKF, both
 #            planners, tracker, and harrier_record) for DURATION s; checks that no sample is
 #            lost (header.seq continuity per source from seq 1, last seq = the publishers'
@@ -229,7 +229,7 @@ PY
     "$bin/harrier_record" --domain "$domain" --output "$out/replayed_$rate.mcap" \
       --realtime-priority 20 > "$out/replayed_$rate.log" 2>&1 &
     local rpid=$!
-    # The same 5 ms sleep probe during the replay: this VM's stalls come and go, so a
+    # The same 5 ms sleep probe during the replay: a VM's stalls come and go, so a
     # baseline taken before can miss the one that hits the replay.
     python3 "$probe" 0 "$out/jitter_$rate.txt" &
     local jpid=$!

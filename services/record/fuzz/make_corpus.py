@@ -1,6 +1,6 @@
 #!/usr/bin/env python3
 """Writes the seed corpus of the MCAP reader fuzzer into tests/data/mcap_corpus/:
-a small valid recording and the bad-input cases of issue 6, and files with CRCs
+a small valid recording, the bad-input cases, and files with CRCs
 (computed here with Python's zlib, independently of the C++ writer)."""
 import os
 import struct

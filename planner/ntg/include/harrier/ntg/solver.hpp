@@ -70,7 +70,7 @@ enum class NtgBackend {
 struct NtgOptions {
   NtgBackend backend = NtgBackend::kSqp;
   double constraint_tolerance = 1e-6;  // max violation accepted, constraint units
-  double initial_penalty = 10.0;       // mu at a cold start (10-100 works, ARCHITECTURE.md)
+  double initial_penalty = 10.0;       // mu at a cold start (10-100 worked; 1000 stalled far from the optimum)
   double penalty_growth = 10.0;
   double max_penalty = 1e7;
   int max_outer_iterations = 30;

@@ -2,7 +2,7 @@
 // The topics a Harrier recorder knows how to capture without compiling in their types:
 // name, DDS type name, IDL text (the MCAP schema), whether the type is keyed and where
 // its key sits in the CDR payload (a type-agnostic reader must give Fast DDS the right
-// instance for every sample, ARCHITECTURE.md "Record and replay: facts"). No DDS here.
+// instance for every sample, or every sample falls in one instance). No DDS here.
 #include <cstdint>
 #include <string>
 #include <vector>
