@@ -3,8 +3,9 @@
 // 4-byte encapsulation header), copied in and out of SerializedPayload_t. Registered under
 // the real type name it matches typed writers and readers (measured on Fast DDS 2.9.1,
 // with and without TypeObject), so the recorder and replayer need no generated code. The
-// keyed/unkeyed kind must match the real type, and getKey() must find the key in the bytes: the
-// TopicInfo says where (a uint32 at a fixed offset, as in every keyed Harrier type).
+// keyed/unkeyed kind must match the real type, and getKey() must find the key in the
+// bytes: the TopicInfo says where (a uint32 at a fixed offset, as in every keyed Harrier
+// type).
 #include <cstdint>
 #include <map>
 #include <string>
