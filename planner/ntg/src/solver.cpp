@@ -17,13 +17,6 @@
 #include "evaluator.hpp"
 #include "sqp.hpp"
 
-// Developer trace of the SQP iterations: build with -DHARRIER_SQP_TRACE_ON.
-#ifdef HARRIER_SQP_TRACE_ON
-#define HARRIER_SQP_TRACE(...) std::fprintf(stderr, __VA_ARGS__)
-#else
-#define HARRIER_SQP_TRACE(...) ((void)0)
-#endif
-
 namespace harrier::ntg {
 namespace {
 

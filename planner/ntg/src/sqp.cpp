@@ -8,13 +8,6 @@
 #include <limits>
 #include <utility>
 
-// Developer trace of the SQP iterations: build with -DHARRIER_SQP_TRACE_ON.
-#ifdef HARRIER_SQP_TRACE_ON
-#define HARRIER_SQP_TRACE(...) std::fprintf(stderr, __VA_ARGS__)
-#else
-#define HARRIER_SQP_TRACE(...) ((void)0)
-#endif
-
 namespace harrier::ntg {
 namespace {
 

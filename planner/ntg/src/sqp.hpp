@@ -7,8 +7,17 @@
 //
 // by the dual active-set method of Goldfarb and Idnani (1983), started from a given
 // active set (the previous iteration's or solve's).
-#include <Eigen/Core>
+#include <cstdio>
 #include <vector>
+
+#include <Eigen/Core>
+
+// Developer trace of the SQP iterations: build with -DHARRIER_SQP_TRACE_ON.
+#ifdef HARRIER_SQP_TRACE_ON
+#define HARRIER_SQP_TRACE(...) std::fprintf(stderr, __VA_ARGS__)
+#else
+#define HARRIER_SQP_TRACE(...) ((void)0)
+#endif
 
 namespace harrier::ntg {
 
