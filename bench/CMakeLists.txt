@@ -16,12 +16,13 @@ target_compile_options(harrier_ntg_bench PRIVATE ${HARRIER_WARNINGS})
 # The warm-started hover MPC chain, solve by solve (docs/ntg.md: where the p99 comes from).
 add_executable(harrier_hover_chain hover_chain.cpp)
 target_link_libraries(harrier_hover_chain PRIVATE harrier_hover_sequence_lib harrier::tracker
-                      benchmark::benchmark)
+                      benchmark::benchmark CLI11::CLI11)
 target_compile_options(harrier_hover_chain PRIVATE ${HARRIER_WARNINGS})
 
 # Writes (--out) or checks (--check) the stored sequences.
 add_executable(harrier_hover_sequence hover_sequence_tool.cpp)
-target_link_libraries(harrier_hover_sequence PRIVATE harrier_hover_sequence_lib benchmark::benchmark)
+target_link_libraries(harrier_hover_sequence PRIVATE harrier_hover_sequence_lib benchmark::benchmark
+                      CLI11::CLI11)
 target_compile_options(harrier_hover_sequence PRIVATE ${HARRIER_WARNINGS})
 if(BUILD_TESTING)
   add_test(NAME hover_sequence_file_test

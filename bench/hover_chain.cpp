@@ -10,16 +10,15 @@
 // 200 Hz on the estimate).
 // --cold: every state solved from a cold start (BM_HoverMpc/warm:0), with the message of
 // each failure.
-// --branches: the map of local minima behind the chain (docs/ntg.md, session 5): per state
+// --branches: the map of local minima behind the chain (docs/ntg.md, "Where the tail comes from"): per state
 // the warm chain's cost beside a cold solve's; then, from every state where the cold
 // solve is over 2 % cheaper, the warm chain started there, until it meets the first chain.
 // The states are the stored sequence the benchmark times (hover_sequence.hpp) for the
 // sizings it stores; --generate (implied by --tracked, and by a sizing not stored) flies
 // the sequence with the current planner instead.
+#include <CLI/CLI.hpp>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <string>
 #include <vector>
 
@@ -73,28 +72,27 @@ int main(int argc, char** argv) {
   using namespace harrier;
   using namespace harrier::planner;
   bool tracked = false, cold = false, generate = false, branches = false;
-  std::vector<const char*> args;  // the positional ones
-  for (int i = 1; i < argc; ++i) {
-    if (std::strcmp(argv[i], "--tracked") == 0) {
-      tracked = true;
-    } else if (std::strcmp(argv[i], "--cold") == 0) {
-      cold = true;
-    } else if (std::strcmp(argv[i], "--generate") == 0) {
-      generate = true;
-    } else if (std::strcmp(argv[i], "--branches") == 0) {
-      branches = true;
-    } else if (argv[i][0] == '-' && argv[i][1] == '-') {
-      std::fprintf(stderr, "harrier_hover_chain: unknown option %s\n", argv[i]);
-      return 2;
-    } else {
-      args.push_back(argv[i]);
-    }
-  }
   HoverMpcConfig cfg;
   cfg.cold_check_ratio = 0.0;  // the solve alone
-  if (args.size() > 0) cfg.horizon_s = std::atof(args[0]);
-  if (args.size() > 1) cfg.num_breakpoints = std::atoi(args[1]);
-  if (args.size() > 2) cfg.spline.intervals = std::atoi(args[2]);
+  CLI::App app{
+      "The warm-started chain of hover MPC solves over the stored 6 m sequence, one "
+      "line per solve (docs/ntg.md, \"Where the p99 comes from\")."};
+  app.add_flag("--tracked", tracked,
+               "the sequence's plant flies the tracker's 2-DOF law (implies --generate)");
+  app.add_flag("--cold", cold, "every state solved from a cold start, with each failure's message");
+  app.add_flag("--branches", branches, "the map of local minima behind the chain");
+  app.add_flag("--generate", generate,
+               "fly the sequence with the current planner, not the stored one");
+  // Positional, in this order, each optional; the defaults are HoverMpcConfig's.
+  app.add_option("T_s", cfg.horizon_s, "horizon [s]")->capture_default_str();
+  app.add_option("breakpoints", cfg.num_breakpoints, "breakpoints per horizon")
+      ->capture_default_str();
+  app.add_option("intervals", cfg.spline.intervals, "spline intervals")->capture_default_str();
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    return app.exit(e) == 0 ? 0 : 2;
+  }
   if (const std::string err = cfg.Validate(); !err.empty()) {
     std::fprintf(stderr, "harrier_hover_chain: %s\n", err.c_str());
     return 2;

@@ -178,7 +178,7 @@ inline std::vector<Sample> StoredSequence(benchmark::State& state, const HoverMp
 }
 
 /// This thread's CPU time [us]. Beside the wall time it separates the solver's own tail
-/// from time the thread spent descheduled (this VM stalls threads for ~100 ms at p99).
+/// from time the thread spent descheduled (a 2-core VM can stall threads for ~100 ms at p99).
 inline double ThreadCpuUs() {
   timespec ts{};
   clock_gettime(CLOCK_THREAD_CPUTIME_ID, &ts);
@@ -187,7 +187,7 @@ inline double ThreadCpuUs() {
 
 /// Per-solve times [us]: wall (the solver's own solve_time_s) and this thread's CPU; and,
 /// where the solver reports them, its outer iterations (SQP iterations plus any fallback's
-/// AL rounds). Iterations do not depend on the machine's load: on this VM, whose stalls
+/// AL rounds). Iterations do not depend on the machine's load: on a 2-core VM, whose stalls
 /// reach the time tails, they are what compares two solver versions.
 struct Times {
   std::vector<double> wall_us;

@@ -4,6 +4,8 @@
 //                                        model or problem change, not after a solver change)
 //   harrier_hover_sequence --check FILE  read every sizing back and check its shape
 // Exit 0 on success, 1 on a bad or missing file, 2 on bad usage.
+#include <CLI/CLI.hpp>
+#include <cerrno>
 #include <cmath>
 #include <cstdio>
 #include <cstring>
@@ -65,8 +67,23 @@ int Check(const char* path) {
 }  // namespace
 
 int main(int argc, char** argv) {
-  if (argc == 3 && std::strcmp(argv[1], "--out") == 0) return Write(argv[2]);
-  if (argc == 3 && std::strcmp(argv[1], "--check") == 0) return Check(argv[2]);
-  std::fprintf(stderr, "usage: harrier_hover_sequence --out FILE | --check FILE\n");
-  return 2;
+  constexpr char kUsage[] = "usage: harrier_hover_sequence --out FILE | --check FILE";
+  CLI::App app{"Writes or checks the stored 6 m hover sequences the benchmarks time."};
+  std::string out_path;
+  std::string check_path;
+  CLI::Option* out = app.add_option("--out", out_path,
+                                    "fly every sizing's closed loop with the current planner and "
+                                    "write the CSV");
+  CLI::Option* check =
+      app.add_option("--check", check_path, "read every sizing back and check its shape");
+  out->excludes(check);
+  app.require_option(1);
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::ParseError& e) {
+    if (e.get_exit_code() == 0) return app.exit(e);  // --help
+    std::fprintf(stderr, "harrier_hover_sequence: %s\n%s\n", e.what(), kUsage);
+    return 2;
+  }
+  return *out ? Write(out_path.c_str()) : Check(check_path.c_str());
 }

@@ -4,28 +4,32 @@
 // tracker) from the 6 m horizontal offset, reads the run's traces and reports the x
 // response, the one-second moving average of computation time, rise time (10-90 %),
 // settling time (|x error| < 5 cm for good), overshoot, peak inputs, solve time mean and
-// p99 and solves per second: summary.json, summary.csv, and fig8_x.png /
+// p99 and solves per second: summary.json (a number that is not finite, e.g. the settling
+// time of a run that never settled, is null), summary.csv, and fig8_x.png /
 // fig8_compute.png (gnuplot) in --out.
 
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
+#include <filesystem>
 #include <fstream>
-#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
 #include "harrier/services/latency.hpp"
+#include "json_file.hpp"
 #include "tool_util.hpp"
 
 namespace {
 
 using harrier::tools::Fmt;
-using harrier::tools::JsonNumber;
+using harrier::tools::Json;
 using harrier::tools::SplitCsv;
 using harrier::tools::WriteFile;
+using harrier::tools::WriteJsonFile;
 
 struct RunSpec {
   double horizon_s;
@@ -155,10 +159,7 @@ std::string TerminalCostEffect(const RunResult& with, const RunResult& without, 
          Fmt(", with it at %.1f s", with.settling_time_s);
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"Harrier: the paper's Figure 8 experiment on the multi-process stack"};
+struct Options {
   std::string out_dir = "fig8";
   // The paper's Fig. 8 horizons plus its shortest, 1 s: in this loop the CLF's effect shows
   // there (docs/ntg.md, "Without the terminal cost").
@@ -173,165 +174,231 @@ int main(int argc, char** argv) {
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
   bool require_converged = false;
   double settle_band_m = 0.05;
-  app.add_option("--out", out_dir, "output directory");
-  app.add_option("--settle-band", settle_band_m, "|x error| band of the settling time [m]")
-      ->check(CLI::Range(0.001, 10.0));
-  app.add_flag("--require-converged", require_converged,
-               "exit 1 unless every run with the terminal cost settles (|x error| inside "
-               "--settle-band) within 20 s with inputs within the actuator limits (for ctest)");
-  app.add_option("--horizons", horizons, "horizons T [s]")->delimiter(',');
-  app.add_option("--terminal-cost", terminal, "on, off or both")
-      ->check(CLI::IsMember({"on", "off", "both"}));
-  app.add_option("--duration", duration_s, "flight time per run [s]")->check(CLI::Range(5.0, 600.0));
-  app.add_option("--offset", offset_m, "initial horizontal offset [m]")->check(CLI::Range(0.1, 20.0));
-  app.add_option("--breakpoints", breakpoints, "breakpoints per horizon")->check(CLI::Range(2, 200));
-  app.add_option("--clf-gamma", clf_gamma, "CLF scale gamma (paper: 0.075)")->check(CLI::Range(0.0, 100.0));
-  app.add_option("--domain", domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
-  app.add_option("--max-rate", max_rate_hz, "planner solves per second at most")->check(CLI::Range(1.0, 1000.0));
-  app.add_option("--deploy-dir", deploy_dir, "where estimator.pbtxt and mpc_tracker.pbtxt are");
-  CLI11_PARSE(app, argc, argv);
+};
 
+void AddOptions(CLI::App* app, Options* o) {
+  app->add_option("--out", o->out_dir,
+                  "output directory (summary.json: non-finite numbers as null)");
+  app->add_option("--settle-band", o->settle_band_m, "|x error| band of the settling time [m]")
+      ->check(CLI::Range(0.001, 10.0));
+  app->add_flag("--require-converged", o->require_converged,
+                "exit 1 unless every run with the terminal cost settles (|x error| inside "
+                "--settle-band) within 20 s with inputs within the actuator limits (for ctest)");
+  app->add_option("--horizons", o->horizons, "horizons T [s]")->delimiter(',');
+  app->add_option("--terminal-cost", o->terminal, "on, off or both")
+      ->check(CLI::IsMember({"on", "off", "both"}));
+  app->add_option("--duration", o->duration_s, "flight time per run [s]")
+      ->check(CLI::Range(5.0, 600.0));
+  app->add_option("--offset", o->offset_m, "initial horizontal offset [m]")
+      ->check(CLI::Range(0.1, 20.0));
+  app->add_option("--breakpoints", o->breakpoints, "breakpoints per horizon")
+      ->check(CLI::Range(2, 200));
+  app->add_option("--clf-gamma", o->clf_gamma, "CLF scale gamma (paper: 0.075)")
+      ->check(CLI::Range(0.0, 100.0));
+  app->add_option("--domain", o->domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
+  app->add_option("--max-rate", o->max_rate_hz, "planner solves per second at most")
+      ->check(CLI::Range(1.0, 1000.0));
+  app->add_option("--deploy-dir", o->deploy_dir, "where estimator.pbtxt and mpc_tracker.pbtxt are");
+}
+
+std::vector<RunSpec> Specs(const Options& o) {
   std::vector<RunSpec> specs;
-  for (double T : horizons) {
+  for (double T : o.horizons) {
     for (bool clf : {true, false}) {
-      if ((terminal == "on" && !clf) || (terminal == "off" && clf)) continue;
+      if ((o.terminal == "on" && !clf) || (o.terminal == "off" && clf)) continue;
       RunSpec s{T, clf, Fmt("T%.1f", T) + (clf ? "_clf" : "_noclf"), ""};
-      s.dir = out_dir + "/" + s.name;
+      s.dir = o.out_dir + "/" + s.name;
       specs.push_back(s);
     }
   }
-  harrier::tools::MakeDirs(out_dir);
-  const std::string bin = harrier::tools::SelfDir();
-  std::vector<RunResult> results;
-  for (const RunSpec& s : specs) {
-    harrier::tools::MakeDirs(s.dir);
-    WriteFile(s.dir + "/io_bridge.pbtxt",
-              "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
-              "command_timeout_s: 0.2\nhold_until_first_command: true\n"
-              "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: 1 initial_state: [" +
-                  Fmt("%.6f", -offset_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
-    WriteFile(s.dir + "/planner.pbtxt",
-              "ownership_strength: 20\nhorizon_s: " + Fmt("%.4f", s.horizon_s) +
-                  "\nnum_breakpoints: " + std::to_string(breakpoints) +
-                  "\nspline_order: 5\nspline_intervals: 8\nspline_multiplicity: 4\n"
-                  "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
-                  Fmt("%.6g", clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
-                  "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: " + Fmt("%.3f", max_rate_hz) + "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\nfzb_max_abs_n: 3.0\n");
-    WriteFile(s.dir + "/launch.pbtxt",
-              "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
-              "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" +
-                  deploy_dir + "/estimator.pbtxt\" realtime_priority: 25 }\n"
-              "process { name: \"planner\" executable: \"" + bin + "/planner\" config: \"planner.pbtxt\" realtime_priority: 1 }\n"
-              "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" +
-                  deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
-              "duration_s: " + Fmt("%.3f", duration_s) + "\nprogress_period_s: 5\n"
-              "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n");
-    std::printf("run %-12s ...", s.name.c_str());
-    std::fflush(stdout);
-    const int rc = harrier::tools::RunAndWait({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt", "--domain",
-                          std::to_string(domain), "--trace", s.dir + "/", "--summary-json",
-                          s.dir + "/launch_summary.json"},
-                         s.dir + "/launch.log");
-    RunResult r = Analyse(s, offset_m, duration_s, settle_band_m);
-    r.launch_exit = rc;
-    std::printf(" exit %d, rise %.2f s, settling %s s, overshoot %.3f m, |x err| last 2 s %.4f m, "
-                "solve mean %.2f ms p99 %.2f ms, %.1f solves/s\n",
-                rc, r.rise_time_s,
-                std::isfinite(r.settling_time_s) ? Fmt("%.2f", r.settling_time_s).c_str() : "never",
-                r.overshoot_m, r.max_abs_x_err_end_m, r.solve_mean_ms, r.solve_p99_ms,
-                r.solves_per_s);
-    results.push_back(r);
-  }
+  return specs;
+}
 
-  std::ofstream csv(out_dir + "/summary.csv");
+// The process configs of one run and its launch file, in spec.dir.
+void WriteRunConfigs(const RunSpec& s, const Options& o, const std::string& bin) {
+  std::filesystem::create_directories(s.dir);
+  WriteFile(s.dir + "/io_bridge.pbtxt",
+            "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
+            "command_timeout_s: 0.2\nhold_until_first_command: true\n"
+            "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: 1 initial_state: [" +
+                Fmt("%.6f", -o.offset_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
+  WriteFile(
+      s.dir + "/planner.pbtxt",
+      "ownership_strength: 20\nhorizon_s: " + Fmt("%.4f", s.horizon_s) +
+          "\nnum_breakpoints: " + std::to_string(o.breakpoints) +
+          "\nspline_order: 5\nspline_intervals: 8\nspline_multiplicity: 4\n"
+          "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
+          Fmt("%.6g", o.clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
+          "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: " + Fmt("%.3f", o.max_rate_hz) +
+          "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\nfzb_max_abs_n: 3.0\n");
+  WriteFile(
+      s.dir + "/launch.pbtxt",
+      "process { name: \"io_bridge\" executable: \"" + bin +
+          "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
+          "process { name: \"estimator\" executable: \"" +
+          bin + "/estimator\" config: \"" + o.deploy_dir +
+          "/estimator.pbtxt\" realtime_priority: 25 }\n"
+          "process { name: \"planner\" executable: \"" +
+          bin +
+          "/planner\" config: \"planner.pbtxt\" realtime_priority: 1 }\n"
+          "process { name: \"tracker\" executable: \"" +
+          bin + "/tracker\" config: \"" + o.deploy_dir +
+          "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
+          "duration_s: " +
+          Fmt("%.3f", o.duration_s) +
+          "\nprogress_period_s: 5\n"
+          "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n");
+}
+
+// Flies one run with harrier_launch and analyses its traces.
+RunResult FlyRun(const RunSpec& s, const Options& o, const std::string& bin) {
+  WriteRunConfigs(s, o, bin);
+  std::printf("run %-12s ...", s.name.c_str());
+  std::fflush(stdout);
+  const int rc =
+      harrier::tools::RunAndWait({bin + "/harrier_launch", "--config", s.dir + "/launch.pbtxt",
+                                  "--domain", std::to_string(o.domain), "--trace", s.dir + "/",
+                                  "--summary-json", s.dir + "/launch_summary.json"},
+                                 s.dir + "/launch.log");
+  RunResult r = Analyse(s, o.offset_m, o.duration_s, o.settle_band_m);
+  r.launch_exit = rc;
+  std::printf(
+      " exit %d, rise %.2f s, settling %s s, overshoot %.3f m, |x err| last 2 s %.4f m, "
+      "solve mean %.2f ms p99 %.2f ms, %.1f solves/s\n",
+      rc, r.rise_time_s,
+      std::isfinite(r.settling_time_s) ? Fmt("%.2f", r.settling_time_s).c_str() : "never",
+      r.overshoot_m, r.max_abs_x_err_end_m, r.solve_mean_ms, r.solve_p99_ms, r.solves_per_s);
+  return r;
+}
+
+void WriteSummaryCsv(const std::string& path, const std::vector<RunResult>& results) {
+  std::ofstream csv(path);
   csv << "run,horizon_s,terminal_cost,launch_exit,rise_time_s,settling_time_s,overshoot_m,"
          "max_abs_x_err_last2s_m,rms_x_err_m,peak_fxb_n,peak_abs_fzb_n,solve_mean_ms,"
          "solve_p99_ms,solves_per_s,converged_within_20s,diverged\n";
-  std::ofstream json(out_dir + "/summary.json");
-  json << "{\"offset_m\": " << offset_m << ", \"duration_s\": " << duration_s
-       << ", \"breakpoints\": " << breakpoints << ", \"clf_gamma\": " << clf_gamma
-       << ", \"paper_rise_time_s\": \"8-9\", \"runs\": [";
-  for (std::size_t i = 0; i < results.size(); ++i) {
-    const RunResult& r = results[i];
-    const bool converged = SettledWithin20s(r);
+  for (const RunResult& r : results) {
     csv << r.spec.name << "," << r.spec.horizon_s << "," << (r.spec.terminal_cost ? 1 : 0) << ","
-        << r.launch_exit << "," << r.rise_time_s << "," << r.settling_time_s << ","
-        << r.overshoot_m << "," << r.max_abs_x_err_end_m << "," << r.rms_x_err_m << ","
-        << r.peak_fxb_n << "," << r.peak_abs_fzb_n << "," << r.solve_mean_ms << ","
-        << r.solve_p99_ms << "," << r.solves_per_s << "," << (converged ? 1 : 0) << ","
-        << (r.diverged ? 1 : 0) << "\n";
-    json << (i ? ", " : "") << "{\"settle_band_m\": " << settle_band_m << ", \"run\": \"" << r.spec.name << "\", \"horizon_s\": "
-         << r.spec.horizon_s << ", \"terminal_cost\": " << (r.spec.terminal_cost ? "true" : "false")
-         << ", \"launch_exit\": " << r.launch_exit << ", \"rise_time_s\": " << JsonNumber(r.rise_time_s)
-         << ", \"settling_time_s\": " << JsonNumber(r.settling_time_s)
-         << ", \"overshoot_m\": " << JsonNumber(r.overshoot_m)
-         << ", \"max_abs_x_err_last2s_m\": " << JsonNumber(r.max_abs_x_err_end_m)
-         << ", \"rms_x_err_m\": " << JsonNumber(r.rms_x_err_m)
-         << ", \"peak_fxb_n\": " << JsonNumber(r.peak_fxb_n)
-         << ", \"peak_abs_fzb_n\": " << JsonNumber(r.peak_abs_fzb_n)
-         << ", \"solve_mean_ms\": " << JsonNumber(r.solve_mean_ms)
-         << ", \"solve_p99_ms\": " << JsonNumber(r.solve_p99_ms)
-         << ", \"solves_per_s\": " << JsonNumber(r.solves_per_s)
-         << ", \"converged_within_20s\": " << (converged ? "true" : "false")
-         << ", \"diverged\": " << (r.diverged ? "true" : "false") << "}";
+        << r.launch_exit << "," << r.rise_time_s << "," << r.settling_time_s << "," << r.overshoot_m
+        << "," << r.max_abs_x_err_end_m << "," << r.rms_x_err_m << "," << r.peak_fxb_n << ","
+        << r.peak_abs_fzb_n << "," << r.solve_mean_ms << "," << r.solve_p99_ms << ","
+        << r.solves_per_s << "," << (SettledWithin20s(r) ? 1 : 0) << "," << (r.diverged ? 1 : 0)
+        << "\n";
   }
-  // Per horizon flown both ways: what leaving the terminal cost out did.
-  json << "], \"terminal_cost_effect\": [";
-  bool first_effect = true;
+}
+
+// Per horizon flown both ways, what leaving the terminal cost out did; printed as found.
+Json TerminalCostEffects(const std::vector<RunResult>& results, double band_m) {
+  Json effects = Json::array();
   for (const RunResult& on : results) {
     if (!on.spec.terminal_cost) continue;
     for (const RunResult& off : results) {
       if (off.spec.terminal_cost || off.spec.horizon_s != on.spec.horizon_s) continue;
-      const std::string verdict = TerminalCostEffect(on, off, settle_band_m);
+      const std::string verdict = TerminalCostEffect(on, off, band_m);
       std::printf("T = %.1f s without the terminal cost: %s\n", on.spec.horizon_s, verdict.c_str());
-      json << (first_effect ? "" : ", ") << "{\"horizon_s\": " << on.spec.horizon_s
-           << ", \"verdict\": \"" << verdict << "\"}";
-      first_effect = false;
+      effects.push_back({{"horizon_s", on.spec.horizon_s}, {"verdict", verdict}});
     }
   }
-  json << "]}\n";
-  csv.close();
-  json.close();
+  return effects;
+}
 
-  // Plots (paper Fig. 8a, 8b), when gnuplot is installed.
-  if (std::system("command -v gnuplot > /dev/null 2>&1") == 0) {
-    std::string plot_x = "set terminal pngcairo size 1000,600\nset output '" + out_dir +
-                         "/fig8_x.png'\nset datafile separator ','\nset key bottom right\n"
-                         "set termoption noenhanced\nset yrange [" + Fmt("%.1f", -1.5 * offset_m) + ":" +
-                         Fmt("%.1f", 1.5 * offset_m) + "]\nset grid\n"
-                         "set xlabel 'time [s]'\nset ylabel 'x [m]'\nset title 'x response to a " +
-                         Fmt("%.0f", offset_m) + " m offset'\nplot ";
-    std::string plot_c = "set terminal pngcairo size 1000,600\nset output '" + out_dir +
-                         "/fig8_compute.png'\nset datafile separator ','\nset key top right\n"
-                         "set termoption noenhanced\nset grid\n"
-                         "set xlabel 'time [s]'\nset ylabel 'mean solve time over the last second [ms]'\n"
-                         "set title 'computation time (1 s moving average)'\nplot ";
-    for (std::size_t i = 0; i < results.size(); ++i) {
-      const std::string& d = results[i].spec.dir;
-      const std::string title = results[i].spec.name;
-      plot_x += std::string(i ? ", " : "") + "'" + d +
-                "/x_response.csv' using 1:2 every ::1 with lines title '" + title + "'";
-      plot_c += std::string(i ? ", " : "") + "'" + d + "/compute_avg.csv' using 1:2 every ::1 with linespoints title '" +
-                title + "'";
-    }
-    WriteFile(out_dir + "/fig8.gp", plot_x + "\n" + plot_c + "\n");
-    if (std::system(("gnuplot '" + out_dir + "/fig8.gp'").c_str()) != 0) {
-      std::fprintf(stderr, "gnuplot failed: see %s/fig8.gp\n", out_dir.c_str());
-    }
-  } else {
-    std::fprintf(stderr, "gnuplot not installed: no PNG plots (data in %s)\n", out_dir.c_str());
+Json SummaryJson(const Options& o, const std::vector<RunResult>& results, Json effects) {
+  Json runs = Json::array();
+  for (const RunResult& r : results) {
+    runs.push_back({{"settle_band_m", o.settle_band_m},
+                    {"run", r.spec.name},
+                    {"horizon_s", r.spec.horizon_s},
+                    {"terminal_cost", r.spec.terminal_cost},
+                    {"launch_exit", r.launch_exit},
+                    {"rise_time_s", r.rise_time_s},
+                    {"settling_time_s", r.settling_time_s},
+                    {"overshoot_m", r.overshoot_m},
+                    {"max_abs_x_err_last2s_m", r.max_abs_x_err_end_m},
+                    {"rms_x_err_m", r.rms_x_err_m},
+                    {"peak_fxb_n", r.peak_fxb_n},
+                    {"peak_abs_fzb_n", r.peak_abs_fzb_n},
+                    {"solve_mean_ms", r.solve_mean_ms},
+                    {"solve_p99_ms", r.solve_p99_ms},
+                    {"solves_per_s", r.solves_per_s},
+                    {"converged_within_20s", SettledWithin20s(r)},
+                    {"diverged", r.diverged}});
   }
-  std::printf("summary: %s/summary.json, %s/summary.csv\n", out_dir.c_str(), out_dir.c_str());
-  if (require_converged) {
-    for (const RunResult& r : results) {
-      const bool converged = SettledWithin20s(r);
-      // Actuator limits of the sim (io_bridge defaults): F_Xb in [0, 12] N, |F_Zb| <= 4 N.
-      const bool within_limits = r.peak_fxb_n <= 12.0 + 1e-9 && r.peak_abs_fzb_n <= 4.0 + 1e-9;
-      if (r.spec.terminal_cost && (!converged || !within_limits || r.launch_exit == 1)) {
-        std::printf("FAIL: %s did not settle within 20 s inside the limits\n", r.spec.name.c_str());
-        return 1;
-      }
+  return {{"offset_m", o.offset_m},
+          {"duration_s", o.duration_s},
+          {"breakpoints", o.breakpoints},
+          {"clf_gamma", o.clf_gamma},
+          {"paper_rise_time_s", "8-9"},
+          {"runs", std::move(runs)},
+          {"terminal_cost_effect", std::move(effects)}};
+}
+
+// Plots (paper Fig. 8a, 8b), when gnuplot is installed.
+void Plot(const Options& o, const std::vector<RunResult>& results) {
+  const std::string& out_dir = o.out_dir;
+  if (std::system("command -v gnuplot > /dev/null 2>&1") != 0) {
+    std::fprintf(stderr, "gnuplot not installed: no PNG plots (data in %s)\n", out_dir.c_str());
+    return;
+  }
+  std::string plot_x = "set terminal pngcairo size 1000,600\nset output '" + out_dir +
+                       "/fig8_x.png'\nset datafile separator ','\nset key bottom right\n"
+                       "set termoption noenhanced\nset yrange [" +
+                       Fmt("%.1f", -1.5 * o.offset_m) + ":" + Fmt("%.1f", 1.5 * o.offset_m) +
+                       "]\nset grid\n"
+                       "set xlabel 'time [s]'\nset ylabel 'x [m]'\nset title 'x response to a " +
+                       Fmt("%.0f", o.offset_m) + " m offset'\nplot ";
+  std::string plot_c =
+      "set terminal pngcairo size 1000,600\nset output '" + out_dir +
+      "/fig8_compute.png'\nset datafile separator ','\nset key top right\n"
+      "set termoption noenhanced\nset grid\n"
+      "set xlabel 'time [s]'\nset ylabel 'mean solve time over the last second [ms]'\n"
+      "set title 'computation time (1 s moving average)'\nplot ";
+  for (std::size_t i = 0; i < results.size(); ++i) {
+    const std::string& d = results[i].spec.dir;
+    const std::string title = results[i].spec.name;
+    plot_x += std::string(i ? ", " : "") + "'" + d +
+              "/x_response.csv' using 1:2 every ::1 with lines title '" + title + "'";
+    plot_c += std::string(i ? ", " : "") + "'" + d +
+              "/compute_avg.csv' using 1:2 every ::1 with linespoints title '" + title + "'";
+  }
+  WriteFile(out_dir + "/fig8.gp", plot_x + "\n" + plot_c + "\n");
+  if (std::system(("gnuplot '" + out_dir + "/fig8.gp'").c_str()) != 0) {
+    std::fprintf(stderr, "gnuplot failed: see %s/fig8.gp\n", out_dir.c_str());
+  }
+}
+
+// --require-converged: 1 at the first run with the terminal cost that did not settle within
+// 20 s inside the actuator limits of the sim (io_bridge defaults: F_Xb in [0, 12] N,
+// |F_Zb| <= 4 N) or whose launcher failed.
+int CheckConverged(const std::vector<RunResult>& results) {
+  for (const RunResult& r : results) {
+    const bool converged = SettledWithin20s(r);
+    const bool within_limits = r.peak_fxb_n <= 12.0 + 1e-9 && r.peak_abs_fzb_n <= 4.0 + 1e-9;
+    if (r.spec.terminal_cost && (!converged || !within_limits || r.launch_exit == 1)) {
+      std::printf("FAIL: %s did not settle within 20 s inside the limits\n", r.spec.name.c_str());
+      return 1;
     }
   }
   return 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Harrier: the paper's Figure 8 experiment on the multi-process stack"};
+  Options options;
+  AddOptions(&app, &options);
+  CLI11_PARSE(app, argc, argv);
+
+  const std::vector<RunSpec> specs = Specs(options);
+  std::filesystem::create_directories(options.out_dir);
+  const std::string bin = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
+  std::vector<RunResult> results;
+  for (const RunSpec& s : specs) results.push_back(FlyRun(s, options, bin));
+
+  WriteSummaryCsv(options.out_dir + "/summary.csv", results);
+  WriteJsonFile(options.out_dir + "/summary.json",
+                SummaryJson(options, results, TerminalCostEffects(results, options.settle_band_m)));
+  Plot(options, results);
+  std::printf("summary: %s/summary.json, %s/summary.csv\n", options.out_dir.c_str(),
+              options.out_dir.c_str());
+  return options.require_converged ? CheckConverged(results) : 0;
 }

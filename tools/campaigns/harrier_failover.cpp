@@ -1,4 +1,4 @@
-// harrier_failover: fault-injection campaign for the hot standby planners (issue 5).
+// harrier_failover: fault-injection campaign for the hot standby planners.
 //
 // For each phase (the 6 m maneuver, steady hover) it flies one no-fault run, then N trials
 // per fault kind, each on the real multi-process stack (io_bridge, estimator, planner_a
@@ -29,27 +29,32 @@
 //     (this machine stalls threads for ~100 ms at p99), which --check reports only;
 //   converged: mean |x error| over the last 2 s < --converged-band (5 cm).
 // Prints per fault kind p50 / p99 / max of the switch latency and the rest; writes
-// summary.json and trials.csv in --out.
+// summary.json (a number that is not finite, e.g. the switch latency of a trial that never
+// switched, is null) and trials.csv in --out.
+#include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <random>
-#include <sstream>
 #include <string>
+#include <utility>
 #include <vector>
 
-#include <CLI/CLI.hpp>
-
 #include "harrier/services/latency.hpp"
+#include "json_file.hpp"
 #include "tool_util.hpp"
 
 namespace {
 
 using harrier::tools::Fmt;
-using harrier::tools::JsonNumber;
+using harrier::tools::Json;
+using harrier::tools::NumberOr;
+using harrier::tools::ReadJsonFile;
 using harrier::tools::SplitCsv;
 using harrier::tools::WriteFile;
+using harrier::tools::WriteJsonFile;
 
 struct Phase {
   std::string name;
@@ -124,23 +129,14 @@ TraceSummary ReadTruth(const std::string& dir) {
   return t;
 }
 
-std::string ReadAll(const std::string& path) {
-  std::ifstream in(path);
-  std::stringstream s;
-  s << in.rdbuf();
-  return s.str();
-}
-
-// Plant-live time of the launcher's n-th fault, on the trace time axis.
-double FaultTraceTime(const std::string& summary, int n) {
-  const double epoch = harrier::tools::JsonField(summary, "trace_epoch_ns", NAN);
-  std::size_t pos = 0;
-  for (int k = 0; k <= n; ++k) {
-    pos = summary.find("\"wall_ns\": ", pos);
-    if (pos == std::string::npos) return NAN;
-    pos += 11;
-  }
-  const double wall = std::strtod(summary.c_str() + pos, nullptr);
+// Plant-live time of the launcher's n-th fault, on the trace time axis (NAN when its
+// summary has none).
+double FaultTraceTime(const Json& summary, std::size_t n) {
+  const double epoch = NumberOr(summary, "trace_epoch_ns", NAN);
+  if (!summary.is_object()) return NAN;
+  const auto faults = summary.find("faults");
+  if (faults == summary.end() || !faults->is_array() || n >= faults->size()) return NAN;
+  const double wall = NumberOr((*faults)[n], "wall_ns", NAN);
   return 1e-9 * (wall - epoch);
 }
 
@@ -206,10 +202,7 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
   }
 }
 
-}  // namespace
-
-int main(int argc, char** argv) {
-  CLI::App app{"Harrier: hot standby planner failover campaign"};
+struct Options {
   int trials = 30;
   unsigned seed = 1;
   std::vector<std::string> kinds = {"kill", "hang", "fail", "kill_both", "restart"};
@@ -220,233 +213,329 @@ int main(int argc, char** argv) {
   std::string out_dir = "failover";
   int domain = 160;
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
-  app.add_option("--trials", trials, "trials per fault kind and phase")->check(CLI::Range(1, 10000));
-  app.add_option("--seed", seed, "seed of the fault times");
-  app.add_option("--faults", kinds, "fault kinds")->delimiter(',')
+};
+
+void AddOptions(CLI::App* app, Options* o) {
+  app->add_option("--trials", o->trials, "trials per fault kind and phase")
+      ->check(CLI::Range(1, 10000));
+  app->add_option("--seed", o->seed, "seed of the fault times");
+  app->add_option("--faults", o->kinds, "fault kinds")
+      ->delimiter(',')
       ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart"}));
-  app.add_option("--converged-band", converged_band_m, "final |x error| counted as converged [m]")
+  app->add_option("--converged-band", o->converged_band_m,
+                  "final |x error| counted as converged [m]")
       ->check(CLI::Range(0.001, 10.0));
-  app.add_option("--grace-ms", grace_ms,
-                 "after a fault, commands from the failed planner's last plan within this time "
-                 "are the switch itself, later ones count as from a failed planner")
+  app->add_option("--grace-ms", o->grace_ms,
+                  "after a fault, commands from the failed planner's last plan within this time "
+                  "are the switch itself, later ones count as from a failed planner")
       ->check(CLI::Range(0.0, 10000.0));
-  app.add_flag("--check", check,
-               "exit 1 unless every trial switched, converged, kept its processes alive and "
-               "let no sample of a dead, hung or failing planner reach the control law (for "
-               "ctest; timing and spurious switches are reported, not checked)");
-  app.add_option("--phases", phases, "maneuver and/or hover")->delimiter(',')
+  app->add_flag("--check", o->check,
+                "exit 1 unless every trial switched, converged, kept its processes alive and "
+                "let no sample of a dead, hung or failing planner reach the control law (for "
+                "ctest; timing and spurious switches are reported, not checked)");
+  app->add_option("--phases", o->phases, "maneuver and/or hover")
+      ->delimiter(',')
       ->check(CLI::IsMember({"maneuver", "hover"}));
-  app.add_option("--out", out_dir, "output directory");
-  app.add_option("--domain", domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
-  app.add_option("--deploy-dir", deploy_dir, "where the process configs are");
+  app->add_option("--out", o->out_dir,
+                  "output directory (summary.json: non-finite numbers as null)");
+  app->add_option("--domain", o->domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
+  app->add_option("--deploy-dir", o->deploy_dir, "where the process configs are");
+}
+
+// Where the runs are written and what flies them.
+struct Campaign {
+  Options options;
+  std::string bin;  // the build's bin/, beside this tool
+};
+
+// The process configs and launch file of one run of `phase` in `dir`, with `faults`
+// (launch-file fault entries) appended.
+void WriteLaunch(const Campaign& c, const Phase& phase, const std::string& dir,
+                 const std::string& faults) {
+  const std::string& bin = c.bin;
+  const std::string& deploy_dir = c.options.deploy_dir;
+  std::filesystem::create_directories(dir);
+  WriteFile(dir + "/io_bridge.pbtxt",
+            "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
+            "command_timeout_s: 0.2\nhold_until_first_command: true\n"
+            "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: " +
+                std::to_string(c.options.seed) + " initial_state: [" +
+                Fmt("%.6f", phase.initial_x_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
+  WriteFile(
+      dir + "/launch.pbtxt",
+      "process { name: \"io_bridge\" executable: \"" + bin +
+          "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
+          "process { name: \"estimator\" executable: \"" +
+          bin + "/estimator\" config: \"" + deploy_dir +
+          "/estimator.pbtxt\" realtime_priority: 25 }\n"
+          "process { name: \"planner_a\" executable: \"" +
+          bin + "/planner\" config: \"" + deploy_dir +
+          "/planner_a.pbtxt\" realtime_priority: 1 }\n"
+          "process { name: \"planner_b\" executable: \"" +
+          bin + "/planner\" config: \"" + deploy_dir +
+          "/planner_b.pbtxt\" realtime_priority: 1 }\n"
+          "process { name: \"tracker\" executable: \"" +
+          bin + "/tracker\" config: \"" + deploy_dir +
+          "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
+          "duration_s: " +
+          Fmt("%.3f", phase.duration_s) +
+          "\nprogress_period_s: 5\n"
+          "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n" +
+          faults);
+}
+
+// Flies the run in `dir`, with a probe of the machine's own stalls beside it: a command gap
+// at io_bridge cannot be shorter than the longest stall of the machine in that window.
+// The stalls go to DIR/machine_stalls.csv on the launcher's trace time axis. Returns the
+// launcher's exit code.
+int Fly(const Campaign& c, const std::string& dir, double* machine_gap_ms,
+        std::vector<StallInterval>* stalls) {
+  const harrier::tools::StallProbe probe;
+  const int rc =
+      harrier::tools::RunAndWait({c.bin + "/harrier_launch", "--config", dir + "/launch.pbtxt",
+                                  "--domain", std::to_string(c.options.domain), "--trace",
+                                  dir + "/", "--summary-json", dir + "/summary.json"},
+                                 dir + "/launch.log");
+  *machine_gap_ms = probe.MaxGapMs();
+  const double epoch_ns = NumberOr(ReadJsonFile(dir + "/summary.json"), "trace_epoch_ns", NAN);
+  std::ofstream out(dir + "/machine_stalls.csv");
+  out << "start_s,end_s,gap_ms\n";
+  stalls->clear();
+  for (const auto& st : probe.Stalls()) {
+    const double end_s = 1e-9 * (static_cast<double>(st.end_ns) - epoch_ns);
+    stalls->push_back({end_s - 1e-3 * st.gap_ms, end_s, st.gap_ms});
+    out << stalls->back().start_s << "," << end_s << "," << st.gap_ms << "\n";
+  }
+  return rc;
+}
+
+// The no-fault run of a phase: what the machine does without a fault.
+struct Baseline {
+  TraceSummary truth;
+  double gap_ms = NAN;  // its own longest command gap
+};
+
+Baseline FlyBaseline(const Campaign& c, const Phase& phase) {
+  const std::string dir = c.options.out_dir + "/" + phase.name + "_nofault";
+  WriteLaunch(c, phase, dir, "");
+  double machine_ms = NAN;
+  std::vector<StallInterval> stalls;
+  const int rc = Fly(c, dir, &machine_ms, &stalls);
+  Baseline base;
+  base.truth = ReadTruth(dir);
+  base.gap_ms = NumberOr(ReadJsonFile(dir + "/summary.json"), "max_command_gap_ms", NAN);
+  std::printf(
+      "%s: no-fault run exit %d, RMS x error %.4f m, mean |x| over the last 2 s %.4f m, "
+      "longest command gap %.1f ms (the machine's own longest stall %.1f ms)\n",
+      phase.name.c_str(), rc, base.truth.rms_x_err, base.truth.final_abs_x, base.gap_ms,
+      machine_ms);
+  std::fflush(stdout);
+  return base;
+}
+
+// The launch-file faults of one trial of `kind`, the first at `at_s`, the second 1 s later.
+std::string FaultsOf(const std::string& kind, double at_s) {
+  const double second = at_s + 1.0;
+  std::string faults;
+  auto fault = [&](double at, const char* process, const char* action) {
+    faults += "fault { at_s: " + Fmt("%.4f", at) + " process: \"" + process + "\" action: \"" +
+              action + "\" }\n";
+  };
+  if (kind == "kill") {
+    fault(at_s, "planner_a", "KILL");
+  } else if (kind == "hang") {
+    fault(at_s, "planner_a", "STOP");
+    fault(second, "planner_a", "CONT");
+  } else if (kind == "fail") {
+    fault(at_s, "planner_a", "FAIL");
+    fault(second, "planner_a", "RECOVER");
+  } else if (kind == "kill_both") {
+    fault(at_s, "planner_a", "KILL");
+    fault(second, "planner_b", "KILL");
+  } else {
+    fault(at_s, "planner_a", "KILL");
+    fault(second, "planner_a", "RESTART");
+  }
+  return faults;
+}
+
+// Flies trial `t` (phase, kind, index and fault time set) and measures it.
+void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
+  const std::string dir =
+      c.options.out_dir + "/" + phase.name + "_" + t->kind + "_" + std::to_string(t->index);
+  WriteLaunch(c, phase, dir, FaultsOf(t->kind, t->fault_s));
+  std::vector<StallInterval> stalls;
+  t->launch_exit = Fly(c, dir, &t->machine_gap_ms, &stalls);
+  const Json summary = ReadJsonFile(dir + "/summary.json");
+  t->max_command_gap_ms = NumberOr(summary, "max_command_gap_ms", NAN);
+  const TraceSummary truth = ReadTruth(dir);
+  t->rms_x_err_m = truth.rms_x_err;
+  t->final_abs_x_m = truth.final_abs_x;
+  t->converged = std::isfinite(truth.final_abs_x) && truth.final_abs_x < c.options.converged_band_m;
+  const double fault_trace_t = FaultTraceTime(summary, 0);
+  const double second_trace_t = FaultTraceTime(summary, 1);
+  t->recover_s = t->fault_s + 1.0;
+  AnalyseCommands(dir, t->kind, fault_trace_t,
+                  std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * c.options.grace_ms,
+                  t);
+  // How much of the switch window the machine spent stalled.
+  const double switch_from_s = t->kind == "kill_both" ? second_trace_t : fault_trace_t;
+  const double switch_to_s = switch_from_s + 1e-3 * t->switch_latency_ms;
+  for (const StallInterval& st : stalls) {
+    if (!std::isfinite(switch_to_s)) break;
+    t->stall_in_switch_ms +=
+        1e3 * std::max(0.0, std::min(st.end_s, switch_to_s) - std::max(st.start_s, switch_from_s));
+  }
+}
+
+void ReportTrial(const Trial& t, const Baseline& base, std::ofstream* csv) {
+  *csv << t.phase << "," << t.kind << "," << t.index << "," << t.fault_s << "," << t.launch_exit
+       << "," << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.machine_gap_ms
+       << "," << t.rms_x_err_m << "," << base.truth.rms_x_err << "," << t.final_abs_x_m << ","
+       << t.non_owner_samples << "," << t.from_failed_planner << "," << t.owner_changes << ","
+       << (t.converged ? 1 : 0) << "\n";
+  csv->flush();
+  std::printf(
+      "  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms (machine stalled %.0f ms of "
+      "it), max gap %6.1f ms (machine %5.1f ms), RMS x %.4f m (no fault %.4f), "
+      "non-owner %d (from a failed planner %d), owner changes %d, %s\n",
+      t.phase.c_str(), t.kind.c_str(), t.index, t.fault_s, t.switch_latency_ms,
+      t.stall_in_switch_ms, t.max_command_gap_ms, t.machine_gap_ms, t.rms_x_err_m,
+      base.truth.rms_x_err, t.non_owner_samples, t.from_failed_planner, t.owner_changes,
+      t.converged ? "converged" : "NOT converged");
+  std::fflush(stdout);
+}
+
+// One line over the trials of one fault kind in one phase.
+void PrintKindSummary(const std::string& phase, const std::string& kind,
+                      const std::vector<Trial>& results, const Baseline& base) {
+  harrier::services::SampleStats latency;
+  double max_gap = 0.0, worst_ratio = 0.0, max_machine = 0.0;
+  int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
+  int within_2_periods = 0;        // longest gap <= 10 ms
+  int beyond_machine = 0;          // longest gap > the machine's own stall + 10 ms
+  int slow = 0, slow_stalled = 0;  // switches > 100 ms; of them, with >= 20 ms of stall
+  for (const Trial& t : results) {
+    if (t.phase != phase || t.kind != kind) continue;
+    ++n;
+    if (std::isfinite(t.switch_latency_ms))
+      latency.Add(t.switch_latency_ms);
+    else
+      ++missing;
+    if (std::isfinite(t.max_command_gap_ms)) max_gap = std::max(max_gap, t.max_command_gap_ms);
+    if (std::isfinite(t.machine_gap_ms)) max_machine = std::max(max_machine, t.machine_gap_ms);
+    within_2_periods += t.max_command_gap_ms <= 10.0 ? 1 : 0;
+    beyond_machine += t.max_command_gap_ms > t.machine_gap_ms + 10.0 ? 1 : 0;
+    if (t.switch_latency_ms > 100.0) {
+      ++slow;
+      slow_stalled += t.stall_in_switch_ms >= 20.0 ? 1 : 0;
+    }
+    if (std::isfinite(t.rms_x_err_m) && base.truth.rms_x_err > 0) {
+      worst_ratio = std::max(worst_ratio, t.rms_x_err_m / base.truth.rms_x_err);
+    }
+    non_owner += t.non_owner_samples;
+    from_failed += t.from_failed_planner;
+    converged += t.converged ? 1 : 0;
+  }
+  std::printf(
+      "%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d "
+      "without a switch; %d over 100 ms, %d of them with >= 20 ms of machine stall "
+      "inside); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
+      "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
+      "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
+      "no-fault run; non-owner samples %d (from a failed planner %d); converged %d/%d\n",
+      phase.c_str(), kind.c_str(), n, latency.Percentile(50), latency.Percentile(99), latency.Max(),
+      missing, slow, slow_stalled, max_gap, base.gap_ms, within_2_periods, n, max_machine,
+      beyond_machine, n, worst_ratio, non_owner, from_failed, converged, n);
+}
+
+// The no-fault run of `phase`, then every trial of every fault kind (fault times drawn
+// from `rng` in that order), then one line per kind.
+void RunPhase(const Campaign& c, const Phase& phase, std::mt19937* rng, std::ofstream* csv,
+              std::vector<Trial>* results) {
+  const Baseline base = FlyBaseline(c, phase);
+  std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
+  for (const std::string& kind : c.options.kinds) {
+    for (int i = 0; i < c.options.trials; ++i) {
+      Trial t;
+      t.phase = phase.name;
+      t.kind = kind;
+      t.index = i;
+      t.fault_s = fault_time(*rng);
+      FlyTrial(c, phase, &t);
+      ReportTrial(t, base, csv);
+      results->push_back(t);
+    }
+  }
+  for (const std::string& kind : c.options.kinds)
+    PrintKindSummary(phase.name, kind, *results, base);
+}
+
+Json SummaryJson(unsigned seed, const std::vector<Trial>& results) {
+  Json trials = Json::array();
+  for (const Trial& t : results) {
+    trials.push_back({{"phase", t.phase},
+                      {"kind", t.kind},
+                      {"trial", t.index},
+                      {"fault_s", t.fault_s},
+                      {"launch_exit", t.launch_exit},
+                      {"switch_latency_ms", t.switch_latency_ms},
+                      {"max_command_gap_ms", t.max_command_gap_ms},
+                      {"machine_gap_ms", t.machine_gap_ms},
+                      {"stall_in_switch_ms", t.stall_in_switch_ms},
+                      {"rms_x_err_m", t.rms_x_err_m},
+                      {"non_owner_samples", t.non_owner_samples},
+                      {"from_failed_planner", t.from_failed_planner},
+                      {"owner_changes", t.owner_changes},
+                      {"converged", t.converged}});
+  }
+  return {{"seed", seed}, {"trials", std::move(trials)}};
+}
+
+// --check: 1 when a trial did not switch, let a sample of a failed planner through, did not
+// converge or lost a process.
+int CheckTrials(const std::vector<Trial>& results) {
+  int bad = 0;
+  for (const Trial& t : results) {
+    if (!std::isfinite(t.switch_latency_ms) || t.from_failed_planner > 0 || !t.converged ||
+        t.launch_exit == 1) {
+      std::printf(
+          "FAIL: %s %s #%d (switch %.1f ms, samples from a failed planner %d, %s, "
+          "launch exit %d)\n",
+          t.phase.c_str(), t.kind.c_str(), t.index, t.switch_latency_ms, t.from_failed_planner,
+          t.converged ? "converged" : "not converged", t.launch_exit);
+      ++bad;
+    }
+  }
+  return bad > 0 ? 1 : 0;
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Harrier: hot standby planner failover campaign"};
+  Campaign campaign;
+  AddOptions(&app, &campaign.options);
   CLI11_PARSE(app, argc, argv);
+  const Options& options = campaign.options;
 
   const std::vector<Phase> all_phases = {{"maneuver", -6.0, 14.0, 1.0, 7.0},
                                          {"hover", 0.0, 8.0, 2.0, 5.0}};
-  std::mt19937 rng(seed);
-  const std::string bin = harrier::tools::SelfDir();
-  harrier::tools::MakeDirs(out_dir);
+  std::mt19937 rng(options.seed);
+  campaign.bin = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
+  std::filesystem::create_directories(options.out_dir);
   std::vector<Trial> results;
-  std::ofstream csv(out_dir + "/trials.csv");
+  std::ofstream csv(options.out_dir + "/trials.csv");
   csv << "phase,kind,trial,fault_s,launch_exit,switch_latency_ms,max_command_gap_ms,machine_gap_ms,rms_x_err_m,"
          "baseline_rms_x_err_m,final_abs_x_m,non_owner_samples,from_failed_planner,owner_changes,"
          "converged\n";
-
   for (const Phase& phase : all_phases) {
-    if (std::find(phases.begin(), phases.end(), phase.name) == phases.end()) continue;
-    auto write_launch = [&](const std::string& dir, const std::string& faults) {
-      harrier::tools::MakeDirs(dir);
-      WriteFile(dir + "/io_bridge.pbtxt",
-                "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
-                "command_timeout_s: 0.2\nhold_until_first_command: true\n"
-                "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: " +
-                    std::to_string(seed) + " initial_state: [" + Fmt("%.6f", phase.initial_x_m) +
-                    ", 0, 1.5707963267948966, 0, 0, 0] }\n");
-      WriteFile(dir + "/launch.pbtxt",
-                "process { name: \"io_bridge\" executable: \"" + bin + "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
-                "process { name: \"estimator\" executable: \"" + bin + "/estimator\" config: \"" + deploy_dir + "/estimator.pbtxt\" realtime_priority: 25 }\n"
-                "process { name: \"planner_a\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_a.pbtxt\" realtime_priority: 1 }\n"
-                "process { name: \"planner_b\" executable: \"" + bin + "/planner\" config: \"" + deploy_dir + "/planner_b.pbtxt\" realtime_priority: 1 }\n"
-                "process { name: \"tracker\" executable: \"" + bin + "/tracker\" config: \"" + deploy_dir + "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
-                "duration_s: " + Fmt("%.3f", phase.duration_s) + "\nprogress_period_s: 5\n"
-                "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n" + faults);
-    };
-    // Each run with a probe of the machine's own stalls beside it: a command gap at
-    // io_bridge cannot be shorter than the longest stall of the machine in that window.
-    // The stalls go to DIR/machine_stalls.csv on the launcher's trace time axis.
-    auto fly = [&](const std::string& dir, double* machine_gap_ms,
-                   std::vector<StallInterval>* stalls) {
-      const harrier::tools::StallProbe probe;
-      const int rc = harrier::tools::RunAndWait(
-          {bin + "/harrier_launch", "--config", dir + "/launch.pbtxt", "--domain",
-           std::to_string(domain), "--trace", dir + "/", "--summary-json", dir + "/summary.json"},
-          dir + "/launch.log");
-      *machine_gap_ms = probe.MaxGapMs();
-      const double epoch_ns =
-          harrier::tools::JsonField(ReadAll(dir + "/summary.json"), "trace_epoch_ns", NAN);
-      std::ofstream out(dir + "/machine_stalls.csv");
-      out << "start_s,end_s,gap_ms\n";
-      stalls->clear();
-      for (const auto& st : probe.Stalls()) {
-        const double end_s = 1e-9 * (static_cast<double>(st.end_ns) - epoch_ns);
-        stalls->push_back({end_s - 1e-3 * st.gap_ms, end_s, st.gap_ms});
-        out << stalls->back().start_s << "," << end_s << "," << st.gap_ms << "\n";
-      }
-      return rc;
-    };
-    const std::string base_dir = out_dir + "/" + phase.name + "_nofault";
-    write_launch(base_dir, "");
-    double base_machine_ms = NAN;
-    std::vector<StallInterval> base_stalls;
-    const int base_rc = fly(base_dir, &base_machine_ms, &base_stalls);
-    const TraceSummary baseline = ReadTruth(base_dir);
-    // The no-fault run's own longest command gap: what the machine does without a fault.
-    const double base_gap_ms = harrier::tools::JsonField(
-        ReadAll(base_dir + "/summary.json"), "max_command_gap_ms", NAN);
-    std::printf("%s: no-fault run exit %d, RMS x error %.4f m, mean |x| over the last 2 s %.4f m, "
-                "longest command gap %.1f ms (the machine's own longest stall %.1f ms)\n",
-                phase.name.c_str(), base_rc, baseline.rms_x_err, baseline.final_abs_x, base_gap_ms,
-                base_machine_ms);
-    std::fflush(stdout);
-    std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
-    for (const std::string& kind : kinds) {
-      for (int i = 0; i < trials; ++i) {
-        Trial t;
-        t.phase = phase.name;
-        t.kind = kind;
-        t.index = i;
-        t.fault_s = fault_time(rng);
-        const double second = t.fault_s + 1.0;
-        std::string faults;
-        auto fault = [&](double at, const char* process, const char* action) {
-          faults += "fault { at_s: " + Fmt("%.4f", at) + " process: \"" + process +
-                    "\" action: \"" + action + "\" }\n";
-        };
-        if (kind == "kill") {
-          fault(t.fault_s, "planner_a", "KILL");
-        } else if (kind == "hang") {
-          fault(t.fault_s, "planner_a", "STOP");
-          fault(second, "planner_a", "CONT");
-        } else if (kind == "fail") {
-          fault(t.fault_s, "planner_a", "FAIL");
-          fault(second, "planner_a", "RECOVER");
-        } else if (kind == "kill_both") {
-          fault(t.fault_s, "planner_a", "KILL");
-          fault(second, "planner_b", "KILL");
-        } else {
-          fault(t.fault_s, "planner_a", "KILL");
-          fault(second, "planner_a", "RESTART");
-        }
-        const std::string dir = out_dir + "/" + phase.name + "_" + kind + "_" + std::to_string(i);
-        write_launch(dir, faults);
-        std::vector<StallInterval> stalls;
-        t.launch_exit = fly(dir, &t.machine_gap_ms, &stalls);
-        const std::string summary = ReadAll(dir + "/summary.json");
-        t.max_command_gap_ms = harrier::tools::JsonField(summary, "max_command_gap_ms", NAN);
-        const TraceSummary truth = ReadTruth(dir);
-        t.rms_x_err_m = truth.rms_x_err;
-        t.final_abs_x_m = truth.final_abs_x;
-        t.converged = std::isfinite(truth.final_abs_x) && truth.final_abs_x < converged_band_m;
-        const double fault_trace_t = FaultTraceTime(summary, 0);
-        const double second_trace_t = FaultTraceTime(summary, 1);
-        t.recover_s = second;
-        AnalyseCommands(dir, kind, fault_trace_t,
-                        std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * grace_ms, &t);
-        // How much of the switch window the machine spent stalled.
-        const double switch_from_s = kind == "kill_both" ? second_trace_t : fault_trace_t;
-        const double switch_to_s = switch_from_s + 1e-3 * t.switch_latency_ms;
-        for (const StallInterval& st : stalls) {
-          if (!std::isfinite(switch_to_s)) break;
-          t.stall_in_switch_ms += 1e3 * std::max(0.0, std::min(st.end_s, switch_to_s) -
-                                                          std::max(st.start_s, switch_from_s));
-        }
-        csv << t.phase << "," << t.kind << "," << i << "," << t.fault_s << "," << t.launch_exit << ","
-            << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.machine_gap_ms << ","
-            << t.rms_x_err_m << ","
-            << baseline.rms_x_err << "," << t.final_abs_x_m << "," << t.non_owner_samples << ","
-            << t.from_failed_planner << "," << t.owner_changes << "," << (t.converged ? 1 : 0) << "\n";
-        csv.flush();
-        std::printf("  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms (machine stalled %.0f ms of "
-                    "it), max gap %6.1f ms (machine %5.1f ms), RMS x %.4f m (no fault %.4f), "
-                    "non-owner %d (from a failed planner %d), owner changes %d, %s\n",
-                    phase.name.c_str(), kind.c_str(), i, t.fault_s, t.switch_latency_ms,
-                    t.stall_in_switch_ms, t.max_command_gap_ms, t.machine_gap_ms, t.rms_x_err_m, baseline.rms_x_err, t.non_owner_samples,
-                    t.from_failed_planner, t.owner_changes, t.converged ? "converged" : "NOT converged");
-        std::fflush(stdout);
-        results.push_back(t);
-      }
+    if (std::find(options.phases.begin(), options.phases.end(), phase.name) ==
+        options.phases.end()) {
+      continue;
     }
-    // Per fault kind of this phase.
-    for (const std::string& kind : kinds) {
-      harrier::services::SampleStats latency;
-      double max_gap = 0.0, worst_ratio = 0.0, max_machine = 0.0;
-      int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
-      int within_2_periods = 0;  // longest gap <= 10 ms
-      int beyond_machine = 0;    // longest gap > the machine's own stall + 10 ms
-      int slow = 0, slow_stalled = 0;  // switches > 100 ms; of them, with >= 20 ms of stall
-      for (const Trial& t : results) {
-        if (t.phase != phase.name || t.kind != kind) continue;
-        ++n;
-        if (std::isfinite(t.switch_latency_ms)) latency.Add(t.switch_latency_ms); else ++missing;
-        if (std::isfinite(t.max_command_gap_ms)) max_gap = std::max(max_gap, t.max_command_gap_ms);
-        if (std::isfinite(t.machine_gap_ms)) max_machine = std::max(max_machine, t.machine_gap_ms);
-        within_2_periods += t.max_command_gap_ms <= 10.0 ? 1 : 0;
-        beyond_machine += t.max_command_gap_ms > t.machine_gap_ms + 10.0 ? 1 : 0;
-        if (t.switch_latency_ms > 100.0) {
-          ++slow;
-          slow_stalled += t.stall_in_switch_ms >= 20.0 ? 1 : 0;
-        }
-        if (std::isfinite(t.rms_x_err_m) && baseline.rms_x_err > 0) {
-          worst_ratio = std::max(worst_ratio, t.rms_x_err_m / baseline.rms_x_err);
-        }
-        non_owner += t.non_owner_samples;
-        from_failed += t.from_failed_planner;
-        converged += t.converged ? 1 : 0;
-      }
-      std::printf("%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d "
-                  "without a switch; %d over 100 ms, %d of them with >= 20 ms of machine stall "
-                  "inside); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
-                  "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
-                  "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
-                  "no-fault run; non-owner samples %d (from a failed planner %d); converged %d/%d\n",
-                  phase.name.c_str(), kind.c_str(), n, latency.Percentile(50),
-                  latency.Percentile(99), latency.Max(), missing, slow, slow_stalled, max_gap, base_gap_ms,
-                  within_2_periods, n, max_machine, beyond_machine, n, worst_ratio, non_owner,
-                  from_failed, converged, n);
-    }
+    RunPhase(campaign, phase, &rng, &csv, &results);
   }
-  std::ofstream json(out_dir + "/summary.json");
-  json << "{\"seed\": " << seed << ", \"trials\": [";
-  for (std::size_t i = 0; i < results.size(); ++i) {
-    const Trial& t = results[i];
-    json << (i ? ", " : "") << "{\"phase\": \"" << t.phase << "\", \"kind\": \"" << t.kind
-         << "\", \"trial\": " << t.index << ", \"fault_s\": " << t.fault_s
-         << ", \"launch_exit\": " << t.launch_exit
-         << ", \"switch_latency_ms\": " << JsonNumber(t.switch_latency_ms)
-         << ", \"max_command_gap_ms\": " << JsonNumber(t.max_command_gap_ms)
-         << ", \"machine_gap_ms\": " << JsonNumber(t.machine_gap_ms)
-         << ", \"stall_in_switch_ms\": " << JsonNumber(t.stall_in_switch_ms)
-         << ", \"rms_x_err_m\": " << JsonNumber(t.rms_x_err_m)
-         << ", \"non_owner_samples\": " << t.non_owner_samples
-         << ", \"from_failed_planner\": " << t.from_failed_planner
-         << ", \"owner_changes\": " << t.owner_changes
-         << ", \"converged\": " << (t.converged ? "true" : "false") << "}";
-  }
-  json << "]}\n";
-  if (check) {
-    int bad = 0;
-    for (const Trial& t : results) {
-      if (!std::isfinite(t.switch_latency_ms) || t.from_failed_planner > 0 || !t.converged ||
-          t.launch_exit == 1) {
-        std::printf("FAIL: %s %s #%d (switch %.1f ms, samples from a failed planner %d, %s, "
-                    "launch exit %d)\n",
-                    t.phase.c_str(), t.kind.c_str(), t.index, t.switch_latency_ms,
-                    t.from_failed_planner, t.converged ? "converged" : "not converged",
-                    t.launch_exit);
-        ++bad;
-      }
-    }
-    if (bad > 0) return 1;
-  }
-  return 0;
+  WriteJsonFile(options.out_dir + "/summary.json", SummaryJson(options.seed, results));
+  return options.check ? CheckTrials(results) : 0;
 }

@@ -2,31 +2,18 @@
 
 #include <pthread.h>
 #include <sched.h>
-#include <sys/stat.h>
 #include <sys/wait.h>
-#include <unistd.h>
-
 #include <time.h>
+#include <unistd.h>
 
 #include <algorithm>
 #include <cerrno>
-#include <cmath>
 #include <cstdio>
-#include <cstdlib>
 #include <fstream>
 #include <sstream>
 #include <stdexcept>
 
 namespace harrier::tools {
-
-std::string SelfDir() {
-  char buffer[4096];
-  const ssize_t n = readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
-  if (n <= 0) return ".";
-  buffer[n] = '\0';
-  const std::string path(buffer);
-  return path.substr(0, path.find_last_of('/'));
-}
 
 std::vector<std::string> SplitCsv(const std::string& line) {
   std::vector<std::string> out;
@@ -67,29 +54,6 @@ int RunAndWait(const std::vector<std::string>& argv, const std::string& log_path
   int status = 0;
   waitpid(pid, &status, 0);
   return WIFEXITED(status) ? WEXITSTATUS(status) : 128 + WTERMSIG(status);
-}
-
-void MakeDirs(const std::string& path) {
-  std::string partial;
-  std::stringstream ss(path);
-  std::string part;
-  if (!path.empty() && path[0] == '/') partial = "/";
-  while (std::getline(ss, part, '/')) {
-    if (part.empty()) continue;
-    partial += part + "/";
-    if (mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) {
-      throw std::runtime_error("cannot create directory " + partial);
-    }
-  }
-}
-
-std::string JsonNumber(double value) { return std::isfinite(value) ? Fmt("%.6g", value) : "null"; }
-
-double JsonField(const std::string& json, const std::string& key, double fallback) {
-  const std::string needle = "\"" + key + "\": ";
-  const auto pos = json.find(needle);
-  if (pos == std::string::npos) return fallback;
-  return std::strtod(json.c_str() + pos + needle.size(), nullptr);
 }
 
 StallProbe::StallProbe(int priority, double period_ms) {

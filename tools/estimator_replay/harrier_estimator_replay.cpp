@@ -28,8 +28,9 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
+#include <stdexcept>
+#include <string>
 #include <vector>
 
 #include "harrier/config/config.hpp"
@@ -41,10 +42,10 @@
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/record/mcap.hpp"
 #include "harrier/services/conversions.hpp"
+#include "json_file.hpp"
 
 namespace harrier::record {
 namespace {
-
 
 template <typename PubSubT>
 bool Decode(const std::string& bytes, typename PubSubT::type* out) {
@@ -55,70 +56,79 @@ bool Decode(const std::string& bytes, typename PubSubT::type* out) {
   return type.deserialize(&payload, out);
 }
 
-int Run(const std::string& bag, const std::string& config_path, double tolerance,
-        double settle_s, double stall_window_s, const std::string& json_path, bool verbose) {
-  const auto config = config::LoadConfigOrThrow<config::Estimator>(config_path);
-  const model::DuctedFan fan(config::FromConfig(config.fan()));
-  estimator::Ekf ekf(fan, estimator::EkfConfigFromProto(config));
+// The estimator's inputs and outputs in a recording.
+struct Recording {
+  std::map<uint64_t, msg::Measurement> measurements;  // by header.seq
+  std::vector<msg::Command> commands;                 // by stamp (recording order among equals)
+  std::vector<msg::StateEstimate> states;             // the estimator's, by header.seq
+  bool damaged = false;                               // only a valid prefix was read
+};
 
+Recording ReadRecording(const std::string& bag) {
   mcap::Reader reader;
   if (!reader.Open(bag)) throw std::runtime_error(reader.error().what);
-  std::map<uint64_t, msg::Measurement> measurements;  // by header.seq
-  std::vector<msg::Command> commands;                 // in recording order
-  std::vector<msg::StateEstimate> states;
+  Recording rec;
   mcap::Message m;
   mcap::Reader::Status status;
   while ((status = reader.Next(&m)) == mcap::Reader::Status::kMessage) {
     const std::string& topic = reader.channels().at(m.channel_id).topic;
     if (topic == "harrier/measurement") {
       msg::Measurement x;
-      if (Decode<msg::MeasurementPubSubType>(m.data, &x)) measurements[x.header().seq()] = x;
+      if (Decode<msg::MeasurementPubSubType>(m.data, &x)) rec.measurements[x.header().seq()] = x;
     } else if (topic == "harrier/command") {
       msg::Command x;
-      if (Decode<msg::CommandPubSubType>(m.data, &x)) commands.push_back(x);
+      if (Decode<msg::CommandPubSubType>(m.data, &x)) rec.commands.push_back(x);
     } else if (topic == "harrier/state") {
       msg::StateEstimate x;
       if (Decode<msg::StateEstimatePubSubType>(m.data, &x) && x.header().source() == "estimator") {
-        states.push_back(x);
+        rec.states.push_back(x);
       }
     }
   }
-  const bool damaged = status == mcap::Reader::Status::kError;
-  if (damaged) {
+  rec.damaged = status == mcap::Reader::Status::kError;
+  if (rec.damaged) {
     std::printf("%s damaged at offset %llu: %s; replaying the valid prefix\n", bag.c_str(),
                 static_cast<unsigned long long>(reader.error().offset), reader.error().what.c_str());
   }
-  std::stable_sort(commands.begin(), commands.end(), [](const msg::Command& a, const msg::Command& b) {
-    return a.header().stamp_ns() < b.header().stamp_ns();
-  });
-  std::sort(states.begin(), states.end(), [](const msg::StateEstimate& a, const msg::StateEstimate& b) {
-    return a.header().seq() < b.header().seq();
-  });
-  if (states.empty() || measurements.empty()) {
-    std::printf("no estimator states or measurements in %s\n", bag.c_str());
-    return 1;
-  }
+  std::stable_sort(rec.commands.begin(), rec.commands.end(),
+                   [](const msg::Command& a, const msg::Command& b) {
+                     return a.header().stamp_ns() < b.header().stamp_ns();
+                   });
+  std::sort(rec.states.begin(), rec.states.end(),
+            [](const msg::StateEstimate& a, const msg::StateEstimate& b) {
+              return a.header().seq() < b.header().seq();
+            });
+  return rec;
+}
+
+// How the replay is laid over the recording (see the header).
+struct ReplayBase {
+  bool exact_mode = false;  // the first recorded estimate is the initialisation
+  bool have_epoch = false;  // the estimates carry the live filter's time base
+  int64_t epoch_ns = 0;
+  int64_t compare_from_ns = 0;
+};
+
+ReplayBase BaseOf(const Recording& rec, double settle_s) {
+  const msg::StateEstimate& first = rec.states.front();
+  ReplayBase base;
   // Exact mode: the first recorded estimate is the initialisation (nothing fused yet).
-  const bool exact_mode = states.front().fused() == 0 && states.front().rejected_gate() == 0 &&
-                          states.front().rejected_stale() == 0 &&
-                          states.front().rejected_non_finite() == 0;
+  base.exact_mode = first.fused() == 0 && first.rejected_gate() == 0 &&
+                    first.rejected_stale() == 0 && first.rejected_non_finite() == 0;
   // The live filter's own time base when the estimator publishes it (bit-exact replay);
   // else the first measurement's time (agreement to ~1e-12, see the header).
-  const bool have_epoch = states.front().filter_epoch_ns() != 0;
-  const int64_t epoch_ns =
-      have_epoch ? states.front().filter_epoch_ns()
-      : measurements.count(states.front().measurement_seq()) != 0
-          ? measurements.at(states.front().measurement_seq()).sample_time_ns()
-          : measurements.begin()->second.sample_time_ns();
-  const int64_t compare_from_ns =
-      exact_mode ? 0 : epoch_ns + static_cast<int64_t>(settle_s * 1e9);
+  base.have_epoch = first.filter_epoch_ns() != 0;
+  base.epoch_ns = base.have_epoch ? first.filter_epoch_ns()
+                  : rec.measurements.count(first.measurement_seq()) != 0
+                      ? rec.measurements.at(first.measurement_seq()).sample_time_ns()
+                      : rec.measurements.begin()->second.sample_time_ns();
+  base.compare_from_ns = base.exact_mode ? 0 : base.epoch_ns + static_cast<int64_t>(settle_s * 1e9);
+  return base;
+}
 
-  std::size_t next_command = 0;
+struct ReplayCounts {
   uint64_t stalls = 0;
   uint64_t after_stall = 0;
-  int64_t stall_until_ns = 0;
-  uint64_t prev_measurement_seq = 0;
-  int64_t prev_stamp_ns = 0;
   uint64_t compared = 0;
   uint64_t bit_exact = 0;
   uint64_t outside = 0;
@@ -126,107 +136,148 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
   uint64_t missing_measurements = 0;
   double max_state_err = 0.0;
   double max_cov_err = 0.0;
-  for (const msg::StateEstimate& s : states) {
-    const auto mit = measurements.find(s.measurement_seq());
-    if (mit == measurements.end()) {
-      ++missing_measurements;  // the recorder missed it: the replay cannot follow exactly
+};
+
+// Largest relative difference, against max(1, |recorded|), over `n` entries; `exact`
+// turns false at the first that differs at all.
+template <typename Array>
+double RelativeError(const Array& recorded, const Array& replayed, int n, bool* exact) {
+  double err = 0.0;
+  for (int i = 0; i < n; ++i) {
+    const double a = recorded[static_cast<std::size_t>(i)];
+    const double b = replayed[static_cast<std::size_t>(i)];
+    *exact = *exact && a == b;
+    err = std::max(err, std::abs(a - b) / std::max(1.0, std::abs(a)));
+  }
+  return err;
+}
+
+// Feeds every recorded estimate's measurement (and input) into `ekf` and compares.
+ReplayCounts Replay(const Recording& rec, const ReplayBase& base, double tolerance,
+                    double stall_window_s, bool verbose, estimator::Ekf* ekf) {
+  ReplayCounts n;
+  std::size_t next_command = 0;
+  int64_t stall_until_ns = 0;
+  uint64_t prev_measurement_seq = 0;
+  int64_t prev_stamp_ns = 0;
+  for (const msg::StateEstimate& s : rec.states) {
+    const auto mit = rec.measurements.find(s.measurement_seq());
+    if (mit == rec.measurements.end()) {
+      ++n.missing_measurements;  // the recorder missed it: the replay cannot follow exactly
       continue;
     }
     const msg::Measurement& meas = mit->second;
-    if (have_epoch) {
+    if (base.have_epoch) {
       // The estimate records the input its prediction held: exact, whatever the order in
       // which commands and measurements reached the live process.
-      ekf.SetInput(model::InputVector(s.input_used()[0], s.input_used()[1]));
+      ekf->SetInput(model::InputVector(s.input_used()[0], s.input_used()[1]));
     } else {
       // Older recordings: commands published before this estimate were its input.
-      while (next_command < commands.size() &&
-             commands[next_command].header().stamp_ns() < s.header().stamp_ns()) {
-        ekf.SetInput(services::FromMsg(commands[next_command]));
+      while (next_command < rec.commands.size() &&
+             rec.commands[next_command].header().stamp_ns() < s.header().stamp_ns()) {
+        ekf->SetInput(services::FromMsg(rec.commands[next_command]));
         ++next_command;
       }
     }
-    ekf.Update(services::NsToS(meas.sample_time_ns(), epoch_ns), services::FromMsg(meas));
+    ekf->Update(services::NsToS(meas.sample_time_ns(), base.epoch_ns), services::FromMsg(meas));
     // A stall: the estimator skipped measurements (its keep-last-1 reader kept the newest)
     // or published nothing for 4 periods. The input order is then not recoverable.
     if (prev_measurement_seq != 0 &&
         (s.measurement_seq() > prev_measurement_seq + 1 ||
          s.header().stamp_ns() - prev_stamp_ns > 20000000)) {
-      ++stalls;
+      ++n.stalls;
       stall_until_ns = meas.sample_time_ns() + static_cast<int64_t>(stall_window_s * 1e9);
     }
     prev_measurement_seq = s.measurement_seq();
     prev_stamp_ns = s.header().stamp_ns();
-    if (!ekf.initialized() || meas.sample_time_ns() < compare_from_ns) continue;
+    if (!ekf->initialized() || meas.sample_time_ns() < base.compare_from_ns) continue;
     msg::StateEstimate replayed;
-    services::ToMsg(ekf.state(), ekf.covariance(), &replayed);
+    services::ToMsg(ekf->state(), ekf->covariance(), &replayed);
     bool exact = true;
-    double state_err = 0.0;
-    double cov_err = 0.0;
-    for (int i = 0; i < 6; ++i) {
-      const double a = s.state()[static_cast<std::size_t>(i)];
-      const double b = replayed.state()[static_cast<std::size_t>(i)];
-      exact = exact && a == b;
-      state_err = std::max(state_err, std::abs(a - b) / std::max(1.0, std::abs(a)));
+    const double state_err = RelativeError(s.state(), replayed.state(), 6, &exact);
+    const double cov_err = RelativeError(s.covariance(), replayed.covariance(), 36, &exact);
+    const estimator::EkfStats& st = ekf->stats();
+    if (base.exact_mode && (st.fused != s.fused() || st.rejected_gate != s.rejected_gate() ||
+                            st.rejected_stale != s.rejected_stale() ||
+                            st.rejected_non_finite != s.rejected_non_finite())) {
+      ++n.counter_mismatch;
     }
-    for (int i = 0; i < 36; ++i) {
-      const double a = s.covariance()[static_cast<std::size_t>(i)];
-      const double b = replayed.covariance()[static_cast<std::size_t>(i)];
-      exact = exact && a == b;
-      cov_err = std::max(cov_err, std::abs(a - b) / std::max(1.0, std::abs(a)));
-    }
-    const estimator::EkfStats& st = ekf.stats();
-    if (exact_mode && (st.fused != s.fused() || st.rejected_gate != s.rejected_gate() ||
-                       st.rejected_stale != s.rejected_stale() ||
-                       st.rejected_non_finite != s.rejected_non_finite())) {
-      ++counter_mismatch;
-    }
-    ++compared;
-    if (exact) ++bit_exact;
+    ++n.compared;
+    if (exact) ++n.bit_exact;
     if (std::max(state_err, cov_err) > tolerance && meas.sample_time_ns() < stall_until_ns) {
-      ++after_stall;  // reported, not held against the replay
+      ++n.after_stall;  // reported, not held against the replay
     } else if (std::max(state_err, cov_err) > tolerance) {
-      if (verbose && outside < 20) {
-        std::printf("  outside: estimate %llu (measurement %llu, t = %.3f s): state error %.3g, "
-                    "covariance error %.3g\n",
-                    static_cast<unsigned long long>(s.header().seq()),
-                    static_cast<unsigned long long>(meas.header().seq()),
-                    1e-9 * static_cast<double>(meas.sample_time_ns() - epoch_ns), state_err, cov_err);
+      if (verbose && n.outside < 20) {
+        std::printf(
+            "  outside: estimate %llu (measurement %llu, t = %.3f s): state error %.3g, "
+            "covariance error %.3g\n",
+            static_cast<unsigned long long>(s.header().seq()),
+            static_cast<unsigned long long>(meas.header().seq()),
+            1e-9 * static_cast<double>(meas.sample_time_ns() - base.epoch_ns), state_err, cov_err);
       }
-      ++outside;
+      ++n.outside;
     }
-    max_state_err = std::max(max_state_err, state_err);
-    max_cov_err = std::max(max_cov_err, cov_err);
+    n.max_state_err = std::max(n.max_state_err, state_err);
+    n.max_cov_err = std::max(n.max_cov_err, cov_err);
   }
-  const bool pass = compared > 0 && outside == 0 && counter_mismatch == 0 && exact_mode;
-  std::printf("estimator replay of %s (%s mode%s)\n", bag.c_str(),
-              exact_mode ? "exact" : "settled",
-              exact_mode ? ": the recording starts at the filter's initialisation"
-                         : ": the recorder missed the initialisation; compared after the settle time");
-  std::printf("  recorded: %zu estimates, %zu measurements, %zu commands; %llu estimates' measurements not recorded\n",
-              states.size(), measurements.size(), commands.size(),
-              static_cast<unsigned long long>(missing_measurements));
-  std::printf("  compared %llu estimates: %llu bit-exact, max relative error state %.3g, covariance %.3g "
-              "(tolerance %.1g), %llu outside, %llu counter mismatches\n",
-              static_cast<unsigned long long>(compared), static_cast<unsigned long long>(bit_exact),
-              max_state_err, max_cov_err, tolerance, static_cast<unsigned long long>(outside),
-              static_cast<unsigned long long>(counter_mismatch));
-  std::printf("  %llu stalls seen (estimator skipped measurements or paused > 20 ms); %llu estimates "
-              "within %.2f s after one differ by more than the tolerance (input order not "
-              "recoverable), not counted as outside\n",
-              static_cast<unsigned long long>(stalls), static_cast<unsigned long long>(after_stall),
-              stall_window_s);
+  return n;
+}
+
+void PrintReport(const std::string& bag, const Recording& rec, const ReplayBase& base,
+                 const ReplayCounts& n, double tolerance, double stall_window_s, bool pass) {
+  std::printf(
+      "estimator replay of %s (%s mode%s)\n", bag.c_str(), base.exact_mode ? "exact" : "settled",
+      base.exact_mode ? ": the recording starts at the filter's initialisation"
+                      : ": the recorder missed the initialisation; compared after the settle time");
+  std::printf(
+      "  recorded: %zu estimates, %zu measurements, %zu commands; %llu estimates' measurements not "
+      "recorded\n",
+      rec.states.size(), rec.measurements.size(), rec.commands.size(),
+      static_cast<unsigned long long>(n.missing_measurements));
+  std::printf(
+      "  compared %llu estimates: %llu bit-exact, max relative error state %.3g, covariance %.3g "
+      "(tolerance %.1g), %llu outside, %llu counter mismatches\n",
+      static_cast<unsigned long long>(n.compared), static_cast<unsigned long long>(n.bit_exact),
+      n.max_state_err, n.max_cov_err, tolerance, static_cast<unsigned long long>(n.outside),
+      static_cast<unsigned long long>(n.counter_mismatch));
+  std::printf(
+      "  %llu stalls seen (estimator skipped measurements or paused > 20 ms); %llu estimates "
+      "within %.2f s after one differ by more than the tolerance (input order not "
+      "recoverable), not counted as outside\n",
+      static_cast<unsigned long long>(n.stalls), static_cast<unsigned long long>(n.after_stall),
+      stall_window_s);
   std::printf("  %s\n", pass ? "PASS" : "FAIL");
-  if (!json_path.empty()) {
-    std::ofstream(json_path) << "{\"mode\": \"" << (exact_mode ? "exact" : "settled")
-                             << "\", \"compared\": " << compared << ", \"bit_exact\": " << bit_exact
-                             << ", \"max_state_rel_error\": " << max_state_err
-                             << ", \"max_covariance_rel_error\": " << max_cov_err
-                             << ", \"tolerance\": " << tolerance << ", \"outside\": " << outside
-                             << ", \"counter_mismatches\": " << counter_mismatch
-                             << ", \"stalls\": " << stalls << ", \"after_stall\": " << after_stall
-                             << ", \"pass\": " << (pass ? "true" : "false") << "}\n";
+}
+
+int Run(const std::string& bag, const std::string& config_path, double tolerance, double settle_s,
+        double stall_window_s, const std::string& json_path, bool verbose) {
+  const auto config = config::LoadConfigOrThrow<config::Estimator>(config_path);
+  const model::DuctedFan fan(config::FromConfig(config.fan()));
+  estimator::Ekf ekf(fan, estimator::EkfConfigFromProto(config));
+
+  const Recording rec = ReadRecording(bag);
+  if (rec.states.empty() || rec.measurements.empty()) {
+    std::printf("no estimator states or measurements in %s\n", bag.c_str());
+    return 1;
   }
-  if (damaged) return 3;
+  const ReplayBase base = BaseOf(rec, settle_s);
+  const ReplayCounts n = Replay(rec, base, tolerance, stall_window_s, verbose, &ekf);
+  const bool pass = n.compared > 0 && n.outside == 0 && n.counter_mismatch == 0 && base.exact_mode;
+  PrintReport(bag, rec, base, n, tolerance, stall_window_s, pass);
+  if (!json_path.empty()) {
+    tools::WriteJsonFile(json_path, {{"mode", base.exact_mode ? "exact" : "settled"},
+                                     {"compared", n.compared},
+                                     {"bit_exact", n.bit_exact},
+                                     {"max_state_rel_error", n.max_state_err},
+                                     {"max_covariance_rel_error", n.max_cov_err},
+                                     {"tolerance", tolerance},
+                                     {"outside", n.outside},
+                                     {"counter_mismatches", n.counter_mismatch},
+                                     {"stalls", n.stalls},
+                                     {"after_stall", n.after_stall},
+                                     {"pass", pass}});
+  }
+  if (rec.damaged) return 3;
   return pass ? 0 : 1;
 }
 
@@ -246,7 +297,7 @@ int main(int argc, char** argv) {
   app.add_option("--config", config, "the estimator's configuration of that run")->required();
   app.add_option("--tolerance", tolerance, "max relative error per state/covariance entry");
   app.add_option("--settle-s", settle_s, "settled mode: compare estimates after S seconds");
-  app.add_option("--json", json, "write the result as JSON");
+  app.add_option("--json", json, "write the result as JSON (non-finite numbers as null)");
   app.add_option("--stall-window-s", stall_window_s,
                  "after a detected stall, differences are reported but not failed for S seconds");
   app.add_flag("--verbose,-v", verbose, "list the first estimates outside the tolerance");

@@ -4,16 +4,15 @@
 // max, and the wake-ups later than two periods, which no process on the machine can beat
 // (a command gap at io_bridge is at least as long). No DDS, nothing else running.
 //   harrier_jitter [--duration 15] [--period-ms 5] [--realtime-priority 50] [--json FILE]
+#include <CLI/CLI.hpp>
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <string>
 #include <thread>
 
-#include <CLI/CLI.hpp>
-
 #include "harrier/services/latency.hpp"
 #include "harrier/services/runtime.hpp"
+#include "json_file.hpp"
 #include "tool_util.hpp"
 
 int main(int argc, char** argv) {
@@ -26,7 +25,7 @@ int main(int argc, char** argv) {
   app.add_option("--period-ms", period_ms, "sleep period [ms]")->check(CLI::Range(0.1, 1000.0));
   app.add_option("--realtime-priority", priority, "SCHED_FIFO priority 1-99 (0: default scheduler)")
       ->check(CLI::Range(0, 99));
-  app.add_option("--json", json_path, "also write the report as JSON");
+  app.add_option("--json", json_path, "also write the report as JSON (non-finite numbers as null)");
   CLI11_PARSE(app, argc, argv);
 
   const long long start_ns = harrier::services::NowNs();  // the probe's stall stamps' clock
@@ -54,13 +53,15 @@ int main(int argc, char** argv) {
                 st.gap_ms);
   }
   if (!json_path.empty()) {
-    std::ofstream json(json_path);
-    json << "{\"period_ms\": " << period_ms << ", \"duration_s\": " << duration_s
-         << ", \"priority\": " << (realtime ? priority : 0) << ", \"wakeups\": " << late_ms.count()
-         << ", \"late_p50_ms\": " << late_ms.Percentile(50) << ", \"late_p99_ms\": "
-         << late_ms.Percentile(99) << ", \"late_max_ms\": " << late_ms.Max()
-         << ", \"gaps_over_2_periods\": " << stalls.size() << "}\n";
-    if (!json) {
+    const harrier::tools::Json json = {{"period_ms", period_ms},
+                                       {"duration_s", duration_s},
+                                       {"priority", realtime ? priority : 0},
+                                       {"wakeups", late_ms.count()},
+                                       {"late_p50_ms", late_ms.Percentile(50)},
+                                       {"late_p99_ms", late_ms.Percentile(99)},
+                                       {"late_max_ms", late_ms.Max()},
+                                       {"gaps_over_2_periods", stalls.size()}};
+    if (!harrier::tools::WriteJsonFile(json_path, json)) {
       std::fprintf(stderr, "cannot write %s\n", json_path.c_str());
       return 1;
     }

@@ -1,10 +1,9 @@
 // harrier_latency: attaches to a running stack and prints the per-hop latency
 // (measurement -> state -> command) over a window, p50 / p99 / max.
-#include <cstdio>
-#include <fstream>
+#include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
-#include <spdlog/spdlog.h>
+#include <cstdio>
 
 #include "harrier/services/dds.hpp"
 #include "harrier/services/node.hpp"
@@ -17,7 +16,8 @@ int main(int argc, char** argv) {
       "latency", argc, argv, /*config_required=*/false,
       [&](CLI::App& app) {
         app.add_option("--duration", duration_s, "measurement window [s]")->check(CLI::Range(0.1, 3600.0));
-        app.add_option("--json", json_path, "also write the report as JSON");
+        app.add_option("--json", json_path,
+                       "also write the report as JSON (non-finite numbers as null)");
       },
       [&](const harrier::services::NodeOptions& node) {
         namespace hs = harrier::services;
@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
           return static_cast<int>(hs::kExitFailure);
         }
         std::printf("%s", monitor.LatencyReport().c_str());
-        if (!json_path.empty()) std::ofstream(json_path) << monitor.LatencyJson() << "\n";
+        if (!json_path.empty()) harrier::tools::WriteJsonFile(json_path, monitor.LatencyJson());
         return static_cast<int>(hs::kExitOk);
       });
 }

@@ -17,7 +17,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
-#include <fstream>
+#include <filesystem>
 #include <map>
 #include <memory>
 #include <string>
@@ -29,6 +29,7 @@
 #include "harrier/services/dds.hpp"
 #include "harrier/services/node.hpp"
 #include "harrier/services/topics.hpp"
+#include "json_file.hpp"
 #include "launch_config.pb.h"
 #include "monitor.hpp"
 
@@ -57,14 +58,6 @@ struct FaultRecord {
 std::string Dirname(const std::string& path) {
   const auto slash = path.find_last_of('/');
   return slash == std::string::npos ? "." : path.substr(0, slash);
-}
-
-std::string SelfDir() {
-  char buffer[4096];
-  const ssize_t n = readlink("/proc/self/exe", buffer, sizeof(buffer) - 1);
-  if (n <= 0) return ".";
-  buffer[n] = '\0';
-  return Dirname(buffer);
 }
 
 std::string Absolute(const std::string& base_dir, const std::string& path) {
@@ -163,238 +156,298 @@ struct Flags {
   std::string trace_prefix;  // <prefix>truth.csv and <prefix>trajectory.csv
 };
 
-int Run(const NodeOptions& node, const Flags& flags) {
-  const auto launch = config::LoadConfigOrThrow<config::Launch>(node.config_path);
-  if (launch.process_size() == 0) {
-    throw config::ConfigError("invalid configuration:\n" + node.config_path +
-                      ": field 'process': at least one process is required");
-  }
-  const std::string launch_dir = Dirname(node.config_path);
-  const std::string bin_dir = SelfDir();
-  double duration_s = launch.has_duration_s() ? launch.duration_s() : 12.0;
-  if (flags.duration_s >= 0) duration_s = flags.duration_s;
-  if (flags.keep_flying) duration_s = 0.0;
-  const double progress_s = launch.has_progress_period_s() ? launch.progress_period_s() : 1.0;
-  const double startup_timeout_s =
-      launch.has_startup_timeout_s() ? launch.startup_timeout_s() : 30.0;
-  double target_x = launch.mission().target_x_m();
-  double target_z = launch.mission().target_z_m();
+// The launch file, checked, and what follows from it with the flags: nothing is started
+// before every binary and config has been found.
+struct LaunchPlan {
+  config::Launch launch;
+  std::string launch_dir;
+  double duration_s = 12.0;  // 0: until Ctrl-C
+  double progress_s = 1.0;
+  double startup_timeout_s = 30.0;
+  std::vector<std::vector<std::string>> commands;  // one argv per process, in file order
+  std::vector<config::Fault> faults;               // by time (file order among equals)
+};
 
-  // Check every binary and config before starting anything.
-  std::vector<std::vector<std::string>> commands;
-  std::map<std::string, int> names;
-  for (const auto& p : launch.process()) {
-    if (names[p.name()]++ > 0) {
-      throw config::ConfigError("invalid configuration:\n" + node.config_path + ": process name '" +
-                        p.name() + "' is used twice");
-    }
-    const std::string exe = p.executable().find('/') == std::string::npos
-                                ? bin_dir + "/" + p.executable()
-                                : Absolute(launch_dir, p.executable());
-    if (access(exe.c_str(), X_OK) != 0) {
-      throw config::ConfigError("invalid configuration:\n" + node.config_path + ": process '" + p.name() +
-                        "': executable '" + exe + "' not found or not executable");
-    }
-    std::vector<std::string> argv = {exe};
-    if (p.has_config()) {
-      const std::string cfg = Absolute(launch_dir, p.config());
-      if (access(cfg.c_str(), R_OK) != 0) {
-        throw config::ConfigError("invalid configuration:\n" + node.config_path + ": process '" +
-                          p.name() + "': config '" + cfg + "' cannot be read");
-      }
-      argv.insert(argv.end(), {"--config", cfg});
-    }
-    argv.insert(argv.end(), {"--domain", std::to_string(node.domain_id), "--dds-profiles",
-                             node.profiles_file, "--name", p.name()});
-    const uint32_t priority = p.realtime_priority() > 0 ? p.realtime_priority() : launch.realtime_priority();
-    if (priority > 0) argv.insert(argv.end(), {"--realtime-priority", std::to_string(priority)});
-    argv.insert(argv.end(), p.args().begin(), p.args().end());
-    commands.push_back(argv);
-  }
+[[noreturn]] void Refuse(const std::string& config_path, const std::string& what) {
+  throw config::ConfigError("invalid configuration:\n" + config_path + ": " + what);
+}
 
+// The argv of one process: its executable (bare names from the launcher's own bin/), its
+// config and the node flags every Harrier process takes.
+std::vector<std::string> ProcessCommand(const NodeOptions& node, const config::Launch& launch,
+                                        const config::Process& p, const std::string& launch_dir,
+                                        const std::string& bin_dir) {
+  const std::string exe = p.executable().find('/') == std::string::npos
+                              ? bin_dir + "/" + p.executable()
+                              : Absolute(launch_dir, p.executable());
+  if (access(exe.c_str(), X_OK) != 0) {
+    Refuse(node.config_path,
+           "process '" + p.name() + "': executable '" + exe + "' not found or not executable");
+  }
+  std::vector<std::string> argv = {exe};
+  if (p.has_config()) {
+    const std::string cfg = Absolute(launch_dir, p.config());
+    if (access(cfg.c_str(), R_OK) != 0) {
+      Refuse(node.config_path, "process '" + p.name() + "': config '" + cfg + "' cannot be read");
+    }
+    argv.insert(argv.end(), {"--config", cfg});
+  }
+  argv.insert(argv.end(), {"--domain", std::to_string(node.domain_id), "--dds-profiles",
+                           node.profiles_file, "--name", p.name()});
+  const uint32_t priority =
+      p.realtime_priority() > 0 ? p.realtime_priority() : launch.realtime_priority();
+  if (priority > 0) argv.insert(argv.end(), {"--realtime-priority", std::to_string(priority)});
+  argv.insert(argv.end(), p.args().begin(), p.args().end());
+  return argv;
+}
+
+// Every fault names a process of the file and a known action; returns them by time.
+std::vector<config::Fault> CheckedFaults(const std::string& config_path,
+                                         const config::Launch& launch,
+                                         const std::map<std::string, int>& names) {
+  static const std::vector<std::string> kActions = {"KILL", "STOP", "CONT",    "TERM",
+                                                    "INT",  "FAIL", "RECOVER", "RESTART"};
   for (const auto& f : launch.fault()) {
-    static const std::vector<std::string> kActions = {"KILL", "STOP", "CONT", "TERM", "INT",
-                                                      "FAIL", "RECOVER", "RESTART"};
     if (names.count(f.process()) == 0) {
-      throw config::ConfigError("invalid configuration:\n" + node.config_path + ": fault at " +
-                        std::to_string(f.at_s()) + " s: no process named '" + f.process() + "'");
+      Refuse(config_path,
+             "fault at " + std::to_string(f.at_s()) + " s: no process named '" + f.process() + "'");
     }
     if (std::find(kActions.begin(), kActions.end(), f.action()) == kActions.end()) {
-      throw config::ConfigError("invalid configuration:\n" + node.config_path + ": fault action '" +
-                        f.action() + "': must be one of KILL STOP CONT TERM INT FAIL RECOVER RESTART");
+      Refuse(config_path, "fault action '" + f.action() +
+                              "': must be one of KILL STOP CONT TERM INT FAIL RECOVER RESTART");
     }
   }
-  std::vector<const config::Fault*> faults;
-  for (const auto& f : launch.fault()) faults.push_back(&f);
-  std::stable_sort(faults.begin(), faults.end(),
-                   [](const config::Fault* a, const config::Fault* b) { return a->at_s() < b->at_s(); });
-  std::size_t next_fault = 0;
-  std::vector<FaultRecord> fault_log;
+  std::vector<config::Fault> faults(launch.fault().begin(), launch.fault().end());
+  std::stable_sort(
+      faults.begin(), faults.end(),
+      [](const config::Fault& a, const config::Fault& b) { return a.at_s() < b.at_s(); });
+  return faults;
+}
 
-  if (launch.monitor_realtime_priority() > 0) {
-    sched_param param{};
-    param.sched_priority = static_cast<int>(launch.monitor_realtime_priority());
-    if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &param) != 0) {
-      spdlog::warn("monitor SCHED_FIFO priority {} refused ({}): latency figures include the "
-                   "monitor's own scheduling",
-                   param.sched_priority, std::strerror(errno));
-    }
+LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
+  LaunchPlan plan;
+  plan.launch = config::LoadConfigOrThrow<config::Launch>(node.config_path);
+  const config::Launch& launch = plan.launch;
+  if (launch.process_size() == 0) {
+    Refuse(node.config_path, "field 'process': at least one process is required");
   }
-  // Owned by pointer so that they can be deleted before the children stop (see below).
-  auto participant = std::make_unique<Participant>(MakeParticipantOptions(node));
-  auto monitor = std::make_unique<StackMonitor>(*participant);
-  auto mission_writer = std::make_unique<Writer<msg::MissionPubSubType>>(
-      *participant, topics::kMission, topics::kMissionWriter);
-  msg::Mission mission;
-  mission.vehicle_id(launch.mission().vehicle_id());
-  mission.mission_id(1);
-  mission.target_x_m(target_x);
-  mission.target_z_m(target_z);
-  mission_writer->Publish(mission);  // TRANSIENT_LOCAL: late joiners get it too
-  int next_change = 0;
-  double check_from_s = 0.0;  // the check restarts its clock at each target change
+  plan.launch_dir = Dirname(node.config_path);
+  if (launch.has_duration_s()) plan.duration_s = launch.duration_s();
+  if (flags.duration_s >= 0) plan.duration_s = flags.duration_s;
+  if (flags.keep_flying) plan.duration_s = 0.0;
+  if (launch.has_progress_period_s()) plan.progress_s = launch.progress_period_s();
+  if (launch.has_startup_timeout_s()) plan.startup_timeout_s = launch.startup_timeout_s();
+  const std::string bin_dir =
+      std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
+  std::map<std::string, int> names;
+  for (const auto& p : launch.process()) {
+    if (names[p.name()]++ > 0)
+      Refuse(node.config_path, "process name '" + p.name() + "' is used twice");
+    plan.commands.push_back(ProcessCommand(node, launch, p, plan.launch_dir, bin_dir));
+  }
+  plan.faults = CheckedFaults(node.config_path, launch, names);
+  return plan;
+}
 
-  spdlog::info("domain {}, {} processes, run {} s after the plant goes live", node.domain_id,
-               commands.size(), duration_s > 0 ? std::to_string(duration_s) : "until Ctrl-C");
+void RaiseMonitorPriority(const config::Launch& launch) {
+  if (launch.monitor_realtime_priority() == 0) return;
+  sched_param param{};
+  param.sched_priority = static_cast<int>(launch.monitor_realtime_priority());
+  if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &param) != 0) {
+    spdlog::warn(
+        "monitor SCHED_FIFO priority {} refused ({}): latency figures include the "
+        "monitor's own scheduling",
+        param.sched_priority, std::strerror(errno));
+  }
+}
+
+std::vector<Child> StartChildren(const LaunchPlan& plan) {
   std::vector<Child> children;
-  for (std::size_t i = 0; i < commands.size(); ++i) {
+  for (std::size_t i = 0; i < plan.commands.size(); ++i) {
     Child c;
-    c.name = launch.process(static_cast<int>(i)).name();
-    c.stop_last = launch.process(static_cast<int>(i)).stop_last();
-    c.argv = commands[i];
-    c.pid = Spawn(commands[i]);
+    c.name = plan.launch.process(static_cast<int>(i)).name();
+    c.stop_last = plan.launch.process(static_cast<int>(i)).stop_last();
+    c.argv = plan.commands[i];
+    c.pid = Spawn(plan.commands[i]);
     if (c.pid < 0) throw std::runtime_error("fork failed for " + c.name);
     children.push_back(c);
   }
+  return children;
+}
 
-  const auto& check = launch.hover_check();
-  const bool checking = launch.has_hover_check();
-  const double check_after_s = check.has_check_after_s() ? check.check_after_s() : 10.0;
-  const double max_x_err = check.has_max_x_error_m() ? check.max_x_error_m() : 0.05;
-  const double max_theta_err_deg =
-      check.has_max_theta_error_deg() ? check.max_theta_error_deg() : 1.0;
-  double worst_x_err = 0.0;
+// The hover check's limits and, as the flight goes on, its worst errors.
+struct HoverCheck {
+  bool enabled = false;
+  double after_s = 10.0;
+  double max_x_err_m = 0.05;
+  double max_theta_err_deg = 1.0;
+  double worst_x_err_m = 0.0;
   double worst_theta_err_deg = 0.0;
-  uint64_t checked_samples = 0;
-  uint64_t last_truth_count = 0;
+  uint64_t samples = 0;
 
-  int exit_code = kExitOk;
-  std::string died;
-  const int64_t trace_epoch_ns = NowNs();
-  if (!flags.trace_prefix.empty()) {
-    monitor->StartTrace(flags.trace_prefix + "truth.csv", flags.trace_prefix + "trajectory.csv",
-                       flags.trace_prefix + "command.csv", trace_epoch_ns);
+  bool ok() const {
+    return enabled && samples > 0 && worst_x_err_m < max_x_err_m &&
+           worst_theta_err_deg < max_theta_err_deg;
   }
-  const auto start = std::chrono::steady_clock::now();
-  std::chrono::steady_clock::time_point live_at{};
+};
+
+HoverCheck HoverCheckFrom(const config::Launch& launch) {
+  const auto& c = launch.hover_check();
+  HoverCheck check;
+  check.enabled = launch.has_hover_check();
+  if (c.has_check_after_s()) check.after_s = c.check_after_s();
+  if (c.has_max_x_error_m()) check.max_x_err_m = c.max_x_error_m();
+  if (c.has_max_theta_error_deg()) check.max_theta_err_deg = c.max_theta_error_deg();
+  return check;
+}
+
+// What the supervise loop changes as the flight goes on.
+struct Flight {
+  msg::Mission mission;  // the newest one published
+  int next_change = 0;
+  double check_from_s = 0.0;  // the check restarts its clock at each target change
+  std::size_t next_fault = 0;
+  std::vector<FaultRecord> fault_log;
+  uint64_t last_truth_count = 0;
   bool live = false;
+  std::chrono::steady_clock::time_point live_at{};
+  int exit_code = kExitOk;
+};
+
+// The launcher's own participant and endpoints. Owned by pointer so that they can be
+// deleted before the children stop (see Run).
+struct Watch {
+  std::unique_ptr<Participant> participant;
+  std::unique_ptr<StackMonitor> monitor;
+  std::unique_ptr<Writer<msg::MissionPubSubType>> mission_writer;
+};
+
+void PublishDueMissionChange(const config::Launch& launch, double t_live,
+                             Writer<msg::MissionPubSubType>* writer, Flight* flight) {
+  if (flight->next_change >= launch.mission_change_size() ||
+      t_live < launch.mission_change(flight->next_change).at_s()) {
+    return;
+  }
+  const auto& change = launch.mission_change(flight->next_change++);
+  msg::Mission& mission = flight->mission;
+  mission.mission_id(mission.mission_id() + 1);
+  mission.target_x_m(change.target_x_m());
+  mission.target_z_m(change.target_z_m());
+  writer->Publish(mission);
+  flight->check_from_s = t_live;
+  spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission.mission_id(),
+               mission.target_x_m(), mission.target_z_m());
+}
+
+void InjectFault(const config::Fault& f, double t_live, const std::string& launch_dir,
+                 std::vector<Child>* children) {
+  auto it = std::find_if(children->begin(), children->end(),
+                         [&](const Child& c) { return c.name == f.process(); });
+  if (f.action() == "RESTART") {
+    if (!it->exited) {
+      spdlog::warn("fault RESTART {}: still running, not restarted", f.process());
+      return;
+    }
+    if (f.has_restart_config()) {
+      auto cfg = std::find(it->argv.begin(), it->argv.end(), "--config");
+      if (cfg != it->argv.end()) *(cfg + 1) = Absolute(launch_dir, f.restart_config());
+    }
+    it->pid = Spawn(it->argv);
+    it->exited = false;
+    it->end_expected = false;
+    spdlog::warn("fault at {:.3f} s: RESTART {} (pid {})", t_live, f.process(), it->pid);
+  } else if (!it->exited) {
+    const std::map<std::string, int> kSignals = {
+        {"KILL", SIGKILL}, {"STOP", SIGSTOP}, {"CONT", SIGCONT},   {"TERM", SIGTERM},
+        {"INT", SIGINT},   {"FAIL", SIGUSR1}, {"RECOVER", SIGUSR2}};
+    const int sig = kSignals.at(f.action());
+    if (sig == SIGKILL || sig == SIGTERM || sig == SIGINT) it->end_expected = true;
+    kill(it->pid, sig);
+    spdlog::warn("fault at {:.3f} s: {} -> {} (pid {})", t_live, f.action(), f.process(), it->pid);
+  }
+}
+
+void InjectDueFaults(const LaunchPlan& plan, double t_live, std::vector<Child>* children,
+                     Flight* flight) {
+  while (flight->next_fault < plan.faults.size() &&
+         t_live >= plan.faults[flight->next_fault].at_s()) {
+    const config::Fault& f = plan.faults[flight->next_fault++];
+    const FaultRecord record{t_live, f.process(), f.action(), NowNs()};
+    InjectFault(f, t_live, plan.launch_dir, children);
+    flight->fault_log.push_back(record);
+  }
+}
+
+// Each new truth sample, from check.after_s after the last target was set.
+void SampleHoverCheck(const StackMonitor::Snapshot& snap, double t_live, Flight* flight,
+                      HoverCheck* check) {
+  if (snap.truths == flight->last_truth_count) return;
+  flight->last_truth_count = snap.truths;
+  if (t_live - flight->check_from_s < check->after_s) return;
+  const double x_err = std::abs(snap.truth.state()[0] - flight->mission.target_x_m());
+  const double th_err = std::abs(snap.truth.state()[2] - kPi / 2) * 180.0 / kPi;
+  check->worst_x_err_m = std::max(check->worst_x_err_m, x_err);
+  check->worst_theta_err_deg = std::max(check->worst_theta_err_deg, th_err);
+  ++check->samples;
+}
+
+void PrintProgress(const StackMonitor::Snapshot& snap, double t_live) {
+  if (!snap.have_truth) return;
+  std::printf("[t=%6.2f s] x=%+8.4f m  z=%+8.4f m  theta=%7.2f deg  mode=%-10s cmds=%llu%s\n",
+              t_live, snap.truth.state()[0], snap.truth.state()[1],
+              snap.truth.state()[2] * 180.0 / kPi,
+              snap.have_command ? ToString(snap.command.mode()) : "none",
+              static_cast<unsigned long long>(snap.truth.commands_received()),
+              snap.truth.safe_command_active() ? "  SAFE COMMAND" : "");
+  std::fflush(stdout);
+}
+
+// Until the flight time is over, Ctrl-C, a process dies or the plant never goes live.
+void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<Child>* children,
+               HoverCheck* check, Flight* flight) {
+  const auto start = std::chrono::steady_clock::now();
   auto next_progress = start;
   while (!ShutdownRequested()) {
-    if (ReapChildren(&children, &died)) {
+    std::string died;
+    if (ReapChildren(children, &died)) {
       spdlog::error("{}: stopping the stack", died);
-      exit_code = kExitFailure;
-      break;
+      flight->exit_code = kExitFailure;
+      return;
     }
     const auto now = std::chrono::steady_clock::now();
-    const StackMonitor::Snapshot snap = monitor->Get();
-    if (!live && snap.have_truth && snap.truth.armed()) {
-      live = true;
-      live_at = now;
-      monitor->ResetLatency();  // start-up transients are not the loop's latency
+    const StackMonitor::Snapshot snap = watch.monitor->Get();
+    if (!flight->live && snap.have_truth && snap.truth.armed()) {
+      flight->live = true;
+      flight->live_at = now;
+      watch.monitor->ResetLatency();  // start-up transients are not the loop's latency
       spdlog::info("plant live after {:.2f} s of start-up (discovery included)",
                    std::chrono::duration<double>(now - start).count());
     }
-    if (!live && now - start > std::chrono::duration<double>(startup_timeout_s)) {
-      spdlog::error("no process brought the plant live within {:.0f} s", startup_timeout_s);
-      exit_code = kExitFailure;
-      break;
+    if (!flight->live && now - start > std::chrono::duration<double>(plan.startup_timeout_s)) {
+      spdlog::error("no process brought the plant live within {:.0f} s", plan.startup_timeout_s);
+      flight->exit_code = kExitFailure;
+      return;
     }
-    const double t_live = live ? std::chrono::duration<double>(now - live_at).count() : 0.0;
-    if (live && next_change < launch.mission_change_size() &&
-        t_live >= launch.mission_change(next_change).at_s()) {
-      const auto& change = launch.mission_change(next_change++);
-      target_x = change.target_x_m();
-      target_z = change.target_z_m();
-      mission.mission_id(mission.mission_id() + 1);
-      mission.target_x_m(target_x);
-      mission.target_z_m(target_z);
-      mission_writer->Publish(mission);
-      check_from_s = t_live;
-      spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission.mission_id(), target_x,
-                   target_z);
-    }
-    while (live && next_fault < faults.size() && t_live >= faults[next_fault]->at_s()) {
-      const config::Fault& f = *faults[next_fault++];
-      auto it = std::find_if(children.begin(), children.end(),
-                             [&](const Child& c) { return c.name == f.process(); });
-      FaultRecord record{t_live, f.process(), f.action(), NowNs()};
-      if (f.action() == "RESTART") {
-        if (!it->exited) {
-          spdlog::warn("fault RESTART {}: still running, not restarted", f.process());
-        } else {
-          std::vector<std::string> argv = it->argv;
-          if (f.has_restart_config()) {
-            auto cfg = std::find(argv.begin(), argv.end(), "--config");
-            if (cfg != argv.end()) *(cfg + 1) = Absolute(launch_dir, f.restart_config());
-          }
-          it->argv = argv;
-          it->pid = Spawn(argv);
-          it->exited = false;
-          it->end_expected = false;
-          spdlog::warn("fault at {:.3f} s: RESTART {} (pid {})", t_live, f.process(), it->pid);
-        }
-      } else if (!it->exited) {
-        const std::map<std::string, int> kSignals = {
-            {"KILL", SIGKILL}, {"STOP", SIGSTOP}, {"CONT", SIGCONT}, {"TERM", SIGTERM},
-            {"INT", SIGINT},   {"FAIL", SIGUSR1}, {"RECOVER", SIGUSR2}};
-        const int sig = kSignals.at(f.action());
-        if (sig == SIGKILL || sig == SIGTERM || sig == SIGINT) it->end_expected = true;
-        kill(it->pid, sig);
-        spdlog::warn("fault at {:.3f} s: {} -> {} (pid {})", t_live, f.action(), f.process(), it->pid);
-      }
-      fault_log.push_back(record);
-    }
-    if (live && snap.truths != last_truth_count) {
-      last_truth_count = snap.truths;
-      if (t_live - check_from_s >= check_after_s) {
-        const double x_err = std::abs(snap.truth.state()[0] - target_x);
-        const double th_err = std::abs(snap.truth.state()[2] - kPi / 2) * 180.0 / kPi;
-        worst_x_err = std::max(worst_x_err, x_err);
-        worst_theta_err_deg = std::max(worst_theta_err_deg, th_err);
-        ++checked_samples;
-      }
+    const double t_live =
+        flight->live ? std::chrono::duration<double>(now - flight->live_at).count() : 0.0;
+    if (flight->live) {
+      PublishDueMissionChange(plan.launch, t_live, watch.mission_writer.get(), flight);
+      InjectDueFaults(plan, t_live, children, flight);
+      SampleHoverCheck(snap, t_live, flight, check);
     }
     if (now >= next_progress) {
       next_progress += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-          std::chrono::duration<double>(progress_s));
-      if (snap.have_truth) {
-        std::printf("[t=%6.2f s] x=%+8.4f m  z=%+8.4f m  theta=%7.2f deg  mode=%-10s cmds=%llu%s\n",
-                    t_live, snap.truth.state()[0], snap.truth.state()[1],
-                    snap.truth.state()[2] * 180.0 / kPi,
-                    snap.have_command ? ToString(snap.command.mode()) : "none",
-                    static_cast<unsigned long long>(snap.truth.commands_received()),
-                    snap.truth.safe_command_active() ? "  SAFE COMMAND" : "");
-        std::fflush(stdout);
-      }
+          std::chrono::duration<double>(plan.progress_s));
+      PrintProgress(snap, t_live);
     }
-    if (live && duration_s > 0 && t_live >= duration_s) break;
+    if (flight->live && plan.duration_s > 0 && t_live >= plan.duration_s) return;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
   }
-  const StackMonitor::Snapshot final_snap = monitor->Get();
-  monitor->StopTrace();
-  const auto planner_statuses = monitor->PlannerStatuses();
-  const std::string latency_report = monitor->LatencyReport();
-  const std::string latency_json = monitor->LatencyJson();
-  // Stop watching before the children stop. No Harrier process announces its departure
-  // (LeaveDomainsWithoutNotice(), dds.hpp: a Fast DDS 2.9.1 assert can abort a process that
-  // handles one), so the children leave by lease expiry, which the launcher would
-  // otherwise see as a lost plant and planners.
-  monitor.reset();
-  mission_writer.reset();
-  participant.reset();
-  const double run_s = live ? std::chrono::duration<double>(std::chrono::steady_clock::now() - live_at).count() : 0.0;
-  StopChildren(&children);
-  // A process that was asked to stop and did so cleanly ended with 0.
+}
+
+// A process that was asked to stop and did so cleanly ended with 0; the first that did
+// not fails a run that had not failed yet.
+int ShutdownExitCode(const std::vector<Child>& children, int exit_code) {
   for (const Child& c : children) {
     if (c.end_expected) continue;
     if (exit_code == kExitOk && !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0)) {
@@ -402,82 +455,156 @@ int Run(const NodeOptions& node, const Flags& flags) {
       exit_code = kExitFailure;
     }
   }
+  return exit_code;
+}
 
-  const bool check_ran = checking && checked_samples > 0;
-  const bool check_ok =
-      check_ran && worst_x_err < max_x_err && worst_theta_err_deg < max_theta_err_deg;
+// What the monitor saw, taken before it is deleted.
+struct Observed {
+  StackMonitor::Snapshot final_snap;
+  std::map<std::string, msg::PlannerStatus> planners;
+  std::string latency_report;
+  tools::Json latency_json;
+  double run_s = 0.0;  // flight time after the plant went live
+};
+
+void PrintSummary(const Observed& o, const msg::Mission& mission, const HoverCheck& check) {
   std::printf("\n=== summary ===\n");
-  std::printf("flight time          %.2f s after the plant went live\n", run_s);
-  if (final_snap.have_truth) {
-    const auto& t = final_snap.truth;
-    std::printf("final position       x=%+.4f m z=%+.4f m theta=%.3f deg (target x=%+.3f z=%+.3f)\n",
-                t.state()[0], t.state()[1], t.state()[2] * 180.0 / kPi, target_x, target_z);
+  std::printf("flight time          %.2f s after the plant went live\n", o.run_s);
+  if (o.final_snap.have_truth) {
+    const auto& t = o.final_snap.truth;
+    std::printf(
+        "final position       x=%+.4f m z=%+.4f m theta=%.3f deg (target x=%+.3f z=%+.3f)\n",
+        t.state()[0], t.state()[1], t.state()[2] * 180.0 / kPi, mission.target_x_m(),
+        mission.target_z_m());
     std::printf("commands at plant    %llu accepted, %llu refused, longest gap %.2f ms\n",
                 static_cast<unsigned long long>(t.commands_received()),
                 static_cast<unsigned long long>(t.commands_rejected()),
                 1e-6 * static_cast<double>(t.max_command_gap_ns()));
   }
-  if (final_snap.have_state) {
-    const auto& s = final_snap.state;
+  if (o.final_snap.have_state) {
+    const auto& s = o.final_snap.state;
     std::printf("estimator            %llu fused, refused %llu non-finite, %llu gated, %llu stale\n",
                 static_cast<unsigned long long>(s.fused()),
                 static_cast<unsigned long long>(s.rejected_non_finite()),
                 static_cast<unsigned long long>(s.rejected_gate()),
                 static_cast<unsigned long long>(s.rejected_stale()));
   }
-  for (const auto& [id, st] : planner_statuses) {
+  for (const auto& [id, st] : o.planners) {
     std::printf("planner %-12s %llu solves (%.1f per s), %llu failures, last solve %.2f ms, %s\n",
                 id.c_str(), static_cast<unsigned long long>(st.solves()),
-                run_s > 0 ? static_cast<double>(st.solves()) / run_s : 0.0,
+                o.run_s > 0 ? static_cast<double>(st.solves()) / o.run_s : 0.0,
                 static_cast<unsigned long long>(st.failures()), 1e3 * st.last_solve_time_s(),
                 st.publishing() ? "publishing" : "not publishing");
   }
-  if (checking) {
-    std::printf("hover check          %s: %.1f s after the last target was set, max |x - x_target| = %.4f m (< %.3f), "
-                "max |theta - 90 deg| = %.3f deg (< %.2f), %llu samples\n",
-                check_ok ? "PASS" : "FAIL", check_after_s, worst_x_err, max_x_err,
-                worst_theta_err_deg, max_theta_err_deg,
-                static_cast<unsigned long long>(checked_samples));
+  if (check.enabled) {
+    std::printf(
+        "hover check          %s: %.1f s after the last target was set, max |x - x_target| = %.4f "
+        "m (< %.3f), "
+        "max |theta - 90 deg| = %.3f deg (< %.2f), %llu samples\n",
+        check.ok() ? "PASS" : "FAIL", check.after_s, check.worst_x_err_m, check.max_x_err_m,
+        check.worst_theta_err_deg, check.max_theta_err_deg,
+        static_cast<unsigned long long>(check.samples));
   }
-  std::printf("latency (loop, after the plant went live):\n%s", latency_report.c_str());
+  std::printf("latency (loop, after the plant went live):\n%s", o.latency_report.c_str());
   std::fflush(stdout);
-  if (!flags.summary_json.empty()) {
-    std::ofstream out(flags.summary_json);
-    out << "{\"trace_epoch_ns\": " << trace_epoch_ns << ", \"exit_code\": " << (exit_code != kExitOk ? exit_code : (checking && !check_ok ? 3 : 0))
-        << ", \"flight_time_s\": " << run_s << ", \"domain_id\": " << node.domain_id;
-    if (final_snap.have_truth) {
-      const auto& t = final_snap.truth;
-      out << ", \"final_state\": [" << t.state()[0] << ", " << t.state()[1] << ", "
-          << t.state()[2] << ", " << t.state()[3] << ", " << t.state()[4] << ", " << t.state()[5]
-          << "], \"commands_received\": " << t.commands_received()
-          << ", \"max_command_gap_ms\": " << 1e-6 * static_cast<double>(t.max_command_gap_ns());
-    }
-    out << ", \"planners\": {";
-    bool first_planner = true;
-    for (const auto& [id, st] : planner_statuses) {
-      out << (first_planner ? "" : ", ") << "\"" << id << "\": {\"solves\": " << st.solves()
-          << ", \"failures\": " << st.failures() << "}";
-      first_planner = false;
-    }
-    out << "}";
-    if (checking) {
-      out << ", \"hover_check\": {\"pass\": " << (check_ok ? "true" : "false")
-          << ", \"max_x_error_m\": " << worst_x_err
-          << ", \"max_theta_error_deg\": " << worst_theta_err_deg
-          << ", \"samples\": " << checked_samples << "}";
-    }
-    out << ", \"faults\": [";
-    for (std::size_t i = 0; i < fault_log.size(); ++i) {
-      const FaultRecord& f = fault_log[i];
-      out << (i ? ", " : "") << "{\"at_s\": " << f.at_s << ", \"process\": \"" << f.process
-          << "\", \"action\": \"" << f.action << "\", \"wall_ns\": " << f.wall_ns << "}";
-    }
-    out << "]";
-    out << ", \"latency\": " << latency_json << "}\n";
-  }
+}
+
+// The launcher's exit code: a failure first, then the hover check (3).
+int FinalExitCode(int exit_code, const HoverCheck& check) {
   if (exit_code != kExitOk) return exit_code;
-  if (checking && !check_ok) return 3;
+  if (check.enabled && !check.ok()) return 3;
   return kExitOk;
+}
+
+tools::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int exit_code,
+                        const Observed& o, const HoverCheck& check,
+                        const std::vector<FaultRecord>& fault_log) {
+  tools::Json j;
+  j["trace_epoch_ns"] = trace_epoch_ns;
+  j["exit_code"] = exit_code;
+  j["flight_time_s"] = o.run_s;
+  j["domain_id"] = node.domain_id;
+  if (o.final_snap.have_truth) {
+    const auto& t = o.final_snap.truth;
+    j["final_state"] = tools::Json::array();
+    for (int i = 0; i < 6; ++i) j["final_state"].push_back(t.state()[static_cast<std::size_t>(i)]);
+    j["commands_received"] = t.commands_received();
+    j["max_command_gap_ms"] = 1e-6 * static_cast<double>(t.max_command_gap_ns());
+  }
+  j["planners"] = tools::Json::object();
+  for (const auto& [id, st] : o.planners) {
+    j["planners"][id] = {{"solves", st.solves()}, {"failures", st.failures()}};
+  }
+  if (check.enabled) {
+    j["hover_check"] = {{"pass", check.ok()},
+                        {"max_x_error_m", check.worst_x_err_m},
+                        {"max_theta_error_deg", check.worst_theta_err_deg},
+                        {"samples", check.samples}};
+  }
+  j["faults"] = tools::Json::array();
+  for (const FaultRecord& f : fault_log) {
+    j["faults"].push_back(
+        {{"at_s", f.at_s}, {"process", f.process}, {"action", f.action}, {"wall_ns", f.wall_ns}});
+  }
+  j["latency"] = o.latency_json;
+  return j;
+}
+
+int Run(const NodeOptions& node, const Flags& flags) {
+  const LaunchPlan plan = LoadPlan(node, flags);
+  RaiseMonitorPriority(plan.launch);
+  Watch watch;
+  watch.participant = std::make_unique<Participant>(MakeParticipantOptions(node));
+  watch.monitor = std::make_unique<StackMonitor>(*watch.participant);
+  watch.mission_writer = std::make_unique<Writer<msg::MissionPubSubType>>(
+      *watch.participant, topics::kMission, topics::kMissionWriter);
+  Flight flight;
+  flight.mission.vehicle_id(plan.launch.mission().vehicle_id());
+  flight.mission.mission_id(1);
+  flight.mission.target_x_m(plan.launch.mission().target_x_m());
+  flight.mission.target_z_m(plan.launch.mission().target_z_m());
+  watch.mission_writer->Publish(flight.mission);  // TRANSIENT_LOCAL: late joiners get it too
+
+  spdlog::info("domain {}, {} processes, run {} s after the plant goes live", node.domain_id,
+               plan.commands.size(),
+               plan.duration_s > 0 ? std::to_string(plan.duration_s) : "until Ctrl-C");
+  std::vector<Child> children = StartChildren(plan);
+  HoverCheck check = HoverCheckFrom(plan.launch);
+  const int64_t trace_epoch_ns = NowNs();
+  if (!flags.trace_prefix.empty()) {
+    watch.monitor->StartTrace(flags.trace_prefix + "truth.csv",
+                              flags.trace_prefix + "trajectory.csv",
+                              flags.trace_prefix + "command.csv", trace_epoch_ns);
+  }
+  Supervise(plan, watch, &children, &check, &flight);
+
+  Observed observed;
+  observed.final_snap = watch.monitor->Get();
+  watch.monitor->StopTrace();
+  observed.planners = watch.monitor->PlannerStatuses();
+  observed.latency_report = watch.monitor->LatencyReport();
+  observed.latency_json = watch.monitor->LatencyJson();
+  // Stop watching before the children stop. No Harrier process announces its departure
+  // (LeaveDomainsWithoutNotice(), dds.hpp: a Fast DDS 2.9.1 assert can abort a process that
+  // handles one), so the children leave by lease expiry, which the launcher would
+  // otherwise see as a lost plant and planners.
+  watch.monitor.reset();
+  watch.mission_writer.reset();
+  watch.participant.reset();
+  observed.run_s =
+      flight.live
+          ? std::chrono::duration<double>(std::chrono::steady_clock::now() - flight.live_at).count()
+          : 0.0;
+  StopChildren(&children);
+  flight.exit_code = ShutdownExitCode(children, flight.exit_code);
+
+  PrintSummary(observed, flight.mission, check);
+  const int exit_code = FinalExitCode(flight.exit_code, check);
+  if (!flags.summary_json.empty()) {
+    tools::WriteJsonFile(flags.summary_json, SummaryJson(node, trace_epoch_ns, exit_code, observed,
+                                                         check, flight.fault_log));
+  }
+  return exit_code;
 }
 
 }  // namespace
@@ -501,7 +628,8 @@ int main(int argc, char** argv) {
         app.add_option("--duration", flags.duration_s,
                        "run length after the plant goes live [s] (overrides the file; 0: forever)");
         app.add_flag("--keep-flying", flags.keep_flying, "fly until Ctrl-C");
-        app.add_option("--summary-json", flags.summary_json, "also write the summary as JSON");
+        app.add_option("--summary-json", flags.summary_json,
+                       "also write the summary as JSON (non-finite numbers as null)");
         app.add_option("--trace", flags.trace_prefix,
                        "write every truth sample, owned trajectory and command to PREFIXtruth.csv, "
                        "PREFIXtrajectory.csv and PREFIXcommand.csv (times from the launcher's "

@@ -164,24 +164,20 @@ std::string StackMonitor::LatencyReport() const {
   return out;
 }
 
-std::string StackMonitor::LatencyJson() const {
+tools::Json StackMonitor::LatencyJson() const {
   std::lock_guard<std::mutex> lock(mutex_);
   const Row rows[] = {{"measurement_to_state", &meas_to_state_ms_},
                       {"state_to_command", &state_to_command_ms_},
                       {"command_delivery", &command_delivery_ms_},
                       {"measurement_to_command", &meas_to_command_ms_}};
-  std::string out = "{";
-  char item[200];
-  bool first = true;
+  tools::Json out = tools::Json::object();
   for (const Row& r : rows) {
-    std::snprintf(item, sizeof(item),
-                  "%s\"%s\": {\"samples\": %zu, \"p50_ms\": %.4f, \"p99_ms\": %.4f, \"max_ms\": %.4f}",
-                  first ? "" : ", ", r.name, r.stats->count(), r.stats->Percentile(50),
-                  r.stats->Percentile(99), r.stats->Max());
-    out += item;
-    first = false;
+    out[r.name] = {{"samples", r.stats->count()},
+                   {"p50_ms", r.stats->Percentile(50)},
+                   {"p99_ms", r.stats->Percentile(99)},
+                   {"max_ms", r.stats->Max()}};
   }
-  return out + "}";
+  return out;
 }
 
 double StackMonitor::EndToEndP99Ms() const {

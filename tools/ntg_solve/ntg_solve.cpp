@@ -1,13 +1,13 @@
 // ntg_solve: solve one NTG problem described in a protobuf text file
-// (schema tools/ntg_solve/ntg_problem.proto, examples in tools/ntg_solve/problems/) and print ONE JSON
-// object on stdout: formulation, status, cost, max violation, iterations, solve time, horizon
-// and the B-spline of every output. --csv FILE writes sampled states and inputs.
+// (schema tools/ntg_solve/ntg_problem.proto, examples in tools/ntg_solve/problems/) and print ONE
+// JSON object on stdout: formulation, status, cost, max violation, iterations, solve time, horizon
+// and the B-spline of every output (numbers exact; a non-finite one, e.g. the cost of a
+// diverged solve, is null). --csv FILE writes sampled states and inputs.
 //
 // Exit status: 0 converged; 1 bad usage, bad file (file:line:column: field: rule) or a
 // problem the library refuses; 2 the solver did not converge (e.g. an infeasible problem;
 // the JSON is still printed, with its status). Never throws out of main.
 #include <CLI/CLI.hpp>
-#include <cmath>
 #include <cstdio>
 #include <exception>
 #include <fstream>
@@ -26,6 +26,7 @@
 #include "harrier/model/pvtol.hpp"
 #include "harrier/ntg/solver.hpp"
 #include "harrier/planner/hover_mpc.hpp"
+#include "json_file.hpp"
 #include "ntg_problem.pb.h"
 
 namespace harrier::planner {
@@ -233,66 +234,31 @@ Outcome SolveMinTime(const config::MinTime& c, const ntg::NtgOptions& options) {
   return out;
 }
 
-/// A JSON number; non-finite values become null (JSON has no NaN).
-std::string Num(double v) {
-  if (!std::isfinite(v)) return "null";
-  char buf[32];
-  std::snprintf(buf, sizeof(buf), "%.17g", v);
-  return buf;
-}
-
-std::string Str(const std::string& s) {
-  std::string out = "\"";
-  for (char ch : s) {
-    if (ch == '"' || ch == '\\') {
-      out += '\\';
-      out += ch;
-    } else if (static_cast<unsigned char>(ch) < 0x20) {
-      char buf[8];
-      std::snprintf(buf, sizeof(buf), "\\u%04x", ch);
-      out += buf;
-    } else {
-      out += ch;
-    }
-  }
-  return out + "\"";
-}
-
-template <typename Range>
-std::string Array(const Range& values) {
-  std::string out = "[";
-  bool first = true;
-  for (double v : values) {
-    out += (first ? "" : ", ") + Num(v);
-    first = false;
-  }
-  return out + "]";
-}
-
-std::string ToJson(const std::string& problem_path, const Outcome& o) {
-  std::string j = "{\n";
-  j += "  \"problem\": " + Str(problem_path) + ",\n";
-  j += "  \"formulation\": " + Str(o.formulation) + ",\n";
-  j += "  \"status\": " + Str(ToString(o.status)) + ",\n";
-  j += "  \"converged\": " + std::string(o.status == ntg::NtgStatus::kConverged ? "true" : "false") + ",\n";
-  j += "  \"message\": " + Str(o.message) + ",\n";
-  j += "  \"cost\": " + Num(o.cost) + ",\n";
-  j += "  \"max_violation\": " + Num(o.max_violation) + ",\n";
-  j += "  \"iterations\": " + std::to_string(o.iterations) + ",\n";
-  j += "  \"outer_iterations\": " + std::to_string(o.outer_iterations) + ",\n";
-  j += "  \"solve_time_s\": " + Num(o.solve_time_s) + ",\n";
-  j += "  \"horizon_s\": " + Num(o.trajectory.horizon_s) + ",\n";
-  j += "  \"outputs\": [";
+// Numbers are written exactly (shortest text that reads back to the same double);
+// non-finite ones as null, JSON having no NaN or infinity.
+tools::Json ToJson(const std::string& problem_path, const Outcome& o) {
+  tools::Json j;
+  j["problem"] = problem_path;
+  j["formulation"] = o.formulation;
+  j["status"] = ToString(o.status);
+  j["converged"] = o.status == ntg::NtgStatus::kConverged;
+  j["message"] = o.message;
+  j["cost"] = o.cost;
+  j["max_violation"] = o.max_violation;
+  j["iterations"] = o.iterations;
+  j["outer_iterations"] = o.outer_iterations;
+  j["solve_time_s"] = o.solve_time_s;
+  j["horizon_s"] = o.trajectory.horizon_s;
+  j["outputs"] = tools::Json::array();
   for (size_t k = 0; k < o.trajectory.outputs.size(); ++k) {
     const model::SplineOutput& s = o.trajectory.outputs[k];
     const std::string name = k < o.output_names.size() ? o.output_names[k] : std::to_string(k);
-    std::vector<double> coeffs(s.coefficients.data(), s.coefficients.data() + s.coefficients.size());
-    j += std::string(k == 0 ? "\n" : ",\n") + "    {\"name\": " + Str(name) +
-         ", \"order\": " + std::to_string(s.order) + ", \"knots_s\": " + Array(s.knots_s) +
-         ", \"coefficients\": " + Array(coeffs) + "}";
+    const std::vector<double> coeffs(s.coefficients.data(),
+                                     s.coefficients.data() + s.coefficients.size());
+    j["outputs"].push_back(
+        {{"name", name}, {"order", s.order}, {"knots_s", s.knots_s}, {"coefficients", coeffs}});
   }
-  j += o.trajectory.outputs.empty() ? "]\n" : "\n  ]\n";
-  return j + "}\n";
+  return j;
 }
 
 void WriteCsv(const std::string& path, const Outcome& o, int samples) {
@@ -317,8 +283,10 @@ void WriteCsv(const std::string& path, const Outcome& o, int samples) {
 }
 
 int Run(int argc, char** argv) {
-  CLI::App app{"Solve an NTG optimal control problem described in a protobuf text file "
-               "(tools/ntg_solve/ntg_problem.proto) and print one JSON object."};
+  CLI::App app{
+      "Solve an NTG optimal control problem described in a protobuf text file "
+      "(tools/ntg_solve/ntg_problem.proto) and print one JSON object (non-finite numbers "
+      "as null)."};
   std::string problem_path;
   std::string csv_path;
   int samples = 101;
@@ -365,7 +333,7 @@ int Run(int argc, char** argv) {
     std::fprintf(stderr, "ntg_solve: %s: invalid problem: %s\n", problem_path.c_str(), e.what());
     return 1;
   }
-  std::fputs(ToJson(problem_path, outcome).c_str(), stdout);
+  std::fputs(tools::JsonText(ToJson(problem_path, outcome)).c_str(), stdout);
   std::fflush(stdout);
   if (!csv_path.empty() && !outcome.trajectory.outputs.empty()) WriteCsv(csv_path, outcome, samples);
   if (outcome.status != ntg::NtgStatus::kConverged) {

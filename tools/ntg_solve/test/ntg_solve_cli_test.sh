@@ -1,5 +1,5 @@
 #!/usr/bin/env bash
-# ntg_solve (issue 3): solves every example file (exit 0, JSON status "converged"), writes
+# ntg_solve: solves every example file (exit 0, JSON status "converged"), writes
 # the CSV, and refuses bad files with file:line (or the file and the rule) and a non-zero
 # exit, an infeasible problem with exit 2 -- never a crash (a signal gives rc >= 128).
 # Usage: ntg_solve_cli_test.sh NTG_SOLVE EXAMPLES_DIR DATA_DIR
@@ -8,13 +8,14 @@ bin="$1"; examples="$2"; data="$3"
 tmp=$(mktemp -d); trap 'rm -rf "$tmp"' EXIT
 fail=0
 
+samples=41  # CSV rows asked for; the file holds them and a header
 for f in "$examples"/*.pbtxt; do
-  out=$("$bin" "$f" --csv "$tmp/out.csv" 2>"$tmp/err"); rc=$?
+  out=$("$bin" "$f" --csv "$tmp/out.csv" --samples "$samples" 2>"$tmp/err"); rc=$?
   status=$(jq -r .status <<< "$out" 2>/dev/null)
   if [ $rc -ne 0 ] || [ "$status" != "converged" ]; then
     echo "FAIL: $(basename "$f"): rc=$rc status=$status"; cat "$tmp/err"; fail=1
-  elif [ "$(wc -l < "$tmp/out.csv")" -ne 102 ]; then
-    echo "FAIL: $(basename "$f"): CSV has $(wc -l < "$tmp/out.csv") lines, expected 102"; fail=1
+  elif [ "$(wc -l < "$tmp/out.csv")" -ne $((samples + 1)) ]; then
+    echo "FAIL: $(basename "$f"): CSV has $(wc -l < "$tmp/out.csv") lines, expected $((samples + 1))"; fail=1
   else
     echo "ok: $(basename "$f"): $(jq -c '{status, cost, max_violation, iterations, solve_time_s}' <<< "$out")"
   fi
