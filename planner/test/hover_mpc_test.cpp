@@ -122,6 +122,18 @@ double JacobianError(const ceres::GradientChecker::ProbeResults& r) {
          r.jacobians[0].cwiseAbs().maxCoeff();
 }
 
+// The solver's cost function (residuals and Jacobian) against central differences at v.
+ceres::GradientChecker::ProbeResults Probe(const ntg::NtgSolver& solver, const Eigen::VectorXd& v) {
+  const double* params[] = {v.data()};
+  ceres::NumericDiffOptions nd;
+  nd.ridders_relative_initial_step_size = 1e-4;  // RIDDERS; stay clear of AL kinks
+  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
+  ceres::GradientChecker checker(&solver.cost_function(), no_manifolds, nd);
+  ceres::GradientChecker::ProbeResults results;
+  checker.Probe(params, 1e-5, &results);
+  return results;
+}
+
 TEST(HoverMpcTest, GradientCheckerAcceptsTheJacobian) {
   // Given the hover MPC residuals at a forward-flight guess (V well above the smoothing
   // speed of the aero model) with lambda = 0, mu = 10 (no AL row near its kink).
@@ -142,13 +154,7 @@ TEST(HoverMpcTest, GradientCheckerAcceptsTheJacobian) {
   ASSERT_TRUE(solver.SetGuess({x, z, th}));
   solver.ResetMultipliers();
   const Eigen::VectorXd v = solver.variables();
-  const double* params[] = {v.data()};
-  ceres::NumericDiffOptions nd;
-  nd.ridders_relative_initial_step_size = 1e-4;  // RIDDERS; stay clear of AL kinks
-  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
-  ceres::GradientChecker checker(&solver.cost_function(), no_manifolds, nd);
-  ceres::GradientChecker::ProbeResults results;
-  checker.Probe(params, 1e-5, &results);
+  const ceres::GradientChecker::ProbeResults results = Probe(solver, v);
   // Then the analytic Jacobian (chain rule through the basis + autodiff) matches the
   // central differences.
   EXPECT_LT(JacobianError(results), 1e-7) << results.error_log;
@@ -166,13 +172,7 @@ TEST(HoverMpcTest, GradientCheckerAtASaturatedSolution) {
   solver.ResetMultipliers();
   Eigen::VectorXd v = solver.variables();
   for (int i = 0; i < v.size(); ++i) v(i) += 1e-2 * std::sin(1.0 + i);
-  const double* params[] = {v.data()};
-  ceres::NumericDiffOptions nd;
-  nd.ridders_relative_initial_step_size = 1e-4;  // RIDDERS; stay clear of AL kinks
-  const std::vector<const ceres::Manifold*>* no_manifolds = nullptr;
-  ceres::GradientChecker checker(&solver.cost_function(), no_manifolds, nd);
-  ceres::GradientChecker::ProbeResults results;
-  checker.Probe(params, 1e-5, &results);
+  const ceres::GradientChecker::ProbeResults results = Probe(solver, v);
   EXPECT_LT(JacobianError(results), 1e-6) << results.error_log;
 }
 

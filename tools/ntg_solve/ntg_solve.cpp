@@ -14,6 +14,7 @@
 #include <functional>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include "harrier/config/config.hpp"
@@ -101,6 +102,17 @@ std::vector<double> DuctedFanRow(const model::DuctedFanParams& params, const mod
   return row;
 }
 
+// One cold NTG solve of `problem` from `guess`: the outcome of `formulation`.
+Outcome SolveFrom(ntg::OcpProblem problem, const std::vector<Eigen::VectorXd>& guess,
+                  const ntg::NtgOptions& options, const char* formulation) {
+  ntg::NtgSolver solver(std::move(problem), options);
+  solver.SetGuess(guess);
+  Outcome out;
+  out.formulation = formulation;
+  FillFrom(solver.Solve(), &out);
+  return out;
+}
+
 const std::vector<std::string> kDuctedFanColumns = {
     "x_m", "z_m", "theta_rad", "x_dot_m_s", "z_dot_m_s", "theta_dot_rad_s", "f_xb_n", "f_zb_n",
     "phi_residual_n_m"};
@@ -115,11 +127,7 @@ Outcome SolveVanDerPol(const config::VanDerPol& c, const ntg::NtgOptions& option
   if (c.has_final_a1()) cfg.final_a1 = c.final_a1();
   if (c.has_final_a2()) cfg.final_a2 = c.final_a2();
   if (c.has_final_b()) cfg.final_b = c.final_b();
-  ntg::NtgSolver solver(examples::MakeVanDerPolProblem(cfg), options);
-  solver.SetGuess(examples::VanDerPolGuess(cfg));
-  Outcome out;
-  out.formulation = "van_der_pol";
-  FillFrom(solver.Solve(), &out);
+  Outcome out = SolveFrom(examples::MakeVanDerPolProblem(cfg), examples::VanDerPolGuess(cfg), options, "van_der_pol");
   out.output_names = {"x1"};
   out.csv_columns = {"x1", "x2", "u"};
   const model::SplineTrajectory traj = out.trajectory;
@@ -152,11 +160,7 @@ Outcome SolvePvtol(const config::PvtolPointToPoint& c, const ntg::NtgOptions& op
   cfg.r_diag = config::VectorOr<2>(c.r_diag(), cfg.r_diag);
   cfg.u_lower = config::VectorOr<2>(c.u_lower(), cfg.u_lower);
   cfg.u_upper = config::VectorOr<2>(c.u_upper(), cfg.u_upper);
-  ntg::NtgSolver solver(examples::MakePvtolPointToPoint(cfg), options);
-  solver.SetGuess(examples::PvtolLinearGuess(cfg));
-  Outcome out;
-  out.formulation = "pvtol_point_to_point";
-  FillFrom(solver.Solve(), &out);
+  Outcome out = SolveFrom(examples::MakePvtolPointToPoint(cfg), examples::PvtolLinearGuess(cfg), options, "pvtol_point_to_point");
   out.output_names = {"z1", "z2"};
   out.csv_columns = {"x_m", "y_m", "theta_rad", "x_dot_m_s", "y_dot_m_s", "theta_dot_rad_s",
                      "f1_n", "f2_n"};
@@ -221,11 +225,7 @@ Outcome SolveMinTime(const config::MinTime& c, const ntg::NtgOptions& options) {
   if (c.has_fxb_max_n()) cfg.fxb_max_n = c.fxb_max_n();
   if (c.has_fzb_min_n()) cfg.fzb_min_n = c.fzb_min_n();
   if (c.has_fzb_max_n()) cfg.fzb_max_n = c.fzb_max_n();
-  ntg::NtgSolver solver(examples::MakeMinTimeProblem(cfg), options);
-  solver.SetGuess(examples::MinTimeLinearGuess(cfg));
-  Outcome out;
-  out.formulation = "min_time";
-  FillFrom(solver.Solve(), &out);
+  Outcome out = SolveFrom(examples::MakeMinTimeProblem(cfg), examples::MinTimeLinearGuess(cfg), options, "min_time");
   out.output_names = {"x", "z", "theta"};
   out.csv_columns = kDuctedFanColumns;
   const model::SplineTrajectory traj = out.trajectory;
