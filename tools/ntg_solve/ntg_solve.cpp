@@ -127,7 +127,8 @@ Outcome SolveVanDerPol(const config::VanDerPol& c, const ntg::NtgOptions& option
   if (c.has_final_a1()) cfg.final_a1 = c.final_a1();
   if (c.has_final_a2()) cfg.final_a2 = c.final_a2();
   if (c.has_final_b()) cfg.final_b = c.final_b();
-  Outcome out = SolveFrom(examples::MakeVanDerPolProblem(cfg), examples::VanDerPolGuess(cfg), options, "van_der_pol");
+  Outcome out = SolveFrom(examples::MakeVanDerPolProblem(cfg), examples::VanDerPolGuess(cfg),
+                          options, "van_der_pol");
   out.output_names = {"x1"};
   out.csv_columns = {"x1", "x2", "u"};
   const model::SplineTrajectory traj = out.trajectory;
@@ -160,7 +161,8 @@ Outcome SolvePvtol(const config::PvtolPointToPoint& c, const ntg::NtgOptions& op
   cfg.r_diag = config::VectorOr<2>(c.r_diag(), cfg.r_diag);
   cfg.u_lower = config::VectorOr<2>(c.u_lower(), cfg.u_lower);
   cfg.u_upper = config::VectorOr<2>(c.u_upper(), cfg.u_upper);
-  Outcome out = SolveFrom(examples::MakePvtolPointToPoint(cfg), examples::PvtolLinearGuess(cfg), options, "pvtol_point_to_point");
+  Outcome out = SolveFrom(examples::MakePvtolPointToPoint(cfg), examples::PvtolLinearGuess(cfg),
+                          options, "pvtol_point_to_point");
   out.output_names = {"z1", "z2"};
   out.csv_columns = {"x_m", "y_m", "theta_rad", "x_dot_m_s", "y_dot_m_s", "theta_dot_rad_s",
                      "f1_n", "f2_n"};
@@ -225,7 +227,8 @@ Outcome SolveMinTime(const config::MinTime& c, const ntg::NtgOptions& options) {
   if (c.has_fxb_max_n()) cfg.fxb_max_n = c.fxb_max_n();
   if (c.has_fzb_min_n()) cfg.fzb_min_n = c.fzb_min_n();
   if (c.has_fzb_max_n()) cfg.fzb_max_n = c.fzb_max_n();
-  Outcome out = SolveFrom(examples::MakeMinTimeProblem(cfg), examples::MinTimeLinearGuess(cfg), options, "min_time");
+  Outcome out = SolveFrom(examples::MakeMinTimeProblem(cfg), examples::MinTimeLinearGuess(cfg),
+                          options, "min_time");
   out.output_names = {"x", "z", "theta"};
   out.csv_columns = kDuctedFanColumns;
   const model::SplineTrajectory traj = out.trajectory;
