@@ -12,8 +12,10 @@
 #include <chrono>
 #include <cstdio>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <mutex>
+#include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -52,11 +54,14 @@ struct ChannelState {
   uint64_t write_failures = 0;
 };
 
-int Run(const services::NodeOptions& node, const RecordOptions& opt) {
+void CheckOptions(const RecordOptions& opt) {
   if (opt.flush_ms < 1 || opt.flush_ms > 10000) {
     throw std::invalid_argument("harrier_record: --flush-ms = " + std::to_string(opt.flush_ms) +
                                 ": must be in [1, 10000]");
   }
+}
+
+std::vector<const TopicInfo*> SelectTopics(const RecordOptions& opt) {
   std::vector<const TopicInfo*> selected;
   for (const TopicInfo& t : HarrierTopics()) {
     if (Selected(t.topic, opt.include, opt.exclude)) selected.push_back(&t);
@@ -64,147 +69,223 @@ int Run(const services::NodeOptions& node, const RecordOptions& opt) {
   if (selected.empty()) {
     throw std::invalid_argument("harrier_record: the --include/--exclude patterns select no topic");
   }
+  return selected;
+}
 
-  services::Participant participant(services::MakeParticipantOptions(node));
-  mcap::Writer file;
-  file.Open(opt.output);
-  std::mutex mutex;  // guards file and channels
-  std::vector<ChannelState> channels(selected.size());
-  std::map<std::string, uint16_t> schema_ids;
+// Per topic: received (taken from DDS), written, dropped (lost in the middleware, rejected
+// for resource limits, or failed to write).
+struct TopicCounts {
+  std::string topic;
+  uint64_t received = 0;
+  uint64_t written = 0;
+  uint64_t dropped = 0;
+};
 
-  std::vector<std::unique_ptr<RawReader>> readers;
-  for (std::size_t i = 0; i < selected.size(); ++i) {
-    const TopicInfo& info = *selected[i];
-    auto& schema_id = schema_ids[info.type_name];
-    if (schema_id == 0) {
-      schema_id = static_cast<uint16_t>(schema_ids.size());
-      file.AddSchema({schema_id, info.type_name, "omgidl", IdlText(info.family)});
+// The DDS readers and the file they write to. Members are destroyed in reverse order:
+// the readers, whose callbacks use the file, the mutex and the channel states, go first.
+class Recorder {
+ public:
+  Recorder(const services::NodeOptions& node, const RecordOptions& opt,
+           std::vector<const TopicInfo*> topics)
+      : opt_(opt),
+        topics_(std::move(topics)),
+        participant_(services::MakeParticipantOptions(node)),
+        channels_(topics_.size()) {
+    file_.Open(opt_.output);
+  }
+  Recorder(const Recorder&) = delete;  // the reader callbacks hold `this`
+  Recorder& operator=(const Recorder&) = delete;
+
+  std::size_t topic_count() const { return topics_.size(); }
+
+  // A schema per type and a channel per topic, flushed before the first sample arrives.
+  void AddChannels() {
+    std::map<std::string, uint16_t> schema_ids;
+    for (std::size_t i = 0; i < topics_.size(); ++i) {
+      const TopicInfo& info = *topics_[i];
+      auto& schema_id = schema_ids[info.type_name];
+      if (schema_id == 0) {
+        schema_id = static_cast<uint16_t>(schema_ids.size());
+        file_.AddSchema({schema_id, info.type_name, "omgidl", IdlText(info.family)});
+      }
+      const fdds::DataWriterQos writer_qos = participant_.WriterQos(info.writer_profile);
+      mcap::Channel ch;
+      ch.id = static_cast<uint16_t>(i + 1);
+      ch.schema_id = schema_id;
+      ch.topic = info.topic;
+      ch.message_encoding = "cdr";
+      ch.metadata = QosToMetadata(writer_qos, info);
+      if (!file_.AddChannel(ch)) {
+        throw std::runtime_error("harrier_record: cannot write to " + opt_.output);
+      }
+      channels_[i].channel_id = ch.id;
     }
-    const fdds::DataWriterQos writer_qos = participant.WriterQos(info.writer_profile);
-    mcap::Channel ch;
-    ch.id = static_cast<uint16_t>(i + 1);
-    ch.schema_id = schema_id;
-    ch.topic = info.topic;
-    ch.message_encoding = "cdr";
-    ch.metadata = QosToMetadata(writer_qos, info);
-    if (!file.AddChannel(ch)) throw std::runtime_error("harrier_record: cannot write to " + opt.output);
-    channels[i].channel_id = ch.id;
+    file_.Flush();
   }
-  file.Flush();
 
-  for (std::size_t i = 0; i < selected.size(); ++i) {
-    const TopicInfo& info = *selected[i];
-    const fdds::DataWriterQos writer_qos = participant.WriterQos(info.writer_profile);
-    fdds::DataReaderQos qos = participant.ReaderQos("recorder_reader");
-    // Request no more than the writers offer, and the same ownership kind, or no match.
-    qos.reliability().kind = writer_qos.reliability().kind;
-    qos.durability().kind = writer_qos.durability().kind == fdds::VOLATILE_DURABILITY_QOS
-                                ? fdds::VOLATILE_DURABILITY_QOS
-                                : fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
-    qos.ownership().kind = writer_qos.ownership().kind;
-    ChannelState* state = &channels[i];
-    readers.push_back(std::make_unique<RawReader>(
-        participant, info, qos,
-        [&file, &mutex, state](const RawSample& s, int64_t receive_ns, int64_t source_ns) {
-          std::lock_guard<std::mutex> lock(mutex);
-          if (file.WriteMessage(state->channel_id, state->next_sequence,
-                                static_cast<uint64_t>(receive_ns),
-                                static_cast<uint64_t>(source_ns), s.bytes.data(),
-                                s.bytes.size())) {
-            ++state->written;
-            ++state->next_sequence;
-          } else {
-            ++state->write_failures;
-          }
-        }));
+  // From here on samples are appended to the file on the listener threads.
+  void StartReaders() {
+    for (std::size_t i = 0; i < topics_.size(); ++i) {
+      const TopicInfo& info = *topics_[i];
+      const fdds::DataWriterQos writer_qos = participant_.WriterQos(info.writer_profile);
+      fdds::DataReaderQos qos = participant_.ReaderQos("recorder_reader");
+      // Request no more than the writers offer, and the same ownership kind, or no match.
+      qos.reliability().kind = writer_qos.reliability().kind;
+      qos.durability().kind = writer_qos.durability().kind == fdds::VOLATILE_DURABILITY_QOS
+                                  ? fdds::VOLATILE_DURABILITY_QOS
+                                  : fdds::TRANSIENT_LOCAL_DURABILITY_QOS;
+      qos.ownership().kind = writer_qos.ownership().kind;
+      readers_.push_back(std::make_unique<RawReader>(
+          participant_, info, qos,
+          [this, state = &channels_[i]](const RawSample& s, int64_t receive_ns, int64_t source_ns) {
+            std::lock_guard<std::mutex> lock(mutex_);
+            if (file_.WriteMessage(
+                    state->channel_id, state->next_sequence, static_cast<uint64_t>(receive_ns),
+                    static_cast<uint64_t>(source_ns), s.bytes.data(), s.bytes.size())) {
+              ++state->written;
+              ++state->next_sequence;
+            } else {
+              ++state->write_failures;
+            }
+          }));
+    }
   }
-  spdlog::info("recording {} topics to {} (flush every {} ms)", selected.size(), opt.output,
+
+  // Hands the file buffer to the OS every --flush-ms until shutdown or --duration.
+  void FlushUntilStopped(std::chrono::steady_clock::time_point wall_start) {
+    bool write_error_logged = false;
+    while (!services::WaitForShutdown(std::chrono::milliseconds(opt_.flush_ms))) {
+      {
+        std::lock_guard<std::mutex> lock(mutex_);
+        if (!file_.Flush() && !write_error_logged) {
+          spdlog::error("writing {} failed (disk full?); samples are counted as dropped",
+                        opt_.output);
+          write_error_logged = true;
+        }
+      }
+      const double elapsed =
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
+      if (opt_.duration_s > 0 && elapsed >= opt_.duration_s) break;
+    }
+  }
+
+  // Deletes the readers, so the counters are final.
+  std::vector<TopicCounts> StopReaders() {
+    std::vector<uint64_t> lost(topics_.size());
+    for (std::size_t i = 0; i < readers_.size(); ++i) {
+      lost[i] = readers_[i]->lost() + readers_[i]->rejected();
+    }
+    readers_.clear();  // no callback runs past this point
+    std::vector<TopicCounts> counts(topics_.size());
+    for (std::size_t i = 0; i < topics_.size(); ++i) {
+      const ChannelState& c = channels_[i];
+      counts[i] = {topics_[i]->topic, c.written + c.write_failures, c.written,
+                   c.write_failures + lost[i]};
+    }
+    return counts;
+  }
+
+  bool Close() { return file_.Close(); }
+  uint64_t bytes_written() const { return file_.bytes_written(); }
+
+ private:
+  const RecordOptions& opt_;
+  const std::vector<const TopicInfo*> topics_;
+  services::Participant participant_;
+  mcap::Writer file_;
+  std::mutex mutex_;  // guards file_ and channels_
+  std::vector<ChannelState> channels_;
+  std::vector<std::unique_ptr<RawReader>> readers_;
+};
+
+struct Usage {
+  double cpu_s = 0.0;
+  double wall_s = 0.0;
+  double cpu_pct = 0.0;
+  uint64_t bytes = 0;
+  bool closed = false;
+};
+
+// The table and the CPU use on stdout; returns the totals.
+TopicCounts PrintReport(const std::vector<TopicCounts>& counts, const Usage& usage) {
+  TopicCounts total;
+  std::printf("%-26s %10s %10s %10s\n", "topic", "received", "written", "dropped");
+  for (const TopicCounts& c : counts) {
+    total.received += c.received;
+    total.written += c.written;
+    total.dropped += c.dropped;
+    std::printf("%-26s %10llu %10llu %10llu\n", c.topic.c_str(),
+                static_cast<unsigned long long>(c.received),
+                static_cast<unsigned long long>(c.written),
+                static_cast<unsigned long long>(c.dropped));
+  }
+  std::printf("%-26s %10llu %10llu %10llu\n", "total",
+              static_cast<unsigned long long>(total.received),
+              static_cast<unsigned long long>(total.written),
+              static_cast<unsigned long long>(total.dropped));
+  std::printf("recorder CPU %.2f s over %.2f s wall = %.2f %% of one core; %llu bytes%s\n",
+              usage.cpu_s, usage.wall_s, usage.cpu_pct,
+              static_cast<unsigned long long>(usage.bytes), usage.closed ? "" : " (CLOSE FAILED)");
+  std::fflush(stdout);
+  return total;
+}
+
+// --stats-json; false (logged) if the file cannot be written.
+bool WriteStatsJson(const RecordOptions& opt, const std::vector<TopicCounts>& counts,
+                    const TopicCounts& total, const Usage& usage) {
+  nlohmann::ordered_json topics = nlohmann::ordered_json::array();
+  for (const TopicCounts& c : counts) {
+    topics.push_back({{"topic", c.topic},
+                      {"received", c.received},
+                      {"written", c.written},
+                      {"dropped", c.dropped}});
+  }
+  // cpu_s, wall_s, cpu_percent: null if not finite (nlohmann writes NaN and inf so).
+  const nlohmann::ordered_json stats = {{"output", opt.output},
+                                        {"topics", std::move(topics)},
+                                        {"received", total.received},
+                                        {"written", total.written},
+                                        {"dropped", total.dropped},
+                                        {"cpu_s", usage.cpu_s},
+                                        {"wall_s", usage.wall_s},
+                                        {"cpu_percent", usage.cpu_pct},
+                                        {"closed", usage.closed}};
+  std::ofstream out(opt.stats_json);
+  // Indented, so `grep '"key": value'` finds a field; a path that is not UTF-8 is
+  // replaced, not fatal.
+  out << stats.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << "\n";
+  if (!out) {
+    spdlog::error("cannot write the statistics to '{}'", opt.stats_json);
+    return false;
+  }
+  return true;
+}
+
+int Run(const services::NodeOptions& node, const RecordOptions& opt) {
+  CheckOptions(opt);
+  Recorder recorder(node, opt, SelectTopics(opt));
+  recorder.AddChannels();
+  recorder.StartReaders();
+  spdlog::info("recording {} topics to {} (flush every {} ms)", recorder.topic_count(), opt.output,
                opt.flush_ms);
 
   const auto wall_start = std::chrono::steady_clock::now();
   const double cpu_start = CpuSeconds();
-  bool write_error_logged = false;
-  while (!services::WaitForShutdown(std::chrono::milliseconds(opt.flush_ms))) {
-    {
-      std::lock_guard<std::mutex> lock(mutex);
-      if (!file.Flush() && !write_error_logged) {
-        spdlog::error("writing {} failed (disk full?); samples are counted as dropped", opt.output);
-        write_error_logged = true;
-      }
-    }
-    const double elapsed =
-        std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-    if (opt.duration_s > 0 && elapsed >= opt.duration_s) break;
-  }
-  std::vector<uint64_t> lost(selected.size());
-  std::vector<uint64_t> taken(selected.size());
-  for (std::size_t i = 0; i < readers.size(); ++i) {
-    lost[i] = readers[i]->lost() + readers[i]->rejected();
-  }
-  readers.clear();  // no callback runs past this point
-  for (std::size_t i = 0; i < selected.size(); ++i) {
-    taken[i] = channels[i].written + channels[i].write_failures;
-  }
-  const double wall_s =
+  recorder.FlushUntilStopped(wall_start);
+  const std::vector<TopicCounts> counts = recorder.StopReaders();
+  Usage usage;
+  usage.wall_s =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - wall_start).count();
-  const double cpu_s = CpuSeconds() - cpu_start;
-  const bool closed = file.Close();
+  usage.cpu_s = CpuSeconds() - cpu_start;
+  usage.closed = recorder.Close();
+  usage.bytes = recorder.bytes_written();
+  usage.cpu_pct = usage.wall_s > 0 ? 100.0 * usage.cpu_s / usage.wall_s : 0.0;
 
-  // Report: per topic received (taken from DDS), written, dropped (lost in the middleware,
-  // rejected for resource limits, or failed to write).
-  uint64_t total_received = 0;
-  uint64_t total_written = 0;
-  uint64_t total_dropped = 0;
-  nlohmann::ordered_json topics = nlohmann::ordered_json::array();
-  std::printf("%-26s %10s %10s %10s\n", "topic", "received", "written", "dropped");
-  for (std::size_t i = 0; i < selected.size(); ++i) {
-    const ChannelState& c = channels[i];
-    const uint64_t received = taken[i];
-    const uint64_t dropped = c.write_failures + lost[i];
-    total_received += received;
-    total_written += c.written;
-    total_dropped += dropped;
-    std::printf("%-26s %10llu %10llu %10llu\n", selected[i]->topic.c_str(),
-                static_cast<unsigned long long>(received), static_cast<unsigned long long>(c.written),
-                static_cast<unsigned long long>(dropped));
-    topics.push_back({{"topic", selected[i]->topic},
-                      {"received", received},
-                      {"written", c.written},
-                      {"dropped", dropped}});
-  }
-  const double cpu_pct = wall_s > 0 ? 100.0 * cpu_s / wall_s : 0.0;
-  std::printf("%-26s %10llu %10llu %10llu\n", "total",
-              static_cast<unsigned long long>(total_received),
-              static_cast<unsigned long long>(total_written),
-              static_cast<unsigned long long>(total_dropped));
-  std::printf("recorder CPU %.2f s over %.2f s wall = %.2f %% of one core; %llu bytes%s\n", cpu_s,
-              wall_s, cpu_pct, static_cast<unsigned long long>(file.bytes_written()),
-              closed ? "" : " (CLOSE FAILED)");
-  std::fflush(stdout);
-  bool stats_ok = true;
-  if (!opt.stats_json.empty()) {
-    // cpu_s, wall_s, cpu_percent: null if not finite (nlohmann writes NaN and inf so).
-    const nlohmann::ordered_json stats = {{"output", opt.output},
-                                          {"topics", std::move(topics)},
-                                          {"received", total_received},
-                                          {"written", total_written},
-                                          {"dropped", total_dropped},
-                                          {"cpu_s", cpu_s},
-                                          {"wall_s", wall_s},
-                                          {"cpu_percent", cpu_pct},
-                                          {"closed", closed}};
-    std::ofstream out(opt.stats_json);
-    // Indented, so `grep '"key": value'` finds a field; a path that is not UTF-8 is
-    // replaced, not fatal.
-    out << stats.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << "\n";
-    if (!out) {
-      spdlog::error("cannot write the statistics to '{}'", opt.stats_json);
-      stats_ok = false;
-    }
-  }
-  spdlog::info("stopping: {} samples received, {} written, {} dropped; CPU {:.2f} %", total_received,
-               total_written, total_dropped, cpu_pct);
-  return closed && stats_ok ? services::kExitOk : services::kExitFailure;
+  const TopicCounts total = PrintReport(counts, usage);
+  const bool stats_ok = opt.stats_json.empty() || WriteStatsJson(opt, counts, total, usage);
+  spdlog::info("stopping: {} samples received, {} written, {} dropped; CPU {:.2f} %",
+               total.received, total.written, total.dropped, usage.cpu_pct);
+  return usage.closed && stats_ok ? services::kExitOk : services::kExitFailure;
 }
 
 }  // namespace

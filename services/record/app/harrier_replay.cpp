@@ -20,6 +20,8 @@
 #include <fstream>
 #include <map>
 #include <memory>
+#include <optional>
+#include <string>
 #include <vector>
 
 #include <CLI/CLI.hpp>
@@ -71,7 +73,7 @@ double Percentile(std::vector<double> v, double p) {
   return v[std::min(v.size() - 1, static_cast<std::size_t>(p * static_cast<double>(v.size())))];
 }
 
-int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
+void CheckOptions(const ReplayOptions& opt) {
   if (!opt.fast && !(opt.rate > 0.0 && opt.rate <= 1000.0)) {
     throw std::invalid_argument("harrier_replay: --rate = " + std::to_string(opt.rate) +
                                 ": must be in (0, 1000] (or --fast)");
@@ -79,18 +81,33 @@ int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
   if (!(opt.start_s >= 0.0)) {
     throw std::invalid_argument("harrier_replay: --start must be >= 0");
   }
-  mcap::Reader reader;
+}
+
+using Messages = std::vector<mcap::Message>;
+
+// The valid prefix of the bag, in memory (a 60 s run of the stack is ~10 MB).
+struct Bag {
+  mcap::Reader reader;   // its schemas and channels
+  Messages messages;     // sorted by receive time
+  bool damaged = false;  // read up to an error: the exit code is kExitDamaged
+};
+
+// Reads opt.bag and logs its damage and warnings. Returns the exit code if nothing is to
+// be replayed.
+std::optional<int> LoadBag(const ReplayOptions& opt, Bag* bag) {
+  mcap::Reader& reader = bag->reader;
+  Messages& messages = bag->messages;
   if (!reader.Open(opt.bag)) throw std::runtime_error("harrier_replay: " + reader.error().what);
-  // The whole valid prefix in memory (a 60 s run of the stack is ~10 MB).
-  std::vector<mcap::Message> messages;
   mcap::Message m;
   mcap::Reader::Status status;
-  while ((status = reader.Next(&m)) == mcap::Reader::Status::kMessage) messages.push_back(std::move(m));
-  const bool damaged = status == mcap::Reader::Status::kError;
-  if (damaged && reader.data_section_corrupt()) {
+  while ((status = reader.Next(&m)) == mcap::Reader::Status::kMessage) {
+    messages.push_back(std::move(m));
+  }
+  bag->damaged = status == mcap::Reader::Status::kError;
+  if (bag->damaged && reader.data_section_corrupt()) {
     spdlog::error("{} is damaged at offset {}: {}", opt.bag, reader.error().offset,
                   reader.error().what);
-  } else if (damaged) {
+  } else if (bag->damaged) {
     spdlog::error("{} is damaged at offset {}: {}; replaying the {} messages before it", opt.bag,
                   reader.error().offset, reader.error().what, messages.size());
   }
@@ -114,16 +131,25 @@ int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
                    });
   if (messages.empty()) {
     spdlog::error("{}: no message to replay", opt.bag);
-    return damaged ? kExitDamaged : services::kExitFailure;
+    return bag->damaged ? kExitDamaged : services::kExitFailure;
   }
-  const uint64_t t_first = messages.front().log_time_ns;
-  const uint64_t t_begin = t_first + static_cast<uint64_t>(opt.start_s * 1e9);
-  const auto begin = std::lower_bound(
-      messages.begin(), messages.end(), t_begin,
-      [](const mcap::Message& a, uint64_t t) { return a.log_time_ns < t; });
+  return std::nullopt;
+}
 
-  services::Participant participant(services::MakeParticipantOptions(node));
-  std::map<uint16_t, std::unique_ptr<RawWriter>> writers;
+// The first message at or after --start.
+Messages::const_iterator FirstToReplay(const Messages& messages, double start_s) {
+  const uint64_t t_first = messages.front().log_time_ns;
+  const uint64_t t_begin = t_first + static_cast<uint64_t>(start_s * 1e9);
+  return std::lower_bound(messages.begin(), messages.end(), t_begin,
+                          [](const mcap::Message& a, uint64_t t) { return a.log_time_ns < t; });
+}
+
+using Writers = std::map<uint16_t, std::unique_ptr<RawWriter>>;
+
+// A writer per selected channel that can be replayed, by channel id.
+Writers MakeWriters(services::Participant& participant, const mcap::Reader& reader,
+                    const ReplayOptions& opt) {
+  Writers writers;
   for (const auto& [id, ch] : reader.channels()) {
     if (!Selected(ch.topic, opt.topics, opt.exclude)) continue;
     const auto schema = reader.schemas().find(ch.schema_id);
@@ -140,30 +166,41 @@ int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
     writers[id] = std::make_unique<RawWriter>(participant, info, QosFromMetadata(ch.metadata));
   }
   if (writers.empty()) {
-    throw std::invalid_argument("harrier_replay: --topics/--exclude select no channel of " + opt.bag);
+    throw std::invalid_argument("harrier_replay: --topics/--exclude select no channel of " +
+                                opt.bag);
   }
-  // Subscribers first: samples sent before a reader matched are lost to it (VOLATILE).
+  return writers;
+}
+
+// Subscribers first: samples sent before a reader matched are lost to it (VOLATILE).
+// One deadline for all writers, not --wait-readers each.
+void WaitForReaders(const Writers& writers, double wait_readers_s) {
   const auto wait_end = std::chrono::steady_clock::now() +
                         std::chrono::duration_cast<std::chrono::steady_clock::duration>(
-                            std::chrono::duration<double>(opt.wait_readers_s));
+                            std::chrono::duration<double>(wait_readers_s));
   for (const auto& [id, w] : writers) {
     const auto left = std::chrono::duration_cast<std::chrono::milliseconds>(
         wait_end - std::chrono::steady_clock::now());
     if (!w->WaitForMatched(1, std::max(left, std::chrono::milliseconds(0)))) {
       spdlog::warn("no reader on '{}' after {:.1f} s: replaying anyway", w->info().topic,
-                   opt.wait_readers_s);
+                   wait_readers_s);
     }
   }
-  const double rate = opt.fast ? 0.0 : opt.rate;
-  spdlog::info("replaying {} of {} messages on {} topics from {:.3f} s at {}{}", messages.end() - begin,
-               messages.size(), writers.size(), opt.start_s,
-               opt.fast ? std::string("full speed") : std::to_string(rate) + "x",
-               opt.loop ? ", looping" : "");
+}
 
-  std::vector<double> send_error_ms;
-  send_error_ms.reserve(static_cast<std::size_t>(messages.end() - begin));
+struct SendStats {
   uint64_t sent = 0;
   uint64_t refused = 0;
+  std::vector<double> send_error_ms;  // of the first pass
+};
+
+// Sends [begin, end of messages) on the writers of their channels, on the recorded timing
+// scaled by --rate (--fast: without waiting), again with --loop, until shutdown.
+SendStats SendTimed(const Messages& messages, Messages::const_iterator begin, Writers& writers,
+                    const ReplayOptions& opt) {
+  const double rate = opt.fast ? 0.0 : opt.rate;
+  SendStats stats;
+  stats.send_error_ms.reserve(static_cast<std::size_t>(messages.end() - begin));
   const uint64_t span_ns = messages.back().log_time_ns - begin->log_time_ns;
   const uint64_t loop_gap_ns =
       messages.end() - begin > 1 ? span_ns / static_cast<uint64_t>(messages.end() - begin - 1) : 0;
@@ -174,47 +211,83 @@ int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
       const auto w = writers.find(it->channel_id);
       if (w == writers.end()) continue;
       if (!opt.fast) {
-        const int64_t target =
-            w0 + static_cast<int64_t>(static_cast<double>(it->log_time_ns - begin->log_time_ns) / rate);
+        const double offset_ns = static_cast<double>(it->log_time_ns - begin->log_time_ns);
+        const int64_t target = w0 + static_cast<int64_t>(offset_ns / rate);
         SleepUntilSteady(target);
-        if (pass == 0) send_error_ms.push_back(1e-6 * static_cast<double>(SteadyNs() - target));
+        if (pass == 0) {
+          stats.send_error_ms.push_back(1e-6 * static_cast<double>(SteadyNs() - target));
+        }
       }
       sample.bytes.assign(it->data.begin(), it->data.end());
       if (w->second->Write(sample)) {
-        ++sent;
+        ++stats.sent;
       } else {
-        ++refused;
+        ++stats.refused;
       }
     }
     if (!opt.loop) break;
-    w0 += static_cast<int64_t>(static_cast<double>(span_ns + loop_gap_ns) / (opt.fast ? 1e9 : rate));
+    w0 +=
+        static_cast<int64_t>(static_cast<double>(span_ns + loop_gap_ns) / (opt.fast ? 1e9 : rate));
     if (opt.fast) w0 = SteadyNs();
   }
-  for (auto& [id, w] : writers) w->WaitForAcknowledgments(std::chrono::milliseconds(2000));
+  return stats;
+}
+
+// The summary line on stdout and --timing-json; false (logged) if the JSON cannot be written.
+bool Report(const ReplayOptions& opt, const SendStats& stats) {
+  const std::vector<double>& send_error_ms = stats.send_error_ms;
   const double p50 = Percentile(send_error_ms, 0.5);
   const double p99 = Percentile(send_error_ms, 0.99);
-  const double max = send_error_ms.empty() ? 0.0 : *std::max_element(send_error_ms.begin(), send_error_ms.end());
+  const double max =
+      send_error_ms.empty() ? 0.0 : *std::max_element(send_error_ms.begin(), send_error_ms.end());
   std::printf("replayed %llu samples (%llu refused); send time error p50 %.3f ms, p99 %.3f ms, max %.3f ms\n",
-              static_cast<unsigned long long>(sent), static_cast<unsigned long long>(refused), p50,
-              p99, max);
+              static_cast<unsigned long long>(stats.sent),
+              static_cast<unsigned long long>(stats.refused), p50, p99, max);
   std::fflush(stdout);
-  bool json_ok = true;
-  if (!opt.timing_json.empty()) {
-    // The send errors [ms] are null if not finite (nlohmann writes NaN and inf so).
-    const nlohmann::ordered_json timing = {{"sent", sent},
-                                           {"refused", refused},
-                                           {"send_error_p50_ms", p50},
-                                           {"send_error_p99_ms", p99},
-                                           {"send_error_max_ms", max}};
-    std::ofstream out(opt.timing_json);
-    out << timing.dump(2) << "\n";  // indented: `grep '"key": value'` finds a field
-    if (!out) {
-      spdlog::error("cannot write the timing to '{}'", opt.timing_json);
-      json_ok = false;
-    }
+  if (opt.timing_json.empty()) return true;
+  // The send errors [ms] are null if not finite (nlohmann writes NaN and inf so).
+  const nlohmann::ordered_json timing = {{"sent", stats.sent},
+                                         {"refused", stats.refused},
+                                         {"send_error_p50_ms", p50},
+                                         {"send_error_p99_ms", p99},
+                                         {"send_error_max_ms", max}};
+  std::ofstream out(opt.timing_json);
+  out << timing.dump(2) << "\n";  // indented: `grep '"key": value'` finds a field
+  if (!out) {
+    spdlog::error("cannot write the timing to '{}'", opt.timing_json);
+    return false;
   }
-  if (damaged) return kExitDamaged;
-  return refused == 0 && json_ok ? services::kExitOk : services::kExitFailure;
+  return true;
+}
+
+int Run(const services::NodeOptions& node, const ReplayOptions& opt) {
+  CheckOptions(opt);
+  Bag bag;
+  if (const std::optional<int> exit_code = LoadBag(opt, &bag)) return *exit_code;
+  const Messages& messages = bag.messages;
+  const auto begin = FirstToReplay(messages, opt.start_s);
+  if (begin == messages.end()) {
+    const double length_s =
+        1e-9 * static_cast<double>(messages.back().log_time_ns - messages.front().log_time_ns);
+    throw std::invalid_argument("harrier_replay: --start = " + std::to_string(opt.start_s) +
+                                " s: past the last message (at " + std::to_string(length_s) +
+                                " s)");
+  }
+
+  services::Participant participant(services::MakeParticipantOptions(node));
+  Writers writers = MakeWriters(participant, bag.reader, opt);
+  WaitForReaders(writers, opt.wait_readers_s);
+  const double rate = opt.fast ? 0.0 : opt.rate;
+  spdlog::info("replaying {} of {} messages on {} topics from {:.3f} s at {}{}",
+               messages.end() - begin, messages.size(), writers.size(), opt.start_s,
+               opt.fast ? std::string("full speed") : std::to_string(rate) + "x",
+               opt.loop ? ", looping" : "");
+
+  const SendStats stats = SendTimed(messages, begin, writers, opt);
+  for (auto& [id, w] : writers) w->WaitForAcknowledgments(std::chrono::milliseconds(2000));
+  const bool json_ok = Report(opt, stats);
+  if (bag.damaged) return kExitDamaged;
+  return stats.refused == 0 && json_ok ? services::kExitOk : services::kExitFailure;
 }
 
 }  // namespace

@@ -115,6 +115,16 @@ const char* OpName(uint8_t op) {
   }
 }
 
+// "Schema record at offset 123", the subject of a record's error messages.
+std::string Where(uint8_t op, uint64_t record_offset) {
+  return std::string(OpName(op)) + " record at offset " + std::to_string(record_offset);
+}
+
+std::string Malformed(uint8_t op, uint64_t record_offset, uint64_t field_offset) {
+  return "malformed " + Where(op, record_offset) + ": field at offset " +
+         std::to_string(field_offset) + " runs past the record end";
+}
+
 bool SameSchema(const Schema& a, const Schema& b) {
   return a.name == b.name && a.encoding == b.encoding && a.data == b.data;
 }
@@ -240,142 +250,26 @@ Reader::Status Reader::Next(Message* out) {
 
 bool Reader::HandleRecord(uint8_t opcode, const std::string& content, uint64_t record_offset,
                           bool inside_chunk) {
-  Fields f(content, record_offset + 9);
-  const std::string where = std::string(OpName(opcode)) + " record at offset " +
-                            std::to_string(record_offset);
-  auto malformed = [&]() {
-    return Fail(f.failed_at(), "malformed " + where + ": field at offset " +
-                                   std::to_string(f.failed_at()) + " runs past the record end");
+  // A chunk holds only schemas, channels and messages.
+  auto not_in_chunk = [&](const char* what) {
+    return Fail(record_offset, Where(opcode, record_offset) + ": " + what);
   };
   switch (opcode) {
-    case kOpHeader: {
-      if (have_header_) return Fail(record_offset, "second Header at offset " + std::to_string(record_offset));
-      profile_ = f.String();
-      f.String();  // library
-      if (!f.ok()) return malformed();
-      have_header_ = true;
-      return true;
-    }
-    case kOpSchema: {
-      Schema s;
-      s.id = static_cast<uint16_t>(f.Int(2));
-      s.name = f.String();
-      s.encoding = f.String();
-      s.data = f.String();
-      if (!f.ok()) return malformed();
-      if (s.id == 0) return Fail(record_offset, where + ": schema id 0 is reserved");
-      const auto it = schemas_.find(s.id);
-      if (it != schemas_.end()) {
-        if (!SameSchema(it->second, s)) {
-          return Fail(record_offset, where + ": schema id " + std::to_string(s.id) +
-                                         " redefined differently");
-        }
-        return true;
-      }
-      if (in_summary_) {
-        warnings_.push_back({record_offset, where + ": schema " + std::to_string(s.id) +
-                                                " only in the summary section"});
-      }
-      schemas_[s.id] = std::move(s);
-      return true;
-    }
-    case kOpChannel: {
-      Channel ch;
-      ch.id = static_cast<uint16_t>(f.Int(2));
-      ch.schema_id = static_cast<uint16_t>(f.Int(2));
-      ch.topic = f.String();
-      ch.message_encoding = f.String();
-      const uint64_t map_len = f.Int(4);
-      const std::string map = f.Bytes(map_len);
-      if (!f.ok()) return malformed();
-      Fields m(map, record_offset + 9 + f.pos() - map.size());
-      while (m.ok() && m.remaining() > 0) {
-        std::string k = m.String();
-        std::string v = m.String();
-        if (m.ok()) ch.metadata[std::move(k)] = std::move(v);
-      }
-      if (!m.ok()) {
-        return Fail(m.failed_at(), "malformed " + where + ": metadata entry at offset " +
-                                       std::to_string(m.failed_at()) + " runs past the map end");
-      }
-      if (ch.schema_id != 0 && schemas_.count(ch.schema_id) == 0) {
-        return Fail(record_offset, where + ": channel " + std::to_string(ch.id) + " ('" +
-                                       ch.topic + "') uses schema " +
-                                       std::to_string(ch.schema_id) +
-                                       ", which no Schema record before it defines (missing schema)");
-      }
-      const auto it = channels_.find(ch.id);
-      if (it != channels_.end()) {
-        if (!SameChannel(it->second, ch)) {
-          return Fail(record_offset, where + ": channel id " + std::to_string(ch.id) +
-                                         " redefined differently");
-        }
-        return true;
-      }
-      channels_[ch.id] = std::move(ch);
-      return true;
-    }
-    case kOpMessage: {
-      if (in_summary_) return Fail(record_offset, where + ": Message in the summary section");
-      Message msg;
-      msg.channel_id = static_cast<uint16_t>(f.Int(2));
-      msg.sequence = static_cast<uint32_t>(f.Int(4));
-      msg.log_time_ns = f.Int(8);
-      msg.publish_time_ns = f.Int(8);
-      if (!f.ok()) return malformed();
-      msg.data = f.Rest();
-      if (channels_.count(msg.channel_id) == 0) {
-        return Fail(record_offset, where + ": message on channel " +
-                                       std::to_string(msg.channel_id) +
-                                       ", which no Channel record before it defines");
-      }
-      pending_.push_back(std::move(msg));
-      return true;
-    }
+    case kOpHeader: return HandleHeader(content, record_offset);
+    case kOpSchema: return HandleSchema(content, record_offset);
+    case kOpChannel: return HandleChannel(content, record_offset);
+    case kOpMessage: return HandleMessage(content, record_offset);
     case kOpChunk:
-      if (inside_chunk) return Fail(record_offset, where + ": chunk inside a chunk");
+      if (inside_chunk) return not_in_chunk("chunk inside a chunk");
       return HandleChunk(content, record_offset);
-    case kOpDataEnd: {
-      if (inside_chunk) return Fail(record_offset, where + ": DataEnd inside a chunk");
-      const auto stored = static_cast<uint32_t>(f.Int(4));
-      if (!f.ok()) return malformed();
-      if (in_summary_) return true;  // a repeated DataEnd: the section was checked at the first
-      if (stored != 0 && stored != data_crc_) {
-        // Only now is the damage known, after every message of the section was returned.
-        data_section_corrupt_ = true;
-        return Fail(0, "data section CRC mismatch: stored " + Crc(stored) + ", computed " +
-                           Crc(data_crc_) + " over bytes " + Range(0, record_offset) +
-                           ", up to the DataEnd record: the messages before it are unverified");
-      }
-      in_summary_ = true;
-      data_end_stop_ = offset_;
-      return true;
-    }
-    case kOpFooter: {
-      if (inside_chunk) return Fail(record_offset, where + ": Footer inside a chunk");
-      const uint64_t summary_start = f.Int(8);
-      f.Int(8);  // summary_offset_start
-      const auto summary_crc = static_cast<uint32_t>(f.Int(4));
-      if (!f.ok()) return malformed();
-      if (!CheckSummaryCrc(summary_start, summary_crc, record_offset)) return false;
-      complete_ = true;
-      done_ = true;
-      final_status_ = Status::kEnd;
-      char magic[kMagicSize];
-      const uint64_t magic_offset = offset_;
-      if (size_ - offset_ < kMagicSize || !ReadBytes(magic, kMagicSize) ||
-          std::memcmp(magic, kMagic, kMagicSize) != 0) {
-        warnings_.push_back({magic_offset, "no closing magic after the Footer at offset " +
-                                               std::to_string(magic_offset)});
-      } else if (offset_ != size_) {
-        warnings_.push_back({offset_, std::to_string(size_ - offset_) +
-                                          " trailing bytes after the closing magic at offset " +
-                                          std::to_string(offset_)});
-      }
-      return true;
-    }
+    case kOpDataEnd:
+      if (inside_chunk) return not_in_chunk("DataEnd inside a chunk");
+      return HandleDataEnd(content, record_offset);
+    case kOpFooter:
+      if (inside_chunk) return not_in_chunk("Footer inside a chunk");
+      return HandleFooter(content, record_offset);
     case kOpAttachment:
-      if (inside_chunk) return Fail(record_offset, where + ": not allowed inside a chunk");
+      if (inside_chunk) return not_in_chunk("not allowed inside a chunk");
       return CheckAttachmentCrc(content, record_offset);
     case kOpMessageIndex:
     case kOpChunkIndex:
@@ -384,19 +278,167 @@ bool Reader::HandleRecord(uint8_t opcode, const std::string& content, uint64_t r
     case kOpMetadata:
     case kOpMetadataIndex:
     case kOpSummaryOffset:
-      if (inside_chunk) return Fail(record_offset, where + ": not allowed inside a chunk");
-      return true;  // indexes and attachments: not needed for a sequential read
+      if (inside_chunk) return not_in_chunk("not allowed inside a chunk");
+      return true;  // indexes, statistics, metadata: not needed for a sequential read
     default:
-      if (opcode == 0x00) {
-        return Fail(record_offset, "invalid opcode 0x00 (reserved) at offset " +
-                                       std::to_string(record_offset) + ": corrupt data");
-      }
-      warnings_.push_back({record_offset, "unknown opcode " + Hex(opcode) + " at offset " +
-                                              std::to_string(record_offset) + " (" +
-                                              std::to_string(content.size()) +
-                                              " bytes) skipped"});
-      return true;
+      return HandleUnknown(opcode, content, record_offset);
   }
+}
+
+bool Reader::HandleHeader(const std::string& content, uint64_t record_offset) {
+  if (have_header_) {
+    return Fail(record_offset, "second Header at offset " + std::to_string(record_offset));
+  }
+  Fields f(content, record_offset + 9);
+  profile_ = f.String();
+  f.String();  // library
+  if (!f.ok()) return Fail(f.failed_at(), Malformed(kOpHeader, record_offset, f.failed_at()));
+  have_header_ = true;
+  return true;
+}
+
+bool Reader::HandleSchema(const std::string& content, uint64_t record_offset) {
+  Fields f(content, record_offset + 9);
+  Schema s;
+  s.id = static_cast<uint16_t>(f.Int(2));
+  s.name = f.String();
+  s.encoding = f.String();
+  s.data = f.String();
+  if (!f.ok()) return Fail(f.failed_at(), Malformed(kOpSchema, record_offset, f.failed_at()));
+  const std::string where = Where(kOpSchema, record_offset);
+  if (s.id == 0) return Fail(record_offset, where + ": schema id 0 is reserved");
+  const auto it = schemas_.find(s.id);
+  if (it != schemas_.end()) {
+    if (!SameSchema(it->second, s)) {
+      return Fail(record_offset, where + ": schema id " + std::to_string(s.id) +
+                                     " redefined differently");
+    }
+    return true;
+  }
+  if (in_summary_) {
+    warnings_.push_back({record_offset, where + ": schema " + std::to_string(s.id) +
+                                            " only in the summary section"});
+  }
+  schemas_[s.id] = std::move(s);
+  return true;
+}
+
+bool Reader::HandleChannel(const std::string& content, uint64_t record_offset) {
+  Fields f(content, record_offset + 9);
+  Channel ch;
+  ch.id = static_cast<uint16_t>(f.Int(2));
+  ch.schema_id = static_cast<uint16_t>(f.Int(2));
+  ch.topic = f.String();
+  ch.message_encoding = f.String();
+  const uint64_t map_len = f.Int(4);
+  const std::string map = f.Bytes(map_len);
+  if (!f.ok()) return Fail(f.failed_at(), Malformed(kOpChannel, record_offset, f.failed_at()));
+  const std::string where = Where(kOpChannel, record_offset);
+  Fields m(map, record_offset + 9 + f.pos() - map.size());
+  while (m.ok() && m.remaining() > 0) {
+    std::string k = m.String();
+    std::string v = m.String();
+    if (m.ok()) ch.metadata[std::move(k)] = std::move(v);
+  }
+  if (!m.ok()) {
+    return Fail(m.failed_at(), "malformed " + where + ": metadata entry at offset " +
+                                   std::to_string(m.failed_at()) + " runs past the map end");
+  }
+  if (ch.schema_id != 0 && schemas_.count(ch.schema_id) == 0) {
+    return Fail(record_offset, where + ": channel " + std::to_string(ch.id) + " ('" + ch.topic +
+                                   "') uses schema " + std::to_string(ch.schema_id) +
+                                   ", which no Schema record before it defines (missing schema)");
+  }
+  const auto it = channels_.find(ch.id);
+  if (it != channels_.end()) {
+    if (!SameChannel(it->second, ch)) {
+      return Fail(record_offset, where + ": channel id " + std::to_string(ch.id) +
+                                     " redefined differently");
+    }
+    return true;
+  }
+  channels_[ch.id] = std::move(ch);
+  return true;
+}
+
+bool Reader::HandleMessage(const std::string& content, uint64_t record_offset) {
+  // The hot path: `where` is built only for an error.
+  if (in_summary_) {
+    return Fail(record_offset,
+                Where(kOpMessage, record_offset) + ": Message in the summary section");
+  }
+  Fields f(content, record_offset + 9);
+  Message msg;
+  msg.channel_id = static_cast<uint16_t>(f.Int(2));
+  msg.sequence = static_cast<uint32_t>(f.Int(4));
+  msg.log_time_ns = f.Int(8);
+  msg.publish_time_ns = f.Int(8);
+  if (!f.ok()) return Fail(f.failed_at(), Malformed(kOpMessage, record_offset, f.failed_at()));
+  msg.data = f.Rest();
+  if (channels_.count(msg.channel_id) == 0) {
+    return Fail(record_offset, Where(kOpMessage, record_offset) + ": message on channel " +
+                                   std::to_string(msg.channel_id) +
+                                   ", which no Channel record before it defines");
+  }
+  pending_.push_back(std::move(msg));
+  return true;
+}
+
+bool Reader::HandleDataEnd(const std::string& content, uint64_t record_offset) {
+  Fields f(content, record_offset + 9);
+  const auto stored = static_cast<uint32_t>(f.Int(4));
+  if (!f.ok()) return Fail(f.failed_at(), Malformed(kOpDataEnd, record_offset, f.failed_at()));
+  if (in_summary_) return true;  // a repeated DataEnd: the section was checked at the first
+  if (stored != 0 && stored != data_crc_) {
+    // Only now is the damage known, after every message of the section was returned.
+    data_section_corrupt_ = true;
+    return Fail(0, "data section CRC mismatch: stored " + Crc(stored) + ", computed " +
+                       Crc(data_crc_) + " over bytes " + Range(0, record_offset) +
+                       ", up to the DataEnd record: the messages before it are unverified");
+  }
+  in_summary_ = true;
+  data_end_stop_ = offset_;
+  return true;
+}
+
+bool Reader::HandleFooter(const std::string& content, uint64_t record_offset) {
+  Fields f(content, record_offset + 9);
+  const uint64_t summary_start = f.Int(8);
+  f.Int(8);  // summary_offset_start
+  const auto summary_crc = static_cast<uint32_t>(f.Int(4));
+  if (!f.ok()) return Fail(f.failed_at(), Malformed(kOpFooter, record_offset, f.failed_at()));
+  if (!CheckSummaryCrc(summary_start, summary_crc, record_offset)) return false;
+  complete_ = true;
+  done_ = true;
+  final_status_ = Status::kEnd;
+  CheckClosingMagic();
+  return true;
+}
+
+void Reader::CheckClosingMagic() {
+  char magic[kMagicSize];
+  const uint64_t magic_offset = offset_;
+  if (size_ - offset_ < kMagicSize || !ReadBytes(magic, kMagicSize) ||
+      std::memcmp(magic, kMagic, kMagicSize) != 0) {
+    warnings_.push_back({magic_offset, "no closing magic after the Footer at offset " +
+                                           std::to_string(magic_offset)});
+  } else if (offset_ != size_) {
+    warnings_.push_back({offset_, std::to_string(size_ - offset_) +
+                                      " trailing bytes after the closing magic at offset " +
+                                      std::to_string(offset_)});
+  }
+}
+
+bool Reader::HandleUnknown(uint8_t opcode, const std::string& content, uint64_t record_offset) {
+  if (opcode == 0x00) {
+    return Fail(record_offset, "invalid opcode 0x00 (reserved) at offset " +
+                                   std::to_string(record_offset) + ": corrupt data");
+  }
+  // Forward compatibility: a later spec's record is skipped, not fatal.
+  warnings_.push_back({record_offset, "unknown opcode " + Hex(opcode) + " at offset " +
+                                          std::to_string(record_offset) + " (" +
+                                          std::to_string(content.size()) + " bytes) skipped"});
+  return true;
 }
 
 bool Reader::HandleChunk(const std::string& content, uint64_t record_offset) {
@@ -466,11 +508,7 @@ bool Reader::CheckAttachmentCrc(const std::string& content, uint64_t record_offs
   f.Skip(f.Int(8));  // data
   const std::size_t crc_pos = f.pos();
   const auto stored = static_cast<uint32_t>(f.Int(4));
-  if (!f.ok()) {
-    return Fail(f.failed_at(), "malformed Attachment record at offset " +
-                                   std::to_string(record_offset) + ": field at offset " +
-                                   std::to_string(f.failed_at()) + " runs past the record end");
-  }
+  if (!f.ok()) return Fail(f.failed_at(), Malformed(kOpAttachment, record_offset, f.failed_at()));
   if (stored == 0) return true;
   const uint32_t computed = Crc32(0, content.data(), crc_pos);
   if (computed == stored) return true;

@@ -187,9 +187,20 @@ class Reader {
   bool Fail(uint64_t offset, const std::string& what);
   bool ReadBytes(void* out, std::size_t size);
   // Handles one record's content; may queue messages. Returns false on a fatal error.
+  // Checks that the record may appear where it is, then calls the handler of its opcode.
   bool HandleRecord(uint8_t opcode, const std::string& content, uint64_t record_offset,
                     bool inside_chunk);
+  // One handler per opcode, same contract.
+  bool HandleHeader(const std::string& content, uint64_t record_offset);
+  bool HandleSchema(const std::string& content, uint64_t record_offset);
+  bool HandleChannel(const std::string& content, uint64_t record_offset);
+  bool HandleMessage(const std::string& content, uint64_t record_offset);
   bool HandleChunk(const std::string& content, uint64_t record_offset);
+  bool HandleDataEnd(const std::string& content, uint64_t record_offset);
+  // Ends the read (kEnd) once the summary CRC holds.
+  bool HandleFooter(const std::string& content, uint64_t record_offset);
+  bool HandleUnknown(uint8_t opcode, const std::string& content, uint64_t record_offset);
+  void CheckClosingMagic();  // a missing magic or trailing bytes are warnings
   bool CheckAttachmentCrc(const std::string& content, uint64_t record_offset);
   // Checks the summary_crc of the Footer at `record_offset`.
   bool CheckSummaryCrc(uint64_t summary_start, uint32_t stored, uint64_t record_offset);
