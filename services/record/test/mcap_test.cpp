@@ -77,6 +77,8 @@ struct ReadResult {
   ReadError error;
   std::vector<ReadError> warnings;
   bool complete = false;
+  bool data_section_corrupt = false;
+  std::size_t valid_bytes = 0;
 };
 
 ReadResult ReadAll(const std::string& bytes) {
@@ -93,6 +95,8 @@ ReadResult ReadAll(const std::string& bytes) {
   out.error = r.error();
   out.warnings = r.warnings();
   out.complete = r.complete();
+  out.data_section_corrupt = r.data_section_corrupt();
+  out.valid_bytes = r.valid_bytes();
   return out;
 }
 
@@ -260,26 +264,21 @@ TEST(McapTest, FlippedPayloadByteIsADataSectionCrcMismatch) {
   bytes[flipped_at] ^= 0x10;
   const std::size_t data_end_at = FindRecord(bytes, kOpDataEnd);
   // When read: every message still parses, but the DataEnd's CRC does not match
-  Reader r;
-  r.OpenBuffer(bytes);
-  std::vector<Message> got;
-  Message m;
-  Reader::Status s;
-  while ((s = r.Next(&m)) == Reader::Status::kMessage) got.push_back(m);
+  const ReadResult r = ReadAll(bytes);
   // Then the section [0, DataEnd) is reported damaged, holding the flipped byte, and the
   // messages already returned are flagged unverified
-  EXPECT_EQ(s, Reader::Status::kError);
-  EXPECT_EQ(got.size(), 4u);
-  EXPECT_NE(got[1].data, TestMessages(4)[1].data);
-  EXPECT_EQ(r.error().offset, 0u);
+  EXPECT_EQ(r.status, Reader::Status::kError);
+  ASSERT_EQ(r.messages.size(), 4u);
+  EXPECT_NE(r.messages[1].data, TestMessages(4)[1].data);
+  EXPECT_EQ(r.error.offset, 0u);
   EXPECT_LT(flipped_at, data_end_at);
-  EXPECT_NE(r.error().what.find("data section CRC mismatch"), std::string::npos) << r.error().what;
-  EXPECT_NE(r.error().what.find("over bytes [0, " + std::to_string(data_end_at) + ")"),
+  EXPECT_NE(r.error.what.find("data section CRC mismatch"), std::string::npos) << r.error.what;
+  EXPECT_NE(r.error.what.find("over bytes [0, " + std::to_string(data_end_at) + ")"),
             std::string::npos)
-      << r.error().what;
-  EXPECT_TRUE(r.data_section_corrupt());
-  EXPECT_FALSE(r.complete());
-  EXPECT_EQ(r.valid_bytes(), 0u);
+      << r.error.what;
+  EXPECT_TRUE(r.data_section_corrupt);
+  EXPECT_FALSE(r.complete);
+  EXPECT_EQ(r.valid_bytes, 0u);
   // And Summarize (harrier_bag info) says so too
   Reader again;
   again.OpenBuffer(bytes);
