@@ -66,6 +66,13 @@ model::BSplineSpec SplineOr(bool has, const config::Spline& s, const model::BSpl
           static_cast<int>(s.multiplicity())};
 }
 
+// The collocation fields every formulation shares: breakpoints and spline shape.
+template <typename Message, typename Config>
+void CollocationFrom(const Message& c, Config* cfg) {
+  if (c.has_num_breakpoints()) cfg->num_breakpoints = static_cast<int>(c.num_breakpoints());
+  cfg->spline = SplineOr(c.has_spline(), c.spline(), cfg->spline);
+}
+
 ntg::NtgOptions SolverFrom(const config::NtgProblem& p, const std::string& path) {
   ntg::NtgOptions o;
   if (!p.has_solver()) return o;
@@ -120,8 +127,7 @@ const std::vector<std::string> kDuctedFanColumns = {
 Outcome SolveVanDerPol(const config::VanDerPol& c, const ntg::NtgOptions& options) {
   examples::VanDerPolConfig cfg;
   if (c.has_horizon_s()) cfg.horizon_s = c.horizon_s();
-  if (c.has_num_breakpoints()) cfg.num_breakpoints = static_cast<int>(c.num_breakpoints());
-  cfg.spline = SplineOr(c.has_spline(), c.spline(), cfg.spline);
+  CollocationFrom(c, &cfg);
   if (c.has_x1_0()) cfg.x1_0 = c.x1_0();
   if (c.has_x2_0()) cfg.x2_0 = c.x2_0();
   if (c.has_final_a1()) cfg.final_a1 = c.final_a1();
@@ -155,8 +161,7 @@ Outcome SolvePvtol(const config::PvtolPointToPoint& c, const ntg::NtgOptions& op
   if (c.has_xf_m()) cfg.xf_m = c.xf_m();
   if (c.has_yf_m()) cfg.yf_m = c.yf_m();
   if (c.has_horizon_s()) cfg.horizon_s = c.horizon_s();
-  if (c.has_num_breakpoints()) cfg.num_breakpoints = static_cast<int>(c.num_breakpoints());
-  cfg.spline = SplineOr(c.has_spline(), c.spline(), cfg.spline);
+  CollocationFrom(c, &cfg);
   cfg.q_diag = config::VectorOr<6>(c.q_diag(), cfg.q_diag);
   cfg.r_diag = config::VectorOr<2>(c.r_diag(), cfg.r_diag);
   cfg.u_lower = config::VectorOr<2>(c.u_lower(), cfg.u_lower);
@@ -181,8 +186,7 @@ Outcome SolveHoverMpc(const config::HoverMpc& c, const ntg::NtgOptions& options)
   HoverMpcConfig cfg;
   if (c.has_fan()) cfg.params = config::FromConfig(c.fan());
   if (c.has_horizon_s()) cfg.horizon_s = c.horizon_s();
-  if (c.has_num_breakpoints()) cfg.num_breakpoints = static_cast<int>(c.num_breakpoints());
-  cfg.spline = SplineOr(c.has_spline(), c.spline(), cfg.spline);
+  CollocationFrom(c, &cfg);
   cfg.q_diag = config::VectorOr<6>(c.q_diag(), cfg.q_diag);
   cfg.r_diag = config::VectorOr<2>(c.r_diag(), cfg.r_diag);
   if (c.has_clf_gamma()) cfg.clf_gamma = c.clf_gamma();
@@ -221,8 +225,7 @@ Outcome SolveMinTime(const config::MinTime& c, const ntg::NtgOptions& options) {
   if (c.has_xf_m()) cfg.xf_m = c.xf_m();
   if (c.has_zf_m()) cfg.zf_m = c.zf_m();
   if (c.has_horizon_guess_s()) cfg.horizon_guess_s = c.horizon_guess_s();
-  if (c.has_num_breakpoints()) cfg.num_breakpoints = static_cast<int>(c.num_breakpoints());
-  cfg.spline = SplineOr(c.has_spline(), c.spline(), cfg.spline);
+  CollocationFrom(c, &cfg);
   if (c.has_fxb_min_n()) cfg.fxb_min_n = c.fxb_min_n();
   if (c.has_fxb_max_n()) cfg.fxb_max_n = c.fxb_max_n();
   if (c.has_fzb_min_n()) cfg.fzb_min_n = c.fzb_min_n();
