@@ -100,7 +100,7 @@ struct NtgOptions {
   double sqp_cold_start_al_tolerance = 1e-2;
   /// Wall-clock budget of one Solve() [s] (0 = none). Checked at every SQP iteration and
   /// AL outer iteration; an AL inner solve gets only the iterations the budget still
-  /// buys, at the rate measured so far. When it runs out: kTimeLimit, best iterate.
+  /// buys, at the rate measured so far. When it runs out: kTimeLimit, the last iterate.
   double max_solve_time_s = 0.0;
 
   /// Empty when valid, else "field = value: rule".
@@ -109,10 +109,10 @@ struct NtgOptions {
 
 enum class NtgStatus {
   kConverged,         // feasible to constraint_tolerance, inner solve converged
-  kMaxIterations,     // outer iterations exhausted; best iterate returned
+  kMaxIterations,     // outer iterations exhausted; the last iterate returned
   kNumericalFailure,  // non-finite values or the inner solver failed
   kInvalidInput,      // e.g. a non-finite initial value
-  kTimeLimit,         // max_solve_time_s ran out; best iterate returned
+  kTimeLimit,         // max_solve_time_s ran out; the last iterate returned
 };
 const char* ToString(NtgStatus status);
 
