@@ -62,6 +62,7 @@ struct Recording {
   std::vector<msg::Command> commands;                 // by stamp (recording order among equals)
   std::vector<msg::StateEstimate> states;             // the estimator's, by header.seq
   bool damaged = false;                               // only a valid prefix was read
+  bool unverified = false;  // the data section CRC failed: no message read can be trusted
 };
 
 Recording ReadRecording(const std::string& bag) {
@@ -86,9 +87,11 @@ Recording ReadRecording(const std::string& bag) {
     }
   }
   rec.damaged = status == mcap::Reader::Status::kError;
+  rec.unverified = reader.data_section_corrupt();
   if (rec.damaged) {
-    std::printf("%s damaged at offset %llu: %s; replaying the valid prefix\n", bag.c_str(),
-                static_cast<unsigned long long>(reader.error().offset), reader.error().what.c_str());
+    std::printf("%s damaged at offset %llu: %s; replaying %s\n", bag.c_str(),
+                static_cast<unsigned long long>(reader.error().offset), reader.error().what.c_str(),
+                rec.unverified ? "every message, unverified" : "the valid prefix");
   }
   std::stable_sort(rec.commands.begin(), rec.commands.end(),
                    [](const msg::Command& a, const msg::Command& b) {
@@ -246,7 +249,8 @@ void PrintReport(const std::string& bag, const Recording& rec, const ReplayBase&
       "recoverable), not counted as outside\n",
       static_cast<unsigned long long>(n.stalls), static_cast<unsigned long long>(n.after_stall),
       stall_window_s);
-  std::printf("  %s\n", pass ? "PASS" : "FAIL");
+  std::printf("  %s%s\n", pass ? "PASS" : "FAIL",
+              rec.unverified ? " (over unverified messages: the data section CRC failed)" : "");
 }
 
 int Run(const std::string& bag, const std::string& config_path, double tolerance, double settle_s,
