@@ -1,6 +1,6 @@
 # Tools around the stack, one folder each; each links only the libraries it uses.
-# Every JSON file or stream a tool writes goes through nlohmann-json (tools/common/json_file.hpp).
-find_package(nlohmann_json 3 REQUIRED)
+# Every JSON file or stream a tool writes goes through harrier::json
+# (services/config/include/harrier/config/json_file.hpp).
 add_subdirectory(common)
 add_subdirectory(ntg_solve)
 if(HARRIER_BUILD_DDS)

@@ -15,6 +15,12 @@ target_compile_options(harrier_config PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_config PUBLIC harrier_config_options harrier::model
                       protobuf::libprotobuf Eigen3::Eigen)
 
+# harrier::json: how the tools write their JSON reports (json_file.hpp; header only).
+add_library(harrier_json INTERFACE)
+add_library(harrier::json ALIAS harrier_json)
+target_include_directories(harrier_json INTERFACE include)
+target_link_libraries(harrier_json INTERFACE nlohmann_json::nlohmann_json)
+
 # harrier_proto(NAME PROTO...): a static library of the generated code of a process's
 # configuration schema (one per process, beside it; shared messages in proto/).
 function(harrier_proto name)

@@ -4,7 +4,6 @@
 #   harrier_record / harrier_replay / harrier_bag  (app/)
 
 find_package(ZLIB REQUIRED)            # crc32 of the MCAP CRCs
-find_package(nlohmann_json 3 REQUIRED)  # the tools' JSON output
 
 add_library(harrier_mcap STATIC src/mcap_writer.cpp src/mcap_reader.cpp)
 add_library(harrier::mcap ALIAS harrier_mcap)
@@ -53,14 +52,14 @@ endif()
 add_executable(harrier_record app/harrier_record.cpp)
 target_compile_options(harrier_record PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_record PRIVATE harrier::record CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+                      harrier::json)
 
 add_executable(harrier_bag app/harrier_bag.cpp)
 target_compile_options(harrier_bag PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_bag PRIVATE harrier::mcap harrier::idl CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+                      harrier::json)
 
 add_executable(harrier_replay app/harrier_replay.cpp)
 target_compile_options(harrier_replay PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_replay PRIVATE harrier::record CLI11::CLI11
-                      nlohmann_json::nlohmann_json)
+                      harrier::json)

@@ -56,6 +56,9 @@ LAYERS = [
     ("tracker", "harrier::tracker", ["tracker/include/*", "tracker/src/*"], ["model"], []),
     ("io_bridge", "harrier::io_bridge", ["io_bridge/include/*", "io_bridge/src/*"],
      ["model"], []),
+    # The tools' JSON writer (header only, nlohmann-json): no protobuf, so that the tools
+    # that link harrier::runtime only may use it.
+    ("json", "harrier::json", ["services/config/include/harrier/config/json_file.hpp"], [], []),
     ("config", "harrier::config", ["services/config/include/*", "services/config/src/*"],
      ["model"], ["protobuf"]),
     # Schema -> EkfConfig, shared by the estimator process and the replay tool.
@@ -81,9 +84,9 @@ LAYERS = [
     # include another's files. The DDS-free tools are built with HARRIER_BUILD_DDS=OFF or
     # link harrier::runtime only, so they must not reach for DDS.
     ("tool_ntg_solve", "process", ["tools/ntg_solve/*"],
-     ["planner", "examples", "config", "tools_common"], ["protobuf", "cli11", "ceres"]),
+     ["planner", "examples", "config", "json", "tools_common"], ["protobuf", "cli11", "ceres"]),
     ("tool_runtime_only", "process", ["tools/campaigns/*", "tools/jitter/*"],
-     ["runtime", "tools_common"], ["cli11"]),
+     ["runtime", "json", "tools_common"], ["cli11"]),
     ("tool", "process", ["tools/*"], ["*libraries*", "tools_common"], ALL_EXTERNAL),
     ("app", "process", ["*/app/*"], ["*libraries*"], ALL_EXTERNAL),
 ]

@@ -3,6 +3,6 @@ foreach(tool harrier_experiment harrier_failover)
   add_executable(${tool} ${tool}.cpp)
   target_compile_options(${tool} PRIVATE ${HARRIER_WARNINGS})
   target_compile_definitions(${tool} PRIVATE HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
-  target_link_libraries(${tool} PRIVATE harrier::runtime harrier_tool_util harrier_tool_json
+  target_link_libraries(${tool} PRIVATE harrier::runtime harrier_tool_util harrier::json
                         CLI11::CLI11)
 endforeach()

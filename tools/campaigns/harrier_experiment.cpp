@@ -20,16 +20,16 @@
 #include <vector>
 
 #include "harrier/services/latency.hpp"
-#include "json_file.hpp"
+#include "harrier/config/json_file.hpp"
 #include "tool_util.hpp"
 
 namespace {
 
 using harrier::tools::Fmt;
-using harrier::tools::Json;
+using harrier::config::Json;
 using harrier::tools::SplitCsv;
 using harrier::tools::WriteFile;
-using harrier::tools::WriteJsonFile;
+using harrier::config::WriteJsonFile;
 
 struct RunSpec {
   double horizon_s;

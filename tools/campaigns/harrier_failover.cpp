@@ -43,18 +43,18 @@
 #include <vector>
 
 #include "harrier/services/latency.hpp"
-#include "json_file.hpp"
+#include "harrier/config/json_file.hpp"
 #include "tool_util.hpp"
 
 namespace {
 
 using harrier::tools::Fmt;
-using harrier::tools::Json;
-using harrier::tools::NumberOr;
-using harrier::tools::ReadJsonFile;
+using harrier::config::Json;
+using harrier::config::NumberOr;
+using harrier::config::ReadJsonFile;
 using harrier::tools::SplitCsv;
 using harrier::tools::WriteFile;
-using harrier::tools::WriteJsonFile;
+using harrier::config::WriteJsonFile;
 
 struct Phase {
   std::string name;

@@ -5,7 +5,3 @@ target_include_directories(harrier_tool_util PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_tool_util PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_tool_util PUBLIC Threads::Threads)
 
-# How the tools write JSON (header only, so that DDS-free ntg_solve can use it too).
-add_library(harrier_tool_json INTERFACE)
-target_include_directories(harrier_tool_json INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(harrier_tool_json INTERFACE nlohmann_json::nlohmann_json)

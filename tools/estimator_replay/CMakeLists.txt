@@ -2,4 +2,4 @@
 add_executable(harrier_estimator_replay harrier_estimator_replay.cpp)
 target_compile_options(harrier_estimator_replay PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_estimator_replay PRIVATE harrier::mcap harrier::estimator_config
-                      harrier::services harrier::idl harrier_tool_json CLI11::CLI11)
+                      harrier::services harrier::idl harrier::json CLI11::CLI11)

@@ -42,7 +42,7 @@
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/record/mcap.hpp"
 #include "harrier/services/conversions.hpp"
-#include "json_file.hpp"
+#include "harrier/config/json_file.hpp"
 
 namespace harrier::record {
 namespace {
@@ -269,7 +269,7 @@ int Run(const std::string& bag, const std::string& config_path, double tolerance
   const bool pass = n.compared > 0 && n.outside == 0 && n.counter_mismatch == 0 && base.exact_mode;
   PrintReport(bag, rec, base, n, tolerance, stall_window_s, pass);
   if (!json_path.empty()) {
-    tools::WriteJsonFile(json_path, {{"mode", base.exact_mode ? "exact" : "settled"},
+    config::WriteJsonFile(json_path, {{"mode", base.exact_mode ? "exact" : "settled"},
                                      {"compared", n.compared},
                                      {"bit_exact", n.bit_exact},
                                      {"max_state_rel_error", n.max_state_err},

@@ -12,7 +12,7 @@
 
 #include "harrier/services/latency.hpp"
 #include "harrier/services/runtime.hpp"
-#include "json_file.hpp"
+#include "harrier/config/json_file.hpp"
 #include "tool_util.hpp"
 
 int main(int argc, char** argv) {
@@ -53,7 +53,7 @@ int main(int argc, char** argv) {
                 st.gap_ms);
   }
   if (!json_path.empty()) {
-    const harrier::tools::Json json = {{"period_ms", period_ms},
+    const harrier::config::Json json = {{"period_ms", period_ms},
                                        {"duration_s", duration_s},
                                        {"priority", realtime ? priority : 0},
                                        {"wakeups", late_ms.count()},
@@ -61,7 +61,7 @@ int main(int argc, char** argv) {
                                        {"late_p99_ms", late_ms.Percentile(99)},
                                        {"late_max_ms", late_ms.Max()},
                                        {"gaps_over_2_periods", stalls.size()}};
-    if (!harrier::tools::WriteJsonFile(json_path, json)) {
+    if (!harrier::config::WriteJsonFile(json_path, json)) {
       std::fprintf(stderr, "cannot write %s\n", json_path.c_str());
       return 1;
     }

@@ -31,7 +31,7 @@ int main(int argc, char** argv) {
           return static_cast<int>(hs::kExitFailure);
         }
         std::printf("%s", monitor.LatencyReport().c_str());
-        if (!json_path.empty()) harrier::tools::WriteJsonFile(json_path, monitor.LatencyJson());
+        if (!json_path.empty()) harrier::config::WriteJsonFile(json_path, monitor.LatencyJson());
         return static_cast<int>(hs::kExitOk);
       });
 }

@@ -29,7 +29,7 @@
 #include "harrier/services/dds.hpp"
 #include "harrier/services/node.hpp"
 #include "harrier/services/topics.hpp"
-#include "json_file.hpp"
+#include "harrier/config/json_file.hpp"
 #include "launch_config.pb.h"
 #include "monitor.hpp"
 
@@ -463,7 +463,7 @@ struct Observed {
   StackMonitor::Snapshot final_snap;
   std::map<std::string, msg::PlannerStatus> planners;
   std::string latency_report;
-  tools::Json latency_json;
+  config::Json latency_json;
   double run_s = 0.0;  // flight time after the plant went live
 };
 
@@ -516,22 +516,22 @@ int FinalExitCode(int exit_code, const HoverCheck& check) {
   return kExitOk;
 }
 
-tools::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int exit_code,
+config::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int exit_code,
                         const Observed& o, const HoverCheck& check,
                         const std::vector<FaultRecord>& fault_log) {
-  tools::Json j;
+  config::Json j;
   j["trace_epoch_ns"] = trace_epoch_ns;
   j["exit_code"] = exit_code;
   j["flight_time_s"] = o.run_s;
   j["domain_id"] = node.domain_id;
   if (o.final_snap.have_truth) {
     const auto& t = o.final_snap.truth;
-    j["final_state"] = tools::Json::array();
+    j["final_state"] = config::Json::array();
     for (int i = 0; i < 6; ++i) j["final_state"].push_back(t.state()[static_cast<std::size_t>(i)]);
     j["commands_received"] = t.commands_received();
     j["max_command_gap_ms"] = 1e-6 * static_cast<double>(t.max_command_gap_ns());
   }
-  j["planners"] = tools::Json::object();
+  j["planners"] = config::Json::object();
   for (const auto& [id, st] : o.planners) {
     j["planners"][id] = {{"solves", st.solves()}, {"failures", st.failures()}};
   }
@@ -541,7 +541,7 @@ tools::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int exi
                         {"max_theta_error_deg", check.worst_theta_err_deg},
                         {"samples", check.samples}};
   }
-  j["faults"] = tools::Json::array();
+  j["faults"] = config::Json::array();
   for (const FaultRecord& f : fault_log) {
     j["faults"].push_back(
         {{"at_s", f.at_s}, {"process", f.process}, {"action", f.action}, {"wall_ns", f.wall_ns}});
@@ -601,7 +601,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
   PrintSummary(observed, flight.mission, check);
   const int exit_code = FinalExitCode(flight.exit_code, check);
   if (!flags.summary_json.empty()) {
-    tools::WriteJsonFile(flags.summary_json, SummaryJson(node, trace_epoch_ns, exit_code, observed,
+    config::WriteJsonFile(flags.summary_json, SummaryJson(node, trace_epoch_ns, exit_code, observed,
                                                          check, flight.fault_log));
   }
   return exit_code;

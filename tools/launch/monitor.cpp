@@ -164,13 +164,13 @@ std::string StackMonitor::LatencyReport() const {
   return out;
 }
 
-tools::Json StackMonitor::LatencyJson() const {
+config::Json StackMonitor::LatencyJson() const {
   std::lock_guard<std::mutex> lock(mutex_);
   const Row rows[] = {{"measurement_to_state", &meas_to_state_ms_},
                       {"state_to_command", &state_to_command_ms_},
                       {"command_delivery", &command_delivery_ms_},
                       {"measurement_to_command", &meas_to_command_ms_}};
-  tools::Json out = tools::Json::object();
+  config::Json out = config::Json::object();
   for (const Row& r : rows) {
     out[r.name] = {{"samples", r.stats->count()},
                    {"p50_ms", r.stats->Percentile(50)},

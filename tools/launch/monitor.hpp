@@ -20,7 +20,7 @@
 #include "harrier/msg/trajectoryPubSubTypes.h"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/latency.hpp"
-#include "json_file.hpp"
+#include "harrier/config/json_file.hpp"
 
 namespace harrier::services {
 
@@ -58,7 +58,7 @@ class StackMonitor {
   /// A table of p50 / p99 / max [ms] per hop.
   std::string LatencyReport() const;
   /// The same as a JSON object: per hop samples, p50_ms, p99_ms, max_ms.
-  tools::Json LatencyJson() const;
+  config::Json LatencyJson() const;
   double EndToEndP99Ms() const;
 
  private:

@@ -27,7 +27,7 @@
 #include "harrier/model/pvtol.hpp"
 #include "harrier/ntg/solver.hpp"
 #include "harrier/planner/hover_mpc.hpp"
-#include "json_file.hpp"
+#include "harrier/config/json_file.hpp"
 #include "ntg_problem.pb.h"
 
 namespace harrier::planner {
@@ -242,8 +242,8 @@ Outcome SolveMinTime(const config::MinTime& c, const ntg::NtgOptions& options) {
 
 // Numbers are written exactly (shortest text that reads back to the same double);
 // non-finite ones as null, JSON having no NaN or infinity.
-tools::Json ToJson(const std::string& problem_path, const Outcome& o) {
-  tools::Json j;
+config::Json ToJson(const std::string& problem_path, const Outcome& o) {
+  config::Json j;
   j["problem"] = problem_path;
   j["formulation"] = o.formulation;
   j["status"] = ToString(o.status);
@@ -255,7 +255,7 @@ tools::Json ToJson(const std::string& problem_path, const Outcome& o) {
   j["outer_iterations"] = o.outer_iterations;
   j["solve_time_s"] = o.solve_time_s;
   j["horizon_s"] = o.trajectory.horizon_s;
-  j["outputs"] = tools::Json::array();
+  j["outputs"] = config::Json::array();
   for (size_t k = 0; k < o.trajectory.outputs.size(); ++k) {
     const model::SplineOutput& s = o.trajectory.outputs[k];
     const std::string name = k < o.output_names.size() ? o.output_names[k] : std::to_string(k);
@@ -339,7 +339,7 @@ int Run(int argc, char** argv) {
     std::fprintf(stderr, "ntg_solve: %s: invalid problem: %s\n", problem_path.c_str(), e.what());
     return 1;
   }
-  std::fputs(tools::JsonText(ToJson(problem_path, outcome)).c_str(), stdout);
+  std::fputs(config::JsonText(ToJson(problem_path, outcome)).c_str(), stdout);
   std::fflush(stdout);
   if (!csv_path.empty() && !outcome.trajectory.outputs.empty()) WriteCsv(csv_path, outcome, samples);
   if (outcome.status != ntg::NtgStatus::kConverged) {

@@ -16,7 +16,6 @@
 #include <cstdio>
 #include <cstring>
 #include <ctime>
-#include <fstream>
 #include <functional>
 #include <map>
 #include <string>
@@ -26,7 +25,6 @@
 #include <CLI/CLI.hpp>
 #include <fastcdr/Cdr.h>
 #include <fastcdr/FastBuffer.h>
-#include <nlohmann/json.hpp>
 
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
@@ -34,6 +32,7 @@
 #include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
+#include "harrier/config/json_file.hpp"
 #include "harrier/record/mcap.hpp"
 
 namespace harrier::record {
@@ -41,15 +40,14 @@ namespace {
 
 constexpr int kExitDamaged = 3;
 
-// Field order as written; nlohmann writes a NaN or infinity as null.
-using Json = nlohmann::ordered_json;
+using config::Json;
 
-// Indented, so `grep '"key": value'` finds a field. Strings from a file (topics, decoded
-// sources) may hold invalid UTF-8: replaced, not fatal.
+// Strings from a file (topics, decoded sources) may hold invalid UTF-8: WriteJsonFile
+// replaces it.
 void WriteJson(const std::string& path, const Json& json) {
-  std::ofstream out(path);
-  out << json.dump(2, ' ', false, Json::error_handler_t::replace) << "\n";
-  if (!out) throw std::runtime_error("cannot write '" + path + "': " + std::strerror(errno));
+  if (!config::WriteJsonFile(path, json)) {
+    throw std::runtime_error("cannot write '" + path + "': " + std::strerror(errno));
+  }
 }
 
 std::string FormatTime(uint64_t ns) {

@@ -11,7 +11,6 @@
 
 #include <chrono>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <mutex>
@@ -19,9 +18,9 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "harrier/config/json_file.hpp"
 #include "harrier/record/catalog.hpp"
 #include "harrier/record/mcap.hpp"
 #include "harrier/record/raw_endpoints.hpp"
@@ -233,15 +232,15 @@ TopicCounts PrintReport(const std::vector<TopicCounts>& counts, const Usage& usa
 // --stats-json; false (logged) if the file cannot be written.
 bool WriteStatsJson(const RecordOptions& opt, const std::vector<TopicCounts>& counts,
                     const TopicCounts& total, const Usage& usage) {
-  nlohmann::ordered_json topics = nlohmann::ordered_json::array();
+  config::Json topics = config::Json::array();
   for (const TopicCounts& c : counts) {
     topics.push_back({{"topic", c.topic},
                       {"received", c.received},
                       {"written", c.written},
                       {"dropped", c.dropped}});
   }
-  // cpu_s, wall_s, cpu_percent: null if not finite (nlohmann writes NaN and inf so).
-  const nlohmann::ordered_json stats = {{"output", opt.output},
+  // cpu_s, wall_s, cpu_percent: null if not finite.
+  const config::Json stats = {{"output", opt.output},
                                         {"topics", std::move(topics)},
                                         {"received", total.received},
                                         {"written", total.written},
@@ -250,11 +249,7 @@ bool WriteStatsJson(const RecordOptions& opt, const std::vector<TopicCounts>& co
                                         {"wall_s", usage.wall_s},
                                         {"cpu_percent", usage.cpu_pct},
                                         {"closed", usage.closed}};
-  std::ofstream out(opt.stats_json);
-  // Indented, so `grep '"key": value'` finds a field; a path that is not UTF-8 is
-  // replaced, not fatal.
-  out << stats.dump(2, ' ', false, nlohmann::ordered_json::error_handler_t::replace) << "\n";
-  if (!out) {
+  if (!config::WriteJsonFile(opt.stats_json, stats)) {
     spdlog::error("cannot write the statistics to '{}'", opt.stats_json);
     return false;
   }

@@ -17,7 +17,6 @@
 #include <chrono>
 #include <cmath>
 #include <cstdio>
-#include <fstream>
 #include <map>
 #include <memory>
 #include <optional>
@@ -25,9 +24,9 @@
 #include <vector>
 
 #include <CLI/CLI.hpp>
-#include <nlohmann/json.hpp>
 #include <spdlog/spdlog.h>
 
+#include "harrier/config/json_file.hpp"
 #include "harrier/record/catalog.hpp"
 #include "harrier/record/mcap.hpp"
 #include "harrier/record/raw_endpoints.hpp"
@@ -245,15 +244,13 @@ bool Report(const ReplayOptions& opt, const SendStats& stats) {
               static_cast<unsigned long long>(stats.refused), p50, p99, max);
   std::fflush(stdout);
   if (opt.timing_json.empty()) return true;
-  // The send errors [ms] are null if not finite (nlohmann writes NaN and inf so).
-  const nlohmann::ordered_json timing = {{"sent", stats.sent},
+  // The send errors [ms] are null if not finite.
+  const config::Json timing = {{"sent", stats.sent},
                                          {"refused", stats.refused},
                                          {"send_error_p50_ms", p50},
                                          {"send_error_p99_ms", p99},
                                          {"send_error_max_ms", max}};
-  std::ofstream out(opt.timing_json);
-  out << timing.dump(2) << "\n";  // indented: `grep '"key": value'` finds a field
-  if (!out) {
+  if (!config::WriteJsonFile(opt.timing_json, timing)) {
     spdlog::error("cannot write the timing to '{}'", opt.timing_json);
     return false;
   }

@@ -1,5 +1,5 @@
 #pragma once
-// How every tool writes JSON: nlohmann-json with the keys in insertion order, indented by
+// How every tool writes its JSON reports and summaries: nlohmann-json with the keys in insertion order, indented by
 // two spaces (so `grep '"key": value'` still finds a field). JSON has no NaN or infinity:
 // a non-finite number is written as null. Strings are escaped; invalid UTF-8 is replaced
 // (U+FFFD) rather than failing the whole file. Readers get null for a missing or damaged
@@ -8,7 +8,7 @@
 #include <nlohmann/json.hpp>
 #include <string>
 
-namespace harrier::tools {
+namespace harrier::config {
 
 using Json = nlohmann::ordered_json;
 
@@ -41,4 +41,4 @@ inline double NumberOr(const Json& json, const std::string& key, double fallback
   return it != json.end() && it->is_number() ? it->get<double>() : fallback;
 }
 
-}  // namespace harrier::tools
+}  // namespace harrier::config
