@@ -258,7 +258,7 @@ void PlannerNode::Handle(const PlanStep& step, int64_t now_ns) {
                                            : ToMsgStatus(solution.status));
   status_.last_solve_time_s(solution.solve_time_s);
   status_.last_cost(solution.cost);
-  if (step.stop_keepalive) StopKeepAlive();
+  if (step.stop_keepalive()) StopKeepAlive();
   if (step.outcome == StepOutcome::kFailed) {
     uint64_t held = 0;
     if (fail_log_.Allow(now_ns, &held)) {

@@ -14,24 +14,6 @@ int64_t SecondsToNs(double s) { return static_cast<int64_t>(s * 1e9); }
 
 }  // namespace
 
-const char* ToString(StepOutcome outcome) {
-  switch (outcome) {
-    case StepOutcome::kNoEstimate:
-      return "no estimate";
-    case StepOutcome::kStaleEstimate:
-      return "stale estimate";
-    case StepOutcome::kPublish:
-      return "publish";
-    case StepOutcome::kWarmingUp:
-      return "warming up";
-    case StepOutcome::kFailed:
-      return "failed";
-    case StepOutcome::kDroppedStale:
-      return "dropped stale";
-  }
-  return "unknown";
-}
-
 std::string RecedingHorizonConfig::Validate() const {
   auto positive = [](double v) { return std::isfinite(v) && v > 0.0; };
   if (warmup_solves < 0) {
@@ -131,12 +113,10 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
     ++counters_.dropped_stale;
     StopPublishing();
     step.outcome = StepOutcome::kDroppedStale;
-    step.stop_keepalive = true;
   } else if (!solution.ok()) {
     ++counters_.failures;
     consecutive_ok_ = 0;
     step.outcome = StepOutcome::kFailed;
-    step.stop_keepalive = true;
   } else {
     ++consecutive_ok_;
     last_plan_ = solution;

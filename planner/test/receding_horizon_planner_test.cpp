@@ -78,7 +78,7 @@ TEST_F(RecedingHorizonPlannerTest, AnInjectedFailurePublishesNothingUntilSolvesC
   PlanStep step = StepAt(3);
   // Then nothing is published and the keep-alive must stop
   EXPECT_EQ(step.outcome, StepOutcome::kFailed);
-  EXPECT_TRUE(step.stop_keepalive);
+  EXPECT_TRUE(step.stop_keepalive());
   EXPECT_EQ(planner_.counters().failures, 1u);
   EXPECT_EQ(StepAt(4).outcome, StepOutcome::kFailed);
   // and once they stop, a planner that was publishing publishes its next converged solve
@@ -119,7 +119,7 @@ TEST_F(RecedingHorizonPlannerTest, AResultThatArrivesTooLateIsDroppedNotCountedA
   // Then it is dropped, stops the keep-alive and the publishing, and is no failure
   EXPECT_TRUE(step.solution.ok());
   EXPECT_EQ(step.outcome, StepOutcome::kDroppedStale);
-  EXPECT_TRUE(step.stop_keepalive);
+  EXPECT_TRUE(step.stop_keepalive());
   EXPECT_FALSE(planner_.publishing());
   EXPECT_EQ(planner_.counters().dropped_stale, 1u);
   EXPECT_EQ(planner_.counters().failures, 0u);

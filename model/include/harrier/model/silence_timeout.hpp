@@ -37,8 +37,6 @@ class SilenceTimeout {
     return now_ns - last_rx_ns > Tolerance(now_ns);
   }
 
-  int64_t timeout_ns() const { return timeout_ns_; }
-
  private:
   int64_t timeout_ns_;
   int64_t stall_ns_ = 0;      // length of the last late wake-up

@@ -56,14 +56,17 @@ enum class StepOutcome {
   kFailed,         // not converged, injected failure, or refused by the publish check
   kDroppedStale,   // converged, but the result arrived too late
 };
-const char* ToString(StepOutcome outcome);
 
 struct PlanStep {
   StepOutcome outcome = StepOutcome::kNoEstimate;
   PlannerSolution solution;        // when a solve ran
   int64_t t0_ns = 0;               // the estimate's time = trajectory time 0
-  bool stop_keepalive = false;     // the last published plan must not be sent again
   bool started_publishing = false;  // warm-up completed on this step
+
+  /// The last published plan must not be sent again.
+  bool stop_keepalive() const {
+    return outcome == StepOutcome::kFailed || outcome == StepOutcome::kDroppedStale;
+  }
 };
 
 struct PlannerCounters {
@@ -106,7 +109,6 @@ class RecedingHorizonPlanner {
   const PlannerCounters& counters() const { return counters_; }
   /// The newest converged plan (the input tie's source) and its start time.
   const std::optional<PlannerSolution>& last_plan() const { return last_plan_; }
-  const HoverMpc& mpc() const { return mpc_; }
 
  private:
   /// The previous plan's input at t0_ns, or the hover input without one.
