@@ -5,6 +5,7 @@
 #include <google/protobuf/text_format.h>
 
 #include <cmath>
+#include <cstdlib>
 #include <fstream>
 #include <sstream>
 
@@ -101,8 +102,10 @@ bool InRange(const options::Range& range, double v) {
 }
 
 // Walks the message against the rules of its schema; appends one line per violation.
+// `here` locates the message itself, where a missing required field would have been.
 void Check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree,
-           const std::string& origin, const std::string& prefix, std::string* errors) {
+           const std::string& origin, const std::string& here, const std::string& prefix,
+           std::string* errors) {
   const pb::Descriptor* d = m.GetDescriptor();
   const pb::Reflection* r = m.GetReflection();
   for (int i = 0; i < d->field_count(); ++i) {
@@ -111,7 +114,7 @@ void Check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree,
     const std::string name = prefix + f->name();
     const int size = f->is_repeated() ? r->FieldSize(m, f) : (r->HasField(m, f) ? 1 : 0);
     if (opts.GetExtension(options::required) && size == 0) {
-      *errors += origin + ": field '" + name + "': is required but missing\n";
+      *errors += here + ": field '" + name + "': is required but missing\n";
       continue;
     }
     if (f->is_repeated() && opts.HasExtension(options::count) && size != 0 &&
@@ -145,7 +148,7 @@ void Check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree,
             f->is_repeated() ? r->GetRepeatedMessage(m, f, k) : r->GetMessage(m, f);
         const pb::TextFormat::ParseInfoTree* subtree =
             tree != nullptr ? tree->GetTreeForNested(f, index) : nullptr;
-        Check(sub, subtree, origin,
+        Check(sub, subtree, origin, Where(origin, tree, f, index),
               name + (f->is_repeated() ? "[" + std::to_string(k) + "]" : "") + ".", errors);
       }
     }
@@ -154,22 +157,60 @@ void Check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree,
 
 }  // namespace
 
-void ParseConfig(const std::string& text, const std::string& origin, pb::Message* message) {
-  Collector collector(origin);
+struct SourceMap::Impl {
+  std::string origin;
+  const pb::Descriptor* descriptor = nullptr;
   pb::TextFormat::ParseInfoTree tree;
+};
+
+SourceMap::SourceMap() = default;
+SourceMap::~SourceMap() = default;
+SourceMap::SourceMap(SourceMap&&) noexcept = default;
+SourceMap& SourceMap::operator=(SourceMap&&) noexcept = default;
+
+std::string SourceMap::Where(const std::string& field_path) const {
+  if (impl_ == nullptr) return "";
+  const pb::TextFormat::ParseInfoTree* tree = &impl_->tree;
+  const pb::Descriptor* d = impl_->descriptor;
+  std::stringstream parts(field_path);
+  std::string part;
+  std::getline(parts, part, '.');
+  while (true) {
+    // "name" or "name[k]"
+    int index = -1;
+    const auto bracket = part.find('[');
+    if (bracket != std::string::npos) index = std::atoi(part.c_str() + bracket + 1);
+    const pb::FieldDescriptor* f = d->FindFieldByName(part.substr(0, bracket));
+    if (f == nullptr) return impl_->origin;
+    if (f->is_repeated() && index < 0) index = 0;
+    if (!std::getline(parts, part, '.')) return config::Where(impl_->origin, tree, f, index);
+    if (f->message_type() == nullptr) return impl_->origin;
+    tree = tree->GetTreeForNested(f, index);
+    d = f->message_type();
+    if (tree == nullptr) return impl_->origin;
+  }
+}
+
+void ParseConfig(const std::string& text, const std::string& origin, pb::Message* message,
+                 SourceMap* where) {
+  Collector collector(origin);
+  auto impl = std::make_unique<SourceMap::Impl>();
+  impl->origin = origin;
+  impl->descriptor = message->GetDescriptor();
   pb::TextFormat::Parser parser;
   parser.RecordErrorsTo(&collector);
-  parser.WriteLocationsTo(&tree);
+  parser.WriteLocationsTo(&impl->tree);
   // Unknown fields are errors (the parser's default: AllowUnknownField stays false).
   if (!parser.ParseFromString(text, message)) {
     throw ConfigError("invalid configuration:\n" + collector.text());
   }
   std::string errors;
-  Check(*message, &tree, origin, "", &errors);
+  Check(*message, &impl->tree, origin, origin, "", &errors);
   if (!errors.empty()) throw ConfigError("invalid configuration:\n" + errors);
+  if (where != nullptr) where->impl_ = std::move(impl);
 }
 
-void LoadConfig(const std::string& path, pb::Message* message) {
+void LoadConfig(const std::string& path, pb::Message* message, SourceMap* where) {
   std::ifstream in(path);
   if (!in) {
     throw ConfigError("invalid configuration:\n" + path + ": cannot open the file for reading (" +
@@ -177,7 +218,7 @@ void LoadConfig(const std::string& path, pb::Message* message) {
   }
   std::stringstream buffer;
   buffer << in.rdbuf();
-  ParseConfig(buffer.str(), path, message);
+  ParseConfig(buffer.str(), path, message, where);
 }
 
 }  // namespace harrier::config

@@ -68,6 +68,30 @@ TEST(ConfigTest, RefusesMissingRequiredAndWrongCountAndEmptyString) {
   EXPECT_NE(ErrorOf("must: 1 name: ''").find("must not be empty"), std::string::npos);
 }
 
+TEST(ConfigTest, MissingRequiredFieldOfARepeatedMessageNamesWhereThatMessageIs) {
+  const std::string e = ErrorOf("must: 1\nitem { key: 'a' }\n  item { }\n");
+  EXPECT_NE(e.find("cfg.pbtxt:3:3: field 'item[1].key': is required but missing"),
+            std::string::npos)
+      << e;
+}
+
+TEST(ConfigTest, SourceMapLocatesNestedAndRepeatedFields) {
+  harrier::test::TestConfig config;
+  SourceMap where;
+  ParseConfig("must: 1\nitem { key: 'a' }\nitem {\n  key: 'b'\n  inner { gain: 2 }\n}\n",
+              "cfg.pbtxt", &config, &where);
+  EXPECT_EQ(where.Where("must"), "cfg.pbtxt:1:1");
+  EXPECT_EQ(where.Where("item[0].key"), "cfg.pbtxt:2:8");
+  EXPECT_EQ(where.Where("item[1]"), "cfg.pbtxt:3:1");
+  EXPECT_EQ(where.Where("item[1].key"), "cfg.pbtxt:4:3");
+  EXPECT_EQ(where.Where("item[1].inner.gain"), "cfg.pbtxt:5:11");
+  // Not written, or not a field: the file alone.
+  EXPECT_EQ(where.Where("rate_hz"), "cfg.pbtxt");
+  EXPECT_EQ(where.Where("item[0].inner.gain"), "cfg.pbtxt");
+  EXPECT_EQ(where.Where("no_such_field"), "cfg.pbtxt");
+  EXPECT_EQ(SourceMap().Where("must"), "");
+}
+
 TEST(ConfigTest, RefusesMissingFile) {
   harrier::test::TestConfig config;
   try {

@@ -10,6 +10,7 @@
 // The rules live in the schema, so a reader of the .proto sees them.
 #include <google/protobuf/message.h>
 
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -20,12 +21,34 @@ class ConfigError : public std::runtime_error {
   using std::runtime_error::runtime_error;
 };
 
-/// Parses `path` into `message` and checks the schema's rules; throws ConfigError.
-void LoadConfig(const std::string& path, google::protobuf::Message* message);
+/// Where each field of a parsed file was written, for rules that span several fields (and
+/// so cannot live in the schema) to report "file:line:column" like the schema's own.
+class SourceMap {
+ public:
+  SourceMap();
+  ~SourceMap();
+  SourceMap(SourceMap&&) noexcept;
+  SourceMap& operator=(SourceMap&&) noexcept;
+
+  /// "file:line:column" of the field name of a path such as "process[2].host"; the file
+  /// alone when the field was not written ("" for an empty map).
+  std::string Where(const std::string& field_path) const;
+
+ private:
+  friend void ParseConfig(const std::string&, const std::string&, google::protobuf::Message*,
+                          SourceMap*);
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// Parses `path` into `message` and checks the schema's rules; throws ConfigError. With
+/// `where`, also keeps the location of every field.
+void LoadConfig(const std::string& path, google::protobuf::Message* message,
+                SourceMap* where = nullptr);
 
 /// Same, from text (the `origin` names it in messages).
 void ParseConfig(const std::string& text, const std::string& origin,
-                 google::protobuf::Message* message);
+                 google::protobuf::Message* message, SourceMap* where = nullptr);
 
 template <typename ProtoT>
 ProtoT LoadConfigOrThrow(const std::string& path) {
