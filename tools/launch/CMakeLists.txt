@@ -13,3 +13,31 @@ target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier::config
 add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_latency PRIVATE harrier_monitor CLI11::CLI11)
+
+# Deployments over several hosts: the description, its checks and what each host needs
+# (profiles, commands, systemd units). tinyxml2 edits the QoS profiles file; Fast DDS
+# itself parses XML with it.
+find_path(TINYXML2_INCLUDE_DIR tinyxml2.h REQUIRED)
+find_library(TINYXML2_LIBRARY tinyxml2 REQUIRED)
+harrier_proto(harrier_deployment_proto deployment.proto)
+target_link_libraries(harrier_deployment_proto PUBLIC harrier_launch_config_proto)
+add_library(harrier_deployment STATIC deployment.cpp)
+# topics.hpp (names only) for the expected endpoints: no DDS linked.
+target_include_directories(harrier_deployment PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
+                           PRIVATE ${TINYXML2_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/services/include)
+target_compile_options(harrier_deployment PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_deployment PUBLIC harrier_deployment_proto harrier::config
+                      PRIVATE ${TINYXML2_LIBRARY})
+
+add_executable(harrier_deploy harrier_deploy.cpp)
+target_compile_options(harrier_deploy PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_deploy PRIVATE harrier_deployment CLI11::CLI11)
+target_link_libraries(harrier_launch PRIVATE harrier_deployment)
+
+if(BUILD_TESTING)
+  harrier_test(harrier_deployment_test
+    SOURCES test/deployment_test.cpp
+    LIBS harrier_deployment)
+  target_compile_definitions(harrier_deployment_test PRIVATE
+    HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
+endif()

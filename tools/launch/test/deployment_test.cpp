@@ -1,0 +1,174 @@
+#include "deployment.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <regex>
+
+#include "harrier/config/config.hpp"
+
+namespace harrier::deploy {
+namespace {
+
+// Four lines of hosts, then the rest; line numbers below count from this text.
+const char kBase[] =
+    "host { name: 'a' address: '10.0.0.1' }\n"                                   // 1
+    "host { name: 'b' address: '10.0.0.2' }\n"                                   // 2
+    "domain: 7\n"                                                                // 3
+    "discovery { mode: DISCOVERY_SERVER server { host: 'b' port: 11811 } }\n"    // 4
+    "process { name: 'io_bridge' host: 'a' executable: 'io_bridge' }\n"          // 5
+    "process { name: 'planner_a' host: 'b' executable: 'planner' config: 'p.pbtxt'\n"  // 6
+    "          restart { kind: ON_FAILURE restart_config: 'q.pbtxt' } }\n";      // 7
+
+std::string WriteTemp(const std::string& text) {
+  const std::string path = ::testing::TempDir() + "/harrier_deployment_test.pbtxt";
+  std::ofstream(path) << text;
+  return path;
+}
+
+// The ConfigError text for `text` ("" if it loads); the temporary path reads "d.pbtxt".
+std::string ErrorOf(const std::string& text) {
+  const std::string path = WriteTemp(text);
+  try {
+    LoadDeployment(path);
+  } catch (const config::ConfigError& e) {
+    return std::regex_replace(e.what(), std::regex(path), "d.pbtxt");
+  }
+  return "";
+}
+
+std::string Replace(std::string text, const std::string& from, const std::string& to) {
+  const auto at = text.find(from);
+  EXPECT_NE(at, std::string::npos) << from;
+  return text.replace(at, from.size(), to);
+}
+
+TEST(DeploymentTest, AcceptsTheBaseAndTheShippedRigDescriptions) {
+  EXPECT_EQ(ErrorOf(kBase), "");
+  for (const char* file : {"/rig.deployment.pbtxt", "/rig_servers.deployment.pbtxt"}) {
+    const Deployment d = LoadDeployment(std::string(HARRIER_DEPLOY_DIR) + file);
+    EXPECT_EQ(d.spec.host_size(), 6) << file;
+    EXPECT_EQ(d.ConsoleHost(), "ops") << file;
+  }
+}
+
+TEST(DeploymentTest, RefusesEachBadKindWithItsLocation) {
+  const std::string base = kBase;
+  const struct {
+    std::string text, expected;
+  } kCases[] = {
+      {Replace(base, "host: 'a' executable", "host: 'c' executable"),
+       "d.pbtxt:5:29: field 'process[0].host': no host named 'c'"},
+      {Replace(base, "name: 'planner_a'", "name: 'io_bridge'"),
+       "d.pbtxt:6:11: field 'process[1].name': process name 'io_bridge' is used twice"},
+      {Replace(base, "name: 'b'", "name: 'a'"),
+       "d.pbtxt:2:8: field 'host[1].name': host name 'a' is used twice"},
+      {Replace(base, "port: 11811 } }", "port: 11811 } server { host: 'b' port: 11811 } }"),
+       "d.pbtxt:4:88: field 'discovery.server[1].port': server[0] already listens on b:11811"},
+      {Replace(base, " server { host: 'b' port: 11811 }", ""),
+       "d.pbtxt:4:13: field 'discovery.mode': DISCOVERY_SERVER needs at least one server"},
+      {Replace(base, "mode: DISCOVERY_SERVER", "mode: INITIAL_PEERS"),
+       "d.pbtxt:4:33: field 'discovery.server[0]': servers are only used in DISCOVERY_SERVER mode"},
+      {Replace(base, "host: 'a' executable", "executable"),
+       "d.pbtxt:5:1: field 'process[0].host': is required but missing"},
+      {Replace(base, "'10.0.0.2'", "'10.0.0.300'"),
+       "d.pbtxt:2:18: field 'host[1].address': '10.0.0.300' is not an IPv4 address (a.b.c.d)"},
+      {Replace(base, "'10.0.0.2'", "'b.example'"),
+       "d.pbtxt:2:18: field 'host[1].address': 'b.example' is not an IPv4 address (a.b.c.d)"},
+      {Replace(base, "kind: ON_FAILURE ", ""),
+       "d.pbtxt:7:21: field 'process[1].restart.restart_config': needs kind: ON_FAILURE"},
+  };
+  for (const auto& c : kCases) {
+    const std::string e = ErrorOf(c.text);
+    EXPECT_NE(e.find(c.expected), std::string::npos) << "expected: " << c.expected << "\ngot: " << e;
+  }
+}
+
+TEST(DeploymentTest, ReportsEveryViolationNotOnlyTheFirst) {
+  std::string text = Replace(kBase, "host: 'a' executable", "host: 'c' executable");
+  text = Replace(text, "'10.0.0.2'", "'x'");
+  const std::string e = ErrorOf(text);
+  EXPECT_NE(e.find("'process[0].host'"), std::string::npos) << e;
+  EXPECT_NE(e.find("'host[1].address'"), std::string::npos) << e;
+}
+
+TEST(DeploymentTest, PlacesServersAndProcessesOnTheirHosts) {
+  const Deployment d = LoadDeployment(WriteTemp(kBase));
+  ASSERT_EQ(d.servers.size(), 1u);
+  EXPECT_EQ(d.servers[0].address, "10.0.0.2");
+  EXPECT_EQ(d.ServersOn("a").size(), 0u);
+  ASSERT_EQ(d.ProcessesOn("b").size(), 1u);
+  EXPECT_EQ(d.ProcessesOn("b")[0]->name(), "planner_a");
+  EXPECT_EQ(ServerCommand(d.servers[0]),
+            (std::vector<std::string>{"fast-discovery-server", "-i", "0", "-l", "10.0.0.2", "-p",
+                                      "11811"}));
+}
+
+TEST(DeploymentTest, ProcessCommandTakesTheRestartConfigOnlyWhenRestarted) {
+  const Deployment d = LoadDeployment(WriteTemp(kBase));
+  const auto& p = *d.ProcessesOn("b")[0];
+  const auto first = ProcessCommand(d, p, "/bin", "/x.xml", false);
+  const auto again = ProcessCommand(d, p, "/bin", "/x.xml", true);
+  EXPECT_EQ(first[0], "/bin/planner");
+  EXPECT_EQ(first[2], d.dir + "/p.pbtxt");
+  EXPECT_EQ(again[2], d.dir + "/q.pbtxt");
+  EXPECT_NE(std::find(first.begin(), first.end(), "7"), first.end());  // the domain
+}
+
+TEST(DeploymentTest, ProfilesCarryTheDiscoveryOfEachMode) {
+  Deployment servers = LoadDeployment(std::string(HARRIER_DEPLOY_DIR) + "/rig_servers.deployment.pbtxt");
+  const std::string xml = ProfilesXml(servers);
+  // The QoS profiles are kept; processes are clients of both servers, the observer a super
+  // client; the UDP transport reaches 8 participants per peer.
+  EXPECT_NE(xml.find("profile_name=\"trajectory_writer\""), std::string::npos);
+  EXPECT_NE(xml.find("<discoveryProtocol>CLIENT</discoveryProtocol>"), std::string::npos);
+  EXPECT_NE(xml.find("<discoveryProtocol>SUPER_CLIENT</discoveryProtocol>"), std::string::npos);
+  EXPECT_NE(xml.find("prefix=\"44.53.00.5f.45.50.52.4f.53.49.4d.41\""), std::string::npos);
+  EXPECT_NE(xml.find("prefix=\"44.53.01.5f.45.50.52.4f.53.49.4d.41\""), std::string::npos);
+  EXPECT_NE(xml.find("<port>11812</port>"), std::string::npos);
+  EXPECT_EQ(xml.find("initialPeersList"), std::string::npos);
+
+  Deployment peers = LoadDeployment(std::string(HARRIER_DEPLOY_DIR) + "/rig.deployment.pbtxt");
+  const std::string peer_xml = ProfilesXml(peers);
+  EXPECT_EQ(peer_xml.find("discoveryProtocol"), std::string::npos);
+  EXPECT_NE(peer_xml.find("<maxInitialPeersRange>8</maxInitialPeersRange>"), std::string::npos);
+  for (int i = 1; i <= 6; ++i) {
+    EXPECT_NE(peer_xml.find("<address>10.77.0." + std::to_string(i) + "</address>"),
+              std::string::npos);
+  }
+}
+
+TEST(DeploymentTest, UnitsOrderServersFirstAndCarryRestartAndScheduling) {
+  const Deployment d = LoadDeployment(std::string(HARRIER_DEPLOY_DIR) + "/rig_servers.deployment.pbtxt");
+  const auto ops = SystemdUnits(d, "ops", "/opt/harrier/bin", "/etc/harrier/p.xml");
+  ASSERT_EQ(ops.size(), 4u);  // two servers, the recorder, the target
+  EXPECT_EQ(ops[0].file_name, "harrier-discovery-server-0.service");
+  const auto estimator = SystemdUnits(d, "estimator", "/opt/harrier/bin", "/etc/harrier/p.xml");
+  ASSERT_EQ(estimator.size(), 2u);
+  const std::string& unit = estimator[0].text;
+  EXPECT_NE(unit.find("Restart=on-failure\nRestartSec=500ms"), std::string::npos) << unit;
+  EXPECT_NE(unit.find("StartLimitBurst=6"), std::string::npos) << unit;
+  EXPECT_NE(unit.find("CPUSchedulingPolicy=fifo\nCPUSchedulingPriority=25"), std::string::npos);
+  EXPECT_NE(unit.find("Environment=\"FASTRTPS_DEFAULT_PROFILES_FILE=/etc/harrier/p.xml\""),
+            std::string::npos);
+  EXPECT_NE(unit.find("ExecStart=\"/opt/harrier/bin/estimator\" \"--config\""), std::string::npos);
+  // Servers live on ops; other hosts reach them over the network, with no local ordering.
+  EXPECT_EQ(unit.find("After=harrier-discovery-server"), std::string::npos);
+  EXPECT_NE(ops[2].text.find("After=harrier-discovery-server-0.service "
+                             "harrier-discovery-server-1.service"),
+            std::string::npos)
+      << ops[2].text;
+}
+
+TEST(DeploymentTest, ExpectedEndpointsFollowTheExecutables) {
+  const Deployment d = LoadDeployment(WriteTemp(kBase));
+  const auto endpoints = ExpectedEndpoints(d);
+  // io_bridge: 2 writers + 1 reader; planner: 2 + 2.
+  EXPECT_EQ(endpoints.size(), 7u);
+  EXPECT_EQ(endpoints[0].process, "io_bridge");
+  EXPECT_TRUE(endpoints[0].writer);
+}
+
+}  // namespace
+}  // namespace harrier::deploy
