@@ -37,7 +37,10 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     }
   }
   qos.name(options_.name);
-  participant_ = factory->create_participant(options_.domain_id, qos);
+  // Discovery callbacks are not gated by the mask; none keeps every data callback with
+  // the endpoints' own listeners.
+  participant_ = factory->create_participant(options_.domain_id, qos, options_.discovery_listener,
+                                             fdds::StatusMask::none());
   if (participant_ == nullptr) {
     throw std::runtime_error("Participant(): cannot create a participant on domain " +
                              std::to_string(options_.domain_id));

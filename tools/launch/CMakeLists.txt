@@ -5,7 +5,8 @@ target_include_directories(harrier_monitor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_monitor PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_monitor PUBLIC harrier::services harrier::json)
 
-add_executable(harrier_launch harrier_launch.cpp)
+add_executable(harrier_launch harrier_launch.cpp children.cpp host_supervisor.cpp bring_up.cpp
+               discovery_watch.cpp)
 target_compile_options(harrier_launch PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier::config
                       harrier_launch_config_proto CLI11::CLI11)

@@ -20,6 +20,7 @@
 #include <filesystem>
 #include <map>
 #include <memory>
+#include <set>
 #include <string>
 #include <vector>
 
@@ -31,22 +32,17 @@
 #include "harrier/services/topics.hpp"
 #include "harrier/config/json_file.hpp"
 #include "launch_config.pb.h"
+#include "bring_up.hpp"
+#include "children.hpp"
+#include "deployment.hpp"
+#include "discovery_watch.hpp"
+#include "host_supervisor.hpp"
 #include "monitor.hpp"
 
 namespace harrier::services {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
-
-struct Child {
-  std::string name;
-  std::vector<std::string> argv;
-  pid_t pid = -1;
-  bool exited = false;
-  int status = 0;
-  bool end_expected = false;  // a fault ended it on purpose
-  bool stop_last = false;     // Process.stop_last
-};
 
 struct FaultRecord {
   double at_s = 0.0;
@@ -65,95 +61,15 @@ std::string Absolute(const std::string& base_dir, const std::string& path) {
   return base_dir + "/" + path;
 }
 
-pid_t Spawn(const std::vector<std::string>& argv) {
-  const pid_t parent = getpid();
-  const pid_t pid = fork();
-  if (pid != 0) return pid;
-  // Child: its own process group (Ctrl-C reaches the launcher only, which stops the
-  // children in order), and a SIGTERM if the launcher dies without cleaning up.
-  setpgid(0, 0);
-  prctl(PR_SET_PDEATHSIG, SIGTERM);
-  if (getppid() != parent) _exit(127);
-  std::vector<char*> args;
-  for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-  args.push_back(nullptr);
-  execv(args[0], args.data());
-  static const char kMsg[] = "harrier_launch: execv failed\n";
-  (void)!write(2, kMsg, sizeof(kMsg) - 1);
-  _exit(127);
-}
-
-std::string DescribeStatus(int status) {
-  if (WIFEXITED(status)) return "exited with code " + std::to_string(WEXITSTATUS(status));
-  if (WIFSIGNALED(status)) return std::string("killed by signal ") + strsignal(WTERMSIG(status));
-  return "stopped";
-}
-
-// Reaps children that ended; returns the first unexpected end it sees.
-bool ReapChildren(std::vector<Child>* children, std::string* what) {
-  bool died = false;
-  for (Child& c : *children) {
-    if (c.exited) continue;
-    int status = 0;
-    if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
-      c.exited = true;
-      c.status = status;
-      if (c.end_expected) {
-        spdlog::info("{} (pid {}) {}, as injected", c.name, c.pid, DescribeStatus(status));
-        continue;
-      }
-      if (!died) *what = c.name + " (pid " + std::to_string(c.pid) + ") " + DescribeStatus(status);
-      died = true;
-    }
-  }
-  return died;
-}
-
-// SIGINT to the children with stop_last == last, then waits (SIGKILL after 5 s) for them.
-void StopGroup(std::vector<Child>* children, bool last) {
-  // Reverse start order, all signalled at once: the tracker stops before the plant notices
-  // it went quiet.
-  for (auto it = children->rbegin(); it != children->rend(); ++it) {
-    if (!it->exited && it->stop_last == last) {
-      kill(it->pid, SIGCONT);  // a process stopped by a fault could not take the SIGINT
-      kill(it->pid, SIGINT);
-    }
-  }
-  const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  for (Child& c : *children) {
-    if (c.stop_last != last) continue;
-    while (!c.exited) {
-      int status = 0;
-      if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
-        c.exited = true;
-        c.status = status;
-        break;
-      }
-      if (std::chrono::steady_clock::now() > end) {
-        spdlog::warn("{} did not stop within 5 s of SIGINT: SIGKILL", c.name);
-        kill(c.pid, SIGKILL);
-        waitpid(c.pid, &status, 0);
-        c.exited = true;
-        c.status = status;
-        break;
-      }
-      std::this_thread::sleep_for(std::chrono::milliseconds(10));
-    }
-  }
-}
-
-// The stop_last children (a recorder) only once the others have exited: it then holds
-// every sample they published, their last ones included.
-void StopChildren(std::vector<Child>* children) {
-  StopGroup(children, false);
-  StopGroup(children, true);
-}
-
 struct Flags {
   double duration_s = -1.0;
   bool keep_flying = false;
   std::string summary_json;
   std::string trace_prefix;  // <prefix>truth.csv and <prefix>trajectory.csv
+  std::string deployment;    // a deployment description instead of a launch file
+  std::string host;          // with deployment: run this host's part only
+  std::string via = "ssh";   // with deployment and no host: how to reach the hosts
+  std::string run_dir;       // with deployment: where the generated profiles go
 };
 
 // The launch file, checked, and what follows from it with the flags: nothing is started
@@ -166,6 +82,9 @@ struct LaunchPlan {
   double startup_timeout_s = 30.0;
   std::vector<std::vector<std::string>> commands;  // one argv per process, in file order
   std::vector<config::Fault> faults;               // by time (file order among equals)
+  // A deployment's bring-up: the console's profile, and what full discovery means.
+  std::string participant_profile = "harrier_participant";
+  std::vector<launch::DiscoveryWatch::Endpoint> expected;
 };
 
 [[noreturn]] void Refuse(const std::string& config_path, const std::string& what) {
@@ -249,6 +168,33 @@ LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
   return plan;
 }
 
+// The whole deployment from the console: the host launchers are the children.
+LaunchPlan BringUpPlan(const deploy::Deployment& d, const Flags& flags, NodeOptions* node) {
+  const std::string run_dir =
+      flags.run_dir.empty() ? "/tmp/harrier-" + std::to_string(d.spec.domain()) : flags.run_dir;
+  launch::BringUp b = launch::PlanBringUp(d, flags.via, run_dir);
+  LaunchPlan plan;
+  plan.launch = b.launch;
+  for (std::size_t i = 0; i < b.commands.size(); ++i) {
+    config::Process* p = plan.launch.add_process();
+    p->set_name("launch_" + b.host_names[i]);
+    p->set_executable(b.commands[i][0]);
+  }
+  plan.commands = b.commands;
+  plan.launch_dir = d.dir;
+  plan.duration_s = plan.launch.has_duration_s() ? plan.launch.duration_s() : 0.0;
+  if (flags.duration_s >= 0) plan.duration_s = flags.duration_s;
+  if (flags.keep_flying) plan.duration_s = 0.0;
+  if (plan.launch.has_progress_period_s()) plan.progress_s = plan.launch.progress_period_s();
+  plan.startup_timeout_s = plan.launch.startup_timeout_s();
+  plan.participant_profile = deploy::ProfileName(deploy::ParticipantRole::kObserver);
+  for (const deploy::ExpectedEndpoint& e : b.expected) plan.expected.emplace_back(e.process, e.topic, e.writer);
+  node->domain_id = static_cast<int>(d.spec.domain());
+  node->profiles_file = b.profiles_file;
+  node->name = "console";
+  return plan;
+}
+
 void RaiseMonitorPriority(const config::Launch& launch) {
   if (launch.monitor_realtime_priority() == 0) return;
   sched_param param{};
@@ -261,14 +207,14 @@ void RaiseMonitorPriority(const config::Launch& launch) {
   }
 }
 
-std::vector<Child> StartChildren(const LaunchPlan& plan) {
-  std::vector<Child> children;
+std::vector<launch::Child> StartChildren(const LaunchPlan& plan) {
+  std::vector<launch::Child> children;
   for (std::size_t i = 0; i < plan.commands.size(); ++i) {
-    Child c;
+    launch::Child c;
     c.name = plan.launch.process(static_cast<int>(i)).name();
     c.stop_last = plan.launch.process(static_cast<int>(i)).stop_last();
     c.argv = plan.commands[i];
-    c.pid = Spawn(plan.commands[i]);
+    c.pid = launch::Spawn(plan.commands[i]);
     if (c.pid < 0) throw std::runtime_error("fork failed for " + c.name);
     children.push_back(c);
   }
@@ -312,11 +258,14 @@ struct Flight {
   bool live = false;
   std::chrono::steady_clock::time_point live_at{};
   int exit_code = kExitOk;
+  double discovery_s = -1.0;  // bring-up: when every expected endpoint was first seen
+  std::vector<launch::DiscoveryWatch::Endpoint> missing;  // bring-up: not discovered now
 };
 
 // The launcher's own participant and endpoints. Owned by pointer so that they can be
 // deleted before the children stop (see Run).
 struct Watch {
+  std::unique_ptr<launch::DiscoveryWatch> discovery;  // outlives the participant
   std::unique_ptr<Participant> participant;
   std::unique_ptr<StackMonitor> monitor;
   std::unique_ptr<Writer<msg::MissionPubSubType>> mission_writer;
@@ -340,9 +289,9 @@ void PublishDueMissionChange(const config::Launch& launch, double t_live,
 }
 
 void InjectFault(const config::Fault& f, double t_live, const std::string& launch_dir,
-                 std::vector<Child>* children) {
+                 std::vector<launch::Child>* children) {
   auto it = std::find_if(children->begin(), children->end(),
-                         [&](const Child& c) { return c.name == f.process(); });
+                         [&](const launch::Child& c) { return c.name == f.process(); });
   if (f.action() == "RESTART") {
     if (!it->exited) {
       spdlog::warn("fault RESTART {}: still running, not restarted", f.process());
@@ -352,7 +301,7 @@ void InjectFault(const config::Fault& f, double t_live, const std::string& launc
       auto cfg = std::find(it->argv.begin(), it->argv.end(), "--config");
       if (cfg != it->argv.end()) *(cfg + 1) = Absolute(launch_dir, f.restart_config());
     }
-    it->pid = Spawn(it->argv);
+    it->pid = launch::Spawn(it->argv);
     it->exited = false;
     it->end_expected = false;
     spdlog::warn("fault at {:.3f} s: RESTART {} (pid {})", t_live, f.process(), it->pid);
@@ -367,7 +316,7 @@ void InjectFault(const config::Fault& f, double t_live, const std::string& launc
   }
 }
 
-void InjectDueFaults(const LaunchPlan& plan, double t_live, std::vector<Child>* children,
+void InjectDueFaults(const LaunchPlan& plan, double t_live, std::vector<launch::Child>* children,
                      Flight* flight) {
   while (flight->next_fault < plan.faults.size() &&
          t_live >= plan.faults[flight->next_fault].at_s()) {
@@ -391,31 +340,70 @@ void SampleHoverCheck(const StackMonitor::Snapshot& snap, double t_live, Flight*
   ++check->samples;
 }
 
-void PrintProgress(const StackMonitor::Snapshot& snap, double t_live) {
+std::string DescribeEndpoints(const std::vector<launch::DiscoveryWatch::Endpoint>& endpoints) {
+  std::string out;
+  for (const auto& [process, topic, writer] : endpoints) {
+    out += (out.empty() ? "" : ", ") + process + (writer ? " writing " : " reading ") + topic;
+  }
+  return out;
+}
+
+// Bring-up: full discovery is every expected endpoint seen at once, reported the first time.
+void TrackDiscovery(const LaunchPlan& plan, const Watch& watch, double elapsed_s, Flight* flight) {
+  if (plan.expected.empty()) return;
+  flight->missing = watch.discovery->Missing(plan.expected);
+  if (!flight->missing.empty() || flight->discovery_s >= 0) return;
+  flight->discovery_s = elapsed_s;
+  spdlog::info("full discovery after {:.2f} s: {} endpoints of {} participants", elapsed_s,
+               plan.expected.size(), watch.discovery->Participants().size());
+}
+
+// The processes with an endpoint not discovered now ("a, b").
+std::string LostProcesses(const std::vector<launch::DiscoveryWatch::Endpoint>& missing) {
+  std::set<std::string> names;
+  for (const auto& e : missing) names.insert(std::get<0>(e));
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ",") + n;
+  return out;
+}
+
+void PrintProgress(const StackMonitor::Snapshot& snap, double t_live, const LaunchPlan& plan,
+                   const Flight& flight) {
+  if (!snap.have_truth && !plan.expected.empty()) {
+    std::printf("[start-up] discovered %zu of %zu endpoints; waiting for %s\n",
+                plan.expected.size() - flight.missing.size(), plan.expected.size(),
+                flight.missing.empty() ? "the plant" : LostProcesses(flight.missing).c_str());
+    std::fflush(stdout);
+    return;
+  }
   if (!snap.have_truth) return;
-  std::printf("[t=%6.2f s] x=%+8.4f m  z=%+8.4f m  theta=%7.2f deg  mode=%-10s cmds=%llu%s\n",
+  std::printf("[t=%6.2f s] x=%+8.4f m  z=%+8.4f m  theta=%7.2f deg  mode=%-10s cmds=%llu%s%s\n",
               t_live, snap.truth.state()[0], snap.truth.state()[1],
               snap.truth.state()[2] * 180.0 / kPi,
               snap.have_command ? ToString(snap.command.mode()) : "none",
               static_cast<unsigned long long>(snap.truth.commands_received()),
-              snap.truth.safe_command_active() ? "  SAFE COMMAND" : "");
+              snap.truth.safe_command_active() ? "  SAFE COMMAND" : "",
+              flight.missing.empty() ? "" : ("  lost: " + LostProcesses(flight.missing)).c_str());
   std::fflush(stdout);
 }
 
 // Until the flight time is over, Ctrl-C, a process dies or the plant never goes live.
-void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<Child>* children,
+void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<launch::Child>* children,
                HoverCheck* check, Flight* flight) {
   const auto start = std::chrono::steady_clock::now();
   auto next_progress = start;
   while (!ShutdownRequested()) {
-    std::string died;
-    if (ReapChildren(children, &died)) {
-      spdlog::error("{}: stopping the stack", died);
+    const std::vector<std::size_t> died = launch::ReapChildren(children);
+    if (!died.empty()) {
+      const launch::Child& c = (*children)[died.front()];
+      spdlog::error("{} (pid {}) {}: stopping the stack", c.name, c.pid,
+                    launch::DescribeStatus(c.status));
       flight->exit_code = kExitFailure;
       return;
     }
     const auto now = std::chrono::steady_clock::now();
     const StackMonitor::Snapshot snap = watch.monitor->Get();
+    TrackDiscovery(plan, watch, std::chrono::duration<double>(now - start).count(), flight);
     if (!flight->live && snap.have_truth && snap.truth.armed()) {
       flight->live = true;
       flight->live_at = now;
@@ -425,6 +413,10 @@ void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<Child>* c
     }
     if (!flight->live && now - start > std::chrono::duration<double>(plan.startup_timeout_s)) {
       spdlog::error("no process brought the plant live within {:.0f} s", plan.startup_timeout_s);
+      if (!flight->missing.empty()) {
+        spdlog::error("not discovered: {} (check the hosts' links and the discovery servers)",
+                      DescribeEndpoints(flight->missing));
+      }
       flight->exit_code = kExitFailure;
       return;
     }
@@ -438,7 +430,7 @@ void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<Child>* c
     if (now >= next_progress) {
       next_progress += std::chrono::duration_cast<std::chrono::steady_clock::duration>(
           std::chrono::duration<double>(plan.progress_s));
-      PrintProgress(snap, t_live);
+      PrintProgress(snap, t_live, plan, *flight);
     }
     if (flight->live && plan.duration_s > 0 && t_live >= plan.duration_s) return;
     std::this_thread::sleep_for(std::chrono::milliseconds(5));
@@ -447,11 +439,11 @@ void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<Child>* c
 
 // A process that was asked to stop and did so cleanly ended with 0; the first that did
 // not fails a run that had not failed yet.
-int ShutdownExitCode(const std::vector<Child>& children, int exit_code) {
-  for (const Child& c : children) {
+int ShutdownExitCode(const std::vector<launch::Child>& children, int exit_code) {
+  for (const launch::Child& c : children) {
     if (c.end_expected) continue;
     if (exit_code == kExitOk && !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0)) {
-      spdlog::error("{} {} on shutdown", c.name, DescribeStatus(c.status));
+      spdlog::error("{} {} on shutdown", c.name, launch::DescribeStatus(c.status));
       exit_code = kExitFailure;
     }
   }
@@ -550,11 +542,15 @@ config::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int ex
   return j;
 }
 
-int Run(const NodeOptions& node, const Flags& flags) {
-  const LaunchPlan plan = LoadPlan(node, flags);
+// Starts the plan's children, flies the mission and reports.
+int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   RaiseMonitorPriority(plan.launch);
   Watch watch;
-  watch.participant = std::make_unique<Participant>(MakeParticipantOptions(node));
+  watch.discovery = std::make_unique<launch::DiscoveryWatch>();
+  ParticipantOptions participant = MakeParticipantOptions(node);
+  participant.participant_profile = plan.participant_profile;
+  participant.discovery_listener = watch.discovery.get();
+  watch.participant = std::make_unique<Participant>(participant);
   watch.monitor = std::make_unique<StackMonitor>(*watch.participant);
   watch.mission_writer = std::make_unique<Writer<msg::MissionPubSubType>>(
       *watch.participant, topics::kMission, topics::kMissionWriter);
@@ -568,7 +564,7 @@ int Run(const NodeOptions& node, const Flags& flags) {
   spdlog::info("domain {}, {} processes, run {} s after the plant goes live", node.domain_id,
                plan.commands.size(),
                plan.duration_s > 0 ? std::to_string(plan.duration_s) : "until Ctrl-C");
-  std::vector<Child> children = StartChildren(plan);
+  std::vector<launch::Child> children = StartChildren(plan);
   HoverCheck check = HoverCheckFrom(plan.launch);
   const int64_t trace_epoch_ns = NowNs();
   if (!flags.trace_prefix.empty()) {
@@ -595,16 +591,45 @@ int Run(const NodeOptions& node, const Flags& flags) {
       flight.live
           ? std::chrono::duration<double>(std::chrono::steady_clock::now() - flight.live_at).count()
           : 0.0;
-  StopChildren(&children);
+  launch::StopChildren(&children);
   flight.exit_code = ShutdownExitCode(children, flight.exit_code);
 
   PrintSummary(observed, flight.mission, check);
   const int exit_code = FinalExitCode(flight.exit_code, check);
   if (!flags.summary_json.empty()) {
-    config::WriteJsonFile(flags.summary_json, SummaryJson(node, trace_epoch_ns, exit_code, observed,
-                                                         check, flight.fault_log));
+    config::Json j =
+        SummaryJson(node, trace_epoch_ns, exit_code, observed, check, flight.fault_log);
+    if (!plan.expected.empty()) j["discovery_s"] = flight.discovery_s;
+    config::WriteJsonFile(flags.summary_json, j);
   }
   return exit_code;
+}
+
+int Run(const NodeOptions& node, const Flags& flags, int argc, char** argv) {
+  if (flags.deployment.empty()) {
+    if (node.config_path.empty()) {
+      throw config::ConfigError("invalid configuration:\n--config FILE (a launch file) or "
+                                "--deployment FILE is required\n");
+    }
+    return Fly(node, LoadPlan(node, flags), flags);
+  }
+  const deploy::Deployment d = deploy::LoadDeployment(flags.deployment);
+  const std::string run_dir =
+      flags.run_dir.empty() ? "/tmp/harrier-" + std::to_string(d.spec.domain()) : flags.run_dir;
+  if (!flags.host.empty()) {
+    launch::HostOptions host;
+    host.host = flags.host;
+    host.run_dir = flags.run_dir.empty() ? run_dir + "/" + flags.host : flags.run_dir;
+    host.duration_s = std::max(0.0, flags.duration_s);
+    host.summary_json = flags.summary_json;
+    return launch::RunHost(d, host);
+  }
+  launch::EnterConsoleNamespace(d, flags.via, argc, argv);
+  NodeOptions console = node;
+  Flags bring_up = flags;
+  bring_up.run_dir = run_dir;
+  const LaunchPlan plan = BringUpPlan(d, bring_up, &console);
+  return Fly(console, plan, flags);
 }
 
 }  // namespace
@@ -623,7 +648,7 @@ int main(int argc, char** argv) {
   }
   harrier::services::Flags flags;
   return harrier::services::RunNode(
-      "launch", argc, argv, /*config_required=*/true,
+      "launch", argc, argv, /*config_required=*/false,
       [&flags](CLI::App& app) {
         app.add_option("--duration", flags.duration_s,
                        "run length after the plant goes live [s] (overrides the file; 0: forever)");
@@ -634,8 +659,18 @@ int main(int argc, char** argv) {
                        "write every truth sample, owned trajectory and command to PREFIXtruth.csv, "
                        "PREFIXtrajectory.csv and PREFIXcommand.csv (times from the launcher's "
                        "start, trace_epoch_ns in the summary)");
+        app.add_option("--deployment", flags.deployment,
+                       "a deployment description (tools/launch/deployment.proto) instead of "
+                       "--config: with --host, that host's part; without, every host's");
+        app.add_option("--host", flags.host, "with --deployment: run this host's part only");
+        app.add_option("--via", flags.via,
+                       "with --deployment and no --host: reach the hosts by 'ssh' (default) or "
+                       "in network namespaces PREFIX-HOST ('netns:PREFIX', deploy/rig.sh)");
+        app.add_option("--run-dir", flags.run_dir,
+                       "with --deployment: where the generated DDS profiles go "
+                       "(default /tmp/harrier-DOMAIN)");
       },
-      [&flags](const harrier::services::NodeOptions& node) {
-        return harrier::services::Run(node, flags);
+      [&flags, argc, argv](const harrier::services::NodeOptions& node) {
+        return harrier::services::Run(node, flags, argc, argv);
       });
 }

@@ -51,6 +51,9 @@ struct ParticipantOptions {
   std::string participant_profile = "harrier_participant";
   /// Participant name; also the `source` written into every sample header.
   std::string name = "harrier";
+  /// Told of discovery (participants, writers, readers) from the participant's creation
+  /// on, so that nothing discovered early is missed; must outlive the participant.
+  fdds::DomainParticipantListener* discovery_listener = nullptr;
 };
 
 class Participant {

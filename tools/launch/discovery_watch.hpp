@@ -1,0 +1,42 @@
+#pragma once
+// What a participant has discovered of the rest of the domain: participants by name and
+// their endpoints by topic, for the bring-up's "fully discovered" check. Fast DDS calls it
+// from its discovery threads; the queries take a copy under the lock.
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
+
+#include <map>
+#include <mutex>
+#include <set>
+#include <string>
+#include <tuple>
+#include <vector>
+
+namespace harrier::launch {
+
+class DiscoveryWatch : public eprosima::fastdds::dds::DomainParticipantListener {
+ public:
+  /// An endpoint as the watch names it: participant name, topic, writer or reader.
+  using Endpoint = std::tuple<std::string, std::string, bool>;
+
+  void on_participant_discovery(eprosima::fastdds::dds::DomainParticipant* participant,
+                                eprosima::fastrtps::rtps::ParticipantDiscoveryInfo&& info) override;
+  void on_subscriber_discovery(eprosima::fastdds::dds::DomainParticipant* participant,
+                               eprosima::fastrtps::rtps::ReaderDiscoveryInfo&& info) override;
+  void on_publisher_discovery(eprosima::fastdds::dds::DomainParticipant* participant,
+                              eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override;
+
+  /// Of `expected`, those not discovered (now alive).
+  std::vector<Endpoint> Missing(const std::vector<Endpoint>& expected) const;
+  /// Names of the participants alive now.
+  std::set<std::string> Participants() const;
+
+ private:
+  void Update(const std::string& prefix, const std::string& topic, bool writer, bool alive);
+
+  mutable std::mutex mutex_;
+  std::map<std::string, std::string> names_;      // GUID prefix -> participant name
+  std::multiset<Endpoint> endpoints_;             // alive, one entry per remote endpoint
+  std::map<std::string, std::vector<std::pair<std::string, bool>>> pending_;  // before its participant
+};
+
+}  // namespace harrier::launch

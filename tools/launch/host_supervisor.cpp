@@ -1,0 +1,240 @@
+#include "host_supervisor.hpp"
+
+#include <spdlog/spdlog.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <chrono>
+#include <filesystem>
+#include <fstream>
+#include <optional>
+#include <sstream>
+#include <thread>
+
+#include "children.hpp"
+#include "harrier/config/config.hpp"
+#include "harrier/config/json_file.hpp"
+#include "harrier/services/runtime.hpp"
+
+namespace harrier::launch {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+
+// One supervised child and its restart bookkeeping.
+struct Supervised {
+  const config::DeployedProcess* process = nullptr;  // null: a discovery server
+  deploy::ServerPlacement server;
+  config::RestartPolicy policy;
+  int restarts = 0;
+  double next_backoff_s = 1.0;
+  std::optional<Clock::time_point> restart_at;
+  std::vector<std::string> failures;  // each unexpected end, in order
+  bool given_up = false;
+};
+
+double Backoff(const config::RestartPolicy& p) { return p.has_backoff_s() ? p.backoff_s() : 1.0; }
+double MaxBackoff(const config::RestartPolicy& p) {
+  return p.has_max_backoff_s() ? p.max_backoff_s() : 30.0;
+}
+uint32_t MaxRestarts(const config::RestartPolicy& p) {
+  return p.has_max_restarts() ? p.max_restarts() : 5;
+}
+
+std::string OwnBinDir() {
+  return std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
+}
+
+bool OnPath(const std::string& name) {
+  const char* path = std::getenv("PATH");
+  std::stringstream dirs(path != nullptr ? path : "/usr/bin:/bin");
+  std::string dir;
+  while (std::getline(dirs, dir, ':')) {
+    if (access((dir + "/" + name).c_str(), X_OK) == 0) return true;
+  }
+  return false;
+}
+
+// Every binary and config of the host's part exists here, before anything starts.
+void CheckFiles(const deploy::Deployment& d, const std::vector<Supervised>& all,
+                const std::vector<std::vector<std::string>>& commands) {
+  std::string errors;
+  for (std::size_t i = 0; i < all.size(); ++i) {
+    const std::string& exe = commands[i][0];
+    const bool found = exe.find('/') == std::string::npos ? OnPath(exe) : access(exe.c_str(), X_OK) == 0;
+    const std::string who = all[i].process != nullptr ? "process '" + all[i].process->name() + "'"
+                                                       : "discovery server " + std::to_string(all[i].server.id);
+    if (!found) errors += d.path + ": " + who + ": executable '" + exe + "' not found or not executable" +
+                          (all[i].process == nullptr ? " (Debian package fastdds-tools)" : "") + "\n";
+    const config::DeployedProcess* p = all[i].process;
+    if (p == nullptr) continue;
+    for (const std::string& cfg : {p->config(), p->restart().restart_config()}) {
+      if (!cfg.empty() && access(d.Resolve(cfg).c_str(), R_OK) != 0) {
+        errors += d.path + ": " + who + ": config '" + d.Resolve(cfg) + "' cannot be read\n";
+      }
+    }
+  }
+  if (!errors.empty()) throw config::ConfigError("invalid configuration:\n" + errors);
+}
+
+class HostSupervisor {
+ public:
+  HostSupervisor(const deploy::Deployment& d, const HostOptions& options)
+      : d_(d), options_(options), bin_dir_(OwnBinDir()) {}
+
+  int Run() {
+    Plan();
+    const auto start = Clock::now();
+    for (std::size_t i = 0; i < all_.size(); ++i) Start(i, false);
+    spdlog::info("host {}: {} processes and {} discovery servers started (domain {})",
+                 options_.host, d_.ProcessesOn(options_.host).size(),
+                 d_.ServersOn(options_.host).size(), d_.spec.domain());
+    while (!services::ShutdownRequested()) {
+      const auto now = Clock::now();
+      for (std::size_t i : ReapChildren(&children_)) OnFailure(i, now);
+      for (std::size_t i = 0; i < all_.size(); ++i) {
+        if (all_[i].restart_at && now >= *all_[i].restart_at) Start(i, true);
+      }
+      if (options_.duration_s > 0 &&
+          now - start > std::chrono::duration<double>(options_.duration_s)) {
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+    StopChildren(&children_);
+    return Summarise();
+  }
+
+ private:
+  void Plan() {
+    profiles_ = options_.run_dir + "/harrier_profiles.xml";
+    std::filesystem::create_directories(options_.run_dir);
+    std::ofstream(profiles_) << deploy::ProfilesXml(d_);
+    for (const deploy::ServerPlacement& s : d_.ServersOn(options_.host)) {
+      Supervised sv;
+      sv.server = s;
+      sv.policy = ServerPolicy(s);
+      all_.push_back(sv);
+      commands_.push_back(deploy::ServerCommand(s));
+    }
+    for (const config::DeployedProcess* p : d_.ProcessesOn(options_.host)) {
+      Supervised sv;
+      sv.process = p;
+      sv.policy = p->restart();
+      all_.push_back(sv);
+      commands_.push_back(deploy::ProcessCommand(d_, *p, bin_dir_, profiles_, false));
+    }
+    for (Supervised& sv : all_) sv.next_backoff_s = Backoff(sv.policy);
+    CheckFiles(d_, all_, commands_);
+    for (std::size_t i = 0; i < all_.size(); ++i) {
+      Child c;
+      c.name = all_[i].process != nullptr ? all_[i].process->name()
+                                          : "discovery_server_" + std::to_string(all_[i].server.id);
+      c.stop_last = all_[i].process != nullptr && all_[i].process->stop_last();
+      c.stop_after_all = all_[i].process == nullptr;  // discovery outlives every client
+      c.exited = true;
+      children_.push_back(c);
+    }
+  }
+
+  config::RestartPolicy ServerPolicy(const deploy::ServerPlacement& s) const {
+    for (const config::DiscoveryServer& spec : d_.spec.discovery().server()) {
+      if (spec.host() == s.host && (spec.has_port() ? spec.port() : 11811) == s.port) {
+        return spec.restart();
+      }
+    }
+    return {};
+  }
+
+  void Start(std::size_t i, bool restart) {
+    Supervised& sv = all_[i];
+    Child& c = children_[i];
+    c.argv = restart && sv.process != nullptr
+                 ? deploy::ProcessCommand(d_, *sv.process, bin_dir_, profiles_, true)
+                 : commands_[i];
+    c.pid = Spawn(c.argv);
+    c.exited = false;
+    c.end_expected = false;
+    sv.restart_at.reset();
+    if (c.pid < 0) {
+      spdlog::error("{}: fork failed", c.name);
+      c.exited = true;
+      OnFailure(i, Clock::now());
+      return;
+    }
+    if (!restart) return;
+    ++sv.restarts;
+    const auto cfg = std::find(c.argv.begin(), c.argv.end(), "--config");
+    spdlog::warn("{} restarted (pid {}), restart {} of {}, after: {}{}", c.name, c.pid,
+                 sv.restarts, MaxRestarts(sv.policy), sv.failures.back(),
+                 cfg != c.argv.end() ? ", config " + *(cfg + 1) : "");
+  }
+
+  void OnFailure(std::size_t i, Clock::time_point now) {
+    Supervised& sv = all_[i];
+    const Child& c = children_[i];
+    const std::string cause = DescribeStatus(c.status);
+    sv.failures.push_back(cause);
+    if (sv.policy.kind() != config::RestartPolicy::ON_FAILURE) {
+      spdlog::error("{} (pid {}) {}: not restarted (restart policy never)", c.name, c.pid, cause);
+      sv.given_up = true;
+      return;
+    }
+    if (static_cast<uint32_t>(sv.restarts) >= MaxRestarts(sv.policy)) {
+      spdlog::error("{} (pid {}) {}: not restarted, {} restarts used", c.name, c.pid, cause,
+                    sv.restarts);
+      sv.given_up = true;
+      return;
+    }
+    spdlog::error("{} (pid {}) {}: restart in {:.2f} s", c.name, c.pid, cause, sv.next_backoff_s);
+    sv.restart_at = now + std::chrono::duration_cast<Clock::duration>(
+                              std::chrono::duration<double>(sv.next_backoff_s));
+    sv.next_backoff_s = std::min(2.0 * sv.next_backoff_s, MaxBackoff(sv.policy));
+  }
+
+  int Summarise() const {
+    int exit_code = 0;
+    config::Json j;
+    j["host"] = options_.host;
+    j["processes"] = config::Json::array();
+    std::printf("\n=== host %s ===\n", options_.host.c_str());
+    for (std::size_t i = 0; i < all_.size(); ++i) {
+      const Child& c = children_[i];
+      const bool clean = !all_[i].given_up && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
+      if (!clean) exit_code = 1;
+      std::printf("%-20s %d restarts, %zu failures, last end: %s%s\n", c.name.c_str(),
+                  all_[i].restarts, all_[i].failures.size(), DescribeStatus(c.status).c_str(),
+                  all_[i].given_up ? " (not restarted)" : "");
+      j["processes"].push_back({{"name", c.name},
+                                {"restarts", all_[i].restarts},
+                                {"failures", all_[i].failures},
+                                {"given_up", all_[i].given_up},
+                                {"last_end", DescribeStatus(c.status)}});
+    }
+    std::fflush(stdout);
+    j["exit_code"] = exit_code;
+    if (!options_.summary_json.empty()) config::WriteJsonFile(options_.summary_json, j);
+    return exit_code;
+  }
+
+  const deploy::Deployment& d_;
+  const HostOptions& options_;
+  const std::string bin_dir_;
+  std::string profiles_;
+  std::vector<Supervised> all_;
+  std::vector<std::vector<std::string>> commands_;
+  std::vector<Child> children_;
+};
+
+}  // namespace
+
+int RunHost(const deploy::Deployment& deployment, const HostOptions& options) {
+  if (deployment.FindHost(options.host) == nullptr) {
+    throw config::ConfigError("invalid configuration:\n" + deployment.path + ": no host named '" +
+                              options.host + "'\n");
+  }
+  return HostSupervisor(deployment, options).Run();
+}
+
+}  // namespace harrier::launch
