@@ -45,3 +45,15 @@ set_tests_properties(system_mpc_experiment system_mpc_mission_change PROPERTIES
 add_test(NAME system_failover_short
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/failover_test.sh $<TARGET_FILE_DIR:harrier_launch> ${out_dir})
 set_tests_properties(system_failover_short PROPERTIES LABELS system TIMEOUT 300 RUN_SERIAL TRUE)
+
+# Deployments over several hosts: the tools (no process started) and the six-host rig of
+# network namespaces (root; skipped, exit 77, where namespaces cannot be made).
+add_test(NAME deploy_tools
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/deploy_tools_test.sh $<TARGET_FILE_DIR:harrier_launch>
+                 ${PROJECT_SOURCE_DIR} ${out_dir})
+set_tests_properties(deploy_tools PROPERTIES LABELS fast TIMEOUT 60 SKIP_RETURN_CODE 77)
+add_test(NAME system_rig_flight
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/rig_flight_test.sh $<TARGET_FILE_DIR:harrier_launch>
+                 ${PROJECT_SOURCE_DIR} ${out_dir})
+set_tests_properties(system_rig_flight PROPERTIES LABELS system TIMEOUT 400 RUN_SERIAL TRUE
+                     SKIP_RETURN_CODE 77)

@@ -5,7 +5,6 @@
 #include <unistd.h>
 
 #include <filesystem>
-#include <fstream>
 
 #include "harrier/config/config.hpp"
 
@@ -35,8 +34,16 @@ BringUp PlanBringUp(const deploy::Deployment& d, const std::string& via,
   if (spec.has_progress_period_s()) b.launch.set_progress_period_s(spec.progress_period_s());
   b.launch.set_startup_timeout_s(spec.has_startup_timeout_s() ? spec.startup_timeout_s() : 60.0);
   const std::string description = std::filesystem::absolute(d.path).string();
+  // Hosts with a discovery server first: their clients then find it on their first try.
+  std::vector<const config::Host*> hosts;
   for (const config::Host& h : spec.host()) {
-    if (d.ProcessesOn(h.name()).empty() && d.ServersOn(h.name()).empty()) continue;
+    if (!d.ServersOn(h.name()).empty()) hosts.push_back(&h);
+  }
+  for (const config::Host& h : spec.host()) {
+    if (d.ServersOn(h.name()).empty() && !d.ProcessesOn(h.name()).empty()) hosts.push_back(&h);
+  }
+  for (const config::Host* host : hosts) {
+    const config::Host& h = *host;
     std::vector<std::string> argv;
     if (prefix.empty()) {
       argv = {"ssh", "-o", "BatchMode=yes", h.has_ssh() ? h.ssh() : h.address()};
@@ -48,10 +55,8 @@ BringUp PlanBringUp(const deploy::Deployment& d, const std::string& via,
     b.host_names.push_back(h.name());
     b.commands.push_back(argv);
   }
-  const std::string console_dir = run_dir + "/console";
-  std::filesystem::create_directories(console_dir);
-  b.profiles_file = console_dir + "/harrier_profiles.xml";
-  std::ofstream(b.profiles_file) << deploy::ProfilesXml(d);
+  b.profiles_file = run_dir + "/console/harrier_profiles.xml";
+  deploy::WriteProfiles(d, b.profiles_file);
   b.expected = deploy::ExpectedEndpoints(d);
   return b;
 }

@@ -53,6 +53,9 @@ const char* ProfileName(ParticipantRole role);
 /// Throws config::ConfigError if the QoS file cannot be read or has no harrier_participant.
 std::string ProfilesXml(const Deployment& deployment);
 
+/// ProfilesXml written to `path` (its folder created); throws std::runtime_error.
+void WriteProfiles(const Deployment& deployment, const std::string& path);
+
 /// argv of a discovery server.
 std::vector<std::string> ServerCommand(const ServerPlacement& server);
 

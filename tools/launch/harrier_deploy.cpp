@@ -1,6 +1,7 @@
 // harrier_deploy: checks a deployment description and turns it into what each host needs.
 //
 //   harrier_deploy check FILE                       refuse a bad description, else summarise it
+//   harrier_deploy hosts FILE                       NAME=ADDRESS per host (deploy/rig.sh up takes them)
 //   harrier_deploy profile FILE [--out XML]         the Fast DDS profiles every participant loads
 //   harrier_deploy units FILE --host NAME --out DIR systemd units of one host (+ its profile)
 //
@@ -65,6 +66,8 @@ int main(int argc, char** argv) {
 
   CLI::App* check = app.add_subcommand("check", "refuse a bad description, else summarise it");
   check->add_option("file", file, "deployment description")->required();
+  CLI::App* hosts = app.add_subcommand("hosts", "print NAME=ADDRESS per host");
+  hosts->add_option("file", file, "deployment description")->required();
   CLI::App* profile = app.add_subcommand("profile", "write the Fast DDS profiles");
   profile->add_option("file", file, "deployment description")->required();
   profile->add_option("--out", out, "output file (default: standard output)");
@@ -82,6 +85,12 @@ int main(int argc, char** argv) {
     const Deployment d = LoadDeployment(file);
     if (*check) {
       PrintSummary(d);
+      return 0;
+    }
+    if (*hosts) {
+      for (const harrier::config::Host& h : d.spec.host()) {
+        std::printf("%s=%s\n", h.name().c_str(), h.address().c_str());
+      }
       return 0;
     }
     const std::string xml = ProfilesXml(d);

@@ -7,7 +7,6 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
-#include <fstream>
 #include <optional>
 #include <sstream>
 #include <thread>
@@ -109,8 +108,7 @@ class HostSupervisor {
  private:
   void Plan() {
     profiles_ = options_.run_dir + "/harrier_profiles.xml";
-    std::filesystem::create_directories(options_.run_dir);
-    std::ofstream(profiles_) << deploy::ProfilesXml(d_);
+    deploy::WriteProfiles(d_, profiles_);
     for (const deploy::ServerPlacement& s : d_.ServersOn(options_.host)) {
       Supervised sv;
       sv.server = s;
