@@ -32,6 +32,7 @@ BringUp PlanBringUp(const deploy::Deployment& d, const std::string& via,
   *b.launch.mutable_mission_change() = spec.mission_change();
   if (spec.has_duration_s()) b.launch.set_duration_s(spec.duration_s());
   if (spec.has_progress_period_s()) b.launch.set_progress_period_s(spec.progress_period_s());
+  b.launch.set_monitor_realtime_priority(spec.console_realtime_priority());
   b.launch.set_startup_timeout_s(spec.has_startup_timeout_s() ? spec.startup_timeout_s() : 60.0);
   const std::string description = std::filesystem::absolute(d.path).string();
   // Hosts with a discovery server first: their clients then find it on their first try.

@@ -21,7 +21,9 @@ struct Child {
 /// fork + execvp of argv in a process group of its own (Ctrl-C reaches the launcher
 /// only, which stops the children in order), with SIGTERM if the launcher dies. -1 if the
 /// fork failed; an exec failure is the child's exit code 127.
-pid_t Spawn(const std::vector<std::string>& argv);
+/// `realtime_priority` > 0: SCHED_FIFO at that priority from before the exec (a warning
+/// from the child if refused).
+pid_t Spawn(const std::vector<std::string>& argv, int realtime_priority = 0);
 
 /// "exited with code N" / "killed by signal S".
 std::string DescribeStatus(int status);

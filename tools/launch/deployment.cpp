@@ -342,6 +342,12 @@ std::string RestartLines(const config::RestartPolicy& r) {
          "ms\n";
 }
 
+std::string SchedulingLines(uint32_t realtime_priority) {
+  if (realtime_priority == 0) return "";
+  return "CPUSchedulingPolicy=fifo\nCPUSchedulingPriority=" + std::to_string(realtime_priority) +
+         "\nCPUSchedulingResetOnFork=true\n";
+}
+
 std::string StartLimitLines(const config::RestartPolicy& r) {
   if (r.kind() != config::RestartPolicy::ON_FAILURE) return "";
   const uint32_t max_restarts = r.has_max_restarts() ? r.max_restarts() : 5;
@@ -361,12 +367,17 @@ std::vector<Unit> SystemdUnits(const Deployment& d, const std::string& host,
     after_servers += (after_servers.empty() ? "" : " ") + name;
     std::vector<std::string> argv = ServerCommand(s);
     argv[0] = "/usr/bin/fast-discovery-server";
+    const config::DiscoveryServer& spec = d.spec.discovery().server(static_cast<int>(
+        std::find_if(d.servers.begin(), d.servers.end(),
+                     [&](const ServerPlacement& p) { return p.id == s.id; }) -
+        d.servers.begin()));
     units.push_back({name, "[Unit]\nDescription=Harrier Fast DDS discovery server " +
                                std::to_string(s.id) + " (" + s.address + ":" +
                                std::to_string(s.port) + ")\nPartOf=" + target +
                                "\n\n[Service]\nExecStart=" + ExecLine(argv) +
-                               "\nRestart=on-failure\nRestartSec=1\n\n[Install]\nWantedBy=" +
-                               target + "\n"});
+                               "\n" + RestartLines(spec.restart()) +
+                               SchedulingLines(spec.realtime_priority()) +
+                               "\n[Install]\nWantedBy=" + target + "\n"});
   }
   for (const config::DeployedProcess* p : d.ProcessesOn(host)) {
     std::string text = "[Unit]\nDescription=Harrier " + p->name() + " (" + p->executable() +
@@ -380,10 +391,7 @@ std::vector<Unit> SystemdUnits(const Deployment& d, const std::string& host,
     // land in /var/lib/harrier.
     text += "KillSignal=SIGINT\nTimeoutStopSec=5\nStateDirectory=harrier\n"
             "WorkingDirectory=%S/harrier\n" + RestartLines(r);
-    if (p->realtime_priority() > 0) {
-      text += "CPUSchedulingPolicy=fifo\nCPUSchedulingPriority=" +
-              std::to_string(p->realtime_priority()) + "\nCPUSchedulingResetOnFork=true\n";
-    }
+    text += SchedulingLines(p->realtime_priority());
     text += "\n[Install]\nWantedBy=" + target + "\n";
     units.push_back({"harrier-" + p->name() + ".service", text});
   }

@@ -136,13 +136,17 @@ class HostSupervisor {
     }
   }
 
-  config::RestartPolicy ServerPolicy(const deploy::ServerPlacement& s) const {
+  const config::DiscoveryServer& ServerSpec(const deploy::ServerPlacement& s) const {
     for (const config::DiscoveryServer& spec : d_.spec.discovery().server()) {
-      if (spec.host() == s.host && (spec.has_port() ? spec.port() : 11811) == s.port) {
-        return spec.restart();
-      }
+      if (spec.host() == s.host && (spec.has_port() ? spec.port() : 11811) == s.port) return spec;
     }
-    return {};
+    return config::DiscoveryServer::default_instance();
+  }
+  config::RestartPolicy ServerPolicy(const deploy::ServerPlacement& s) const {
+    return ServerSpec(s).restart();
+  }
+  int ServerPriority(const deploy::ServerPlacement& s) const {
+    return static_cast<int>(ServerSpec(s).realtime_priority());
   }
 
   void Start(std::size_t i, bool restart) {
@@ -151,7 +155,7 @@ class HostSupervisor {
     c.argv = restart && sv.process != nullptr
                  ? deploy::ProcessCommand(d_, *sv.process, bin_dir_, profiles_, true)
                  : commands_[i];
-    c.pid = Spawn(c.argv);
+    c.pid = Spawn(c.argv, sv.process == nullptr ? ServerPriority(sv.server) : 0);
     c.exited = false;
     c.end_expected = false;
     sv.restart_at.reset();
