@@ -1,8 +1,11 @@
 #include "harrier/services/dds.hpp"
 
+#include <algorithm>
 #include <atomic>
+#include <memory>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
 #include <spdlog/spdlog.h>
 
 namespace harrier::services {
@@ -17,6 +20,25 @@ std::atomic<bool> g_leave_without_notice{false};
 }  // namespace
 
 void LeaveDomainsWithoutNotice() { g_leave_without_notice = true; }
+
+namespace {
+// The test transport drops DATA submessages only (heartbeats, acknacks and discovery pass),
+// so a reliable writer repairs the loss: what the reader sees is the repair delay. It keeps
+// the profile transport's message size and initial-peer reach.
+void UseLossyTransport(int percent, fdds::DomainParticipantQos* qos) {
+  auto lossy = std::make_shared<eprosima::fastdds::rtps::test_UDPv4TransportDescriptor>();
+  lossy->dropDataMessagesPercentage = static_cast<uint8_t>(std::clamp(percent, 0, 100));
+  auto& transports = qos->transport().user_transports;
+  if (!transports.empty()) {
+    lossy->maxInitialPeersRange = transports.front()->maxInitialPeersRange;
+    lossy->maxMessageSize = transports.front()->maxMessageSize;
+  }
+  transports.clear();
+  transports.push_back(lossy);
+  qos->transport().use_builtin_transports = false;
+  spdlog::warn("fault injection: {}% of outgoing DATA messages are dropped", percent);
+}
+}  // namespace
 
 Participant::Participant(const ParticipantOptions& options) : options_(options) {
   auto* factory = fdds::DomainParticipantFactory::get_instance();
@@ -37,6 +59,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     }
   }
   qos.name(options_.name);
+  if (options_.drop_data_percent > 0) UseLossyTransport(options_.drop_data_percent, &qos);
   // Discovery callbacks are not gated by the mask; none keeps every data callback with
   // the endpoints' own listeners.
   participant_ = factory->create_participant(options_.domain_id, qos, options_.discovery_listener,

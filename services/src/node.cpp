@@ -47,6 +47,9 @@ int RunNodeBody(const std::string& process_name, int argc, char** argv, bool con
   app.add_option("--realtime-priority", options.realtime_priority,
                  "SCHED_FIFO priority 1-99 for this process (0: default scheduler)")
       ->check(CLI::Range(0, 99));
+  app.add_option("--inject-data-loss", options.drop_data_percent,
+                 "fault injection: drop this share [%] of outgoing DATA messages")
+      ->check(CLI::Range(0, 100));
   if (extend) extend(app);
   try {
     app.parse(argc, argv);
@@ -98,6 +101,7 @@ ParticipantOptions MakeParticipantOptions(const NodeOptions& node) {
   p.domain_id = node.domain_id;
   p.profiles_file = node.profiles_file;
   p.name = node.name;
+  p.drop_data_percent = node.drop_data_percent;
   return p;
 }
 

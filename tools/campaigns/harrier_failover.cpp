@@ -9,6 +9,16 @@
 //   kill_both  SIGKILL of the primary, then of the standby 1 s later (hover LQR fallback)
 //   restart    SIGKILL of the primary, restarted 1 s later: it warms up, then takes the
 //              plan back once (no flapping: owner changes are counted)
+// With --deployment FILE --via netns:PREFIX it flies that description across the rig's
+// hosts (deploy/rig.sh; the maneuver phase only) with faults across hosts:
+//   link_cut      the primary's host loses its link for 2 s, then gets it back
+//   host_crash    every process of the primary's host SIGKILLed at once; its launcher
+//                 restarts the planner with its restart_config (as the standby)
+//   server_kill   discovery server 0 killed; 1 s later the standby is killed and its
+//                 launcher restarts it: it must join again through the other server
+//   servers_kill  both discovery servers killed: the flight goes on; the restarted standby
+//                 cannot join (reported, and --check expects it)
+//   loss          the primary's transport drops 3 % of its DATA messages all along
 // Measured per trial from the launcher's traces and summary:
 //   switch latency: fault -> first command computed from the standby's trajectory
 //     (kill_both: second kill -> first hover-mode command);
@@ -38,6 +48,7 @@
 #include <filesystem>
 #include <fstream>
 #include <random>
+#include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
@@ -80,8 +91,19 @@ struct Trial {
   int non_owner_samples = 0;    // all: see the header
   int from_failed_planner = 0;  // the part from a planner that was dead, hung or failing
   int owner_changes = 0;
+  int owner_changes_after_recovery = 0;  // link_cut: after the link came back (flapping)
+  bool standby_discovered_at_end = true;  // server kinds: the restarted standby joined again
   bool converged = false;
 };
+
+const std::vector<std::string> kLocalKinds = {"kill", "hang", "fail", "kill_both", "restart"};
+const std::vector<std::string> kHostKinds = {"link_cut", "host_crash", "server_kill",
+                                             "servers_kill", "loss"};
+
+// Kinds after which the standby must take the plan over.
+bool ExpectsSwitch(const std::string& kind) {
+  return kind != "server_kill" && kind != "servers_kill" && kind != "loss";
+}
 
 // A stall of the machine (StallProbe) on the launcher's trace time axis [s].
 struct StallInterval {
@@ -155,10 +177,13 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
     const double t = std::stod(f[0]);
     const int mode = std::stoi(f[1]);
     const std::string source = f[2];
-    if (!source.empty() && !last_source.empty() && source != last_source) ++trial->owner_changes;
+    if (!source.empty() && !last_source.empty() && source != last_source) {
+      ++trial->owner_changes;
+      if (t >= second_t) ++trial->owner_changes_after_recovery;
+    }
     if (!source.empty()) last_source = source;
     if (source == "planner_a") primary_seen = true;
-    if (t < fault_t) {
+    if (t < fault_t || !ExpectsSwitch(kind)) {
       if (source == "planner_b" && primary_seen) ++trial->non_owner_samples;
       continue;
     }
@@ -186,7 +211,8 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
     if (source == "planner_b" && std::isnan(trial->switch_latency_ms)) {
       trial->switch_latency_ms = 1e3 * (t - fault_t);
     }
-    if (kind == "kill") {
+    // A crashed host's planner comes back as the standby: none of its samples may own.
+    if (kind == "kill" || kind == "host_crash") {
       if (source == "planner_a") {
         ++trial->non_owner_samples;
         if (t > fault_t + kGraceS) ++trial->from_failed_planner;
@@ -213,6 +239,8 @@ struct Options {
   std::string out_dir = "failover";
   int domain = 160;
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
+  std::string deployment;  // fly this description across hosts instead of one host
+  std::string via;         // netns:PREFIX
 };
 
 void AddOptions(CLI::App* app, Options* o) {
@@ -221,7 +249,8 @@ void AddOptions(CLI::App* app, Options* o) {
   app->add_option("--seed", o->seed, "seed of the fault times");
   app->add_option("--faults", o->kinds, "fault kinds")
       ->delimiter(',')
-      ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart"}));
+      ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart", "link_cut",
+                             "host_crash", "server_kill", "servers_kill", "loss"}));
   app->add_option("--converged-band", o->converged_band_m,
                   "final |x error| counted as converged [m]")
       ->check(CLI::Range(0.001, 10.0));
@@ -240,6 +269,10 @@ void AddOptions(CLI::App* app, Options* o) {
                   "output directory (summary.json: non-finite numbers as null)");
   app->add_option("--domain", o->domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
   app->add_option("--deploy-dir", o->deploy_dir, "where the process configs are");
+  app->add_option("--deployment", o->deployment,
+                  "fly this deployment description across hosts (kinds link_cut, host_crash, "
+                  "server_kill, servers_kill, loss; the maneuver phase)");
+  app->add_option("--via", o->via, "with --deployment: netns:PREFIX, the rig of deploy/rig.sh");
 }
 
 // Where the runs are written and what flies them.
@@ -284,6 +317,19 @@ void WriteLaunch(const Campaign& c, const Phase& phase, const std::string& dir,
           faults);
 }
 
+// A copy of the deployment description with `faults` appended, its relative paths still
+// resolved against the original's folder.
+void WriteDeployment(const Campaign& c, const std::string& dir, const std::string& faults) {
+  std::filesystem::create_directories(dir);
+  std::ifstream in(c.options.deployment);
+  std::stringstream text;
+  text << in.rdbuf();
+  const std::string original_dir =
+      std::filesystem::absolute(c.options.deployment).parent_path().string();
+  WriteFile(dir + "/deployment.pbtxt",
+            text.str() + "\nconfig_dir: \"" + original_dir + "\"\n" + faults);
+}
+
 // Flies the run in `dir`, with a probe of the machine's own stalls beside it: a command gap
 // at io_bridge cannot be shorter than the longest stall of the machine in that window.
 // The stalls go to DIR/machine_stalls.csv on the launcher's trace time axis. Returns the
@@ -291,11 +337,16 @@ void WriteLaunch(const Campaign& c, const Phase& phase, const std::string& dir,
 int Fly(const Campaign& c, const std::string& dir, double* machine_gap_ms,
         std::vector<StallInterval>* stalls) {
   const harrier::tools::StallProbe probe;
-  const int rc =
-      harrier::tools::RunAndWait({c.bin + "/harrier_launch", "--config", dir + "/launch.pbtxt",
-                                  "--domain", std::to_string(c.options.domain), "--trace",
-                                  dir + "/", "--summary-json", dir + "/summary.json"},
-                                 dir + "/launch.log");
+  std::vector<std::string> argv = {c.bin + "/harrier_launch", "--trace", dir + "/",
+                                   "--summary-json", dir + "/summary.json"};
+  if (c.options.deployment.empty()) {
+    argv.insert(argv.end(), {"--config", dir + "/launch.pbtxt", "--domain",
+                             std::to_string(c.options.domain)});
+  } else {
+    argv.insert(argv.end(), {"--deployment", dir + "/deployment.pbtxt", "--via", c.options.via,
+                             "--run-dir", dir + "/run", "--duration", "14"});
+  }
+  const int rc = harrier::tools::RunAndWait(argv, dir + "/launch.log");
   *machine_gap_ms = probe.MaxGapMs();
   const double epoch_ns = NumberOr(ReadJsonFile(dir + "/summary.json"), "trace_epoch_ns", NAN);
   std::ofstream out(dir + "/machine_stalls.csv");
@@ -317,7 +368,11 @@ struct Baseline {
 
 Baseline FlyBaseline(const Campaign& c, const Phase& phase) {
   const std::string dir = c.options.out_dir + "/" + phase.name + "_nofault";
-  WriteLaunch(c, phase, dir, "");
+  if (c.options.deployment.empty()) {
+    WriteLaunch(c, phase, dir, "");
+  } else {
+    WriteDeployment(c, dir, "");
+  }
   double machine_ms = NAN;
   std::vector<StallInterval> stalls;
   const int rc = Fly(c, dir, &machine_ms, &stalls);
@@ -359,11 +414,40 @@ std::string FaultsOf(const std::string& kind, double at_s) {
   return faults;
 }
 
+// The deployment faults of one trial of a cross-host `kind`, the first at `at_s`.
+std::string HostFaultsOf(const std::string& kind, double at_s) {
+  std::string faults;
+  auto fault = [&](double at, const char* what, const char* who_field, const char* who) {
+    faults += "fault { at_s: " + Fmt("%.4f", at) + " kind: " + what + " " + who_field + ": \"" +
+              who + "\" }\n";
+  };
+  if (kind == "link_cut") {
+    fault(at_s, "LINK_DOWN", "host", "planner_a");
+    fault(at_s + 2.0, "LINK_UP", "host", "planner_a");
+  } else if (kind == "host_crash") {
+    fault(at_s, "HOST_CRASH", "host", "planner_a");
+  } else if (kind == "server_kill") {
+    fault(at_s, "KILL", "process", "discovery_server_0");
+    fault(at_s + 1.0, "KILL", "process", "planner_b");
+  } else if (kind == "servers_kill") {
+    fault(at_s, "KILL", "process", "discovery_server_0");
+    fault(at_s, "KILL", "process", "discovery_server_1");
+    fault(at_s + 1.0, "KILL", "process", "planner_b");
+  } else {
+    faults += "fault { kind: DATA_LOSS process: \"planner_a\" percent: 3 }\n";
+  }
+  return faults;
+}
+
 // Flies trial `t` (phase, kind, index and fault time set) and measures it.
 void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
   const std::string dir =
       c.options.out_dir + "/" + phase.name + "_" + t->kind + "_" + std::to_string(t->index);
-  WriteLaunch(c, phase, dir, FaultsOf(t->kind, t->fault_s));
+  if (c.options.deployment.empty()) {
+    WriteLaunch(c, phase, dir, FaultsOf(t->kind, t->fault_s));
+  } else {
+    WriteDeployment(c, dir, HostFaultsOf(t->kind, t->fault_s));
+  }
   std::vector<StallInterval> stalls;
   t->launch_exit = Fly(c, dir, &t->machine_gap_ms, &stalls);
   const Json summary = ReadJsonFile(dir + "/summary.json");
@@ -372,9 +456,22 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
   t->rms_x_err_m = truth.rms_x_err;
   t->final_abs_x_m = truth.final_abs_x;
   t->converged = std::isfinite(truth.final_abs_x) && truth.final_abs_x < c.options.converged_band_m;
-  const double fault_trace_t = FaultTraceTime(summary, 0);
-  const double second_trace_t = FaultTraceTime(summary, 1);
-  t->recover_s = t->fault_s + 1.0;
+  const double fault_trace_t = t->kind == "loss" ? 0.0 : FaultTraceTime(summary, 0);
+  const double second_trace_t =
+      t->kind == "host_crash" || t->kind == "loss" ? NAN
+      : t->kind == "servers_kill"                  ? FaultTraceTime(summary, 2)
+                                                   : FaultTraceTime(summary, 1);
+  t->recover_s = t->fault_s + (t->kind == "link_cut" ? 2.0 : 1.0);
+  // After the standby was killed, did a new planner_b join? (A dead one stays listed
+  // while no server is left to tell the others that it went.)
+  if (t->kind == "server_kill" || t->kind == "servers_kill") {
+    const std::size_t kill = t->kind == "server_kill" ? 1 : 2;
+    const double kill_ns = NumberOr(summary["faults"][kill], "wall_ns", NAN);
+    const double joined_ns = summary.contains("participants_discovered_ns")
+                                 ? NumberOr(summary["participants_discovered_ns"], "planner_b", NAN)
+                                 : NAN;
+    t->standby_discovered_at_end = joined_ns > kill_ns;
+  }
   AnalyseCommands(dir, t->kind, fault_trace_t,
                   std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * c.options.grace_ms,
                   t);
@@ -398,10 +495,12 @@ void ReportTrial(const Trial& t, const Baseline& base, std::ofstream* csv) {
   std::printf(
       "  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms (machine stalled %.0f ms of "
       "it), max gap %6.1f ms (machine %5.1f ms), RMS x %.4f m (no fault %.4f), "
-      "non-owner %d (from a failed planner %d), owner changes %d, %s\n",
+      "non-owner %d (from a failed planner %d), owner changes %d (%d after recovery)%s, %s\n",
       t.phase.c_str(), t.kind.c_str(), t.index, t.fault_s, t.switch_latency_ms,
       t.stall_in_switch_ms, t.max_command_gap_ms, t.machine_gap_ms, t.rms_x_err_m,
       base.truth.rms_x_err, t.non_owner_samples, t.from_failed_planner, t.owner_changes,
+      t.owner_changes_after_recovery,
+      t.standby_discovered_at_end ? "" : ", standby NOT discovered at the end",
       t.converged ? "converged" : "NOT converged");
   std::fflush(stdout);
 }
@@ -412,6 +511,7 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
   harrier::services::SampleStats latency;
   double max_gap = 0.0, worst_ratio = 0.0, max_machine = 0.0;
   int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
+  int max_after_recovery = 0, standby_back = 0;
   int within_2_periods = 0;        // longest gap <= 10 ms
   int beyond_machine = 0;          // longest gap > the machine's own stall + 10 ms
   int slow = 0, slow_stalled = 0;  // switches > 100 ms; of them, with >= 20 ms of stall
@@ -435,6 +535,8 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
     }
     non_owner += t.non_owner_samples;
     from_failed += t.from_failed_planner;
+    max_after_recovery = std::max(max_after_recovery, t.owner_changes_after_recovery);
+    standby_back += t.standby_discovered_at_end ? 1 : 0;
     converged += t.converged ? 1 : 0;
   }
   std::printf(
@@ -443,10 +545,12 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
       "inside); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
       "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
       "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
-      "no-fault run; non-owner samples %d (from a failed planner %d); converged %d/%d\n",
+      "no-fault run; non-owner samples %d (from a failed planner %d); at most %d owner "
+      "changes after recovery; standby discovered at the end %d/%d; converged %d/%d\n",
       phase.c_str(), kind.c_str(), n, latency.Percentile(50), latency.Percentile(99), latency.Max(),
       missing, slow, slow_stalled, max_gap, base.gap_ms, within_2_periods, n, max_machine,
-      beyond_machine, n, worst_ratio, non_owner, from_failed, converged, n);
+      beyond_machine, n, worst_ratio, non_owner, from_failed, max_after_recovery, standby_back, n,
+      converged, n);
 }
 
 // The no-fault run of `phase`, then every trial of every fault kind (fault times drawn
@@ -487,6 +591,8 @@ Json SummaryJson(unsigned seed, const std::vector<Trial>& results) {
                       {"non_owner_samples", t.non_owner_samples},
                       {"from_failed_planner", t.from_failed_planner},
                       {"owner_changes", t.owner_changes},
+                      {"owner_changes_after_recovery", t.owner_changes_after_recovery},
+                      {"standby_discovered_at_end", t.standby_discovered_at_end},
                       {"converged", t.converged}});
   }
   return {{"seed", seed}, {"trials", std::move(trials)}};
@@ -497,13 +603,19 @@ Json SummaryJson(unsigned seed, const std::vector<Trial>& results) {
 int CheckTrials(const std::vector<Trial>& results) {
   int bad = 0;
   for (const Trial& t : results) {
-    if (!std::isfinite(t.switch_latency_ms) || t.from_failed_planner > 0 || !t.converged ||
-        t.launch_exit == 1) {
+    const bool rejoin_as_expected = t.kind == "servers_kill" ? !t.standby_discovered_at_end
+                                                             : t.standby_discovered_at_end;
+    // A killed discovery server is never restarted: its host's launcher then ends with 1.
+    const bool lost_process = t.launch_exit == 1 && t.kind != "server_kill" && t.kind != "servers_kill";
+    if ((ExpectsSwitch(t.kind) && !std::isfinite(t.switch_latency_ms)) ||
+        t.from_failed_planner > 0 || !t.converged || lost_process ||
+        t.owner_changes_after_recovery > 1 || !rejoin_as_expected) {
       std::printf(
           "FAIL: %s %s #%d (switch %.1f ms, samples from a failed planner %d, %s, "
-          "launch exit %d)\n",
+          "launch exit %d, %d owner changes after recovery, standby %sdiscovered at the end)\n",
           t.phase.c_str(), t.kind.c_str(), t.index, t.switch_latency_ms, t.from_failed_planner,
-          t.converged ? "converged" : "not converged", t.launch_exit);
+          t.converged ? "converged" : "not converged", t.launch_exit,
+          t.owner_changes_after_recovery, t.standby_discovered_at_end ? "" : "not ");
       ++bad;
     }
   }
@@ -517,7 +629,24 @@ int main(int argc, char** argv) {
   Campaign campaign;
   AddOptions(&app, &campaign.options);
   CLI11_PARSE(app, argc, argv);
-  const Options& options = campaign.options;
+  Options& options = campaign.options;
+  const std::vector<std::string>& allowed = options.deployment.empty() ? kLocalKinds : kHostKinds;
+  if (options.deployment.empty() != options.via.empty()) {
+    std::fprintf(stderr, "harrier_failover: --deployment and --via go together\n");
+    return 2;
+  }
+  if (!options.deployment.empty()) {
+    if (app.count("--faults") == 0) options.kinds = {"link_cut", "host_crash"};
+    options.phases = {"maneuver"};
+  }
+  for (const std::string& kind : options.kinds) {
+    if (std::find(allowed.begin(), allowed.end(), kind) == allowed.end()) {
+      std::fprintf(stderr, "harrier_failover: fault kind '%s' %s\n", kind.c_str(),
+                   options.deployment.empty() ? "needs --deployment and --via"
+                                              : "is a single-host kind (drop --deployment)");
+      return 2;
+    }
+  }
 
   const std::vector<Phase> all_phases = {{"maneuver", -6.0, 14.0, 1.0, 7.0},
                                          {"hover", 0.0, 8.0, 2.0, 5.0}};

@@ -4,9 +4,15 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include <sys/wait.h>
+
+#include <algorithm>
+#include <csignal>
 #include <filesystem>
+#include <fstream>
 
 #include "harrier/config/config.hpp"
+#include "harrier/services/node.hpp"
 
 namespace harrier::launch {
 namespace {
@@ -85,6 +91,136 @@ void EnterConsoleNamespace(const deploy::Deployment& d, const std::string& via, 
   spdlog::info("console: entering network namespace {}", ns);
   execvp("ip", args.data());
   throw std::runtime_error("cannot run ip netns exec " + ns);
+}
+
+namespace {
+
+// The argv of a live process (empty if it is gone).
+std::vector<std::string> CmdLine(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/cmdline");
+  std::vector<std::string> words;
+  std::string word;
+  while (std::getline(in, word, '\0')) words.push_back(word);
+  return words;
+}
+
+// The processes of network namespace `ns` (the rig's hosts share one PID namespace).
+std::vector<pid_t> PidsIn(const std::string& ns) {
+  struct stat wanted {};
+  std::vector<pid_t> pids;
+  if (stat(("/run/netns/" + ns).c_str(), &wanted) != 0) return pids;
+  for (const auto& entry : std::filesystem::directory_iterator("/proc")) {
+    const std::string name = entry.path().filename();
+    if (name.find_first_not_of("0123456789") != std::string::npos) continue;
+    struct stat net {};
+    if (stat((entry.path() / "ns/net").c_str(), &net) == 0 && net.st_ino == wanted.st_ino &&
+        net.st_dev == wanted.st_dev) {
+      pids.push_back(static_cast<pid_t>(std::stol(name)));
+    }
+  }
+  return pids;
+}
+
+bool IsLauncher(const std::vector<std::string>& argv) {
+  return std::find(argv.begin(), argv.end(), "--deployment") != argv.end();
+}
+
+// A Harrier process named `process` (--name), or discovery server `discovery_server_ID`.
+bool IsProcess(const std::vector<std::string>& argv, const std::string& process) {
+  if (argv.empty() || IsLauncher(argv)) return false;
+  const auto name = std::find(argv.begin(), argv.end(), "--name");
+  if (name != argv.end() && name + 1 != argv.end()) return *(name + 1) == process;
+  const auto id = std::find(argv.begin(), argv.end(), "-i");
+  return argv[0].find("fast-discovery-server") != std::string::npos && id != argv.end() &&
+         id + 1 != argv.end() && "discovery_server_" + *(id + 1) == process;
+}
+
+int RunCommand(const std::vector<std::string>& argv) {
+  const pid_t pid = fork();
+  if (pid == 0) {
+    std::vector<char*> args;
+    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
+    args.push_back(nullptr);
+    execvp(args[0], args.data());
+    _exit(127);
+  }
+  int status = 0;
+  if (pid < 0 || waitpid(pid, &status, 0) != pid) return -1;
+  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+}
+
+std::string HostOf(const deploy::Deployment& d, const std::string& process) {
+  for (const config::DeployedProcess& p : d.spec.process()) {
+    if (p.name() == process) return p.host();
+  }
+  for (const deploy::ServerPlacement& s : d.servers) {
+    if ("discovery_server_" + std::to_string(s.id) == process) return s.host;
+  }
+  return "";
+}
+
+}  // namespace
+
+FaultInjector::FaultInjector(const deploy::Deployment& deployment, const std::string& via)
+    : d_(deployment), prefix_(NetnsPrefix(via)) {}
+
+bool FaultInjector::Inject(const config::DeploymentFault& f) const {
+  using K = config::DeploymentFault;
+  switch (f.kind()) {
+    case K::KILL: return Signal(HostOf(d_, f.process()), f.process(), SIGKILL);
+    case K::STOP: return Signal(HostOf(d_, f.process()), f.process(), SIGSTOP);
+    case K::CONT: return Signal(HostOf(d_, f.process()), f.process(), SIGCONT);
+    case K::FAIL: return Signal(HostOf(d_, f.process()), f.process(), SIGUSR1);
+    case K::RECOVER: return Signal(HostOf(d_, f.process()), f.process(), SIGUSR2);
+    case K::LINK_DOWN: return Link(f.host(), false);
+    case K::LINK_UP: return Link(f.host(), true);
+    case K::HOST_CRASH: return CrashHost(f.host());
+    case K::DATA_LOSS: return true;  // in the process's command line from the start
+  }
+  return false;
+}
+
+bool FaultInjector::Signal(const std::string& host, const std::string& process, int sig) const {
+  if (prefix_.empty()) {
+    const int rc = RunCommand({"ssh", "-o", "BatchMode=yes", d_.FindHost(host)->address(), "pkill",
+                               "-" + std::to_string(sig), "-f", "--", "--name " + process + "( |$)"});
+    if (rc != 0) spdlog::error("fault: ssh pkill of {} on {} failed ({})", process, host, rc);
+    return rc == 0;
+  }
+  int signalled = 0;
+  for (const pid_t pid : PidsIn(prefix_ + "-" + host)) {
+    if (IsProcess(CmdLine(pid), process) && kill(pid, sig) == 0) ++signalled;
+  }
+  if (signalled == 0) spdlog::error("fault: no process {} running on host {}", process, host);
+  return signalled > 0;
+}
+
+bool FaultInjector::CrashHost(const std::string& host) const {
+  if (prefix_.empty()) {
+    spdlog::error("fault: HOST_CRASH of {} needs --via netns (over ssh, power the host off)", host);
+    return false;
+  }
+  // Every process the host's launcher started, at once; the launcher (the host's init)
+  // and the console stay.
+  int killed = 0;
+  for (const pid_t pid : PidsIn(prefix_ + "-" + host)) {
+    const std::vector<std::string> argv = CmdLine(pid);
+    if (argv.empty() || IsLauncher(argv) || pid == getpid()) continue;
+    if (kill(pid, SIGKILL) == 0) ++killed;
+  }
+  spdlog::warn("fault: host {} crashed: {} processes SIGKILLed", host, killed);
+  return killed > 0;
+}
+
+bool FaultInjector::Link(const std::string& host, bool up) const {
+  if (prefix_.empty()) {
+    spdlog::error("fault: LINK_{} of {} needs --via netns", up ? "UP" : "DOWN", host);
+    return false;
+  }
+  const int rc = RunCommand({services::DefaultDeployDir() + "/rig.sh", "link", "--prefix", prefix_,
+                             host, up ? "up" : "down"});
+  if (rc != 0) spdlog::error("fault: rig.sh link {} {} failed ({})", host, up ? "up" : "down", rc);
+  return rc == 0;
 }
 
 }  // namespace harrier::launch

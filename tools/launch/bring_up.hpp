@@ -29,4 +29,22 @@ BringUp PlanBringUp(const deploy::Deployment& deployment, const std::string& via
 void EnterConsoleNamespace(const deploy::Deployment& deployment, const std::string& via,
                            int argc, char** argv);
 
+/// Carries out a description's faults from the console: signals to a process (found by
+/// its --name on its host), a host's crash, a host's link (the rig's switch port, through
+/// deploy/rig.sh). DATA_LOSS is the host launchers' (a flag from the start).
+class FaultInjector {
+ public:
+  FaultInjector(const deploy::Deployment& deployment, const std::string& via);
+  /// False, with the reason logged, if it could not be carried out.
+  bool Inject(const config::DeploymentFault& fault) const;
+
+ private:
+  bool Signal(const std::string& host, const std::string& process, int sig) const;
+  bool CrashHost(const std::string& host) const;
+  bool Link(const std::string& host, bool up) const;
+
+  const deploy::Deployment& d_;
+  std::string prefix_;  // netns prefix; empty over ssh
+};
+
 }  // namespace harrier::launch

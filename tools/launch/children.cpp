@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <csignal>
 #include <cstring>
@@ -20,9 +21,12 @@ pid_t Spawn(const std::vector<std::string>& argv, int realtime_priority) {
   setpgid(0, 0);
   prctl(PR_SET_PDEATHSIG, SIGTERM);
   if (getppid() != parent) _exit(127);
-  if (realtime_priority > 0) {
-    sched_param param{};
-    param.sched_priority = realtime_priority;
+  // Never the launcher's own scheduling: a child runs at its own priority or the default.
+  sched_param param{};
+  param.sched_priority = std::max(realtime_priority, 0);
+  if (realtime_priority <= 0) {
+    sched_setscheduler(0, SCHED_OTHER, &param);
+  } else {
     if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
       static const char kWarn[] = "harrier_launch: SCHED_FIFO refused for a child\n";
       (void)!write(2, kWarn, sizeof(kWarn) - 1);

@@ -22,7 +22,7 @@ struct Child {
 /// only, which stops the children in order), with SIGTERM if the launcher dies. -1 if the
 /// fork failed; an exec failure is the child's exit code 127.
 /// `realtime_priority` > 0: SCHED_FIFO at that priority from before the exec (a warning
-/// from the child if refused).
+/// from the child if refused); otherwise the default scheduler, whatever the launcher's.
 pid_t Spawn(const std::vector<std::string>& argv, int realtime_priority = 0);
 
 /// "exited with code N" / "killed by signal S".

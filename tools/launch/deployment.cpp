@@ -33,6 +33,7 @@ class Checker {
     CheckProcesses();
     CheckDiscovery();
     if (spec_.has_console_host()) CheckHostRef("console_host", spec_.console_host());
+    CheckFaults();
     return errors_;
   }
 
@@ -112,6 +113,33 @@ class Checker {
       endpoints.emplace(key, i);
       const uint32_t id = s.has_id() ? s.id() : static_cast<uint32_t>(i);
       if (!ids.insert(id).second) Add(at + ".id", "server id " + std::to_string(id) + " is used twice");
+    }
+  }
+
+  void CheckFaults() {
+    std::set<std::string> processes, servers;
+    for (const auto& p : spec_.process()) processes.insert(p.name());
+    for (int i = 0; i < spec_.discovery().server_size(); ++i) {
+      const auto& s = spec_.discovery().server(i);
+      servers.insert("discovery_server_" + std::to_string(s.has_id() ? s.id() : i));
+    }
+    using K = config::DeploymentFault;
+    for (int i = 0; i < spec_.fault_size(); ++i) {
+      const K& f = spec_.fault(i);
+      const std::string at = "fault[" + std::to_string(i) + "]";
+      const bool host_kind = f.kind() == K::LINK_DOWN || f.kind() == K::LINK_UP || f.kind() == K::HOST_CRASH;
+      if (host_kind) {
+        if (!f.has_host()) Add(at + ".kind", K::Kind_Name(f.kind()) + " needs a host");
+        else CheckHostRef(at + ".host", f.host());
+        continue;
+      }
+      if (!f.has_process()) {
+        Add(at + ".kind", K::Kind_Name(f.kind()) + " needs a process");
+      } else if (processes.count(f.process()) == 0 &&
+                 (f.kind() == K::DATA_LOSS || servers.count(f.process()) == 0)) {
+        Add(at + ".process", "no process named '" + f.process() + "'");
+      }
+      if (f.kind() == K::DATA_LOSS && !f.has_percent()) Add(at + ".kind", "DATA_LOSS needs a percent");
     }
   }
 
@@ -211,7 +239,11 @@ Deployment LoadDeployment(const std::string& path) {
   const std::string errors = Checker(d.spec, where).Run();
   if (!errors.empty()) throw ConfigError("invalid configuration:\n" + errors);
   d.path = path;
-  d.dir = std::filesystem::absolute(path).parent_path().string();
+  d.dir = d.spec.has_config_dir()
+              ? std::filesystem::absolute(std::filesystem::path(path).parent_path() / d.spec.config_dir())
+                    .lexically_normal()
+                    .string()
+              : std::filesystem::absolute(path).parent_path().string();
   for (int i = 0; i < d.spec.discovery().server_size(); ++i) {
     const config::DiscoveryServer& s = d.spec.discovery().server(i);
     ServerPlacement placed;
@@ -308,6 +340,11 @@ std::vector<std::string> ProcessCommand(const Deployment& d, const config::Deplo
                            profiles_file, "--name", p.name()});
   if (p.realtime_priority() > 0) {
     argv.insert(argv.end(), {"--realtime-priority", std::to_string(p.realtime_priority())});
+  }
+  for (const config::DeploymentFault& f : d.spec.fault()) {
+    if (f.kind() == config::DeploymentFault::DATA_LOSS && f.process() == p.name()) {
+      argv.insert(argv.end(), {"--inject-data-loss", std::to_string(f.percent())});
+    }
   }
   argv.insert(argv.end(), p.args().begin(), p.args().end());
   return argv;

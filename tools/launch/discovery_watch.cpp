@@ -1,5 +1,6 @@
 #include "discovery_watch.hpp"
 
+#include <chrono>
 #include <sstream>
 
 namespace harrier::launch {
@@ -22,6 +23,9 @@ void DiscoveryWatch::on_participant_discovery(eprosima::fastdds::dds::DomainPart
   if (info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
     const std::string name = info.info.m_participantName.to_string();
     names_[prefix] = name;
+    last_discovered_ns_[name] = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count();
     // Endpoints that arrived before their participant (a server may relay them so).
     for (const auto& [topic, writer] : pending_[prefix]) endpoints_.insert({name, topic, writer});
     pending_.erase(prefix);
@@ -74,6 +78,11 @@ std::vector<DiscoveryWatch::Endpoint> DiscoveryWatch::Missing(
     if (endpoints_.count(e) == 0) missing.push_back(e);
   }
   return missing;
+}
+
+std::map<std::string, int64_t> DiscoveryWatch::LastDiscovered() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return last_discovered_ns_;
 }
 
 std::set<std::string> DiscoveryWatch::Participants() const {

@@ -4,6 +4,7 @@
 // from its discovery threads; the queries take a copy under the lock.
 #include <fastdds/dds/domain/DomainParticipantListener.hpp>
 
+#include <cstdint>
 #include <map>
 #include <mutex>
 #include <set>
@@ -29,12 +30,16 @@ class DiscoveryWatch : public eprosima::fastdds::dds::DomainParticipantListener 
   std::vector<Endpoint> Missing(const std::vector<Endpoint>& expected) const;
   /// Names of the participants alive now.
   std::set<std::string> Participants() const;
+  /// Per participant name, when one of that name was last discovered (system clock, ns):
+  /// a restarted process is a new participant, so this tells whether it joined again.
+  std::map<std::string, int64_t> LastDiscovered() const;
 
  private:
   void Update(const std::string& prefix, const std::string& topic, bool writer, bool alive);
 
   mutable std::mutex mutex_;
   std::map<std::string, std::string> names_;      // GUID prefix -> participant name
+  std::map<std::string, int64_t> last_discovered_ns_;
   std::multiset<Endpoint> endpoints_;             // alive, one entry per remote endpoint
   std::map<std::string, std::vector<std::pair<std::string, bool>>> pending_;  // before its participant
 };

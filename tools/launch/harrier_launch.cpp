@@ -85,6 +85,8 @@ struct LaunchPlan {
   // A deployment's bring-up: the console's profile, and what full discovery means.
   std::string participant_profile = "harrier_participant";
   std::vector<launch::DiscoveryWatch::Endpoint> expected;
+  std::vector<config::DeploymentFault> deployment_faults;  // by time
+  std::shared_ptr<const launch::FaultInjector> injector;
 };
 
 [[noreturn]] void Refuse(const std::string& config_path, const std::string& what) {
@@ -189,6 +191,12 @@ LaunchPlan BringUpPlan(const deploy::Deployment& d, const Flags& flags, NodeOpti
   plan.startup_timeout_s = plan.launch.startup_timeout_s();
   plan.participant_profile = deploy::ProfileName(deploy::ParticipantRole::kObserver);
   for (const deploy::ExpectedEndpoint& e : b.expected) plan.expected.emplace_back(e.process, e.topic, e.writer);
+  for (const config::DeploymentFault& f : d.spec.fault()) {
+    if (f.kind() != config::DeploymentFault::DATA_LOSS) plan.deployment_faults.push_back(f);
+  }
+  std::stable_sort(plan.deployment_faults.begin(), plan.deployment_faults.end(),
+                   [](const auto& a, const auto& b) { return a.at_s() < b.at_s(); });
+  plan.injector = std::make_shared<launch::FaultInjector>(d, flags.via);
   node->domain_id = static_cast<int>(d.spec.domain());
   node->profiles_file = b.profiles_file;
   node->name = "console";
@@ -199,7 +207,11 @@ void RaiseMonitorPriority(const config::Launch& launch) {
   if (launch.monitor_realtime_priority() == 0) return;
   sched_param param{};
   param.sched_priority = static_cast<int>(launch.monitor_realtime_priority());
-  if (sched_setscheduler(0, SCHED_FIFO | SCHED_RESET_ON_FORK, &param) != 0) {
+  // Not SCHED_RESET_ON_FORK: that also resets the threads created later (clone), and the
+  // DDS receive threads are the monitor's real work (starved, its readers fell seconds
+  // behind and stalled while SCHED_FIFO planners solved). Children get the default
+  // scheduler from Spawn.
+  if (sched_setscheduler(0, SCHED_FIFO, &param) != 0) {
     spdlog::warn(
         "monitor SCHED_FIFO priority {} refused ({}): latency figures include the "
         "monitor's own scheduling",
@@ -253,6 +265,7 @@ struct Flight {
   int next_change = 0;
   double check_from_s = 0.0;  // the check restarts its clock at each target change
   std::size_t next_fault = 0;
+  std::size_t next_deployment_fault = 0;
   std::vector<FaultRecord> fault_log;
   uint64_t last_truth_count = 0;
   bool live = false;
@@ -318,6 +331,15 @@ void InjectFault(const config::Fault& f, double t_live, const std::string& launc
 
 void InjectDueFaults(const LaunchPlan& plan, double t_live, std::vector<launch::Child>* children,
                      Flight* flight) {
+  while (flight->next_deployment_fault < plan.deployment_faults.size() &&
+         t_live >= plan.deployment_faults[flight->next_deployment_fault].at_s()) {
+    const config::DeploymentFault& f = plan.deployment_faults[flight->next_deployment_fault++];
+    const std::string kind = config::DeploymentFault::Kind_Name(f.kind());
+    const std::string target = f.has_host() ? f.host() : f.process();
+    spdlog::warn("fault at {:.3f} s: {} {}", t_live, kind, target);
+    // Stamped once done: cutting a link takes tens of milliseconds (rig.sh), a signal none.
+    if (plan.injector->Inject(f)) flight->fault_log.push_back({t_live, target, kind, NowNs()});
+  }
   while (flight->next_fault < plan.faults.size() &&
          t_live >= plan.faults[flight->next_fault].at_s()) {
     const config::Fault& f = plan.faults[flight->next_fault++];
@@ -457,6 +479,7 @@ struct Observed {
   std::string latency_report;
   config::Json latency_json;
   double run_s = 0.0;  // flight time after the plant went live
+  std::map<std::string, int64_t> last_discovered;  // bring-up: DiscoveryWatch::LastDiscovered
 };
 
 void PrintSummary(const Observed& o, const msg::Mission& mission, const HoverCheck& check) {
@@ -580,6 +603,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   observed.planners = watch.monitor->PlannerStatuses();
   observed.latency_report = watch.monitor->LatencyReport();
   observed.latency_json = watch.monitor->LatencyJson();
+  observed.last_discovered = watch.discovery->LastDiscovered();
   // Stop watching before the children stop. No Harrier process announces its departure
   // (LeaveDomainsWithoutNotice(), dds.hpp: a Fast DDS 2.9.1 assert can abort a process that
   // handles one), so the children leave by lease expiry, which the launcher would
@@ -595,11 +619,28 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   flight.exit_code = ShutdownExitCode(children, flight.exit_code);
 
   PrintSummary(observed, flight.mission, check);
+  if (!plan.expected.empty()) {
+    if (flight.missing.empty()) {
+      std::printf("discovery            all %zu expected endpoints discovered at the end\n",
+                  plan.expected.size());
+    } else {
+      std::printf("discovery            NOT DISCOVERED at the end: %s (a process that started "
+                  "after every discovery server was lost cannot join)\n",
+                  DescribeEndpoints(flight.missing).c_str());
+    }
+    std::fflush(stdout);
+  }
   const int exit_code = FinalExitCode(flight.exit_code, check);
   if (!flags.summary_json.empty()) {
     config::Json j =
         SummaryJson(node, trace_epoch_ns, exit_code, observed, check, flight.fault_log);
-    if (!plan.expected.empty()) j["discovery_s"] = flight.discovery_s;
+    if (!plan.expected.empty()) {
+      j["discovery_s"] = flight.discovery_s;
+      j["participants_discovered_ns"] = config::Json::object();
+      for (const auto& [name, ns] : observed.last_discovered) j["participants_discovered_ns"][name] = ns;
+      j["not_discovered_at_end"] = config::Json::array();
+      for (const auto& e : flight.missing) j["not_discovered_at_end"].push_back(std::get<0>(e));
+    }
     config::WriteJsonFile(flags.summary_json, j);
   }
   return exit_code;

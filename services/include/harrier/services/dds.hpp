@@ -54,6 +54,9 @@ struct ParticipantOptions {
   /// Told of discovery (participants, writers, readers) from the participant's creation
   /// on, so that nothing discovered early is missed; must outlive the participant.
   fdds::DomainParticipantListener* discovery_listener = nullptr;
+  /// Fault injection: this share [%] of the participant's outgoing DATA messages is
+  /// dropped (Fast DDS's test UDPv4 transport in place of the profile's); 0: none.
+  int drop_data_percent = 0;
 };
 
 class Participant {

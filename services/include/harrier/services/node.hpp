@@ -24,6 +24,8 @@ struct NodeOptions {
   // SCHED_FIFO priority for the process (threads created later, Fast DDS's included,
   // inherit it); 0 keeps the default scheduler. Refused (EPERM): a warning, no failure.
   int realtime_priority = 0;
+  // Fault injection (--inject-data-loss): share [%] of outgoing DATA messages dropped.
+  int drop_data_percent = 0;
 };
 
 enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitBadConfig = 2 };
