@@ -148,6 +148,23 @@
         <deadline><period><sec>0</sec><nanosec>400000000</nanosec></period></deadline>
       </qos>
     </data_reader>
+    <!-- Clock offset round trips (clock.idl): best effort and volatile, so that a
+         retransmission never makes a round trip look long; the estimate keeps the
+         shortest round trips. -->
+    <data_writer profile_name="clock_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="clock_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>16</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>BEST_EFFORT</kind></reliability>
+        <durability><kind>VOLATILE</kind></durability>
+      </qos>
+    </data_reader>
     <!-- harrier_record (services/record): one reader per recorded topic. A deep history
          so that a burst is never overwritten before the listener takes it (a keep-last-1
          reader can drop under load); no deadline requested (matches any writer).

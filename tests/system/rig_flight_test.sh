@@ -4,12 +4,14 @@
 #            which endpoints are missing and fails;
 #   peers    the 6 m receding horizon maneuver with initial peers: full discovery, the
 #            hover check passes;
-#   servers  the same through two discovery servers.
-# Usage: rig_flight_test.sh BIN_DIR REPO_DIR OUT_DIR [control|peers|servers ...]
+#   servers  the same through two discovery servers;
+#   clocks   planner_b's host answers clock round trips 7.5 ms off (fault injection): the
+#            console reports that offset, and about 0 for the others (one clock here).
+# Usage: rig_flight_test.sh BIN_DIR REPO_DIR OUT_DIR [control|peers|servers|clocks ...]
 set -euo pipefail
 bin="$1"; repo="$2"; out="$3/rig_flight"; shift 3
 modes=("$@")
-[ ${#modes[@]} -gt 0 ] || modes=(control peers servers)
+[ ${#modes[@]} -gt 0 ] || modes=(control peers servers clocks)
 here="$(cd "$(dirname "$0")" && pwd)"
 source "$here/rig_common.sh"
 rig_skip_unless_root
@@ -64,6 +66,25 @@ assert s["hover_check"]["pass"], s["hover_check"]
 print(f"ok: {sys.argv[2]}: full discovery after {s['discovery_s']:.2f} s, "
       f"final |x| {abs(s['final_state'][0]):.4f} m, longest command gap "
       f"{s['max_command_gap_ms']:.1f} ms")
+EOF
+      ;;
+    clocks)
+      sed -e 's/address: "10.77.0.4" }/address: "10.77.0.4" clock_skew_injection_ms: 7.5 }/' \
+          "$repo/deploy/rig.deployment.pbtxt" > "$out/clocks.pbtxt"
+      echo "config_dir: \"$repo/deploy\"" >> "$out/clocks.pbtxt"
+      rc=$(fly clocks "$out/clocks.pbtxt" --duration 4)
+      [ "$rc" = 0 ] || [ "$rc" = 3 ] || { tail -30 "$out/clocks.txt"; fail "clocks: exit $rc"; }
+      python3 - "$out/clocks.json" <<'EOF'
+import json, sys
+offsets = json.load(open(sys.argv[1]))["clock_offsets"]
+assert len(offsets) == 6, f"{len(offsets)} hosts answered: {sorted(offsets)}"
+for host, e in offsets.items():
+    want = 7.5 if host == "planner_b" else 0.0
+    # Within half the shortest round trip, plus the stacks' asymmetry (well under 1 ms).
+    assert abs(e["offset_ms"] - want) < 0.5 * e["round_trip_ms"] + 1.0, (host, e)
+print("ok: clocks: planner_b %+.3f ms (7.5 injected), the others within %.3f ms of 0" % (
+    offsets["planner_b"]["offset_ms"],
+    max(abs(e["offset_ms"]) for h, e in offsets.items() if h != "planner_b")))
 EOF
       ;;
     *) fail "unknown mode $mode" ;;

@@ -1,6 +1,6 @@
 # harrier_launch and harrier_latency: supervise a stack and watch its topics.
 harrier_proto(harrier_launch_config_proto launch_config.proto)
-add_library(harrier_monitor STATIC monitor.cpp)
+add_library(harrier_monitor STATIC monitor.cpp clock_probe.cpp)
 target_include_directories(harrier_monitor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_monitor PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_monitor PUBLIC harrier::services harrier::json)
@@ -41,4 +41,7 @@ if(BUILD_TESTING)
     LIBS harrier_deployment)
   target_compile_definitions(harrier_deployment_test PRIVATE
     HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
+  harrier_test(harrier_clock_probe_test
+    SOURCES test/clock_probe_test.cpp
+    LIBS harrier_monitor)
 endif()

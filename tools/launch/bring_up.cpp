@@ -53,12 +53,15 @@ BringUp PlanBringUp(const deploy::Deployment& d, const std::string& via,
     const config::Host& h = *host;
     std::vector<std::string> argv;
     if (prefix.empty()) {
-      argv = {"ssh", "-o", "BatchMode=yes", h.has_ssh() ? h.ssh() : h.address()};
+      // -tt: the remote launcher gets SIGHUP (and stops its processes) when the session
+      // ends, however the console ends.
+      argv = {"ssh", "-tt", "-o", "BatchMode=yes", h.has_ssh() ? h.ssh() : h.address()};
     } else {
       argv = {"ip", "netns", "exec", prefix + "-" + h.name()};
     }
     argv.insert(argv.end(), {SelfExe(), "--deployment", description, "--host", h.name(),
-                             "--run-dir", run_dir + "/" + h.name()});
+                             "--run-dir", run_dir + "/" + h.name(), "--summary-json",
+                             run_dir + "/" + h.name() + "/host_summary.json"});
     b.host_names.push_back(h.name());
     b.commands.push_back(argv);
   }

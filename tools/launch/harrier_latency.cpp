@@ -1,28 +1,38 @@
 // harrier_latency: attaches to a running stack and prints the per-hop latency
-// (measurement -> state -> command) over a window, p50 / p99 / max.
+// (measurement -> state -> command) over a window, p50 / p99 / max, and with
+// --clock-offsets the offset of each host's clock (a deployment's host launchers answer).
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
 #include <cstdio>
+#include <memory>
 
 #include "harrier/services/dds.hpp"
 #include "harrier/services/node.hpp"
+#include "clock_probe.hpp"
+#include "harrier/config/json_file.hpp"
 #include "monitor.hpp"
 
 int main(int argc, char** argv) {
   double duration_s = 10.0;
   std::string json_path;
+  bool clock_offsets = false;
   return harrier::services::RunNode(
       "latency", argc, argv, /*config_required=*/false,
       [&](CLI::App& app) {
         app.add_option("--duration", duration_s, "measurement window [s]")->check(CLI::Range(0.1, 3600.0));
         app.add_option("--json", json_path,
                        "also write the report as JSON (non-finite numbers as null)");
+        app.add_flag("--clock-offsets", clock_offsets,
+                     "also estimate each host's clock offset from this one's, by round trips "
+                     "to the host launchers of a deployment");
       },
       [&](const harrier::services::NodeOptions& node) {
         namespace hs = harrier::services;
         hs::Participant participant(hs::MakeParticipantOptions(node));
         hs::StackMonitor monitor(participant);
+        std::unique_ptr<harrier::launch::ClockProber> clocks;
+        if (clock_offsets) clocks = std::make_unique<harrier::launch::ClockProber>(participant);
         spdlog::info("listening on domain {} for {:.1f} s", node.domain_id, duration_s);
         hs::WaitForShutdown(std::chrono::milliseconds(static_cast<int64_t>(duration_s * 1e3)));
         const auto snap = monitor.Get();
@@ -31,7 +41,21 @@ int main(int argc, char** argv) {
           return static_cast<int>(hs::kExitFailure);
         }
         std::printf("%s", monitor.LatencyReport().c_str());
-        if (!json_path.empty()) harrier::config::WriteJsonFile(json_path, monitor.LatencyJson());
+        harrier::config::Json json = monitor.LatencyJson();
+        if (clocks) {
+          const auto offsets = clocks->Offsets();
+          std::printf("clock offsets (host minus this one's; a hop from host A to B is off by "
+                      "offset(B) - offset(A)):\n");
+          if (offsets.empty()) std::printf("  no host launcher answered\n");
+          for (const auto& [host, e] : offsets) {
+            std::printf("  %-12s %+9.3f ms  (within %.3f ms; %d round trips)\n", host.c_str(),
+                        e.offset_ms, 0.5 * e.round_trip_ms, e.samples);
+            json["clock_offsets"][host] = {{"offset_ms", e.offset_ms},
+                                           {"round_trip_ms", e.round_trip_ms},
+                                           {"round_trips", e.samples}};
+          }
+        }
+        if (!json_path.empty()) harrier::config::WriteJsonFile(json_path, json);
         return static_cast<int>(hs::kExitOk);
       });
 }

@@ -34,6 +34,7 @@
 #include "launch_config.pb.h"
 #include "bring_up.hpp"
 #include "children.hpp"
+#include "clock_probe.hpp"
 #include "deployment.hpp"
 #include "discovery_watch.hpp"
 #include "host_supervisor.hpp"
@@ -280,6 +281,7 @@ struct Flight {
 struct Watch {
   std::unique_ptr<launch::DiscoveryWatch> discovery;  // outlives the participant
   std::unique_ptr<Participant> participant;
+  std::unique_ptr<launch::ClockProber> clocks;  // bring-up: the hosts' clock offsets
   std::unique_ptr<StackMonitor> monitor;
   std::unique_ptr<Writer<msg::MissionPubSubType>> mission_writer;
 };
@@ -480,7 +482,28 @@ struct Observed {
   config::Json latency_json;
   double run_s = 0.0;  // flight time after the plant went live
   std::map<std::string, int64_t> last_discovered;  // bring-up: DiscoveryWatch::LastDiscovered
+  std::map<std::string, launch::OffsetEstimate> clock_offsets;  // bring-up: host -> offset
 };
+
+// The hosts' clock offsets from the console's, and what they do to the hop figures.
+void PrintClockOffsets(const std::map<std::string, launch::OffsetEstimate>& offsets) {
+  std::printf("clock offsets (host minus console, from the shortest round trip; a hop from "
+              "host A to B is off by offset(B) - offset(A)):\n");
+  for (const auto& [host, e] : offsets) {
+    std::printf("  %-12s %+9.3f ms  (within %.3f ms; %d round trips)\n", host.c_str(),
+                e.offset_ms, 0.5 * e.round_trip_ms, e.samples);
+  }
+  std::fflush(stdout);
+}
+
+config::Json ClockOffsetsJson(const std::map<std::string, launch::OffsetEstimate>& offsets) {
+  config::Json j = config::Json::object();
+  for (const auto& [host, e] : offsets) {
+    j[host] = {{"offset_ms", e.offset_ms}, {"round_trip_ms", e.round_trip_ms},
+               {"round_trips", e.samples}};
+  }
+  return j;
+}
 
 void PrintSummary(const Observed& o, const msg::Mission& mission, const HoverCheck& check) {
   std::printf("\n=== summary ===\n");
@@ -575,6 +598,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   participant.discovery_listener = watch.discovery.get();
   watch.participant = std::make_unique<Participant>(participant);
   watch.monitor = std::make_unique<StackMonitor>(*watch.participant);
+  if (!plan.expected.empty()) watch.clocks = std::make_unique<launch::ClockProber>(*watch.participant);
   watch.mission_writer = std::make_unique<Writer<msg::MissionPubSubType>>(
       *watch.participant, topics::kMission, topics::kMissionWriter);
   Flight flight;
@@ -604,6 +628,8 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   observed.latency_report = watch.monitor->LatencyReport();
   observed.latency_json = watch.monitor->LatencyJson();
   observed.last_discovered = watch.discovery->LastDiscovered();
+  if (watch.clocks) observed.clock_offsets = watch.clocks->Offsets();
+  watch.clocks.reset();
   // Stop watching before the children stop. No Harrier process announces its departure
   // (LeaveDomainsWithoutNotice(), dds.hpp: a Fast DDS 2.9.1 assert can abort a process that
   // handles one), so the children leave by lease expiry, which the launcher would
@@ -620,6 +646,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
 
   PrintSummary(observed, flight.mission, check);
   if (!plan.expected.empty()) {
+    PrintClockOffsets(observed.clock_offsets);
     if (flight.missing.empty()) {
       std::printf("discovery            all %zu expected endpoints discovered at the end\n",
                   plan.expected.size());
@@ -636,6 +663,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
         SummaryJson(node, trace_epoch_ns, exit_code, observed, check, flight.fault_log);
     if (!plan.expected.empty()) {
       j["discovery_s"] = flight.discovery_s;
+      j["clock_offsets"] = ClockOffsetsJson(observed.clock_offsets);
       j["participants_discovered_ns"] = config::Json::object();
       for (const auto& [name, ns] : observed.last_discovered) j["participants_discovered_ns"][name] = ns;
       j["not_discovered_at_end"] = config::Json::array();

@@ -5,13 +5,18 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdlib>
+#include <fstream>
 #include <chrono>
+#include <csignal>
 #include <filesystem>
+#include <memory>
 #include <optional>
 #include <sstream>
 #include <thread>
 
 #include "children.hpp"
+#include "clock_probe.hpp"
 #include "harrier/config/config.hpp"
 #include "harrier/config/json_file.hpp"
 #include "harrier/services/runtime.hpp"
@@ -31,7 +36,19 @@ struct Supervised {
   std::optional<Clock::time_point> restart_at;
   std::vector<std::string> failures;  // each unexpected end, in order
   bool given_up = false;
+  long rss_kb_start = -1;  // resident memory 10 s after the start, and before the stop
+  long rss_kb_end = -1;
 };
+
+// VmRSS of a live process [kB]; -1 if it is gone.
+long ResidentKb(pid_t pid) {
+  std::ifstream in("/proc/" + std::to_string(pid) + "/status");
+  std::string line;
+  while (std::getline(in, line)) {
+    if (line.rfind("VmRSS:", 0) == 0) return std::atol(line.c_str() + 6);
+  }
+  return -1;
+}
 
 double Backoff(const config::RestartPolicy& p) { return p.has_backoff_s() ? p.backoff_s() : 1.0; }
 double MaxBackoff(const config::RestartPolicy& p) {
@@ -86,11 +103,17 @@ class HostSupervisor {
     Plan();
     const auto start = Clock::now();
     for (std::size_t i = 0; i < all_.size(); ++i) Start(i, false);
+    StartClockResponder();
     spdlog::info("host {}: {} processes and {} discovery servers started (domain {})",
                  options_.host, d_.ProcessesOn(options_.host).size(),
                  d_.ServersOn(options_.host).size(), d_.spec.domain());
+    bool rss_sampled = false;
     while (!services::ShutdownRequested()) {
       const auto now = Clock::now();
+      if (!rss_sampled && now - start > std::chrono::seconds(10)) {
+        rss_sampled = true;
+        SampleResident(&Supervised::rss_kb_start);
+      }
       for (std::size_t i : ReapChildren(&children_)) OnFailure(i, now);
       for (std::size_t i = 0; i < all_.size(); ++i) {
         if (all_[i].restart_at && now >= *all_[i].restart_at) Start(i, true);
@@ -101,6 +124,7 @@ class HostSupervisor {
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));
     }
+    SampleResident(&Supervised::rss_kb_end);
     StopChildren(&children_);
     return Summarise();
   }
@@ -142,6 +166,25 @@ class HostSupervisor {
     }
     return config::DiscoveryServer::default_instance();
   }
+  void SampleResident(long Supervised::*field) {
+    for (std::size_t i = 0; i < all_.size(); ++i) {
+      if (!children_[i].exited) all_[i].*field = ResidentKb(children_[i].pid);
+    }
+  }
+
+  // The host's answer to clock offset round trips (harrier_latency, the console).
+  void StartClockResponder() {
+    services::ParticipantOptions p;
+    p.domain_id = static_cast<int>(d_.spec.domain());
+    p.profiles_file = profiles_;
+    p.name = "clock_" + options_.host;
+    clock_participant_ = std::make_unique<services::Participant>(p);
+    const double skew_ms = d_.FindHost(options_.host)->clock_skew_injection_ms();
+    if (skew_ms != 0.0) spdlog::warn("fault injection: clock answers {:+.3f} ms off", skew_ms);
+    clock_responder_ = std::make_unique<ClockResponder>(*clock_participant_, options_.host,
+                                                        static_cast<int64_t>(skew_ms * 1e6));
+  }
+
   config::RestartPolicy ServerPolicy(const deploy::ServerPlacement& s) const {
     return ServerSpec(s).restart();
   }
@@ -205,14 +248,18 @@ class HostSupervisor {
       const Child& c = children_[i];
       const bool clean = !all_[i].given_up && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
       if (!clean) exit_code = 1;
-      std::printf("%-20s %d restarts, %zu failures, last end: %s%s\n", c.name.c_str(),
-                  all_[i].restarts, all_[i].failures.size(), DescribeStatus(c.status).c_str(),
-                  all_[i].given_up ? " (not restarted)" : "");
+      std::printf("%-20s %d restarts, %zu failures, last end: %s%s; resident %ld kB at 10 s, "
+                  "%ld kB at the end\n",
+                  c.name.c_str(), all_[i].restarts, all_[i].failures.size(),
+                  DescribeStatus(c.status).c_str(), all_[i].given_up ? " (not restarted)" : "",
+                  all_[i].rss_kb_start, all_[i].rss_kb_end);
       j["processes"].push_back({{"name", c.name},
                                 {"restarts", all_[i].restarts},
                                 {"failures", all_[i].failures},
                                 {"given_up", all_[i].given_up},
-                                {"last_end", DescribeStatus(c.status)}});
+                                {"last_end", DescribeStatus(c.status)},
+                                {"rss_kb_start", all_[i].rss_kb_start},
+                                {"rss_kb_end", all_[i].rss_kb_end}});
     }
     std::fflush(stdout);
     j["exit_code"] = exit_code;
@@ -227,6 +274,8 @@ class HostSupervisor {
   std::vector<Supervised> all_;
   std::vector<std::vector<std::string>> commands_;
   std::vector<Child> children_;
+  std::unique_ptr<services::Participant> clock_participant_;
+  std::unique_ptr<ClockResponder> clock_responder_;
 };
 
 }  // namespace
@@ -236,6 +285,8 @@ int RunHost(const deploy::Deployment& deployment, const HostOptions& options) {
     throw config::ConfigError("invalid configuration:\n" + deployment.path + ": no host named '" +
                               options.host + "'\n");
   }
+  // A hang-up (the ssh session of a bring-up ended) is a stop request too.
+  std::signal(SIGHUP, [](int) { services::RequestShutdown(); });
   return HostSupervisor(deployment, options).Run();
 }
 

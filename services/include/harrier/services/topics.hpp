@@ -9,6 +9,9 @@ inline constexpr char kState[] = "harrier/state";
 inline constexpr char kMission[] = "harrier/mission";
 inline constexpr char kTrajectory[] = "harrier/trajectory";
 inline constexpr char kPlannerStatus[] = "harrier/planner_status";
+// Clock offset round trips between a console and the host launchers (clock.idl).
+inline constexpr char kClockPing[] = "harrier/clock_ping";
+inline constexpr char kClockPong[] = "harrier/clock_pong";
 
 // Profiles are named "<topic>_writer" / "<topic>_reader" after the last path part.
 inline constexpr char kMeasurementWriter[] = "measurement_writer";
@@ -25,5 +28,7 @@ inline constexpr char kTrajectoryWriter[] = "trajectory_writer";
 inline constexpr char kTrajectoryReader[] = "trajectory_reader";
 inline constexpr char kPlannerStatusWriter[] = "planner_status_writer";
 inline constexpr char kPlannerStatusReader[] = "planner_status_reader";
+inline constexpr char kClockWriter[] = "clock_writer";  // both clock topics
+inline constexpr char kClockReader[] = "clock_reader";
 
 }  // namespace harrier::services::topics
