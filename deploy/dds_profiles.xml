@@ -116,6 +116,10 @@
     </data_reader>
     <data_writer profile_name="trajectory_writer">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
+      <!-- A lost sample holds back the ones after it until it is repaired, and a repair
+           waits for a heartbeat (3 s by default): every 10 ms, so that a repaired loss
+           stays inside the 50 ms deadline instead of handing ownership over. -->
+      <times><heartbeatPeriod><sec>0</sec><nanosec>10000000</nanosec></heartbeatPeriod></times>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>

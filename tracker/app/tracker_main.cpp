@@ -70,6 +70,7 @@ TrackerConfig TrackerConfigFrom(const config::Tracker& config) {
 ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {
   ModeManagerConfig mc;
   if (config.has_trajectory_timeout_s()) mc.trajectory_timeout_s = config.trajectory_timeout_s();
+  if (config.has_max_plan_age_s()) mc.max_plan_age_s = config.max_plan_age_s();
   if (config.has_state_timeout_s()) mc.state_timeout_s = config.state_timeout_s();
   return mc;
 }
@@ -147,8 +148,16 @@ int Run(const services::NodeOptions& node) {
     sample.source = t.header().source().to_string();
     sample.seq = t.header().seq();
     const std::string source = sample.source;
+    const uint64_t seq = sample.seq;
     const TrajectoryUpdate update = modes.OnTrajectory(std::move(sample));
-    if (update.owner_changed) {
+    if (update.refused) {
+      ++trajectories_refused;
+      if (refuse_log.Allow(info.receive_ns)) {
+        spdlog::warn("refused trajectory {} from '{}': its plan started {:.0f} ms before it "
+                     "arrived (max_plan_age_s) ({} refused in all)",
+                     seq, source, update.plan_age_ms, trajectories_refused);
+      }
+    } else if (update.owner_changed) {
       spdlog::warn("trajectory owner {} -> {}: {:.1f} ms since the last sample of {}",
                    update.previous_source, source, update.since_previous_ms,
                    update.previous_source);

@@ -30,6 +30,9 @@ std::string ModeManagerConfig::Validate() const {
   if (!positive(trajectory_timeout_s)) {
     return "trajectory_timeout_s = " + std::to_string(trajectory_timeout_s) + ": must be > 0";
   }
+  if (!positive(max_plan_age_s)) {
+    return "max_plan_age_s = " + std::to_string(max_plan_age_s) + ": must be > 0";
+  }
   if (!positive(state_timeout_s)) {
     return "state_timeout_s = " + std::to_string(state_timeout_s) + ": must be > 0";
   }
@@ -42,6 +45,7 @@ std::string ModeManagerConfig::Validate() const {
 ModeManager::ModeManager(const model::DuctedFanParams& params, const ModeManagerConfig& config)
     : params_(params),
       trajectory_timeout_ns_(SecondsToNs(config.trajectory_timeout_s)),
+      max_plan_age_ns_(SecondsToNs(config.max_plan_age_s)),
       watchdog_late_after_ns_(SecondsToNs(config.watchdog_late_after_s)),
       state_silence_(SecondsToNs(config.state_timeout_s)) {
   const std::string error = config.Validate();
@@ -55,6 +59,11 @@ void ModeManager::SetHoverTarget(double x_m, double z_m) {
 
 TrajectoryUpdate ModeManager::OnTrajectory(TrajectorySample sample) {
   TrajectoryUpdate update;
+  update.plan_age_ms = 1e-6 * static_cast<double>(sample.received_ns - sample.t_start_ns);
+  if (sample.received_ns - sample.t_start_ns > max_plan_age_ns_) {
+    update.refused = true;
+    return update;
+  }
   if (!trajectory_) {
     update.first = true;
   } else if (trajectory_->source != sample.source) {

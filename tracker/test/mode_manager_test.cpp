@@ -89,12 +89,29 @@ TEST_F(ModeManagerTest, StaleTrajectoryFallsBackToHover) {
 }
 
 TEST_F(ModeManagerTest, TrajectoryPastItsHorizonFallsBackToHover) {
-  // Given a fresh sample of a plan that started 2.1 s ago with a 2 s horizon
-  modes_.OnTrajectory(Sample("planner_a", kT0 - 2100 * kMs, kT0));
+  // Given a fresh sample of a plan that started 0.4 s ago with a 0.3 s horizon
+  modes_.OnTrajectory(Sample("planner_a", kT0 - 400 * kMs, kT0, 1.0, 0.3));
   const ReferenceChoice c = modes_.OnState(kT0 + kMs, kT0 + kMs, controller_);
   EXPECT_FALSE(c.from_trajectory);
   ASSERT_TRUE(c.change.has_value());
   EXPECT_STREQ(c.change->why, "trajectory past its horizon");
+}
+
+TEST_F(ModeManagerTest, APlanDeliveredLongAfterItStartedIsRefusedAndTheCurrentOneKept) {
+  // Given the standby's plan being tracked
+  modes_.OnTrajectory(Sample("planner_b", kT0, kT0, /*x_m=*/2.0));
+  // When the primary's writer delivers, as its link returns, a plan made 2 s earlier
+  const TrajectoryUpdate u =
+      modes_.OnTrajectory(Sample("planner_a", kT0 - 2000 * kMs, kT0 + 10 * kMs, 1.0, 3.0));
+  // Then it is refused, no owner change is counted, and the standby's plan is flown
+  EXPECT_TRUE(u.refused);
+  EXPECT_DOUBLE_EQ(u.plan_age_ms, 2010.0);
+  EXPECT_FALSE(u.owner_changed);
+  EXPECT_EQ(modes_.owner_changes(), 0u);
+  const ReferenceChoice c = modes_.OnState(kT0 + 20 * kMs, kT0 + 20 * kMs, controller_);
+  EXPECT_EQ(c.trajectory_source, "planner_b");
+  // and a plan just inside the age limit is taken
+  EXPECT_FALSE(modes_.OnTrajectory(Sample("planner_a", kT0 - 450 * kMs, kT0 + 30 * kMs)).refused);
 }
 
 TEST_F(ModeManagerTest, NonFiniteTrajectoryFallsBackToHover) {

@@ -29,6 +29,11 @@ const char* ToString(Mode mode);
 
 struct ModeManagerConfig {
   double trajectory_timeout_s = 0.25;  // a trajectory older than this is dropped
+  // A sample whose plan started longer than this before it arrived is refused: a plan
+  // held back in a writer while its planner was cut off (a link, a hang) is delivered
+  // late, and flying its tail would be flying old information. Covers a solve, the
+  // planner's keep-alive (0.25 s) and the clock offset between hosts.
+  double max_plan_age_s = 0.5;
   double state_timeout_s = 0.05;       // no estimate for this long: watchdog
   // The watchdog loop runs every 5 ms; a wake-up more than this late is a stall of the
   // tracker itself and is credited to the state timeout.
@@ -66,6 +71,8 @@ struct ReferenceChoice {
 /// A new trajectory sample took effect; `owner_changed` with the previous owner's name and
 /// how long its last sample was before this one.
 struct TrajectoryUpdate {
+  bool refused = false;      // too old (max_plan_age_s): the trajectory in use is kept
+  double plan_age_ms = 0.0;  // received minus plan start
   bool first = false;
   bool owner_changed = false;
   std::string previous_source;
@@ -101,6 +108,7 @@ class ModeManager {
 
   model::DuctedFanParams params_;
   int64_t trajectory_timeout_ns_;
+  int64_t max_plan_age_ns_;
   int64_t watchdog_late_after_ns_;
   model::SilenceTimeout state_silence_;
   double target_x_m_ = 0.0;
