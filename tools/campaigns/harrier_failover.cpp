@@ -92,6 +92,9 @@ struct Trial {
   int from_failed_planner = 0;  // the part from a planner that was dead, hung or failing
   int owner_changes = 0;
   int owner_changes_after_recovery = 0;  // link_cut: after the link came back (flapping)
+  // The primary had not flown a plan yet when the fault came (it was still warming up):
+  // the standby's first plan is then its start-up, not a switch, and is not counted.
+  bool before_primary = false;
   bool standby_discovered_at_end = true;  // server kinds: the restarted standby joined again
   bool converged = false;
 };
@@ -183,6 +186,10 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
     }
     if (!source.empty()) last_source = source;
     if (source == "planner_a") primary_seen = true;
+    if (t >= fault_t && !primary_seen && !trial->before_primary && ExpectsSwitch(kind) &&
+        std::isnan(trial->switch_latency_ms)) {
+      trial->before_primary = true;
+    }
     if (t < fault_t || !ExpectsSwitch(kind)) {
       if (source == "planner_b" && primary_seen) ++trial->non_owner_samples;
       continue;
@@ -466,7 +473,9 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
   // while no server is left to tell the others that it went.)
   if (t->kind == "server_kill" || t->kind == "servers_kill") {
     const std::size_t kill = t->kind == "server_kill" ? 1 : 2;
-    const double kill_ns = NumberOr(summary["faults"][kill], "wall_ns", NAN);
+    const bool logged = summary.contains("faults") && summary["faults"].is_array() &&
+                        summary["faults"].size() > kill;
+    const double kill_ns = logged ? NumberOr(summary["faults"][kill], "wall_ns", NAN) : NAN;
     const double joined_ns = summary.contains("participants_discovered_ns")
                                  ? NumberOr(summary["participants_discovered_ns"], "planner_b", NAN)
                                  : NAN;
@@ -475,6 +484,7 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
   AnalyseCommands(dir, t->kind, fault_trace_t,
                   std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * c.options.grace_ms,
                   t);
+  if (t->before_primary) t->switch_latency_ms = NAN;
   // How much of the switch window the machine spent stalled.
   const double switch_from_s = t->kind == "kill_both" ? second_trace_t : fault_trace_t;
   const double switch_to_s = switch_from_s + 1e-3 * t->switch_latency_ms;
@@ -511,17 +521,20 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
   harrier::services::SampleStats latency;
   double max_gap = 0.0, worst_ratio = 0.0, max_machine = 0.0;
   int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
-  int max_after_recovery = 0, standby_back = 0;
+  int max_after_recovery = 0, standby_back = 0, before_primary = 0;
   int within_2_periods = 0;        // longest gap <= 10 ms
   int beyond_machine = 0;          // longest gap > the machine's own stall + 10 ms
   int slow = 0, slow_stalled = 0;  // switches > 100 ms; of them, with >= 20 ms of stall
   for (const Trial& t : results) {
     if (t.phase != phase || t.kind != kind) continue;
     ++n;
-    if (std::isfinite(t.switch_latency_ms))
+    if (t.before_primary) {
+      ++before_primary;
+    } else if (std::isfinite(t.switch_latency_ms)) {
       latency.Add(t.switch_latency_ms);
-    else
+    } else {
       ++missing;
+    }
     if (std::isfinite(t.max_command_gap_ms)) max_gap = std::max(max_gap, t.max_command_gap_ms);
     if (std::isfinite(t.machine_gap_ms)) max_machine = std::max(max_machine, t.machine_gap_ms);
     within_2_periods += t.max_command_gap_ms <= 10.0 ? 1 : 0;
@@ -540,15 +553,16 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
     converged += t.converged ? 1 : 0;
   }
   std::printf(
-      "%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d "
-      "without a switch; %d over 100 ms, %d of them with >= 20 ms of machine stall "
+      "%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d faults "
+      "before the primary's first plan, not counted; %d without a switch; %d over 100 ms, %d "
+      "of them with >= 20 ms of machine stall "
       "inside); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
       "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
       "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
       "no-fault run; non-owner samples %d (from a failed planner %d); at most %d owner "
       "changes after recovery; standby discovered at the end %d/%d; converged %d/%d\n",
       phase.c_str(), kind.c_str(), n, latency.Percentile(50), latency.Percentile(99), latency.Max(),
-      missing, slow, slow_stalled, max_gap, base.gap_ms, within_2_periods, n, max_machine,
+      before_primary, missing, slow, slow_stalled, max_gap, base.gap_ms, within_2_periods, n, max_machine,
       beyond_machine, n, worst_ratio, non_owner, from_failed, max_after_recovery, standby_back, n,
       converged, n);
 }
@@ -592,6 +606,7 @@ Json SummaryJson(unsigned seed, const std::vector<Trial>& results) {
                       {"from_failed_planner", t.from_failed_planner},
                       {"owner_changes", t.owner_changes},
                       {"owner_changes_after_recovery", t.owner_changes_after_recovery},
+                      {"before_primary", t.before_primary},
                       {"standby_discovered_at_end", t.standby_discovered_at_end},
                       {"converged", t.converged}});
   }
@@ -607,7 +622,7 @@ int CheckTrials(const std::vector<Trial>& results) {
                                                              : t.standby_discovered_at_end;
     // A killed discovery server is never restarted: its host's launcher then ends with 1.
     const bool lost_process = t.launch_exit == 1 && t.kind != "server_kill" && t.kind != "servers_kill";
-    if ((ExpectsSwitch(t.kind) && !std::isfinite(t.switch_latency_ms)) ||
+    if ((ExpectsSwitch(t.kind) && !t.before_primary && !std::isfinite(t.switch_latency_ms)) ||
         t.from_failed_planner > 0 || !t.converged || lost_process ||
         t.owner_changes_after_recovery > 1 || !rejoin_as_expected) {
       std::printf(

@@ -274,6 +274,7 @@ struct Flight {
   int exit_code = kExitOk;
   double discovery_s = -1.0;  // bring-up: when every expected endpoint was first seen
   std::vector<launch::DiscoveryWatch::Endpoint> missing;  // bring-up: not discovered now
+  std::vector<std::string> silent;  // bring-up: expected processes not heard for 1 s
 };
 
 // The launcher's own participant and endpoints. Owned by pointer so that they can be
@@ -373,13 +374,35 @@ std::string DescribeEndpoints(const std::vector<launch::DiscoveryWatch::Endpoint
 }
 
 // Bring-up: full discovery is every expected endpoint seen at once, reported the first time.
+// Bring-up: the expected processes from which no sample arrived for a second (once the
+// plant is live: they all publish at 5 Hz or more).
+std::vector<std::string> SilentProcesses(const LaunchPlan& plan, const Watch& watch) {
+  const auto heard = watch.monitor->LastHeard();
+  const int64_t now = NowNs();
+  std::vector<std::string> silent;
+  for (const auto& [process, topic, writer] : plan.expected) {
+    if (!silent.empty() && silent.back() == process) continue;
+    const auto it = heard.find(process);
+    if (it == heard.end() || now - it->second > 1'000'000'000) silent.push_back(process);
+  }
+  silent.erase(std::unique(silent.begin(), silent.end()), silent.end());
+  return silent;
+}
+
 void TrackDiscovery(const LaunchPlan& plan, const Watch& watch, double elapsed_s, Flight* flight) {
   if (plan.expected.empty()) return;
+  if (flight->live) flight->silent = SilentProcesses(plan, watch);
   flight->missing = watch.discovery->Missing(plan.expected);
   if (!flight->missing.empty() || flight->discovery_s >= 0) return;
   flight->discovery_s = elapsed_s;
   spdlog::info("full discovery after {:.2f} s: {} endpoints of {} participants", elapsed_s,
                plan.expected.size(), watch.discovery->Participants().size());
+}
+
+std::string Join(const std::vector<std::string>& names) {
+  std::string out;
+  for (const std::string& n : names) out += (out.empty() ? "" : ",") + n;
+  return out;
 }
 
 // The processes with an endpoint not discovered now ("a, b").
@@ -401,13 +424,15 @@ void PrintProgress(const StackMonitor::Snapshot& snap, double t_live, const Laun
     return;
   }
   if (!snap.have_truth) return;
+  std::string notes;
+  if (!flight.missing.empty()) notes += "  lost: " + LostProcesses(flight.missing);
+  if (!flight.silent.empty()) notes += "  silent: " + Join(flight.silent);
   std::printf("[t=%6.2f s] x=%+8.4f m  z=%+8.4f m  theta=%7.2f deg  mode=%-10s cmds=%llu%s%s\n",
               t_live, snap.truth.state()[0], snap.truth.state()[1],
               snap.truth.state()[2] * 180.0 / kPi,
               snap.have_command ? ToString(snap.command.mode()) : "none",
               static_cast<unsigned long long>(snap.truth.commands_received()),
-              snap.truth.safe_command_active() ? "  SAFE COMMAND" : "",
-              flight.missing.empty() ? "" : ("  lost: " + LostProcesses(flight.missing)).c_str());
+              snap.truth.safe_command_active() ? "  SAFE COMMAND" : "", notes.c_str());
   std::fflush(stdout);
 }
 
@@ -647,6 +672,11 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   PrintSummary(observed, flight.mission, check);
   if (!plan.expected.empty()) {
     PrintClockOffsets(observed.clock_offsets);
+    if (!flight.silent.empty()) {
+      std::printf("silent               NOTHING HEARD for over 1 s at the end from: %s (a process "
+                  "restarted while no discovery server was left cannot join)\n",
+                  Join(flight.silent).c_str());
+    }
     if (flight.missing.empty()) {
       std::printf("discovery            all %zu expected endpoints discovered at the end\n",
                   plan.expected.size());
@@ -666,6 +696,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
       j["clock_offsets"] = ClockOffsetsJson(observed.clock_offsets);
       j["participants_discovered_ns"] = config::Json::object();
       for (const auto& [name, ns] : observed.last_discovered) j["participants_discovered_ns"][name] = ns;
+      j["silent_at_end"] = flight.silent;
       j["not_discovered_at_end"] = config::Json::array();
       for (const auto& e : flight.missing) j["not_discovered_at_end"].push_back(std::get<0>(e));
     }

@@ -9,8 +9,9 @@ namespace harrier::services {
 
 StackMonitor::StackMonitor(Participant& participant) {
   ReaderCallbacks<msg::Truth> truth_cb;
-  truth_cb.on_sample = [this](const msg::Truth& t, const ReceivedInfo&) {
+  truth_cb.on_sample = [this](const msg::Truth& t, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
+    heard_ns_[t.header().source().to_string()] = info.receive_ns;
     snapshot_.truth = t;
     snapshot_.have_truth = true;
     ++snapshot_.truths;
@@ -25,8 +26,9 @@ StackMonitor::StackMonitor(Participant& participant) {
     }
   };
   ReaderCallbacks<msg::StateEstimate> state_cb;
-  state_cb.on_sample = [this](const msg::StateEstimate& s, const ReceivedInfo&) {
+  state_cb.on_sample = [this](const msg::StateEstimate& s, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
+    heard_ns_[s.header().source().to_string()] = info.receive_ns;
     snapshot_.state = s;
     snapshot_.have_state = true;
     ++snapshot_.states;
@@ -37,6 +39,7 @@ StackMonitor::StackMonitor(Participant& participant) {
   ReaderCallbacks<msg::Command> command_cb;
   command_cb.on_sample = [this](const msg::Command& c, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
+    heard_ns_[c.header().source().to_string()] = info.receive_ns;
     snapshot_.command = c;
     snapshot_.have_command = true;
     ++snapshot_.commands;
@@ -66,8 +69,9 @@ StackMonitor::StackMonitor(Participant& participant) {
     }
   };
   ReaderCallbacks<msg::PlannerStatus> status_cb;
-  status_cb.on_sample = [this](const msg::PlannerStatus& s, const ReceivedInfo&) {
+  status_cb.on_sample = [this](const msg::PlannerStatus& s, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
+    heard_ns_[s.header().source().to_string()] = info.receive_ns;
     statuses_[s.planner_id().to_string()] = s;
   };
   truth_reader_ = std::make_unique<Reader<msg::TruthPubSubType>>(participant, topics::kTruth,
@@ -125,6 +129,11 @@ void StackMonitor::StopTrace() {
 std::map<std::string, msg::PlannerStatus> StackMonitor::PlannerStatuses() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return statuses_;
+}
+
+std::map<std::string, int64_t> StackMonitor::LastHeard() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return heard_ns_;
 }
 
 StackMonitor::Snapshot StackMonitor::Get() const {

@@ -52,6 +52,10 @@ class StackMonitor {
 
   /// Newest status of each planner, by planner id.
   std::map<std::string, msg::PlannerStatus> PlannerStatuses() const;
+  /// Per writer (header.source) of truth, state, command and planner status: when its
+  /// newest sample arrived [ns, system clock]. A process that is discovered but silent
+  /// (a ghost left without a discovery server to retire it) shows here.
+  std::map<std::string, int64_t> LastHeard() const;
 
   /// Starts (or restarts) the latency statistics.
   void ResetLatency();
@@ -74,6 +78,7 @@ class StackMonitor {
   std::unique_ptr<Reader<msg::TrajectoryPubSubType>> trajectory_reader_;
   std::unique_ptr<Reader<msg::PlannerStatusPubSubType>> status_reader_;
   std::map<std::string, msg::PlannerStatus> statuses_;
+  std::map<std::string, int64_t> heard_ns_;
   std::FILE* truth_trace_ = nullptr;
   std::FILE* trajectory_trace_ = nullptr;
   std::FILE* command_trace_ = nullptr;

@@ -75,6 +75,41 @@ ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {
   return mc;
 }
 
+// A trajectory sample of the owning planner: converted, checked and handed to the mode
+// manager; a refused one is counted and logged (throttled).
+void TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info,
+                    ModeManager* modes, uint64_t* refused, services::LogThrottle* log) {
+  TrajectorySample sample;
+  std::string error;
+  if (!services::FromMsg(t, &sample.spline, &error)) {
+    ++*refused;
+    if (log->Allow(info.receive_ns)) {
+      spdlog::warn("refused trajectory {} from '{}': {} ({} refused in all)", t.header().seq(),
+                   t.header().source(), error, *refused);
+    }
+    return;
+  }
+  sample.t_start_ns = t.t_start_ns();
+  sample.received_ns = info.receive_ns;
+  sample.source = t.header().source().to_string();
+  sample.seq = t.header().seq();
+  const std::string source = sample.source;
+  const TrajectoryUpdate update = modes->OnTrajectory(std::move(sample));
+  if (update.refused) {
+    ++*refused;
+    if (log->Allow(info.receive_ns)) {
+      spdlog::warn("refused trajectory {} from '{}': its plan started {:.0f} ms before it "
+                   "arrived (max_plan_age_s) ({} refused in all)",
+                   t.header().seq(), source, update.plan_age_ms, *refused);
+    }
+  } else if (update.owner_changed) {
+    spdlog::warn("trajectory owner {} -> {}: {:.1f} ms since the last sample of {}",
+                 update.previous_source, source, update.since_previous_ms, update.previous_source);
+  } else if (update.first) {
+    spdlog::info("first trajectory, from {}", source);
+  }
+}
+
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Tracker>(node.config_path);
   const model::DuctedFan fan(config::FromConfig(config.fan()));
@@ -132,38 +167,8 @@ int Run(const services::NodeOptions& node) {
   trajectory_callbacks.on_sample = [&](const msg::Trajectory& t,
                                        const services::ReceivedInfo& info) {
     if (t.vehicle_id() != vehicle_id) return;
-    TrajectorySample sample;
-    std::string error;
     std::lock_guard<std::mutex> lock(mutex);
-    if (!services::FromMsg(t, &sample.spline, &error)) {
-      ++trajectories_refused;
-      if (refuse_log.Allow(info.receive_ns)) {
-        spdlog::warn("refused trajectory {} from '{}': {} ({} refused in all)", t.header().seq(),
-                     t.header().source(), error, trajectories_refused);
-      }
-      return;
-    }
-    sample.t_start_ns = t.t_start_ns();
-    sample.received_ns = info.receive_ns;
-    sample.source = t.header().source().to_string();
-    sample.seq = t.header().seq();
-    const std::string source = sample.source;
-    const uint64_t seq = sample.seq;
-    const TrajectoryUpdate update = modes.OnTrajectory(std::move(sample));
-    if (update.refused) {
-      ++trajectories_refused;
-      if (refuse_log.Allow(info.receive_ns)) {
-        spdlog::warn("refused trajectory {} from '{}': its plan started {:.0f} ms before it "
-                     "arrived (max_plan_age_s) ({} refused in all)",
-                     seq, source, update.plan_age_ms, trajectories_refused);
-      }
-    } else if (update.owner_changed) {
-      spdlog::warn("trajectory owner {} -> {}: {:.1f} ms since the last sample of {}",
-                   update.previous_source, source, update.since_previous_ms,
-                   update.previous_source);
-    } else if (update.first) {
-      spdlog::info("first trajectory, from {}", source);
-    }
+    TakeTrajectory(t, info, &modes, &trajectories_refused, &refuse_log);
   };
   services::Reader<msg::TrajectoryPubSubType> trajectory_reader(
       participant, topics::kTrajectory, topics::kTrajectoryReader, trajectory_callbacks);
