@@ -95,6 +95,9 @@ struct Trial {
   // The primary had not flown a plan yet when the fault came (it was still warming up):
   // the standby's first plan is then its start-up, not a switch, and is not counted.
   bool before_primary = false;
+  // link_cut: a command from the primary's plan after its link came back (redundancy
+  // restored).
+  bool primary_back = false;
   bool standby_discovered_at_end = true;  // server kinds: the restarted standby joined again
   bool converged = false;
 };
@@ -230,6 +233,7 @@ void AnalyseCommands(const std::string& dir, const std::string& kind, double fau
         if (t > fault_t + kGraceS) ++trial->from_failed_planner;
       }
       if (source == "planner_a" && t >= second_t) primary_back = true;
+      trial->primary_back = trial->primary_back || primary_back;
       if (source == "planner_b" && primary_back) ++trial->non_owner_samples;
     }
   }
@@ -521,7 +525,7 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
   harrier::services::SampleStats latency;
   double max_gap = 0.0, worst_ratio = 0.0, max_machine = 0.0;
   int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
-  int max_after_recovery = 0, standby_back = 0, before_primary = 0;
+  int max_after_recovery = 0, standby_back = 0, before_primary = 0, primary_back = 0;
   int within_2_periods = 0;        // longest gap <= 10 ms
   int beyond_machine = 0;          // longest gap > the machine's own stall + 10 ms
   int slow = 0, slow_stalled = 0;  // switches > 100 ms; of them, with >= 20 ms of stall
@@ -549,6 +553,7 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
     non_owner += t.non_owner_samples;
     from_failed += t.from_failed_planner;
     max_after_recovery = std::max(max_after_recovery, t.owner_changes_after_recovery);
+    primary_back += t.primary_back ? 1 : 0;
     standby_back += t.standby_discovered_at_end ? 1 : 0;
     converged += t.converged ? 1 : 0;
   }
@@ -560,11 +565,12 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
       "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
       "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
       "no-fault run; non-owner samples %d (from a failed planner %d); at most %d owner "
-      "changes after recovery; standby discovered at the end %d/%d; converged %d/%d\n",
+      "changes after recovery; primary flying again after recovery %d/%d; standby discovered "
+      "at the end %d/%d; converged %d/%d\n",
       phase.c_str(), kind.c_str(), n, latency.Percentile(50), latency.Percentile(99), latency.Max(),
       before_primary, missing, slow, slow_stalled, max_gap, base.gap_ms, within_2_periods, n, max_machine,
-      beyond_machine, n, worst_ratio, non_owner, from_failed, max_after_recovery, standby_back, n,
-      converged, n);
+      beyond_machine, n, worst_ratio, non_owner, from_failed, max_after_recovery, primary_back, n,
+      standby_back, n, converged, n);
 }
 
 // The no-fault run of `phase`, then every trial of every fault kind (fault times drawn
@@ -607,6 +613,7 @@ Json SummaryJson(unsigned seed, const std::vector<Trial>& results) {
                       {"owner_changes", t.owner_changes},
                       {"owner_changes_after_recovery", t.owner_changes_after_recovery},
                       {"before_primary", t.before_primary},
+                      {"primary_back", t.primary_back},
                       {"standby_discovered_at_end", t.standby_discovered_at_end},
                       {"converged", t.converged}});
   }

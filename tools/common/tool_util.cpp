@@ -40,15 +40,16 @@ int RunAndWait(const std::vector<std::string>& argv, const std::string& log_path
   const pid_t pid = fork();
   if (pid < 0) return -1;
   if (pid == 0) {
-    std::FILE* log = std::fopen(log_path.c_str(), "w");
+    std::FILE* log = log_path.empty() ? nullptr : std::fopen(log_path.c_str(), "w");
     if (log != nullptr) {
       dup2(fileno(log), 1);
       dup2(fileno(log), 2);
     }
+    close_range(3, ~0U, 0);  // none of this process's sockets or files (not close-on-exec)
     std::vector<char*> args;
     for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
     args.push_back(nullptr);
-    execv(args[0], args.data());
+    execvp(args[0], args.data());
     _exit(127);
   }
   int status = 0;

@@ -14,8 +14,9 @@ std::vector<std::string> SplitCsv(const std::string& line);
 void WriteFile(const std::string& path, const std::string& text);
 /// printf-style formatting of one number.
 std::string Fmt(const char* format, double value);
-/// Runs argv[0] with stdout and stderr to `log_path`, waits; the exit code (128 + signal
-/// when killed).
+/// Runs argv[0] (a path, or a name looked up on PATH) with stdout and stderr to `log_path`
+/// (empty: this process's), waits; the exit code (128 + signal when killed, -1 when the
+/// fork failed).
 int RunAndWait(const std::vector<std::string>& argv, const std::string& log_path);
 
 /// While alive, a thread at SCHED_FIFO `priority` (io_bridge's) sleeps to 5 ms deadlines

@@ -9,7 +9,7 @@ add_executable(harrier_launch harrier_launch.cpp children.cpp host_supervisor.cp
                discovery_watch.cpp)
 target_compile_options(harrier_launch PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier::config
-                      harrier_launch_config_proto CLI11::CLI11)
+                      harrier_launch_config_proto harrier_tool_util CLI11::CLI11)
 
 add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})

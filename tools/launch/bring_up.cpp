@@ -4,8 +4,6 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
-#include <sys/wait.h>
-
 #include <algorithm>
 #include <csignal>
 #include <filesystem>
@@ -13,6 +11,7 @@
 
 #include "harrier/config/config.hpp"
 #include "harrier/services/node.hpp"
+#include "tool_util.hpp"
 
 namespace harrier::launch {
 namespace {
@@ -138,20 +137,6 @@ bool IsProcess(const std::vector<std::string>& argv, const std::string& process)
          id + 1 != argv.end() && "discovery_server_" + *(id + 1) == process;
 }
 
-int RunCommand(const std::vector<std::string>& argv) {
-  const pid_t pid = fork();
-  if (pid == 0) {
-    std::vector<char*> args;
-    for (const std::string& a : argv) args.push_back(const_cast<char*>(a.c_str()));
-    args.push_back(nullptr);
-    execvp(args[0], args.data());
-    _exit(127);
-  }
-  int status = 0;
-  if (pid < 0 || waitpid(pid, &status, 0) != pid) return -1;
-  return WIFEXITED(status) ? WEXITSTATUS(status) : -1;
-}
-
 std::string HostOf(const deploy::Deployment& d, const std::string& process) {
   for (const config::DeployedProcess& p : d.spec.process()) {
     if (p.name() == process) return p.host();
@@ -185,8 +170,10 @@ bool FaultInjector::Inject(const config::DeploymentFault& f) const {
 
 bool FaultInjector::Signal(const std::string& host, const std::string& process, int sig) const {
   if (prefix_.empty()) {
-    const int rc = RunCommand({"ssh", "-o", "BatchMode=yes", d_.FindHost(host)->address(), "pkill",
-                               "-" + std::to_string(sig), "-f", "--", "--name " + process + "( |$)"});
+    const int rc = tools::RunAndWait({"ssh", "-o", "BatchMode=yes", d_.FindHost(host)->address(),
+                                      "pkill", "-" + std::to_string(sig), "-f", "--",
+                                      "--name " + process + "( |$)"},
+                                     "");
     if (rc != 0) spdlog::error("fault: ssh pkill of {} on {} failed ({})", process, host, rc);
     return rc == 0;
   }
@@ -220,8 +207,9 @@ bool FaultInjector::Link(const std::string& host, bool up) const {
     spdlog::error("fault: LINK_{} of {} needs --via netns", up ? "UP" : "DOWN", host);
     return false;
   }
-  const int rc = RunCommand({services::DefaultDeployDir() + "/rig.sh", "link", "--prefix", prefix_,
-                             host, up ? "up" : "down"});
+  const int rc = tools::RunAndWait(
+      {services::DefaultDeployDir() + "/rig.sh", "link", "--prefix", prefix_, host, up ? "up" : "down"},
+      "");
   if (rc != 0) spdlog::error("fault: rig.sh link {} {} failed ({})", host, up ? "up" : "down", rc);
   return rc == 0;
 }

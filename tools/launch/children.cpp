@@ -20,6 +20,10 @@ pid_t Spawn(const std::vector<std::string>& argv, int realtime_priority) {
   if (pid != 0) return pid;
   setpgid(0, 0);
   prctl(PR_SET_PDEATHSIG, SIGTERM);
+  // Nothing of the launcher's but the standard streams: its DDS sockets (a host launcher's
+  // clock responder, a console) are not close-on-exec, and a child holding them keeps
+  // the launcher's ports bound after the launcher has gone.
+  close_range(3, ~0U, 0);
   if (getppid() != parent) _exit(127);
   // Never the launcher's own scheduling: a child runs at its own priority or the default.
   sched_param param{};
