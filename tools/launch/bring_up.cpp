@@ -52,8 +52,8 @@ BringUp PlanBringUp(const deploy::Deployment& d, const std::string& via,
     const config::Host& h = *host;
     std::vector<std::string> argv;
     if (prefix.empty()) {
-      // -tt: the remote launcher gets SIGHUP (and stops its processes) when the session
-      // ends, however the console ends.
+      // -tt: the remote launcher gets SIGHUP (and stops its processes) when the ssh
+      // connection closes, however the console ends.
       argv = {"ssh", "-tt", "-o", "BatchMode=yes", h.has_ssh() ? h.ssh() : h.address()};
     } else {
       argv = {"ip", "netns", "exec", prefix + "-" + h.name()};

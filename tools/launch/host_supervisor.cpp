@@ -285,7 +285,7 @@ int RunHost(const deploy::Deployment& deployment, const HostOptions& options) {
     throw config::ConfigError("invalid configuration:\n" + deployment.path + ": no host named '" +
                               options.host + "'\n");
   }
-  // A hang-up (the ssh session of a bring-up ended) is a stop request too.
+  // A hang-up (the bring-up's ssh connection closed) is a stop request too.
   std::signal(SIGHUP, [](int) { services::RequestShutdown(); });
   return HostSupervisor(deployment, options).Run();
 }
