@@ -142,7 +142,7 @@ std::string HostOf(const deploy::Deployment& d, const std::string& process) {
     if (p.name() == process) return p.host();
   }
   for (const deploy::ServerPlacement& s : d.servers) {
-    if ("discovery_server_" + std::to_string(s.id) == process) return s.host;
+    if (s.Name() == process) return s.host;
   }
   return "";
 }

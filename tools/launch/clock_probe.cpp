@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 
 #include "harrier/services/topics.hpp"
 
@@ -34,6 +35,30 @@ OffsetEstimate EstimateOffset(const std::vector<RoundTrip>& trips) {
   e.round_trip_ms = best->RoundTripMs();
   e.samples = static_cast<int>(trips.size());
   return e;
+}
+
+std::string ClockOffsetsReport(const std::map<std::string, OffsetEstimate>& offsets,
+                               const std::string& reference) {
+  std::string out = "clock offsets (host minus " + reference +
+                    ", from the shortest round trip; a hop from host A to B is off by "
+                    "offset(B) - offset(A)):\n";
+  if (offsets.empty()) out += "  no host launcher answered\n";
+  char line[160];
+  for (const auto& [host, e] : offsets) {
+    std::snprintf(line, sizeof(line), "  %-12s %+9.3f ms  (within %.3f ms; %d round trips)\n",
+                  host.c_str(), e.offset_ms, 0.5 * e.round_trip_ms, e.samples);
+    out += line;
+  }
+  return out;
+}
+
+config::Json ClockOffsetsJson(const std::map<std::string, OffsetEstimate>& offsets) {
+  config::Json j = config::Json::object();
+  for (const auto& [host, e] : offsets) {
+    j[host] = {{"offset_ms", e.offset_ms}, {"round_trip_ms", e.round_trip_ms},
+               {"round_trips", e.samples}};
+  }
+  return j;
 }
 
 ClockResponder::ClockResponder(services::Participant& participant, std::string host,

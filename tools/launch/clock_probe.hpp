@@ -12,6 +12,7 @@
 #include <thread>
 #include <vector>
 
+#include "harrier/config/json_file.hpp"
 #include "harrier/msg/clockPubSubTypes.h"
 #include "harrier/services/dds.hpp"
 
@@ -35,6 +36,13 @@ struct OffsetEstimate {
 
 /// The estimate from `trips` (none: samples == 0).
 OffsetEstimate EstimateOffset(const std::vector<RoundTrip>& trips);
+
+/// One line per host, offsets from `reference` (the asking host), and what they do to
+/// the hop figures.
+std::string ClockOffsetsReport(const std::map<std::string, OffsetEstimate>& offsets,
+                               const std::string& reference);
+/// {host: {offset_ms, round_trip_ms, round_trips}}.
+config::Json ClockOffsetsJson(const std::map<std::string, OffsetEstimate>& offsets);
 
 /// Answers pings as host `host` (a host launcher runs one). `skew_ns` is added to its
 /// stamps: fault injection, to check what the report makes of a wrong clock.

@@ -251,9 +251,20 @@ Deployment LoadDeployment(const std::string& path) {
     placed.address = d.FindHost(s.host())->address();
     placed.port = s.has_port() ? s.port() : kDefaultServerPort;
     placed.id = s.has_id() ? s.id() : static_cast<uint32_t>(i);
+    placed.index = i;
     d.servers.push_back(placed);
   }
   return d;
+}
+
+double RestartBackoffS(const config::RestartPolicy& p) {
+  return p.has_backoff_s() ? p.backoff_s() : 1.0;
+}
+double RestartMaxBackoffS(const config::RestartPolicy& p) {
+  return p.has_max_backoff_s() ? p.max_backoff_s() : 30.0;
+}
+uint32_t RestartMaxRestarts(const config::RestartPolicy& p) {
+  return p.has_max_restarts() ? p.max_restarts() : 5;
 }
 
 const char* ProfileName(ParticipantRole role) {
@@ -374,9 +385,8 @@ std::string ExecLine(const std::vector<std::string>& argv) {
 // every restart. The limit never resets (interval infinity), as in the launcher.
 std::string RestartLines(const config::RestartPolicy& r) {
   if (r.kind() != config::RestartPolicy::ON_FAILURE) return "Restart=no\n";
-  const double backoff = r.has_backoff_s() ? r.backoff_s() : 1.0;
-  return "Restart=on-failure\nRestartSec=" + std::to_string(static_cast<int>(backoff * 1000)) +
-         "ms\n";
+  return "Restart=on-failure\nRestartSec=" +
+         std::to_string(static_cast<int>(RestartBackoffS(r) * 1000)) + "ms\n";
 }
 
 std::string SchedulingLines(uint32_t realtime_priority) {
@@ -387,9 +397,8 @@ std::string SchedulingLines(uint32_t realtime_priority) {
 
 std::string StartLimitLines(const config::RestartPolicy& r) {
   if (r.kind() != config::RestartPolicy::ON_FAILURE) return "";
-  const uint32_t max_restarts = r.has_max_restarts() ? r.max_restarts() : 5;
-  return "StartLimitIntervalSec=infinity\nStartLimitBurst=" + std::to_string(max_restarts + 1) +
-         "\n";
+  return "StartLimitIntervalSec=infinity\nStartLimitBurst=" +
+         std::to_string(RestartMaxRestarts(r) + 1) + "\n";
 }
 
 }  // namespace
@@ -404,10 +413,7 @@ std::vector<Unit> SystemdUnits(const Deployment& d, const std::string& host,
     after_servers += (after_servers.empty() ? "" : " ") + name;
     std::vector<std::string> argv = ServerCommand(s);
     argv[0] = "/usr/bin/fast-discovery-server";
-    const config::DiscoveryServer& spec = d.spec.discovery().server(static_cast<int>(
-        std::find_if(d.servers.begin(), d.servers.end(),
-                     [&](const ServerPlacement& p) { return p.id == s.id; }) -
-        d.servers.begin()));
+    const config::DiscoveryServer& spec = d.spec.discovery().server(s.index);
     units.push_back({name, "[Unit]\nDescription=Harrier Fast DDS discovery server " +
                                std::to_string(s.id) + " (" + s.address + ":" +
                                std::to_string(s.port) + ")\nPartOf=" + target +

@@ -17,7 +17,16 @@ struct ServerPlacement {
   std::string address;
   uint32_t port = 11811;
   uint32_t id = 0;
+  int index = 0;  // in discovery.server
+
+  /// What faults and logs call it: discovery_server_ID.
+  std::string Name() const { return "discovery_server_" + std::to_string(id); }
 };
+
+/// A restart policy's values, defaults filled in (deployment.proto).
+double RestartBackoffS(const config::RestartPolicy& policy);
+double RestartMaxBackoffS(const config::RestartPolicy& policy);
+uint32_t RestartMaxRestarts(const config::RestartPolicy& policy);
 
 /// A checked description. `dir` resolves its relative paths.
 struct Deployment {

@@ -44,16 +44,8 @@ int main(int argc, char** argv) {
         harrier::config::Json json = monitor.LatencyJson();
         if (clocks) {
           const auto offsets = clocks->Offsets();
-          std::printf("clock offsets (host minus this one's; a hop from host A to B is off by "
-                      "offset(B) - offset(A)):\n");
-          if (offsets.empty()) std::printf("  no host launcher answered\n");
-          for (const auto& [host, e] : offsets) {
-            std::printf("  %-12s %+9.3f ms  (within %.3f ms; %d round trips)\n", host.c_str(),
-                        e.offset_ms, 0.5 * e.round_trip_ms, e.samples);
-            json["clock_offsets"][host] = {{"offset_ms", e.offset_ms},
-                                           {"round_trip_ms", e.round_trip_ms},
-                                           {"round_trips", e.samples}};
-          }
+          std::printf("%s", harrier::launch::ClockOffsetsReport(offsets, "this host").c_str());
+          json["clock_offsets"] = harrier::launch::ClockOffsetsJson(offsets);
         }
         if (!json_path.empty()) harrier::config::WriteJsonFile(json_path, json);
         return static_cast<int>(hs::kExitOk);

@@ -172,9 +172,8 @@ LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
 }
 
 // The whole deployment from the console: the host launchers are the children.
-LaunchPlan BringUpPlan(const deploy::Deployment& d, const Flags& flags, NodeOptions* node) {
-  const std::string run_dir =
-      flags.run_dir.empty() ? "/tmp/harrier-" + std::to_string(d.spec.domain()) : flags.run_dir;
+LaunchPlan BringUpPlan(const deploy::Deployment& d, const Flags& flags,
+                       const std::string& run_dir, NodeOptions* node) {
   launch::BringUp b = launch::PlanBringUp(d, flags.via, run_dir);
   LaunchPlan plan;
   plan.launch = b.launch;
@@ -379,13 +378,13 @@ std::string DescribeEndpoints(const std::vector<launch::DiscoveryWatch::Endpoint
 std::vector<std::string> SilentProcesses(const LaunchPlan& plan, const Watch& watch) {
   const auto heard = watch.monitor->LastHeard();
   const int64_t now = NowNs();
+  std::set<std::string> processes;
+  for (const auto& e : plan.expected) processes.insert(std::get<0>(e));
   std::vector<std::string> silent;
-  for (const auto& [process, topic, writer] : plan.expected) {
-    if (!silent.empty() && silent.back() == process) continue;
+  for (const std::string& process : processes) {
     const auto it = heard.find(process);
     if (it == heard.end() || now - it->second > 1'000'000'000) silent.push_back(process);
   }
-  silent.erase(std::unique(silent.begin(), silent.end()), silent.end());
   return silent;
 }
 
@@ -409,9 +408,7 @@ std::string Join(const std::vector<std::string>& names) {
 std::string LostProcesses(const std::vector<launch::DiscoveryWatch::Endpoint>& missing) {
   std::set<std::string> names;
   for (const auto& e : missing) names.insert(std::get<0>(e));
-  std::string out;
-  for (const std::string& n : names) out += (out.empty() ? "" : ",") + n;
-  return out;
+  return Join({names.begin(), names.end()});
 }
 
 void PrintProgress(const StackMonitor::Snapshot& snap, double t_live, const LaunchPlan& plan,
@@ -510,25 +507,6 @@ struct Observed {
   std::map<std::string, launch::OffsetEstimate> clock_offsets;  // bring-up: host -> offset
 };
 
-// The hosts' clock offsets from the console's, and what they do to the hop figures.
-void PrintClockOffsets(const std::map<std::string, launch::OffsetEstimate>& offsets) {
-  std::printf("clock offsets (host minus console, from the shortest round trip; a hop from "
-              "host A to B is off by offset(B) - offset(A)):\n");
-  for (const auto& [host, e] : offsets) {
-    std::printf("  %-12s %+9.3f ms  (within %.3f ms; %d round trips)\n", host.c_str(),
-                e.offset_ms, 0.5 * e.round_trip_ms, e.samples);
-  }
-  std::fflush(stdout);
-}
-
-config::Json ClockOffsetsJson(const std::map<std::string, launch::OffsetEstimate>& offsets) {
-  config::Json j = config::Json::object();
-  for (const auto& [host, e] : offsets) {
-    j[host] = {{"offset_ms", e.offset_ms}, {"round_trip_ms", e.round_trip_ms},
-               {"round_trips", e.samples}};
-  }
-  return j;
-}
 
 void PrintSummary(const Observed& o, const msg::Mission& mission, const HoverCheck& check) {
   std::printf("\n=== summary ===\n");
@@ -671,7 +649,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
 
   PrintSummary(observed, flight.mission, check);
   if (!plan.expected.empty()) {
-    PrintClockOffsets(observed.clock_offsets);
+    std::printf("%s", launch::ClockOffsetsReport(observed.clock_offsets, "console").c_str());
     if (!flight.silent.empty()) {
       std::printf("silent               NOTHING HEARD for over 1 s at the end from: %s (a process "
                   "restarted while no discovery server was left cannot join)\n",
@@ -693,7 +671,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
         SummaryJson(node, trace_epoch_ns, exit_code, observed, check, flight.fault_log);
     if (!plan.expected.empty()) {
       j["discovery_s"] = flight.discovery_s;
-      j["clock_offsets"] = ClockOffsetsJson(observed.clock_offsets);
+      j["clock_offsets"] = launch::ClockOffsetsJson(observed.clock_offsets);
       j["participants_discovered_ns"] = config::Json::object();
       for (const auto& [name, ns] : observed.last_discovered) j["participants_discovered_ns"][name] = ns;
       j["silent_at_end"] = flight.silent;
@@ -726,9 +704,7 @@ int Run(const NodeOptions& node, const Flags& flags, int argc, char** argv) {
   }
   launch::EnterConsoleNamespace(d, flags.via, argc, argv);
   NodeOptions console = node;
-  Flags bring_up = flags;
-  bring_up.run_dir = run_dir;
-  const LaunchPlan plan = BringUpPlan(d, bring_up, &console);
+  const LaunchPlan plan = BringUpPlan(d, flags, run_dir, &console);
   return Fly(console, plan, flags);
 }
 

@@ -50,14 +50,6 @@ long ResidentKb(pid_t pid) {
   return -1;
 }
 
-double Backoff(const config::RestartPolicy& p) { return p.has_backoff_s() ? p.backoff_s() : 1.0; }
-double MaxBackoff(const config::RestartPolicy& p) {
-  return p.has_max_backoff_s() ? p.max_backoff_s() : 30.0;
-}
-uint32_t MaxRestarts(const config::RestartPolicy& p) {
-  return p.has_max_restarts() ? p.max_restarts() : 5;
-}
-
 std::string OwnBinDir() {
   return std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
 }
@@ -147,12 +139,12 @@ class HostSupervisor {
       all_.push_back(sv);
       commands_.push_back(deploy::ProcessCommand(d_, *p, bin_dir_, profiles_, false));
     }
-    for (Supervised& sv : all_) sv.next_backoff_s = Backoff(sv.policy);
+    for (Supervised& sv : all_) sv.next_backoff_s = deploy::RestartBackoffS(sv.policy);
     CheckFiles(d_, all_, commands_);
     for (std::size_t i = 0; i < all_.size(); ++i) {
       Child c;
       c.name = all_[i].process != nullptr ? all_[i].process->name()
-                                          : "discovery_server_" + std::to_string(all_[i].server.id);
+                                          : all_[i].server.Name();
       c.stop_last = all_[i].process != nullptr && all_[i].process->stop_last();
       c.stop_after_all = all_[i].process == nullptr;  // discovery outlives every client
       c.exited = true;
@@ -161,11 +153,9 @@ class HostSupervisor {
   }
 
   const config::DiscoveryServer& ServerSpec(const deploy::ServerPlacement& s) const {
-    for (const config::DiscoveryServer& spec : d_.spec.discovery().server()) {
-      if (spec.host() == s.host && (spec.has_port() ? spec.port() : 11811) == s.port) return spec;
-    }
-    return config::DiscoveryServer::default_instance();
+    return d_.spec.discovery().server(s.index);
   }
+
   void SampleResident(long Supervised::*field) {
     for (std::size_t i = 0; i < all_.size(); ++i) {
       if (!children_[i].exited) all_[i].*field = ResidentKb(children_[i].pid);
@@ -212,7 +202,7 @@ class HostSupervisor {
     ++sv.restarts;
     const auto cfg = std::find(c.argv.begin(), c.argv.end(), "--config");
     spdlog::warn("{} restarted (pid {}), restart {} of {}, after: {}{}", c.name, c.pid,
-                 sv.restarts, MaxRestarts(sv.policy), sv.failures.back(),
+                 sv.restarts, deploy::RestartMaxRestarts(sv.policy), sv.failures.back(),
                  cfg != c.argv.end() ? ", config " + *(cfg + 1) : "");
   }
 
@@ -226,7 +216,7 @@ class HostSupervisor {
       sv.given_up = true;
       return;
     }
-    if (static_cast<uint32_t>(sv.restarts) >= MaxRestarts(sv.policy)) {
+    if (static_cast<uint32_t>(sv.restarts) >= deploy::RestartMaxRestarts(sv.policy)) {
       spdlog::error("{} (pid {}) {}: not restarted, {} restarts used", c.name, c.pid, cause,
                     sv.restarts);
       sv.given_up = true;
@@ -235,7 +225,7 @@ class HostSupervisor {
     spdlog::error("{} (pid {}) {}: restart in {:.2f} s", c.name, c.pid, cause, sv.next_backoff_s);
     sv.restart_at = now + std::chrono::duration_cast<Clock::duration>(
                               std::chrono::duration<double>(sv.next_backoff_s));
-    sv.next_backoff_s = std::min(2.0 * sv.next_backoff_s, MaxBackoff(sv.policy));
+    sv.next_backoff_s = std::min(2.0 * sv.next_backoff_s, deploy::RestartMaxBackoffS(sv.policy));
   }
 
   int Summarise() const {
