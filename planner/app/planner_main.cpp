@@ -18,6 +18,11 @@
 // takes longer than the 50 ms trajectory deadline keeps ownership, and ownership moves
 // only when the planner is dead, hung or failing: a failed solve, a stop or a plan older
 // than 250 ms ends the republishing, and the deadline hands the vehicle to the standby.
+//
+// Rejoin: after rejoin_after_silence_s without an estimate the node is torn down and built
+// again with a new DDS participant. The others dropped the old one on lease expiry, and
+// with initial peers a dropped participant whose link returns is not always matched
+// again; a new participant is discovered as at start-up.
 #include <pthread.h>
 #include <sched.h>
 #include <spdlog/spdlog.h>
@@ -62,6 +67,7 @@ struct NodeSettings {
   uint32_t ownership_strength = 10;
   double max_rate_hz = 100.0;
   double status_rate_hz = 10.0;
+  double rejoin_after_silence_s = 1.5;
 };
 
 constexpr double kDefaultMaxSolveTimeS = 0.2;  // planner_config.proto: max_solve_time_s
@@ -96,6 +102,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_warmup_solves()) s.planner.warmup_solves = static_cast<int>(c.warmup_solves());
   if (c.has_max_state_age_s()) s.planner.max_state_age_s = c.max_state_age_s();
   if (c.has_status_rate_hz()) s.status_rate_hz = c.status_rate_hz();
+  if (c.has_rejoin_after_silence_s()) s.rejoin_after_silence_s = c.rejoin_after_silence_s();
   return s;
 }
 
@@ -117,6 +124,7 @@ struct Inbox {
   std::mutex mutex;
   std::optional<model::StateVector> state;
   int64_t state_time_ns = 0;
+  int64_t received_ns = 0;  // local clock; 0: no estimate yet
   HoverTarget target;
 };
 
@@ -149,11 +157,15 @@ void InstallInjectionSignals() {
   sigaction(SIGUSR2, &inject, nullptr);
 }
 
+enum class LoopEnd { kShutdown, kSilent };
+
 // The DDS side of the planner: inputs into the inbox, RecedingHorizonPlanner's steps out as
 // trajectories and status, and the keep-alive thread.
 class PlannerNode {
  public:
-  PlannerNode(const services::NodeOptions& node, const NodeSettings& settings)
+  // rejoining: silence counts from now, so a node that never hears an estimate (the link
+  // is still down) joins again too.
+  PlannerNode(const services::NodeOptions& node, const NodeSettings& settings, bool rejoining)
       : settings_(settings),
         planner_(settings.planner, NowNs(), NowNs),  // throws on a bad config
         participant_(services::MakeParticipantOptions(node)),
@@ -168,13 +180,18 @@ class PlannerNode {
     out_.planner_id(node.name);
     status_.planner_id(node.name);
     status_.ownership_strength(settings.ownership_strength);
+    if (rejoining) {
+      std::lock_guard<std::mutex> lock(inbox_.mutex);
+      if (inbox_.received_ns == 0) inbox_.received_ns = NowNs();
+    }
     keepalive_thread_ = std::thread([this] { KeepAliveLoop(); });
   }
   ~PlannerNode() {
+    stop_.store(true);
     if (keepalive_thread_.joinable()) keepalive_thread_.join();
   }
 
-  void Loop();
+  LoopEnd Loop();
   void LogSummary() const;
 
  private:
@@ -202,6 +219,7 @@ class PlannerNode {
   int64_t next_status_ns_ = 0;
   services::LogThrottle fail_log_{1.0};
   services::SampleStats solve_ms_;
+  std::atomic<bool> stop_{false};
   std::thread keepalive_thread_;
 };
 
@@ -214,6 +232,7 @@ services::ReaderCallbacks<msg::StateEstimate> PlannerNode::StateCallbacks() {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     inbox_.state = x;
     inbox_.state_time_ns = s.sample_time_ns();
+    inbox_.received_ns = NowNs();
   };
   return cb;
 }
@@ -236,7 +255,7 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
 
 void PlannerNode::KeepAliveLoop() {
   RaiseAboveSolveLoop();
-  while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
+  while (!stop_.load() && !services::WaitForShutdown(std::chrono::milliseconds(5))) {
     std::lock_guard<std::mutex> lock(shared_.mutex);
     if (shared_.keepalive.Due(NowNs())) trajectory_writer_.Publish(shared_.plan);
   }
@@ -283,7 +302,8 @@ void PlannerNode::Handle(const PlanStep& step, int64_t now_ns) {
   shared_.keepalive.Published(step.t0_ns, NowNs());
 }
 
-void PlannerNode::Loop() {
+LoopEnd PlannerNode::Loop() {
+  const int64_t silence_ns = static_cast<int64_t>(1e9 * settings_.rejoin_after_silence_s);
   const auto min_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / settings_.max_rate_hz));
   // The solved plan as its message; a plan the message cannot carry is a failed solve.
   const RecedingHorizonPlanner::PublishCheck to_msg = [this](const PlannerSolution& s,
@@ -308,12 +328,19 @@ void PlannerNode::Loop() {
     }
     std::optional<Estimate> estimate;
     HoverTarget target;
+    int64_t received_ns = 0;
     {
       std::lock_guard<std::mutex> lock(inbox_.mutex);
       if (inbox_.state) estimate = Estimate{*inbox_.state, inbox_.state_time_ns};
       target = inbox_.target;
+      received_ns = inbox_.received_ns;
     }
     const int64_t now_ns = NowNs();
+    if (silence_ns > 0 && received_ns > 0 && now_ns - received_ns > silence_ns) {
+      spdlog::warn("no estimate for {:.2f} s: leaving the domain to join it again",
+                   1e-9 * static_cast<double>(now_ns - received_ns));
+      return LoopEnd::kSilent;
+    }
     PublishStatusIfDue(now_ns);
     const PlanStep step = planner_.Step(estimate, target, now_ns, to_msg);
     if (step.outcome == StepOutcome::kNoEstimate || step.outcome == StepOutcome::kStaleEstimate) {
@@ -324,6 +351,7 @@ void PlannerNode::Loop() {
     std::this_thread::sleep_until(loop_start + min_period);
     last_loop = std::chrono::steady_clock::now();
   }
+  return LoopEnd::kShutdown;
 }
 
 void PlannerNode::LogSummary() const {
@@ -340,16 +368,19 @@ int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Planner>(node.config_path);
   const NodeSettings settings = FromConfig(config);
   const HoverMpcConfig& mpc = settings.planner.mpc;
-  PlannerNode planner(node, settings);
   spdlog::info("horizon {:.2f} s, {} breakpoints, order {} x {} intervals (C{}), CLF gamma {}, "
                "F_Xb in [{}, {}] N, strength {}, cap {:.0f} Hz",
                mpc.horizon_s, mpc.num_breakpoints, mpc.spline.order, mpc.spline.intervals,
                mpc.spline.multiplicity - 1, mpc.clf_gamma, mpc.fxb_min_n, mpc.fxb_max_n,
                settings.ownership_strength, settings.max_rate_hz);
   InstallInjectionSignals();
-  planner.Loop();
-  planner.LogSummary();
-  return services::kExitOk;
+  for (uint64_t joins = 1;; ++joins) {
+    PlannerNode planner(node, settings, /*rejoining=*/joins > 1);
+    const LoopEnd end = planner.Loop();
+    planner.LogSummary();
+    if (end == LoopEnd::kShutdown) return services::kExitOk;
+    spdlog::info("joining the domain again (participant {})", joins + 1);
+  }
 }
 
 }  // namespace

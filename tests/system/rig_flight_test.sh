@@ -6,12 +6,16 @@
 #            hover check passes;
 #   servers  the same through two discovery servers;
 #   clocks   planner_b's host answers clock round trips 7.5 ms off (fault injection): the
-#            console reports that offset, and about 0 for the others (one clock here).
-# Usage: rig_flight_test.sh BIN_DIR REPO_DIR OUT_DIR [control|peers|servers|clocks ...]
+#            console reports that offset, and about 0 for the others (one clock here);
+#   rejoin   the primary's host loses its link for 2 s with initial peers: the standby
+#            flies, and once the link is back the primary is discovered and owns the
+#            trajectory again.
+# Usage: rig_flight_test.sh BIN_DIR REPO_DIR OUT_DIR [control|peers|servers|clocks|rejoin ...]
+# RIG_DEPLOY_DIR: the process configs of the rejoin mode (default REPO_DIR/deploy).
 set -euo pipefail
 bin="$1"; repo="$2"; out="$3/rig_flight"; shift 3
 modes=("$@")
-[ ${#modes[@]} -gt 0 ] || modes=(control peers servers clocks)
+[ ${#modes[@]} -gt 0 ] || modes=(control peers servers clocks rejoin)
 here="$(cd "$(dirname "$0")" && pwd)"
 source "$here/rig_common.sh"
 rig_skip_unless_root
@@ -85,6 +89,27 @@ for host, e in offsets.items():
 print("ok: clocks: planner_b %+.3f ms (7.5 injected), the others within %.3f ms of 0" % (
     offsets["planner_b"]["offset_ms"],
     max(abs(e["offset_ms"]) for h, e in offsets.items() if h != "planner_b")))
+EOF
+      ;;
+    rejoin)
+      cp "$repo/deploy/rig.deployment.pbtxt" "$out/rejoin.pbtxt"
+      cat >> "$out/rejoin.pbtxt" <<EOF
+config_dir: "${RIG_DEPLOY_DIR:-$repo/deploy}"
+fault { at_s: 4 kind: LINK_DOWN host: "planner_a" }
+fault { at_s: 6 kind: LINK_UP host: "planner_a" }
+EOF
+      rc=$(fly rejoin "$out/rejoin.pbtxt" --duration 14)
+      [ "$rc" = 0 ] || [ "$rc" = 3 ] || { tail -30 "$out/rejoin.txt"; fail "rejoin: exit $rc"; }
+      # The primary owns the trajectory again after LINK_UP, and is not silent at the end.
+      sed -n '/LINK_UP planner_a/,$p' "$out/rejoin.txt" > "$out/rejoin_after.txt"
+      grep -q "trajectory owner planner_b -> planner_a" "$out/rejoin_after.txt" ||
+        { grep -E "LINK|owner|domain" "$out/rejoin.txt"; fail "rejoin: the primary never owned the trajectory again"; }
+      python3 - "$out/rejoin.json" <<'EOF'
+import json, sys
+s = json.load(open(sys.argv[1]))
+assert "planner_a" not in s.get("silent_at_end", []), s.get("silent_at_end")
+print("ok: rejoin: the primary owned the trajectory again after its link returned; "
+      "silent at the end: %s" % (s.get("silent_at_end") or "none"))
 EOF
       ;;
     *) fail "unknown mode $mode" ;;
