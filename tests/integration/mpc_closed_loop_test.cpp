@@ -19,6 +19,7 @@
 #include "harrier/io_bridge/simulator.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/hover_mpc.hpp"
+#include "harrier/tracker/altitude_integrator.hpp"
 #include "harrier/tracker/controller.hpp"
 
 namespace harrier {
@@ -38,6 +39,9 @@ struct MpcRun {
   int cold_kept = 0;
   double final_x = 0.0;
   double final_z = 0.0;
+  double mean_z_last_5s = 0.0;
+  double last_z_outside_1cm_s = 0.0;  // the last time |z - z_target| > 1 cm
+  double integral_force_n = 0.0;      // the altitude integral at the end
 };
 
 // Defaults as deployed (deploy/planner_a.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
@@ -53,6 +57,11 @@ struct LoopOptions {
   double stall_at_s = -1.0;
   double stall_s = 0.0;
   double stall_every_s = 0.0;  // > 0: the stall repeats with this period from stall_at_s
+  double start_x_m = -6.0;
+  // An unannounced payload: the plant's mass and weight this fraction heavier than the
+  // model of the estimator, planner and tracker.
+  double payload_fraction = 0.0;
+  tracker::AltitudeIntegratorConfig integrator;  // ki 0: off
 };
 
 MpcRun RunMpcLoop(const LoopOptions& opt) {
@@ -60,9 +69,12 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   const double solve_period_s = opt.solve_period_s;
   const double duration_s = opt.duration_s;
   io_bridge::SimConfig sim_config;
-  sim_config.initial_state = model::DuctedFan::HoverState(-6.0, 0.0);
-  io_bridge::Simulator sim(sim_config);
+  sim_config.initial_state = model::DuctedFan::HoverState(opt.start_x_m, 0.0);
   const model::DuctedFan fan(sim_config.fan);
+  sim_config.fan.mass_kg *= 1.0 + opt.payload_fraction;
+  sim_config.fan.mg_eff_n *= 1.0 + opt.payload_fraction;
+  io_bridge::Simulator sim(sim_config);
+  tracker::AltitudeIntegrator integral(opt.integrator);
   estimator::EkfConfig ekf_config;
   estimator::Ekf ekf(fan, ekf_config);
   tracker::TrackerConfig tracker_config;
@@ -131,7 +143,10 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
           model::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, t - active->t0_s);
       ref = tracker::Reference{d.state, d.input, true};
     }
-    const model::InputVector u = ctrl.Compute(ekf.state(), ref);
+    const model::InputVector u =
+        ctrl.Compute(ekf.state(), ref, integral.FxbCorrection(ekf.state()(model::kTheta)));
+    integral.Update(ekf.state()(model::kZ), target.z_m, kControlPeriodS, u,
+                    tracker_config.u_min, tracker_config.u_max);
     if (std::getenv("HARRIER_MPC_LOOP_TRACE") != nullptr && k % 40 == 0) {
       std::printf("t %6.2f x %+7.3f z %+7.3f th %+7.2f vx %+6.3f thdot %+6.3f | xd %+7.3f zd %+7.3f thd %+7.2f vxd %+6.3f thdotd %+6.3f | ud %5.2f %+5.2f u %5.2f %+5.2f %s\n",
                   t, sim.truth()(0), sim.truth()(1), sim.truth()(2) * 180 / kPi, sim.truth()(3), sim.truth()(5), ref.x_d(0),
@@ -142,6 +157,9 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     ekf.SetInput(u);
     sim.Step(kControlPeriodS);
     run.peak_fxb_n = std::max(run.peak_fxb_n, sim.applied()(0));
+    const double z_err = sim.truth()(model::kZ) - target.z_m;
+    if (std::abs(z_err) > 0.01) run.last_z_outside_1cm_s = sim.time_s();
+    if (sim.time_s() >= duration_s - 5.0) run.mean_z_last_5s += z_err * kControlPeriodS / 5.0;
     if (sim.time_s() >= 20.0) {
       run.max_abs_x_after_20s = std::max(run.max_abs_x_after_20s, std::abs(sim.truth()(model::kX)));
       run.max_theta_err_deg_after_20s =
@@ -151,6 +169,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   }
   run.final_x = sim.truth()(model::kX);
   run.final_z = sim.truth()(model::kZ);
+  run.integral_force_n = integral.force_n();
   return run;
 }
 
@@ -229,6 +248,45 @@ TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
   // Then the fan is back in hover: |x| < 5 cm from 20 s on.
   EXPECT_LT(run.max_abs_x_after_20s, 0.05);
   EXPECT_LT(run.max_theta_err_deg_after_20s, 5.0);
+}
+
+TEST(MpcClosedLoopTest, TheAltitudeIntegralTakesOutAnUnannouncedPayload) {
+  // Given hover at the target with the plant 15 % heavier (mass and weight) than the model
+  // of the estimator, planner and tracker. Measured: without the integral the loop settles
+  // 14 cm low; with k_i = 2 N/(m s) (deploy/mpc_tracker.pbtxt) within 1 cm after ~7 s.
+  LoopOptions opt;
+  opt.start_x_m = 0.0;
+  opt.duration_s = 20.0;
+  opt.payload_fraction = 0.15;
+  const MpcRun without = RunMpcLoop(opt);
+  opt.integrator.ki_n_per_m_s = 2.0;
+  const MpcRun with = RunMpcLoop(opt);
+  std::printf("15 %% payload: mean z over the last 5 s %+.4f m without the integral, %+.4f m "
+              "with it (within 1 cm from %.2f s on, F_i %.3f N)\n",
+              without.mean_z_last_5s, with.mean_z_last_5s, with.last_z_outside_1cm_s,
+              with.integral_force_n);
+  EXPECT_GT(without.mean_z_last_5s, 0.05);
+  // Then z is within 1 cm of the target within 10 s and stays there, 3 mm on average
+  EXPECT_LT(with.last_z_outside_1cm_s, 10.0);
+  EXPECT_LT(std::abs(with.mean_z_last_5s), 0.003);
+  // And the integral holds about the missing weight, 0.15 m g_eff = 0.6 N
+  EXPECT_NEAR(with.integral_force_n, 0.15 * model::DuctedFanParams{}.mg_eff_n, 0.1);
+}
+
+TEST(MpcClosedLoopTest, TheSixMetreManeuverEndsAtTheTargetAltitude) {
+  // With the initial input tied to the previous plan, the plan's thrust is a state of the
+  // loop that nothing pulls back to hover: after the 6 m maneuver the loop settled 1.2 cm
+  // high with no model mismatch (measured), its plans' thrust just below hover and the
+  // tracker's feedback making up the rest. The altitude integral removes that offset.
+  LoopOptions opt;
+  opt.duration_s = 30.0;
+  opt.integrator.ki_n_per_m_s = 2.0;
+  const MpcRun run = RunMpcLoop(opt);
+  std::printf("6 m maneuver with the altitude integral: mean z over the last 5 s %+.4f m, "
+              "F_i %.3f N, max |x| after 20 s %.4f m\n",
+              run.mean_z_last_5s, run.integral_force_n, run.max_abs_x_after_20s);
+  EXPECT_LT(std::abs(run.mean_z_last_5s), 0.003);
+  EXPECT_LT(run.max_abs_x_after_20s, 0.05);
 }
 
 }  // namespace

@@ -4,7 +4,8 @@
 // computation is skipped), with the gain schedule K(theta_d) and the inner theta PD loop;
 // hover LQR at the mission target when there is no trajectory, or it is stale or past
 // its horizon. A watchdog publishes the safe command (mode WATCHDOG) while estimates are
-// missing.
+// missing. The altitude integral (altitude_integrator.hpp) adds to F_Xb and starts again
+// from zero on every mode change.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -26,6 +27,7 @@
 #include "harrier/services/node.hpp"
 #include "harrier/services/topics.hpp"
 #include "harrier/services/trajectory_conversions.hpp"
+#include "harrier/tracker/altitude_integrator.hpp"
 #include "harrier/tracker/controller.hpp"
 #include "harrier/tracker/mode_manager.hpp"
 #include "tracker_config.pb.h"
@@ -65,6 +67,14 @@ TrackerConfig TrackerConfigFrom(const config::Tracker& config) {
   if (config.has_theta_kp_n_per_rad()) tc.theta_kp_n_per_rad = config.theta_kp_n_per_rad();
   if (config.has_theta_kd_n_s_per_rad()) tc.theta_kd_n_s_per_rad = config.theta_kd_n_s_per_rad();
   return tc;
+}
+
+AltitudeIntegratorConfig IntegratorConfigFrom(const config::Tracker& config) {
+  AltitudeIntegratorConfig ic;
+  if (config.has_altitude_ki_n_per_m_s()) ic.ki_n_per_m_s = config.altitude_ki_n_per_m_s();
+  if (config.has_altitude_integral_band_m()) ic.band_m = config.altitude_integral_band_m();
+  if (config.has_altitude_integral_max_n()) ic.max_force_n = config.altitude_integral_max_n();
+  return ic;
 }
 
 ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {
@@ -116,6 +126,7 @@ int Run(const services::NodeOptions& node) {
   const TwoDofController controller(fan, TrackerConfigFrom(config));  // throws on a bad config
   ModeManager modes(fan.params(), ModeManagerConfigFrom(config));       // or a failed CARE
   modes.SetHoverTarget(config.target_x_m(), config.target_z_m());
+  AltitudeIntegrator integral(IntegratorConfigFrom(config));  // throws on a bad config
   const model::InputVector safe_command =
       config::VectorOr<2>(config.safe_command_n(), fan.HoverInput());
   const uint32_t vehicle_id = config.vehicle_id();
@@ -131,6 +142,7 @@ int Run(const services::NodeOptions& node) {
   std::mutex mutex;  // guards everything below, shared by the listener and watchdog threads
   msg::Command command;
   uint64_t computed = 0;
+  int64_t last_sample_ns = 0;  // of the last estimate, for the integral's step
   uint64_t trajectories_refused = 0;
   services::LogThrottle refuse_log(1.0);
 
@@ -152,7 +164,15 @@ int Run(const services::NodeOptions& node) {
     std::lock_guard<std::mutex> lock(mutex);
     const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), controller);
     LogChange(choice.change);
-    const model::InputVector u = controller.Compute(services::FromMsg(s), choice.reference);
+    if (choice.change) integral.Reset();
+    const model::StateVector x_hat = services::FromMsg(s);
+    const model::InputVector u = controller.Compute(
+        x_hat, choice.reference, integral.FxbCorrection(x_hat(model::kTheta)));
+    const double dt_s =
+        last_sample_ns == 0 ? 0.0 : 1e-9 * static_cast<double>(s.sample_time_ns() - last_sample_ns);
+    last_sample_ns = s.sample_time_ns();
+    integral.Update(x_hat(model::kZ), modes.target_z_m(), dt_s, u, controller.config().u_min,
+                    controller.config().u_max);
     services::ToMsg(u, &command);
     command.mode(ToMsg(modes.mode()));
     command.state_stamp_ns(s.header().stamp_ns());
@@ -185,6 +205,7 @@ int Run(const services::NodeOptions& node) {
     std::optional<ModeChange> change;
     if (!modes.OnWatchdogTick(now_ns, &change)) continue;
     LogChange(change);
+    if (change) integral.Reset();
     services::ToMsg(safe_command, &command);
     command.mode(ToMsg(modes.mode()));
     command.state_stamp_ns(0);
@@ -195,8 +216,10 @@ int Run(const services::NodeOptions& node) {
   }
   std::lock_guard<std::mutex> lock(mutex);
   spdlog::info("stopping: {} commands from estimates, {} watchdog commands, {} trajectories "
-               "refused, {} owner changes",
-               computed, watchdog_commands, trajectories_refused, modes.owner_changes());
+               "refused, {} owner changes; altitude integral {:.3f} N ({} steps held at the "
+               "thrust limit)",
+               computed, watchdog_commands, trajectories_refused, modes.owner_changes(),
+               integral.force_n(), integral.held_at_limit());
   return services::kExitOk;
 }
 

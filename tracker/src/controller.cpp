@@ -114,7 +114,8 @@ GainMatrix TwoDofController::Gain(const Reference& ref) const {
 }
 
 model::InputVector TwoDofController::Compute(const model::StateVector& x_hat,
-                                             const Reference& ref) const {
+                                             const Reference& ref,
+                                             double fxb_correction_n) const {
   model::InputVector u;
   if (!ref.u_d.allFinite()) {
     u = model_.HoverInput();
@@ -124,6 +125,7 @@ model::InputVector TwoDofController::Compute(const model::StateVector& x_hat,
     model::StateVector error = ref.x_d - x_hat;
     error(model::kTheta) = WrapAngle(error(model::kTheta));
     u = ref.u_d + Gain(ref) * error;
+    if (std::isfinite(fxb_correction_n)) u(model::kU0) += fxb_correction_n;
     if (ref.inner_loop) {
       u(model::kU1) += config_.theta_kp_n_per_rad * error(model::kTheta) +
                        config_.theta_kd_n_s_per_rad * error(model::kThetaDot);

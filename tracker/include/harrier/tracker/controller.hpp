@@ -59,10 +59,13 @@ class TwoDofController {
   /// Hover equilibrium at (x, z): theta = pi/2, rates zero, u_d = (m g_eff, 0).
   Reference HoverReference(double x_m, double z_m) const;
 
-  /// The saturated 2-DOF law. Never throws. Fallbacks (the documented safe commands): a
-  /// non-finite ref.u_d gives the hover input; a non-finite x_hat or ref.x_d drops the
-  /// feedback and gives sat(ref.u_d). Both are clamped to [u_min, u_max].
-  model::InputVector Compute(const model::StateVector& x_hat, const Reference& ref) const;
+  /// The saturated 2-DOF law. Never throws. fxb_correction_n (the altitude integral,
+  /// altitude_integrator.hpp) adds to F_Xb with the feedback. Fallbacks (the documented
+  /// safe commands): a non-finite ref.u_d gives the hover input; a non-finite x_hat or
+  /// ref.x_d drops the feedback and the correction and gives sat(ref.u_d). Both are clamped
+  /// to [u_min, u_max].
+  model::InputVector Compute(const model::StateVector& x_hat, const Reference& ref,
+                             double fxb_correction_n = 0.0) const;
 
   /// Feedback gain used for ref (the hover gain; the hook for a schedule K(x_d)).
   GainMatrix Gain(const Reference& ref) const;

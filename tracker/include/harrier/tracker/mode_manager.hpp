@@ -86,6 +86,8 @@ class ModeManager {
 
   /// Mission target of the hover fallback (world frame, z down) [m].
   void SetHoverTarget(double x_m, double z_m);
+  double target_x_m() const { return target_x_m_; }
+  double target_z_m() const { return target_z_m_; }
 
   /// The owning writer's newest sample replaces the trajectory in use.
   TrajectoryUpdate OnTrajectory(TrajectorySample sample);
