@@ -11,6 +11,7 @@ target_compile_options(harrier_spline PRIVATE ${HARRIER_WARNINGS})
 
 # harrier::model: vehicle models, flat maps, trajectory evaluation, CARE/LQR (Eigen only).
 add_library(harrier_model
+  src/customization.cpp
   src/ducted_fan.cpp
   src/ducted_fan_trajectory.cpp
   src/pvtol.cpp
@@ -25,6 +26,7 @@ if(BUILD_TESTING)
   harrier_test(harrier_model_test
     SOURCES
       test/bspline_test.cpp
+      test/customization_test.cpp
       test/ducted_fan_test.cpp
       test/pvtol_test.cpp
       test/lqr_test.cpp

@@ -9,6 +9,7 @@ add_subdirectory(examples)
 add_library(harrier_planner
   src/clf.cpp
   src/hover_mpc.cpp
+  src/plan_check.cpp
   src/receding_horizon_planner.cpp
 )
 add_library(harrier::planner ALIAS harrier_planner)

@@ -42,6 +42,7 @@
 #include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
+#include "harrier/planner/plan_check.hpp"
 #include "harrier/planner/receding_horizon_planner.hpp"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
@@ -80,6 +81,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_spline_order()) s.planner.mpc.spline.order = static_cast<int>(c.spline_order());
   if (c.has_spline_intervals()) s.planner.mpc.spline.intervals = static_cast<int>(c.spline_intervals());
   if (c.has_spline_multiplicity()) s.planner.mpc.spline.multiplicity = static_cast<int>(c.spline_multiplicity());
+  if (c.has_intermediate_points()) s.planner.mpc.intermediate_points = static_cast<int>(c.intermediate_points());
   s.planner.mpc.q_diag = config::VectorOr<6>(c.q_diag(), s.planner.mpc.q_diag);
   s.planner.mpc.r_diag = config::VectorOr<2>(c.r_diag(), s.planner.mpc.r_diag);
   if (c.has_clf_gamma()) s.planner.mpc.clf_gamma = c.clf_gamma();
@@ -305,9 +307,15 @@ void PlannerNode::Handle(const PlanStep& step, int64_t now_ns) {
 LoopEnd PlannerNode::Loop() {
   const int64_t silence_ns = static_cast<int64_t>(1e9 * settings_.rejoin_after_silence_s);
   const auto min_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / settings_.max_rate_hz));
-  // The solved plan as its message; a plan the message cannot carry is a failed solve.
+  // The solved plan as its message; a plan that leaves its bounds or enters a region
+  // between breakpoints (plan_check.hpp), or that the message cannot carry, is a failed solve.
   const RecedingHorizonPlanner::PublishCheck to_msg = [this](const PlannerSolution& s,
                                                               std::string* error) {
+    const PlanCheck check = CheckPlan(planner_.mpc_config(), s.trajectory);
+    if (!check.ok) {
+      *error = check.reason;
+      return false;
+    }
     return services::ToMsg(s.trajectory, &out_, error);
   };
   auto last_loop = std::chrono::steady_clock::now();

@@ -108,18 +108,140 @@ struct HoverTerminalCost {
   }
 };
 
-// Values (Phi / r_f, F_Xb, F_Zb) for the trajectory constraint rows.
-struct DynamicsAndInputs {
+// Phi / r_f [N] (the same units and scale as the input rows): the dynamics row.
+struct DynamicsRow {
   std::shared_ptr<FlatMapMemo> flat;
   template <typename T>
   bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    flat->InputsAndResidual(z, g + 1, g);
-    g[0] /= flat->params().r_f_m;  // Phi / r_f [N]: the same units and scale as the input rows
+    T u[2];
+    flat->InputsAndResidual(z, u, g);
+    g[0] /= flat->params().r_f_m;
     return true;
   }
 };
 
+// (F_Xb, F_Zb): the input rows.
+struct InputsRow {
+  std::shared_ptr<FlatMapMemo> flat;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
+    T phi;
+    flat->InputsAndResidual(z, g, &phi);
+    return true;
+  }
+};
+
+// Environment rows (HoverMpcConfig): positions are Z's (target-relative) plus the target.
+struct AltitudeRow {
+  std::shared_ptr<const HoverTarget> target;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
+    g[0] = z[3] + target->z_m;
+    return true;
+  }
+};
+
+struct CircleRow {
+  std::shared_ptr<const HoverTarget> target;
+  model::KeepOutCircle circle;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
+    const T dx = z[0] + (target->x_m - circle.x_m);
+    const T dz = z[3] + (target->z_m - circle.z_m);
+    g[0] = (dx * dx + dz * dz) / (circle.radius_m * circle.radius_m);
+    return true;
+  }
+};
+
+struct BoxRow {
+  std::shared_ptr<const HoverTarget> target;
+  model::KeepOutBox box;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
+    const double a = 0.5 * (box.x_max_m - box.x_min_m);
+    const double b = 0.5 * (box.z_max_m - box.z_min_m);
+    const T dx = (z[0] + (target->x_m - 0.5 * (box.x_min_m + box.x_max_m))) / a;
+    const T dz = (z[3] + (target->z_m - 0.5 * (box.z_min_m + box.z_max_m))) / b;
+    const T dx2 = dx * dx;
+    const T dz2 = dz * dz;
+    g[0] = 0.5 * (dx2 * dx2 + dz2 * dz2);
+    return true;
+  }
+};
+
+constexpr uint64_t kPositionsFlat = (uint64_t{1} << 0) | (uint64_t{1} << 3);
+
+ntg::PointConstraint AtLeastOne(std::unique_ptr<ntg::PointFunction> f) {
+  ntg::PointConstraint c;
+  c.function = std::move(f);
+  c.lower = Eigen::VectorXd::Constant(1, 1.0);
+  c.upper = Eigen::VectorXd::Constant(1, ntg::kInf);
+  c.also_between = true;  // a fast plan would jump a small region between breakpoints
+  return c;
+}
+
+void AddEnvironment(const HoverMpcConfig& cfg, const std::shared_ptr<const HoverTarget>& target,
+                    ntg::OcpProblem* p) {
+  constexpr int kFlat = model::kDuctedFanFlatDim;
+  if (std::isfinite(cfg.z_floor_m) || std::isfinite(cfg.z_ceiling_m)) {
+    ntg::PointConstraint c;
+    c.function = ntg::MakeAutoDiffPointFunction<1, kFlat>(AltitudeRow{target}, 0);
+    c.lower = Eigen::VectorXd::Constant(1, cfg.z_ceiling_m + cfg.region_margin_m);
+    c.upper = Eigen::VectorXd::Constant(1, cfg.z_floor_m - cfg.region_margin_m);
+    c.also_between = true;
+    p->trajectory_constraints.push_back(std::move(c));
+  }
+  for (model::KeepOutCircle k : cfg.circles) {
+    k.radius_m += cfg.region_margin_m;
+    p->trajectory_constraints.push_back(
+        AtLeastOne(ntg::MakeAutoDiffPointFunction<1, kFlat>(CircleRow{target, k}, kPositionsFlat)));
+  }
+  for (model::KeepOutBox b : cfg.boxes) {
+    b.x_min_m -= cfg.region_margin_m;
+    b.x_max_m += cfg.region_margin_m;
+    b.z_min_m -= cfg.region_margin_m;
+    b.z_max_m += cfg.region_margin_m;
+    p->trajectory_constraints.push_back(
+        AtLeastOne(ntg::MakeAutoDiffPointFunction<1, kFlat>(BoxRow{target, b}, kPositionsFlat)));
+  }
+}
+
+bool HasEnvironment(const HoverMpcConfig& cfg) {
+  return std::isfinite(cfg.z_floor_m) || std::isfinite(cfg.z_ceiling_m) || !cfg.circles.empty() ||
+         !cfg.boxes.empty();
+}
+
 }  // namespace
+
+HoverMpcConfig Customized(const HoverMpcConfig& base, const model::Customization& c) {
+  HoverMpcConfig cfg = base;
+  cfg.params = model::Customized(base.params, c);
+  if (c.q_diag) cfg.q_diag = *c.q_diag;
+  if (c.r_diag) cfg.r_diag = *c.r_diag;
+  if (c.clf_gamma) cfg.clf_gamma = *c.clf_gamma;
+  if (c.horizon_s) cfg.horizon_s = *c.horizon_s;
+  if (c.fxb_bounds) {
+    cfg.fxb_min_n = c.fxb_bounds->min_n;
+    cfg.fxb_max_n = c.fxb_bounds->max_n;
+  }
+  if (c.fzb_bounds) {
+    cfg.fzb_min_n = c.fzb_bounds->min_n;
+    cfg.fzb_max_n = c.fzb_bounds->max_n;
+  }
+  if (c.z_floor_m) cfg.z_floor_m = *c.z_floor_m;
+  if (c.z_ceiling_m) cfg.z_ceiling_m = *c.z_ceiling_m;
+  cfg.circles = c.circles;
+  cfg.boxes = c.boxes;
+  return cfg;
+}
+
+std::string ValidateCustomization(const HoverMpcConfig& base, const model::Customization& c,
+                                  double x_m, double z_m) {
+  std::string e = model::Validate(c, x_m, z_m);
+  if (!e.empty()) return e;
+  e = Customized(base, c).Validate();
+  return e.empty() ? e : "planner config." + e;
+}
 
 std::string HoverMpcConfig::Validate() const {
   auto bad = [](const char* f, double v, const char* rule) {
@@ -136,6 +258,9 @@ std::string HoverMpcConfig::Validate() const {
   }
   if (!(horizon_s > 0.0) || !std::isfinite(horizon_s)) return bad("horizon_s", horizon_s, "must be finite and > 0");
   if (num_breakpoints < 2) return bad("num_breakpoints", num_breakpoints, "must be >= 2");
+  if (intermediate_points < 0 || intermediate_points > 100) {
+    return bad("intermediate_points", intermediate_points, "must be in [0, 100]");
+  }
   if ((q_diag.array() < 0).any()) return "q_diag: entries must be >= 0";
   if ((r_diag.array() <= 0).any()) return "r_diag: entries must be > 0";
   if (!(clf_gamma >= 0.0)) return bad("clf_gamma", clf_gamma, "must be >= 0");
@@ -153,15 +278,26 @@ std::string HoverMpcConfig::Validate() const {
   if (!(params.mg_eff_n > fxb_min_n && params.mg_eff_n < fxb_max_n)) {
     return bad("fxb_max_n", fxb_max_n, "hover thrust m g_eff must lie strictly inside the F_Xb bounds");
   }
+  if (!(region_margin_m >= 0.0) || !std::isfinite(region_margin_m)) {
+    return bad("region_margin_m", region_margin_m, "must be finite and >= 0");
+  }
+  if (!(z_ceiling_m + 2.0 * region_margin_m < z_floor_m) || std::isnan(z_floor_m) ||
+      std::isnan(z_ceiling_m)) {
+    return bad("z_ceiling_m", z_ceiling_m, "must be above the floor (smaller z than z_floor_m)");
+  }
   e = solver.Validate();
   if (!e.empty()) return "solver." + e;
   return {};
 }
 
-ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf) {
+ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& clf,
+                                    std::shared_ptr<const HoverTarget> target) {
   const std::string err = cfg.Validate();
   if (!err.empty()) throw std::invalid_argument("MakeHoverMpcProblem(): config." + err);
   if (!clf.ok) throw std::invalid_argument("MakeHoverMpcProblem(): " + clf.message);
+  if (HasEnvironment(cfg) && !target) {
+    throw std::invalid_argument("MakeHoverMpcProblem(): an environment needs the target");
+  }
   ntg::OcpProblem p;
   const ntg::OutputSpec out{cfg.spline, model::kDuctedFanMaxDerivative};
   p.outputs = {out, out, out};
@@ -180,12 +316,20 @@ ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& c
   // Linear in Z: x_hat is Z's state part.
   p.final_cost = ntg::MakeAutoDiffPointFunction<6, model::kDuctedFanFlatDim>(
       HoverTerminalCost{clf.residual_matrix}, 0);
-  ntg::PointConstraint c;
-  c.function = ntg::MakeAutoDiffPointFunction<3, model::kDuctedFanFlatDim>(DynamicsAndInputs{flat},
-                                                                 model::kDuctedFanNonlinearFlat);
-  c.lower = Eigen::Vector3d(0.0, cfg.fxb_min_n, cfg.fzb_min_n);
-  c.upper = Eigen::Vector3d(0.0, cfg.fxb_max_n, cfg.fzb_max_n);
-  p.trajectory_constraints.push_back(std::move(c));
+  p.intermediate_points = cfg.intermediate_points;
+  ntg::PointConstraint dynamics;
+  dynamics.function = ntg::MakeAutoDiffPointFunction<1, model::kDuctedFanFlatDim>(
+      DynamicsRow{flat}, model::kDuctedFanNonlinearFlat);
+  dynamics.lower = Eigen::VectorXd::Zero(1);
+  dynamics.upper = Eigen::VectorXd::Zero(1);
+  p.trajectory_constraints.push_back(std::move(dynamics));
+  ntg::PointConstraint inputs;
+  inputs.function = ntg::MakeAutoDiffPointFunction<2, model::kDuctedFanFlatDim>(
+      InputsRow{flat}, model::kDuctedFanNonlinearFlat);
+  inputs.lower = Eigen::Vector2d(cfg.fxb_min_n, cfg.fzb_min_n);
+  inputs.upper = Eigen::Vector2d(cfg.fxb_max_n, cfg.fzb_max_n);
+  inputs.also_between = true;
+  p.trajectory_constraints.push_back(std::move(inputs));
   if (std::isfinite(cfg.max_z_excursion_m)) {
     // Target-relative z is flat entry 3 (outputs x, z, theta, each with 2 derivatives).
     Eigen::MatrixXd a = Eigen::MatrixXd::Zero(1, model::kDuctedFanFlatDim);
@@ -195,8 +339,10 @@ ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& c
                                                         Eigen::VectorXd::Zero(1));
     zc.lower = Eigen::VectorXd::Constant(1, -cfg.max_z_excursion_m);
     zc.upper = Eigen::VectorXd::Constant(1, cfg.max_z_excursion_m);
+    zc.also_between = true;
     p.trajectory_constraints.push_back(std::move(zc));
   }
+  AddEnvironment(cfg, target, &p);
   return p;
 }
 
@@ -205,7 +351,8 @@ HoverMpc::HoverMpc(const HoverMpcConfig& config) : config_(config) {
   if (!err.empty()) throw std::invalid_argument("HoverMpc(): config." + err);
   clf_ = ComputeHoverClf(config_.params, config_.q_diag, config_.r_diag, config_.clf_gamma);
   if (!clf_.ok) throw std::invalid_argument("HoverMpc(): " + clf_.message);
-  solver_ = std::make_unique<ntg::NtgSolver>(MakeHoverMpcProblem(config_, clf_), config_.solver);
+  solver_ = std::make_unique<ntg::NtgSolver>(MakeHoverMpcProblem(config_, clf_, target_),
+                                             config_.solver);
 }
 
 void HoverMpc::Reset() {
@@ -232,6 +379,7 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
     out.message = "Solve(): non-finite time, state, input or target";
     return out;
   }
+  *target_ = target;  // before any evaluation of the environment rows
   model::StateVector x_rel = x0;
   x_rel(model::kX) -= target.x_m;
   x_rel(model::kZ) -= target.z_m;

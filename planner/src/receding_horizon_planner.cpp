@@ -55,6 +55,19 @@ RecedingHorizonPlanner::RecedingHorizonPlanner(const RecedingHorizonConfig& conf
   if (!clock_) throw std::invalid_argument("RecedingHorizonPlanner(): no clock");
 }
 
+std::string RecedingHorizonPlanner::Reconfigure(const HoverMpcConfig& config) {
+  try {
+    HoverMpc next(config);  // validates; throws std::invalid_argument on a bad config
+    const model::InputVector hover = model::DuctedFan(config.params).HoverInput();
+    mpc_ = std::move(next);
+    config_.mpc = config;
+    hover_input_ = hover;
+    return {};
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+}
+
 void RecedingHorizonPlanner::StopPublishing() {
   publishing_ = false;
   consecutive_ok_ = 0;

@@ -7,6 +7,7 @@
 
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/ducted_fan_flat.hpp"
+#include "harrier/planner/plan_check.hpp"
 
 namespace harrier::planner {
 namespace {
@@ -188,6 +189,103 @@ TEST(HoverMpcTest, BadConfigThrowsAtConstruction) {
   HoverMpcConfig cfg;
   cfg.fxb_max_n = 3.0;  // below hover thrust
   EXPECT_THROW(HoverMpc{cfg}, std::invalid_argument);
+}
+
+// The deployed sizing (deploy/planner_a.pbtxt).
+HoverMpcConfig Deployed() {
+  HoverMpcConfig cfg;
+  cfg.num_breakpoints = 16;
+  cfg.spline.intervals = 8;
+  cfg.max_z_excursion_m = 0.7;
+  cfg.fzb_min_n = -3.0;
+  cfg.fzb_max_n = 3.0;
+  return cfg;
+}
+
+TEST(HoverMpcTest, InputBoundsHoldBetweenBreakpointsWithIntermediatePoints) {
+  // Given the 6 m cold solve, whose F_Xb rides its 9 N bound
+  for (int points : {0, 3}) {
+    HoverMpcConfig cfg = Deployed();
+    cfg.intermediate_points = points;
+    HoverMpc mpc(cfg);
+    const PlannerSolution s = mpc.Solve(0.0, Hover(-6.0, 0.0), model::InputVector(4.0, 0.0), {});
+    ASSERT_TRUE(s.ok()) << s.message;
+    const PlanCheck check = CheckPlan(cfg, s.trajectory);
+    std::printf("%d intermediate points: inputs outside their bounds by %.3f N at most\n", points,
+                check.worst_input_excess_n);
+    // Then without points between breakpoints it leaves them by more than 0.05 N, with 3
+    // it stays within 0.05 N of them
+    if (points == 0) {
+      EXPECT_GT(check.worst_input_excess_n, 0.05);
+    } else {
+      EXPECT_LE(check.worst_input_excess_n, 0.05);
+    }
+  }
+}
+
+TEST(HoverMpcTest, AKeepOutCircleOnThePathIsGoneAround) {
+  // Given the 6 m cold plan, and a 0.3 m circle centred on it half way through
+  HoverMpcConfig cfg = Deployed();
+  cfg.intermediate_points = 3;
+  const model::StateVector x0 = Hover(-6.0, 0.0);
+  const model::InputVector u0(4.0, 0.0);
+  const PlannerSolution free_plan = HoverMpc(cfg).Solve(0.0, x0, u0, {});
+  ASSERT_TRUE(free_plan.ok()) << free_plan.message;
+  const model::DesiredPoint mid =
+      model::EvaluateDuctedFanTrajectory(cfg.params, free_plan.trajectory, 0.5 * cfg.horizon_s);
+  cfg.circles = {{mid.state(model::kX), mid.state(model::kZ), 0.3}};
+  ASSERT_FALSE(CheckPlan(cfg, free_plan.trajectory).ok);
+  // When solved with the circle
+  HoverMpc mpc(cfg);
+  const PlannerSolution s = mpc.Solve(0.0, x0, u0, {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  const PlanCheck check = CheckPlan(cfg, s.trajectory);
+  std::printf("circle at (%.2f, %.2f) m: the plan's clearance %.3f m\n", mid.state(model::kX),
+              mid.state(model::kZ), check.min_clearance_m);
+  // Then the plan never enters it, on the fine grid too
+  EXPECT_TRUE(check.ok) << check.reason;
+  EXPECT_GE(check.min_clearance_m, 0.0);
+}
+
+TEST(HoverMpcTest, AnAltitudeFloorAndABoxHold) {
+  HoverMpcConfig cfg = Deployed();
+  cfg.intermediate_points = 3;
+  const model::StateVector x0 = Hover(-6.0, 0.0);
+  const model::InputVector u0(4.0, 0.0);
+  const PlannerSolution free_plan = HoverMpc(cfg).Solve(0.0, x0, u0, {});
+  ASSERT_TRUE(free_plan.ok()) << free_plan.message;
+  const model::DesiredPoint mid =
+      model::EvaluateDuctedFanTrajectory(cfg.params, free_plan.trajectory, 0.4 * cfg.horizon_s);
+  const double x = mid.state(model::kX), z = mid.state(model::kZ);
+  cfg.boxes = {{x - 0.2, x + 0.2, z - 0.2, z + 0.2}};
+  cfg.z_floor_m = 0.5;
+  ASSERT_FALSE(CheckPlan(cfg, free_plan.trajectory).ok);
+  const PlannerSolution s = HoverMpc(cfg).Solve(0.0, x0, u0, {});
+  ASSERT_TRUE(s.ok()) << s.message;
+  const PlanCheck check = CheckPlan(cfg, s.trajectory);
+  EXPECT_TRUE(check.ok) << check.reason;
+}
+
+TEST(PlanCheckTest, APlanCuttingACornerBetweenBreakpointsIsRefused) {
+  // Given a plan that is a straight line through a box, and a box that the breakpoints
+  // would miss: CheckPlan evaluates the fine grid
+  HoverMpcConfig cfg = Deployed();
+  HoverMpc mpc(cfg);
+  const PlannerSolution s = mpc.Solve(0.0, Hover(-6.0, 0.0), model::InputVector(4.0, 0.0), {});
+  ASSERT_TRUE(s.ok());
+  const double t = 0.5 * cfg.horizon_s / (cfg.num_breakpoints - 1);  // between t_0 and t_1
+  const model::DesiredPoint d = model::EvaluateDuctedFanTrajectory(cfg.params, s.trajectory, t);
+  const double x = d.state(model::kX), z = d.state(model::kZ);
+  cfg.boxes = {{x - 0.01, x + 0.01, z - 0.01, z + 0.01}};
+  const PlanCheck check = CheckPlan(cfg, s.trajectory);
+  EXPECT_FALSE(check.ok);
+  EXPECT_NE(check.reason.find("enters a keep-out region"), std::string::npos) << check.reason;
+  // And a bound that the plan's F_Xb exceeds is named
+  cfg.boxes.clear();
+  cfg.fxb_max_n = 5.0;
+  const PlanCheck bound = CheckPlan(cfg, s.trajectory);
+  EXPECT_FALSE(bound.ok);
+  EXPECT_NE(bound.reason.find("F_Xb leaves its bounds"), std::string::npos) << bound.reason;
 }
 
 }  // namespace

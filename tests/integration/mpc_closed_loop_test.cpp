@@ -9,16 +9,19 @@
 // prints the loop every 0.2 s.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>  // getenv: HARRIER_MPC_LOOP_TRACE=1 prints the loop every 0.2 s
 #include <limits>
 #include <optional>
+#include <vector>
 
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/io_bridge/simulator.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/hover_mpc.hpp"
+#include "harrier/planner/plan_check.hpp"
 #include "harrier/tracker/altitude_integrator.hpp"
 #include "harrier/tracker/controller.hpp"
 
@@ -42,6 +45,12 @@ struct MpcRun {
   double mean_z_last_5s = 0.0;
   double last_z_outside_1cm_s = 0.0;  // the last time |z - z_target| > 1 cm
   double integral_force_n = 0.0;      // the altitude integral at the end
+  double min_truth_clearance_m = std::numeric_limits<double>::infinity();
+  double worst_plan_input_excess_n = 0.0;  // CheckPlan over every converged plan
+  double min_plan_clearance_m = std::numeric_limits<double>::infinity();  // plans applied
+  int plans_refused = 0;  // CheckPlan failed: not applied
+  double solve_ms_p50 = 0.0;
+  double solve_ms_p99 = 0.0;
 };
 
 // Defaults as deployed (deploy/planner_a.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
@@ -62,6 +71,17 @@ struct LoopOptions {
   // model of the estimator, planner and tracker.
   double payload_fraction = 0.0;
   tracker::AltitudeIntegratorConfig integrator;  // ki 0: off
+  // The planner's solve budget: 0, none (this loop does not run in real time); a solve with
+  // many active region rows can take long, and the budget ends it as in the planner.
+  double max_solve_time_s = 0.0;
+  // Points between breakpoints for the input bounds and regions (HoverMpcConfig); the
+  // paper's problem has none.
+  int intermediate_points = 0;
+  // Refuse a plan that CheckPlan (plan_check.hpp) refuses, as the planner does before it
+  // publishes; the paper's problem is flown without the check.
+  bool check_plans = false;
+  std::vector<model::KeepOutCircle> circles;     // the planner's environment
+  std::vector<model::KeepOutBox> boxes;
 };
 
 MpcRun RunMpcLoop(const LoopOptions& opt) {
@@ -90,9 +110,16 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   // output. With 4 intervals (8 coefficients) at 11 breakpoints the plan violates the pitch
   // dynamics between breakpoints and this loop limit-cycles at +-0.3 m even from hover.
   mpc.num_breakpoints = 16;
+  mpc.intermediate_points = opt.intermediate_points;
   mpc.spline.intervals = 8;
   mpc.max_z_excursion_m = 0.7;  // the stand's travel, as deployed
+  mpc.solver.max_solve_time_s = opt.max_solve_time_s;
   mpc.cold_check_ratio = opt.cold_check_ratio;
+  mpc.circles = opt.circles;
+  mpc.boxes = opt.boxes;
+  model::Customization environment;
+  environment.circles = opt.circles;
+  environment.boxes = opt.boxes;
   planner::HoverMpc rhc(mpc);
 
   std::optional<planner::PlannerSolution> active;   // applied trajectory
@@ -103,6 +130,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   const planner::HoverTarget target{0.0, 0.0};
   const int steps = static_cast<int>(std::lround(duration_s / kControlPeriodS));
   double next_stall_s = opt.stall_at_s >= 0.0 ? opt.stall_at_s : kInf;
+  std::vector<double> solve_ms;
   for (int k = 0; k < steps; ++k) {
     const double t = sim.time_s();
     if (t >= next_stall_s) {
@@ -126,8 +154,18 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
       }
       planner::PlannerSolution s = rhc.Solve(t, ekf.state(), u_prev, target);
       ++run.solves;
+      solve_ms.push_back(1e3 * s.solve_time_s);
       run.cold_checks += s.cold_checked ? 1 : 0;
       run.cold_kept += s.cold_kept ? 1 : 0;
+      if (s.ok() && opt.check_plans) {
+        const planner::PlanCheck check = planner::CheckPlan(mpc, s.trajectory);
+        run.worst_plan_input_excess_n = std::max(run.worst_plan_input_excess_n, check.worst_input_excess_n);
+        if (check.ok) run.min_plan_clearance_m = std::min(run.min_plan_clearance_m, check.min_clearance_m);
+        if (!check.ok) {
+          ++run.plans_refused;
+          s.status = ntg::NtgStatus::kNumericalFailure;
+        }
+      }
       if (s.ok()) {
         s.t0_s = t;
         pending = std::move(s);
@@ -157,6 +195,9 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     ekf.SetInput(u);
     sim.Step(kControlPeriodS);
     run.peak_fxb_n = std::max(run.peak_fxb_n, sim.applied()(0));
+    run.min_truth_clearance_m = std::min(
+        run.min_truth_clearance_m,
+        model::RegionClearance(environment, sim.truth()(model::kX), sim.truth()(model::kZ)));
     const double z_err = sim.truth()(model::kZ) - target.z_m;
     if (std::abs(z_err) > 0.01) run.last_z_outside_1cm_s = sim.time_s();
     if (sim.time_s() >= duration_s - 5.0) run.mean_z_last_5s += z_err * kControlPeriodS / 5.0;
@@ -170,6 +211,11 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   run.final_x = sim.truth()(model::kX);
   run.final_z = sim.truth()(model::kZ);
   run.integral_force_n = integral.force_n();
+  if (!solve_ms.empty()) {
+    std::sort(solve_ms.begin(), solve_ms.end());
+    run.solve_ms_p50 = solve_ms[solve_ms.size() / 2];
+    run.solve_ms_p99 = solve_ms[solve_ms.size() * 99 / 100];
+  }
   return run;
 }
 
@@ -248,6 +294,28 @@ TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
   // Then the fan is back in hover: |x| < 5 cm from 20 s on.
   EXPECT_LT(run.max_abs_x_after_20s, 0.05);
   EXPECT_LT(run.max_theta_err_deg_after_20s, 5.0);
+}
+
+TEST(MpcClosedLoopTest, TheVehicleNeverEntersAKeepOutCircleOnItsPath) {
+  // Given a 0.3 m circle on the straight line from the start to the target, and the
+  // deployed 0.2 s solve budget. Measured: the truth kept 5.0 cm from it (the planner's
+  // region margin), 3 of 2100 solves failed, none refused by CheckPlan.
+  LoopOptions opt;
+  opt.max_solve_time_s = 0.2;
+  opt.intermediate_points = 3;
+  opt.check_plans = true;
+  opt.circles = {{-3.0, 0.0, 0.3}};
+  const MpcRun run = RunMpcLoop(opt);
+  std::printf("keep-out circle: truth clearance min %.4f m, plans' %.4f m, worst plan input excess "
+              "%.3f N, %d plans refused, %d failures of %d solves, solve p50 %.2f ms, p99 %.2f ms, "
+              "max |x| after 20 s %.4f m\n",
+              run.min_truth_clearance_m, run.min_plan_clearance_m, run.worst_plan_input_excess_n,
+              run.plans_refused, run.failures, run.solves, run.solve_ms_p50, run.solve_ms_p99,
+              run.max_abs_x_after_20s);
+  EXPECT_GT(run.min_truth_clearance_m, 0.0);
+  EXPECT_GE(run.min_plan_clearance_m, 0.0);  // of the plans that CheckPlan passed
+  EXPECT_LT(run.failures, run.solves / 100);
+  EXPECT_LT(run.max_abs_x_after_20s, 0.05);
 }
 
 TEST(MpcClosedLoopTest, TheAltitudeIntegralTakesOutAnUnannouncedPayload) {

@@ -33,13 +33,22 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
   num_outputs_ = static_cast<int>(problem_.outputs.size());
   num_flat_ = problem_.NumFlat();
   fixed_horizon_s_ = problem_.horizon_s;
-  const int n_pts = problem_.num_breakpoints;
-  s_.resize(n_pts);
-  quad_w_.resize(n_pts);
-  for (int i = 0; i < n_pts; ++i) {
-    s_[i] = static_cast<double>(i) / (n_pts - 1);
-    quad_w_[i] = (i == 0 || i == n_pts - 1 ? 0.5 : 1.0) / (n_pts - 1);  // trapezoid on [0,1]
+  // Evaluation points: the breakpoints and, between neighbours, intermediate_points more
+  // that carry only the rows of also_between constraints (no cost: weight 0).
+  const int n_bp = problem_.num_breakpoints;
+  const int m = std::max(problem_.intermediate_points, 0);
+  std::vector<bool> is_breakpoint;
+  for (int b = 0; b < n_bp; ++b) {
+    s_.push_back(static_cast<double>(b) / (n_bp - 1));
+    quad_w_.push_back((b == 0 || b == n_bp - 1 ? 0.5 : 1.0) / (n_bp - 1));  // trapezoid on [0,1]
+    is_breakpoint.push_back(true);
+    for (int q = 1; b + 1 < n_bp && q <= m; ++q) {
+      s_.push_back((b + static_cast<double>(q) / (m + 1)) / (n_bp - 1));
+      quad_w_.push_back(0.0);
+      is_breakpoint.push_back(false);
+    }
   }
+  const int n_pts = static_cast<int>(s_.size());
   int var = 0;
   for (int j = 0; j < num_outputs_; ++j) {
     const OutputSpec& out = problem_.outputs[j];
@@ -105,7 +114,9 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
     res += f->NumValues();
   };
   add_cost(problem_.initial_cost.get(), 0, Kind::kCost);
-  for (int i = 0; i < n_pts; ++i) add_cost(problem_.integrated_cost.get(), i, Kind::kQuadratureCost);
+  for (int i = 0; i < n_pts; ++i) {
+    if (is_breakpoint[i]) add_cost(problem_.integrated_cost.get(), i, Kind::kQuadratureCost);
+  }
   add_cost(problem_.final_cost.get(), n_pts - 1, Kind::kCost);
   int rows = 0;
   auto add_constraint = [&](const PointConstraint& c, int point) {
@@ -115,7 +126,9 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
   };
   for (const auto& c : problem_.initial_constraints) add_constraint(c, 0);
   for (int i = 0; i < n_pts; ++i) {
-    for (const auto& c : problem_.trajectory_constraints) add_constraint(c, i);
+    for (const auto& c : problem_.trajectory_constraints) {
+      if (is_breakpoint[i] || c.also_between) add_constraint(c, i);
+    }
   }
   for (const auto& c : problem_.final_constraints) add_constraint(c, n_pts - 1);
   num_constraint_rows_ = rows;
@@ -261,7 +274,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
   Eigen::Map<Eigen::MatrixXd> jac(jacobian, num_residuals(), num_variables_);
   if (jacobian != nullptr) jac.setZero();
 
-  const int n_pts = problem_.num_breakpoints;
+  const int n_pts = static_cast<int>(s_.size());
   std::vector<double>& inv_pow = inv_pow_;  // T^-d
   inv_pow[0] = 1.0;
   for (size_t d = 1; d < inv_pow.size(); ++d) inv_pow[d] = inv_pow[d - 1] / horizon;
@@ -363,7 +376,7 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
   std::vector<int> differenced;  // the flat entries differenced at a breakpoint
   differenced.reserve(nf);
   std::vector<std::pair<size_t, uint64_t>> curved;  // (term, mask) with curvature there
-  for (int i = 0; i < problem_.num_breakpoints; ++i) {
+  for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
       for (int d = 0; d <= max_der_[j]; ++d) {
@@ -475,7 +488,7 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
   const double horizon = Horizon(v);
   double viol = 0.0;
   lambda_new->resize(num_constraint_rows_);
-  for (int i = 0; i < problem_.num_breakpoints; ++i) {
+  for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
     for (const Term& term : terms_[i]) {
       if (term.kind != Kind::kConstraint) continue;
       first_constraint = std::min(first_constraint, term.residual_offset);
@@ -485,7 +498,7 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
   // Constraint values: re-evaluate g at each point (cheap, no Jacobian). EvaluateColMajor()
   // above has left c_ (the full coefficients) and inv_pow_ (T^-d) set for v.
   const std::vector<double>& inv_pow = inv_pow_;
-  for (int i = 0; i < problem_.num_breakpoints; ++i) {
+  for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
     for (int j = 0; j < num_outputs_; ++j) {
       for (int d = 0; d <= max_der_[j]; ++d) {
         z_(flat_offset_[j] + d) = inv_pow[d] * basis_[i][j].row(d).dot(c_[j]);

@@ -99,6 +99,9 @@ std::string OcpProblem::Validate() const {
   if (num_breakpoints < 2) {
     return "num_breakpoints = " + std::to_string(num_breakpoints) + ": must be >= 2";
   }
+  if (intermediate_points < 0 || intermediate_points > 100) {
+    return "intermediate_points = " + std::to_string(intermediate_points) + ": must be in [0, 100]";
+  }
   if (!(horizon_s > 0.0) || !std::isfinite(horizon_s)) {
     return "horizon_s = " + std::to_string(horizon_s) + ": must be finite and > 0";
   }

@@ -335,6 +335,12 @@ class NtgSolver::SqpIteration {
   NtgEvaluator& e_;
   Backend& b_;
   const std::chrono::steady_clock::time_point start_;
+  // When the solve's time budget ends (never without one): the QPs stop there too.
+  std::chrono::steady_clock::time_point Deadline() const {
+    if (!(options_.max_solve_time_s > 0.0)) return std::chrono::steady_clock::time_point::max();
+    return start_ + std::chrono::duration_cast<std::chrono::steady_clock::duration>(
+                        std::chrono::duration<double>(options_.max_solve_time_s));
+  }
   NtgResult* result_;
   const RawConstraintsScope raw_;
   const int n_, m_r_, m_g_, n_eq_, n_in_;
@@ -425,6 +431,12 @@ NtgStatus NtgSolver::SqpIteration::Run(std::string* failure) {
     if (relinearise_) Linearise();
     BuildQp();
     if (!SolveQp()) {
+      if (qp_.timed_out) {
+        *failure = "time limit of " + std::to_string(budget_s) + " s inside the QP of SQP iteration " +
+                   std::to_string(it);
+        status = NtgStatus::kTimeLimit;
+        break;
+      }
       *failure = "QP infeasible or singular at SQP iteration " + std::to_string(it);
       break;
     }
@@ -615,7 +627,7 @@ void NtgSolver::SqpIteration::Clip(Eigen::MatrixXd* h) {
 // dropped one of them; elastic when infeasible. False when no QP could be solved.
 bool NtgSolver::SqpIteration::SolveQp() {
   const std::vector<int> active_start = active_;
-  qp_ = SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_);
+  qp_ = SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_, Deadline());
   result_->inner_iterations += qp_.iterations;
   if (!augmented_.empty()) {
     // A bound the QP dropped was not in the null space the sigma term assumed, so this
@@ -631,7 +643,7 @@ bool NtgSolver::SqpIteration::SolveQp() {
       UseEqModel();
       Clip(&h_);
       active_ = active_start;
-      qp_ = SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_);
+      qp_ = SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_, Deadline());
       result_->inner_iterations += qp_.iterations;
     }
   }
@@ -642,7 +654,8 @@ bool NtgSolver::SqpIteration::SolveQp() {
     // a solution it jumps to another basin.
     elastic_penalty_ = std::max(1e4, 10.0 * rho_regular_);
     h_.diagonal() += std::max(0.0, 0.1 - damping_) * scale_;
-    qp_ = SolveElasticQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, elastic_penalty_, &active_);
+    qp_ = SolveElasticQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, elastic_penalty_, &active_,
+                         Deadline());
     result_->inner_iterations += qp_.iterations;
   }
   if (!qp_.ok) return false;
@@ -755,7 +768,7 @@ bool NtgSolver::SqpIteration::SecondOrderCorrection() {
   std::vector<int> active_soc = b_.sqp_active;
   // The sigma term's linear part follows the corrected right-hand side.
   const Eigen::VectorXd q_soc = SigmaLinear(augmented_);
-  const DenseQpResult soc = SolveDenseQp(h_, q_soc, a_eq_, b_eq_, a_in_, b_in_, &active_soc);
+  const DenseQpResult soc = SolveDenseQp(h_, q_soc, a_eq_, b_eq_, a_in_, b_in_, &active_soc, Deadline());
   result_->inner_iterations += soc.iterations;
   return soc.ok && TryStep(soc.x, true);
 }

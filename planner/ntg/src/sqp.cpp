@@ -235,7 +235,8 @@ class DualActiveSet {
 DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
                            const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
                            const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
-                           std::vector<int>* active_in) {
+                           std::vector<int>* active_in,
+                           std::chrono::steady_clock::time_point deadline) {
   DenseQpResult out;
   const int n = static_cast<int>(h.rows());
   const int n_eq = static_cast<int>(a_eq.rows());
@@ -261,6 +262,10 @@ DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
   for (out.iterations = 0; out.iterations < max_iterations; ++out.iterations) {
     const int p = set.MostViolated();
     if (p < 0) break;
+    if (std::chrono::steady_clock::now() > deadline) {
+      out.timed_out = true;
+      return out;
+    }
     if (!set.Add(p)) return out;
   }
   if (out.iterations >= max_iterations || !set.DependentEqualitiesHold()) return out;
@@ -285,7 +290,8 @@ DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
 DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
                              const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
                              const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
-                             double penalty, std::vector<int>* active_in) {
+                             double penalty, std::vector<int>* active_in,
+                             std::chrono::steady_clock::time_point deadline) {
   const int n = static_cast<int>(h.rows());
   const int n_eq = static_cast<int>(a_eq.rows());
   const int n_in = static_cast<int>(a_in.rows());
@@ -305,9 +311,10 @@ DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
   be_in.head(n_in) = b_in;
   std::vector<int> active;
   for (int k = 0; k < n_in; ++k) active.push_back(n_in + k);  // start with every s = 0
-  DenseQpResult r = SolveDenseQp(he, qe, ae_eq, b_eq, ae_in, be_in, &active);
+  DenseQpResult r = SolveDenseQp(he, qe, ae_eq, b_eq, ae_in, be_in, &active, deadline);
   DenseQpResult out;
   out.iterations = r.iterations;
+  out.timed_out = r.timed_out;
   if (!r.ok) return out;
   out.x = r.x.head(n);
   out.u_eq = r.u_eq;

@@ -8,6 +8,7 @@
 // by the dual active-set method of Goldfarb and Idnani (1983), started from a given
 // active set (the previous iteration's or solve's).
 #include <cstdio>
+#include <chrono>
 #include <vector>
 
 #include <Eigen/Core>
@@ -32,11 +33,16 @@ struct DenseQpResult {
   int iterations = 0;
   bool ok = false;
   double slack_l1 = 0.0;  // SolveElasticQp: sum of the inequality slacks
+  bool timed_out = false;  // the deadline passed
 };
+/// deadline: past it the QP gives up (ok false, timed_out true); a dense QP with many
+/// inequality rows can need many factorisations, and the solve's time budget must hold.
 DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
                            const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
                            const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
-                           std::vector<int>* active_in);
+                           std::vector<int>* active_in,
+                           std::chrono::steady_clock::time_point deadline =
+                               std::chrono::steady_clock::time_point::max());
 
 /// Elastic mode for an infeasible QP: the inequality rows become A_in x + s >= b_in,
 /// s >= 0, and penalty * sum(s) + 1/2 eps |s|^2 joins the objective (l1 exact penalty).
@@ -44,6 +50,8 @@ DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
 DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
                              const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
                              const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
-                             double penalty, std::vector<int>* active_in);
+                             double penalty, std::vector<int>* active_in,
+                             std::chrono::steady_clock::time_point deadline =
+                                 std::chrono::steady_clock::time_point::max());
 
 }  // namespace harrier::ntg

@@ -7,13 +7,21 @@
 //        x(0) = x0 (eliminated exactly), optionally u(0) = u_prev(t_i) (sec. 5.3: the
 //        initial-input tie, eliminated by fixing x''(0), z''(0))
 //   x_hat = (x - x_T, z - z_T, theta - pi/2, x', z', theta'),  u_hat = (F_Xb - m g_eff, F_Zb)
+//   and the environment (model/customization.hpp) at every breakpoint:
+//        z_ceiling <= z(t_i) <= z_floor,
+//        |p(t_i) - c|^2 / r^2 >= 1                      for each keep-out circle,
+//        ((dx / a)^4 + (dz / b)^4) / 2 >= 1              for each keep-out box (centre c,
+//        half sizes a, b): a rounded square through the box's corners, which contains it.
 //
 // The model does not depend on the position (x, z), so the problem is solved in
 // target-relative coordinates and the returned spline is shifted back (a B-spline plus a
 // constant is the same spline with every coefficient plus that constant).
 #include <Eigen/Core>
+#include <memory>
 #include <string>
+#include <vector>
 
+#include "harrier/model/customization.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/ducted_fan_trajectory.hpp"
 #include "harrier/model/types.hpp"
@@ -30,6 +38,10 @@ struct HoverMpcConfig {
   // input tie eliminated): a square system with no freedom left for the cost, which the
   // AL cannot drive below ~3e-5 (docs/ntg.md). 11 leaves 5 degrees of freedom.
   int num_breakpoints = 11;
+  // Points between neighbouring breakpoints where the input bounds, the z excursion and
+  // the environment are enforced as well (the dynamics and the cost stay at the
+  // breakpoints): without them a plan may leave its input bounds between breakpoints.
+  int intermediate_points = 0;
   model::BSplineSpec spline{5, 4, 4};  // quartic, C3, 4 intervals: 8 coefficients per output
   Eigen::Matrix<double, 6, 1> q_diag =
       (Eigen::Matrix<double, 6, 1>() << 4, 15, 4, 1, 3, 0.3).finished();
@@ -53,22 +65,41 @@ struct HoverMpcConfig {
   // 0: never.
   double cold_check_ratio = 2.0;
   double cold_check_floor = 0.02;
+  // Environment, world frame (z down); none by default. Enforced at the breakpoints with
+  // every region grown by region_margin_m (the tracking error, and the path between
+  // breakpoints, which CheckPlan checks against the regions themselves).
+  double region_margin_m = 0.05;
+  double z_floor_m = ntg::kInf;
+  double z_ceiling_m = -ntg::kInf;
+  std::vector<model::KeepOutCircle> circles;
+  std::vector<model::KeepOutBox> boxes;
   ntg::NtgOptions solver;
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
 };
 
-/// The NTG problem in target-relative coordinates with x0 = hover at the origin (set the
-/// initial values before solving). Throws std::invalid_argument on a bad config or CLF.
-/// Its stage cost and constraint rows share a memo of the flat map: evaluate one problem
-/// from one thread at a time (as NtgSolver does).
-ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& config, const HoverClf& clf);
-
 struct HoverTarget {
   double x_m = 0.0;  // hover position, world frame (z down)
   double z_m = 0.0;
 };
+
+/// The NTG problem in target-relative coordinates with x0 = hover at the origin (set the
+/// initial values before solving). The environment rows read the target from `target`
+/// when they are evaluated (required when the config has an environment). Throws
+/// std::invalid_argument on a bad config or CLF. Its stage cost and constraint rows share a
+/// memo of the flat map: evaluate one problem from one thread at a time (as NtgSolver does).
+ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& config, const HoverClf& clf,
+                                    std::shared_ptr<const HoverTarget> target = nullptr);
+
+/// `base` with the mission, condition and environment overrides of `c` (not validated:
+/// HoverMpc's constructor does that).
+HoverMpcConfig Customized(const HoverMpcConfig& base, const model::Customization& c);
+
+/// The customization's own rules (model::Validate) and those of the config it makes.
+/// Empty when it can be applied with the vehicle at (x_m, z_m), else the reason.
+std::string ValidateCustomization(const HoverMpcConfig& base, const model::Customization& c,
+                                  double x_m, double z_m);
 
 struct PlannerSolution {
   ntg::NtgStatus status = ntg::NtgStatus::kInvalidInput;
@@ -110,6 +141,7 @@ class HoverMpc {
 
   HoverMpcConfig config_;
   HoverClf clf_;
+  std::shared_ptr<HoverTarget> target_ = std::make_shared<HoverTarget>();  // the rows' view
   std::unique_ptr<ntg::NtgSolver> solver_;
   bool has_previous_ = false;
   double reference_cost_ = 0.0;  // lowest cost since the last Lyapunov check

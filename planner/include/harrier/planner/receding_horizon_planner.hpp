@@ -102,6 +102,12 @@ class RecedingHorizonPlanner {
   PlanStep Step(const std::optional<Estimate>& estimate, const HoverTarget& target,
                 int64_t now_ns, const PublishCheck& check);
 
+  /// Replaces the MPC's problem between solves (an online customization). The next solve
+  /// starts cold; publishing and the warm-up count carry on. Empty on success, else the
+  /// reason the config was refused, and the previous problem stays in force.
+  std::string Reconfigure(const HoverMpcConfig& config);
+  const HoverMpcConfig& mpc_config() const { return config_.mpc; }
+
   bool publishing() const { return publishing_; }
   bool injecting() const { return injecting_; }
   /// Converged solves in a row (the warm-up count).

@@ -118,11 +118,17 @@ struct PointConstraint {
   std::unique_ptr<PointFunction> function;
   Eigen::VectorXd lower;
   Eigen::VectorXd upper;
+  // Also at the OcpProblem's intermediate points (trajectory constraints only). For
+  // inequalities that must hold along the path, not only at the breakpoints: each extra
+  // point adds rows but, unlike a breakpoint, no cost term.
+  bool also_between = false;
 };
 
 struct OcpProblem {
   std::vector<OutputSpec> outputs;
   int num_breakpoints = 16;  // uniform over [0, T], both ends included
+  // Evaluation points between neighbouring breakpoints for also_between constraints.
+  int intermediate_points = 0;
   double horizon_s = 1.0;    // T; the initial guess when free_final_time
   bool free_final_time = false;
 
