@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <memory>
 #include <vector>
 
 #include "harrier/examples/min_time.hpp"
@@ -59,6 +60,28 @@ TEST(EvaluatorTest, NonlinearFlatMasksAreExact) {
   ASSERT_TRUE(clf.ok) << clf.message;
   ExpectNonlinearFlatMasksExact(planner::MakeHoverMpcProblem(cfg, clf));
   ExpectNonlinearFlatMasksExact(examples::MakeMinTimeProblem(examples::MinTimeConfig{}));
+  // And the environment rows (altitude, circle, box) of a target away from the origin
+  cfg.z_floor_m = 0.8;
+  cfg.z_ceiling_m = -0.8;
+  cfg.circles = {{-3.0, 0.1, 0.3}};
+  cfg.boxes = {{-2.0, -1.5, -0.4, 0.2}};
+  const auto target = std::make_shared<planner::HoverTarget>(planner::HoverTarget{0.5, -0.1});
+  ExpectNonlinearFlatMasksExact(planner::MakeHoverMpcProblem(cfg, clf, target));
+}
+
+TEST(EvaluatorTest, RowsBetweenBreakpointsAreAddedForAlsoBetweenConstraintsOnly) {
+  // Given the hover MPC with 16 breakpoints: 1 dynamics row and 2 input rows per breakpoint
+  planner::HoverMpcConfig cfg;
+  cfg.num_breakpoints = 16;
+  const planner::HoverClf clf = planner::ComputeHoverClf(cfg.params, cfg.q_diag, cfg.r_diag, cfg.clf_gamma);
+  const NtgEvaluator plain(planner::MakeHoverMpcProblem(cfg, clf));
+  EXPECT_EQ(plain.NumConstraintRows(), 16 * 3);
+  // When 3 points are added between neighbouring breakpoints
+  cfg.intermediate_points = 3;
+  const NtgEvaluator dense(planner::MakeHoverMpcProblem(cfg, clf));
+  // Then only the input rows (also_between) appear there, and no cost term
+  EXPECT_EQ(dense.NumConstraintRows(), 16 * 3 + 15 * 3 * 2);
+  EXPECT_EQ(dense.NumCostResiduals(), plain.NumCostResiduals());
 }
 
 TEST(EvaluatorTest, LagrangianCurvatureMatchesDifferencedGradient) {

@@ -57,6 +57,28 @@ TEST(DenseQpTest, InfeasibleQpIsReportedAndElasticModeSolvesIt) {
   EXPECT_NEAR(e.slack_l1, 1.0, 1e-6);  // the violation is shared, not removed
 }
 
+TEST(DenseQpTest, StopsAtItsDeadline) {
+  // Given the small QP above, which needs one active-set change, and a deadline passed
+  const Eigen::MatrixXd h = Eigen::MatrixXd::Identity(3, 3);
+  const Eigen::Vector3d q(-1, -2, -3);
+  const Eigen::MatrixXd a_eq = Eigen::RowVector3d(1, 1, 1);
+  const Eigen::VectorXd b_eq = Eigen::VectorXd::Constant(1, 1.0);
+  const Eigen::MatrixXd a_in = Eigen::RowVector3d(0, 0, -1);
+  const Eigen::VectorXd b_in = Eigen::VectorXd::Constant(1, -0.2);
+  std::vector<int> active;
+  const auto past = std::chrono::steady_clock::now() - std::chrono::seconds(1);
+  // Then it gives up and says why, in the elastic mode too
+  const DenseQpResult r = SolveDenseQp(h, q, a_eq, b_eq, a_in, b_in, &active, past);
+  EXPECT_FALSE(r.ok);
+  EXPECT_TRUE(r.timed_out);
+  const DenseQpResult e = SolveElasticQp(h, q, a_eq, b_eq, a_in, b_in, 1e3, &active, past);
+  EXPECT_FALSE(e.ok);
+  EXPECT_TRUE(e.timed_out);
+  // And without a deadline it solves
+  active.clear();
+  EXPECT_TRUE(SolveDenseQp(h, q, a_eq, b_eq, a_in, b_in, &active).ok);
+}
+
 TEST(SqpBackendTest, HoverMpcReachesTheAugmentedLagrangianOptimum) {
   // Given the hover MPC (T = 3 s) from a 6 m offset, solved cold by both back ends.
   planner::HoverMpcConfig sqp_cfg;
