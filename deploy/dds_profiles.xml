@@ -114,6 +114,21 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_reader>
+    <!-- Customization: the newest version in force reaches a late joiner. -->
+    <data_writer profile_name="customization_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="customization_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_reader>
     <data_writer profile_name="trajectory_writer">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>100</depth></historyQos></topic>
       <!-- A lost sample holds back the ones after it until it is repaired, and a repair

@@ -10,6 +10,7 @@ target_compile_options(harrier_runtime PRIVATE ${HARRIER_WARNINGS})
 # conversions, logging, latency statistics.
 add_library(harrier_services STATIC
   src/conversions.cpp
+  src/customization_conversions.cpp
   src/trajectory_conversions.cpp
   src/dds.cpp
   src/log.cpp

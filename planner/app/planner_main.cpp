@@ -19,6 +19,11 @@
 // only when the planner is dead, hung or failing: a failed solve, a stop or a plan older
 // than 250 ms ends the republishing, and the deadline hands the vehicle to the standby.
 //
+// Customization (customization.idl): the newest version received is validated against the
+// start-up config and the newest estimate (a keep-out region must not contain the vehicle)
+// and applied between two solves; the status carries the version in force, or the newest
+// refused version and why (the previous version then stays in force).
+//
 // Rejoin: after rejoin_after_silence_s without an estimate the node is torn down and built
 // again with a new DDS participant. The others dropped the old one on lease expiry, and
 // with initial peers a dropped participant whose link returns is not always matched
@@ -38,6 +43,7 @@
 
 #include "harrier/config/config.hpp"
 #include "harrier/config/model_config.hpp"
+#include "harrier/msg/customizationPubSubTypes.h"
 #include "harrier/msg/missionPubSubTypes.h"
 #include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
@@ -45,6 +51,7 @@
 #include "harrier/planner/plan_check.hpp"
 #include "harrier/planner/receding_horizon_planner.hpp"
 #include "harrier/services/conversions.hpp"
+#include "harrier/services/customization_conversions.hpp"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/latency.hpp"
 #include "harrier/services/log.hpp"
@@ -128,6 +135,9 @@ struct Inbox {
   int64_t state_time_ns = 0;
   int64_t received_ns = 0;  // local clock; 0: no estimate yet
   HoverTarget target;
+  std::optional<model::Customization> customization;  // newest received, not yet taken
+  uint32_t malformed_version = 0;                     // newest that did not convert
+  std::string malformed_reason;
 };
 
 // The plan last published, shared with the keep-alive thread.
@@ -177,6 +187,8 @@ class PlannerNode {
                            }),
         status_writer_(participant_, topics::kPlannerStatus, topics::kPlannerStatusWriter),
         mission_reader_(participant_, topics::kMission, topics::kMissionReader, MissionCallbacks()),
+        customization_reader_(participant_, topics::kCustomization, topics::kCustomizationReader,
+                              CustomizationCallbacks()),
         state_reader_(participant_, topics::kState, topics::kStateReader, StateCallbacks()) {
     out_.vehicle_id(settings.vehicle_id);
     out_.planner_id(node.name);
@@ -199,6 +211,8 @@ class PlannerNode {
  private:
   services::ReaderCallbacks<msg::StateEstimate> StateCallbacks();
   services::ReaderCallbacks<msg::Mission> MissionCallbacks();
+  services::ReaderCallbacks<msg::Customization> CustomizationCallbacks();
+  void ApplyCustomization(const std::optional<Estimate>& estimate);
   void KeepAliveLoop();
   void PublishStatusIfDue(int64_t now_ns);
   void Handle(const PlanStep& step, int64_t now_ns);
@@ -214,6 +228,7 @@ class PlannerNode {
   services::Writer<msg::PlannerStatusPubSubType> status_writer_;
   Inbox inbox_;  // before the readers, whose callbacks fill it
   services::Reader<msg::MissionPubSubType> mission_reader_;
+  services::Reader<msg::CustomizationPubSubType> customization_reader_;
   services::Reader<msg::StateEstimatePubSubType> state_reader_;
   msg::Trajectory out_;
   SharedPlan shared_;
@@ -253,6 +268,61 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
                  m.target_z_m());
   };
   return cb;
+}
+
+services::ReaderCallbacks<msg::Customization> PlannerNode::CustomizationCallbacks() {
+  services::ReaderCallbacks<msg::Customization> cb;
+  cb.on_sample = [this](const msg::Customization& m, const services::ReceivedInfo&) {
+    if (m.vehicle_id() != settings_.vehicle_id) return;
+    model::Customization c;
+    std::string error;
+    const bool ok = services::FromMsg(m, &c, &error);
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
+    if (ok) {
+      inbox_.customization = std::move(c);
+    } else {
+      inbox_.malformed_version = m.version();
+      inbox_.malformed_reason = error;
+    }
+  };
+  return cb;
+}
+
+// Between two solves: the newest customization received, validated and applied.
+void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
+  std::optional<model::Customization> next;
+  {
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
+    if (inbox_.malformed_version != 0) {
+      status_.refused_version(inbox_.malformed_version);
+      status_.refused_reason(inbox_.malformed_reason.substr(0, 160));
+      spdlog::warn("customization {} refused: {}", inbox_.malformed_version, inbox_.malformed_reason);
+      inbox_.malformed_version = 0;
+      next_status_ns_ = 0;  // say so at once
+    }
+    // The keep-out rules need the vehicle's position: wait for an estimate.
+    if (!estimate || !inbox_.customization) return;
+    next = std::move(inbox_.customization);
+    inbox_.customization.reset();
+  }
+  if (next->version == status_.customization_version()) return;
+  const model::StateVector& x = estimate->x;
+  std::string reason = ValidateCustomization(settings_.planner.mpc, *next, x(model::kX), x(model::kZ));
+  if (reason.empty()) reason = planner_.Reconfigure(Customized(settings_.planner.mpc, *next));
+  next_status_ns_ = 0;  // say what became of it at once
+  if (!reason.empty()) {
+    status_.refused_version(next->version);
+    status_.refused_reason(reason.substr(0, 160));
+    spdlog::warn("customization {} refused ({} stays in force): {}", next->version,
+                 status_.customization_version(), reason);
+    return;
+  }
+  status_.customization_version(next->version);
+  const HoverMpcConfig& c = planner_.mpc_config();
+  spdlog::info("customization {} in force: horizon {:.2f} s, F_Xb in [{}, {}] N, mass {} kg, "
+               "{} circles, {} boxes",
+               next->version, c.horizon_s, c.fxb_min_n, c.fxb_max_n, c.params.mass_kg,
+               c.circles.size(), c.boxes.size());
 }
 
 void PlannerNode::KeepAliveLoop() {
@@ -343,6 +413,7 @@ LoopEnd PlannerNode::Loop() {
       target = inbox_.target;
       received_ns = inbox_.received_ns;
     }
+    ApplyCustomization(estimate);
     const int64_t now_ns = NowNs();
     if (silence_ns > 0 && received_ns > 0 && now_ns - received_ns > silence_ns) {
       spdlog::warn("no estimate for {:.2f} s: leaving the domain to join it again",

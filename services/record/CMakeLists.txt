@@ -12,7 +12,8 @@ target_compile_options(harrier_mcap PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_mcap PRIVATE ZLIB::ZLIB)
 
 # The IDL text of every family, embedded at build time (MCAP schemas, encoding "omgidl").
-set(record_families common measurement command state mission trajectory planner_status)
+set(record_families common measurement command state mission trajectory planner_status
+                    customization)
 set(idl_texts_hpp ${CMAKE_CURRENT_BINARY_DIR}/gen/harrier/record/idl_texts.hpp)
 set(idl_inputs)
 foreach(family IN LISTS record_families)

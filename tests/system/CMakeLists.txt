@@ -37,7 +37,8 @@ set(mpc_script ${CMAKE_CURRENT_SOURCE_DIR}/mpc_flight_test.sh)
 set(mpc_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
 add_test(NAME system_mpc_experiment COMMAND ${mpc_script} experiment ${mpc_args})
 add_test(NAME system_mpc_mission_change COMMAND ${mpc_script} mission ${mpc_args})
-set_tests_properties(system_mpc_experiment system_mpc_mission_change PROPERTIES
+add_test(NAME system_mpc_customize COMMAND ${mpc_script} customize ${mpc_args})
+set_tests_properties(system_mpc_experiment system_mpc_mission_change system_mpc_customize PROPERTIES
                      LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
 
 # Hot standby failover: one trial of each fault kind in steady hover; the long

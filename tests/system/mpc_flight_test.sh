@@ -9,6 +9,10 @@
 #   mission     a target change in flight (deploy/mpc_mission_change.launch.pbtxt) reaches
 #               the planners and the tracker and is followed: |x - x_target| < 10 cm and
 #               |theta - 90 deg| < 10 deg from 15 s after it
+#   customize   online customization in flight (deploy/customize.launch.pbtxt and its
+#               console profile): both planners apply every valid version and refuse the
+#               two bad ones with their reason, the previous version staying in force; no
+#               process restarts; the hover check passes
 # Usage: mpc_flight_test.sh MODE BIN_DIR REPO_DIR OUT_DIR
 set -uo pipefail
 mode="$1"; bin="$2"; repo="$3"; out="$4"
@@ -48,6 +52,37 @@ mission)
   rc=$?
   sed -n '/=== summary ===/,$p' "$out/mission_change.log"
   grep -E "mission 2" "$out/mission_change.log" | head -3
+  ;;
+customize)
+  domain=$(harrier_test_domain mpc_customize)
+  rm -f "$out/customize_versions.json"
+  (cd "$out" && "$bin/harrier_launch" --config "$repo/deploy/customize.launch.pbtxt" \
+     --domain "$domain" --summary-json "$out/customize_summary.json" > "$out/customize.log" 2>&1)
+  rc=$?
+  sed -n '/=== summary ===/,/hover check/p' "$out/customize.log"
+  if [ $rc -eq 0 ]; then
+    python3 - "$out/customize_versions.json" <<'EOF'
+import json, sys
+versions = {v["version"]: v for v in json.load(open(sys.argv[1]))["versions"]}
+refused = {2: "contains the vehicle", 4: "mass_kg = -1: must be in [0.1, 100] kg"}
+assert sorted(versions) == list(range(1, 8)), sorted(versions)
+for n, v in sorted(versions.items()):
+    for planner in ("planner_a", "planner_b"):
+        a = v["answers"].get(planner)
+        assert a is not None, f"version {n} ({v['command']}): no answer from {planner}"
+        if n in refused:
+            assert a["refused"] and refused[n] in a["reason"], (n, planner, a)
+        else:
+            assert not a["refused"], (n, planner, a)
+        # Within a few solves of the change (a solve takes milliseconds; 0.5 s of margin
+        # for the machine's stalls).
+        assert a["after_ms"] < 500, (n, planner, a)
+    print(f"ok: version {n} '{v['command']}': " + ", ".join(
+        f"{p} {'REFUSED' if a['refused'] else 'applied'} after {a['after_ms']:.1f} ms"
+        for p, a in sorted(v["answers"].items())))
+EOF
+    rc=$?
+  fi
   ;;
 *)
   echo "unknown mode $mode"; exit 2 ;;

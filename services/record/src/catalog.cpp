@@ -38,6 +38,8 @@ const std::vector<TopicInfo>& HarrierTopics() {
         topics::kTrajectoryWriter, true);
     add(topics::kPlannerStatus, "harrier::msg::PlannerStatus", "planner_status",
         topics::kPlannerStatusWriter, false);
+    add(topics::kCustomization, "harrier::msg::Customization", "customization",
+        topics::kCustomizationWriter, true);
     return t;
   }();
   return kTopics;

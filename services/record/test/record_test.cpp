@@ -5,6 +5,7 @@
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
 #include "harrier/msg/missionPubSubTypes.h"
+#include "harrier/msg/customizationPubSubTypes.h"
 #include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
@@ -49,7 +50,8 @@ TEST(RecordCatalogTest, MatchesTheGeneratedTypes) {
   ExpectCatalogMatches<msg::MissionPubSubType>("harrier/mission");
   ExpectCatalogMatches<msg::TrajectoryPubSubType>("harrier/trajectory");
   ExpectCatalogMatches<msg::PlannerStatusPubSubType>("harrier/planner_status");
-  EXPECT_EQ(HarrierTopics().size(), 7u);
+  ExpectCatalogMatches<msg::CustomizationPubSubType>("harrier/customization");
+  EXPECT_EQ(HarrierTopics().size(), 8u);
   EXPECT_EQ(FindTopic("harrier/nope"), nullptr);
   EXPECT_THROW(IdlText("nope"), std::invalid_argument);
 }

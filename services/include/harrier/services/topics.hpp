@@ -9,6 +9,7 @@ inline constexpr char kState[] = "harrier/state";
 inline constexpr char kMission[] = "harrier/mission";
 inline constexpr char kTrajectory[] = "harrier/trajectory";
 inline constexpr char kPlannerStatus[] = "harrier/planner_status";
+inline constexpr char kCustomization[] = "harrier/customization";
 // Clock offset round trips between a console and the host launchers (clock.idl).
 inline constexpr char kClockPing[] = "harrier/clock_ping";
 inline constexpr char kClockPong[] = "harrier/clock_pong";
@@ -28,6 +29,8 @@ inline constexpr char kTrajectoryWriter[] = "trajectory_writer";
 inline constexpr char kTrajectoryReader[] = "trajectory_reader";
 inline constexpr char kPlannerStatusWriter[] = "planner_status_writer";
 inline constexpr char kPlannerStatusReader[] = "planner_status_reader";
+inline constexpr char kCustomizationWriter[] = "customization_writer";
+inline constexpr char kCustomizationReader[] = "customization_reader";
 inline constexpr char kClockWriter[] = "clock_writer";  // both clock topics
 inline constexpr char kClockReader[] = "clock_reader";
 

@@ -1,0 +1,256 @@
+// harrier_console: the operator's station. Sends hover targets (mission topic) and online
+// customizations (customization topic: mission, condition, environment; command_script.hpp)
+// from a profile of timed commands (--config PROFILE) or typed at the terminal, and reports
+// for every version which planner applied it and how long after it was sent, or which
+// refused it and why (their status topic). In a launch file it is one more process: after
+// its profile it keeps reporting until it is stopped.
+#include <CLI/CLI.hpp>
+#include <spdlog/spdlog.h>
+
+#include <atomic>
+#include <chrono>
+#include <cstdio>
+#include <fstream>
+#include <iostream>
+#include <map>
+#include <mutex>
+#include <sstream>
+#include <thread>
+
+#include "command_script.hpp"
+#include "harrier/config/json_file.hpp"
+#include "harrier/msg/customizationPubSubTypes.h"
+#include "harrier/msg/missionPubSubTypes.h"
+#include "harrier/msg/planner_statusPubSubTypes.h"
+#include "harrier/services/customization_conversions.hpp"
+#include "harrier/services/dds.hpp"
+#include "harrier/services/node.hpp"
+#include "harrier/services/topics.hpp"
+
+namespace harrier::console {
+namespace {
+
+namespace topics = services::topics;
+using services::NowNs;
+
+struct Options {
+  uint32_t vehicle_id = 0;
+  bool exit_after_profile = false;
+  std::string summary_json;
+};
+
+// What each planner said of one version.
+struct Answer {
+  bool refused = false;
+  double after_ms = 0.0;  // from publication to the first status that said so
+  std::string reason;
+};
+
+struct Version {
+  std::string command;
+  int64_t published_ns = 0;
+  std::map<std::string, Answer> answers;  // by planner id
+};
+
+class Console {
+ public:
+  Console(const services::NodeOptions& node, const Options& options)
+      : options_(options),
+        participant_(services::MakeParticipantOptions(node)),
+        customization_writer_(participant_, topics::kCustomization, topics::kCustomizationWriter),
+        mission_writer_(participant_, topics::kMission, topics::kMissionWriter),
+        status_reader_(participant_, topics::kPlannerStatus, topics::kPlannerStatusReader,
+                       StatusCallbacks()) {}
+
+  // Applies and sends one command; false when it could not be sent.
+  bool Send(const Command& c) {
+    if (!Apply(c, &state_)) {
+      msg::Mission m;
+      m.vehicle_id(options_.vehicle_id);
+      m.mission_id(++mission_id_);
+      m.target_x_m(state_.target_x_m);
+      m.target_z_m(state_.target_z_m);
+      mission_writer_.Publish(m);
+      spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission_id_, state_.target_x_m,
+                   state_.target_z_m);
+      return true;
+    }
+    msg::Customization m;
+    std::string error;
+    if (!services::ToMsg(state_.customization, &m, &error)) {
+      spdlog::error("'{}' not sent: {}", c.text, error);
+      return false;
+    }
+    m.vehicle_id(options_.vehicle_id);
+    const uint32_t v = state_.customization.version;
+    {
+      std::lock_guard<std::mutex> lock(mutex_);
+      versions_[v] = Version{c.text, NowNs(), {}};
+    }
+    customization_writer_.Publish(m);
+    spdlog::info("customization {} sent: {}", v, c.text);
+    return true;
+  }
+
+  // Prints the answers that arrived since the last call.
+  void Report() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [v, answer] : fresh_) {
+      const auto& [planner, a] = answer;
+      if (a.refused) {
+        spdlog::warn("customization {} REFUSED by {} after {:.1f} ms: {}", v, planner, a.after_ms,
+                     a.reason);
+      } else {
+        spdlog::info("customization {} applied by {} after {:.1f} ms", v, planner, a.after_ms);
+      }
+    }
+    fresh_.clear();
+  }
+
+  void WriteSummary() const {
+    if (options_.summary_json.empty()) return;
+    std::lock_guard<std::mutex> lock(mutex_);
+    config::Json j = config::Json::array();
+    for (const auto& [v, version] : versions_) {
+      config::Json e;
+      e["version"] = v;
+      e["command"] = version.command;
+      e["answers"] = config::Json::object();
+      for (const auto& [planner, a] : version.answers) {
+        e["answers"][planner] = {{"refused", a.refused}, {"after_ms", a.after_ms}, {"reason", a.reason}};
+      }
+      j.push_back(e);
+    }
+    config::WriteJsonFile(options_.summary_json, config::Json{{"versions", j}});
+  }
+
+ private:
+  services::ReaderCallbacks<msg::PlannerStatus> StatusCallbacks() {
+    services::ReaderCallbacks<msg::PlannerStatus> cb;
+    cb.on_sample = [this](const msg::PlannerStatus& s, const services::ReceivedInfo& info) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      const std::string planner = s.planner_id().to_string();
+      Note(s.customization_version(), planner, false, "", info.receive_ns);
+      if (s.refused_version() != 0) {
+        Note(s.refused_version(), planner, true, s.refused_reason().to_string(), info.receive_ns);
+      }
+    };
+    return cb;
+  }
+
+  // The first answer of `planner` to version v (versions this console did not send are not
+  // followed).
+  void Note(uint32_t v, const std::string& planner, bool refused, const std::string& reason,
+            int64_t receive_ns) {
+    const auto it = versions_.find(v);
+    if (it == versions_.end() || it->second.answers.count(planner) > 0) return;
+    const Answer a{refused, 1e-6 * static_cast<double>(receive_ns - it->second.published_ns), reason};
+    it->second.answers[planner] = a;
+    fresh_.push_back({v, {planner, a}});
+  }
+
+  const Options options_;
+  ConsoleState state_;
+  uint32_t mission_id_ = 0;
+  services::Participant participant_;
+  services::Writer<msg::CustomizationPubSubType> customization_writer_;
+  services::Writer<msg::MissionPubSubType> mission_writer_;
+  mutable std::mutex mutex_;  // versions_, fresh_ (the status listener writes them)
+  std::map<uint32_t, Version> versions_;
+  std::vector<std::pair<uint32_t, std::pair<std::string, Answer>>> fresh_;
+  services::Reader<msg::PlannerStatusPubSubType> status_reader_;
+};
+
+// Typed commands, one per line, from a thread (getline blocks).
+class TerminalInput {
+ public:
+  TerminalInput() : thread_([this] { Read(); }) { thread_.detach(); }
+  std::vector<std::string> Take() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    return std::exchange(lines_, {});
+  }
+  bool closed() const { return closed_.load(); }
+
+ private:
+  void Read() {
+    std::string line;
+    while (std::getline(std::cin, line)) {
+      std::lock_guard<std::mutex> lock(mutex_);
+      lines_.push_back(line);
+    }
+    closed_.store(true);
+  }
+  std::mutex mutex_;
+  std::vector<std::string> lines_;
+  std::atomic<bool> closed_{false};
+  std::thread thread_;
+};
+
+int Run(const services::NodeOptions& node, const Options& options) {
+  std::vector<Command> profile;
+  if (!node.config_path.empty()) {
+    std::ifstream in(node.config_path);
+    if (!in) {
+      spdlog::error("cannot read the profile '{}'", node.config_path);
+      return services::kExitBadConfig;
+    }
+    std::stringstream text;
+    text << in.rdbuf();
+    try {
+      profile = ParseProfile(text.str(), node.config_path);
+    } catch (const std::invalid_argument& e) {
+      spdlog::error("{}", e.what());
+      return services::kExitBadConfig;
+    }
+  }
+  Console console(node, options);
+  const auto start = std::chrono::steady_clock::now();
+  std::size_t next = 0;
+  std::optional<TerminalInput> terminal;
+  if (profile.empty()) {
+    terminal.emplace();
+    std::printf("commands: target X Z | set FIELD V... | circle X Z R | box X0 X1 Z0 Z1 | "
+                "clear FIELD|regions|all\n");
+  }
+  while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
+    const double now_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    while (next < profile.size() && profile[next].at_s <= now_s) console.Send(profile[next++]);
+    if (terminal) {
+      for (const std::string& line : terminal->Take()) {
+        std::string error;
+        const std::optional<Command> c = ParseCommand(line, &error);
+        if (c) {
+          console.Send(*c);
+        } else if (!error.empty()) {
+          spdlog::warn("not a command: {}", error);
+        }
+      }
+      if (terminal->closed()) break;
+    }
+    console.Report();
+    if (options.exit_after_profile && next == profile.size() && !profile.empty() &&
+        now_s > profile.back().at_s + 2.0) {
+      break;
+    }
+  }
+  console.Report();
+  console.WriteSummary();
+  return services::kExitOk;
+}
+
+}  // namespace
+}  // namespace harrier::console
+
+int main(int argc, char** argv) {
+  static harrier::console::Options options;
+  return harrier::services::RunNode(
+      "console", argc, argv, /*config_required=*/false,
+      [](CLI::App& app) {
+        app.add_option("--vehicle", options.vehicle_id, "vehicle id of the commands");
+        app.add_flag("--exit-after-profile", options.exit_after_profile,
+                     "exit 2 s after the profile's last command (else: run until stopped)");
+        app.add_option("--summary-json", options.summary_json,
+                       "on exit: every version sent and each planner's answer");
+      },
+      [](const harrier::services::NodeOptions& node) { return harrier::console::Run(node, options); });
+}
