@@ -11,9 +11,11 @@
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/estimator/ekf_config_from_proto.hpp"
 #include "harrier/msg/commandPubSubTypes.h"
+#include "harrier/msg/customizationPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/services/conversions.hpp"
+#include "harrier/services/customization_conversions.hpp"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/log.hpp"
 #include "harrier/services/node.hpp"
@@ -39,6 +41,33 @@ int Run(const services::NodeOptions& node) {
   services::LogThrottle input_log(1.0);
   uint64_t input_command_seq = 0;
 
+  // A customization's model parameters (customization.idl) replace the filter's model.
+  uint32_t customization_version = 0;
+  services::ReaderCallbacks<msg::Customization> customization_callbacks;
+  customization_callbacks.on_sample = [&](const msg::Customization& m, const services::ReceivedInfo&) {
+    model::Customization c;
+    std::string reason;
+    std::lock_guard<std::mutex> lock(mutex);
+    if (m.version() == customization_version) return;
+    if (services::FromMsg(m, &c, &reason)) {
+      reason = model::Validate(c, ekf.state()(model::kX), ekf.state()(model::kZ));
+    }
+    if (reason.empty()) {
+      try {
+        const model::DuctedFan customized(model::Customized(fan.params(), c));  // validates
+        ekf.SetModel(customized);
+        customization_version = c.version;
+        spdlog::info("customization {} in force: mass {} kg, inertia {} kg m^2, weight {} N",
+                     c.version, customized.params().mass_kg, customized.params().inertia_kg_m2,
+                     customized.params().mg_eff_n);
+        return;
+      } catch (const std::exception& e) {
+        reason = e.what();
+      }
+    }
+    spdlog::warn("customization {} refused ({} stays in force): {}", m.version(),
+                 customization_version, reason);
+  };
   services::ReaderCallbacks<msg::Command> command_callbacks;
   command_callbacks.on_sample = [&](const msg::Command& c, const services::ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex);
@@ -84,6 +113,8 @@ int Run(const services::NodeOptions& node) {
     out.input_command_seq(input_command_seq);
     state_writer.Publish(out);
   };
+  services::Reader<msg::CustomizationPubSubType> customization_reader(
+      participant, topics::kCustomization, topics::kCustomizationReader, customization_callbacks);
   services::Reader<msg::CommandPubSubType> command_reader(
       participant, topics::kCommand, topics::kCommandReader, command_callbacks);
   services::Reader<msg::MeasurementPubSubType> measurement_reader(

@@ -5,12 +5,16 @@
 // hover LQR at the mission target when there is no trajectory, or it is stale or past
 // its horizon. A watchdog publishes the safe command (mode WATCHDOG) while estimates are
 // missing. The altitude integral (altitude_integrator.hpp) adds to F_Xb and starts again
-// from zero on every mode change.
+// from zero on every mode change. A customization's condition (customization.idl: model
+// parameters, input bounds) rebuilds the control law between two estimates: the gains for
+// the new model, the saturation at the tighter of the configured limits and the new bounds;
+// a change that cannot be applied is logged and the previous law stays.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -18,10 +22,12 @@
 #include "harrier/config/config.hpp"
 #include "harrier/config/model_config.hpp"
 #include "harrier/msg/commandPubSubTypes.h"
+#include "harrier/msg/customizationPubSubTypes.h"
 #include "harrier/msg/missionPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
 #include "harrier/services/conversions.hpp"
+#include "harrier/services/customization_conversions.hpp"
 #include "harrier/services/dds.hpp"
 #include "harrier/services/log.hpp"
 #include "harrier/services/node.hpp"
@@ -77,6 +83,22 @@ AltitudeIntegratorConfig IntegratorConfigFrom(const config::Tracker& config) {
   return ic;
 }
 
+// The configured law with a customization's condition: its model, and its input bounds
+// within the configured actuator limits. Throws std::invalid_argument when it cannot hover.
+std::unique_ptr<TwoDofController> CustomizedController(const model::DuctedFanParams& params,
+                                                       const TrackerConfig& base,
+                                                       const model::Customization& c) {
+  TrackerConfig tc = base;
+  const auto narrow = [&](int i, const std::optional<model::InputBounds>& b) {
+    if (!b) return;
+    tc.u_min(i) = std::max(tc.u_min(i), b->min_n);
+    tc.u_max(i) = std::min(tc.u_max(i), b->max_n);
+  };
+  narrow(model::kU0, c.fxb_bounds);
+  narrow(model::kU1, c.fzb_bounds);
+  return std::make_unique<TwoDofController>(model::DuctedFan(model::Customized(params, c)), tc);
+}
+
 ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {
   ModeManagerConfig mc;
   if (config.has_trajectory_timeout_s()) mc.trajectory_timeout_s = config.trajectory_timeout_s();
@@ -123,7 +145,9 @@ void TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Tracker>(node.config_path);
   const model::DuctedFan fan(config::FromConfig(config.fan()));
-  const TwoDofController controller(fan, TrackerConfigFrom(config));  // throws on a bad config
+  const TrackerConfig tracker_config = TrackerConfigFrom(config);
+  // Replaced by a customization (under `mutex` below); throws on a bad config.
+  auto controller = std::make_unique<TwoDofController>(fan, tracker_config);
   ModeManager modes(fan.params(), ModeManagerConfigFrom(config));       // or a failed CARE
   modes.SetHoverTarget(config.target_x_m(), config.target_z_m());
   AltitudeIntegrator integral(IntegratorConfigFrom(config));  // throws on a bad config
@@ -132,7 +156,7 @@ int Run(const services::NodeOptions& node) {
   const uint32_t vehicle_id = config.vehicle_id();
   spdlog::info("hover LQR gain K =\n{}", [&] {
     std::ostringstream s;
-    s << controller.hover_gain();
+    s << controller->hover_gain();
     return s.str();
   }());
 
@@ -142,6 +166,8 @@ int Run(const services::NodeOptions& node) {
   std::mutex mutex;  // guards everything below, shared by the listener and watchdog threads
   msg::Command command;
   uint64_t computed = 0;
+  uint32_t customization_version = 0;
+  model::StateVector last_x_hat = model::StateVector::Constant(std::nan(""));
   int64_t last_sample_ns = 0;  // of the last estimate, for the integral's step
   uint64_t trajectories_refused = 0;
   services::LogThrottle refuse_log(1.0);
@@ -162,17 +188,18 @@ int Run(const services::NodeOptions& node) {
   state_callbacks.on_sample = [&](const msg::StateEstimate& s, const services::ReceivedInfo& info) {
     if (!s.valid()) return;
     std::lock_guard<std::mutex> lock(mutex);
-    const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), controller);
+    const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), *controller);
     LogChange(choice.change);
     if (choice.change) integral.Reset();
     const model::StateVector x_hat = services::FromMsg(s);
-    const model::InputVector u = controller.Compute(
+    last_x_hat = x_hat;
+    const model::InputVector u = controller->Compute(
         x_hat, choice.reference, integral.FxbCorrection(x_hat(model::kTheta)));
     const double dt_s =
         last_sample_ns == 0 ? 0.0 : 1e-9 * static_cast<double>(s.sample_time_ns() - last_sample_ns);
     last_sample_ns = s.sample_time_ns();
-    integral.Update(x_hat(model::kZ), modes.target_z_m(), dt_s, u, controller.config().u_min,
-                    controller.config().u_max);
+    integral.Update(x_hat(model::kZ), modes.target_z_m(), dt_s, u, controller->config().u_min,
+                    controller->config().u_max);
     services::ToMsg(u, &command);
     command.mode(ToMsg(modes.mode()));
     command.state_stamp_ns(s.header().stamp_ns());
@@ -182,6 +209,33 @@ int Run(const services::NodeOptions& node) {
     command.trajectory_seq(choice.trajectory_seq);
     command_writer.Publish(command);
     ++computed;
+  };
+  services::ReaderCallbacks<msg::Customization> customization_callbacks;
+  customization_callbacks.on_sample = [&](const msg::Customization& m, const services::ReceivedInfo&) {
+    if (m.vehicle_id() != vehicle_id) return;
+    model::Customization c;
+    std::string reason;
+    std::lock_guard<std::mutex> lock(mutex);
+    if (m.version() == customization_version) return;
+    if (services::FromMsg(m, &c, &reason)) {
+      reason = model::Validate(c, last_x_hat(model::kX), last_x_hat(model::kZ));
+    }
+    if (reason.empty()) {
+      try {
+        controller = CustomizedController(fan.params(), tracker_config, c);
+        modes.SetModel(model::Customized(fan.params(), c));
+        customization_version = c.version;
+        spdlog::info("customization {} in force: mass {} kg, F_Xb in [{}, {}] N, F_Zb in [{}, {}] N",
+                     c.version, model::Customized(fan.params(), c).mass_kg,
+                     controller->config().u_min(0), controller->config().u_max(0),
+                     controller->config().u_min(1), controller->config().u_max(1));
+        return;
+      } catch (const std::exception& e) {
+        reason = e.what();
+      }
+    }
+    spdlog::warn("customization {} refused ({} stays in force): {}", m.version(),
+                 customization_version, reason);
   };
   services::ReaderCallbacks<msg::Trajectory> trajectory_callbacks;
   trajectory_callbacks.on_sample = [&](const msg::Trajectory& t,
@@ -194,6 +248,8 @@ int Run(const services::NodeOptions& node) {
       participant, topics::kTrajectory, topics::kTrajectoryReader, trajectory_callbacks);
   services::Reader<msg::MissionPubSubType> mission_reader(
       participant, topics::kMission, topics::kMissionReader, mission_callbacks);
+  services::Reader<msg::CustomizationPubSubType> customization_reader(
+      participant, topics::kCustomization, topics::kCustomizationReader, customization_callbacks);
   services::Reader<msg::StateEstimatePubSubType> state_reader(
       participant, topics::kState, topics::kStateReader, state_callbacks);
 

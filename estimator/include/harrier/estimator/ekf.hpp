@@ -97,6 +97,10 @@ class Ekf {
   /// changing nothing, if not initialised, t_s is not finite or t_s < time().
   bool PredictTo(double t_s);
 
+  /// The model the prediction uses from now on (an online customization of its
+  /// parameters); the state and covariance carry over.
+  void SetModel(const model::DuctedFan& model) { model_ = model; }
+
   const model::StateVector& state() const { return x_; }
   const model::StateMatrix& covariance() const { return P_; }
   double time() const { return t_s_; }

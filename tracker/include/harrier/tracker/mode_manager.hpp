@@ -86,6 +86,8 @@ class ModeManager {
 
   /// Mission target of the hover fallback (world frame, z down) [m].
   void SetHoverTarget(double x_m, double z_m);
+  /// The model the trajectory's inputs are evaluated with (an online customization).
+  void SetModel(const model::DuctedFanParams& params) { params_ = params; }
   double target_x_m() const { return target_x_m_; }
   double target_z_m() const { return target_z_m_; }
 
