@@ -223,16 +223,29 @@ TEST(HoverMpcTest, InputBoundsHoldBetweenBreakpointsWithIntermediatePoints) {
   }
 }
 
+// The deployed planner's cold plan from 6 m, with no region, and its point at time t_s.
+struct FreePlan {
+  HoverMpcConfig cfg = Deployed();
+  model::StateVector x0 = Hover(-6.0, 0.0);
+  model::InputVector u0{4.0, 0.0};
+  PlannerSolution plan;
+  explicit FreePlan(double t_s) {
+    cfg.intermediate_points = 3;
+    plan = HoverMpc(cfg).Solve(0.0, x0, u0, {});
+    at = model::EvaluateDuctedFanTrajectory(cfg.params, plan.trajectory, t_s);
+  }
+  model::DesiredPoint at;
+};
+
 TEST(HoverMpcTest, AKeepOutCircleOnThePathIsGoneAround) {
   // Given the 6 m cold plan, and a 0.3 m circle centred on it half way through
-  HoverMpcConfig cfg = Deployed();
-  cfg.intermediate_points = 3;
-  const model::StateVector x0 = Hover(-6.0, 0.0);
-  const model::InputVector u0(4.0, 0.0);
-  const PlannerSolution free_plan = HoverMpc(cfg).Solve(0.0, x0, u0, {});
-  ASSERT_TRUE(free_plan.ok()) << free_plan.message;
-  const model::DesiredPoint mid =
-      model::EvaluateDuctedFanTrajectory(cfg.params, free_plan.trajectory, 0.5 * cfg.horizon_s);
+  FreePlan free(0.5 * Deployed().horizon_s);
+  ASSERT_TRUE(free.plan.ok()) << free.plan.message;
+  HoverMpcConfig& cfg = free.cfg;
+  const PlannerSolution& free_plan = free.plan;
+  const model::StateVector& x0 = free.x0;
+  const model::InputVector& u0 = free.u0;
+  const model::DesiredPoint& mid = free.at;
   cfg.circles = {{mid.state(model::kX), mid.state(model::kZ), 0.3}};
   ASSERT_FALSE(CheckPlan(cfg, free_plan.trajectory).ok);
   // When solved with the circle
@@ -248,19 +261,14 @@ TEST(HoverMpcTest, AKeepOutCircleOnThePathIsGoneAround) {
 }
 
 TEST(HoverMpcTest, AnAltitudeFloorAndABoxHold) {
-  HoverMpcConfig cfg = Deployed();
-  cfg.intermediate_points = 3;
-  const model::StateVector x0 = Hover(-6.0, 0.0);
-  const model::InputVector u0(4.0, 0.0);
-  const PlannerSolution free_plan = HoverMpc(cfg).Solve(0.0, x0, u0, {});
-  ASSERT_TRUE(free_plan.ok()) << free_plan.message;
-  const model::DesiredPoint mid =
-      model::EvaluateDuctedFanTrajectory(cfg.params, free_plan.trajectory, 0.4 * cfg.horizon_s);
-  const double x = mid.state(model::kX), z = mid.state(model::kZ);
+  FreePlan free(0.4 * Deployed().horizon_s);
+  ASSERT_TRUE(free.plan.ok()) << free.plan.message;
+  HoverMpcConfig& cfg = free.cfg;
+  const double x = free.at.state(model::kX), z = free.at.state(model::kZ);
   cfg.boxes = {{x - 0.2, x + 0.2, z - 0.2, z + 0.2}};
   cfg.z_floor_m = 0.5;
-  ASSERT_FALSE(CheckPlan(cfg, free_plan.trajectory).ok);
-  const PlannerSolution s = HoverMpc(cfg).Solve(0.0, x0, u0, {});
+  ASSERT_FALSE(CheckPlan(cfg, free.plan.trajectory).ok);
+  const PlannerSolution s = HoverMpc(cfg).Solve(0.0, free.x0, free.u0, {});
   ASSERT_TRUE(s.ok()) << s.message;
   const PlanCheck check = CheckPlan(cfg, s.trajectory);
   EXPECT_TRUE(check.ok) << check.reason;

@@ -99,6 +99,51 @@ std::unique_ptr<TwoDofController> CustomizedController(const model::DuctedFanPar
   return std::make_unique<TwoDofController>(model::DuctedFan(model::Customized(params, c)), tc);
 }
 
+// The control law in force and what a customization needs to replace it.
+class ControlLaw {
+ public:
+  ControlLaw(const model::DuctedFanParams& params, const TrackerConfig& config)
+      : params_(params), config_(config),
+        controller_(std::make_unique<TwoDofController>(model::DuctedFan(params), config)) {}
+
+  const TwoDofController& controller() const { return *controller_; }
+
+  // The condition of a new version, applied; or refused with the reason logged, the
+  // previous law staying in force.
+  void OnCustomization(const msg::Customization& m, ModeManager* modes) {
+    if (m.version() == version_) return;
+    model::Customization c;
+    std::string reason;
+    if (services::FromMsg(m, &c, &reason)) {
+      reason = model::Validate(c, last_x_hat(model::kX), last_x_hat(model::kZ));
+    }
+    if (reason.empty()) {
+      try {
+        controller_ = CustomizedController(params_, config_, c);
+        modes->SetModel(model::Customized(params_, c));
+        version_ = c.version;
+        const TrackerConfig& in_force = controller_->config();
+        spdlog::info("customization {} in force: mass {} kg, F_Xb in [{}, {}] N, F_Zb in [{}, {}] N",
+                     c.version, model::Customized(params_, c).mass_kg, in_force.u_min(0),
+                     in_force.u_max(0), in_force.u_min(1), in_force.u_max(1));
+        return;
+      } catch (const std::exception& e) {
+        reason = e.what();
+      }
+    }
+    spdlog::warn("customization {} refused ({} stays in force): {}", m.version(), version_, reason);
+  }
+
+  // The newest estimate (a keep-out region must not contain the vehicle).
+  model::StateVector last_x_hat = model::StateVector::Constant(std::nan(""));
+
+ private:
+  const model::DuctedFanParams params_;
+  const TrackerConfig config_;
+  std::unique_ptr<TwoDofController> controller_;
+  uint32_t version_ = 0;
+};
+
 ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {
   ModeManagerConfig mc;
   if (config.has_trajectory_timeout_s()) mc.trajectory_timeout_s = config.trajectory_timeout_s();
@@ -145,9 +190,7 @@ void TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Tracker>(node.config_path);
   const model::DuctedFan fan(config::FromConfig(config.fan()));
-  const TrackerConfig tracker_config = TrackerConfigFrom(config);
-  // Replaced by a customization (under `mutex` below); throws on a bad config.
-  auto controller = std::make_unique<TwoDofController>(fan, tracker_config);
+  ControlLaw law(fan.params(), TrackerConfigFrom(config));  // throws on a bad config
   ModeManager modes(fan.params(), ModeManagerConfigFrom(config));       // or a failed CARE
   modes.SetHoverTarget(config.target_x_m(), config.target_z_m());
   AltitudeIntegrator integral(IntegratorConfigFrom(config));  // throws on a bad config
@@ -156,7 +199,7 @@ int Run(const services::NodeOptions& node) {
   const uint32_t vehicle_id = config.vehicle_id();
   spdlog::info("hover LQR gain K =\n{}", [&] {
     std::ostringstream s;
-    s << controller->hover_gain();
+    s << law.controller().hover_gain();
     return s.str();
   }());
 
@@ -166,8 +209,6 @@ int Run(const services::NodeOptions& node) {
   std::mutex mutex;  // guards everything below, shared by the listener and watchdog threads
   msg::Command command;
   uint64_t computed = 0;
-  uint32_t customization_version = 0;
-  model::StateVector last_x_hat = model::StateVector::Constant(std::nan(""));
   int64_t last_sample_ns = 0;  // of the last estimate, for the integral's step
   uint64_t trajectories_refused = 0;
   services::LogThrottle refuse_log(1.0);
@@ -188,18 +229,18 @@ int Run(const services::NodeOptions& node) {
   state_callbacks.on_sample = [&](const msg::StateEstimate& s, const services::ReceivedInfo& info) {
     if (!s.valid()) return;
     std::lock_guard<std::mutex> lock(mutex);
-    const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), *controller);
+    const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), law.controller());
     LogChange(choice.change);
     if (choice.change) integral.Reset();
     const model::StateVector x_hat = services::FromMsg(s);
-    last_x_hat = x_hat;
-    const model::InputVector u = controller->Compute(
+    law.last_x_hat = x_hat;
+    const model::InputVector u = law.controller().Compute(
         x_hat, choice.reference, integral.FxbCorrection(x_hat(model::kTheta)));
     const double dt_s =
         last_sample_ns == 0 ? 0.0 : 1e-9 * static_cast<double>(s.sample_time_ns() - last_sample_ns);
     last_sample_ns = s.sample_time_ns();
-    integral.Update(x_hat(model::kZ), modes.target_z_m(), dt_s, u, controller->config().u_min,
-                    controller->config().u_max);
+    const TrackerConfig& limits = law.controller().config();
+    integral.Update(x_hat(model::kZ), modes.target_z_m(), dt_s, u, limits.u_min, limits.u_max);
     services::ToMsg(u, &command);
     command.mode(ToMsg(modes.mode()));
     command.state_stamp_ns(s.header().stamp_ns());
@@ -213,29 +254,8 @@ int Run(const services::NodeOptions& node) {
   services::ReaderCallbacks<msg::Customization> customization_callbacks;
   customization_callbacks.on_sample = [&](const msg::Customization& m, const services::ReceivedInfo&) {
     if (m.vehicle_id() != vehicle_id) return;
-    model::Customization c;
-    std::string reason;
     std::lock_guard<std::mutex> lock(mutex);
-    if (m.version() == customization_version) return;
-    if (services::FromMsg(m, &c, &reason)) {
-      reason = model::Validate(c, last_x_hat(model::kX), last_x_hat(model::kZ));
-    }
-    if (reason.empty()) {
-      try {
-        controller = CustomizedController(fan.params(), tracker_config, c);
-        modes.SetModel(model::Customized(fan.params(), c));
-        customization_version = c.version;
-        spdlog::info("customization {} in force: mass {} kg, F_Xb in [{}, {}] N, F_Zb in [{}, {}] N",
-                     c.version, model::Customized(fan.params(), c).mass_kg,
-                     controller->config().u_min(0), controller->config().u_max(0),
-                     controller->config().u_min(1), controller->config().u_max(1));
-        return;
-      } catch (const std::exception& e) {
-        reason = e.what();
-      }
-    }
-    spdlog::warn("customization {} refused ({} stays in force): {}", m.version(),
-                 customization_version, reason);
+    law.OnCustomization(m, &modes);
   };
   services::ReaderCallbacks<msg::Trajectory> trajectory_callbacks;
   trajectory_callbacks.on_sample = [&](const msg::Trajectory& t,

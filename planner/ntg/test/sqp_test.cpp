@@ -13,14 +13,20 @@
 namespace harrier::ntg {
 namespace {
 
-TEST(DenseQpTest, MatchesTheKktSolutionOfASmallQp) {
-  // Given min 1/2|x|^2 - (1, 2, 3)'x s.t. x0 + x1 + x2 = 1, x2 <= 0.2 (as -x2 >= -0.2).
+// min 1/2|x|^2 - (1, 2, 3)'x s.t. x0 + x1 + x2 = 1, x2 <= 0.2 (as -x2 >= -0.2).
+struct SmallQp {
   const Eigen::MatrixXd h = Eigen::MatrixXd::Identity(3, 3);
-  const Eigen::Vector3d q(-1, -2, -3);
+  const Eigen::VectorXd q = Eigen::Vector3d(-1, -2, -3);
   const Eigen::MatrixXd a_eq = Eigen::RowVector3d(1, 1, 1);
   const Eigen::VectorXd b_eq = Eigen::VectorXd::Constant(1, 1.0);
   const Eigen::MatrixXd a_in = Eigen::RowVector3d(0, 0, -1);
   const Eigen::VectorXd b_in = Eigen::VectorXd::Constant(1, -0.2);
+};
+
+TEST(DenseQpTest, MatchesTheKktSolutionOfASmallQp) {
+  // Given the small QP
+  const SmallQp p;
+  const auto& [h, q, a_eq, b_eq, a_in, b_in] = p;
   std::vector<int> active;
   // When solved cold.
   const DenseQpResult r = SolveDenseQp(h, q, a_eq, b_eq, a_in, b_in, &active);
@@ -58,13 +64,9 @@ TEST(DenseQpTest, InfeasibleQpIsReportedAndElasticModeSolvesIt) {
 }
 
 TEST(DenseQpTest, StopsAtItsDeadline) {
-  // Given the small QP above, which needs one active-set change, and a deadline passed
-  const Eigen::MatrixXd h = Eigen::MatrixXd::Identity(3, 3);
-  const Eigen::Vector3d q(-1, -2, -3);
-  const Eigen::MatrixXd a_eq = Eigen::RowVector3d(1, 1, 1);
-  const Eigen::VectorXd b_eq = Eigen::VectorXd::Constant(1, 1.0);
-  const Eigen::MatrixXd a_in = Eigen::RowVector3d(0, 0, -1);
-  const Eigen::VectorXd b_in = Eigen::VectorXd::Constant(1, -0.2);
+  // Given the small QP, which needs one active-set change, and a deadline passed
+  const SmallQp p;
+  const auto& [h, q, a_eq, b_eq, a_in, b_in] = p;
   std::vector<int> active;
   const auto past = std::chrono::steady_clock::now() - std::chrono::seconds(1);
   // Then it gives up and says why, in the elastic mode too
