@@ -58,6 +58,8 @@ BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
   s.sim.disturbance = config::VectorOr<3>(b.disturbance(), s.sim.disturbance);
   if (b.has_z_min_m()) s.sim.z_min_m = b.z_min_m();
   if (b.has_z_max_m()) s.sim.z_max_m = b.z_max_m();
+  if (b.has_payload_at_s()) s.sim.payload_at_s = b.payload_at_s();
+  if (b.has_payload_fraction()) s.sim.payload_fraction = b.payload_fraction();
   if (c.has_measurement_rate_hz()) s.measurement_rate_hz = c.measurement_rate_hz();
   if (c.has_truth_rate_hz()) s.truth_rate_hz = c.truth_rate_hz();
   if (c.has_command_timeout_s()) s.gate.command_timeout_s = c.command_timeout_s();

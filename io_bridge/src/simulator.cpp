@@ -57,6 +57,9 @@ std::string SimConfig::Validate() const {
     if (!std::isfinite(disturbance(i)))
       return Bad("disturbance[" + std::to_string(i) + "]", disturbance(i), "must be finite");
   }
+  if (!std::isfinite(payload_at_s)) return Bad("payload_at_s", payload_at_s, "must be finite");
+  if (!std::isfinite(payload_fraction) || payload_fraction <= -1.0 || payload_fraction > 10.0)
+    return Bad("payload_fraction", payload_fraction, "must be in (-1, 10]");
   if (!std::isfinite(z_min_m)) return Bad("z_min_m", z_min_m, "must be finite");
   if (!std::isfinite(z_max_m) || !(z_max_m > z_min_m))
     return Bad("z_max_m", z_max_m, "must be finite and > z_min_m");
@@ -91,7 +94,7 @@ bool Simulator::SetCommand(const InputVector& u) {
 Simulator::PlantVector Simulator::PlantDerivative(const PlantVector& s) const {
   const StateVector q = s.head<kStateDim>();
   const InputVector u_a = s.tail<model::kInputDim>();
-  const model::DuctedFanParams& p = config_.fan;
+  const model::DuctedFanParams& p = model_.params();
   PlantVector ds;
   ds.head<kStateDim>() = model_.Derivative(q, u_a);
   ds(model::kXDot) += config_.disturbance(0) / p.mass_kg;
@@ -137,6 +140,13 @@ bool Simulator::Step(double dt_s) {
     ApplyStand();
   }
   t_s_ += dt_s;
+  if (!payload_on_ && config_.payload_at_s >= 0.0 && t_s_ >= config_.payload_at_s) {
+    model::DuctedFanParams p = config_.fan;
+    p.mass_kg *= 1.0 + config_.payload_fraction;
+    p.mg_eff_n *= 1.0 + config_.payload_fraction;
+    model_ = model::DuctedFan(p);
+    payload_on_ = true;
+  }
   return true;
 }
 

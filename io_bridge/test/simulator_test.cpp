@@ -34,6 +34,23 @@ TEST(SimulatorTest, HoverInputKeepsHover) {
   EXPECT_NEAR(sim.applied()(0), 4.0, 1e-12);
 }
 
+TEST(SimulatorTest, APayloadInFlightMakesTheHoverInputSink) {
+  // Given hover with the hover input, and a 15 % payload at t = 1 s
+  SimConfig c = NoiseFree();
+  c.payload_at_s = 1.0;
+  c.payload_fraction = 0.15;
+  Simulator sim(c);
+  ASSERT_TRUE(sim.SetCommand(sim.model().HoverInput()));
+  for (int k = 0; k < 1000; ++k) sim.Step(0.001);
+  // Then until then it hovers
+  EXPECT_TRUE(sim.payload_on());
+  EXPECT_NEAR(sim.truth()(model::kZ), 0.0, 1e-9);
+  // And after it, it sinks (z down) at g_eff f / (1 + f): 0.5 a t^2 after 0.5 s
+  for (int k = 0; k < 500; ++k) sim.Step(0.001);
+  const double a = c.fan.GravityEff() * 0.15 / 1.15;
+  EXPECT_NEAR(sim.truth()(model::kZ), 0.5 * a * 0.25, 1e-4);
+}
+
 TEST(SimulatorTest, ActuatorLagStepResponseMatchesTau) {
   // Given the default plant at hover and a thrust step from 4 N to 10 N
   SimConfig c = NoiseFree();

@@ -13,6 +13,9 @@
 #               console profile): both planners apply every valid version and refuse the
 #               two bad ones with their reason, the previous version staying in force; no
 #               process restarts; the hover check passes
+#   payload     receding horizon hover, then a 15 % payload that no model knows
+#               (deploy/mpc_payload.launch.pbtxt): the tracker's altitude integral brings z
+#               within 1 cm of the target within 10 s and holds it within 3 mm on average
 # Usage: mpc_flight_test.sh MODE BIN_DIR REPO_DIR OUT_DIR
 set -uo pipefail
 mode="$1"; bin="$2"; repo="$3"; out="$4"
@@ -80,6 +83,33 @@ for n, v in sorted(versions.items()):
     print(f"ok: version {n} '{v['command']}': " + ", ".join(
         f"{p} {'REFUSED' if a['refused'] else 'applied'} after {a['after_ms']:.1f} ms"
         for p, a in sorted(v["answers"].items())))
+EOF
+    rc=$?
+  fi
+  ;;
+payload)
+  domain=$(harrier_test_domain mpc_payload)
+  rm -rf "$out/payload" && mkdir -p "$out/payload"
+  "$bin/harrier_launch" --config "$repo/deploy/mpc_payload.launch.pbtxt" --domain "$domain" \
+    --trace "$out/payload/" > "$out/payload.log" 2>&1
+  rc=$?
+  grep -E "hover check|altitude integral" "$out/payload.log"
+  if [ $rc -eq 0 ]; then
+    python3 - "$out/payload/truth.csv" <<'EOF'
+import csv, sys
+rows = [r for r in csv.DictReader(open(sys.argv[1])) if r["armed"] == "1"]
+onset = float(rows[0]["t_s"]) + 8.0  # payload_at_s of deploy/mpc_payload_io_bridge.pbtxt
+after = [(float(r["t_s"]) - onset, float(r["z_m"])) for r in rows if float(r["t_s"]) >= onset]
+assert after and after[-1][0] > 15.0, "the flight ended too soon after the payload"
+sag = max(abs(z) for _, z in after)
+last_out = max([t for t, z in after if abs(z) > 0.01], default=0.0)
+tail = [z for t, z in after if t >= 12.0]
+mean = sum(tail) / len(tail)
+print(f"payload: sank {100 * sag:.1f} cm, within 1 cm from {last_out:.2f} s after it, "
+      f"mean z from 12 s on {1000 * mean:+.2f} mm")
+assert sag > 0.02, "the payload did not show (no sag)"
+assert last_out < 10.0, f"z outside 1 cm until {last_out:.2f} s after the payload"
+assert abs(mean) < 0.003, f"mean z {mean:+.4f} m"
 EOF
     rc=$?
   fi

@@ -41,6 +41,11 @@ struct SimConfig {
   // Vertical travel of the 2 m stand, z down [m]: hover at mid-height by default.
   double z_min_m = -1.0;
   double z_max_m = 1.0;
+  // A payload picked up in flight, unknown to the controller: from payload_at_s [s] of
+  // simulated time on, mass and effective weight are (1 + payload_fraction) times the
+  // model's. payload_at_s < 0: none.
+  double payload_at_s = -1.0;
+  double payload_fraction = 0.0;
 
   /// Empty when valid, else "field = value: rule" for the first bad field.
   std::string Validate() const;
@@ -67,6 +72,7 @@ class Simulator {
   const model::InputVector& command() const { return u_c_; }  // clamped command
   double time_s() const { return t_s_; }
   const model::DuctedFan& model() const { return model_; }
+  bool payload_on() const { return payload_on_; }
 
  private:
   using PlantVector = Eigen::Matrix<double, model::kStateDim + model::kInputDim, 1>;
@@ -76,6 +82,7 @@ class Simulator {
 
   SimConfig config_;
   model::DuctedFan model_;
+  bool payload_on_ = false;
   model::StateVector q_;
   model::InputVector u_a_;
   model::InputVector u_c_;
