@@ -13,6 +13,7 @@
 
 #include <algorithm>
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <memory>
 #include <mutex>
@@ -119,13 +120,17 @@ class ControlLaw {
     }
     if (reason.empty()) {
       try {
+        const auto start = std::chrono::steady_clock::now();
         controller_ = CustomizedController(params_, config_, c);
+        const double rebuild_ms =
+            std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
         modes->SetModel(model::Customized(params_, c));
         version_ = c.version;
         const TrackerConfig& in_force = controller_->config();
-        spdlog::info("customization {} in force: mass {} kg, F_Xb in [{}, {}] N, F_Zb in [{}, {}] N",
+        spdlog::info("customization {} in force: mass {} kg, F_Xb in [{}, {}] N, F_Zb in [{}, {}] N "
+                     "(law rebuilt in {:.2f} ms)",
                      c.version, model::Customized(params_, c).mass_kg, in_force.u_min(0),
-                     in_force.u_max(0), in_force.u_min(1), in_force.u_max(1));
+                     in_force.u_max(0), in_force.u_min(1), in_force.u_max(1), rebuild_ms);
         return;
       } catch (const std::exception& e) {
         reason = e.what();
