@@ -46,12 +46,10 @@ int Run(const services::NodeOptions& node) {
   services::ReaderCallbacks<msg::Customization> customization_callbacks;
   customization_callbacks.on_sample = [&](const msg::Customization& m, const services::ReceivedInfo&) {
     model::Customization c;
-    std::string reason;
     std::lock_guard<std::mutex> lock(mutex);
     if (m.version() == customization_version) return;
-    if (services::FromMsg(m, &c, &reason)) {
-      reason = model::Validate(c, ekf.state()(model::kX), ekf.state()(model::kZ));
-    }
+    std::string reason =
+        services::FromMsgValidated(m, ekf.state()(model::kX), ekf.state()(model::kZ), &c);
     if (reason.empty()) {
       try {
         const model::DuctedFan customized(model::Customized(fan.params(), c));  // validates

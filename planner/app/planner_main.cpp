@@ -213,6 +213,7 @@ class PlannerNode {
   services::ReaderCallbacks<msg::Mission> MissionCallbacks();
   services::ReaderCallbacks<msg::Customization> CustomizationCallbacks();
   void ApplyCustomization(const std::optional<Estimate>& estimate);
+  void RefuseCustomization(uint32_t version, const std::string& reason);
   void KeepAliveLoop();
   void PublishStatusIfDue(int64_t now_ns);
   void Handle(const PlanStep& step, int64_t now_ns);
@@ -288,17 +289,23 @@ services::ReaderCallbacks<msg::Customization> PlannerNode::CustomizationCallback
   return cb;
 }
 
+// On the status at once: `version` refused, the version in force unchanged.
+void PlannerNode::RefuseCustomization(uint32_t version, const std::string& reason) {
+  status_.refused_version(version);
+  status_.refused_reason(reason.substr(0, 160));
+  next_status_ns_ = 0;
+  spdlog::warn("customization {} refused ({} stays in force): {}", version,
+               status_.customization_version(), reason);
+}
+
 // Between two solves: the newest customization received, validated and applied.
 void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
   std::optional<model::Customization> next;
   {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     if (inbox_.malformed_version != 0) {
-      status_.refused_version(inbox_.malformed_version);
-      status_.refused_reason(inbox_.malformed_reason.substr(0, 160));
-      spdlog::warn("customization {} refused: {}", inbox_.malformed_version, inbox_.malformed_reason);
+      RefuseCustomization(inbox_.malformed_version, inbox_.malformed_reason);
       inbox_.malformed_version = 0;
-      next_status_ns_ = 0;  // say so at once
     }
     // The keep-out rules need the vehicle's position: wait for an estimate.
     if (!estimate || !inbox_.customization) return;
@@ -309,15 +316,12 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
   const model::StateVector& x = estimate->x;
   std::string reason = ValidateCustomization(settings_.planner.mpc, *next, x(model::kX), x(model::kZ));
   if (reason.empty()) reason = planner_.Reconfigure(Customized(settings_.planner.mpc, *next));
-  next_status_ns_ = 0;  // say what became of it at once
   if (!reason.empty()) {
-    status_.refused_version(next->version);
-    status_.refused_reason(reason.substr(0, 160));
-    spdlog::warn("customization {} refused ({} stays in force): {}", next->version,
-                 status_.customization_version(), reason);
+    RefuseCustomization(next->version, reason);
     return;
   }
   status_.customization_version(next->version);
+  next_status_ns_ = 0;  // say so at once
   const HoverMpcConfig& c = planner_.mpc_config();
   spdlog::info("customization {} in force: horizon {:.2f} s, F_Xb in [{}, {}] N, mass {} kg, "
                "{} circles, {} boxes",

@@ -206,12 +206,16 @@ void AddEnvironment(const HoverMpcConfig& cfg, const std::shared_ptr<const Hover
   }
 }
 
-bool HasEnvironment(const HoverMpcConfig& cfg) {
-  return std::isfinite(cfg.z_floor_m) || std::isfinite(cfg.z_ceiling_m) || !cfg.circles.empty() ||
-         !cfg.boxes.empty();
-}
-
 }  // namespace
+
+model::Customization EnvironmentOf(const HoverMpcConfig& c) {
+  model::Customization env;
+  if (std::isfinite(c.z_floor_m)) env.z_floor_m = c.z_floor_m;
+  if (std::isfinite(c.z_ceiling_m)) env.z_ceiling_m = c.z_ceiling_m;
+  env.circles = c.circles;
+  env.boxes = c.boxes;
+  return env;
+}
 
 HoverMpcConfig Customized(const HoverMpcConfig& base, const model::Customization& c) {
   HoverMpcConfig cfg = base;
@@ -295,7 +299,7 @@ ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& c
   const std::string err = cfg.Validate();
   if (!err.empty()) throw std::invalid_argument("MakeHoverMpcProblem(): config." + err);
   if (!clf.ok) throw std::invalid_argument("MakeHoverMpcProblem(): " + clf.message);
-  if (HasEnvironment(cfg) && !target) {
+  if (EnvironmentOf(cfg).has_regions() && !target) {
     throw std::invalid_argument("MakeHoverMpcProblem(): an environment needs the target");
   }
   ntg::OcpProblem p;

@@ -19,22 +19,13 @@ std::string Format(const char* fmt, Args... args) {
 
 double Excess(double v, double lo, double hi) { return std::max({lo - v, v - hi, 0.0}); }
 
-model::Customization Environment(const HoverMpcConfig& c) {
-  model::Customization env;
-  if (std::isfinite(c.z_floor_m)) env.z_floor_m = c.z_floor_m;
-  if (std::isfinite(c.z_ceiling_m)) env.z_ceiling_m = c.z_ceiling_m;
-  env.circles = c.circles;
-  env.boxes = c.boxes;
-  return env;
-}
-
 }  // namespace
 
 PlanCheck CheckPlan(const HoverMpcConfig& config, const model::SplineTrajectory& trajectory,
                     const PlanCheckOptions& options) {
   PlanCheck out;
   out.min_clearance_m = std::numeric_limits<double>::infinity();
-  const model::Customization env = Environment(config);
+  const model::Customization env = EnvironmentOf(config);
   const int n = std::max(options.samples, 2);
   double worst_input_t = 0.0, worst_clearance_t = 0.0;
   int worst_input = 0;

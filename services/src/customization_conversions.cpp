@@ -72,6 +72,13 @@ bool FromMsg(const msg::Customization& in, model::Customization* out, std::strin
   return true;
 }
 
+std::string FromMsgValidated(const msg::Customization& in, double x_m, double z_m,
+                             model::Customization* out) {
+  std::string reason;
+  if (!FromMsg(in, out, &reason)) return reason;
+  return model::Validate(*out, x_m, z_m);
+}
+
 bool ToMsg(const model::Customization& c, msg::Customization* out, std::string* error) {
   if (c.circles.size() > model::kMaxRegions || c.boxes.size() > model::kMaxRegions) {
     *error = "more than 16 circles or boxes";

@@ -114,10 +114,8 @@ class ControlLaw {
   void OnCustomization(const msg::Customization& m, ModeManager* modes) {
     if (m.version() == version_) return;
     model::Customization c;
-    std::string reason;
-    if (services::FromMsg(m, &c, &reason)) {
-      reason = model::Validate(c, last_x_hat(model::kX), last_x_hat(model::kZ));
-    }
+    std::string reason =
+        services::FromMsgValidated(m, last_x_hat(model::kX), last_x_hat(model::kZ), &c);
     if (reason.empty()) {
       try {
         const auto start = std::chrono::steady_clock::now();

@@ -96,6 +96,10 @@ ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& config, const HoverClf
 /// HoverMpc's constructor does that).
 HoverMpcConfig Customized(const HoverMpcConfig& base, const model::Customization& c);
 
+/// The environment of `config` (floor, ceiling, regions) as a customization's, for
+/// model::RegionClearance; has_regions() false when it has none.
+model::Customization EnvironmentOf(const HoverMpcConfig& config);
+
 /// The customization's own rules (model::Validate) and those of the config it makes.
 /// Empty when it can be applied with the vehicle at (x_m, z_m), else the reason.
 std::string ValidateCustomization(const HoverMpcConfig& base, const model::Customization& c,
