@@ -16,6 +16,7 @@ add_library(harrier_model
   src/ducted_fan_trajectory.cpp
   src/pvtol.cpp
   src/lqr.cpp
+  src/steady_flight.cpp
 )
 add_library(harrier::model ALIAS harrier_model)
 target_include_directories(harrier_model PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -30,6 +31,7 @@ if(BUILD_TESTING)
       test/ducted_fan_test.cpp
       test/pvtol_test.cpp
       test/lqr_test.cpp
+      test/steady_flight_test.cpp
     LIBS harrier::model
   )
 endif()
