@@ -2,15 +2,20 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <sstream>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
+
 #include "harrier/model/lqr.hpp"
+#include "harrier/model/steady_flight.hpp"
 
 namespace harrier::tracker {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 std::string Bad(const std::string& field, double value, const char* rule) {
   std::ostringstream os;
@@ -30,7 +35,96 @@ const TrackerConfig& Validated(const TrackerConfig& config) {
   return config;
 }
 
+// LQR gains at every grid point, each closed loop checked (see ForwardFlightGainsConfig).
+GainGrid MakeForwardFlightGrid(const model::DuctedFan& fan, const ForwardFlightGainsConfig& c) {
+  GainGrid g;
+  g.theta_min = c.theta_min_rad;
+  g.theta_max = c.theta_max_rad;
+  g.theta_points = c.theta_points;
+  g.velocity_min = c.velocity_min_mps;
+  g.velocity_max = c.velocity_max_mps;
+  g.velocity_points = c.velocity_points;
+  g.worst_closed_loop_real = -kInfinity;
+  const Eigen::MatrixXd R = c.r_diag.asDiagonal();
+  for (int i = 0; i < c.theta_points; ++i) {
+    const double theta = c.theta_points == 1 ? c.theta_min_rad
+        : c.theta_min_rad + (c.theta_max_rad - c.theta_min_rad) * i / (c.theta_points - 1);
+    for (int j = 0; j < c.velocity_points; ++j) {
+      const double v = c.velocity_points == 1 ? c.velocity_min_mps
+          : c.velocity_min_mps + (c.velocity_max_mps - c.velocity_min_mps) * j / (c.velocity_points - 1);
+      model::StateVector q = model::StateVector::Zero();
+      q(model::kTheta) = theta;
+      q(model::kXDot) = v;
+      const model::Linearization lin =
+          fan.Linearize(q, model::TranslationalBalanceInput(fan.params(), q));
+      model::StateVector q_diag = c.q_diag;
+      q_diag(model::kZ) += c.z_weight_per_mps * std::abs(v);
+      const Eigen::MatrixXd Q = q_diag.asDiagonal();
+      const model::CareResult care = model::SolveCare(lin.A, lin.B, Q, R);
+      std::ostringstream at;
+      at << "forward flight gains at theta = " << theta << " rad, x' = " << v << " m/s: ";
+      if (!care.ok) throw std::runtime_error("TwoDofController(): " + at.str() + care.message);
+      const model::StateMatrix closed = lin.A - lin.B * care.K;
+      const double real = Eigen::EigenSolver<model::StateMatrix>(closed, false).eigenvalues().real().maxCoeff();
+      if (!(real < 0.0)) {
+        throw std::runtime_error("TwoDofController(): " + at.str() + "closed loop not stable (Re " +
+                                 std::to_string(real) + ")");
+      }
+      g.worst_closed_loop_real = std::max(g.worst_closed_loop_real, real);
+      g.gains.push_back(care.K);
+    }
+  }
+  return g;
+}
+
 }  // namespace
+
+GainMatrix GainGrid::At(double theta, double velocity) const {
+  auto locate = [](double value, double lo, double hi, int n, int* k, double* w) {
+    if (n == 1 || !(hi > lo)) {
+      *k = 0;
+      *w = 0.0;
+      return;
+    }
+    const double s = std::clamp((value - lo) / (hi - lo), 0.0, 1.0) * (n - 1);
+    *k = std::min(static_cast<int>(s), n - 2);
+    *w = s - *k;
+  };
+  int i = 0, j = 0;
+  double wi = 0.0, wj = 0.0;
+  locate(theta, theta_min, theta_max, theta_points, &i, &wi);
+  locate(velocity, velocity_min, velocity_max, velocity_points, &j, &wj);
+  auto K = [&](int a, int b) -> const GainMatrix& {
+    return gains[static_cast<std::size_t>(std::min(a, theta_points - 1) * velocity_points +
+                                          std::min(b, velocity_points - 1))];
+  };
+  return (1 - wi) * ((1 - wj) * K(i, j) + wj * K(i, j + 1)) +
+         wi * ((1 - wj) * K(i + 1, j) + wj * K(i + 1, j + 1));
+}
+
+std::string ForwardFlightGainsConfig::Validate() const {
+  if (!enabled) return {};
+  for (int i = 0; i < model::kStateDim; ++i) {
+    if (!std::isfinite(q_diag(i)) || q_diag(i) < 0.0)
+      return Bad("forward_flight.q_diag[" + std::to_string(i) + "]", q_diag(i), "must be finite and >= 0");
+  }
+  for (int i = 0; i < model::kInputDim; ++i) {
+    if (!std::isfinite(r_diag(i)) || !(r_diag(i) > 0.0))
+      return Bad("forward_flight.r_diag[" + std::to_string(i) + "]", r_diag(i), "must be finite and > 0");
+  }
+  if (!std::isfinite(z_weight_per_mps) || z_weight_per_mps < 0.0)
+    return Bad("forward_flight.z_weight_per_mps", z_weight_per_mps, "must be finite and >= 0");
+  if (!std::isfinite(theta_min_rad) || !std::isfinite(theta_max_rad) || !(theta_max_rad >= theta_min_rad))
+    return Bad("forward_flight.theta_max_rad", theta_max_rad, "must be finite and >= theta_min_rad");
+  if (!std::isfinite(velocity_min_mps) || !std::isfinite(velocity_max_mps) ||
+      !(velocity_max_mps >= velocity_min_mps))
+    return Bad("forward_flight.velocity_max_mps", velocity_max_mps, "must be finite and >= velocity_min_mps");
+  if (theta_points < 1 || theta_points > 101)
+    return Bad("forward_flight.theta_points", theta_points, "must be in [1, 101]");
+  if (velocity_points < 1 || velocity_points > 101)
+    return Bad("forward_flight.velocity_points", velocity_points, "must be in [1, 101]");
+  return {};
+}
 
 std::string TrackerConfig::Validate() const {
   for (int i = 0; i < model::kStateDim; ++i) {
@@ -54,7 +148,7 @@ std::string TrackerConfig::Validate() const {
     return Bad("theta_kp_n_per_rad", theta_kp_n_per_rad, "must be finite and >= 0");
   if (!std::isfinite(theta_kd_n_s_per_rad) || theta_kd_n_s_per_rad < 0.0)
     return Bad("theta_kd_n_s_per_rad", theta_kd_n_s_per_rad, "must be finite and >= 0");
-  return {};
+  return forward_flight.Validate();
 }
 
 TwoDofController::TwoDofController(const model::DuctedFan& model, const TrackerConfig& config)
@@ -93,6 +187,7 @@ TwoDofController::TwoDofController(const model::DuctedFan& model, const TrackerC
       if (c.ok) schedule_[static_cast<std::size_t>(k)] = c.K;
     }
   }
+  if (config_.forward_flight.enabled) forward_gains_ = MakeForwardFlightGrid(model_, config_.forward_flight);
 }
 
 Reference TwoDofController::HoverReference(double x_m, double z_m) const {
@@ -100,6 +195,10 @@ Reference TwoDofController::HoverReference(double x_m, double z_m) const {
 }
 
 GainMatrix TwoDofController::Gain(const Reference& ref) const {
+  if (ref.forward_flight && !forward_gains_.gains.empty() && std::isfinite(ref.x_d(model::kTheta)) &&
+      std::isfinite(ref.x_d(model::kXDot))) {
+    return forward_gains_.At(ref.x_d(model::kTheta), ref.x_d(model::kXDot));
+  }
   const int n = config_.gain_schedule_points;
   if (n == 1 || !std::isfinite(ref.x_d(model::kTheta)) || config_.gain_schedule_span_rad == 0.0) {
     return hover_gain_;

@@ -6,7 +6,11 @@
 #include <cmath>
 #include <stdexcept>
 
+#include <Eigen/Eigenvalues>
+#include <cstdio>
+
 #include "harrier/model/lqr.hpp"
+#include "harrier/model/steady_flight.hpp"
 
 namespace harrier::tracker {
 namespace {
@@ -174,6 +178,98 @@ TEST(TwoDofControllerTest, ScheduleSettingsAreValidated) {
   config = TrackerConfig{};
   config.theta_kp_n_per_rad = -1.0;
   EXPECT_THROW(TwoDofController(fan, config), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace harrier::tracker
+
+namespace harrier::tracker {
+namespace {
+
+TrackerConfig ForwardFlightConfig() {
+  TrackerConfig c;
+  c.forward_flight.enabled = true;
+  return c;
+}
+
+TEST(ForwardFlightGainsTest, EveryGridPointClosesAStableLoop) {
+  // Given the forward flight schedule over theta in [0.3, pi - 0.3] and x' in [-6, 6] m/s
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, ForwardFlightConfig());
+  const GainGrid& grid = ctrl.forward_flight_gains();
+  ASSERT_EQ(grid.gains.size(), 13u * 13u);
+  // Then A - B K is stable at every point, checked independently of the constructor's check
+  double worst = -1e9;
+  for (int i = 0; i < grid.theta_points; ++i) {
+    for (int j = 0; j < grid.velocity_points; ++j) {
+      StateVector q = StateVector::Zero();
+      q(model::kTheta) = grid.theta_min + (grid.theta_max - grid.theta_min) * i / (grid.theta_points - 1);
+      q(model::kXDot) = grid.velocity_min + (grid.velocity_max - grid.velocity_min) * j / (grid.velocity_points - 1);
+      const model::Linearization lin =
+          fan.Linearize(q, model::TranslationalBalanceInput(fan.params(), q));
+      const GainMatrix K = grid.At(q(model::kTheta), q(model::kXDot));
+      const model::StateMatrix closed = lin.A - lin.B * K;
+      const double real = Eigen::EigenSolver<model::StateMatrix>(closed, false).eigenvalues().real().maxCoeff();
+      EXPECT_LT(real, 0.0) << "theta " << q(model::kTheta) << " v " << q(model::kXDot);
+      worst = std::max(worst, real);
+    }
+  }
+  EXPECT_NEAR(worst, grid.worst_closed_loop_real, 1e-9);
+  std::printf("worst closed-loop real part over the grid: %.4f 1/s\n", worst);
+}
+
+TEST(ForwardFlightGainsTest, ForwardFlightReferencesUseTheGridAndHoverOnesTheHoverSchedule) {
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, ForwardFlightConfig());
+  Reference ref = ctrl.HoverReference(0.0, 0.0);
+  ref.x_d(model::kXDot) = 4.0;
+  ref.x_d(model::kTheta) = 1.3;
+  const GainMatrix hover_schedule = ctrl.Gain(ref);
+  ref.forward_flight = true;
+  const GainMatrix forward = ctrl.Gain(ref);
+  EXPECT_GT((forward - hover_schedule).norm(), 1e-2);
+  EXPECT_LT((forward - ctrl.forward_flight_gains().At(1.3, 4.0)).norm(), 1e-12);
+  // Less weight on x: a smaller x gain than hover's
+  EXPECT_LT(std::abs(forward(model::kU0, model::kX)) + std::abs(forward(model::kU1, model::kX)),
+            std::abs(ctrl.hover_gain()(model::kU0, model::kX)) + std::abs(ctrl.hover_gain()(model::kU1, model::kX)));
+}
+
+TEST(ForwardFlightGainsTest, ScheduledLawHoldsSteadyForwardFlightAfterAnOffset) {
+  // Given steady flight at 4 m/s as the reference, and the fan 20 cm low and pitched 0.1 rad
+  const model::DuctedFan fan;
+  const TwoDofController ctrl(fan, ForwardFlightConfig());
+  const model::SteadyFlight trim = model::SolveSteadyFlight(fan.params(), 4.0);
+  ASSERT_TRUE(trim.ok);
+  StateVector x = trim.State(0.0, 0.2, 4.0);
+  x(model::kTheta) += 0.1;
+  // When the scheduled law flies it for 10 s on the nonlinear model (RK4 at 5 ms)
+  const double dt = 0.005;
+  double t = 0.0;
+  for (int k = 0; k < 2000; ++k, t += dt) {
+    auto f = [&](const StateVector& s) {
+      Reference ref{trim.State(4.0 * t, 0.0, 4.0), trim.input, true, true};
+      return fan.Derivative(s, ctrl.Compute(s, ref));
+    };
+    const StateVector k1 = f(x), k2 = f(x + 0.5 * dt * k1), k3 = f(x + 0.5 * dt * k2), k4 = f(x + dt * k3);
+    x += dt / 6.0 * (k1 + 2 * k2 + 2 * k3 + k4);
+  }
+  // Then it flies level at the reference's altitude, pitch and speed
+  EXPECT_NEAR(x(model::kZ), 0.0, 0.01);
+  EXPECT_NEAR(x(model::kTheta), trim.theta_rad, 0.01);
+  EXPECT_NEAR(x(model::kXDot), 4.0, 0.01);
+}
+
+TEST(ForwardFlightGainsTest, BadScheduleSettingsAreRefusedWithTheirField) {
+  const model::DuctedFan fan;
+  TrackerConfig c = ForwardFlightConfig();
+  c.forward_flight.theta_points = 0;
+  EXPECT_NE(c.Validate().find("forward_flight.theta_points"), std::string::npos);
+  c = ForwardFlightConfig();
+  c.forward_flight.velocity_max_mps = -7.0;
+  EXPECT_NE(c.Validate().find("forward_flight.velocity_max_mps"), std::string::npos);
+  c = ForwardFlightConfig();
+  c.forward_flight.q_diag.setZero();  // nothing to stabilise: the open loop is not stable
+  EXPECT_THROW(TwoDofController(fan, c), std::runtime_error);
 }
 
 }  // namespace
