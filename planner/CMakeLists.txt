@@ -9,6 +9,7 @@ add_subdirectory(examples)
 add_library(harrier_planner
   src/clf.cpp
   src/forward_flight.cpp
+  src/forward_flight_planner.cpp
   src/hover_mpc.cpp
   src/plan_check.cpp
   src/receding_horizon_planner.cpp
@@ -20,7 +21,7 @@ target_compile_options(harrier_planner PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_planner_test
-    SOURCES test/forward_flight_test.cpp test/hover_mpc_test.cpp test/receding_horizon_planner_test.cpp
+    SOURCES test/forward_flight_test.cpp test/forward_flight_planner_test.cpp test/hover_mpc_test.cpp test/receding_horizon_planner_test.cpp
     LIBS harrier::planner
   )
 endif()

@@ -24,6 +24,11 @@
 // and applied between two solves; the status carries the version in force, or the newest
 // refused version and why (the previous version then stays in force).
 //
+// Forward flight (mission mode FORWARD_FLIGHT, paper sec. 5.2): a minimum-time plan to
+// steady flight at the commanded velocity and altitude every replan_period_s (2 s) and at
+// once on a new command (forward_flight_planner.hpp), on the same topic with the same
+// ownership; the keep-alive sends it for its whole replan period.
+//
 // Rejoin: after rejoin_after_silence_s without an estimate the node is torn down and built
 // again with a new DDS participant. The others dropped the old one on lease expiry, and
 // with initial peers a dropped participant whose link returns is not always matched
@@ -36,6 +41,7 @@
 #include <atomic>
 #include <cmath>
 #include <csignal>
+#include <memory>
 #include <mutex>
 #include <optional>
 #include <thread>
@@ -48,6 +54,7 @@
 #include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
+#include "harrier/planner/forward_flight_planner.hpp"
 #include "harrier/planner/plan_check.hpp"
 #include "harrier/planner/receding_horizon_planner.hpp"
 #include "harrier/services/conversions.hpp"
@@ -71,6 +78,7 @@ using services::NowNs;
 
 struct NodeSettings {
   RecedingHorizonConfig planner;
+  ForwardFlightPlannerConfig forward;
   uint32_t vehicle_id = 0;
   uint32_t ownership_strength = 10;
   double max_rate_hz = 100.0;
@@ -79,6 +87,59 @@ struct NodeSettings {
 };
 
 constexpr double kDefaultMaxSolveTimeS = 0.2;  // planner_config.proto: max_solve_time_s
+constexpr double kDefaultForwardSolveTimeS = 0.5;  // ForwardFlight.max_solve_time_s
+
+ForwardFlightPlannerConfig ForwardFromConfig(const config::Planner& c, const HoverMpcConfig& mpc) {
+  ForwardFlightPlannerConfig s;
+  s.mpc.params = mpc.params;
+  s.mpc.solver.constraint_tolerance = mpc.solver.constraint_tolerance;
+  const config::ForwardFlight& f = c.forward_flight();
+  if (f.has_replan_period_s()) s.replan_period_s = f.replan_period_s();
+  if (f.has_num_breakpoints()) s.mpc.num_breakpoints = static_cast<int>(f.num_breakpoints());
+  if (f.has_intermediate_points()) s.mpc.intermediate_points = static_cast<int>(f.intermediate_points());
+  if (f.has_fxb_min_n()) s.mpc.fxb_min_n = f.fxb_min_n();
+  if (f.has_fxb_max_n()) s.mpc.fxb_max_n = f.fxb_max_n();
+  if (f.has_fzb_max_abs_n()) {
+    s.mpc.fzb_min_n = -f.fzb_max_abs_n();
+    s.mpc.fzb_max_n = f.fzb_max_abs_n();
+  }
+  if (f.has_max_velocity_mps()) s.mpc.max_velocity_mps = f.max_velocity_mps();
+  if (f.has_max_z_excursion_m()) s.mpc.max_z_excursion_m = f.max_z_excursion_m();
+  if (f.has_input_weight()) s.mpc.input_weight = f.input_weight();
+  if (f.has_min_horizon_s()) s.mpc.min_horizon_s = f.min_horizon_s();
+  if (f.has_tie_initial_input()) s.mpc.tie_initial_input = f.tie_initial_input();
+  s.mpc.solver.max_solve_time_s = f.has_max_solve_time_s() ? f.max_solve_time_s() : kDefaultForwardSolveTimeS;
+  if (c.has_max_state_age_s()) s.max_state_age_s = c.max_state_age_s();
+  return s;
+}
+
+// The forward flight problem under a customization's condition: its model and bounds.
+ForwardFlightPlannerConfig CustomizedForward(const ForwardFlightPlannerConfig& base,
+                                             const model::Customization& c) {
+  ForwardFlightPlannerConfig s = base;
+  s.mpc.params = model::Customized(base.mpc.params, c);
+  if (c.fxb_bounds) {
+    s.mpc.fxb_min_n = c.fxb_bounds->min_n;
+    s.mpc.fxb_max_n = c.fxb_bounds->max_n;
+  }
+  if (c.fzb_bounds) {
+    s.mpc.fzb_min_n = c.fzb_bounds->min_n;
+    s.mpc.fzb_max_n = c.fzb_bounds->max_n;
+  }
+  return s;
+}
+
+// The bounds a forward flight plan is checked against on the fine grid (no environment:
+// the forward flight problem has none).
+HoverMpcConfig ForwardCheckConfig(const ForwardFlightConfig& f) {
+  HoverMpcConfig c;
+  c.params = f.params;
+  c.fxb_min_n = f.fxb_min_n;
+  c.fxb_max_n = f.fxb_max_n;
+  c.fzb_min_n = f.fzb_min_n;
+  c.fzb_max_n = f.fzb_max_n;
+  return c;
+}
 
 NodeSettings FromConfig(const config::Planner& c) {
   NodeSettings s;
@@ -112,6 +173,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_max_state_age_s()) s.planner.max_state_age_s = c.max_state_age_s();
   if (c.has_status_rate_hz()) s.status_rate_hz = c.status_rate_hz();
   if (c.has_rejoin_after_silence_s()) s.rejoin_after_silence_s = c.rejoin_after_silence_s();
+  s.forward = ForwardFromConfig(c, s.planner.mpc);
   return s;
 }
 
@@ -135,6 +197,8 @@ struct Inbox {
   int64_t state_time_ns = 0;
   int64_t received_ns = 0;  // local clock; 0: no estimate yet
   HoverTarget target;
+  bool forward_flight = false;  // the mission's mode
+  ForwardFlightCommand forward_command;
   std::optional<model::Customization> customization;  // newest received, not yet taken
   uint32_t malformed_version = 0;                     // newest that did not convert
   std::string malformed_reason;
@@ -180,6 +244,7 @@ class PlannerNode {
   PlannerNode(const services::NodeOptions& node, const NodeSettings& settings, bool rejoining)
       : settings_(settings),
         planner_(settings.planner, NowNs(), NowNs),  // throws on a bad config
+        forward_(std::make_unique<ForwardFlightPlanner>(settings.forward, NowNs())),
         participant_(services::MakeParticipantOptions(node)),
         trajectory_writer_(participant_, topics::kTrajectory, topics::kTrajectoryWriter,
                            [&](services::fdds::DataWriterQos& qos) {
@@ -216,7 +281,9 @@ class PlannerNode {
   void RefuseCustomization(uint32_t version, const std::string& reason);
   void KeepAliveLoop();
   void PublishStatusIfDue(int64_t now_ns);
-  void Handle(const PlanStep& step, int64_t now_ns);
+  void Handle(const PlanStep& step, int64_t now_ns, const PlannerCounters& counters);
+  PlanStep ForwardStep(const std::optional<Estimate>& estimate, const ForwardFlightCommand& command,
+                       int64_t now_ns);
   void StopKeepAlive() {
     std::lock_guard<std::mutex> lock(shared_.mutex);
     shared_.keepalive.Stop();
@@ -224,6 +291,8 @@ class PlannerNode {
 
   const NodeSettings settings_;
   RecedingHorizonPlanner planner_;
+  std::unique_ptr<ForwardFlightPlanner> forward_;  // replaced by a customization
+  bool in_forward_flight_ = false;
   services::Participant participant_;
   services::Writer<msg::TrajectoryPubSubType> trajectory_writer_;
   services::Writer<msg::PlannerStatusPubSubType> status_writer_;
@@ -263,10 +332,24 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
       spdlog::warn("refused mission {}: non-finite target", m.mission_id());
       return;
     }
+    const bool forward = m.mode() == msg::MISSION_MODE_FORWARD_FLIGHT;
+    const ForwardFlightCommand command{m.forward_velocity_mps(), m.forward_z_m()};
+    const std::string bad = forward ? settings_.forward.mpc.ValidateCommand(command) : "";
+    if (!bad.empty()) {
+      spdlog::warn("refused mission {}: forward flight command.{}", m.mission_id(), bad);
+      return;
+    }
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     inbox_.target = HoverTarget{m.target_x_m(), m.target_z_m()};
-    spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", m.mission_id(), m.target_x_m(),
-                 m.target_z_m());
+    inbox_.forward_flight = forward;
+    inbox_.forward_command = command;
+    if (forward) {
+      spdlog::info("mission {}: forward flight at {:.2f} m/s, z {:.3f} m", m.mission_id(),
+                   command.velocity_mps, command.z_m);
+    } else {
+      spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", m.mission_id(), m.target_x_m(),
+                   m.target_z_m());
+    }
   };
   return cb;
 }
@@ -315,11 +398,20 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
   if (next->version == status_.customization_version()) return;
   const model::StateVector& x = estimate->x;
   std::string reason = ValidateCustomization(settings_.planner.mpc, *next, x(model::kX), x(model::kZ));
+  std::unique_ptr<ForwardFlightPlanner> forward;
+  if (reason.empty()) {
+    try {
+      forward = std::make_unique<ForwardFlightPlanner>(CustomizedForward(settings_.forward, *next), NowNs());
+    } catch (const std::invalid_argument& e) {
+      reason = e.what();
+    }
+  }
   if (reason.empty()) reason = planner_.Reconfigure(Customized(settings_.planner.mpc, *next));
   if (!reason.empty()) {
     RefuseCustomization(next->version, reason);
     return;
   }
+  forward_ = std::move(forward);
   status_.customization_version(next->version);
   next_status_ns_ = 0;  // say so at once
   const HoverMpcConfig& c = planner_.mpc_config();
@@ -341,12 +433,12 @@ void PlannerNode::PublishStatusIfDue(int64_t now_ns) {
   if (now_ns < next_status_ns_) return;
   next_status_ns_ = now_ns + static_cast<int64_t>(1e9 / settings_.status_rate_hz);
   status_.publishing(planner_.publishing());
-  status_.solves(planner_.counters().solves);
-  status_.failures(planner_.counters().failures);
+  status_.solves(planner_.counters().solves + forward_->counters().solves);
+  status_.failures(planner_.counters().failures + forward_->counters().failures);
   status_writer_.Publish(status_);
 }
 
-void PlannerNode::Handle(const PlanStep& step, int64_t now_ns) {
+void PlannerNode::Handle(const PlanStep& step, int64_t now_ns, const PlannerCounters& counters) {
   const PlannerSolution& solution = step.solution;
   solve_ms_.Add(1e3 * solution.solve_time_s);
   status_.last_status(planner_.injecting() ? msg::SOLVE_STATUS_INJECTED_FAILURE
@@ -357,9 +449,9 @@ void PlannerNode::Handle(const PlanStep& step, int64_t now_ns) {
   if (step.outcome == StepOutcome::kFailed) {
     uint64_t held = 0;
     if (fail_log_.Allow(now_ns, &held)) {
-      spdlog::warn("solve {} not published: {} ({}); {} failures in all ({} not logged)",
-                   planner_.counters().solves, ToString(solution.status), solution.message,
-                   planner_.counters().failures, held);
+      spdlog::warn("{}solve {} not published: {} ({}); {} failures in all ({} not logged)",
+                   in_forward_flight_ ? "forward flight " : "", counters.solves,
+                   ToString(solution.status), solution.message, counters.failures, held);
     }
   }
   if (step.started_publishing) {
@@ -372,10 +464,39 @@ void PlannerNode::Handle(const PlanStep& step, int64_t now_ns) {
   out_.max_violation(solution.max_violation);
   out_.solve_time_s(solution.solve_time_s);
   out_.iterations(static_cast<uint32_t>(solution.outer_iterations));
+  // A forward flight plan stands for its replan period, the next solve and one retry.
+  const double extra_age_s = in_forward_flight_ ? forward_->config().replan_period_s +
+                                                      2.0 * forward_->config().mpc.solver.max_solve_time_s
+                                                : 0.0;
+  out_.kind(in_forward_flight_ ? msg::TRAJECTORY_KIND_FORWARD_FLIGHT : msg::TRAJECTORY_KIND_RECEDING_HORIZON);
+  out_.stands_for_s(extra_age_s);
   std::lock_guard<std::mutex> lock(shared_.mutex);
   trajectory_writer_.Publish(out_);
   shared_.plan = out_;
-  shared_.keepalive.Published(step.t0_ns, NowNs());
+  shared_.keepalive.Published(step.t0_ns, NowNs(), extra_age_s);
+}
+
+PlanStep PlannerNode::ForwardStep(const std::optional<Estimate>& estimate,
+                                  const ForwardFlightCommand& command, int64_t now_ns) {
+  const HoverMpcConfig bounds = ForwardCheckConfig(forward_->config().mpc);
+  const RecedingHorizonPlanner::PublishCheck to_msg = [&](const PlannerSolution& s, std::string* error) {
+    const PlanCheck check = CheckPlan(bounds, s.trajectory);
+    if (!check.ok) {
+      *error = check.reason;
+      return false;
+    }
+    return services::ToMsg(s.trajectory, &out_, error);
+  };
+  forward_->SetInjectedFailure(planner_.injecting());
+  const PlanStep step = forward_->Step(estimate, command, now_ns, to_msg);
+  if (step.outcome == StepOutcome::kPublish || step.outcome == StepOutcome::kFailed) {
+    spdlog::info("forward flight plan to {:.2f} m/s, z {:.3f} m: {} T {:.2f} s, {:.1f} ms, {} SQP "
+                 "iterations{}",
+                 command.velocity_mps, command.z_m, ToString(step.solution.status),
+                 step.solution.trajectory.horizon_s, 1e3 * step.solution.solve_time_s,
+                 step.solution.outer_iterations, step.solution.warm_started ? " (warm)" : "");
+  }
+  return step;
 }
 
 LoopEnd PlannerNode::Loop() {
@@ -411,11 +532,15 @@ LoopEnd PlannerNode::Loop() {
     std::optional<Estimate> estimate;
     HoverTarget target;
     int64_t received_ns = 0;
+    bool forward_flight = false;
+    ForwardFlightCommand command;
     {
       std::lock_guard<std::mutex> lock(inbox_.mutex);
       if (inbox_.state) estimate = Estimate{*inbox_.state, inbox_.state_time_ns};
       target = inbox_.target;
       received_ns = inbox_.received_ns;
+      forward_flight = inbox_.forward_flight;
+      command = inbox_.forward_command;
     }
     ApplyCustomization(estimate);
     const int64_t now_ns = NowNs();
@@ -425,12 +550,19 @@ LoopEnd PlannerNode::Loop() {
       return LoopEnd::kSilent;
     }
     PublishStatusIfDue(now_ns);
-    const PlanStep step = planner_.Step(estimate, target, now_ns, to_msg);
-    if (step.outcome == StepOutcome::kNoEstimate || step.outcome == StepOutcome::kStaleEstimate) {
+    if (forward_flight != in_forward_flight_) {
+      spdlog::info(forward_flight ? "entering the forward flight mode" : "leaving the forward flight mode");
+      in_forward_flight_ = forward_flight;
+      forward_->Leave();
+    }
+    const PlanStep step = forward_flight ? ForwardStep(estimate, command, now_ns)
+                                         : planner_.Step(estimate, target, now_ns, to_msg);
+    if (step.outcome == StepOutcome::kNoEstimate || step.outcome == StepOutcome::kStaleEstimate ||
+        step.outcome == StepOutcome::kNotDue) {
       services::WaitForShutdown(std::chrono::milliseconds(2));
       continue;
     }
-    Handle(step, now_ns);
+    Handle(step, now_ns, forward_flight ? forward_->counters() : planner_.counters());
     std::this_thread::sleep_until(loop_start + min_period);
     last_loop = std::chrono::steady_clock::now();
   }

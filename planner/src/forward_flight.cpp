@@ -7,6 +7,7 @@
 
 #include "harrier/model/bspline.hpp"
 #include "harrier/model/ducted_fan_flat.hpp"
+#include "harrier/model/ducted_fan_trajectory.hpp"
 #include "harrier/model/steady_flight.hpp"
 
 namespace harrier::planner {
@@ -207,17 +208,9 @@ std::string ForwardFlightConfig::Validate() const {
   if (!(max_z_excursion_m > 0.0)) return Bad("max_z_excursion_m", max_z_excursion_m, "must be > 0");
   e = solver.Validate();
   if (!e.empty()) return "solver." + e;
-  // The end of every trajectory must be a steady flight the bounds admit.
-  for (double v : {-max_velocity_mps, 0.0, max_velocity_mps}) {
-    const model::SteadyFlight s = model::SolveSteadyFlight(params, v);
-    if (!s.ok) return Bad("max_velocity_mps", max_velocity_mps, "no steady flight at the limit");
-    if (s.input(0) <= fxb_min_n || s.input(0) >= fxb_max_n || s.input(1) <= fzb_min_n ||
-        s.input(1) >= fzb_max_n) {
-      std::ostringstream os;
-      os << "steady flight at " << v << " m/s needs (F_Xb, F_Zb) = (" << s.input(0) << ", "
-         << s.input(1) << ") N: outside the bounds";
-      return os.str();
-    }
+  for (double v : {-max_velocity_mps, max_velocity_mps}) {
+    if (!model::SolveSteadyFlight(params, v).ok)
+      return Bad("max_velocity_mps", max_velocity_mps, "no steady flight at the limit");
   }
   return {};
 }
@@ -226,6 +219,17 @@ std::string ForwardFlightConfig::ValidateCommand(const ForwardFlightCommand& c) 
   if (!std::isfinite(c.velocity_mps) || std::abs(c.velocity_mps) > max_velocity_mps)
     return Bad("velocity_mps", c.velocity_mps, "must be finite with |v| <= max_velocity_mps");
   if (!std::isfinite(c.z_m)) return Bad("z_m", c.z_m, "must be finite");
+  // The plan ends in this steady flight: its input must lie inside the bounds (a damaged
+  // actuator may leave only some speeds flyable).
+  const model::SteadyFlight s = model::SolveSteadyFlight(params, c.velocity_mps);
+  if (!s.ok) return "velocity_mps = " + std::to_string(c.velocity_mps) + ": " + s.message;
+  if (s.input(0) <= fxb_min_n || s.input(0) >= fxb_max_n || s.input(1) <= fzb_min_n ||
+      s.input(1) >= fzb_max_n) {
+    std::ostringstream os;
+    os << "velocity_mps = " << c.velocity_mps << ": steady flight needs (F_Xb, F_Zb) = ("
+       << s.input(0) << ", " << s.input(1) << ") N, not inside the input bounds";
+    return os.str();
+  }
   return {};
 }
 
@@ -258,6 +262,20 @@ void ForwardFlightMpc::ColdGuess(const model::StateVector& x0, const ForwardFlig
   solver_->SetGuess({cx, cz, ct});
 }
 
+bool ForwardFlightMpc::OnPreviousPlan(double dt_s, const model::StateVector& x0) const {
+  const double T = previous_plan_.horizon_s;
+  const model::DesiredPoint d =
+      model::EvaluateDuctedFanTrajectory(config_.params, previous_plan_, std::min(dt_s, T));
+  // Off the plan by more than these, its rest is a poor guess (x itself does not matter:
+  // the problem does not depend on the position).
+  constexpr double kZ = 0.1, kTheta = 0.1, kSpeed = 0.2, kRate = 0.5;  // m, rad, m/s, rad/s
+  return std::abs(x0(model::kZ) - d.state(model::kZ)) <= kZ &&
+         std::abs(x0(model::kTheta) - d.state(model::kTheta)) <= kTheta &&
+         std::abs(x0(model::kXDot) - d.state(model::kXDot)) <= kSpeed &&
+         std::abs(x0(model::kZDot) - d.state(model::kZDot)) <= kSpeed &&
+         std::abs(x0(model::kThetaDot) - d.state(model::kThetaDot)) <= kRate;
+}
+
 void ForwardFlightMpc::ShiftedGuess(double dt_s, const model::StateVector& x0,
                                     const ForwardFlightCommand& cmd) {
   const model::SplineTrajectory& old = previous_plan_;
@@ -271,6 +289,12 @@ void ForwardFlightMpc::ShiftedGuess(double dt_s, const model::StateVector& x0,
     if (output == kX && tau > T_old) value += y(1) * (tau - T_old);
     return value - (output == kX ? x0(model::kX) : output == kZ ? cmd.z_m : 0.0);
   };
+  // The multipliers carry over, the active set does not: 2 s on, with another start, the
+  // old one sent the first QP into long elastic phases (on the stack, 60 s profile: 9 of 70
+  // solves ran out of time with it, 4 of 66 without).
+  ntg::NtgSolver::Snapshot kept = solver_->Save();
+  kept.sqp_active.clear();
+  solver_->Restore(kept);
   solver_->SetHorizon(T);
   solver_->SetGuess({AtGreville(config_.spline, T, [&](double t) { return at(kX, t); }),
                      AtGreville(config_.spline, T, [&](double t) { return at(kZ, t); }),
@@ -291,11 +315,6 @@ PlannerSolution ForwardFlightMpc::Solve(double t_s, const model::StateVector& x0
     return out;
   }
   const model::SteadyFlight end = model::SolveSteadyFlight(config_.params, command.velocity_mps);
-  if (!end.ok) {
-    out.status = ntg::NtgStatus::kInvalidInput;
-    out.message = "Solve(): " + end.message;
-    return out;
-  }
   *command_ = command;  // before any evaluation of the final rows and the cost
   *end_input_ = end.input;
   // Solved relative to (x0, z_c): the model does not depend on the position.
@@ -318,7 +337,8 @@ PlannerSolution ForwardFlightMpc::Solve(double t_s, const model::StateVector& x0
   }
   // Warm: the rest of the previous plan under the same command, and its multipliers.
   out.warm_started = has_previous_ && command.velocity_mps == previous_.velocity_mps &&
-                     command.z_m == previous_.z_m && t_s >= previous_t_s_;
+                     command.z_m == previous_.z_m && t_s >= previous_t_s_ &&
+                     OnPreviousPlan(t_s - previous_t_s_, x0);
   if (out.warm_started) {
     ShiftedGuess(t_s - previous_t_s_, x0, command);
   } else {

@@ -151,15 +151,16 @@ KeepAlive::KeepAlive(double period_s, double max_plan_age_s)
   }
 }
 
-void KeepAlive::Published(int64_t plan_t0_ns, int64_t now_ns) {
+void KeepAlive::Published(int64_t plan_t0_ns, int64_t now_ns, double extra_age_s) {
   valid_ = true;
+  extra_age_ns_ = std::isfinite(extra_age_s) && extra_age_s > 0.0 ? SecondsToNs(extra_age_s) : 0;
   plan_t0_ns_ = plan_t0_ns;
   last_publish_ns_ = now_ns;
 }
 
 bool KeepAlive::Due(int64_t now_ns) {
   if (!valid_ || now_ns - last_publish_ns_ < period_ns_) return false;
-  if (now_ns - plan_t0_ns_ > max_plan_age_ns_) {
+  if (now_ns - plan_t0_ns_ > max_plan_age_ns_ + extra_age_ns_) {
     valid_ = false;  // the solver is stuck: let the deadline hand over
     return false;
   }

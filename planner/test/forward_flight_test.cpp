@@ -95,11 +95,16 @@ TEST(ForwardFlightMpcTest, BadCommandsAreRefusedWithTheirReason) {
   EXPECT_NE(s.message.find("z_m"), std::string::npos) << s.message;
 }
 
-TEST(ForwardFlightConfigTest, BoundsThatCannotHoldSteadyFlightAreRefused) {
+TEST(ForwardFlightConfigTest, OnlyCommandsWhoseSteadyFlightTheBoundsHoldAreAccepted) {
+  // Given F_Xb^max = 3.5 N: below the hover thrust (4 N), above that of fast flight (lift
+  // carries part of the weight: 2.6 N at 6 m/s)
   ForwardFlightConfig cfg;
-  cfg.fxb_max_n = 3.5;  // below the hover thrust
-  EXPECT_NE(cfg.Validate().find("steady flight at"), std::string::npos) << cfg.Validate();
-  EXPECT_THROW(ForwardFlightMpc{cfg}, std::invalid_argument);
+  cfg.fxb_max_n = 3.5;
+  EXPECT_EQ(cfg.Validate(), "");
+  // Then hover is refused with the reason, and 6 m/s accepted
+  const std::string hover = cfg.ValidateCommand({0.0, 0.0});
+  EXPECT_NE(hover.find("not inside the input bounds"), std::string::npos) << hover;
+  EXPECT_EQ(cfg.ValidateCommand({6.0, 0.0}), "");
   cfg = ForwardFlightConfig{};
   cfg.max_velocity_mps = -1.0;
   EXPECT_NE(cfg.Validate().find("max_velocity_mps"), std::string::npos);

@@ -58,6 +58,9 @@ std::optional<Command> ParseCommand(const std::string& line, std::string* error)
   if (verb == "target") {
     c.kind = Command::Kind::kTarget;
     want = 2;
+  } else if (verb == "forward") {
+    c.kind = Command::Kind::kForward;
+    want = 2;
   } else if (verb == "circle") {
     c.kind = Command::Kind::kCircle;
     want = 3;
@@ -85,7 +88,7 @@ std::optional<Command> ParseCommand(const std::string& line, std::string* error)
     }
     want = Fields().at(c.field);
   } else {
-    *error = "unknown command '" + verb + "' (target, set, circle, box, clear)";
+    *error = "unknown command '" + verb + "' (target, forward, set, circle, box, clear)";
     return std::nullopt;
   }
   if (!ReadNumbers(in, &c.values, error)) return std::nullopt;
@@ -142,6 +145,12 @@ bool Apply(const Command& c, ConsoleState* state) {
       state->target_x_m = v[0];
       state->target_z_m = v[1];
       state->target_set = true;
+      state->forward_flight = false;
+      return false;
+    case Command::Kind::kForward:
+      state->forward_flight = true;
+      state->forward_velocity_mps = v[0];
+      state->forward_z_m = v[1];
       return false;
     case Command::Kind::kCircle:
       m.circles.push_back({v[0], v[1], v[2]});

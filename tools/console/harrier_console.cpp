@@ -70,9 +70,17 @@ class Console {
       m.mission_id(++mission_id_);
       m.target_x_m(state_.target_x_m);
       m.target_z_m(state_.target_z_m);
+      m.mode(state_.forward_flight ? msg::MISSION_MODE_FORWARD_FLIGHT : msg::MISSION_MODE_HOVER);
+      m.forward_velocity_mps(state_.forward_velocity_mps);
+      m.forward_z_m(state_.forward_z_m);
       mission_writer_.Publish(m);
-      spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission_id_, state_.target_x_m,
-                   state_.target_z_m);
+      if (state_.forward_flight) {
+        spdlog::info("mission {}: forward flight at {:.2f} m/s, z {:.3f} m", mission_id_,
+                     state_.forward_velocity_mps, state_.forward_z_m);
+      } else {
+        spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", mission_id_, state_.target_x_m,
+                     state_.target_z_m);
+      }
       return true;
     }
     msg::Customization m;

@@ -51,10 +51,14 @@ StackMonitor::StackMonitor(Participant& participant) {
       meas_to_command_ms_.Add(1e-6 * static_cast<double>(info.receive_ns - c.measurement_stamp_ns()));
     }
     if (command_trace_ != nullptr) {
-      std::fprintf(command_trace_, "%.6f,%d,%s,%llu,%.5f,%.5f\n",
+      const auto& xd = c.reference_state();
+      const auto& ud = c.reference_input();
+      std::fprintf(command_trace_,
+                   "%.6f,%d,%s,%llu,%.5f,%.5f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.5f\n",
                    1e-9 * static_cast<double>(info.receive_ns - trace_epoch_ns_),
                    static_cast<int>(c.mode()), c.trajectory_source().c_str(),
-                   static_cast<unsigned long long>(c.trajectory_seq()), c.f_xb_n(), c.f_zb_n());
+                   static_cast<unsigned long long>(c.trajectory_seq()), c.f_xb_n(), c.f_zb_n(),
+                   xd[0], xd[1], xd[2], xd[3], xd[4], xd[5], ud[0], ud[1]);
     }
   };
   ReaderCallbacks<msg::Trajectory> trajectory_cb;
@@ -113,7 +117,8 @@ void StackMonitor::StartTrace(const std::string& truth_csv, const std::string& t
   trajectory_trace_ = open(trajectory_csv,
                            "t_rx_s,t_start_s,source,seq,solve_time_s,cost,max_violation,"
                            "iterations\n");
-  command_trace_ = open(command_csv, "t_rx_s,mode,trajectory_source,trajectory_seq,f_xb_n,f_zb_n\n");
+  command_trace_ = open(command_csv, "t_rx_s,mode,trajectory_source,trajectory_seq,f_xb_n,f_zb_n,x_d_m,z_d_m,"
+                        "theta_d_rad,x_dot_d_mps,z_dot_d_mps,theta_dot_d_radps,f_xb_d_n,f_zb_d_n\n");
 }
 
 void StackMonitor::StopTrace() {

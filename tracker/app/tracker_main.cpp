@@ -1,7 +1,8 @@
 // tracker: the 2-DOF control law (paper Fig. 1). Runs once per state estimate, on the DDS
 // listener thread, and publishes the command at once. The reference is the owning
 // planner's trajectory evaluated at wall-clock time (paper Fig. 7: the part consumed by
-// computation is skipped), with the gain schedule K(theta_d) and the inner theta PD loop;
+// computation is skipped), with the gain schedule K(theta_d) (forward flight plans: the
+// schedule over (theta_d, x'_d), sec. 5.2) and the inner theta PD loop;
 // hover LQR at the mission target when there is no trajectory, or it is stale or past
 // its horizon. A watchdog publishes the safe command (mode WATCHDOG) while estimates are
 // missing. The altitude integral (altitude_integrator.hpp) adds to F_Xb and starts again
@@ -73,6 +74,20 @@ TrackerConfig TrackerConfigFrom(const config::Tracker& config) {
   }
   if (config.has_theta_kp_n_per_rad()) tc.theta_kp_n_per_rad = config.theta_kp_n_per_rad();
   if (config.has_theta_kd_n_s_per_rad()) tc.theta_kd_n_s_per_rad = config.theta_kd_n_s_per_rad();
+  if (config.has_forward_flight()) {
+    const config::ForwardFlightGains& f = config.forward_flight();
+    ForwardFlightGainsConfig& ff = tc.forward_flight;
+    ff.enabled = true;
+    ff.q_diag = config::VectorOr<6>(f.q_diag(), ff.q_diag);
+    ff.r_diag = config::VectorOr<2>(f.r_diag(), ff.r_diag);
+    if (f.has_z_weight_per_mps()) ff.z_weight_per_mps = f.z_weight_per_mps();
+    if (f.has_theta_min_rad()) ff.theta_min_rad = f.theta_min_rad();
+    if (f.has_theta_max_rad()) ff.theta_max_rad = f.theta_max_rad();
+    if (f.has_theta_points()) ff.theta_points = static_cast<int>(f.theta_points());
+    if (f.has_velocity_min_mps()) ff.velocity_min_mps = f.velocity_min_mps();
+    if (f.has_velocity_max_mps()) ff.velocity_max_mps = f.velocity_max_mps();
+    if (f.has_velocity_points()) ff.velocity_points = static_cast<int>(f.velocity_points());
+  }
   return tc;
 }
 
@@ -173,6 +188,8 @@ void TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info
   sample.received_ns = info.receive_ns;
   sample.source = t.header().source().to_string();
   sample.seq = t.header().seq();
+  sample.forward_flight = t.kind() == msg::TRAJECTORY_KIND_FORWARD_FLIGHT;
+  sample.stands_for_s = std::isfinite(t.stands_for_s()) ? std::clamp(t.stands_for_s(), 0.0, 10.0) : 0.0;
   const std::string source = sample.source;
   const TrajectoryUpdate update = modes->OnTrajectory(std::move(sample));
   if (update.refused) {
@@ -205,6 +222,12 @@ int Run(const services::NodeOptions& node) {
     s << law.controller().hover_gain();
     return s.str();
   }());
+  if (const GainGrid& grid = law.controller().forward_flight_gains(); !grid.gains.empty()) {
+    spdlog::info("forward flight gains: {} x {} points over theta [{:.2f}, {:.2f}] rad, x' [{}, {}] "
+                 "m/s, every closed loop stable (worst Re {:.4f} 1/s)",
+                 grid.theta_points, grid.velocity_points, grid.theta_min, grid.theta_max,
+                 grid.velocity_min, grid.velocity_max, grid.worst_closed_loop_real);
+  }
 
   services::Participant participant(services::MakeParticipantOptions(node));
   services::Writer<msg::CommandPubSubType> command_writer(participant, topics::kCommand,
@@ -232,10 +255,10 @@ int Run(const services::NodeOptions& node) {
   state_callbacks.on_sample = [&](const msg::StateEstimate& s, const services::ReceivedInfo& info) {
     if (!s.valid()) return;
     std::lock_guard<std::mutex> lock(mutex);
-    const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), law.controller());
+    const model::StateVector x_hat = services::FromMsg(s);
+    const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), law.controller(), &x_hat);
     LogChange(choice.change);
     if (choice.change) integral.Reset();
-    const model::StateVector x_hat = services::FromMsg(s);
     law.last_x_hat = x_hat;
     const model::InputVector u = law.controller().Compute(
         x_hat, choice.reference, integral.FxbCorrection(x_hat(model::kTheta)));
@@ -243,7 +266,10 @@ int Run(const services::NodeOptions& node) {
         last_sample_ns == 0 ? 0.0 : 1e-9 * static_cast<double>(s.sample_time_ns() - last_sample_ns);
     last_sample_ns = s.sample_time_ns();
     const TrackerConfig& limits = law.controller().config();
-    integral.Update(x_hat(model::kZ), modes.target_z_m(), dt_s, u, limits.u_min, limits.u_max);
+    // Toward the hover target, or in forward flight the plan's altitude.
+    const double z_command =
+        choice.reference.forward_flight ? choice.reference.x_d(model::kZ) : modes.target_z_m();
+    integral.Update(x_hat(model::kZ), z_command, dt_s, u, limits.u_min, limits.u_max);
     services::ToMsg(u, &command);
     command.mode(ToMsg(modes.mode()));
     command.state_stamp_ns(s.header().stamp_ns());
@@ -251,6 +277,10 @@ int Run(const services::NodeOptions& node) {
     command.measurement_stamp_ns(s.measurement_stamp_ns());
     command.trajectory_source(choice.trajectory_source);
     command.trajectory_seq(choice.trajectory_seq);
+    std::copy(choice.reference.x_d.data(), choice.reference.x_d.data() + model::kStateDim,
+              command.reference_state().begin());
+    std::copy(choice.reference.u_d.data(), choice.reference.u_d.data() + model::kInputDim,
+              command.reference_input().begin());
     command_writer.Publish(command);
     ++computed;
   };
@@ -290,6 +320,8 @@ int Run(const services::NodeOptions& node) {
     command.state_stamp_ns(0);
     command.state_seq(0);
     command.measurement_stamp_ns(0);
+    command.reference_state().fill(std::nan(""));
+    command.reference_input().fill(std::nan(""));
     command_writer.Publish(command);
     ++watchdog_commands;
   }

@@ -60,7 +60,9 @@ void ModeManager::SetHoverTarget(double x_m, double z_m) {
 TrajectoryUpdate ModeManager::OnTrajectory(TrajectorySample sample) {
   TrajectoryUpdate update;
   update.plan_age_ms = 1e-6 * static_cast<double>(sample.received_ns - sample.t_start_ns);
-  if (sample.received_ns - sample.t_start_ns > max_plan_age_ns_) {
+  const int64_t allowed_ns =
+      max_plan_age_ns_ + (sample.forward_flight ? SecondsToNs(sample.stands_for_s) : 0);
+  if (sample.received_ns - sample.t_start_ns > allowed_ns) {
     update.refused = true;
     return update;
   }
@@ -88,16 +90,21 @@ std::optional<Reference> ModeManager::TrajectoryReference(int64_t now_ns,
   }
   // Clocks of other hosts may run slightly ahead: never evaluate before the start.
   const double tau = std::max(0.0, 1e-9 * static_cast<double>(now_ns - trajectory_->t_start_ns));
-  if (tau > trajectory_->spline.horizon_s) {
+  const double horizon_s = trajectory_->spline.horizon_s;
+  if (tau > horizon_s && !trajectory_->forward_flight) {
     *why_not = "trajectory past its horizon";
     return std::nullopt;
   }
-  const model::DesiredPoint d = model::EvaluateDuctedFanTrajectory(params_, trajectory_->spline, tau);
+  model::DesiredPoint d =
+      model::EvaluateDuctedFanTrajectory(params_, trajectory_->spline, std::min(tau, horizon_s));
+  if (tau > horizon_s) {  // steady flight after a forward flight plan's end
+    d.state(model::kX) += d.state(model::kXDot) * (tau - horizon_s);
+  }
   if (!d.state.allFinite() || !d.input.allFinite()) {
     *why_not = "trajectory evaluates to non-finite values";
     return std::nullopt;
   }
-  return Reference{d.state, d.input, /*inner_loop=*/true};
+  return Reference{d.state, d.input, /*inner_loop=*/true, trajectory_->forward_flight};
 }
 
 std::optional<ModeChange> ModeManager::SetMode(Mode next, const char* why) {
@@ -109,7 +116,8 @@ std::optional<ModeChange> ModeManager::SetMode(Mode next, const char* why) {
 }
 
 ReferenceChoice ModeManager::OnState(int64_t receive_ns, int64_t now_ns,
-                                     const TwoDofController& controller) {
+                                     const TwoDofController& controller,
+                                     const model::StateVector* x_hat) {
   last_state_rx_ns_ = receive_ns;
   ReferenceChoice choice;
   const char* why_not = "";
@@ -121,7 +129,14 @@ ReferenceChoice ModeManager::OnState(int64_t receive_ns, int64_t now_ns,
     choice.trajectory_source = trajectory_->source;
     choice.trajectory_seq = trajectory_->seq;
   } else {
+    const bool was_tracking = mode_ == Mode::kTrajectory;
     choice.change = SetMode(Mode::kHover, why_not);
+    if (was_tracking && trajectory_ && trajectory_->forward_flight && x_hat != nullptr &&
+        std::isfinite((*x_hat)(model::kX))) {
+      const Eigen::VectorXd z_end =
+          trajectory_->spline.EvaluateOutput(1, trajectory_->spline.horizon_s, 0);
+      SetHoverTarget((*x_hat)(model::kX), z_end(0));
+    }
     choice.reference = controller.HoverReference(target_x_m_, target_z_m_);
   }
   return choice;

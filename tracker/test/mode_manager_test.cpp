@@ -193,3 +193,56 @@ TEST(ModeManagerConfigTest, BadConfigIsRefusedNamingTheField) {
 
 }  // namespace
 }  // namespace harrier::tracker
+
+namespace harrier::tracker {
+namespace {
+
+// Steady flight at v from x = 0: x linear in time, z and theta constant, over [0, T].
+TrajectorySample ForwardSample(double v, double horizon_s, int64_t t_start_ns, int64_t received_ns) {
+  TrajectorySample s = Sample("planner_a", t_start_ns, received_ns, 0.0, horizon_s);
+  // A B-spline reproduces x = v t with its coefficients at the Greville abscissae.
+  model::SplineOutput& x = s.spline.outputs[0];
+  for (int i = 0; i < x.coefficients.size(); ++i) {
+    double g = 0.0;
+    for (int k = 1; k < x.order; ++k) g += x.knots_s[static_cast<std::size_t>(i + k)];
+    x.coefficients(i) = v * g / (x.order - 1);
+  }
+  s.spline.outputs[1].coefficients.setConstant(-0.3);
+  s.forward_flight = true;
+  s.stands_for_s = 2.0;
+  return s;
+}
+
+TEST_F(ModeManagerTest, ForwardFlightPlanFliesOnSteadilyPastItsHorizon) {
+  // Given a 1 s forward flight plan at 2 m/s, its keep-alive still arriving 1.5 s after it started
+  ASSERT_FALSE(modes_.OnTrajectory(ForwardSample(2.0, 1.0, kT0, kT0 + 10 * kMs)).refused);
+  const TrajectoryUpdate again = modes_.OnTrajectory(ForwardSample(2.0, 1.0, kT0, kT0 + 1500 * kMs));
+  // Then the late keep-alive is accepted (within the replan period)
+  EXPECT_FALSE(again.refused);
+  // and 0.5 s past the horizon the reference is 1 m further on, at the same speed
+  const ReferenceChoice c = modes_.OnState(kT0 + 1500 * kMs, kT0 + 1500 * kMs, controller_);
+  ASSERT_TRUE(c.from_trajectory);
+  EXPECT_TRUE(c.reference.forward_flight);
+  EXPECT_NEAR(c.reference.x_d(model::kX), 3.0, 1e-6);
+  EXPECT_NEAR(c.reference.x_d(model::kXDot), 2.0, 1e-6);
+  // A hover plan that old is refused
+  EXPECT_TRUE(modes_.OnTrajectory(Sample("planner_a", kT0, kT0 + 1500 * kMs)).refused);
+}
+
+TEST_F(ModeManagerTest, ForwardFlightFallbackHoversWhereTheVehicleIsAtThePlansAltitude) {
+  // Given forward flight far from the mission's hover target
+  modes_.SetHoverTarget(0.0, 0.0);
+  modes_.OnTrajectory(ForwardSample(3.0, 1.0, kT0, kT0));
+  ASSERT_TRUE(modes_.OnState(kT0 + 100 * kMs, kT0 + 100 * kMs, controller_).from_trajectory);
+  // When the plans stop (no sample within trajectory_timeout_s)
+  model::StateVector x_hat = model::StateVector::Zero();
+  x_hat(model::kX) = 12.5;
+  const ReferenceChoice c = modes_.OnState(kT0 + 400 * kMs, kT0 + 400 * kMs, controller_, &x_hat);
+  // Then hover at the vehicle's x and the plan's altitude, not back at the old target
+  EXPECT_FALSE(c.from_trajectory);
+  EXPECT_DOUBLE_EQ(c.reference.x_d(model::kX), 12.5);
+  EXPECT_NEAR(c.reference.x_d(model::kZ), -0.3, 1e-9);
+}
+
+}  // namespace
+}  // namespace harrier::tracker

@@ -80,3 +80,26 @@ TEST(CommandScriptTest, AProfileIsTimedAndOrdered) {
 
 }  // namespace
 }  // namespace harrier::console
+
+namespace harrier::console {
+namespace {
+
+TEST(CommandScriptTest, ForwardFlightSticksAreAMissionAndTargetReturnsToHover) {
+  ConsoleState s;
+  std::string error;
+  const std::optional<Command> c = ParseCommand("forward 4.5 -0.2", &error);
+  ASSERT_TRUE(c) << error;
+  EXPECT_EQ(c->kind, Command::Kind::kForward);
+  EXPECT_FALSE(Apply(*c, &s));  // no customization version
+  EXPECT_EQ(s.customization.version, 0u);
+  EXPECT_TRUE(s.forward_flight);
+  EXPECT_EQ(s.forward_velocity_mps, 4.5);
+  EXPECT_EQ(s.forward_z_m, -0.2);
+  EXPECT_FALSE(Apply(*ParseCommand("target 3 0", &error), &s));
+  EXPECT_FALSE(s.forward_flight);
+  EXPECT_FALSE(ParseCommand("forward 4", &error));
+  EXPECT_NE(error.find("forward: 1 values, expected 2"), std::string::npos) << error;
+}
+
+}  // namespace
+}  // namespace harrier::console

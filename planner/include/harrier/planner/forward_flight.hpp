@@ -65,9 +65,10 @@ struct ForwardFlightConfig {
   std::string ValidateCommand(const ForwardFlightCommand& command) const;
 };
 
-/// One minimum-time solve per call. Under an unchanged command the previous solution is the
-/// initial guess of the next (the paper's warm start); a new command starts from a cold
-/// guess (a blend from the state to the steady flight). Never throws in Solve().
+/// One minimum-time solve per call. Under an unchanged command, with the vehicle near where
+/// the previous plan has it, the rest of that plan is the initial guess (the paper's warm
+/// start); otherwise a cold guess (a blend from the state to the steady flight). Never
+/// throws in Solve().
 class ForwardFlightMpc {
  public:
   /// Throws std::invalid_argument("ForwardFlightMpc(): ...") on a bad config.
@@ -86,6 +87,8 @@ class ForwardFlightMpc {
  private:
   void ColdGuess(const model::StateVector& x0, const ForwardFlightCommand& command, double theta_end);
   void ShiftedGuess(double dt_s, const model::StateVector& x0, const ForwardFlightCommand& command);
+  /// x0 is near where the previous plan is dt_s after its start (its rest is a good guess).
+  bool OnPreviousPlan(double dt_s, const model::StateVector& x0) const;
 
   ForwardFlightConfig config_;
   std::shared_ptr<ForwardFlightCommand> command_ = std::make_shared<ForwardFlightCommand>();

@@ -55,6 +55,7 @@ enum class StepOutcome {
   kWarmingUp,      // converged, not yet warmed up
   kFailed,         // not converged, injected failure, or refused by the publish check
   kDroppedStale,   // converged, but the result arrived too late
+  kNotDue,         // forward flight: the plan in force stands until the replan period ends
 };
 
 struct PlanStep {
@@ -62,10 +63,13 @@ struct PlanStep {
   PlannerSolution solution;        // when a solve ran
   int64_t t0_ns = 0;               // the estimate's time = trajectory time 0
   bool started_publishing = false;  // warm-up completed on this step
+  // A failed forward flight solve: the plan in force still stands (it is feasible and flies
+  // on steadily) while the solve is retried.
+  bool keep_plan = false;
 
   /// The last published plan must not be sent again.
   bool stop_keepalive() const {
-    return outcome == StepOutcome::kFailed || outcome == StepOutcome::kDroppedStale;
+    return !keep_plan && (outcome == StepOutcome::kFailed || outcome == StepOutcome::kDroppedStale);
   }
 };
 
@@ -143,8 +147,9 @@ class KeepAlive {
  public:
   KeepAlive(double period_s = 0.020, double max_plan_age_s = 0.250);
 
-  /// A plan starting at plan_t0_ns was published at now_ns.
-  void Published(int64_t plan_t0_ns, int64_t now_ns);
+  /// A plan starting at plan_t0_ns was published at now_ns; it may be sent again until it
+  /// is extra_age_s older than max_plan_age_s (a forward flight plan: its replan period).
+  void Published(int64_t plan_t0_ns, int64_t now_ns, double extra_age_s = 0.0);
   /// Nothing may be sent again until the next Published().
   void Stop() { valid_ = false; }
   /// At now_ns: true when the plan is due again (the caller sends it; counted). A plan past
@@ -160,6 +165,7 @@ class KeepAlive {
   bool valid_ = false;
   int64_t plan_t0_ns_ = 0;
   int64_t last_publish_ns_ = 0;
+  int64_t extra_age_ns_ = 0;
   uint64_t republished_ = 0;
 };
 

@@ -3,10 +3,14 @@
 //
 //   TRAJECTORY  the owning planner's newest trajectory, evaluated at wall-clock time (the
 //               part that elapsed while it was computed and sent is skipped, paper sec. 5.3
-//               and Fig. 7)
+//               and Fig. 7). A forward flight plan (sec. 5.2) flies on in steady flight past
+//               its horizon (x grows at x'(T), the rest held) until the next plan, and its
+//               samples are accepted up to its stands_for_s older than a hover plan's.
 //   HOVER       the hover LQR at the mission target: before any trajectory, and whenever
 //               the trajectory is stale (no sample within trajectory_timeout), past its
-//               horizon, or evaluates to non-finite values
+//               horizon, or evaluates to non-finite values. Out of forward flight the hover
+//               target becomes where the vehicle is, at the plan's altitude: the mission's
+//               target may lie far behind.
 //   WATCHDOG    the state estimates stopped (no estimate within state_timeout, a stall of
 //               the tracker's own loop credited, model::SilenceTimeout): the safe command
 //
@@ -50,6 +54,8 @@ struct TrajectorySample {
   int64_t received_ns = 0;
   std::string source;       // the planner that wrote it
   uint64_t seq = 0;
+  bool forward_flight = false;   // flown on in steady flight past its horizon
+  double stands_for_s = 0.0;     // forward flight: the next plan comes within this long of the start
 };
 
 /// A change of mode, for the log.
@@ -96,7 +102,9 @@ class ModeManager {
 
   /// A state estimate received at receive_ns, to be used at now_ns: the reference to track
   /// and the mode change it causes, if any.
-  ReferenceChoice OnState(int64_t receive_ns, int64_t now_ns, const TwoDofController& controller);
+  /// x_hat: the estimate (for the hover target after forward flight; may be null).
+  ReferenceChoice OnState(int64_t receive_ns, int64_t now_ns, const TwoDofController& controller,
+                          const model::StateVector* x_hat = nullptr);
 
   /// A wake-up of the watchdog loop at now_ns. True when the safe command is due (the mode
   /// is then WATCHDOG; the change, if any, in *change).
