@@ -293,6 +293,9 @@ class PlannerNode {
   RecedingHorizonPlanner planner_;
   std::unique_ptr<ForwardFlightPlanner> forward_;  // replaced by a customization
   bool in_forward_flight_ = false;
+  ForwardFlightCommand forward_command_;  // the last one flown
+  std::string hover_blocked_;  // why hover cannot be flown under the version in force
+  services::LogThrottle hover_blocked_log_{2.0};
   services::Participant participant_;
   services::Writer<msg::TrajectoryPubSubType> trajectory_writer_;
   services::Writer<msg::PlannerStatusPubSubType> status_writer_;
@@ -342,7 +345,7 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     inbox_.target = HoverTarget{m.target_x_m(), m.target_z_m()};
     inbox_.forward_flight = forward;
-    inbox_.forward_command = command;
+    if (forward) inbox_.forward_command = command;
     if (forward) {
       spdlog::info("mission {}: forward flight at {:.2f} m/s, z {:.3f} m", m.mission_id(),
                    command.velocity_mps, command.z_m);
@@ -397,21 +400,38 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
   }
   if (next->version == status_.customization_version()) return;
   const model::StateVector& x = estimate->x;
-  std::string reason = ValidateCustomization(settings_.planner.mpc, *next, x(model::kX), x(model::kZ));
+  std::string reason = model::Validate(*next, x(model::kX), x(model::kZ));
   std::unique_ptr<ForwardFlightPlanner> forward;
   if (reason.empty()) {
     try {
       forward = std::make_unique<ForwardFlightPlanner>(CustomizedForward(settings_.forward, *next), NowNs());
+      if (in_forward_flight_) {
+        const std::string bad = forward->config().mpc.ValidateCommand(forward_command_);
+        if (!bad.empty()) reason = "forward flight command." + bad;
+      }
     } catch (const std::invalid_argument& e) {
       reason = e.what();
     }
   }
-  if (reason.empty()) reason = planner_.Reconfigure(Customized(settings_.planner.mpc, *next));
+  // Hover under the new version: required in hover; in forward flight a condition that
+  // leaves no hover (a damaged flap: F_Xb^max at or below m g_eff) is applied to forward
+  // flight, and hover stays unavailable until a version allows it again.
+  std::string hover_reason;
+  if (reason.empty()) {
+    hover_reason = ValidateCustomization(settings_.planner.mpc, *next, x(model::kX), x(model::kZ));
+    if (hover_reason.empty()) hover_reason = planner_.Reconfigure(Customized(settings_.planner.mpc, *next));
+    if (!hover_reason.empty() && !in_forward_flight_) reason = hover_reason;
+  }
   if (!reason.empty()) {
     RefuseCustomization(next->version, reason);
     return;
   }
   forward_ = std::move(forward);
+  if (!hover_reason.empty()) {
+    spdlog::warn("customization {}: applied to forward flight; hover unavailable under it: {}",
+                 next->version, hover_reason);
+  }
+  hover_blocked_ = hover_reason;
   status_.customization_version(next->version);
   next_status_ns_ = 0;  // say so at once
   const HoverMpcConfig& c = planner_.mpc_config();
@@ -488,11 +508,19 @@ PlanStep PlannerNode::ForwardStep(const std::optional<Estimate>& estimate,
     return services::ToMsg(s.trajectory, &out_, error);
   };
   forward_->SetInjectedFailure(planner_.injecting());
+  const bool was_unreachable = forward_->unreachable().has_value();
   const PlanStep step = forward_->Step(estimate, command, now_ns, to_msg);
+  if (!was_unreachable && forward_->unreachable() && forward_->held()) {
+    spdlog::warn("forward flight to {:.2f} m/s, z {:.3f} m given up after {} failed solves: holding "
+                 "{:.2f} m/s, z {:.3f} m",
+                 command.velocity_mps, command.z_m, forward_->config().max_attempts,
+                 forward_->held()->velocity_mps, forward_->held()->z_m);
+  }
   if (step.outcome == StepOutcome::kPublish || step.outcome == StepOutcome::kFailed) {
+    const ForwardFlightCommand& flown = forward_->last_command();
     spdlog::info("forward flight plan to {:.2f} m/s, z {:.3f} m: {} T {:.2f} s, {:.1f} ms, {} SQP "
                  "iterations{}",
-                 command.velocity_mps, command.z_m, ToString(step.solution.status),
+                 flown.velocity_mps, flown.z_m, ToString(step.solution.status),
                  step.solution.trajectory.horizon_s, 1e3 * step.solution.solve_time_s,
                  step.solution.outer_iterations, step.solution.warm_started ? " (warm)" : "");
   }
@@ -550,6 +578,27 @@ LoopEnd PlannerNode::Loop() {
       return LoopEnd::kSilent;
     }
     PublishStatusIfDue(now_ns);
+    if (!forward_flight && in_forward_flight_ && !hover_blocked_.empty()) {
+      if (hover_blocked_log_.Allow(now_ns)) {
+        spdlog::warn("hover mission not flown (forward flight at {:.2f} m/s goes on): {}",
+                     forward_command_.velocity_mps, hover_blocked_);
+      }
+      forward_flight = true;
+      command = forward_command_;
+    }
+    if (forward_flight && (command.velocity_mps != forward_command_.velocity_mps ||
+                           command.z_m != forward_command_.z_m)) {
+      // Under a customized condition some speeds may not be flyable: keep the last command.
+      const std::string bad = forward_->config().mpc.ValidateCommand(command);
+      if (!bad.empty() && in_forward_flight_) {
+        if (hover_blocked_log_.Allow(now_ns)) {
+          spdlog::warn("forward flight command not flown ({:.2f} m/s goes on): {}",
+                       forward_command_.velocity_mps, bad);
+        }
+        command = forward_command_;
+      }
+    }
+    if (forward_flight) forward_command_ = command;
     if (forward_flight != in_forward_flight_) {
       spdlog::info(forward_flight ? "entering the forward flight mode" : "leaving the forward flight mode");
       in_forward_flight_ = forward_flight;

@@ -24,6 +24,7 @@ std::string ForwardFlightPlannerConfig::Validate() const {
     return "replan_period_s = " + std::to_string(replan_period_s) + ": must be finite and > 0";
   if (!std::isfinite(max_state_age_s) || !(max_state_age_s > 0.0))
     return "max_state_age_s = " + std::to_string(max_state_age_s) + ": must be finite and > 0";
+  if (max_attempts < 1) return "max_attempts = " + std::to_string(max_attempts) + ": must be >= 1";
   const std::string e = mpc.Validate();
   return e.empty() ? e : "mpc." + e;
 }
@@ -37,20 +38,35 @@ ForwardFlightPlanner::ForwardFlightPlanner(const ForwardFlightPlannerConfig& con
 
 void ForwardFlightPlanner::Leave() {
   retry_ = true;
+  attempts_ = 0;
+  held_.reset();
+  unreachable_.reset();
   last_plan_.reset();
   mpc_.Reset();
 }
 
+namespace {
+bool Same(const ForwardFlightCommand& a, const ForwardFlightCommand& b) {
+  return a.velocity_mps == b.velocity_mps && a.z_m == b.z_m;
+}
+}  // namespace
+
+ForwardFlightCommand ForwardFlightPlanner::Effective(const ForwardFlightCommand& command) const {
+  return unreachable_ && held_ && Same(command, *unreachable_) ? *held_ : command;
+}
+
 bool ForwardFlightPlanner::Due(const ForwardFlightCommand& command, int64_t now_ns) const {
-  return retry_ || injecting_ || command.velocity_mps != last_command_.velocity_mps ||
-         command.z_m != last_command_.z_m || now_ns - last_plan_t0_ns_ >= replan_period_ns_;
+  return retry_ || injecting_ || !Same(Effective(command), last_command_) ||
+         now_ns - last_plan_t0_ns_ >= replan_period_ns_;
 }
 
 PlanStep ForwardFlightPlanner::Step(const std::optional<Estimate>& estimate,
-                                    const ForwardFlightCommand& command, int64_t now_ns,
+                                    const ForwardFlightCommand& requested, int64_t now_ns,
                                     const RecedingHorizonPlanner::PublishCheck& check) {
   PlanStep step;
   if (!estimate) return step;
+  if (unreachable_ && !Same(requested, *unreachable_)) unreachable_.reset();  // a new command
+  const ForwardFlightCommand command = Effective(requested);
   if (!Due(command, now_ns)) {
     step.outcome = StepOutcome::kNotDue;
     return step;
@@ -73,6 +89,7 @@ PlanStep ForwardFlightPlanner::Step(const std::optional<Estimate>& estimate,
   const double t0_s = 1e-9 * static_cast<double>(step.t0_ns - epoch_ns_);
   step.solution = mpc_.Solve(t0_s, estimate->x, u_prev, command);
   ++counters_.solves;
+  if (!Same(command, last_command_)) attempts_ = 0;
   last_command_ = command;
   std::string error;
   if (injecting_) {
@@ -87,9 +104,15 @@ PlanStep ForwardFlightPlanner::Step(const std::optional<Estimate>& estimate,
     retry_ = true;
     step.keep_plan = !injecting_ && last_plan_.has_value();
     step.outcome = StepOutcome::kFailed;
+    if (!injecting_ && held_ && !Same(command, *held_) && ++attempts_ >= config_.max_attempts) {
+      unreachable_ = command;  // hold the plan in force's command from the next step on
+      attempts_ = 0;
+    }
     return step;
   }
   retry_ = false;
+  attempts_ = 0;
+  held_ = command;
   last_plan_ = step.solution;
   last_plan_t0_ns_ = step.t0_ns;
   ++counters_.published;

@@ -65,3 +65,37 @@ TEST(ForwardFlightPlannerTest, StaleEstimatesAreNotSolved) {
 
 }  // namespace
 }  // namespace harrier::planner
+
+namespace harrier::planner {
+namespace {
+
+TEST(ForwardFlightPlannerTest, ACommandWhoseSolvesKeepFailingIsGivenUpAndTheSpeedHeld) {
+  ForwardFlightPlannerConfig config;
+  config.max_attempts = 2;
+  ForwardFlightPlanner p(config, kEpoch);
+  ASSERT_EQ(p.Step(HoverAt(kEpoch), {1.0, 0.0}, kEpoch, kAccept).outcome, StepOutcome::kPublish);
+  // When every plan toward 3 m/s is refused
+  const RecedingHorizonPlanner::PublishCheck refuse_fast = [](const PlannerSolution& s, std::string* e) {
+    const double v_end = s.trajectory.EvaluateOutput(0, s.trajectory.horizon_s, 1)(1);
+    *e = "too fast";
+    return v_end < 2.0;
+  };
+  int64_t t = kEpoch + 10'000'000;
+  EXPECT_EQ(p.Step(HoverAt(t), {3.0, 0.0}, t, refuse_fast).outcome, StepOutcome::kFailed);
+  EXPECT_FALSE(p.unreachable());
+  t += 10'000'000;
+  EXPECT_EQ(p.Step(HoverAt(t), {3.0, 0.0}, t, refuse_fast).outcome, StepOutcome::kFailed);
+  // Then after max_attempts it is given up, and the next step plans for 1 m/s again
+  ASSERT_TRUE(p.unreachable());
+  EXPECT_EQ(p.unreachable()->velocity_mps, 3.0);
+  t += 10'000'000;
+  EXPECT_EQ(p.Step(HoverAt(t), {3.0, 0.0}, t, refuse_fast).outcome, StepOutcome::kPublish);
+  EXPECT_EQ(p.last_command().velocity_mps, 1.0);
+  // A new command is tried again
+  t += 10'000'000;
+  EXPECT_EQ(p.Step(HoverAt(t), {1.5, 0.0}, t, refuse_fast).outcome, StepOutcome::kPublish);
+  EXPECT_FALSE(p.unreachable());
+}
+
+}  // namespace
+}  // namespace harrier::planner

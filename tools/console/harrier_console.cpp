@@ -123,6 +123,7 @@ class Console {
       config::Json e;
       e["version"] = v;
       e["command"] = version.command;
+      e["published_ns"] = version.published_ns;  // system clock
       e["answers"] = config::Json::object();
       for (const auto& [planner, a] : version.answers) {
         e["answers"][planner] = {{"refused", a.refused}, {"after_ms", a.after_ms}, {"reason", a.reason}};

@@ -8,6 +8,11 @@
 // converged plans that pass the publish check go out; there is no warm-up, since the mode
 // is entered from hover while publishing.
 //
+// A new command whose solves fail max_attempts times in a row (a damaged actuator may leave
+// a speed change infeasible, or beyond what the solver finds in its budget) is given up:
+// the planner plans for the command of the plan in force again (holding its speed) and
+// reports the command unreachable until the operator sends another.
+//
 // Not thread safe; never throws after construction.
 #include <cstdint>
 #include <optional>
@@ -21,6 +26,7 @@ struct ForwardFlightPlannerConfig {
   ForwardFlightConfig mpc;
   double replan_period_s = 2.0;  // the paper's delta
   double max_state_age_s = 0.1;
+  int max_attempts = 3;  // failed solves of a new command before it is given up
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
@@ -41,12 +47,20 @@ class ForwardFlightPlanner {
   void SetInjectedFailure(bool on) { injecting_ = on; }
 
   const ForwardFlightPlannerConfig& config() const { return config_; }
+  /// The command given up (see above), if any.
+  const std::optional<ForwardFlightCommand>& unreachable() const { return unreachable_; }
+  /// The command the last solve was for.
+  const ForwardFlightCommand& last_command() const { return last_command_; }
+  /// The command of the plan in force, if any.
+  const std::optional<ForwardFlightCommand>& held() const { return held_; }
   const PlannerCounters& counters() const { return counters_; }
   /// The newest published plan and its start time.
   const std::optional<PlannerSolution>& last_plan() const { return last_plan_; }
 
  private:
   bool Due(const ForwardFlightCommand& command, int64_t now_ns) const;
+  /// `command`, or the held one when `command` was given up.
+  ForwardFlightCommand Effective(const ForwardFlightCommand& command) const;
 
   ForwardFlightPlannerConfig config_;
   ForwardFlightMpc mpc_;
@@ -56,6 +70,9 @@ class ForwardFlightPlanner {
   bool injecting_ = false;
   bool retry_ = true;  // no plan yet, or the last due solve failed
   ForwardFlightCommand last_command_;
+  std::optional<ForwardFlightCommand> held_;
+  std::optional<ForwardFlightCommand> unreachable_;
+  int attempts_ = 0;  // failed solves of last_command_ in a row
   std::optional<PlannerSolution> last_plan_;
   int64_t last_plan_t0_ns_ = 0;
   PlannerCounters counters_;
