@@ -620,12 +620,17 @@ LoopEnd PlannerNode::Loop() {
 
 void PlannerNode::LogSummary() const {
   const PlannerCounters& n = planner_.counters();
-  spdlog::info("stopping: {} solves, {} failures, {} published (+{} keep-alive), {} status "
+  spdlog::info("stopping: hover {} solves, {} failures, {} published (+{} keep-alive), {} status "
                "samples, {} skipped on stale state, {} stale results dropped, {} Lyapunov checks "
                "({} cold plans kept); solve time p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms",
                n.solves, n.failures, n.published, shared_.keepalive.republished(),
                status_writer_.published(), n.skipped_stale, n.dropped_stale, n.cold_checks,
                n.cold_kept, solve_ms_.Percentile(50), solve_ms_.Percentile(99), solve_ms_.Max());
+  const PlannerCounters& f = forward_->counters();
+  if (f.solves > 0) {
+    spdlog::info("forward flight (since the last customization): {} solves, {} failures, {} published",
+                 f.solves, f.failures, f.published);
+  }
 }
 
 int Run(const services::NodeOptions& node) {

@@ -16,6 +16,11 @@
 #   payload     receding horizon hover, then a 15 % payload that no model knows
 #               (deploy/mpc_payload.launch.pbtxt): the tracker's altitude integral brings z
 #               within 1 cm of the target within 10 s and holds it within 3 mm on average
+#   scenarios   short versions of two scenarios of tools/scenarios/harrier_scenarios.py:
+#               forward flight (the first 25 s of the Fig. 5 stick profile: the fan reaches
+#               forward flight, the tracker never leaves the planners' trajectory, plots
+#               written) and the bad changes (each refused by both planners with its
+#               reason, the good ones applied, no owner change)
 # Usage: mpc_flight_test.sh MODE BIN_DIR REPO_DIR OUT_DIR
 set -uo pipefail
 mode="$1"; bin="$2"; repo="$3"; out="$4"
@@ -110,6 +115,48 @@ print(f"payload: sank {100 * sag:.1f} cm, within 1 cm from {last_out:.2f} s afte
 assert sag > 0.02, "the payload did not show (no sag)"
 assert last_out < 10.0, f"z outside 1 cm until {last_out:.2f} s after the payload"
 assert abs(mean) < 0.003, f"mean z {mean:+.4f} m"
+EOF
+    rc=$?
+  fi
+  ;;
+scenarios)
+  domain=$(harrier_test_domain mpc_scenarios)
+  python3 "$repo/tools/scenarios/harrier_scenarios.py" --short --bin "$bin" --deploy "$repo/deploy" \
+    --out "$out/scenarios" --domain "$domain" forward_flight bad_changes
+  rc=$?
+  if [ $rc -eq 0 ]; then
+    python3 - "$out/scenarios" <<'EOF'
+import json, os, sys
+out = sys.argv[1]
+s = {r["scenario"]: r for r in json.load(open(os.path.join(out, "summary.json")))["scenarios"]}
+f = s["forward_flight"]
+solves = f["forward_solves"]
+print(f"forward flight: max speed {f['max_speed_mps']:.2f} m/s, {solves['converged']}/{solves['n']} "
+      f"plans converged (p50 {solves['p50_ms']} ms), RMS theta {f['rms_theta_deg']:.2f} deg, "
+      f"x' {f['rms_x_dot_mps']:.3f} m/s, z {1000 * f['rms_z_m']:.1f} mm")
+assert f["max_speed_mps"] > 3.0, "the fan never reached forward flight"
+assert f["tracker_left_trajectory"] == 0, "the tracker left the planners' trajectory"
+assert solves["n"] >= 8 and solves["converged"] >= 0.6 * solves["n"], solves
+assert f["rms_x_dot_mps"] < 0.2 and f["rms_theta_deg"] < 5.0, f
+for png in ("fig5a.png", "fig5b.png", "fig6.png"):
+    path = os.path.join(out, "forward_flight", png)
+    assert os.path.getsize(path) > 10000, f"{path}: no plot"
+b = s["bad_changes"]
+refused = {2: "q_diag[0] = nan", 4: "r_diag[0] = -0.5", 6: "fzb_bounds", 8: "contains the vehicle",
+           10: "mass_kg = -1"}
+versions = {v["version"]: v for v in b["versions"]}
+assert sorted(versions) == list(range(1, 12)), sorted(versions)
+for n, v in sorted(versions.items()):
+    for planner, a in v["answers"].items():
+        assert a is not None, f"version {n} ({v['command']}): no answer from {planner}"
+        if n in refused:
+            assert a["refused"] and refused[n] in a["reason"], (n, planner, a)
+        else:
+            assert not a["refused"], (n, planner, a)
+    print(f"ok: version {n} '{v['command']}': " + ", ".join(
+        f"{p} {'REFUSED (' + a['reason'] + ')' if a['refused'] else 'applied'} after {a['after_ms']:.1f} ms"
+        for p, a in sorted(v["answers"].items())))
+assert b["owner_changes_after_first_change"] == 0, b["owner_changes_after_first_change"]
 EOF
     rc=$?
   fi

@@ -135,8 +135,9 @@ class Flight:
             last = source
         return changes
 
-    def mode_changes(self):
-        return len(re.findall(r"\[tracker\] \[info\] mode (trajectory|hover|watchdog) -> ", self.log)) - 1
+    def left_trajectory(self):
+        """How often the tracker left the planners' trajectory (for hover or the watchdog)."""
+        return len(re.findall(r"\[tracker\] \[info\] mode trajectory -> ", self.log))
 
     def restarts(self):
         return len(re.findall(r"restart", self.log, flags=re.IGNORECASE))
@@ -181,7 +182,7 @@ def analyse_common(f, result):
     first_change = min((v["sent_s"] for v in versions if finite(v["sent_s"])), default=math.inf)
     result["owner_changes"] = f.owner_changes()
     result["owner_changes_after_first_change"] = f.owner_changes(first_change) if versions else None
-    result["tracker_mode_changes"] = f.mode_changes()
+    result["tracker_left_trajectory"] = f.left_trajectory()
     result["versions"] = versions
     applied = [a["after_ms"] for v in versions for a in v["answers"].values() if a and not a["refused"]]
     refused = [a["after_ms"] for v in versions for a in v["answers"].values() if a and a["refused"]]
@@ -403,7 +404,7 @@ def run(name, args):
 
 
 CSV_FIELDS = ["scenario", "launch_exit", "flight_s", "owner_changes",
-              "owner_changes_after_first_change", "tracker_mode_changes",
+              "owner_changes_after_first_change", "tracker_left_trajectory",
               "applied_latency_ms.p50", "applied_latency_ms.max", "refusal_latency_ms.p50",
               "refusal_latency_ms.max", "rms_theta_deg", "rms_x_dot_mps", "rms_z_m",
               "forward_solves.n", "forward_solves.converged", "forward_solves.p50_ms",
