@@ -244,6 +244,7 @@ set datafile separator ','
 set datafile missing 'nan'
 set key top right box opaque
 set grid
+set offsets 0, 0, graph 0.06, graph 0.06
 set multiplot layout {rows},1
 """
 
@@ -261,8 +262,14 @@ def write_series(f, path):
                 d["x_dot_d_mps"], d["f_xb_d_n"], d["f_zb_d_n"])) + "\n")
 
 
-def write_glyphs(f, path, every_s=1.0, length_m=0.6):
-    """The paper's airfoil glyphs along the path: the body X axis at the pitch, every 1 s."""
+def write_glyphs(f, path, every_s=1.0, length_px=28.0, panel_px=(1100.0, 260.0)):
+    """The paper's airfoil glyphs along the path: the body X axis at the pitch, every 1 s,
+    scaled so that on the (x, altitude) panel its drawn angle is the pitch itself."""
+    xs = [r["x_m"] for r in f.rows] or [0.0]
+    zs = [r["z_m"] for r in f.rows] or [0.0]
+    span_x = max(max(xs) - min(xs), 1.0)
+    span_z = max(max(zs) - min(zs), 0.2)
+    m_per_px_x, m_per_px_z = span_x / panel_px[0], span_z / panel_px[1]
     with open(path, "w") as out:
         out.write("x,z,dx,dz\n")
         next_t = 0.0
@@ -270,9 +277,10 @@ def write_glyphs(f, path, every_s=1.0, length_m=0.6):
             if f.t(r) < next_t:
                 continue
             next_t += every_s
-            bx, bz = math.cos(r["theta_rad"]), -math.sin(r["theta_rad"])  # body X in (x, z down)
-            out.write(f"{r['x_m'] - 0.5 * length_m * bx:.4f},{r['z_m'] - 0.5 * length_m * bz:.4f},"
-                      f"{length_m * bx:.4f},{length_m * bz:.4f}\n")
+            # body X in (x, z down), in pixels then back to metres per axis
+            dx = length_px * math.cos(r["theta_rad"]) * m_per_px_x
+            dz = -length_px * math.sin(r["theta_rad"]) * m_per_px_z
+            out.write(f"{r['x_m'] - 0.5 * dx:.4f},{r['z_m'] - 0.5 * dz:.4f},{dx:.4f},{dz:.4f}\n")
 
 
 def plot(out, scenario, kind, fxb_limit_change=None):
