@@ -21,7 +21,7 @@ target_compile_options(harrier_planner PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_planner_test
-    SOURCES test/forward_flight_test.cpp test/forward_flight_planner_test.cpp test/hover_mpc_test.cpp test/receding_horizon_planner_test.cpp
+    SOURCES test/feasibility_watch_test.cpp test/forward_flight_test.cpp test/forward_flight_planner_test.cpp test/hover_mpc_test.cpp test/receding_horizon_planner_test.cpp
     LIBS harrier::planner
   )
 endif()

@@ -141,6 +141,14 @@ std::string Validate(const Customization& c, double x_m, double z_m) {
   return e;
 }
 
+bool SameCondition(const Customization& a, const Customization& b) {
+  const auto same_bounds = [](const std::optional<InputBounds>& x, const std::optional<InputBounds>& y) {
+    return x.has_value() == y.has_value() && (!x || (x->min_n == y->min_n && x->max_n == y->max_n));
+  };
+  return a.mass_kg == b.mass_kg && a.inertia_kg_m2 == b.inertia_kg_m2 && a.mg_eff_n == b.mg_eff_n &&
+         same_bounds(a.fxb_bounds, b.fxb_bounds) && same_bounds(a.fzb_bounds, b.fzb_bounds);
+}
+
 DuctedFanParams Customized(const DuctedFanParams& params, const Customization& c) {
   DuctedFanParams p = params;
   if (c.mass_kg) p.mass_kg = *c.mass_kg;

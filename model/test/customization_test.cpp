@@ -129,5 +129,18 @@ TEST(CustomizationTest, ClearanceIsTheDistanceToTheNearestRegion) {
   EXPECT_NEAR(RegionClearance(c, -0.5, -1.0), std::hypot(0.5, 0.5), 1e-12);  // a corner
 }
 
+TEST(CustomizationTest, SameConditionComparesOnlyTheModelAndTheBounds) {
+  Customization a, b;
+  a.horizon_s = 2.0;  // mission and environment do not matter
+  b.circles.push_back({1.0, 0.0, 0.2});
+  EXPECT_TRUE(SameCondition(a, b));
+  b.fxb_bounds = InputBounds{0.0, 4.0};
+  EXPECT_FALSE(SameCondition(a, b));
+  a.fxb_bounds = InputBounds{0.0, 4.0};
+  EXPECT_TRUE(SameCondition(a, b));
+  a.mass_kg = 2.53;
+  EXPECT_FALSE(SameCondition(a, b));
+}
+
 }  // namespace
 }  // namespace harrier::model

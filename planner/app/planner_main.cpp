@@ -54,6 +54,7 @@
 #include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
+#include "harrier/planner/feasibility_watch.hpp"
 #include "harrier/planner/forward_flight_planner.hpp"
 #include "harrier/planner/plan_check.hpp"
 #include "harrier/planner/receding_horizon_planner.hpp"
@@ -296,6 +297,7 @@ class PlannerNode {
   ForwardFlightCommand forward_command_;  // the last one flown
   std::string hover_blocked_;  // why hover cannot be flown under the version in force
   services::LogThrottle hover_blocked_log_{2.0};
+  FeasibilityWatch feasibility_;
   services::Participant participant_;
   services::Writer<msg::TrajectoryPubSubType> trajectory_writer_;
   services::Writer<msg::PlannerStatusPubSubType> status_writer_;
@@ -427,6 +429,7 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
     return;
   }
   forward_ = std::move(forward);
+  feasibility_.Applied(next->version);
   if (!hover_reason.empty()) {
     spdlog::warn("customization {}: applied to forward flight; hover unavailable under it: {}",
                  next->version, hover_reason);
@@ -466,6 +469,15 @@ void PlannerNode::Handle(const PlanStep& step, int64_t now_ns, const PlannerCoun
   status_.last_solve_time_s(solution.solve_time_s);
   status_.last_cost(solution.cost);
   if (step.stop_keepalive()) StopKeepAlive();
+  if (!planner_.injecting() && feasibility_.Solved(solution.ok(), solution.message)) {
+    status_.unflyable_version(feasibility_.version());
+    status_.unflyable_reason(feasibility_.reason().substr(0, 160));
+    next_status_ns_ = 0;
+    if (feasibility_.unflyable()) {
+      spdlog::warn("customization {}: no converged solve since it was applied: {}",
+                   feasibility_.version(), feasibility_.reason());
+    }
+  }
   if (step.outcome == StepOutcome::kFailed) {
     uint64_t held = 0;
     if (fail_log_.Allow(now_ns, &held)) {

@@ -356,14 +356,7 @@ PlannerSolution ForwardFlightMpc::Solve(double t_s, const model::StateVector& x0
     r.outer_iterations += warm.outer_iterations;
     out.warm_started = false;
   }
-  out.status = r.status;
-  out.message = r.message;
-  out.cost = r.cost;
-  out.max_violation = r.max_violation;
-  out.iterations = r.inner_iterations;
-  out.outer_iterations = r.outer_iterations;
-  out.solve_time_s = r.solve_time_s;
-  out.trajectory = r.trajectory;
+  CopyResult(r, &out);
   if (!out.trajectory.outputs.empty()) {
     out.trajectory.outputs[kX].coefficients.array() += x0(model::kX);
     out.trajectory.outputs[kZ].coefficients.array() += command.z_m;

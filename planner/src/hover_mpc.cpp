@@ -372,6 +372,17 @@ void HoverMpc::ColdGuess(const model::StateVector& x0_rel) {
                      Eigen::VectorXd::Constant(n, M_PI / 2)});
 }
 
+void CopyResult(const ntg::NtgResult& r, PlannerSolution* out) {
+  out->status = r.status;
+  out->message = r.message;
+  out->cost = r.cost;
+  out->max_violation = r.max_violation;
+  out->iterations = r.inner_iterations;
+  out->outer_iterations = r.outer_iterations;
+  out->solve_time_s = r.solve_time_s;
+  out->trajectory = r.trajectory;
+}
+
 PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
                                               const model::InputVector& u_prev_at_t0,
                                               const HoverTarget& target) {
@@ -460,14 +471,7 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
     }
     reference_cost_ = r.cost;
   }
-  out.status = r.status;
-  out.message = r.message;
-  out.cost = r.cost;
-  out.max_violation = r.max_violation;
-  out.iterations = r.inner_iterations;
-  out.outer_iterations = r.outer_iterations;
-  out.solve_time_s = r.solve_time_s;
-  out.trajectory = r.trajectory;
+  CopyResult(r, &out);
   out.trajectory.outputs[0].coefficients.array() += target.x_m;
   out.trajectory.outputs[1].coefficients.array() += target.z_m;
   if (r.ok()) reference_cost_ = has_previous_ ? std::min(reference_cost_, r.cost) : r.cost;

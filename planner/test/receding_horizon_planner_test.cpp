@@ -168,6 +168,19 @@ TEST(KeepAliveTest, RepublishesEveryPeriodUntilThePlanIsTooOld) {
   EXPECT_EQ(k.republished(), 2u);
 }
 
+TEST(KeepAliveTest, AForwardFlightPlanIsSentForItsExtraAge) {
+  // Given a plan that stands 3 s longer (a forward flight plan's replan period and budgets)
+  KeepAlive k(0.020, 0.250);
+  k.Published(0, 10 * kMs, /*extra_age_s=*/3.0);
+  // Then it is still sent 3 s on, and not past 3.25 s
+  EXPECT_TRUE(k.Due(3000 * kMs));
+  EXPECT_FALSE(k.Due(3251 * kMs));
+  EXPECT_FALSE(k.active());
+  // and the next hover plan has the hover age again
+  k.Published(4000 * kMs, 4000 * kMs);
+  EXPECT_FALSE(k.Due(4251 * kMs));
+}
+
 TEST(KeepAliveTest, StopEndsTheRepublishing) {
   KeepAlive k;
   k.Published(0, 0);

@@ -40,8 +40,9 @@ add_test(NAME system_mpc_mission_change COMMAND ${mpc_script} mission ${mpc_args
 add_test(NAME system_mpc_customize COMMAND ${mpc_script} customize ${mpc_args})
 add_test(NAME system_mpc_payload COMMAND ${mpc_script} payload ${mpc_args})
 add_test(NAME system_scenarios_short COMMAND ${mpc_script} scenarios ${mpc_args})
+add_test(NAME system_console_interactive COMMAND ${mpc_script} console ${mpc_args})
 set_tests_properties(system_mpc_experiment system_mpc_mission_change system_mpc_customize
-                     system_mpc_payload system_scenarios_short PROPERTIES
+                     system_mpc_payload system_scenarios_short system_console_interactive PROPERTIES
                      LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
 
 # Hot standby failover: one trial of each fault kind in steady hover; the long

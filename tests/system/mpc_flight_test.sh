@@ -21,6 +21,9 @@
 #               forward flight, the tracker never leaves the planners' trajectory, plots
 #               written) and the bad changes (each refused by both planners with its
 #               reason, the good ones applied, no owner change)
+#   console     harrier_console typed at (its standard input) while the receding horizon
+#               stack flies: a good change applied by both planners, a bad one refused with
+#               its reason, a mistyped line reported and not sent
 # Usage: mpc_flight_test.sh MODE BIN_DIR REPO_DIR OUT_DIR
 set -uo pipefail
 mode="$1"; bin="$2"; repo="$3"; out="$4"
@@ -157,6 +160,40 @@ for n, v in sorted(versions.items()):
         f"{p} {'REFUSED (' + a['reason'] + ')' if a['refused'] else 'applied'} after {a['after_ms']:.1f} ms"
         for p, a in sorted(v["answers"].items())))
 assert b["owner_changes_after_first_change"] == 0, b["owner_changes_after_first_change"]
+EOF
+    rc=$?
+  fi
+  ;;
+console)
+  domain=$(harrier_test_domain mpc_console)
+  rm -f "$out/console_versions.json"
+  "$bin/harrier_launch" --config "$repo/deploy/mpc.launch.pbtxt" --domain "$domain" \
+    --duration 22 > "$out/console_stack.log" 2>&1 &
+  stack=$!
+  # The operator types three lines a second apart once the stack flies, then waits for answers.
+  { sleep 5; echo "set horizon_s 2.5"; sleep 1; echo "sett mass_kg 3"; sleep 1;
+    echo "set mass_kg -1"; sleep 3; } |
+    "$bin/harrier_console" --domain "$domain" --summary-json "$out/console_versions.json" \
+      > "$out/console.log" 2>&1
+  console_rc=$?
+  wait "$stack"
+  stack_rc=$?
+  grep -E "customization|not a command" "$out/console.log"
+  rc=$(( console_rc != 0 || stack_rc != 0 ))
+  if [ $rc -eq 0 ]; then
+    grep -q "not a command: unknown command 'sett'" "$out/console.log" || { echo "mistyped line not reported"; rc=1; }
+  fi
+  if [ $rc -eq 0 ]; then
+    python3 - "$out/console_versions.json" <<'EOF'
+import json, sys
+versions = {v["version"]: v for v in json.load(open(sys.argv[1]))["versions"]}
+assert sorted(versions) == [1, 2], sorted(versions)  # the mistyped line made no version
+for planner in ("planner_a", "planner_b"):
+    good, bad = versions[1]["answers"].get(planner), versions[2]["answers"].get(planner)
+    assert good is not None and not good["refused"], (planner, good)
+    assert bad is not None and bad["refused"] and "mass_kg = -1" in bad["reason"], (planner, bad)
+    print(f"ok: {planner} applied 'set horizon_s 2.5' after {good['after_ms']:.1f} ms, refused "
+          f"'set mass_kg -1' after {bad['after_ms']:.1f} ms: {bad['reason']}")
 EOF
     rc=$?
   fi

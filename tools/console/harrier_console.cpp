@@ -44,6 +44,9 @@ struct Answer {
   bool refused = false;
   double after_ms = 0.0;  // from publication to the first status that said so
   std::string reason;
+  // Applied, but the planner found no plan under it (planner_status.idl).
+  bool unflyable = false;
+  std::string unflyable_reason;
 };
 
 struct Version {
@@ -126,7 +129,8 @@ class Console {
       e["published_ns"] = version.published_ns;  // system clock
       e["answers"] = config::Json::object();
       for (const auto& [planner, a] : version.answers) {
-        e["answers"][planner] = {{"refused", a.refused}, {"after_ms", a.after_ms}, {"reason", a.reason}};
+        e["answers"][planner] = {{"refused", a.refused}, {"after_ms", a.after_ms}, {"reason", a.reason},
+                                 {"unflyable", a.unflyable}, {"unflyable_reason", a.unflyable_reason}};
       }
       j.push_back(e);
     }
@@ -143,6 +147,16 @@ class Console {
       if (s.refused_version() != 0) {
         Note(s.refused_version(), planner, true, s.refused_reason().to_string(), info.receive_ns);
       }
+      const auto it = versions_.find(s.unflyable_version());
+      if (s.unflyable_version() != 0 && it != versions_.end()) {
+        Answer& a = it->second.answers[planner];
+        if (!a.unflyable) {
+          a.unflyable = true;
+          a.unflyable_reason = s.unflyable_reason().to_string();
+          spdlog::warn("customization {} in force, but {} finds no plan under it: {}",
+                       s.unflyable_version(), planner, a.unflyable_reason);
+        }
+      }
     };
     return cb;
   }
@@ -153,7 +167,10 @@ class Console {
             int64_t receive_ns) {
     const auto it = versions_.find(v);
     if (it == versions_.end() || it->second.answers.count(planner) > 0) return;
-    const Answer a{refused, 1e-6 * static_cast<double>(receive_ns - it->second.published_ns), reason};
+    Answer a;
+    a.refused = refused;
+    a.after_ms = 1e-6 * static_cast<double>(receive_ns - it->second.published_ns);
+    a.reason = reason;
     it->second.answers[planner] = a;
     fresh_.push_back({v, {planner, a}});
   }
@@ -218,8 +235,8 @@ int Run(const services::NodeOptions& node, const Options& options) {
   std::optional<TerminalInput> terminal;
   if (profile.empty()) {
     terminal.emplace();
-    std::printf("commands: target X Z | set FIELD V... | circle X Z R | box X0 X1 Z0 Z1 | "
-                "clear FIELD|regions|all\n");
+    std::printf("commands: target X Z | forward V Z | set FIELD V... | circle X Z R | "
+                "box X0 X1 Z0 Z1 | clear FIELD|regions|all\n");
   }
   while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
     const double now_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -131,6 +131,14 @@ class ControlLaw {
     model::Customization c;
     std::string reason =
         services::FromMsgValidated(m, last_x_hat(model::kX), last_x_hat(model::kZ), &c);
+    if (reason.empty() && model::SameCondition(c, in_force_)) {
+      // A change of mission or environment only: the law stays (its grid of gains takes
+      // about 15 ms to rebuild, three control periods of late commands).
+      version_ = c.version;
+      in_force_ = c;
+      spdlog::info("customization {} in force: condition unchanged, control law kept", c.version);
+      return;
+    }
     if (reason.empty()) {
       try {
         const auto start = std::chrono::steady_clock::now();
@@ -139,6 +147,7 @@ class ControlLaw {
             std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - start).count();
         modes->SetModel(model::Customized(params_, c));
         version_ = c.version;
+        in_force_ = c;
         const TrackerConfig& in_force = controller_->config();
         spdlog::info("customization {} in force: mass {} kg, F_Xb in [{}, {}] N, F_Zb in [{}, {}] N "
                      "(law rebuilt in {:.2f} ms)",
@@ -160,6 +169,7 @@ class ControlLaw {
   const TrackerConfig config_;
   std::unique_ptr<TwoDofController> controller_;
   uint32_t version_ = 0;
+  model::Customization in_force_;  // the version the law was built for
 };
 
 ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {

@@ -79,6 +79,10 @@ inline constexpr std::size_t kMaxRegions = 16;  // circles, and boxes
 /// (the hover thrust inside the F_Xb bounds) are checked where they are applied.
 std::string Validate(const Customization& c, double x_m, double z_m);
 
+/// True when `a` and `b` override the condition (model parameters, input bounds) alike: a
+/// process whose control law depends only on the condition need not rebuild it.
+bool SameCondition(const Customization& a, const Customization& b);
+
 /// The model parameters with the condition overrides of `c` applied.
 DuctedFanParams Customized(const DuctedFanParams& params, const Customization& c);
 

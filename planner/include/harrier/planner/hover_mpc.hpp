@@ -121,6 +121,10 @@ struct PlannerSolution {
   bool ok() const { return status == ntg::NtgStatus::kConverged; }
 };
 
+/// The solver's result as the planner's (status, cost, iterations, time, trajectory);
+/// warm_started, cold_checked and cold_kept are left as they are.
+void CopyResult(const ntg::NtgResult& r, PlannerSolution* out);
+
 /// The receding-horizon hover MPC (paper sec. 5.3); RecedingHorizonPlanner drives it.
 /// Keeps one NTG solver alive; each Solve() warm-starts from the previous solution
 /// shifted by the elapsed time and keeps the AL multipliers. Never throws in Solve().
