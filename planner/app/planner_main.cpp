@@ -85,6 +85,7 @@ struct NodeSettings {
   double max_rate_hz = 100.0;
   double status_rate_hz = 10.0;
   double rejoin_after_silence_s = 1.5;
+  double failure_backoff_s = 0.05;
 };
 
 constexpr double kDefaultMaxSolveTimeS = 0.2;  // planner_config.proto: max_solve_time_s
@@ -175,6 +176,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_status_rate_hz()) s.status_rate_hz = c.status_rate_hz();
   if (c.has_rejoin_after_silence_s()) s.rejoin_after_silence_s = c.rejoin_after_silence_s();
   s.forward = ForwardFromConfig(c, s.planner.mpc);
+  if (c.has_failure_backoff_s()) s.failure_backoff_s = c.failure_backoff_s();
   return s;
 }
 
@@ -624,6 +626,9 @@ LoopEnd PlannerNode::Loop() {
       continue;
     }
     Handle(step, now_ns, forward_flight ? forward_->counters() : planner_.counters());
+    if (step.outcome == StepOutcome::kFailed && settings_.failure_backoff_s > 0.0) {
+      services::WaitForShutdown(std::chrono::nanoseconds(static_cast<int64_t>(1e9 * settings_.failure_backoff_s)));
+    }
     std::this_thread::sleep_until(loop_start + min_period);
     last_loop = std::chrono::steady_clock::now();
   }
