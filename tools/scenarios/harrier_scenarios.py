@@ -5,6 +5,7 @@ summary.json / summary.csv over all of them.
 
   forward_flight     the paper's Figures 5 and 6: a 60 s stick profile in forward flight
   damage             F_Xb^max 9 N -> 4 N in forward flight
+  forward_failover   the primary planner killed, restarted and made to fail in forward flight
   keep_out           a keep-out circle appearing across the path of the 6 m maneuver
   payload            +15 % mass in hover, not told to any process
   payload_announced  the same payload, told to every process as it is picked up
@@ -32,6 +33,7 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 SCENARIOS = {
     "forward_flight": ("forward_flight.launch.pbtxt", "forward", 25),
     "damage": ("forward_damage.launch.pbtxt", "forward", 30),
+    "forward_failover": ("forward_failover.launch.pbtxt", "forward", 30),
     "keep_out": ("keep_out.launch.pbtxt", "hover", 12),
     "payload": ("mpc_payload.launch.pbtxt", "hover", 20),
     "payload_announced": ("payload_announced.launch.pbtxt", "hover", 20),
@@ -135,6 +137,11 @@ class Flight:
             last = source
         return changes
 
+    def owner_switch_gaps_ms(self):
+        """Per owner change the tracker logged: the time since the old owner's last sample."""
+        return [float(m.group(1)) for m in re.finditer(
+            r"\[tracker\] \[warning\] trajectory owner \S+ -> \S+: ([0-9.]+) ms since", self.log)]
+
     def left_trajectory(self):
         """How often the tracker left the planners' trajectory (for hover or the watchdog)."""
         return len(re.findall(r"\[tracker\] \[info\] mode trajectory -> ", self.log))
@@ -183,6 +190,7 @@ def analyse_common(f, result):
     result["owner_changes"] = f.owner_changes()
     result["owner_changes_after_first_change"] = f.owner_changes(first_change) if versions else None
     result["tracker_left_trajectory"] = f.left_trajectory()
+    result["owner_switch_gaps_ms"] = f.owner_switch_gaps_ms()
     result["versions"] = versions
     applied = [a["after_ms"] for v in versions for a in v["answers"].values() if a and not a["refused"]]
     refused = [a["after_ms"] for v in versions for a in v["answers"].values() if a and a["refused"]]
