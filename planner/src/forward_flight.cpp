@@ -321,10 +321,8 @@ PlannerSolution ForwardFlightMpc::Solve(double t_s, const model::StateVector& x0
   std::vector<double> vx{0.0, x0(model::kXDot)};
   std::vector<double> vz{x0(model::kZ) - command.z_m, x0(model::kZDot)};
   if (config_.tie_initial_input) {
-    model::InputVector u_tie = u_prev;
-    u_tie(0) = std::clamp(u_tie(0), config_.fxb_min_n, config_.fxb_max_n);
-    u_tie(1) = std::clamp(u_tie(1), config_.fzb_min_n, config_.fzb_max_n);
-    const Eigen::Vector3d acc = model::DuctedFanAccelerations<double>(config_.params, x0, u_tie);
+    const Eigen::Vector3d acc = TiedAccelerations(config_.params, x0, u_prev, config_.fxb_min_n,
+                                                  config_.fxb_max_n, config_.fzb_min_n, config_.fzb_max_n);
     vx.push_back(acc(0));
     vz.push_back(acc(1));
   }

@@ -372,6 +372,14 @@ void HoverMpc::ColdGuess(const model::StateVector& x0_rel) {
                      Eigen::VectorXd::Constant(n, M_PI / 2)});
 }
 
+Eigen::Vector3d TiedAccelerations(const model::DuctedFanParams& params, const model::StateVector& x0,
+                                  const model::InputVector& u_prev, double fxb_min_n,
+                                  double fxb_max_n, double fzb_min_n, double fzb_max_n) {
+  const model::InputVector u(std::clamp(u_prev(0), fxb_min_n, fxb_max_n),
+                             std::clamp(u_prev(1), fzb_min_n, fzb_max_n));
+  return model::DuctedFanAccelerations<double>(params, x0, u);
+}
+
 void CopyResult(const ntg::NtgResult& r, PlannerSolution* out) {
   out->status = r.status;
   out->message = r.message;
@@ -401,12 +409,8 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
   std::vector<double> vx{x_rel(model::kX), x_rel(model::kXDot)};
   std::vector<double> vz{x_rel(model::kZ), x_rel(model::kZDot)};
   if (config_.tie_initial_input) {
-    // The previous trajectory's input between breakpoints may lie just outside the bounds;
-    // tie to the nearest admissible input so the bound rows at t = 0 stay feasible.
-    model::InputVector u_tie = u_prev_at_t0;
-    u_tie(0) = std::clamp(u_tie(0), config_.fxb_min_n, config_.fxb_max_n);
-    u_tie(1) = std::clamp(u_tie(1), config_.fzb_min_n, config_.fzb_max_n);
-    const Eigen::Vector3d acc = model::DuctedFanAccelerations<double>(config_.params, x0, u_tie);
+    const Eigen::Vector3d acc = TiedAccelerations(config_.params, x0, u_prev_at_t0, config_.fxb_min_n,
+                                                  config_.fxb_max_n, config_.fzb_min_n, config_.fzb_max_n);
     vx.push_back(acc(0));
     vz.push_back(acc(1));
   }

@@ -43,7 +43,7 @@ SCENARIOS = {
 PLANNERS = ("planner_a", "planner_b")
 KEEP_OUT = (-2.5, 0.0, 0.3)  # deploy/keep_out.profile: circle (x, z, r)
 PAYLOAD_AT_S = 8.0            # deploy/mpc_payload_io_bridge.pbtxt
-FXB_BOUNDS = (0.0, 9.0)       # deploy/planner_*.pbtxt, and the damaged 4 N of forward_damage.profile
+FXB_BOUNDS = (0.0, 9.0)       # deploy/planner_*.pbtxt
 FZB_BOUNDS = (-3.0, 3.0)
 
 
@@ -145,9 +145,6 @@ class Flight:
     def left_trajectory(self):
         """How often the tracker left the planners' trajectory (for hover or the watchdog)."""
         return len(re.findall(r"\[tracker\] \[info\] mode trajectory -> ", self.log))
-
-    def restarts(self):
-        return len(re.findall(r"restart", self.log, flags=re.IGNORECASE))
 
     def forward_solves(self):
         solves = []
@@ -408,7 +405,7 @@ def run(name, args):
         if applied and finite(applied[0]["sent_s"]):
             answers = [a["after_ms"] for a in applied[0]["answers"].values() if a and not a["refused"]]
             t_c = applied[0]["sent_s"] + 1e-3 * (max(answers) if answers else 0.0)
-            fxb_change = (t_c, 4.0)
+            fxb_change = (t_c, float(applied[0]["command"].split()[-1]))  # "set fxb_bounds MIN MAX"
     if kind == "forward":
         analyse_forward(f, result, fxb_change)
     else:
