@@ -8,7 +8,7 @@ add_library(harrier_hover_sequence_lib INTERFACE)
 target_include_directories(harrier_hover_sequence_lib INTERFACE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(harrier_hover_sequence_lib INTERFACE harrier::planner harrier::model)
 
-add_executable(harrier_ntg_bench ntg_bench.cpp)
+add_executable(harrier_ntg_bench ntg_bench.cpp user_problem_bench.cpp)
 target_link_libraries(harrier_ntg_bench PRIVATE harrier_hover_sequence_lib harrier::examples
                       benchmark::benchmark)
 target_compile_options(harrier_ntg_bench PRIVATE ${HARRIER_WARNINGS})

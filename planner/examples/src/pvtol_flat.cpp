@@ -1,5 +1,6 @@
 #include "harrier/examples/pvtol_flat.hpp"
 
+#include <cmath>
 #include <stdexcept>
 
 namespace harrier::examples {
@@ -19,6 +20,25 @@ struct PvtolTrackingCost {
     return true;
   }
 };
+
+// Residuals sqrt(P) x(T) of the terminal cost.
+struct PvtolTerminalCost {
+  model::PvtolParams params;
+  Eigen::Matrix<double, 6, 1> sqrt_p;
+  template <typename T>
+  bool operator()(const T* z, const T& /*horizon*/, T* r) const {
+    T x[6], u[2];
+    PvtolFromFlat(params, z, x, u);
+    for (int i = 0; i < 6; ++i) r[i] = sqrt_p(i) * x[i];
+    return true;
+  }
+};
+
+// The flat map is nonlinear in z1'', z1''', z1'''' and z2'', .., z2'''' (theta and its
+// derivatives); the positions and velocities of z enter linearly (eq. 5). The state alone
+// (theta, theta') does not reach the fourth derivatives.
+constexpr uint64_t kPvtolNonlinearFlat = (uint64_t{7} << 2) | (uint64_t{7} << 7);
+constexpr uint64_t kPvtolStateNonlinearFlat = (uint64_t{3} << 2) | (uint64_t{3} << 7);
 
 struct PvtolInput {
   model::PvtolParams params;
@@ -78,6 +98,54 @@ std::vector<Eigen::VectorXd> PvtolLinearGuess(const PvtolPointToPointConfig& cfg
   const Eigen::VectorXd ramp = Eigen::VectorXd::LinSpaced(n, 0.0, 1.0);
   return {Eigen::VectorXd::Constant(n, cfg.x0_m) + (cfg.xf_m - cfg.x0_m) * ramp,
           Eigen::VectorXd::Constant(n, cfg.y0_m + eps) + (cfg.yf_m - cfg.y0_m) * ramp};
+}
+
+std::string PvtolRegulationConfig::Validate() const {
+  std::string e = params.Validate();
+  if (!e.empty()) return "params." + e;
+  e = spline.Validate();
+  if (!e.empty()) return "spline." + e;
+  if (spline.order < 5) return "spline.order: must be >= 5 (fourth derivatives)";
+  if (spline.NumCoefficients() < 5) return "spline: needs >= 5 coefficients (4 are fixed by the start)";
+  if (!(horizon_s > 0.0) || !std::isfinite(horizon_s)) return "horizon_s: must be finite and > 0";
+  if (num_breakpoints < 2) return "num_breakpoints: must be >= 2";
+  if ((q_diag.array() < 0).any() || (r_diag.array() < 0).any() || (p_diag.array() < 0).any()) {
+    return "q_diag, r_diag, p_diag: must be >= 0";
+  }
+  return {};
+}
+
+std::vector<std::vector<double>> PvtolHoverInitialValues(const PvtolRegulationConfig& cfg, double x0_m,
+                                                         double y0_m) {
+  return {{x0_m, 0, 0, 0}, {y0_m + cfg.params.Epsilon(), 0, 0, 0}};
+}
+
+ntg::OcpProblem MakePvtolRegulation(const PvtolRegulationConfig& cfg) {
+  const std::string err = cfg.Validate();
+  if (!err.empty()) throw std::invalid_argument("MakePvtolRegulation(): config." + err);
+  ntg::OcpProblem p;
+  p.outputs = {{cfg.spline, 4}, {cfg.spline, 4}};
+  p.num_breakpoints = cfg.num_breakpoints;
+  p.horizon_s = cfg.horizon_s;
+  p.initial_values = PvtolHoverInitialValues(cfg, cfg.x0_m, cfg.y0_m);
+  const uint64_t no_claim = ~uint64_t{0};
+  PvtolTrackingCost cost;
+  cost.params = cfg.params;
+  cost.x_ref.setZero();
+  cost.sqrt_q = cfg.q_diag.cwiseSqrt();
+  cost.u_ref << 0.0, cfg.params.mass_kg * cfg.params.g_m_s2;
+  cost.sqrt_r = cfg.r_diag.cwiseSqrt();
+  p.integrated_cost = ntg::MakeAutoDiffPointFunction<8, kPvtolFlatDim>(
+      cost, cfg.declare_structure ? kPvtolNonlinearFlat : no_claim);
+  p.final_cost = ntg::MakeAutoDiffPointFunction<6, kPvtolFlatDim>(
+      PvtolTerminalCost{cfg.params, cfg.p_diag.cwiseSqrt()},
+      cfg.declare_structure ? kPvtolStateNonlinearFlat : no_claim);
+  return p;
+}
+
+std::vector<Eigen::VectorXd> PvtolRegulationGuess(const PvtolRegulationConfig& cfg) {
+  const int n = cfg.spline.NumCoefficients();
+  return {Eigen::VectorXd::Constant(n, cfg.x0_m), Eigen::VectorXd::Constant(n, cfg.y0_m + cfg.params.Epsilon())};
 }
 
 }  // namespace harrier::examples

@@ -105,12 +105,71 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
     }
   }
 
+  band_.resize(n_pts);
+  for (int i = 0; i < n_pts; ++i) {
+    for (int j = 0; j < num_outputs_; ++j) {
+      const Eigen::MatrixXd& bf = basis_free_[i][j];
+      int first = bf.cols();
+      int last = -1;
+      for (int c = 0; c < bf.cols(); ++c) {
+        if (bf.col(c).cwiseAbs().maxCoeff() == 0.0) continue;
+        first = std::min(first, c);
+        last = c;
+      }
+      band_[i].push_back(last < 0 ? Band{0, 0} : Band{first, last - first + 1});
+    }
+  }
+
+  // Structure of every function, learned from the function (FindNonlinearEntries) around
+  // the problem's initial values; the hint of NonlinearFlatMask() is checked against it.
+  Eigen::VectorXd center = Eigen::VectorXd::Zero(num_flat_);
+  for (int j = 0; j < num_outputs_; ++j) {
+    for (int d = 0; d < std::min(r0_[j], max_der_[j] + 1); ++d) {
+      center(flat_offset_[j] + d) = init_values_[j](d);
+    }
+  }
+  auto add_structure = [&](const PointFunction* f, std::string name) {
+    if (f == nullptr) return;
+    FunctionStructure fs;
+    fs.function = f;
+    fs.name = std::move(name);
+    fs.probed = FindNonlinearEntries(*f, problem_.horizon_s, center, &fs.nonlinear);
+    const uint64_t hint = f->NonlinearFlatMask();
+    for (int k = 0; k < num_flat_ && hint_error_.empty(); ++k) {
+      const bool declared = k < 64 ? ((hint >> k) & 1u) != 0 : hint != 0;
+      if (fs.probed && fs.nonlinear[k] && !declared) {
+        hint_error_ = fs.name + ": NonlinearFlatMask() declares flat entry " + std::to_string(k) +
+                      " affine, but the function's Jacobian moves with it";
+      }
+    }
+    structure_.push_back(std::move(fs));
+  };
+  add_structure(problem_.initial_cost.get(), "initial_cost");
+  add_structure(problem_.integrated_cost.get(), "integrated_cost");
+  add_structure(problem_.final_cost.get(), "final_cost");
+  for (size_t c = 0; c < problem_.initial_constraints.size(); ++c) {
+    add_structure(problem_.initial_constraints[c].function.get(), "initial_constraints[" + std::to_string(c) + "]");
+  }
+  for (size_t c = 0; c < problem_.trajectory_constraints.size(); ++c) {
+    add_structure(problem_.trajectory_constraints[c].function.get(),
+                  "trajectory_constraints[" + std::to_string(c) + "]");
+  }
+  for (size_t c = 0; c < problem_.final_constraints.size(); ++c) {
+    add_structure(problem_.final_constraints[c].function.get(), "final_constraints[" + std::to_string(c) + "]");
+  }
+  auto nonlinear_of = [this](const PointFunction* f) -> const std::vector<char>* {
+    for (const FunctionStructure& fs : structure_) {
+      if (fs.function == f) return &fs.nonlinear;
+    }
+    return nullptr;
+  };
+
   // Residual layout: costs first, then constraint rows.
   terms_.resize(n_pts);
   int res = 0;
   auto add_cost = [&](const PointFunction* f, int point, Kind kind) {
     if (f == nullptr) return;
-    terms_[point].push_back({f, kind, res, -1, nullptr, nullptr});
+    terms_[point].push_back({f, kind, res, -1, nullptr, nullptr, nonlinear_of(f)});
     res += f->NumValues();
   };
   add_cost(problem_.initial_cost.get(), 0, Kind::kCost);
@@ -120,7 +179,8 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
   add_cost(problem_.final_cost.get(), n_pts - 1, Kind::kCost);
   int rows = 0;
   auto add_constraint = [&](const PointConstraint& c, int point) {
-    terms_[point].push_back({c.function.get(), Kind::kConstraint, res, rows, &c.lower, &c.upper});
+    terms_[point].push_back(
+        {c.function.get(), Kind::kConstraint, res, rows, &c.lower, &c.upper, nonlinear_of(c.function.get())});
     res += c.function->NumValues();
     rows += c.function->NumValues();
   };
@@ -338,7 +398,8 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
         // pays Eigen's dynamic-size overhead per coefficient).
         const Eigen::MatrixXd& basis = basis_free_[i][j];
         const int nd = max_der_[j] + 1;
-        for (int c = 0; c < num_free_[j]; ++c) {
+        const Band band = band_[i][j];  // the other columns stay zero
+        for (int c = band.first; c < band.first + band.count; ++c) {
           double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals() +
                         term.residual_offset;
           for (int r = 0; r < nv; ++r) {
@@ -375,7 +436,8 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
   std::vector<Eigen::VectorXd> weights(8);
   std::vector<int> differenced;  // the flat entries differenced at a breakpoint
   differenced.reserve(nf);
-  std::vector<std::pair<size_t, uint64_t>> curved;  // (term, mask) with curvature there
+  std::vector<size_t> curved;  // the terms with curvature there
+  std::vector<char> any_nonlinear(nf);
   for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
@@ -406,8 +468,9 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     }
     if (!any) continue;
     // gamma_t(Z) = dF_t/dZ(Z)' weights_t per term; hz = d(sum_t gamma_t)/dZ by forward
-    // differences, over the entries some term is nonlinear in (NonlinearFlatMask): column k
-    // sums the differences of the terms nonlinear in entry k (the others' gamma_t stay put).
+    // differences, over the entries some term is nonlinear in (the structure found at
+    // construction): column k sums the differences of the terms nonlinear in entry k (the
+    // others' gamma_t stay put).
     auto eval_term = [&](size_t t, const Eigen::VectorXd& z, Eigen::VectorXd* g) {
       const PointFunction& f = *point_terms[t].function;
       const int nv = f.NumValues();
@@ -419,25 +482,28 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     };
     if (gamma_terms_.size() < point_terms.size()) gamma_terms_.resize(point_terms.size());
     curved.clear();
-    uint64_t nonlinear = 0;
+    std::fill(any_nonlinear.begin(), any_nonlinear.end(), 0);
     for (size_t t = 0; t < point_terms.size(); ++t) {
-      const uint64_t mask = point_terms[t].function->NonlinearFlatMask();
-      if (mask == 0 || weights[t].squaredNorm() == 0.0) continue;  // no curvature
-      curved.emplace_back(t, mask);
-      nonlinear |= mask;
+      const std::vector<char>& nonlinear = *point_terms[t].nonlinear;
+      if (weights[t].squaredNorm() == 0.0 ||
+          std::find(nonlinear.begin(), nonlinear.end(), 1) == nonlinear.end()) {
+        continue;  // no curvature
+      }
+      curved.push_back(t);
+      for (int k = 0; k < nf; ++k) any_nonlinear[k] |= nonlinear[k];
       if (!eval_term(t, z_, &gamma_terms_[t])) return false;
     }
     hz.setZero();
     differenced.clear();
     for (int k = 0; k < nf; ++k) {
       if (bz.row(k).squaredNorm() == 0.0) continue;  // fixed at this point
-      if (k < 64 && !((nonlinear >> k) & 1u)) continue;
+      if (!any_nonlinear[k]) continue;
       differenced.push_back(k);
       const double h = 1e-7 * (1.0 + std::abs(z_(k)));
       zp = z_;
       zp(k) += h;
-      for (const auto& [t, mask] : curved) {
-        if (k < 64 && !((mask >> k) & 1u)) continue;
+      for (const size_t t : curved) {
+        if (!(*point_terms[t].nonlinear)[k]) continue;
         if (!eval_term(t, zp, &gamma_t_)) return false;
         hz.col(k) += gamma_t_ - gamma_terms_[t];
       }
@@ -453,11 +519,13 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
         const double w = 0.5 * (hz(ka, kc) + hz(kc, ka));
         if (w == 0.0) continue;
         const int jc = flat_output_[kc];
-        for (int q = 0; q < num_free_[jc]; ++q) {
+        const Band bc = band_[i][jc];
+        const Band ba = band_[i][ja];
+        for (int q = bc.first; q < bc.first + bc.count; ++q) {
           const double wq = w * bz(kc, var_offset_[jc] + q);
           double* col = s->data() + static_cast<Eigen::Index>(var_offset_[jc] + q) * num_variables_ +
                         var_offset_[ja];
-          for (int r = 0; r < num_free_[ja]; ++r) col[r] += wq * bz(ka, var_offset_[ja] + r);
+          for (int r = ba.first; r < ba.first + ba.count; ++r) col[r] += wq * bz(ka, var_offset_[ja] + r);
         }
       }
     }

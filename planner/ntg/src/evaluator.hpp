@@ -5,6 +5,7 @@
 #include <ceres/cost_function.h>
 
 #include <Eigen/Core>
+#include <string>
 #include <vector>
 
 #include "harrier/model/spline_trajectory.hpp"
@@ -53,7 +54,7 @@ class NtgEvaluator final : public ceres::CostFunction {
   /// coefficient variables (n x n; the log T row and column are left zero):
   ///   S = sum_i B_i' [ sum_costs w_i^2 sum_j r_j d2r_j/dZ2 + sum_rows lambda_k d2g_k/dZ2 ] B_i
   /// with B_i = dZ(t_i)/dv; the Z-space second derivatives by forward differences of the
-  /// analytic Z-Jacobians (1 + one per entry in the terms' NonlinearFlatMask evaluations
+  /// analytic Z-Jacobians (1 + one per entry in the nonlinear entries of structure() evaluations
   /// per term and breakpoint).
   bool LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
                            Eigen::MatrixXd* s) const;
@@ -61,6 +62,20 @@ class NtgEvaluator final : public ceres::CostFunction {
   int NumCostResiduals() const { return num_residuals() - num_constraint_rows_; }
   /// Bounds of every constraint row, in row order (lower == upper for an equality).
   void ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const;
+
+  /// The structure found at construction (see FindNonlinearEntries): per problem function,
+  /// in the order initial cost, integrated cost, final cost, initial, trajectory and final
+  /// constraints, its name ("trajectory_constraints[1]") and the flat entries it is
+  /// nonlinear in. `hint_error` is empty unless a function's NonlinearFlatMask() clears an
+  /// entry its Jacobian was seen to move with.
+  struct FunctionStructure {
+    const PointFunction* function = nullptr;
+    std::string name;
+    std::vector<char> nonlinear;  // per flat entry
+    bool probed = false;          // false: every probe failed, every entry assumed nonlinear
+  };
+  const std::vector<FunctionStructure>& structure() const { return structure_; }
+  const std::string& hint_error() const { return hint_error_; }
 
   // Augmented Lagrangian state, one multiplier per constraint row.
   Eigen::VectorXd lambda;
@@ -78,6 +93,7 @@ class NtgEvaluator final : public ceres::CostFunction {
     int row_offset;  // into lambda (constraints only)
     const Eigen::VectorXd* lower;
     const Eigen::VectorXd* upper;
+    const std::vector<char>* nonlinear;  // the function's entry in structure_
   };
 
   void FillFixedCoefficients(double horizon_s, std::vector<Eigen::VectorXd>* c,
@@ -101,6 +117,15 @@ class NtgEvaluator final : public ceres::CostFunction {
   std::vector<std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>> basis_;
   std::vector<std::vector<Eigen::MatrixXd>> basis_free_;
   std::vector<std::vector<Term>> terms_;  // per breakpoint
+  std::vector<FunctionStructure> structure_;
+  std::string hint_error_;
+  // band_[i][j]: the free coefficients of output j that reach point i (a B-spline point
+  // depends on at most `order` neighbouring coefficients), as [first, first + count).
+  struct Band {
+    int first = 0;
+    int count = 0;
+  };
+  std::vector<std::vector<Band>> band_;
   std::vector<Eigen::MatrixXd> shift_pinv_;
   std::vector<Eigen::VectorXd> shift_grid_;
 

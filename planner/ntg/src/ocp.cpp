@@ -1,6 +1,8 @@
 #include "harrier/ntg/ocp.hpp"
 
+#include <algorithm>
 #include <cmath>
+#include <random>
 
 namespace harrier::ntg {
 
@@ -20,6 +22,47 @@ bool LinearPointFunction::Evaluate(const double* z, double horizon_s, double* va
     j.col(nz) = b_;
   }
   return true;
+}
+
+bool FindNonlinearEntries(const PointFunction& f, double horizon_s, const Eigen::VectorXd& center,
+                          std::vector<char>* nonlinear) {
+  const int nf = f.NumFlat();
+  const int nv = f.NumValues();
+  const int cols = nf + 1;
+  nonlinear->assign(nf, 0);
+  // Deterministic probes (a fixed seed): the same problem always gets the same structure.
+  std::mt19937 rng(20001);
+  std::uniform_real_distribution<double> offset(-1.5, 1.5);
+  std::vector<double> values(nv), jac(static_cast<size_t>(nv) * cols), jac_k(jac.size());
+  auto finite = [](const std::vector<double>& x) {
+    return std::all_of(x.begin(), x.end(), [](double e) { return std::isfinite(e); });
+  };
+  constexpr int kProbes = 4;
+  int probed = 0;
+  for (int p = 0; p < kProbes; ++p) {
+    Eigen::VectorXd z(nf);
+    for (int k = 0; k < nf; ++k) z(k) = center(k) + offset(rng) * (1.0 + std::abs(center(k)));
+    if (!f.Evaluate(z.data(), horizon_s, values.data(), jac.data()) || !finite(jac)) continue;
+    ++probed;
+    for (int k = 0; k < nf; ++k) {
+      if ((*nonlinear)[k]) continue;
+      Eigen::VectorXd zk = z;
+      zk(k) += 0.3 * (1.0 + std::abs(z(k)));
+      if (!f.Evaluate(zk.data(), horizon_s, values.data(), jac_k.data()) || !finite(jac_k)) {
+        (*nonlinear)[k] = 1;  // defined at z but not at z + h e_k: not affine in z_k
+        continue;
+      }
+      for (size_t e = 0; e < jac.size(); ++e) {
+        const double size = std::max(std::abs(jac[e]), std::abs(jac_k[e]));
+        if (std::abs(jac_k[e] - jac[e]) > 1e-9 * (1.0 + size)) {
+          (*nonlinear)[k] = 1;
+          break;
+        }
+      }
+    }
+  }
+  if (probed == 0) nonlinear->assign(nf, 1);
+  return probed > 0;
 }
 
 int OcpProblem::NumFlat() const {

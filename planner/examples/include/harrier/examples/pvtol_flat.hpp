@@ -73,6 +73,32 @@ struct PvtolPointToPointConfig {
 
 /// Throws std::invalid_argument on an invalid config.
 ntg::OcpProblem MakePvtolPointToPoint(const PvtolPointToPointConfig& config);
+
+/// Regulation to hover at the origin from a hover at (x0, y0), unconstrained:
+///   min int 1/2 (|x|_Q^2 + |u - u_hover|_R^2) dt + 1/2 |x(T)|_P^2
+/// with x(0) eliminated and x(T) free. The default spline (order 6, 5 intervals, C4,
+/// 10 coefficients per output, 4 fixed by the start) leaves 12 variables.
+struct PvtolRegulationConfig {
+  model::PvtolParams params{4.0, 0.0475, 0.25, 9.8, 0.0};
+  double x0_m = 1.0, y0_m = 0.5;
+  double horizon_s = 3.0;
+  int num_breakpoints = 16;
+  model::BSplineSpec spline{6, 5, 5};
+  Eigen::Matrix<double, 6, 1> q_diag = (Eigen::Matrix<double, 6, 1>() << 1, 1, 1, 0.1, 0.1, 0.1).finished();
+  Eigen::Vector2d r_diag{1.0, 1.0};
+  Eigen::Matrix<double, 6, 1> p_diag = (Eigen::Matrix<double, 6, 1>() << 10, 10, 10, 1, 1, 1).finished();
+  /// Declare the flat entries the costs are nonlinear in (NonlinearFlatMask). Off: the
+  /// problem as a user writes it, the solver finds the structure itself.
+  bool declare_structure = true;
+  std::string Validate() const;
+};
+/// Throws std::invalid_argument on an invalid config.
+ntg::OcpProblem MakePvtolRegulation(const PvtolRegulationConfig& config);
+/// Initial values of the two outputs for a start hover at (x0, y0) (z = (x, y + eps), at rest).
+std::vector<std::vector<double>> PvtolHoverInitialValues(const PvtolRegulationConfig& config, double x0_m,
+                                                         double y0_m);
+/// A cold guess: both outputs constant at the start hover.
+std::vector<Eigen::VectorXd> PvtolRegulationGuess(const PvtolRegulationConfig& config);
 /// A cold guess: each output linear from start to end.
 std::vector<Eigen::VectorXd> PvtolLinearGuess(const PvtolPointToPointConfig& config);
 

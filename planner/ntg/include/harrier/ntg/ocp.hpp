@@ -51,13 +51,23 @@ class PointFunction {
   /// the last column is d/dT. Returns false on a numerical failure.
   virtual bool Evaluate(const double* z, double horizon_s, double* values,
                         double* jacobian) const = 0;
-  /// Bit i set: flat entry i may have second derivatives. A clear bit promises that no
-  /// Jacobian entry depends on entry i (it enters only as c z_i, added to terms without
-  /// it: z_0 z_1 is affine in z_0 but needs both bits), so the SQP's curvature differences
-  /// skip it (NtgEvaluator::LagrangianCurvature). Entries from 64 on are always differenced
-  /// unless the mask is 0 (a function affine in every entry, skipped). Default: every entry.
+  /// Optional hint. Bit i set: flat entry i may have second derivatives; a clear bit
+  /// claims that no Jacobian entry depends on entry i (it enters only as c z_i, added to
+  /// terms without it: z_0 z_1 is affine in z_0 but needs both bits). The solver finds
+  /// the structure itself (FindNonlinearEntries) and refuses a problem whose hint clears
+  /// an entry it finds nonlinear; a set bit is no promise. Default: no claim.
   virtual uint64_t NonlinearFlatMask() const { return ~uint64_t{0}; }
 };
+
+/// The flat entries f is nonlinear in, learned from f itself: at a few probe points
+/// around `center` (NumFlat() values), entry k is nonlinear when moving it by
+/// 0.3 (1 + |z_k|) changes any entry of f's Jacobian by more than 1e-9 of its size
+/// (exact rounding aside, the Jacobian of a function affine in z_k does not move with
+/// it). Writes one flag per entry; false (and every flag set) when f failed at every
+/// probe. A nonlinearity confined to a region no probe reaches (a branch on z_k > 10)
+/// is not seen: its entries should then be declared by NonlinearFlatMask().
+bool FindNonlinearEntries(const PointFunction& f, double horizon_s, const Eigen::VectorXd& center,
+                          std::vector<char>* nonlinear);
 
 /// Forward-mode automatic differentiation of a functor
 ///   template <typename T> bool operator()(const T* z, const T& horizon_s, T* values) const;

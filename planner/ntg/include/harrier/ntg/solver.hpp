@@ -190,6 +190,8 @@ class NtgSolver {
   /// The AL back end, converged at max violation <= constraint_tolerance.
   NtgResult SolveAl(std::chrono::steady_clock::time_point start, double constraint_tolerance);
   NtgResult SolveSqp(std::chrono::steady_clock::time_point start);
+  /// kSqp on a problem without constraint rows: Levenberg-Marquardt, no QP.
+  NtgResult SolveLeastSquares(std::chrono::steady_clock::time_point start);
 };
 
 }  // namespace harrier::ntg
