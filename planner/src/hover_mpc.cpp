@@ -276,6 +276,9 @@ std::string HoverMpcConfig::Validate() const {
   if (!(cold_check_ratio == 0.0 || cold_check_ratio >= 1.0) || !std::isfinite(cold_check_ratio)) {
     return bad("cold_check_ratio", cold_check_ratio, "must be 0 (off) or finite and >= 1");
   }
+  if (!(rti_max_violation > 0.0) || !std::isfinite(rti_max_violation)) {
+    return bad("rti_max_violation", rti_max_violation, "must be finite and > 0");
+  }
   if (!(cold_check_floor >= 0.0) || !std::isfinite(cold_check_floor)) {
     return bad("cold_check_floor", cold_check_floor, "must be finite and >= 0");
   }
@@ -406,24 +409,19 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
   model::StateVector x_rel = x0;
   x_rel(model::kX) -= target.x_m;
   x_rel(model::kZ) -= target.z_m;
-  std::vector<double> vx{x_rel(model::kX), x_rel(model::kXDot)};
-  std::vector<double> vz{x_rel(model::kZ), x_rel(model::kZDot)};
-  if (config_.tie_initial_input) {
-    const Eigen::Vector3d acc = TiedAccelerations(config_.params, x0, u_prev_at_t0, config_.fxb_min_n,
-                                                  config_.fxb_max_n, config_.fzb_min_n, config_.fzb_max_n);
-    vx.push_back(acc(0));
-    vz.push_back(acc(1));
-  }
-  if (!solver_->SetInitialValues(0, vx) || !solver_->SetInitialValues(1, vz) ||
-      !solver_->SetInitialValues(2, {x_rel(model::kTheta), x_rel(model::kThetaDot)})) {
+  const std::vector<std::vector<double>> initial = InitialValues(x_rel, u_prev_at_t0);
+  if (!solver_->SetInitialValues(0, initial[0]) || !solver_->SetInitialValues(1, initial[1]) ||
+      !solver_->SetInitialValues(2, initial[2])) {
     out.status = ntg::NtgStatus::kInvalidInput;
     out.message = "Solve(): initial values rejected";
     return out;
   }
+  // dt < 0 only after PrepareRealTime() shifted the plan to an estimate that came early:
+  // the plan is then a few ms ahead, close enough to warm-start from unshifted.
   const double dt = t_s - t_prev_s_;
-  out.warm_started = has_previous_ && dt >= 0.0 && dt < config_.horizon_s;
+  out.warm_started = has_previous_ && dt > -0.05 && dt < config_.horizon_s;
   if (out.warm_started) {
-    solver_->ShiftGuess(dt);
+    if (dt >= 0.0) solver_->ShiftGuess(dt);
     // Re-express the previous (relative) guess relative to the new target.
     model::SplineTrajectory g = solver_->CurrentTrajectory();
     std::vector<Eigen::VectorXd> c;
@@ -475,15 +473,90 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
     }
     reference_cost_ = r.cost;
   }
-  CopyResult(r, &out);
-  out.trajectory.outputs[0].coefficients.array() += target.x_m;
-  out.trajectory.outputs[1].coefficients.array() += target.z_m;
   if (r.ok()) reference_cost_ = has_previous_ ? std::min(reference_cost_, r.cost) : r.cost;
+  Publish(r, t_s, target, &out);
+  return out;
+}
+
+std::vector<std::vector<double>> HoverMpc::InitialValues(const model::StateVector& x_rel,
+                                                         const model::InputVector& u_prev) const {
+  std::vector<double> vx{x_rel(model::kX), x_rel(model::kXDot)};
+  std::vector<double> vz{x_rel(model::kZ), x_rel(model::kZDot)};
+  if (config_.tie_initial_input) {
+    // The accelerations do not depend on the position: the relative state serves.
+    const Eigen::Vector3d acc = TiedAccelerations(config_.params, x_rel, u_prev, config_.fxb_min_n,
+                                                  config_.fxb_max_n, config_.fzb_min_n, config_.fzb_max_n);
+    vx.push_back(acc(0));
+    vz.push_back(acc(1));
+  }
+  return {vx, vz, {x_rel(model::kTheta), x_rel(model::kThetaDot)}};
+}
+
+void HoverMpc::Publish(const ntg::NtgResult& r, double t_s, const HoverTarget& target, PlannerSolution* out) {
+  CopyResult(r, out);
+  out->trajectory.outputs[0].coefficients.array() += target.x_m;
+  out->trajectory.outputs[1].coefficients.array() += target.z_m;
   has_previous_ = r.ok();
   t_prev_s_ = t_s;
   target_prev_ = target;
+  rti_prepared_ = false;
   if (!r.ok()) solver_->ResetMultipliers();
+}
+
+PlannerSolution HoverMpc::SolveRealTime(double t_s, const model::StateVector& x0,
+                                        const model::InputVector& u_prev_at_t0, const HoverTarget& target) {
+  const bool usable = rti_prepared_ && std::isfinite(t_s) && std::abs(t_s - rti_t_s_) <= 0.05 &&
+                      target.x_m == target_prev_.x_m && target.z_m == target_prev_.z_m && x0.allFinite() &&
+                      (!config_.tie_initial_input || u_prev_at_t0.allFinite());
+  if (!usable) return Solve(t_s, x0, u_prev_at_t0, target);
+  PlannerSolution out;
+  out.t0_s = t_s;
+  out.warm_started = true;
+  out.real_time = true;
+  model::StateVector x_rel = x0;
+  x_rel(model::kX) -= target.x_m;
+  x_rel(model::kZ) -= target.z_m;
+  const ntg::NtgResult r = solver_->FeedbackRealTimeIteration(InitialValues(x_rel, u_prev_at_t0));
+  Publish(r, t_s, target, &out);
   return out;
+}
+
+ntg::NtgSolver::RealTimePreparation HoverMpc::PrepareRealTime(double t_next_s) {
+  rti_prepared_ = false;
+  ntg::NtgSolver::RealTimePreparation prep;
+  const double dt = t_next_s - t_prev_s_;
+  if (!has_previous_ || !(dt >= 0.0 && dt < config_.horizon_s)) {
+    prep.message = "PrepareRealTime(): no plan to prepare from at this time";
+    return prep;
+  }
+  // The published plan's own cost and violation: the iterations' progress (the shift below
+  // adds the refit's error, which the next iteration removes).
+  double plan_cost = 0.0;
+  double plan_violation = 0.0;
+  if (!solver_->Measure(&plan_cost, &plan_violation)) plan_violation = ntg::kInf;
+  // The plan's own state and input at t_next_s: the prediction of the next estimate.
+  const model::DesiredPoint p =
+      model::EvaluateDuctedFanTrajectory(config_.params, solver_->CurrentTrajectory(), dt);
+  solver_->ShiftGuess(dt);
+  t_prev_s_ = t_next_s;  // the solver's plan now starts there (a fallback Solve() shifts from it)
+  const std::vector<std::vector<double>> initial = InitialValues(p.state, p.input);
+  for (int j = 0; j < 3; ++j) solver_->SetInitialValues(j, initial[j]);
+  prep = solver_->PrepareRealTimeIteration();
+  const bool far = plan_violation > config_.rti_max_violation ||
+                   (config_.cold_check_ratio > 0.0 &&
+                    plan_cost > config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor);
+  rti_prepared_ = prep.status == ntg::NtgStatus::kConverged && !far;
+  if (rti_prepared_) {
+    reference_cost_ = std::min(reference_cost_, plan_cost);
+  } else if (prep.status == ntg::NtgStatus::kConverged) {
+    prep.status = ntg::NtgStatus::kMaxIterations;
+    prep.message = "PrepareRealTime(): the last plan is too far from a solution (max violation " +
+                   std::to_string(plan_violation) + ", cost " + std::to_string(plan_cost) + ")";
+  }
+  prep.cost = plan_cost;
+  prep.max_violation = plan_violation;
+  rti_t_s_ = t_next_s;
+  return prep;
 }
 
 }  // namespace harrier::planner

@@ -51,6 +51,11 @@ struct MpcRun {
   int plans_refused = 0;  // CheckPlan failed: not applied
   double solve_ms_p50 = 0.0;
   double solve_ms_p99 = 0.0;
+  double rms_position_error_m = 0.0;  // truth against the target, over the whole run
+  int real_time_plans = 0;            // plans from a real-time iteration's feedback
+  double prepare_ms_p50 = 0.0;
+  double prepare_ms_p99 = 0.0;
+  double max_plan_violation = 0.0;    // the real-time iterations' prepared points
 };
 
 // Defaults as deployed (deploy/planner_a.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
@@ -82,6 +87,9 @@ struct LoopOptions {
   bool check_plans = false;
   std::vector<model::KeepOutCircle> circles;     // the planner's environment
   std::vector<model::KeepOutBox> boxes;
+  // Real-time iterations (HoverMpc::SolveRealTime, then PrepareRealTime for the next
+  // estimate) in place of full solves.
+  bool real_time = false;
 };
 
 MpcRun RunMpcLoop(const LoopOptions& opt) {
@@ -130,7 +138,8 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   const planner::HoverTarget target{0.0, 0.0};
   const int steps = static_cast<int>(std::lround(duration_s / kControlPeriodS));
   double next_stall_s = opt.stall_at_s >= 0.0 ? opt.stall_at_s : kInf;
-  std::vector<double> solve_ms;
+  std::vector<double> solve_ms, prepare_ms;
+  double sum_sq_error = 0.0;
   for (int k = 0; k < steps; ++k) {
     const double t = sim.time_s();
     if (t >= next_stall_s) {
@@ -152,7 +161,9 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
           u_prev = model::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, tau).input;
         }
       }
-      planner::PlannerSolution s = rhc.Solve(t, ekf.state(), u_prev, target);
+      planner::PlannerSolution s = opt.real_time ? rhc.SolveRealTime(t, ekf.state(), u_prev, target)
+                                                 : rhc.Solve(t, ekf.state(), u_prev, target);
+      run.real_time_plans += s.real_time && s.ok() ? 1 : 0;
       ++run.solves;
       solve_ms.push_back(1e3 * s.solve_time_s);
       run.cold_checks += s.cold_checked ? 1 : 0;
@@ -174,6 +185,11 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
         ++run.failures;
       }
       next_solve_s = t + solve_period_s;
+      if (opt.real_time && s.ok()) {
+        const auto prep = rhc.PrepareRealTime(next_solve_s);
+        prepare_ms.push_back(1e3 * prep.time_s);
+        run.max_plan_violation = std::max(run.max_plan_violation, prep.max_violation);
+      }
     }
     tracker::Reference ref = ctrl.HoverReference(target.x_m, target.z_m);
     if (active && t - active->t0_s <= active->trajectory.horizon_s) {
@@ -199,6 +215,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
         run.min_truth_clearance_m,
         model::RegionClearance(environment, sim.truth()(model::kX), sim.truth()(model::kZ)));
     const double z_err = sim.truth()(model::kZ) - target.z_m;
+    sum_sq_error += std::pow(sim.truth()(model::kX) - target.x_m, 2) + z_err * z_err;
     if (std::abs(z_err) > 0.01) run.last_z_outside_1cm_s = sim.time_s();
     if (sim.time_s() >= duration_s - 5.0) run.mean_z_last_5s += z_err * kControlPeriodS / 5.0;
     if (sim.time_s() >= 20.0) {
@@ -216,10 +233,43 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     run.solve_ms_p50 = solve_ms[solve_ms.size() / 2];
     run.solve_ms_p99 = solve_ms[solve_ms.size() * 99 / 100];
   }
+  if (!prepare_ms.empty()) {
+    std::sort(prepare_ms.begin(), prepare_ms.end());
+    run.prepare_ms_p50 = prepare_ms[prepare_ms.size() / 2];
+    run.prepare_ms_p99 = prepare_ms[prepare_ms.size() * 99 / 100];
+  }
+  run.rms_position_error_m = std::sqrt(sum_sq_error / std::max(steps, 1));
   return run;
 }
 
 class MpcClosedLoopTest : public ::testing::TestWithParam<double> {};
+
+class RealTimeIterationLoopTest : public ::testing::TestWithParam<double> {};
+
+TEST_P(RealTimeIterationLoopTest, SettlesLikeFullConvergenceWithAPlanForEveryEstimate) {
+  // Given the 6 m maneuver at 200 Hz (a plan for every estimate), with full solves and
+  // with one real-time iteration per estimate
+  LoopOptions opt;
+  opt.horizon_s = GetParam();
+  opt.solve_period_s = kControlPeriodS;
+  const MpcRun full = RunMpcLoop(opt);
+  opt.real_time = true;
+  const MpcRun rti = RunMpcLoop(opt);
+  std::printf("T %.1f: full max|x| %.4f rms %.4f p50 %.3f ms | rti max|x| %.4f rms %.4f, %d of %d plans real-time, "
+              "feedback p50 %.3f p99 %.3f ms, preparation p50 %.3f p99 %.3f ms, max prepared violation %.2e, "
+              "failures %d\n",
+              opt.horizon_s, full.max_abs_x_after_20s, full.rms_position_error_m, full.solve_ms_p50,
+              rti.max_abs_x_after_20s, rti.rms_position_error_m, rti.real_time_plans, rti.solves,
+              rti.solve_ms_p50, rti.solve_ms_p99, rti.prepare_ms_p50, rti.prepare_ms_p99,
+              rti.max_plan_violation, rti.failures);
+  // Then the real-time iterations settle as well, as close to the target
+  EXPECT_LT(rti.max_abs_x_after_20s, 0.05);
+  EXPECT_LT(rti.rms_position_error_m, 1.1 * full.rms_position_error_m + 0.01);
+  // And most plans come from a single iteration
+  EXPECT_GT(rti.real_time_plans, rti.solves * 9 / 10);
+  EXPECT_EQ(rti.failures, 0);
+}
+INSTANTIATE_TEST_SUITE_P(PaperHorizon, RealTimeIterationLoopTest, ::testing::Values(1.5, 3.0, 6.0));
 
 TEST_P(MpcClosedLoopTest, SixMetreOffsetReachesHoverWithTheClf) {
   const double horizon_s = GetParam();

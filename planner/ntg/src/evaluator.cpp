@@ -105,6 +105,17 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
     }
   }
 
+  for (int j = 0; j < num_outputs_; ++j) {
+    initial_offset_.push_back(num_initial_values_);
+    num_initial_values_ += r0_[j];
+  }
+  basis_initial_.resize(n_pts);
+  for (int i = 0; i < n_pts; ++i) {
+    for (int j = 0; j < num_outputs_; ++j) {
+      basis_initial_[i].push_back(r0_[j] ? Eigen::MatrixXd(basis_[i][j].leftCols(r0_[j]) * l0_inv_[j])
+                                         : Eigen::MatrixXd());
+    }
+  }
   band_.resize(n_pts);
   for (int i = 0; i < n_pts; ++i) {
     for (int j = 0; j < num_outputs_; ++j) {
@@ -323,7 +334,15 @@ bool NtgEvaluator::Evaluate(double const* const* parameters, double* residuals,
   return true;
 }
 
-bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* jacobian) const {
+Eigen::VectorXd NtgEvaluator::InitialValues() const {
+  Eigen::VectorXd out(num_initial_values_);
+  for (int j = 0; j < num_outputs_; ++j) out.segment(initial_offset_[j], r0_[j]) = init_values_[j];
+  return out;
+}
+
+bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* jacobian,
+                                    double* initial_jacobian) const {
+  if (jacobian == nullptr) initial_jacobian = nullptr;
   const bool free_t = problem_.free_final_time;
   const double horizon = Horizon(v);
   const int t_col = num_variables_ - 1;
@@ -333,6 +352,9 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
   FillFixedCoefficients(horizon, &c_, free_t ? &dc_ : nullptr);
   Eigen::Map<Eigen::MatrixXd> jac(jacobian, num_residuals(), num_variables_);
   if (jacobian != nullptr) jac.setZero();
+  if (initial_jacobian != nullptr) {
+    Eigen::Map<Eigen::MatrixXd>(initial_jacobian, num_residuals(), num_initial_values_).setZero();
+  }
 
   const int n_pts = static_cast<int>(s_.size());
   std::vector<double>& inv_pow = inv_pow_;  // T^-d
@@ -387,11 +409,25 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       if (jacobian == nullptr) continue;
       auto rows = jac.middleRows(term.residual_offset, nv);
       for (int j = 0; j < num_outputs_; ++j) {
-        if (num_free_[j] == 0) continue;
+        if (num_free_[j] == 0 && (initial_jacobian == nullptr || r0_[j] == 0)) continue;
         // d Z_j / d v_j = diag(T^-d) * basis_free: scale the (few) columns of jf instead.
         jz_.resize(nv, max_der_[j] + 1);
         for (int d = 0; d <= max_der_[j]; ++d) {
           jz_.col(d) = row_scale.cwiseProduct(jf_.col(flat_offset_[j] + d)) * inv_pow[d];
+        }
+        if (initial_jacobian != nullptr && r0_[j] > 0) {
+          // d r / d z_j^(q)(0) = jz basis_initial T^q (a_q = T^q z^(q)(0)).
+          const Eigen::MatrixXd& bi = basis_initial_[i][j];
+          double t_pow = 1.0;
+          for (int q = 0; q < r0_[j]; ++q, t_pow *= horizon) {
+            double* out = initial_jacobian +
+                          static_cast<Eigen::Index>(initial_offset_[j] + q) * num_residuals() + term.residual_offset;
+            for (int r = 0; r < nv; ++r) {
+              double sum = 0.0;
+              for (int d = 0; d <= max_der_[j]; ++d) sum += jz_(r, d) * bi(d, q);
+              out[r] = t_pow * sum;
+            }
+          }
         }
         // Tiny operands (nv x (d+1) times (d+1) x p): a plain loop (the general product
         // packs its operands for blocked kernels, half the evaluation's time; the lazy one

@@ -21,8 +21,15 @@ class NtgEvaluator final : public ceres::CostFunction {
   bool Evaluate(double const* const* parameters, double* residuals,
                 double** jacobians) const override;
   /// residuals: NumResiduals(); jacobian (may be null): column-major NumResiduals() x
-  /// NumVariables().
-  bool EvaluateColMajor(const double* v, double* residuals, double* jacobian) const;
+  /// NumVariables(). initial_jacobian (may be null; needs jacobian): column-major
+  /// NumResiduals() x NumInitialValues(), d residuals / d the eliminated initial values
+  /// (output by output, derivative 0 first) at a fixed horizon (the log T column's share
+  /// is not included).
+  bool EvaluateColMajor(const double* v, double* residuals, double* jacobian,
+                        double* initial_jacobian = nullptr) const;
+  /// The eliminated initial values of every output, concatenated.
+  int NumInitialValues() const { return num_initial_values_; }
+  Eigen::VectorXd InitialValues() const;
 
   int NumResiduals() const { return num_residuals(); }
   int NumVariables() const { return num_variables_; }
@@ -104,6 +111,8 @@ class NtgEvaluator final : public ceres::CostFunction {
   int num_flat_ = 0;
   int num_variables_ = 0;
   int num_constraint_rows_ = 0;
+  int num_initial_values_ = 0;
+  std::vector<int> initial_offset_;  // output j's first column in initial_jacobian
   double fixed_horizon_s_ = 1.0;
   std::vector<int> flat_output_;  // the output of each flat entry
   std::vector<int> flat_offset_, max_der_, num_coef_, var_offset_, num_free_, r0_, r1_;
@@ -116,6 +125,9 @@ class NtgEvaluator final : public ceres::CostFunction {
   // Row-major: the flat vector takes row d of basis_[i][j] times c_j (contiguous rows).
   std::vector<std::vector<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>> basis_;
   std::vector<std::vector<Eigen::MatrixXd>> basis_free_;
+  // basis_initial_[i][j]: (d_j + 1) x r0_j, the basis at point i over the coefficients the
+  // initial values fix, times l0_inv_ (d Z_j(s_i) / d a_j, a_d = T^d z^(d)(0)).
+  std::vector<std::vector<Eigen::MatrixXd>> basis_initial_;
   std::vector<std::vector<Term>> terms_;  // per breakpoint
   std::vector<FunctionStructure> structure_;
   std::string hint_error_;

@@ -120,126 +120,6 @@ struct NtgSolver::Backend {
   Eigen::MatrixXd jac, jac_trial;
 };
 
-NtgSolver::NtgSolver(OcpProblem problem, const NtgOptions& options) : options_(options) {
-  std::string err = options.Validate();
-  if (!err.empty()) throw std::invalid_argument("NtgSolver(): options." + err);
-  err = problem.Validate();
-  if (!err.empty()) throw std::invalid_argument("NtgSolver(): problem." + err);
-  evaluator_ = std::make_unique<NtgEvaluator>(std::move(problem));
-  if (!evaluator_->hint_error().empty()) {
-    throw std::invalid_argument("NtgSolver(): problem." + evaluator_->hint_error());
-  }
-  evaluator_->mu = options_.initial_penalty;
-  backend_ = std::make_unique<Backend>();
-  backend_->v = Eigen::VectorXd::Zero(evaluator_->NumVariables());
-  if (evaluator_->problem().free_final_time) {
-    backend_->v(evaluator_->NumVariables() - 1) = std::log(evaluator_->problem().horizon_s);
-  }
-  backend_->tiny_function.evaluator = evaluator_.get();
-  {
-    Backend& b = *backend_;
-    evaluator_->ConstraintBounds(&b.lower, &b.upper);
-    for (int k = 0; k < b.lower.size(); ++k) {
-      if (b.lower(k) == b.upper(k)) {
-        b.eq_rows.push_back(k);
-        continue;
-      }
-      if (std::isfinite(b.lower(k))) b.in_rows.emplace_back(k, 1.0);
-      if (std::isfinite(b.upper(k))) b.in_rows.emplace_back(k, -1.0);
-    }
-    const int m = evaluator_->NumResiduals();
-    const int n = evaluator_->NumVariables();
-    b.res.resize(m);
-    b.res_trial.resize(m);
-    b.jac.resize(m, n);
-    b.jac_trial.resize(m, n);
-  }
-  if (options_.backend == NtgBackend::kCeresProblem) {
-    ceres::Problem::Options po;
-    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
-    backend_->problem = std::make_unique<ceres::Problem>(po);
-    backend_->problem->AddResidualBlock(evaluator_.get(), nullptr, backend_->v.data());
-    auto& o = backend_->ceres_options;
-    o.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
-    o.minimizer_progress_to_stdout = false;
-    o.logging_type = ceres::SILENT;
-    o.num_threads = 1;
-    o.max_num_iterations = options_.max_inner_iterations;
-    o.gradient_tolerance = options_.gradient_tolerance;
-    o.function_tolerance = options_.function_tolerance;
-    o.parameter_tolerance = options_.parameter_tolerance;
-  }
-}
-
-NtgSolver::~NtgSolver() = default;
-
-const OcpProblem& NtgSolver::problem() const { return evaluator_->problem(); }
-const ceres::CostFunction& NtgSolver::cost_function() const { return *evaluator_; }
-const Eigen::VectorXd& NtgSolver::variables() const { return backend_->v; }
-model::SplineTrajectory NtgSolver::CurrentTrajectory() const {
-  return evaluator_->Trajectory(backend_->v.data());
-}
-
-bool NtgSolver::SetInitialValues(int output, const std::vector<double>& values) {
-  return evaluator_->SetInitialValues(output, values);
-}
-bool NtgSolver::SetFinalValues(int output, const std::vector<double>& values) {
-  return evaluator_->SetFinalValues(output, values);
-}
-
-bool NtgSolver::SetHorizon(double horizon_s) {
-  if (!std::isfinite(horizon_s) || !(horizon_s > 0.0)) return false;
-  if (evaluator_->problem().free_final_time) {
-    backend_->v(evaluator_->NumVariables() - 1) = std::log(horizon_s);
-  } else {
-    evaluator_->SetFixedHorizon(horizon_s);
-  }
-  return true;
-}
-
-bool NtgSolver::SetGuess(const std::vector<Eigen::VectorXd>& coefficients) {
-  const auto& outs = evaluator_->problem().outputs;
-  if (coefficients.size() != outs.size()) return false;
-  for (size_t j = 0; j < outs.size(); ++j) {
-    if (coefficients[j].size() != outs[j].spline.NumCoefficients() || !coefficients[j].allFinite()) {
-      return false;
-    }
-  }
-  evaluator_->SetVariablesFromCoefficients(coefficients, evaluator_->Horizon(backend_->v.data()),
-                                           backend_->v.data());
-  return true;
-}
-
-void NtgSolver::ShiftGuess(double dt_s) {
-  const model::SplineTrajectory old = CurrentTrajectory();
-  std::vector<Eigen::VectorXd> c(old.outputs.size());
-  for (size_t j = 0; j < c.size(); ++j) {
-    c[j] = evaluator_->RefitShifted(static_cast<int>(j), old, dt_s, old.horizon_s);
-  }
-  evaluator_->SetVariablesFromCoefficients(c, old.horizon_s, backend_->v.data());
-}
-
-NtgSolver::Snapshot NtgSolver::Save() const {
-  return Snapshot{backend_->v, evaluator_->lambda, evaluator_->mu, backend_->sqp_active,
-                  backend_->cold};
-}
-
-void NtgSolver::Restore(const Snapshot& s) {
-  if (s.v.size() != backend_->v.size() || s.lambda.size() != evaluator_->lambda.size()) return;
-  backend_->v = s.v;  // same size: in place (a ceres::Problem holds this memory)
-  evaluator_->lambda = s.lambda;
-  evaluator_->mu = s.mu;
-  backend_->sqp_active = s.sqp_active;
-  backend_->cold = s.cold;
-}
-
-void NtgSolver::ResetMultipliers() {
-  backend_->sqp_active.clear();
-  backend_->cold = true;
-  evaluator_->lambda.setZero();
-  evaluator_->mu = options_.initial_penalty;
-}
-
 namespace {
 
 void Finish(const NtgEvaluator& e, const Eigen::VectorXd& v,
@@ -266,36 +146,6 @@ class RawConstraintsScope {
 
 }  // namespace
 
-NtgResult NtgSolver::Solve(double max_solve_time_s) {
-  const double configured = options_.max_solve_time_s;
-  options_.max_solve_time_s = std::isfinite(max_solve_time_s) ? std::max(0.0, max_solve_time_s) : 0.0;
-  NtgResult result = Solve();
-  options_.max_solve_time_s = configured;
-  return result;
-}
-
-NtgResult NtgSolver::Solve() {
-  const auto start = std::chrono::steady_clock::now();
-  try {
-    if (!backend_->v.allFinite()) {
-      NtgResult result;
-      Finish(*evaluator_, backend_->v, start, NtgStatus::kInvalidInput, "non-finite initial guess",
-             &result);
-      return result;
-    }
-    return options_.backend == NtgBackend::kSqp ? SolveSqp(start)
-                                                 : SolveAl(start, options_.constraint_tolerance);
-  } catch (const std::exception& ex) {  // e.g. std::bad_alloc: reported, never thrown
-    evaluator_->raw_constraints = false;
-    NtgResult result;
-    result.status = NtgStatus::kNumericalFailure;
-    result.message = std::string("exception: ") + ex.what();
-    result.horizon_s = evaluator_->Horizon(backend_->v.data());
-    result.trajectory = evaluator_->Trajectory(backend_->v.data());
-    return result;
-  }
-}
-
 // The SQP iterations of one SolveSqp() call: the state the iterations share, each step
 // one function. The evaluator gives raw constraint rows while this lives.
 class NtgSolver::SqpIteration {
@@ -305,6 +155,13 @@ class NtgSolver::SqpIteration {
   /// kTimeLimit / kMaxIterations with the reason in *failure. result->cost and
   /// max_violation are those of the last iterate.
   NtgStatus Run(std::string* failure);
+  /// Real-time iteration, preparation: evaluates at the iterate and the evaluator's
+  /// initial values, with the residuals' Jacobian in the initial values, and builds the
+  /// QP. result->cost and max_violation are the iterate's. False on non-finite values.
+  bool PrepareRealTime();
+  /// Real-time iteration, feedback: the prepared QP with the initial values moved by dx
+  /// folded in to first order, and the full step. False when the QP fails (no step).
+  bool FeedbackRealTime(const Eigen::VectorXd& dx);
 
  private:
   struct Point {  // cost, max violation and l1 violation of a residual vector
@@ -381,7 +238,175 @@ class NtgSolver::SqpIteration {
   double pred_al_ = -1.0;    // of the AL merit; <= 0: not used this iteration
   double merit0_al_ = 0.0;
   double ratio_ = -1.0;      // actual / predicted decrease of the last trial step
+  // Real-time iteration: d r / d x0 and what the feedback needs of it.
+  Eigen::MatrixXd jx_, qx_, gx_;  // all rows; J_r' J_x0,r; the constraint rows'
+  Eigen::VectorXd q0_;            // J_r' r at the prepared point
 };
+
+NtgSolver::NtgSolver(OcpProblem problem, const NtgOptions& options) : options_(options) {
+  std::string err = options.Validate();
+  if (!err.empty()) throw std::invalid_argument("NtgSolver(): options." + err);
+  err = problem.Validate();
+  if (!err.empty()) throw std::invalid_argument("NtgSolver(): problem." + err);
+  evaluator_ = std::make_unique<NtgEvaluator>(std::move(problem));
+  if (!evaluator_->hint_error().empty()) {
+    throw std::invalid_argument("NtgSolver(): problem." + evaluator_->hint_error());
+  }
+  evaluator_->mu = options_.initial_penalty;
+  backend_ = std::make_unique<Backend>();
+  backend_->v = Eigen::VectorXd::Zero(evaluator_->NumVariables());
+  if (evaluator_->problem().free_final_time) {
+    backend_->v(evaluator_->NumVariables() - 1) = std::log(evaluator_->problem().horizon_s);
+  }
+  backend_->tiny_function.evaluator = evaluator_.get();
+  {
+    Backend& b = *backend_;
+    evaluator_->ConstraintBounds(&b.lower, &b.upper);
+    for (int k = 0; k < b.lower.size(); ++k) {
+      if (b.lower(k) == b.upper(k)) {
+        b.eq_rows.push_back(k);
+        continue;
+      }
+      if (std::isfinite(b.lower(k))) b.in_rows.emplace_back(k, 1.0);
+      if (std::isfinite(b.upper(k))) b.in_rows.emplace_back(k, -1.0);
+    }
+    const int m = evaluator_->NumResiduals();
+    const int n = evaluator_->NumVariables();
+    b.res.resize(m);
+    b.res_trial.resize(m);
+    b.jac.resize(m, n);
+    b.jac_trial.resize(m, n);
+  }
+  if (options_.backend == NtgBackend::kCeresProblem) {
+    ceres::Problem::Options po;
+    po.cost_function_ownership = ceres::DO_NOT_TAKE_OWNERSHIP;
+    backend_->problem = std::make_unique<ceres::Problem>(po);
+    backend_->problem->AddResidualBlock(evaluator_.get(), nullptr, backend_->v.data());
+    auto& o = backend_->ceres_options;
+    o.linear_solver_type = ceres::DENSE_NORMAL_CHOLESKY;
+    o.minimizer_progress_to_stdout = false;
+    o.logging_type = ceres::SILENT;
+    o.num_threads = 1;
+    o.max_num_iterations = options_.max_inner_iterations;
+    o.gradient_tolerance = options_.gradient_tolerance;
+    o.function_tolerance = options_.function_tolerance;
+    o.parameter_tolerance = options_.parameter_tolerance;
+  }
+}
+
+NtgSolver::~NtgSolver() = default;
+
+const OcpProblem& NtgSolver::problem() const { return evaluator_->problem(); }
+
+bool NtgSolver::Measure(double* cost, double* max_violation) const {
+  Eigen::VectorXd lambda_new;
+  return evaluator_->Stats(backend_->v.data(), cost, max_violation, &lambda_new);
+}
+const ceres::CostFunction& NtgSolver::cost_function() const { return *evaluator_; }
+const Eigen::VectorXd& NtgSolver::variables() const { return backend_->v; }
+model::SplineTrajectory NtgSolver::CurrentTrajectory() const {
+  return evaluator_->Trajectory(backend_->v.data());
+}
+
+bool NtgSolver::SetInitialValues(int output, const std::vector<double>& values) {
+  rti_.reset();
+  return evaluator_->SetInitialValues(output, values);
+}
+bool NtgSolver::SetFinalValues(int output, const std::vector<double>& values) {
+  rti_.reset();
+  return evaluator_->SetFinalValues(output, values);
+}
+
+bool NtgSolver::SetHorizon(double horizon_s) {
+  rti_.reset();
+  if (!std::isfinite(horizon_s) || !(horizon_s > 0.0)) return false;
+  if (evaluator_->problem().free_final_time) {
+    backend_->v(evaluator_->NumVariables() - 1) = std::log(horizon_s);
+  } else {
+    evaluator_->SetFixedHorizon(horizon_s);
+  }
+  return true;
+}
+
+bool NtgSolver::SetGuess(const std::vector<Eigen::VectorXd>& coefficients) {
+  rti_.reset();
+  const auto& outs = evaluator_->problem().outputs;
+  if (coefficients.size() != outs.size()) return false;
+  for (size_t j = 0; j < outs.size(); ++j) {
+    if (coefficients[j].size() != outs[j].spline.NumCoefficients() || !coefficients[j].allFinite()) {
+      return false;
+    }
+  }
+  evaluator_->SetVariablesFromCoefficients(coefficients, evaluator_->Horizon(backend_->v.data()),
+                                           backend_->v.data());
+  return true;
+}
+
+void NtgSolver::ShiftGuess(double dt_s) {
+  rti_.reset();
+  const model::SplineTrajectory old = CurrentTrajectory();
+  std::vector<Eigen::VectorXd> c(old.outputs.size());
+  for (size_t j = 0; j < c.size(); ++j) {
+    c[j] = evaluator_->RefitShifted(static_cast<int>(j), old, dt_s, old.horizon_s);
+  }
+  evaluator_->SetVariablesFromCoefficients(c, old.horizon_s, backend_->v.data());
+}
+
+NtgSolver::Snapshot NtgSolver::Save() const {
+  return Snapshot{backend_->v, evaluator_->lambda, evaluator_->mu, backend_->sqp_active,
+                  backend_->cold};
+}
+
+void NtgSolver::Restore(const Snapshot& s) {
+  rti_.reset();
+  if (s.v.size() != backend_->v.size() || s.lambda.size() != evaluator_->lambda.size()) return;
+  backend_->v = s.v;  // same size: in place (a ceres::Problem holds this memory)
+  evaluator_->lambda = s.lambda;
+  evaluator_->mu = s.mu;
+  backend_->sqp_active = s.sqp_active;
+  backend_->cold = s.cold;
+}
+
+void NtgSolver::ResetMultipliers() {
+  rti_.reset();
+  backend_->sqp_active.clear();
+  backend_->cold = true;
+  evaluator_->lambda.setZero();
+  evaluator_->mu = options_.initial_penalty;
+}
+
+
+NtgResult NtgSolver::Solve(double max_solve_time_s) {
+  const double configured = options_.max_solve_time_s;
+  options_.max_solve_time_s = std::isfinite(max_solve_time_s) ? std::max(0.0, max_solve_time_s) : 0.0;
+  NtgResult result = Solve();
+  options_.max_solve_time_s = configured;
+  return result;
+}
+
+NtgResult NtgSolver::Solve() {
+  const auto start = std::chrono::steady_clock::now();
+  rti_.reset();
+  try {
+    if (!backend_->v.allFinite()) {
+      NtgResult result;
+      Finish(*evaluator_, backend_->v, start, NtgStatus::kInvalidInput, "non-finite initial guess",
+             &result);
+      return result;
+    }
+    return options_.backend == NtgBackend::kSqp ? SolveSqp(start)
+                                                 : SolveAl(start, options_.constraint_tolerance);
+  } catch (const std::exception& ex) {  // e.g. std::bad_alloc: reported, never thrown
+    evaluator_->raw_constraints = false;
+    NtgResult result;
+    result.status = NtgStatus::kNumericalFailure;
+    result.message = std::string("exception: ") + ex.what();
+    result.horizon_s = evaluator_->Horizon(backend_->v.data());
+    result.trajectory = evaluator_->Trajectory(backend_->v.data());
+    return result;
+  }
+}
+
 
 NtgSolver::SqpIteration::SqpIteration(NtgSolver* solver,
                                       std::chrono::steady_clock::time_point start,
@@ -466,6 +491,41 @@ NtgStatus NtgSolver::SqpIteration::Run(std::string* failure) {
   result_->cost = now_.cost;
   result_->max_violation = now_.max_viol;
   return status;
+}
+
+bool NtgSolver::SqpIteration::PrepareRealTime() {
+  jx_.resize(m_r_ + m_g_, e_.NumInitialValues());
+  if (!e_.EvaluateColMajor(b_.v.data(), b_.res.data(), b_.jac.data(), jx_.data()) ||
+      !b_.res.allFinite() || !b_.jac.allFinite() || !jx_.allFinite()) {
+    return false;
+  }
+  now_ = Stats(b_.res);
+  result_->cost = now_.cost;
+  result_->max_violation = now_.max_viol;
+  result_->outer_iterations = 1;
+  Linearise();
+  BuildQp();
+  q0_ = q_;
+  qx_.noalias() = b_.jac.topRows(m_r_).transpose() * jx_.topRows(m_r_);
+  gx_ = jx_.bottomRows(m_g_);
+  return true;
+}
+
+bool NtgSolver::SqpIteration::FeedbackRealTime(const Eigen::VectorXd& dx) {
+  // To first order the residuals move by J_x0 dx: the gradient and the rows' right-hand
+  // sides follow; the Hessian (and its convexification) stay.
+  q_.noalias() = q0_ + qx_ * dx;
+  FillRhs(g_ + gx_ * dx);
+  const double sigma = sigma_;
+  sigma_ = sigma_eq_;
+  q_eq_ = SigmaLinear({});
+  sigma_ = sigma;
+  q_qp_ = SigmaLinear(augmented_);
+  active_ = b_.sqp_active;
+  if (!SolveQp()) return false;
+  TakeMultipliers();
+  b_.v += qp_.x;  // in place (a ceres::Problem holds this memory)
+  return true;
 }
 
 NtgSolver::SqpIteration::Point NtgSolver::SqpIteration::Stats(const Eigen::VectorXd& res) const {
@@ -822,6 +882,72 @@ bool NtgSolver::SqpIteration::UpdateDamping(bool accepted, bool full_step) {
     damping_ = std::min(std::max(damping_ * 8.0, 1e-3), 1e8);
   }
   return true;
+}
+
+NtgSolver::RealTimePreparation NtgSolver::PrepareRealTimeIteration() {
+  const auto start = std::chrono::steady_clock::now();
+  rti_.reset();
+  RealTimePreparation out;
+  auto fail = [&](NtgStatus status, std::string message) {
+    rti_.reset();
+    evaluator_->raw_constraints = false;
+    out.status = status;
+    out.message = std::move(message);
+    out.time_s = SecondsSince(start);
+    return out;
+  };
+  try {
+    if (evaluator_->problem().free_final_time) {
+      return fail(NtgStatus::kInvalidInput, "real-time iterations need a fixed final time");
+    }
+    if (!backend_->v.allFinite()) return fail(NtgStatus::kInvalidInput, "non-finite variables");
+    rti_result_ = NtgResult{};
+    rti_initial_values_ = evaluator_->InitialValues();
+    rti_ = std::make_unique<SqpIteration>(this, start, &rti_result_);
+    if (!rti_->PrepareRealTime()) return fail(NtgStatus::kNumericalFailure, "non-finite residuals at the prepared point");
+    backend_->cold = false;
+  } catch (const std::exception& ex) {
+    return fail(NtgStatus::kNumericalFailure, std::string("exception: ") + ex.what());
+  }
+  evaluator_->raw_constraints = false;  // the feedback evaluates nothing
+  out.status = NtgStatus::kConverged;
+  out.cost = rti_result_.cost;
+  out.max_violation = rti_result_.max_violation;
+  out.time_s = SecondsSince(start);
+  return out;
+}
+
+NtgResult NtgSolver::FeedbackRealTimeIteration(const std::vector<std::vector<double>>& initial_values) {
+  const auto start = std::chrono::steady_clock::now();
+  NtgResult result;
+  auto finish = [&](NtgStatus status, std::string message) {
+    rti_.reset();
+    evaluator_->raw_constraints = false;
+    Finish(*evaluator_, backend_->v, start, status, std::move(message), &result);
+    return result;
+  };
+  try {
+    if (!rti_) return finish(NtgStatus::kInvalidInput, "no prepared real-time iteration");
+    const int outputs = static_cast<int>(evaluator_->problem().outputs.size());
+    if (static_cast<int>(initial_values.size()) != outputs) {
+      return finish(NtgStatus::kInvalidInput, "initial values: one entry per output required");
+    }
+    for (int j = 0; j < outputs; ++j) {
+      if (!evaluator_->SetInitialValues(j, initial_values[j])) {
+        return finish(NtgStatus::kInvalidInput, "initial values of output " + std::to_string(j) + " rejected");
+      }
+    }
+    const Eigen::VectorXd dx = evaluator_->InitialValues() - rti_initial_values_;
+    const bool ok = rti_->FeedbackRealTime(dx);
+    result.cost = rti_result_.cost;
+    result.max_violation = rti_result_.max_violation;
+    result.outer_iterations = 1;
+    result.inner_iterations = rti_result_.inner_iterations;
+    if (!ok) return finish(NtgStatus::kNumericalFailure, "real-time iteration: QP infeasible or singular");
+    return finish(NtgStatus::kConverged, "");
+  } catch (const std::exception& ex) {
+    return finish(NtgStatus::kNumericalFailure, std::string("exception: ") + ex.what());
+  }
 }
 
 // No constraint rows: J = 1/2 |r|^2 alone, solved by Levenberg-Marquardt on the

@@ -65,6 +65,10 @@ struct HoverMpcConfig {
   // 0: never.
   double cold_check_ratio = 2.0;
   double cold_check_floor = 0.02;
+  // Real-time iterations (HoverMpc::SolveRealTime): a prepared iteration whose point
+  // violates a constraint row by more than this (N for the pitch dynamics and the inputs,
+  // m for the positions) is not used; that estimate gets a full solve instead.
+  double rti_max_violation = 0.05;
   // Environment, world frame (z down); none by default. Enforced at the breakpoints with
   // every region grown by region_margin_m (the tracking error, and the path between
   // breakpoints, which CheckPlan checks against the regions themselves).
@@ -117,6 +121,7 @@ struct PlannerSolution {
   bool warm_started = false;
   bool cold_checked = false;    // the Lyapunov check ran a cold solve as well
   bool cold_kept = false;       // ... and the cold plan was the cheaper one
+  bool real_time = false;       // one real-time iteration's feedback (SolveRealTime)
   model::SplineTrajectory trajectory;  // absolute coordinates; outputs (x, z, theta)
   bool ok() const { return status == ntg::NtgStatus::kConverged; }
 };
@@ -144,6 +149,19 @@ class HoverMpc {
   /// at t_s (used when tie_initial_input).
   PlannerSolution Solve(double t_s, const model::StateVector& x0,
                         const model::InputVector& u_prev_at_t0, const HoverTarget& target);
+  /// Real-time iterations: the feedback phase for the estimate at t_s, the iteration
+  /// prepared by PrepareRealTime() (ntg::NtgSolver::FeedbackRealTimeIteration). Falls back
+  /// to Solve() (full convergence) when no iteration is prepared (the first estimate,
+  /// after a failure), the target moved, t_s is over 50 ms from the prepared time, or
+  /// the prepared point was far from a solution (rti_max_violation, or a cost above the
+  /// Lyapunov check's threshold: the full solve then runs the check).
+  PlannerSolution SolveRealTime(double t_s, const model::StateVector& x0,
+                                const model::InputVector& u_prev_at_t0, const HoverTarget& target);
+  /// The preparation phase for the estimate expected at t_next_s, to run between
+  /// estimates: the last plan shifted to t_next_s, its own state and input there as the
+  /// predicted initial values, the QP built. Not status kConverged: nothing prepared.
+  ntg::NtgSolver::RealTimePreparation PrepareRealTime(double t_next_s);
+
   /// The next Solve() is a cold start (multipliers reset).
   void Reset();
 
@@ -153,6 +171,12 @@ class HoverMpc {
 
  private:
   void ColdGuess(const model::StateVector& x0_rel);
+  /// The eliminated initial values (x0 relative to the target, and the tied
+  /// accelerations of u_prev) per output.
+  std::vector<std::vector<double>> InitialValues(const model::StateVector& x_rel,
+                                                 const model::InputVector& u_prev) const;
+  /// The solver's plan as the planner's solution at t_s, in absolute coordinates.
+  void Publish(const ntg::NtgResult& r, double t_s, const HoverTarget& target, PlannerSolution* out);
 
   HoverMpcConfig config_;
   HoverClf clf_;
@@ -162,6 +186,8 @@ class HoverMpc {
   double reference_cost_ = 0.0;  // lowest cost since the last Lyapunov check
   double t_prev_s_ = 0.0;
   HoverTarget target_prev_;
+  bool rti_prepared_ = false;  // an iteration is prepared for rti_t_s_
+  double rti_t_s_ = 0.0;
 };
 
 }  // namespace harrier::planner

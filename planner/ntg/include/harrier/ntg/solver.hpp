@@ -171,6 +171,33 @@ class NtgSolver {
   /// options().max_solve_time_s.
   NtgResult Solve(double max_solve_time_s);
 
+  /// Real-time iterations (the idea of SQP-RTI: one SQP iteration per state estimate,
+  /// split so that little is left to do once the estimate arrives). Fixed final time only.
+  /// Preparation: at the current variables and initial values (a prediction of the next
+  /// estimate's, typically after ShiftGuess), evaluates the residuals, their Jacobian in
+  /// the variables and in the initial values, and the Lagrangian curvature with the
+  /// current multipliers, and builds the convexified QP. Reports that point's cost and
+  /// max violation (how far the iterations are from a solution).
+  struct RealTimePreparation {
+    NtgStatus status = NtgStatus::kInvalidInput;  // kConverged: prepared
+    std::string message;
+    double cost = 0.0;
+    double max_violation = 0.0;
+    double time_s = 0.0;
+  };
+  RealTimePreparation PrepareRealTimeIteration();
+  /// Feedback: the initial values of the estimate (per output, as SetInitialValues), their
+  /// change from the prepared ones folded into the QP to first order, the QP solved and
+  /// the full step taken. kConverged means the step was taken (cost and max_violation are
+  /// the prepared point's; the next preparation measures the new one); otherwise the
+  /// variables are unchanged. Any other call in between (Solve, SetGuess, ...) discards
+  /// the preparation: then kInvalidInput.
+  NtgResult FeedbackRealTimeIteration(const std::vector<std::vector<double>>& initial_values);
+
+  /// Cost and max violation at the current variables and boundary values (values only,
+  /// no derivatives). False on non-finite values.
+  bool Measure(double* cost, double* max_violation) const;
+
   const OcpProblem& problem() const;
   const NtgOptions& options() const { return options_; }
   /// The residual function (for ceres::GradientChecker) and the current variables.
@@ -186,6 +213,9 @@ class NtgSolver {
   std::unique_ptr<Backend> backend_;
 
   class SqpIteration;  // the SQP back end's iterations (solver.cpp)
+  std::unique_ptr<SqpIteration> rti_;  // a prepared real-time iteration
+  NtgResult rti_result_;               // its counters
+  Eigen::VectorXd rti_initial_values_;  // the initial values it was prepared at
 
   /// The AL back end, converged at max violation <= constraint_tolerance.
   NtgResult SolveAl(std::chrono::steady_clock::time_point start, double constraint_tolerance);
