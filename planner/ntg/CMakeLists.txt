@@ -14,7 +14,7 @@ target_compile_options(harrier_ntg PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_ntg_test
-    SOURCES test/sqp_test.cpp test/evaluator_test.cpp test/structure_test.cpp
+    SOURCES test/sqp_test.cpp test/evaluator_test.cpp test/structure_test.cpp test/real_time_test.cpp
     # Checked on the paper's problems (the SQP against the AL back end, the evaluator's
     # derivatives).
     LIBS harrier::ntg harrier::planner harrier::examples
