@@ -40,6 +40,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <condition_variable>
 #include <csignal>
 #include <memory>
 #include <mutex>
@@ -86,6 +87,7 @@ struct NodeSettings {
   double status_rate_hz = 10.0;
   double rejoin_after_silence_s = 1.5;
   double failure_backoff_s = 0.05;
+  double estimate_period_s = 0.005;
 };
 
 constexpr double kDefaultMaxSolveTimeS = 0.2;  // planner_config.proto: max_solve_time_s
@@ -177,6 +179,9 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_rejoin_after_silence_s()) s.rejoin_after_silence_s = c.rejoin_after_silence_s();
   s.forward = ForwardFromConfig(c, s.planner.mpc);
   if (c.has_failure_backoff_s()) s.failure_backoff_s = c.failure_backoff_s();
+  s.planner.real_time_iterations = c.real_time_iterations();
+  if (c.has_estimate_period_s()) s.estimate_period_s = c.estimate_period_s();
+  if (c.has_rti_max_violation()) s.planner.mpc.rti_max_violation = c.rti_max_violation();
   return s;
 }
 
@@ -196,9 +201,11 @@ msg::SolveStatus ToMsgStatus(ntg::NtgStatus status) {
 // What the listener threads hand to the solve loop.
 struct Inbox {
   std::mutex mutex;
+  std::condition_variable new_state;  // notified on every accepted estimate
   std::optional<model::StateVector> state;
   int64_t state_time_ns = 0;
   int64_t received_ns = 0;  // local clock; 0: no estimate yet
+  uint64_t estimates = 0;   // accepted since start
   HoverTarget target;
   bool forward_flight = false;  // the mission's mode
   ForwardFlightCommand forward_command;
@@ -274,7 +281,7 @@ class PlannerNode {
   }
 
   LoopEnd Loop();
-  void LogSummary() const;
+  void LogSummary();
 
  private:
   services::ReaderCallbacks<msg::StateEstimate> StateCallbacks();
@@ -287,6 +294,13 @@ class PlannerNode {
   void Handle(const PlanStep& step, int64_t now_ns, const PlannerCounters& counters);
   PlanStep ForwardStep(const std::optional<Estimate>& estimate, const ForwardFlightCommand& command,
                        int64_t now_ns);
+  // Until an estimate newer than t0_ns arrives, or 20 ms pass (shutdown, silence and the
+  // status keep being checked by the loop).
+  void WaitForEstimateAfter(int64_t t0_ns) {
+    std::unique_lock<std::mutex> lock(inbox_.mutex);
+    inbox_.new_state.wait_for(lock, std::chrono::milliseconds(20),
+                              [&] { return inbox_.state_time_ns > t0_ns || services::ShutdownRequested(); });
+  }
   void StopKeepAlive() {
     std::lock_guard<std::mutex> lock(shared_.mutex);
     shared_.keepalive.Stop();
@@ -313,6 +327,7 @@ class PlannerNode {
   int64_t next_status_ns_ = 0;
   services::LogThrottle fail_log_{1.0};
   services::SampleStats solve_ms_;
+  services::SampleStats prepare_ms_;  // real-time iterations' preparations
   std::atomic<bool> stop_{false};
   std::thread keepalive_thread_;
 };
@@ -323,10 +338,14 @@ services::ReaderCallbacks<msg::StateEstimate> PlannerNode::StateCallbacks() {
     if (!s.valid()) return;
     const model::StateVector x = services::FromMsg(s);
     if (!x.allFinite()) return;
-    std::lock_guard<std::mutex> lock(inbox_.mutex);
-    inbox_.state = x;
-    inbox_.state_time_ns = s.sample_time_ns();
-    inbox_.received_ns = NowNs();
+    {
+      std::lock_guard<std::mutex> lock(inbox_.mutex);
+      inbox_.state = x;
+      inbox_.state_time_ns = s.sample_time_ns();
+      inbox_.received_ns = NowNs();
+      ++inbox_.estimates;
+    }
+    inbox_.new_state.notify_one();
   };
   return cb;
 }
@@ -544,6 +563,8 @@ PlanStep PlannerNode::ForwardStep(const std::optional<Estimate>& estimate,
 LoopEnd PlannerNode::Loop() {
   const int64_t silence_ns = static_cast<int64_t>(1e9 * settings_.rejoin_after_silence_s);
   const auto min_period = std::chrono::nanoseconds(static_cast<int64_t>(1e9 / settings_.max_rate_hz));
+  const bool real_time = settings_.planner.real_time_iterations;
+  const int64_t estimate_period_ns = static_cast<int64_t>(1e9 * settings_.estimate_period_s);
   // The solved plan as its message; a plan that leaves its bounds or enters a region
   // between breakpoints (plan_check.hpp), or that the message cannot carry, is a failed solve.
   const RecedingHorizonPlanner::PublishCheck to_msg = [this](const PlannerSolution& s,
@@ -629,13 +650,21 @@ LoopEnd PlannerNode::Loop() {
     if (step.outcome == StepOutcome::kFailed && settings_.failure_backoff_s > 0.0) {
       services::WaitForShutdown(std::chrono::nanoseconds(static_cast<int64_t>(1e9 * settings_.failure_backoff_s)));
     }
-    std::this_thread::sleep_until(loop_start + min_period);
+    if (real_time && !forward_flight) {
+      // Between estimates: prepare the next iteration, then wait for its estimate.
+      if (step.outcome == StepOutcome::kPublish || step.outcome == StepOutcome::kWarmingUp) {
+        prepare_ms_.Add(1e3 * planner_.Prepare(step.t0_ns + estimate_period_ns));
+      }
+      WaitForEstimateAfter(step.t0_ns);
+    } else {
+      std::this_thread::sleep_until(loop_start + min_period);
+    }
     last_loop = std::chrono::steady_clock::now();
   }
   return LoopEnd::kShutdown;
 }
 
-void PlannerNode::LogSummary() const {
+void PlannerNode::LogSummary() {
   const PlannerCounters& n = planner_.counters();
   spdlog::info("stopping: hover {} solves, {} failures, {} published (+{} keep-alive), {} status "
                "samples, {} skipped on stale state, {} stale results dropped, {} Lyapunov checks "
@@ -643,6 +672,17 @@ void PlannerNode::LogSummary() const {
                n.solves, n.failures, n.published, shared_.keepalive.republished(),
                status_writer_.published(), n.skipped_stale, n.dropped_stale, n.cold_checks,
                n.cold_kept, solve_ms_.Percentile(50), solve_ms_.Percentile(99), solve_ms_.Max());
+  if (settings_.planner.real_time_iterations) {
+    uint64_t estimates = 0;
+    {
+      std::lock_guard<std::mutex> lock(inbox_.mutex);
+      estimates = inbox_.estimates;
+    }
+    spdlog::info("real-time iterations: {} estimates received, {} plans of one iteration of {} steps, "
+                 "{} preparations (p50 {:.3f} ms, p99 {:.3f} ms)",
+                 estimates, n.real_time, n.solves, n.preparations, prepare_ms_.Percentile(50),
+                 prepare_ms_.Percentile(99));
+  }
   const PlannerCounters& f = forward_->counters();
   if (f.solves > 0) {
     spdlog::info("forward flight (since the last customization): {} solves, {} failures, {} published",

@@ -517,6 +517,12 @@ PlannerSolution HoverMpc::SolveRealTime(double t_s, const model::StateVector& x0
   x_rel(model::kX) -= target.x_m;
   x_rel(model::kZ) -= target.z_m;
   const ntg::NtgResult r = solver_->FeedbackRealTimeIteration(InitialValues(x_rel, u_prev_at_t0));
+  if (!r.ok()) {
+    // The QP failed (its variables are unchanged): a full solve from the same plan.
+    PlannerSolution full = Solve(t_s, x0, u_prev_at_t0, target);
+    full.solve_time_s += r.solve_time_s;
+    return full;
+  }
   Publish(r, t_s, target, &out);
   return out;
 }

@@ -105,9 +105,12 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
     return step;
   }
   const double t0_s = 1e-9 * static_cast<double>(step.t0_ns - epoch_ns_);
-  step.solution = mpc_.Solve(t0_s, estimate->x, PreviousInput(step.t0_ns), target);
+  step.solution = config_.real_time_iterations
+                      ? mpc_.SolveRealTime(t0_s, estimate->x, PreviousInput(step.t0_ns), target)
+                      : mpc_.Solve(t0_s, estimate->x, PreviousInput(step.t0_ns), target);
   PlannerSolution& solution = step.solution;
   ++counters_.solves;
+  counters_.real_time += solution.real_time ? 1 : 0;
   counters_.cold_checks += solution.cold_checked ? 1 : 0;
   counters_.cold_kept += solution.cold_kept ? 1 : 0;
   if (injecting_) {
@@ -118,6 +121,14 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
   // result's age.
   const bool stale_result = clock_() - step.t0_ns > max_result_age_ns_;
   std::string error;
+  if (solution.ok() && solution.real_time && !injecting_ && check && !check(solution, &error)) {
+    // One iteration meets the rows only to first order: converge from its plan instead.
+    step.solution = mpc_.Solve(t0_s, estimate->x, PreviousInput(step.t0_ns), target);
+    step.solution.solve_time_s += solution.solve_time_s;
+    counters_.real_time -= 1;
+    counters_.cold_checks += step.solution.cold_checked ? 1 : 0;
+    counters_.cold_kept += step.solution.cold_kept ? 1 : 0;
+  }
   if (solution.ok() && check && !check(solution, &error)) {
     solution.status = ntg::NtgStatus::kNumericalFailure;
     solution.message = error;
@@ -142,6 +153,14 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
     if (publishing_) ++counters_.published;
   }
   return step;
+}
+
+double RecedingHorizonPlanner::Prepare(int64_t next_t0_ns) {
+  if (!config_.real_time_iterations) return 0.0;
+  const auto prep = mpc_.PrepareRealTime(1e-9 * static_cast<double>(next_t0_ns - epoch_ns_));
+  if (prep.status != ntg::NtgStatus::kConverged) return 0.0;
+  ++counters_.preparations;
+  return prep.time_s;
 }
 
 KeepAlive::KeepAlive(double period_s, double max_plan_age_s)

@@ -152,9 +152,9 @@ class HoverMpc {
   /// Real-time iterations: the feedback phase for the estimate at t_s, the iteration
   /// prepared by PrepareRealTime() (ntg::NtgSolver::FeedbackRealTimeIteration). Falls back
   /// to Solve() (full convergence) when no iteration is prepared (the first estimate,
-  /// after a failure), the target moved, t_s is over 50 ms from the prepared time, or
-  /// the prepared point was far from a solution (rti_max_violation, or a cost above the
-  /// Lyapunov check's threshold: the full solve then runs the check).
+  /// after a failure), the target moved, t_s is over 50 ms from the prepared time, the
+  /// last plan was far from a solution (rti_max_violation, or a cost above the Lyapunov
+  /// check's threshold: the full solve then runs the check), or the iteration's QP fails.
   PlannerSolution SolveRealTime(double t_s, const model::StateVector& x0,
                                 const model::InputVector& u_prev_at_t0, const HoverTarget& target);
   /// The preparation phase for the estimate expected at t_next_s, to run between

@@ -36,6 +36,11 @@ struct RecedingHorizonConfig {
   double max_state_age_s = 0.1;
   double max_result_delay_s = 0.25;  // the paper's slowest delta_c(i)
   double rewarm_after_stall_s = 0.5;
+  // One real-time iteration per estimate (HoverMpc::SolveRealTime) in place of a full
+  // solve, with Prepare() between estimates; warm-up, publication and failures as for
+  // full solves. A real-time plan that the publish check refuses (one iteration meets the
+  // rows only to first order) is replaced by a full solve of the same estimate.
+  bool real_time_iterations = false;
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
@@ -81,6 +86,8 @@ struct PlannerCounters {
   uint64_t dropped_stale = 0;  // converged results that arrived too late
   uint64_t cold_checks = 0;
   uint64_t cold_kept = 0;
+  uint64_t real_time = 0;     // plans of one real-time iteration (the others full solves)
+  uint64_t preparations = 0;  // real-time iterations prepared
 };
 
 class RecedingHorizonPlanner {
@@ -105,6 +112,10 @@ class RecedingHorizonPlanner {
   /// One solve from `estimate` toward `target`, now_ns being the time the step started.
   PlanStep Step(const std::optional<Estimate>& estimate, const HoverTarget& target,
                 int64_t now_ns, const PublishCheck& check);
+
+  /// Real-time iterations: the preparation for the estimate expected at next_t0_ns (after
+  /// a converged step). Returns its time [s], 0 when nothing was prepared.
+  double Prepare(int64_t next_t0_ns);
 
   /// Replaces the MPC's problem between solves (an online customization). The next solve
   /// starts cold; publishing and the warm-up count carry on. Empty on success, else the
