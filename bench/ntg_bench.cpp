@@ -1,11 +1,13 @@
-// NTG timing: the paper's hover MPC (6 m offset, T in {1.5, 2, 3, 4, 6} s) cold and
-// warm, and the minimum-time problem cold and warm. Per-solve wall times are collected and
+// NTG timing: the paper's hover MPC (6 m offset, T in {1.5, 2, 3, 4, 6} s) cold, warm and
+// by real-time iterations, and the minimum-time problem cold and warm (the user-written
+// problem is in user_problem_bench.cpp). Per-solve wall times are collected and
 // reported as counters median_us / p99_us (wall), cpu_median_us / cpu_p99_us (thread CPU) and
 // converged_frac (one core: taskset -c 1).
 #include <benchmark/benchmark.h>
 
 #include <algorithm>
 #include <chrono>
+#include <string>
 #include <vector>
 
 #include "harrier/examples/min_time.hpp"
@@ -81,6 +83,76 @@ BENCHMARK(BM_HoverMpc16)
     ->Args({16, 4})
     ->Args({16, 8})
     ->ArgNames({"breakpoints", "intervals"})
+    ->Iterations(400)
+    ->Unit(benchmark::kMicrosecond);
+
+// Real-time iterations (HoverMpc::SolveRealTime, then PrepareRealTime for the next stored
+// state) on the stored states, 50 ms apart (a plan every 5 ms moves the state 10x less):
+// feedback_* the feedback phase, prepare_* the preparation, real_time_frac the estimates
+// that got a single iteration, fallback_* the others' full solves.
+void BM_HoverRti(benchmark::State& state) {
+  HoverMpcConfig cfg;
+  cfg.horizon_s = state.range(0) / 10.0;
+  if (state.range(1) != 0) {  // the deployed sizing
+    cfg.num_breakpoints = 16;
+    cfg.spline.intervals = 8;
+  }
+  cfg.cold_check_ratio = 0.0;
+  const std::vector<Sample> seq = bench::StoredSequence(state, cfg);
+  if (seq.empty()) return;
+  HoverMpc planner(cfg);
+  bench::Times feedback, fallback, prepare;
+  int ok = 0;
+  int real_time = 0;
+  size_t k = 0;
+  for (auto _ : state) {
+    const Sample& s = seq[k % seq.size()];
+    if (k % seq.size() == 0) {  // each pass starts from a converged plan at the 6 m offset
+      state.PauseTiming();
+      planner.Reset();
+      planner.Solve(s.t, s.x, s.u, {});
+      planner.PrepareRealTime(seq[1].t);
+      state.ResumeTiming();
+      ++k;
+      continue;
+    }
+    double cpu0 = bench::ThreadCpuUs();
+    auto t0 = std::chrono::steady_clock::now();
+    const PlannerSolution sol = planner.SolveRealTime(s.t, s.x, s.u, {});
+    (sol.real_time ? feedback : fallback)
+        .Add(1e-3 * std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count(),
+             bench::ThreadCpuUs() - cpu0);
+    ok += sol.ok() ? 1 : 0;
+    real_time += sol.real_time && sol.ok() ? 1 : 0;
+    const double t_next = seq[(k + 1) % seq.size()].t;
+    if (t_next > s.t) {
+      cpu0 = bench::ThreadCpuUs();
+      t0 = std::chrono::steady_clock::now();
+      const auto prep = planner.PrepareRealTime(t_next);
+      prepare.Add(1e-3 * std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count(),
+                  bench::ThreadCpuUs() - cpu0);
+      benchmark::DoNotOptimize(prep);
+    }
+    ++k;
+  }
+  const size_t estimates = feedback.wall_us.size() + fallback.wall_us.size();
+  auto quantiles = [&](const char* prefix, const bench::Times& t) {
+    if (t.wall_us.empty()) return;
+    state.counters[std::string(prefix) + "median_us"] = bench::Quantile(t.wall_us, 0.5);
+    state.counters[std::string(prefix) + "p99_us"] = bench::Quantile(t.wall_us, 0.99);
+    state.counters[std::string(prefix) + "cpu_median_us"] = bench::Quantile(t.cpu_us, 0.5);
+    state.counters[std::string(prefix) + "cpu_p99_us"] = bench::Quantile(t.cpu_us, 0.99);
+  };
+  quantiles("feedback_", feedback);
+  quantiles("fallback_", fallback);
+  quantiles("prepare_", prepare);
+  state.counters["converged_frac"] = static_cast<double>(ok) / std::max<size_t>(estimates, 1);
+  state.counters["real_time_frac"] = static_cast<double>(real_time) / std::max<size_t>(estimates, 1);
+}
+BENCHMARK(BM_HoverRti)
+    ->ArgsProduct({{15, 20, 30, 40, 60}, {0}})
+    ->Args({30, 1})
+    ->ArgNames({"T_ds", "deployed"})
     ->Iterations(400)
     ->Unit(benchmark::kMicrosecond);
 

@@ -4,6 +4,7 @@ add_library(harrier_collocation
   src/collocation_ipopt.cpp
   src/collocation_van_der_pol.cpp
   src/collocation_ducted_fan.cpp
+  src/collocation_pvtol.cpp
 )
 add_library(harrier::collocation ALIAS harrier_collocation)
 target_include_directories(harrier_collocation PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)

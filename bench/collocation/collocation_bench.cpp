@@ -86,6 +86,33 @@ void BM_CollocationMinTime(benchmark::State& state) {
 }
 BENCHMARK(BM_CollocationMinTime)->Arg(0)->Arg(1)->ArgName("warm")->Iterations(40)->Unit(benchmark::kMicrosecond);
 
+// The unconstrained PVTOL regulation of user_problem_bench.cpp (BM_UserProblem): cold
+// from the start hover, warm from the previous solution, the start alternately at x0 and
+// x0 + 1 cm.
+void BM_CollocationUserProblem(benchmark::State& state) {
+  const examples::PvtolRegulationConfig cfg;
+  const bool warm = state.range(0) != 0;
+  PvtolRegulationCollocation col(cfg);
+  col.Solve(false);  // primes the warm start
+  bench::Times times;
+  int ok = 0;
+  long its = 0;
+  int k = 0;
+  double cost = 0.0;
+  for (auto _ : state) {
+    col.SetStart(cfg.x0_m + (++k % 2 ? 0.01 : 0.0), cfg.y0_m);
+    const double cpu0 = bench::ThreadCpuUs();
+    const CollocationResult r = col.Solve(warm);
+    times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0);
+    ok += r.ok() ? 1 : 0;
+    its += r.iterations;
+    cost += r.cost;
+  }
+  Report(state, times, ok, its);
+  state.counters["cost_mean"] = cost / std::max(k, 1);
+}
+BENCHMARK(BM_CollocationUserProblem)->Arg(0)->Arg(1)->ArgName("warm")->Iterations(400)->Unit(benchmark::kMicrosecond);
+
 }  // namespace
 }  // namespace harrier::collocation
 

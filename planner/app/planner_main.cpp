@@ -88,6 +88,7 @@ struct NodeSettings {
   double rejoin_after_silence_s = 1.5;
   double failure_backoff_s = 0.05;
   double estimate_period_s = 0.005;
+  double keepalive_period_s = 0.02;
 };
 
 constexpr double kDefaultMaxSolveTimeS = 0.2;  // planner_config.proto: max_solve_time_s
@@ -182,6 +183,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   s.planner.real_time_iterations = c.real_time_iterations();
   if (c.has_estimate_period_s()) s.estimate_period_s = c.estimate_period_s();
   if (c.has_rti_max_violation()) s.planner.mpc.rti_max_violation = c.rti_max_violation();
+  if (c.has_keepalive_period_s()) s.keepalive_period_s = c.keepalive_period_s();
   return s;
 }
 
@@ -216,6 +218,7 @@ struct Inbox {
 
 // The plan last published, shared with the keep-alive thread.
 struct SharedPlan {
+  explicit SharedPlan(double keepalive_period_s) : keepalive(keepalive_period_s) {}
   std::mutex mutex;  // also serialises trajectory_writer.Publish()
   msg::Trajectory plan;
   KeepAlive keepalive;
@@ -264,7 +267,8 @@ class PlannerNode {
         mission_reader_(participant_, topics::kMission, topics::kMissionReader, MissionCallbacks()),
         customization_reader_(participant_, topics::kCustomization, topics::kCustomizationReader,
                               CustomizationCallbacks()),
-        state_reader_(participant_, topics::kState, topics::kStateReader, StateCallbacks()) {
+        state_reader_(participant_, topics::kState, topics::kStateReader, StateCallbacks()),
+        shared_(settings.keepalive_period_s) {
     out_.vehicle_id(settings.vehicle_id);
     out_.planner_id(node.name);
     status_.planner_id(node.name);
@@ -467,7 +471,9 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
 
 void PlannerNode::KeepAliveLoop() {
   RaiseAboveSolveLoop();
-  while (!stop_.load() && !services::WaitForShutdown(std::chrono::milliseconds(5))) {
+  const auto poll = std::chrono::microseconds(
+      static_cast<int64_t>(std::min(5e3, 0.5e6 * settings_.keepalive_period_s)));
+  while (!stop_.load() && !services::WaitForShutdown(poll)) {
     std::lock_guard<std::mutex> lock(shared_.mutex);
     if (shared_.keepalive.Due(NowNs())) trajectory_writer_.Publish(shared_.plan);
   }

@@ -174,6 +174,7 @@ struct Options {
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
   bool require_converged = false;
   double settle_band_m = 0.05;
+  bool real_time_iterations = false;
 };
 
 void AddOptions(CLI::App* app, Options* o) {
@@ -199,6 +200,9 @@ void AddOptions(CLI::App* app, Options* o) {
   app->add_option("--max-rate", o->max_rate_hz, "planner solves per second at most")
       ->check(CLI::Range(1.0, 1000.0));
   app->add_option("--deploy-dir", o->deploy_dir, "where estimator.pbtxt and mpc_tracker.pbtxt are");
+  app->add_flag("--real-time-iterations", o->real_time_iterations,
+                "the planner makes one real-time iteration per estimate (real_time_iterations) "
+                "in place of full solves capped by --max-rate");
 }
 
 std::vector<RunSpec> Specs(const Options& o) {
@@ -230,7 +234,8 @@ void WriteRunConfigs(const RunSpec& s, const Options& o, const std::string& bin)
           "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
           Fmt("%.6g", o.clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
           "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: " + Fmt("%.3f", o.max_rate_hz) +
-          "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\nfzb_max_abs_n: 3.0\n");
+          "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\nfzb_max_abs_n: 3.0\n" +
+          (o.real_time_iterations ? "real_time_iterations: true\n" : ""));
   WriteFile(
       s.dir + "/launch.pbtxt",
       "process { name: \"io_bridge\" executable: \"" + bin +
@@ -323,6 +328,7 @@ Json SummaryJson(const Options& o, const std::vector<RunResult>& results, Json e
                     {"diverged", r.diverged}});
   }
   return {{"offset_m", o.offset_m},
+          {"real_time_iterations", o.real_time_iterations},
           {"duration_s", o.duration_s},
           {"breakpoints", o.breakpoints},
           {"clf_gamma", o.clf_gamma},

@@ -26,6 +26,7 @@
 #include <string>
 
 #include "harrier/examples/min_time.hpp"
+#include "harrier/examples/pvtol_flat.hpp"
 #include "harrier/examples/van_der_pol.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"
@@ -75,6 +76,24 @@ class VanDerPolCollocation {
                        const CollocationOptions& options = {});
   ~VanDerPolCollocation();
   /// Cold start (x1 constant at x1(0), x2 = u = 0) or, when warm, from the previous solution.
+  CollocationResult Solve(bool warm = false);
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+/// The unconstrained PVTOL regulation (examples::MakePvtolRegulation) with states
+/// (x, y, theta, x', y', theta') and inputs (f1, f2); the start state fixed, the end free.
+class PvtolRegulationCollocation {
+ public:
+  /// Throws std::invalid_argument on a bad config.
+  explicit PvtolRegulationCollocation(const examples::PvtolRegulationConfig& config,
+                                      const CollocationOptions& options = {});
+  ~PvtolRegulationCollocation();
+  /// The start hover at (x0, y0) for the next solve.
+  void SetStart(double x0_m, double y0_m);
+  /// Cold start (every node at the start hover) or, when warm, from the previous solution.
   CollocationResult Solve(bool warm = false);
 
  private:
