@@ -4,7 +4,8 @@
 #   1. For each deadline D [ms]: deploy/dds_profiles.xml with the trajectory writer's and
 #      reader's deadline set to D, both planners in real-time iterations (a plan for every
 #      estimate) with the keep-alive every D/4 ms; one healthy flight of
-#      deploy/mpc.launch.pbtxt for DURATION s: owner changes counted (each is spurious).
+#      deploy/mpc.launch.pbtxt for DURATION s: changes of owner to the standby counted
+#      (each is spurious).
 #   2. At the shortest D without an owner change: harrier_failover, kill and hang of the
 #      primary, TRIALS trials each (the maneuver phase), switch latency p50 / p99.
 # Usage: failover_deadline.sh BIN_DIR OUT_DIR [DEADLINES_MS ("10 15 20 25 50")] [TRIALS (20)]
@@ -37,7 +38,9 @@ PY
   done
   HARRIER_DDS_PROFILES="$dir/dds_profiles.xml" "$bin/harrier_launch" --config "$dir/mpc.launch.pbtxt" \
     --domain "$domain" --duration "$duration" --summary-json "$dir/summary.json" > "$dir/launch.log" 2>&1 || true
-  changes=$(grep -c "trajectory owner" "$dir/launch.log" || true)
+  # Changes to the standby: each moved the plan away from a healthy primary (a change to
+  # the primary can be the start, when the standby warmed up first).
+  changes=$(grep -c "trajectory owner .*-> planner_b" "$dir/launch.log" || true)
   check=$(python3 -c "import json,sys; print(json.load(open(sys.argv[1]))['hover_check']['pass'])" "$dir/summary.json" 2>/dev/null || echo none)
   pub() { grep "\[$1\].*stopping: hover" "$dir/launch.log" | sed -E 's/.* ([0-9]+) published.*/\1/' | tail -1; }
   est() { grep "\[$1\].*real-time iterations:" "$dir/launch.log" | sed -E 's/.*: ([0-9]+) estimates received.*/\1/' | tail -1; }

@@ -97,6 +97,12 @@ void BM_HoverRti(benchmark::State& state) {
     cfg.num_breakpoints = 16;
     cfg.spline.intervals = 8;
   }
+  if (state.range(1) == 2) {  // and the deployed bounds (deploy/planner_a.pbtxt)
+    cfg.intermediate_points = 3;
+    cfg.max_z_excursion_m = 0.7;
+    cfg.fzb_min_n = -3.0;
+    cfg.fzb_max_n = 3.0;
+  }
   cfg.cold_check_ratio = 0.0;
   const std::vector<Sample> seq = bench::StoredSequence(state, cfg);
   if (seq.empty()) return;
@@ -152,6 +158,7 @@ void BM_HoverRti(benchmark::State& state) {
 BENCHMARK(BM_HoverRti)
     ->ArgsProduct({{15, 20, 30, 40, 60}, {0}})
     ->Args({30, 1})
+    ->Args({30, 2})
     ->ArgNames({"T_ds", "deployed"})
     ->Iterations(400)
     ->Unit(benchmark::kMicrosecond);

@@ -37,6 +37,8 @@
 #include <sched.h>
 #include <spdlog/spdlog.h>
 
+#include <CLI/CLI.hpp>
+
 #include <algorithm>
 #include <atomic>
 #include <cmath>
@@ -73,6 +75,7 @@ namespace harrier::planner {
 namespace {
 
 std::atomic<bool> g_inject_failure{false};
+bool g_real_time_flag = false;  // --real-time-iterations
 extern "C" void OnInjectSignal(int sig) { g_inject_failure.store(sig == SIGUSR1); }
 
 namespace topics = services::topics;
@@ -698,13 +701,17 @@ void PlannerNode::LogSummary() {
 
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Planner>(node.config_path);
-  const NodeSettings settings = FromConfig(config);
+  NodeSettings settings = FromConfig(config);
+  if (g_real_time_flag) settings.planner.real_time_iterations = true;
   const HoverMpcConfig& mpc = settings.planner.mpc;
   spdlog::info("horizon {:.2f} s, {} breakpoints, order {} x {} intervals (C{}), CLF gamma {}, "
-               "F_Xb in [{}, {}] N, strength {}, cap {:.0f} Hz",
+               "F_Xb in [{}, {}] N, strength {}, {}",
                mpc.horizon_s, mpc.num_breakpoints, mpc.spline.order, mpc.spline.intervals,
                mpc.spline.multiplicity - 1, mpc.clf_gamma, mpc.fxb_min_n, mpc.fxb_max_n,
-               settings.ownership_strength, settings.max_rate_hz);
+               settings.ownership_strength,
+               settings.planner.real_time_iterations
+                   ? std::string("one real-time iteration per estimate")
+                   : fmt::format("full solves, cap {:.0f} Hz", settings.max_rate_hz));
   InstallInjectionSignals();
   for (uint64_t joins = 1;; ++joins) {
     PlannerNode planner(node, settings, /*rejoining=*/joins > 1);
@@ -719,6 +726,12 @@ int Run(const services::NodeOptions& node) {
 }  // namespace harrier::planner
 
 int main(int argc, char** argv) {
-  return harrier::services::RunNode("planner", argc, argv, /*config_required=*/true, nullptr,
-                                    harrier::planner::Run);
+  return harrier::services::RunNode(
+      "planner", argc, argv, /*config_required=*/true,
+      [](CLI::App& app) {
+        app.add_flag("--real-time-iterations", harrier::planner::g_real_time_flag,
+                     "one real-time iteration per estimate, whatever the config's "
+                     "real_time_iterations says");
+      },
+      harrier::planner::Run);
 }

@@ -37,11 +37,12 @@ set(mpc_script ${CMAKE_CURRENT_SOURCE_DIR}/mpc_flight_test.sh)
 set(mpc_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
 add_test(NAME system_mpc_experiment COMMAND ${mpc_script} experiment ${mpc_args})
 add_test(NAME system_mpc_mission_change COMMAND ${mpc_script} mission ${mpc_args})
+add_test(NAME system_mpc_real_time_iterations COMMAND ${mpc_script} rti ${mpc_args})
 add_test(NAME system_mpc_customize COMMAND ${mpc_script} customize ${mpc_args})
 add_test(NAME system_mpc_payload COMMAND ${mpc_script} payload ${mpc_args})
 add_test(NAME system_scenarios_short COMMAND ${mpc_script} scenarios ${mpc_args})
 add_test(NAME system_console_interactive COMMAND ${mpc_script} console ${mpc_args})
-set_tests_properties(system_mpc_experiment system_mpc_mission_change system_mpc_customize
+set_tests_properties(system_mpc_experiment system_mpc_mission_change system_mpc_real_time_iterations system_mpc_customize
                      system_mpc_payload system_scenarios_short system_console_interactive PROPERTIES
                      LABELS system TIMEOUT 180 RUN_SERIAL TRUE)
 

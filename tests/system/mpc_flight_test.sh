@@ -6,6 +6,10 @@
 #               beside the flight (harrier_jitter): a flight that misses while the probe was
 #               held off for over 50 ms (ten control periods) is flown once more, and the
 #               second verdict stands (docs/design.md, "Timing on a 2-core x86-64 VM").
+#   rti         the 6 m maneuver with both planners in real-time iterations
+#               (deploy/mpc_rti.launch.pbtxt): the hover check passes, most steps are one
+#               iteration and each planner publishes more plans than the full mode's 100 Hz
+#               cap would allow (a plan for nearly every estimate)
 #   mission     a target change in flight (deploy/mpc_mission_change.launch.pbtxt) reaches
 #               the planners and the tracker and is followed: |x - x_target| < 10 cm and
 #               |theta - 90 deg| < 10 deg from 15 s after it
@@ -54,6 +58,33 @@ experiment)
     else
       echo "missed the 5 cm band with no machine stall over 50 ms (longest $late ms)"
     fi
+  fi
+  ;;
+rti)
+  domain=$(harrier_test_domain mpc_rti)
+  "$bin/harrier_launch" --config "$repo/deploy/mpc_rti.launch.pbtxt" --domain "$domain" \
+    --summary-json "$out/rti_summary.json" > "$out/rti.log" 2>&1
+  rc=$?
+  sed -n '/=== summary ===/,$p' "$out/rti.log"
+  grep -E "real-time iterations:|stopping: hover" "$out/rti.log"
+  if [ $rc -eq 0 ]; then
+    python3 - "$out/rti.log" <<'EOF'
+import re, sys
+log = open(sys.argv[1]).read()
+for planner in ("planner_a", "planner_b"):
+    rti = re.search(r"\[%s\].*real-time iterations: (\d+) estimates received, (\d+) plans of one "
+                    r"iteration of (\d+) steps" % planner, log)
+    pub = re.search(r"\[%s\].*stopping: hover (\d+) solves, (\d+) failures, (\d+) published" % planner, log)
+    assert rti and pub, f"{planner}: no real-time iteration summary"
+    estimates, one, steps = map(int, rti.groups())
+    published = int(pub.group(3))
+    # Most steps are one iteration (the rest full solves), and the loop follows the
+    # estimates: more plans than the full mode's 100 Hz cap allows.
+    assert one >= 0.8 * steps, f"{planner}: {one} of {steps} steps were one iteration"
+    assert published > 0.6 * estimates, f"{planner}: {published} plans for {estimates} estimates"
+    print(f"{planner}: {published} plans for {estimates} estimates, {one} of {steps} steps one iteration")
+EOF
+    rc=$?
   fi
   ;;
 mission)

@@ -179,7 +179,7 @@ class NtgSolver::SqpIteration {
   bool Augment(const std::vector<int>& rows);
   void UseEqModel();
   static void Clip(Eigen::MatrixXd* h);
-  bool SolveQp();
+  bool SolveQp(const PreparedDenseQp* prepared = nullptr);
   void TakeMultipliers();
   bool Converged() const;
   void UpdatePenalties();
@@ -241,6 +241,7 @@ class NtgSolver::SqpIteration {
   // Real-time iteration: d r / d x0 and what the feedback needs of it.
   Eigen::MatrixXd jx_, qx_, gx_;  // all rows; J_r' J_x0,r; the constraint rows'
   Eigen::VectorXd q0_;            // J_r' r at the prepared point
+  PreparedDenseQp rti_qp_;        // the QP's H and rows, factored in the preparation
 };
 
 NtgSolver::NtgSolver(OcpProblem problem, const NtgOptions& options) : options_(options) {
@@ -505,6 +506,7 @@ bool NtgSolver::SqpIteration::PrepareRealTime() {
   result_->outer_iterations = 1;
   Linearise();
   BuildQp();
+  rti_qp_.Prepare(h_, a_eq_, a_in_, &b_.sqp_active);
   q0_ = q_;
   qx_.noalias() = b_.jac.topRows(m_r_).transpose() * jx_.topRows(m_r_);
   gx_ = jx_.bottomRows(m_g_);
@@ -522,7 +524,7 @@ bool NtgSolver::SqpIteration::FeedbackRealTime(const Eigen::VectorXd& dx) {
   sigma_ = sigma;
   q_qp_ = SigmaLinear(augmented_);
   active_ = b_.sqp_active;
-  if (!SolveQp()) return false;
+  if (!SolveQp(&rti_qp_)) return false;
   TakeMultipliers();
   b_.v += qp_.x;  // in place (a ceres::Problem holds this memory)
   return true;
@@ -686,11 +688,14 @@ void NtgSolver::SqpIteration::Clip(Eigen::MatrixXd* h) {
   *h = eig.eigenvectors() * eig.eigenvalues().cwiseMax(floor).asDiagonal() * eig.eigenvectors().transpose();
 }
 
-// The QP from the last active set; again without the bounds' sigma term if the QP
-// dropped one of them; elastic when infeasible. False when no QP could be solved.
-bool NtgSolver::SqpIteration::SolveQp() {
+// The QP from the last active set (prepared: H and the rows factored ahead); again
+// without the bounds' sigma term if the QP dropped one of them; elastic when infeasible.
+// False when no QP could be solved.
+bool NtgSolver::SqpIteration::SolveQp(const PreparedDenseQp* prepared) {
   const std::vector<int> active_start = active_;
-  qp_ = SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_, Deadline());
+  qp_ = prepared != nullptr && prepared->ok()
+            ? prepared->Solve(q_qp_, b_eq_, b_in_, &active_, Deadline())
+            : SolveDenseQp(h_, q_qp_, a_eq_, b_eq_, a_in_, b_in_, &active_, Deadline());
   result_->inner_iterations += qp_.iterations;
   if (!augmented_.empty()) {
     // A bound the QP dropped was not in the null space the sigma term assumed, so this

@@ -6,6 +6,7 @@
 #include <cmath>
 #include <cstdio>
 #include <limits>
+#include <memory>
 #include <utility>
 
 namespace harrier::ntg {
@@ -54,6 +55,13 @@ class ActiveSet {
 
   int Size() const { return static_cast<int>(ids_.size()); }
   const std::vector<int>& ids() const { return ids_; }
+  /// The factorisation of `other` (over the same normals), whose Factor() returned `dep`.
+  int Adopt(const ActiveSet& other, int dep) {
+    ids_ = other.ids_;
+    q_ = other.q_;
+    r_ = other.r_;
+    return dep;
+  }
 
   // z = Q2 Q2' m (primal direction), r = R^-1 Q1' m (dual direction).
   void Directions(const Eigen::VectorXd& m, Eigen::VectorXd* z, Eigen::VectorXd* r) const {
@@ -102,6 +110,27 @@ class DualActiveSet {
         n_in_(static_cast<int>(m_in.cols())), ignored_(std::move(ignored)), set_(m_eq, m_in),
         is_active_(n_in_, 0) {}
 
+  /// The start ids of `warm` (Start()'s first working set) for these normals and rows to
+  /// skip; for a factorisation computed ahead (PrepareDenseQp).
+  static std::vector<int> StartIds(int n_eq, int n_in, const std::vector<char>& ignored,
+                                   const std::vector<int>& warm) {
+    std::vector<int> ids;
+    std::vector<char> seen(n_in, 0);
+    for (int k = 0; k < n_eq; ++k) ids.push_back(k);
+    for (int k : warm) {
+      if (k >= 0 && k < n_in && !seen[k] && !ignored[k]) {
+        ids.push_back(n_eq + k);
+        seen[k] = 1;
+      }
+    }
+    return ids;
+  }
+  /// A factorisation of the start ids computed ahead, used by Start()'s first Factor().
+  void UseStartFactor(const ActiveSet* set, int dep) {
+    start_factor_ = set;
+    start_dep_ = dep;
+  }
+
   // Start: every equality plus the warm-start inequalities; drop dependent columns and
   // inequalities with negative multipliers until the start is dual feasible.
   void Start(const std::vector<int>& warm) {
@@ -113,7 +142,8 @@ class DualActiveSet {
       }
     }
     for (int guard = 0; guard < n_eq_ + n_in_ + 2; ++guard) {
-      const int dep = set_.Factor(ids_);
+      const bool cached = guard == 0 && start_factor_ != nullptr && start_factor_->ids() == ids_;
+      const int dep = cached ? set_.Adopt(*start_factor_, start_dep_) : set_.Factor(ids_);
       if (dep >= 0) {
         if (set_.IsEquality(ids_[dep])) dependent_eq_.push_back(ids_[dep]);
         if (!set_.IsEquality(ids_[dep])) is_active_[ids_[dep] - n_eq_] = 0;
@@ -228,49 +258,86 @@ class DualActiveSet {
   std::vector<char> is_active_;
   std::vector<int> dependent_eq_;  // redundant equalities, checked at the end
   Eigen::VectorXd y_, u_;
+  const ActiveSet* start_factor_ = nullptr;
+  int start_dep_ = -1;
 };
 
 }  // namespace
 
-DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
-                           const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
-                           const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
-                           std::vector<int>* active_in,
-                           std::chrono::steady_clock::time_point deadline) {
-  DenseQpResult out;
+struct PreparedDenseQp::Impl {
+  Eigen::LLT<Eigen::MatrixXd> llt;
+  Eigen::MatrixXd m_eq, m_in;   // L^-1 A_eq', L^-1 A_in'
+  Eigen::VectorXd a_in_norm2;   // |a_k|^2 per inequality row
+  std::unique_ptr<ActiveSet> start;  // the warm start's factorisation (may be null)
+  std::vector<int> warm;
+  int start_dep = -1;
+};
+
+PreparedDenseQp::PreparedDenseQp() = default;
+PreparedDenseQp::~PreparedDenseQp() = default;
+PreparedDenseQp::PreparedDenseQp(PreparedDenseQp&&) noexcept = default;
+PreparedDenseQp& PreparedDenseQp::operator=(PreparedDenseQp&&) noexcept = default;
+
+bool PreparedDenseQp::Prepare(const Eigen::MatrixXd& h, const Eigen::MatrixXd& a_eq,
+                              const Eigen::MatrixXd& a_in, const std::vector<int>* warm) {
+  if (!impl_) impl_ = std::make_unique<Impl>();
+  Impl& p = *impl_;
+  p.start.reset();
+  p.llt.compute(h);
+  ok_ = p.llt.info() == Eigen::Success;
+  if (!ok_) return false;
   const int n = static_cast<int>(h.rows());
-  const int n_eq = static_cast<int>(a_eq.rows());
-  const int n_in = static_cast<int>(a_in.rows());
-  const Eigen::LLT<Eigen::MatrixXd> llt(h);
-  if (llt.info() != Eigen::Success) return out;
-  // Scaled problem: m_k = L^-1 a_k, qt = L^-1 q.
-  const auto l = llt.matrixL();
-  const Eigen::MatrixXd m_eq = n_eq ? Eigen::MatrixXd(l.solve(a_eq.transpose())) : Eigen::MatrixXd(n, 0);
-  const Eigen::MatrixXd m_in = n_in ? Eigen::MatrixXd(l.solve(a_in.transpose())) : Eigen::MatrixXd(n, 0);
-  const Eigen::VectorXd qt = l.solve(q);
+  const auto l = p.llt.matrixL();
+  p.m_eq = a_eq.rows() ? Eigen::MatrixXd(l.solve(a_eq.transpose())) : Eigen::MatrixXd(n, 0);
+  p.m_in = a_in.rows() ? Eigen::MatrixXd(l.solve(a_in.transpose())) : Eigen::MatrixXd(n, 0);
+  p.a_in_norm2 = a_in.rowwise().squaredNorm();
+  if (warm != nullptr) {
+    // The rows to skip depend on |q| (SolvePrepared): factor the start for the rows with a
+    // clearly non-vanishing normal; a start that differs is factored then.
+    std::vector<char> ignored(a_in.rows(), 0);
+    for (int k = 0; k < a_in.rows(); ++k) ignored[k] = p.a_in_norm2(k) <= 1e-24 ? 1 : 0;
+    p.warm = *warm;
+    p.start = std::make_unique<ActiveSet>(p.m_eq, p.m_in);
+    p.start_dep = p.start->Factor(
+        DualActiveSet::StartIds(static_cast<int>(a_eq.rows()), static_cast<int>(a_in.rows()), ignored, *warm));
+  }
+  return true;
+}
+
+DenseQpResult PreparedDenseQp::Solve(const Eigen::VectorXd& q, const Eigen::VectorXd& b_eq,
+                                     const Eigen::VectorXd& b_in, std::vector<int>* active_in,
+                                     std::chrono::steady_clock::time_point deadline) const {
+  DenseQpResult out;
+  if (!ok_ || !impl_) return out;
+  const Impl& p = *impl_;
+  const int n_eq = static_cast<int>(p.m_eq.cols());
+  const int n_in = static_cast<int>(p.m_in.cols());
+  const Eigen::VectorXd qt = p.llt.matrixL().solve(q);
 
   // Rows whose normal vanishes (e.g. an input bound at t = 0 fixed by the initial-input
   // tie) cannot be changed by x: skip them (the caller sees their violation).
   std::vector<char> ignored(n_in, 0);
   for (int k = 0; k < n_in; ++k) {
-    ignored[k] = a_in.row(k).squaredNorm() <= 1e-24 * (1.0 + q.squaredNorm()) ? 1 : 0;
+    ignored[k] = p.a_in_norm2(k) <= 1e-24 * (1.0 + q.squaredNorm()) ? 1 : 0;
   }
-  DualActiveSet set(m_eq, m_in, qt, b_eq, b_in, std::move(ignored));
+  DualActiveSet set(p.m_eq, p.m_in, qt, b_eq, b_in, std::move(ignored));
+  if (p.start && *active_in == p.warm) set.UseStartFactor(p.start.get(), p.start_dep);
   set.Start(*active_in);
   // Main loop: add the most violated inequality until none is.
+  const int n = static_cast<int>(p.m_eq.rows());
   const int max_iterations = 4 * (n + n_in) + 10;
   for (out.iterations = 0; out.iterations < max_iterations; ++out.iterations) {
-    const int p = set.MostViolated();
-    if (p < 0) break;
+    const int k = set.MostViolated();
+    if (k < 0) break;
     if (std::chrono::steady_clock::now() > deadline) {
       out.timed_out = true;
       return out;
     }
-    if (!set.Add(p)) return out;
+    if (!set.Add(k)) return out;
   }
   if (out.iterations >= max_iterations || !set.DependentEqualitiesHold()) return out;
 
-  out.x = llt.matrixU().solve(set.y());
+  out.x = p.llt.matrixU().solve(set.y());
   out.u_eq = Eigen::VectorXd::Zero(n_eq);
   out.u_in = Eigen::VectorXd::Zero(n_in);
   active_in->clear();
@@ -285,6 +352,16 @@ DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
   }
   out.ok = out.x.allFinite();
   return out;
+}
+
+DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
+                           const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
+                           const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,
+                           std::vector<int>* active_in,
+                           std::chrono::steady_clock::time_point deadline) {
+  PreparedDenseQp qp;
+  if (!qp.Prepare(h, a_eq, a_in, nullptr)) return DenseQpResult{};
+  return qp.Solve(q, b_eq, b_in, active_in, deadline);
 }
 
 DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,

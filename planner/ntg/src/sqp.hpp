@@ -9,6 +9,7 @@
 // active set (the previous iteration's or solve's).
 #include <cstdio>
 #include <chrono>
+#include <memory>
 #include <vector>
 
 #include <Eigen/Core>
@@ -43,6 +44,32 @@ DenseQpResult SolveDenseQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
                            std::vector<int>* active_in,
                            std::chrono::steady_clock::time_point deadline =
                                std::chrono::steady_clock::time_point::max());
+
+/// SolveDenseQp in two parts, for a real-time iteration whose H and rows are known before
+/// its right-hand sides: Prepare() factors H, scales the normals and (given the warm start)
+/// factors its active set; Solve() takes q and b. Solve() after Prepare() computes what
+/// SolveDenseQp computes, in the same order.
+class PreparedDenseQp {
+ public:
+  PreparedDenseQp();
+  ~PreparedDenseQp();
+  PreparedDenseQp(PreparedDenseQp&&) noexcept;
+  PreparedDenseQp& operator=(PreparedDenseQp&&) noexcept;
+  /// False when H is not positive definite. warm (may be null): the active set Solve()
+  /// will start from.
+  bool Prepare(const Eigen::MatrixXd& h, const Eigen::MatrixXd& a_eq, const Eigen::MatrixXd& a_in,
+               const std::vector<int>* warm);
+  DenseQpResult Solve(const Eigen::VectorXd& q, const Eigen::VectorXd& b_eq, const Eigen::VectorXd& b_in,
+                      std::vector<int>* active_in,
+                      std::chrono::steady_clock::time_point deadline =
+                          std::chrono::steady_clock::time_point::max()) const;
+  bool ok() const { return ok_; }
+
+ private:
+  struct Impl;
+  std::unique_ptr<Impl> impl_;
+  bool ok_ = false;
+};
 
 /// Elastic mode for an infeasible QP: the inequality rows become A_in x + s >= b_in,
 /// s >= 0, and penalty * sum(s) + 1/2 eps |s|^2 joins the objective (l1 exact penalty).
