@@ -56,6 +56,10 @@ struct MpcRun {
   double prepare_ms_p50 = 0.0;
   double prepare_ms_p99 = 0.0;
   double max_plan_violation = 0.0;    // the real-time iterations' prepared points
+  // Per applied plan, the largest pitch-dynamics residual (eq. 20) on a 200-point grid over
+  // its horizon: the median and the largest over the plans [N m].
+  double plan_residual_p50 = 0.0;
+  double plan_residual_max = 0.0;
 };
 
 // Defaults as deployed (deploy/planner_a.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
@@ -138,7 +142,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   const planner::HoverTarget target{0.0, 0.0};
   const int steps = static_cast<int>(std::lround(duration_s / kControlPeriodS));
   double next_stall_s = opt.stall_at_s >= 0.0 ? opt.stall_at_s : kInf;
-  std::vector<double> solve_ms, prepare_ms;
+  std::vector<double> solve_ms, prepare_ms, plan_residuals;
   double sum_sq_error = 0.0;
   for (int k = 0; k < steps; ++k) {
     const double t = sim.time_s();
@@ -178,6 +182,13 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
         }
       }
       if (s.ok()) {
+        double residual = 0.0;
+        for (int i = 0; i <= 200; ++i) {
+          const model::DesiredPoint d =
+              model::EvaluateDuctedFanTrajectory(fan.params(), s.trajectory, s.trajectory.horizon_s * i / 200);
+          residual = std::max(residual, std::abs(d.dynamics_residual_n_m));
+        }
+        plan_residuals.push_back(residual);
         s.t0_s = t;
         pending = std::move(s);
         pending_arrival_s = t + solve_period_s;  // delta_c(i): applied from when it arrives
@@ -239,6 +250,11 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     run.prepare_ms_p99 = prepare_ms[prepare_ms.size() * 99 / 100];
   }
   run.rms_position_error_m = std::sqrt(sum_sq_error / std::max(steps, 1));
+  if (!plan_residuals.empty()) {
+    std::sort(plan_residuals.begin(), plan_residuals.end());
+    run.plan_residual_p50 = plan_residuals[plan_residuals.size() / 2];
+    run.plan_residual_max = plan_residuals.back();
+  }
   return run;
 }
 
@@ -255,13 +271,14 @@ TEST_P(RealTimeIterationLoopTest, SettlesLikeFullConvergenceWithAPlanForEveryEst
   const MpcRun full = RunMpcLoop(opt);
   opt.real_time = true;
   const MpcRun rti = RunMpcLoop(opt);
-  std::printf("T %.1f: full max|x| %.4f rms %.4f p50 %.3f ms | rti max|x| %.4f rms %.4f, %d of %d plans real-time, "
-              "feedback p50 %.3f p99 %.3f ms, preparation p50 %.3f p99 %.3f ms, max prepared violation %.2e, "
-              "failures %d\n",
+  std::printf("T %.1f: full max|x| %.4f rms %.4f p50 %.3f ms, pitch residual p50 %.2e max %.3f N m | rti max|x| "
+              "%.4f rms %.4f, %d of %d plans real-time, feedback p50 %.3f p99 %.3f ms, preparation p50 %.3f "
+              "p99 %.3f ms, max plan violation %.2e, pitch residual p50 %.2e max %.3f N m, failures %d\n",
               opt.horizon_s, full.max_abs_x_after_20s, full.rms_position_error_m, full.solve_ms_p50,
-              rti.max_abs_x_after_20s, rti.rms_position_error_m, rti.real_time_plans, rti.solves,
-              rti.solve_ms_p50, rti.solve_ms_p99, rti.prepare_ms_p50, rti.prepare_ms_p99,
-              rti.max_plan_violation, rti.failures);
+              full.plan_residual_p50, full.plan_residual_max, rti.max_abs_x_after_20s, rti.rms_position_error_m,
+              rti.real_time_plans, rti.solves, rti.solve_ms_p50, rti.solve_ms_p99, rti.prepare_ms_p50,
+              rti.prepare_ms_p99, rti.max_plan_violation, rti.plan_residual_p50, rti.plan_residual_max,
+              rti.failures);
   // Then the real-time iterations settle as well, as close to the target
   EXPECT_LT(rti.max_abs_x_after_20s, 0.05);
   EXPECT_LT(rti.rms_position_error_m, 1.1 * full.rms_position_error_m + 0.01);

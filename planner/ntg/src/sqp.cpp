@@ -372,22 +372,32 @@ DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
   const int n = static_cast<int>(h.rows());
   const int n_eq = static_cast<int>(a_eq.rows());
   const int n_in = static_cast<int>(a_in.rows());
-  const int ne = n + n_in;
+  // A slack per row (l1) while the rows are few; else one slack for every row (l-infinity):
+  // n + n_in variables with the deployed bounds at 3 points between breakpoints were 394,
+  // 0.5-1.2 s per QP. (One slack on the library's problems lost the T = 3 s stored chain a
+  // state to the AL fallback: docs/ntg.md.)
+  const bool per_row = n_in <= 2 * n;
+  const int ns = per_row ? n_in : 1;  // slacks
+  const int ne = n + ns;
   Eigen::MatrixXd he = Eigen::MatrixXd::Zero(ne, ne);
   he.topLeftCorner(n, n) = h;
-  he.bottomRightCorner(n_in, n_in).diagonal().setConstant(1e-8 * penalty);
+  he.bottomRightCorner(ns, ns).diagonal().setConstant(1e-8 * penalty);
   Eigen::VectorXd qe(ne);
-  qe << q, Eigen::VectorXd::Constant(n_in, penalty);
+  qe << q, Eigen::VectorXd::Constant(ns, penalty);
   Eigen::MatrixXd ae_eq = Eigen::MatrixXd::Zero(n_eq, ne);
   ae_eq.leftCols(n) = a_eq;
-  Eigen::MatrixXd ae_in = Eigen::MatrixXd::Zero(2 * n_in, ne);
+  Eigen::MatrixXd ae_in = Eigen::MatrixXd::Zero(n_in + ns, ne);
   ae_in.topLeftCorner(n_in, n) = a_in;
-  ae_in.topRightCorner(n_in, n_in).setIdentity();
-  ae_in.bottomRightCorner(n_in, n_in).setIdentity();
-  Eigen::VectorXd be_in = Eigen::VectorXd::Zero(2 * n_in);
+  if (per_row) {
+    ae_in.topRightCorner(n_in, n_in).setIdentity();
+  } else {
+    ae_in.block(0, n, n_in, 1).setOnes();
+  }
+  ae_in.bottomRightCorner(ns, ns).setIdentity();  // s >= 0
+  Eigen::VectorXd be_in = Eigen::VectorXd::Zero(n_in + ns);
   be_in.head(n_in) = b_in;
   std::vector<int> active;
-  for (int k = 0; k < n_in; ++k) active.push_back(n_in + k);  // start with every s = 0
+  for (int k = 0; k < ns; ++k) active.push_back(n_in + k);  // start with every s = 0
   DenseQpResult r = SolveDenseQp(he, qe, ae_eq, b_eq, ae_in, be_in, &active, deadline);
   DenseQpResult out;
   out.iterations = r.iterations;
@@ -396,7 +406,8 @@ DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
   out.x = r.x.head(n);
   out.u_eq = r.u_eq;
   out.u_in = r.u_in.head(n_in);
-  out.slack_l1 = r.x.tail(n_in).cwiseMax(0.0).sum();
+  // The linearised rows' l1 violation at the step (what the merit's prediction needs).
+  out.slack_l1 = per_row ? r.x.tail(n_in).cwiseMax(0.0).sum() : (b_in - a_in * out.x).cwiseMax(0.0).sum();
   out.ok = true;
   active_in->clear();
   for (int k : active) {

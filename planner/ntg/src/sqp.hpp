@@ -72,8 +72,10 @@ class PreparedDenseQp {
 };
 
 /// Elastic mode for an infeasible QP: the inequality rows become A_in x + s >= b_in,
-/// s >= 0, and penalty * sum(s) + 1/2 eps |s|^2 joins the objective (l1 exact penalty).
-/// x, u_eq, u_in as above (u_in <= penalty); active_in is reset.
+/// s >= 0, and penalty sum(s) + 1/2 eps |s|^2 joins the objective: a slack per row (l1
+/// exact penalty) while there are at most 2n rows, else one slack for all rows
+/// (l-infinity), which keeps the QP at n + 1 variables. x, u_eq, u_in as above
+/// (u_in <= penalty); slack_l1 is the rows' l1 violation at x; active_in is reset.
 DenseQpResult SolveElasticQp(const Eigen::MatrixXd& h, const Eigen::VectorXd& q,
                              const Eigen::MatrixXd& a_eq, const Eigen::VectorXd& b_eq,
                              const Eigen::MatrixXd& a_in, const Eigen::VectorXd& b_in,

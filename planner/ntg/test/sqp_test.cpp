@@ -63,6 +63,25 @@ TEST(DenseQpTest, InfeasibleQpIsReportedAndElasticModeSolvesIt) {
   EXPECT_NEAR(e.slack_l1, 1.0, 1e-6);  // the violation is shared, not removed
 }
 
+TEST(DenseQpTest, ManyInfeasibleRowsShareOneSlack) {
+  // x >= 1, x <= 0 and x >= 0.5: three rows on one variable, more than twice the
+  // variables, so the elastic mode has one slack for all rows
+  const Eigen::MatrixXd h = Eigen::MatrixXd::Identity(1, 1);
+  const Eigen::VectorXd q = Eigen::VectorXd::Zero(1);
+  const Eigen::MatrixXd a_eq(0, 1);
+  const Eigen::VectorXd b_eq(0);
+  const Eigen::MatrixXd a_in = Eigen::Vector3d(1, -1, 1);
+  const Eigen::Vector3d b_in(1, 0, 0.5);
+  std::vector<int> active;
+  ASSERT_FALSE(SolveDenseQp(h, q, a_eq, b_eq, a_in, b_in, &active).ok);
+  // When solved elastic, then the largest violation is the least possible (x = 0.5: 0.5 on
+  // the first two rows) and slack_l1 is the rows' total violation there
+  const DenseQpResult e = SolveElasticQp(h, q, a_eq, b_eq, a_in, b_in, 1e3, &active);
+  ASSERT_TRUE(e.ok);
+  EXPECT_NEAR(e.x(0), 0.5, 1e-6);
+  EXPECT_NEAR(e.slack_l1, 1.0, 1e-6);
+}
+
 TEST(DenseQpTest, StopsAtItsDeadline) {
   // Given the small QP, which needs one active-set change, and a deadline passed
   const SmallQp p;
