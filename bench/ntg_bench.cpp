@@ -29,6 +29,7 @@ void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm)
   HoverMpc planner(cfg);
   bench::Times times;
   int ok = 0;
+  double cost = 0.0;
   size_t k = 0;
   for (auto _ : state) {
     const Sample& s = seq[k % seq.size()];
@@ -45,9 +46,11 @@ void TimeSequence(benchmark::State& state, const HoverMpcConfig& cfg, bool warm)
     const PlannerSolution sol = planner.Solve(s.t, s.x, s.u, {});
     times.Add(1e6 * sol.solve_time_s, bench::ThreadCpuUs() - cpu0, sol.outer_iterations);
     ok += sol.ok() ? 1 : 0;
+    cost += sol.ok() ? sol.cost : 0.0;
     ++k;
   }
   Report(state, times, ok);
+  state.counters["cost_mean"] = cost / std::max(ok, 1);  // over the converged solves
 }
 
 // The NTG solve alone (check = 0) and the planner's Solve() with its Lyapunov check
@@ -172,6 +175,7 @@ void BM_MinTime(benchmark::State& state) {
   const model::SplineTrajectory base = solver.CurrentTrajectory();
   bench::Times times;
   int ok = 0;
+  double horizon = 0.0;
   int k = 0;
   for (auto _ : state) {
     // Goal alternates between xf and xf + 10 cm (warm: from the previous solution).
@@ -186,8 +190,10 @@ void BM_MinTime(benchmark::State& state) {
     const ntg::NtgResult r = solver.Solve();
     times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0, r.outer_iterations);
     ok += r.ok() ? 1 : 0;
+    horizon += r.ok() ? r.horizon_s : 0.0;
   }
   Report(state, times, ok);
+  state.counters["cost_mean"] = horizon / std::max(ok, 1);  // T, over the converged solves
 }
 BENCHMARK(BM_MinTime)->Arg(0)->Arg(1)->ArgName("warm")->Iterations(200)->Unit(benchmark::kMicrosecond);
 

@@ -36,6 +36,7 @@ void BM_CollocationHoverMpc(benchmark::State& state) {
   bench::Times times;
   int ok = 0;
   long its = 0;
+  double cost = 0.0;
   size_t k = 0;
   for (auto _ : state) {
     const Sample& s = seq[k % seq.size()];
@@ -53,9 +54,11 @@ void BM_CollocationHoverMpc(benchmark::State& state) {
     times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0);
     ok += r.ok() ? 1 : 0;
     its += r.iterations;
+    cost += r.ok() ? r.cost : 0.0;
     ++k;
   }
   Report(state, times, ok, its);
+  state.counters["cost_mean"] = cost / std::max(ok, 1);  // over the converged solves
 }
 BENCHMARK(BM_CollocationHoverMpc)
     ->ArgsProduct({{15, 20, 30, 40, 60}, {0, 1}})
@@ -71,6 +74,7 @@ void BM_CollocationMinTime(benchmark::State& state) {
   bench::Times times;
   int ok = 0;
   long its = 0;
+  double horizon = 0.0;
   int k = 0;
   for (auto _ : state) {
     // Goal alternates between xf and xf + 10 cm, as in ntg_bench.cpp.
@@ -81,8 +85,10 @@ void BM_CollocationMinTime(benchmark::State& state) {
     times.Add(1e6 * r.solve_time_s, bench::ThreadCpuUs() - cpu0);
     ok += r.ok() ? 1 : 0;
     its += r.iterations;
+    horizon += r.ok() ? r.horizon_s : 0.0;
   }
   Report(state, times, ok, its);
+  state.counters["cost_mean"] = horizon / std::max(ok, 1);  // T, over the converged solves
 }
 BENCHMARK(BM_CollocationMinTime)->Arg(0)->Arg(1)->ArgName("warm")->Iterations(40)->Unit(benchmark::kMicrosecond);
 

@@ -216,6 +216,28 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
   }
   z_.resize(num_flat_);
   dz_dlogt_.resize(num_flat_);
+  int max_values = 1;
+  size_t max_point_values = 1;
+  for (const auto& point_terms : terms_) {
+    size_t sum = 0;
+    for (const Term& term : point_terms) {
+      max_values = std::max(max_values, term.function->NumValues());
+      sum += term.function->NumValues();
+    }
+    max_point_values = std::max(max_point_values, sum);
+  }
+  const int max_der = *std::max_element(max_der_.begin(), max_der_.end());
+  values_buf_.resize(max_values);
+  row_scale_buf_.resize(max_values);
+  dval_buf_.resize(max_values);
+  jf_buf_.resize(static_cast<size_t>(max_values) * (num_flat_ + 1));
+  jz_buf_.resize(static_cast<size_t>(max_values) * (max_der + 1));
+  curv_weights_.resize(max_point_values);
+  curv_bz_ = Eigen::MatrixXd::Zero(num_flat_, num_variables_);
+  curv_hz_.resize(num_flat_, num_flat_);
+  curv_zp_.resize(num_flat_);
+  curv_differenced_.reserve(num_flat_);
+  curv_any_nonlinear_.assign(num_flat_, 0);
   inv_pow_.assign(*std::max_element(max_der_.begin(), max_der_.end()) + 1, 1.0);
   jac_scratch_.resize(res, num_variables_);
 }
@@ -374,14 +396,15 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
     for (const Term& term : terms_[i]) {
       const PointFunction& f = *term.function;
       const int nv = f.NumValues();
-      values_.resize(nv);
-      if (jacobian != nullptr) jf_.resize(nv, num_flat_ + 1);
+      // Views of fixed buffers (terms differ in size: resizing would allocate per term).
+      Eigen::Map<Eigen::VectorXd> values_(values_buf_.data(), nv);
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jf_(
+          jf_buf_.data(), nv, num_flat_ + 1);
       if (!f.Evaluate(z_.data(), horizon, values_.data(), jacobian ? jf_.data() : nullptr)) {
         return false;
       }
       // Row weights: residual = w * values (costs) or the AL residual (constraints).
-      row_scale_.resize(nv);
-      Eigen::VectorXd& row_scale = row_scale_;
+      Eigen::Map<Eigen::VectorXd> row_scale(row_scale_buf_.data(), nv);
       double dlogw = 0.0;  // d log(w) / d log T
       if (term.kind == Kind::kConstraint) {
         for (int r = 0; r < nv; ++r) {
@@ -411,7 +434,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       for (int j = 0; j < num_outputs_; ++j) {
         if (num_free_[j] == 0 && (initial_jacobian == nullptr || r0_[j] == 0)) continue;
         // d Z_j / d v_j = diag(T^-d) * basis_free: scale the (few) columns of jf instead.
-        jz_.resize(nv, max_der_[j] + 1);
+        Eigen::Map<Eigen::MatrixXd> jz_(jz_buf_.data(), nv, max_der_[j] + 1);
         for (int d = 0; d <= max_der_[j]; ++d) {
           jz_.col(d) = row_scale.cwiseProduct(jf_.col(flat_offset_[j] + d)) * inv_pow[d];
         }
@@ -446,6 +469,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
         }
       }
       if (free_t) {
+        Eigen::Map<Eigen::VectorXd> dval_(dval_buf_.data(), nv);
         dval_.noalias() = jf_.leftCols(num_flat_).lazyProduct(dz_dlogt_);
         dval_ += jf_.col(num_flat_) * horizon;
         rows.col(t_col) = row_scale.cwiseProduct(dval_);
@@ -465,15 +489,13 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
   FillFixedCoefficients(horizon, &c_, nullptr);
   s->setZero(num_variables_, num_variables_);
   const int nf = num_flat_;
-  Eigen::MatrixXd bz = Eigen::MatrixXd::Zero(nf, num_variables_);
-  Eigen::MatrixXd hz(nf, nf);
-  Eigen::VectorXd zp(nf), vals;
-  Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf;
-  std::vector<Eigen::VectorXd> weights(8);
-  std::vector<int> differenced;  // the flat entries differenced at a breakpoint
-  differenced.reserve(nf);
-  std::vector<size_t> curved;  // the terms with curvature there
-  std::vector<char> any_nonlinear(nf);
+  Eigen::MatrixXd& bz = curv_bz_;
+  Eigen::MatrixXd& hz = curv_hz_;
+  Eigen::VectorXd& zp = curv_zp_;
+  std::vector<int>& differenced = curv_differenced_;  // the flat entries differenced at a breakpoint
+  std::vector<size_t>& curved = curv_curved_;        // the terms with curvature there
+  std::vector<char>& any_nonlinear = curv_any_nonlinear_;
+  std::vector<int>& weight_offset = curv_weight_offset_;  // term t's weights in curv_weights_
   for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
@@ -488,19 +510,26 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     }
     // Fixed weights per term: w^2 r(Z_i) for costs, the multipliers for constraints.
     const auto& point_terms = terms_[i];
-    if (weights.size() < point_terms.size()) weights.resize(point_terms.size());
+    weight_offset.assign(point_terms.size() + 1, 0);
+    for (size_t t = 0; t < point_terms.size(); ++t) {
+      weight_offset[t + 1] = weight_offset[t] + point_terms[t].function->NumValues();
+    }
+    auto weights = [&](size_t t) {
+      return Eigen::Map<Eigen::VectorXd>(curv_weights_.data() + weight_offset[t],
+                                         weight_offset[t + 1] - weight_offset[t]);
+    };
     bool any = false;
     for (size_t t = 0; t < point_terms.size(); ++t) {
       const Term& term = point_terms[t];
       const int nv = term.function->NumValues();
-      weights[t].resize(nv);
+      auto w = weights(t);
       if (term.kind == Kind::kConstraint) {
-        weights[t] = multipliers.segment(term.row_offset, nv);
+        w = multipliers.segment(term.row_offset, nv);
       } else {
-        if (!term.function->Evaluate(z_.data(), horizon, weights[t].data(), nullptr)) return false;
-        weights[t] *= term.kind == Kind::kQuadratureCost ? quad_w_[i] * horizon : 1.0;
+        if (!term.function->Evaluate(z_.data(), horizon, w.data(), nullptr)) return false;
+        w *= term.kind == Kind::kQuadratureCost ? quad_w_[i] * horizon : 1.0;
       }
-      any = any || weights[t].squaredNorm() > 0.0;
+      any = any || w.squaredNorm() > 0.0;
     }
     if (!any) continue;
     // gamma_t(Z) = dF_t/dZ(Z)' weights_t per term; hz = d(sum_t gamma_t)/dZ by forward
@@ -510,10 +539,11 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     auto eval_term = [&](size_t t, const Eigen::VectorXd& z, Eigen::VectorXd* g) {
       const PointFunction& f = *point_terms[t].function;
       const int nv = f.NumValues();
-      vals.resize(nv);
-      jf.resize(nv, nf + 1);
+      Eigen::Map<Eigen::VectorXd> vals(values_buf_.data(), nv);
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jf(jf_buf_.data(), nv,
+                                                                                          nf + 1);
       if (!f.Evaluate(z.data(), horizon, vals.data(), jf.data())) return false;
-      g->noalias() = jf.leftCols(nf).transpose() * weights[t];
+      g->noalias() = jf.leftCols(nf).transpose() * weights(t);
       return true;
     };
     if (gamma_terms_.size() < point_terms.size()) gamma_terms_.resize(point_terms.size());
@@ -521,7 +551,7 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     std::fill(any_nonlinear.begin(), any_nonlinear.end(), 0);
     for (size_t t = 0; t < point_terms.size(); ++t) {
       const std::vector<char>& nonlinear = *point_terms[t].nonlinear;
-      if (weights[t].squaredNorm() == 0.0 ||
+      if (weights(t).squaredNorm() == 0.0 ||
           std::find(nonlinear.begin(), nonlinear.end(), 1) == nonlinear.end()) {
         continue;  // no curvature
       }
@@ -611,7 +641,7 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
     for (const Term& term : terms_[i]) {
       if (term.kind != Kind::kConstraint) continue;
       const int nv = term.function->NumValues();
-      values_.resize(nv);
+      Eigen::Map<Eigen::VectorXd> values_(values_buf_.data(), nv);
       if (!term.function->Evaluate(z_.data(), horizon, values_.data(), nullptr)) return false;
       for (int k = 0; k < nv; ++k) {
         const double g = values_(k);

@@ -143,15 +143,22 @@ class NtgEvaluator final : public ceres::CostFunction {
 
   // Scratch.
   mutable std::vector<Eigen::VectorXd> c_, dc_;
-  mutable Eigen::VectorXd z_, dz_dlogt_, values_, dval_;
-  mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor> jf_;
+  mutable Eigen::VectorXd z_, dz_dlogt_;
+  // Per-term views (Eigen::Map) of buffers sized for the largest term: terms differ in
+  // size, and resizing per term would allocate per term and point.
+  mutable std::vector<double> values_buf_, row_scale_buf_, dval_buf_, jf_buf_, jz_buf_;
   mutable Eigen::MatrixXd jac_scratch_;
-  mutable Eigen::VectorXd row_scale_;
   mutable std::vector<double> inv_pow_;
   mutable Eigen::VectorXd fill_a_, fill_da_;  // FillFixedCoefficients scratch
-  mutable Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic> jz_;
   mutable std::vector<Eigen::VectorXd> gamma_terms_;  // LagrangianCurvature: per-term base
   mutable Eigen::VectorXd gamma_t_;
+  // LagrangianCurvature's scratch.
+  mutable Eigen::MatrixXd curv_bz_, curv_hz_;
+  mutable Eigen::VectorXd curv_zp_;
+  mutable std::vector<double> curv_weights_;
+  mutable std::vector<int> curv_weight_offset_, curv_differenced_;
+  mutable std::vector<size_t> curv_curved_;
+  mutable std::vector<char> curv_any_nonlinear_;
 };
 
 }  // namespace harrier::ntg
