@@ -24,8 +24,35 @@ double WallUsSince(std::chrono::steady_clock::time_point t0) {
   return 1e-3 * std::chrono::duration<double, std::nano>(std::chrono::steady_clock::now() - t0).count();
 }
 
-// The start of solve k: x0 alternately at the config's and 1 cm further.
-double StartX(const examples::PvtolRegulationConfig& cfg, int k) { return cfg.x0_m + (k % 2 ? 0.01 : 0.0); }
+// One solve per benchmark iteration, the start alternately at the config's x0 and 1 cm
+// further (set on `solver`, whose residuals both solvers use). reset(): the cold start, if
+// any. solve(): returns {converged, iterations, cost}. Reports the counters.
+struct SolveOutcome {
+  bool ok;
+  int iterations;
+  double cost;
+};
+template <typename Reset, typename Solve>
+void TimeAlternatingStarts(benchmark::State& state, const examples::PvtolRegulationConfig& cfg,
+                           ntg::NtgSolver* solver, Reset reset, Solve solve) {
+  bench::Times times;
+  int ok = 0;
+  int k = 0;
+  double cost = 0.0;
+  for (auto _ : state) {
+    ++k;
+    solver->SetInitialValues(0, examples::PvtolHoverInitialValues(cfg, cfg.x0_m + (k % 2 ? 0.01 : 0.0), cfg.y0_m)[0]);
+    reset();
+    const double cpu0 = bench::ThreadCpuUs();
+    const auto t0 = std::chrono::steady_clock::now();
+    const SolveOutcome r = solve();
+    times.Add(WallUsSince(t0), bench::ThreadCpuUs() - cpu0, r.iterations);
+    ok += r.ok ? 1 : 0;
+    cost += r.cost;
+  }
+  Report(state, times, ok);
+  state.counters["cost_mean"] = cost / std::max(k, 1);
+}
 
 void BM_UserProblem(benchmark::State& state) {
   examples::PvtolRegulationConfig cfg;
@@ -34,26 +61,17 @@ void BM_UserProblem(benchmark::State& state) {
   ntg::NtgSolver solver(examples::MakePvtolRegulation(cfg));
   solver.SetGuess(examples::PvtolRegulationGuess(cfg));
   solver.Solve();  // primes the warm start
-  bench::Times times;
-  int ok = 0;
-  int k = 0;
-  double cost = 0.0;
-  for (auto _ : state) {
-    const auto init = examples::PvtolHoverInitialValues(cfg, StartX(cfg, ++k), cfg.y0_m);
-    solver.SetInitialValues(0, init[0]);
-    if (!warm) {
-      solver.ResetMultipliers();
-      solver.SetGuess(examples::PvtolRegulationGuess(cfg));
-    }
-    const double cpu0 = bench::ThreadCpuUs();
-    const auto t0 = std::chrono::steady_clock::now();
-    const ntg::NtgResult r = solver.Solve();
-    times.Add(WallUsSince(t0), bench::ThreadCpuUs() - cpu0, r.outer_iterations);
-    ok += r.ok() ? 1 : 0;
-    cost += r.cost;
-  }
-  Report(state, times, ok);
-  state.counters["cost_mean"] = cost / std::max(k, 1);
+  TimeAlternatingStarts(
+      state, cfg, &solver,
+      [&] {
+        if (warm) return;
+        solver.ResetMultipliers();
+        solver.SetGuess(examples::PvtolRegulationGuess(cfg));
+      },
+      [&] {
+        const ntg::NtgResult r = solver.Solve();
+        return SolveOutcome{r.ok(), r.outer_iterations, r.cost};
+      });
 }
 BENCHMARK(BM_UserProblem)
     ->ArgsProduct({{0, 1}, {0, 1}})
@@ -96,23 +114,16 @@ void BM_UserProblemTinySolverFloor(benchmark::State& state) {
   tiny.options.max_num_iterations = 100;
   Eigen::VectorXd v = cold;
   tiny.Solve(f, &v);
-  bench::Times times;
-  int ok = 0;
-  int k = 0;
-  double cost = 0.0;
-  for (auto _ : state) {
-    const auto init = examples::PvtolHoverInitialValues(cfg, StartX(cfg, ++k), cfg.y0_m);
-    solver.SetInitialValues(0, init[0]);
-    if (!warm) v = cold;
-    const double cpu0 = bench::ThreadCpuUs();
-    const auto t0 = std::chrono::steady_clock::now();
-    const auto& summary = tiny.Solve(f, &v);
-    times.Add(WallUsSince(t0), bench::ThreadCpuUs() - cpu0, summary.iterations);
-    ok += summary.status != ceres::TinySolver<CostFunctionAdapter>::HIT_MAX_ITERATIONS ? 1 : 0;
-    cost += summary.final_cost;
-  }
-  Report(state, times, ok);
-  state.counters["cost_mean"] = cost / std::max(k, 1);
+  TimeAlternatingStarts(
+      state, cfg, &solver,
+      [&] {
+        if (!warm) v = cold;
+      },
+      [&] {
+        const auto& summary = tiny.Solve(f, &v);
+        return SolveOutcome{summary.status != ceres::TinySolver<CostFunctionAdapter>::HIT_MAX_ITERATIONS,
+                            summary.iterations, summary.final_cost};
+      });
 }
 BENCHMARK(BM_UserProblemTinySolverFloor)
     ->Arg(0)

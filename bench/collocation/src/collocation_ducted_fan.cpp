@@ -257,10 +257,7 @@ CollocationResult MinTimeCollocation::Solve(bool warm) {
   const int n = nlp.num_nodes();
   warm = warm && s.has_previous;
   if (warm) {
-    nlp.w0 = nlp.w;
-    nlp.z_l0 = nlp.z_l;
-    nlp.z_u0 = nlp.z_u;
-    nlp.lambda0 = nlp.lambda;
+    nlp.StartFromLastSolution();
   } else {
     // Positions ramp from start to end over horizon_guess_s; theta at hover, hover inputs.
     const double tg = cfg.horizon_guess_s;

@@ -72,6 +72,13 @@ class CollocationNlp final : public Ipopt::TNLP {
   Eigen::VectorXd lower, upper;          // variable bounds (+-kIpoptInf: none)
   Eigen::VectorXd final_lower, final_upper;
   Eigen::VectorXd w0, z_l0, z_u0, lambda0;  // starting point (duals used on warm starts)
+  /// The last solution (primal and dual) as the next starting point: a warm start.
+  void StartFromLastSolution() {
+    w0 = w;
+    z_l0 = z_l;
+    z_u0 = z_u;
+    lambda0 = lambda;
+  }
   // Solution (finalize_solution).
   Eigen::VectorXd w, z_l, z_u, lambda;
   double objective = 0.0;

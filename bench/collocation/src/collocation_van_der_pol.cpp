@@ -66,10 +66,7 @@ CollocationResult VanDerPolCollocation::Solve(bool warm) {
   const int n = nlp.num_nodes();
   warm = warm && impl_->has_previous;
   if (warm) {
-    nlp.w0 = nlp.w;
-    nlp.z_l0 = nlp.z_l;
-    nlp.z_u0 = nlp.z_u;
-    nlp.lambda0 = nlp.lambda;
+    nlp.StartFromLastSolution();
   } else {
     nlp.w0.setZero();
     for (int i = 0; i < n; ++i) nlp.w0(i * Nlp::kNode) = impl_->config.x1_0;
