@@ -7,7 +7,8 @@
 #               held off for over 50 ms (ten control periods) is flown once more, and the
 #               second verdict stands (docs/design.md, "Timing on a 2-core x86-64 VM").
 #   rti         the 6 m maneuver with both planners in real-time iterations
-#               (deploy/mpc_rti.launch.pbtxt): the hover check passes, most steps are one
+#               (deploy/mpc_rti.launch.pbtxt), with the stall probe as above: the hover
+#               check passes, most steps are one
 #               iteration and each planner publishes more plans than the full mode's 100 Hz
 #               cap would allow (a plan for nearly every estimate)
 #   mission     a target change in flight (deploy/mpc_mission_change.launch.pbtxt) reaches
@@ -34,36 +35,46 @@ mode="$1"; bin="$2"; repo="$3"; out="$4"
 source "$(dirname "$0")/common.sh"
 mkdir -p "$out"
 harrier_shm_clean
+
+# fly_with_stall_probe FLIGHT NAME SECONDS: runs the function FLIGHT with harrier_jitter
+# beside it (out/NAME_ATTEMPT.json). A flight that fails while the probe was held off for
+# over 50 ms (ten control periods) is flown once more, and the second verdict stands.
+fly_with_stall_probe() {
+  local flight="$1" name="$2" seconds="$3" attempt flight_rc late
+  for attempt in 1 2; do
+    "$bin/harrier_jitter" --duration "$seconds" --json "$out/${name}_$attempt.json" > /dev/null 2>&1 &
+    local probe=$!
+    "$flight"
+    flight_rc=$?
+    wait "$probe"
+    [ $flight_rc -eq 0 ] && return 0
+    [ $attempt -eq 2 ] && return $flight_rc
+    late=$(python3 -c "import json, sys; print(json.load(open(sys.argv[1]))['late_max_ms'])" \
+             "$out/${name}_$attempt.json" 2>/dev/null || echo 0)
+    if ! python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) > 50 else 1)" "$late"; then
+      echo "failed with no machine stall over 50 ms (longest $late ms)"
+      return $flight_rc
+    fi
+    echo "the machine held a 5 ms SCHED_FIFO loop off for $late ms during the flight: once more"
+  done
+}
 case "$mode" in
 experiment)
   domain=$(harrier_test_domain mpc_experiment)
-  fly() {  # fly ATTEMPT: one flight with the stall probe beside it
-    "$bin/harrier_jitter" --duration 32 --json "$out/fig8_jitter_$1.json" > /dev/null 2>&1 &
-    local probe=$!
+  flight() {
     "$bin/harrier_experiment" --out "$out/fig8_short" --horizons 3 --terminal-cost on \
       --duration 25 --domain "$domain" --settle-band 0.05 --require-converged
-    local flight_rc=$?
-    wait "$probe"
-    return $flight_rc
   }
-  fly 1
+  fly_with_stall_probe flight fig8_jitter 32
   rc=$?
-  if [ $rc -ne 0 ]; then
-    late=$(python3 -c "import json, sys; print(json.load(open(sys.argv[1]))['late_max_ms'])" \
-             "$out/fig8_jitter_1.json" 2>/dev/null || echo 0)
-    if python3 -c "import sys; sys.exit(0 if float(sys.argv[1]) > 50 else 1)" "$late"; then
-      echo "the machine held a 5 ms SCHED_FIFO loop off for $late ms during the flight: once more"
-      fly 2
-      rc=$?
-    else
-      echo "missed the 5 cm band with no machine stall over 50 ms (longest $late ms)"
-    fi
-  fi
   ;;
 rti)
   domain=$(harrier_test_domain mpc_rti)
-  "$bin/harrier_launch" --config "$repo/deploy/mpc_rti.launch.pbtxt" --domain "$domain" \
-    --summary-json "$out/rti_summary.json" > "$out/rti.log" 2>&1
+  flight() {
+    "$bin/harrier_launch" --config "$repo/deploy/mpc_rti.launch.pbtxt" --domain "$domain" \
+      --summary-json "$out/rti_summary.json" > "$out/rti.log" 2>&1
+  }
+  fly_with_stall_probe flight rti_jitter 32
   rc=$?
   sed -n '/=== summary ===/,$p' "$out/rti.log"
   grep -E "real-time iterations:|stopping: hover" "$out/rti.log"
