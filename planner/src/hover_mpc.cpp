@@ -367,6 +367,11 @@ void HoverMpc::Reset() {
   solver_->ResetMultipliers();
 }
 
+namespace {
+// How far an estimate may come from the time a real-time iteration was prepared for [s].
+constexpr double kRealTimeWindowS = 0.05;
+}  // namespace
+
 void HoverMpc::ColdGuess(const model::StateVector& x0_rel) {
   const int n = config_.spline.NumCoefficients();
   // Positions ramp from x0 to the target over the horizon; theta at hover.
@@ -419,7 +424,7 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
   // dt < 0 only after PrepareRealTime() shifted the plan to an estimate that came early:
   // the plan is then a few ms ahead, close enough to warm-start from unshifted.
   const double dt = t_s - t_prev_s_;
-  out.warm_started = has_previous_ && dt > -0.05 && dt < config_.horizon_s;
+  out.warm_started = has_previous_ && dt > -kRealTimeWindowS && dt < config_.horizon_s;
   if (out.warm_started) {
     if (dt >= 0.0) solver_->ShiftGuess(dt);
     // Re-express the previous (relative) guess relative to the new target.
@@ -505,7 +510,7 @@ void HoverMpc::Publish(const ntg::NtgResult& r, double t_s, const HoverTarget& t
 
 PlannerSolution HoverMpc::SolveRealTime(double t_s, const model::StateVector& x0,
                                         const model::InputVector& u_prev_at_t0, const HoverTarget& target) {
-  const bool usable = rti_prepared_ && std::isfinite(t_s) && std::abs(t_s - rti_t_s_) <= 0.05 &&
+  const bool usable = rti_prepared_ && std::isfinite(t_s) && std::abs(t_s - rti_t_s_) <= kRealTimeWindowS &&
                       target.x_m == target_prev_.x_m && target.z_m == target_prev_.z_m && x0.allFinite() &&
                       (!config_.tie_initial_input || u_prev_at_t0.allFinite());
   if (!usable) return Solve(t_s, x0, u_prev_at_t0, target);
@@ -547,21 +552,21 @@ ntg::NtgSolver::RealTimePreparation HoverMpc::PrepareRealTime(double t_next_s) {
   t_prev_s_ = t_next_s;  // the solver's plan now starts there (a fallback Solve() shifts from it)
   const std::vector<std::vector<double>> initial = InitialValues(p.state, p.input);
   for (int j = 0; j < 3; ++j) solver_->SetInitialValues(j, initial[j]);
-  prep = solver_->PrepareRealTimeIteration();
+  rti_t_s_ = t_next_s;
   const bool far = plan_violation > config_.rti_max_violation ||
                    (config_.cold_check_ratio > 0.0 &&
                     plan_cost > config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor);
-  rti_prepared_ = prep.status == ntg::NtgStatus::kConverged && !far;
-  if (rti_prepared_) {
-    reference_cost_ = std::min(reference_cost_, plan_cost);
-  } else if (prep.status == ntg::NtgStatus::kConverged) {
+  if (far) {  // the next estimate gets a full solve, from this shifted plan
     prep.status = ntg::NtgStatus::kMaxIterations;
     prep.message = "PrepareRealTime(): the last plan is too far from a solution (max violation " +
                    std::to_string(plan_violation) + ", cost " + std::to_string(plan_cost) + ")";
+  } else {
+    prep = solver_->PrepareRealTimeIteration();
+    rti_prepared_ = prep.status == ntg::NtgStatus::kConverged;
+    if (rti_prepared_) reference_cost_ = std::min(reference_cost_, plan_cost);
   }
   prep.cost = plan_cost;
   prep.max_violation = plan_violation;
-  rti_t_s_ = t_next_s;
   return prep;
 }
 

@@ -105,10 +105,21 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
     return step;
   }
   const double t0_s = 1e-9 * static_cast<double>(step.t0_ns - epoch_ns_);
-  step.solution = config_.real_time_iterations
-                      ? mpc_.SolveRealTime(t0_s, estimate->x, PreviousInput(step.t0_ns), target)
-                      : mpc_.Solve(t0_s, estimate->x, PreviousInput(step.t0_ns), target);
+  const model::InputVector u_prev = PreviousInput(step.t0_ns);
+  step.solution = config_.real_time_iterations ? mpc_.SolveRealTime(t0_s, estimate->x, u_prev, target)
+                                               : mpc_.Solve(t0_s, estimate->x, u_prev, target);
   PlannerSolution& solution = step.solution;
+  std::string error;
+  bool checked = false;  // the publish check passed already
+  if (solution.ok() && solution.real_time && !injecting_ && check) {
+    checked = check(solution, &error);
+    if (!checked) {
+      // One iteration meets the rows only to first order: converge from its plan instead.
+      const double iteration_s = solution.solve_time_s;
+      solution = mpc_.Solve(t0_s, estimate->x, u_prev, target);
+      solution.solve_time_s += iteration_s;
+    }
+  }
   ++counters_.solves;
   counters_.real_time += solution.real_time ? 1 : 0;
   counters_.cold_checks += solution.cold_checked ? 1 : 0;
@@ -120,16 +131,7 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
   // The solve's own clock would not include a stop of the process, so the bound is on the
   // result's age.
   const bool stale_result = clock_() - step.t0_ns > max_result_age_ns_;
-  std::string error;
-  if (solution.ok() && solution.real_time && !injecting_ && check && !check(solution, &error)) {
-    // One iteration meets the rows only to first order: converge from its plan instead.
-    step.solution = mpc_.Solve(t0_s, estimate->x, PreviousInput(step.t0_ns), target);
-    step.solution.solve_time_s += solution.solve_time_s;
-    counters_.real_time -= 1;
-    counters_.cold_checks += step.solution.cold_checked ? 1 : 0;
-    counters_.cold_kept += step.solution.cold_kept ? 1 : 0;
-  }
-  if (solution.ok() && check && !check(solution, &error)) {
+  if (solution.ok() && !checked && check && !check(solution, &error)) {
     solution.status = ntg::NtgStatus::kNumericalFailure;
     solution.message = error;
   }

@@ -217,10 +217,12 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
   z_.resize(num_flat_);
   dz_dlogt_.resize(num_flat_);
   int max_values = 1;
-  size_t max_point_values = 1;
-  for (const auto& point_terms : terms_) {
-    size_t sum = 0;
-    for (const Term& term : point_terms) {
+  int max_point_values = 1;
+  for (auto& point_terms : terms_) {
+    int sum = 0;
+    for (Term& term : point_terms) {
+      term.point_value_offset = sum;
+      term.curved = std::find(term.nonlinear->begin(), term.nonlinear->end(), 1) != term.nonlinear->end();
       max_values = std::max(max_values, term.function->NumValues());
       sum += term.function->NumValues();
     }
@@ -238,7 +240,7 @@ NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
   curv_zp_.resize(num_flat_);
   curv_differenced_.reserve(num_flat_);
   curv_any_nonlinear_.assign(num_flat_, 0);
-  inv_pow_.assign(*std::max_element(max_der_.begin(), max_der_.end()) + 1, 1.0);
+  inv_pow_.assign(max_der + 1, 1.0);
   jac_scratch_.resize(res, num_variables_);
 }
 
@@ -397,10 +399,10 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       const PointFunction& f = *term.function;
       const int nv = f.NumValues();
       // Views of fixed buffers (terms differ in size: resizing would allocate per term).
-      Eigen::Map<Eigen::VectorXd> values_(values_buf_.data(), nv);
-      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jf_(
+      Eigen::Map<Eigen::VectorXd> values(values_buf_.data(), nv);
+      Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>> jf(
           jf_buf_.data(), nv, num_flat_ + 1);
-      if (!f.Evaluate(z_.data(), horizon, values_.data(), jacobian ? jf_.data() : nullptr)) {
+      if (!f.Evaluate(z_.data(), horizon, values.data(), jacobian ? jf.data() : nullptr)) {
         return false;
       }
       // Row weights: residual = w * values (costs) or the AL residual (constraints).
@@ -409,14 +411,14 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       if (term.kind == Kind::kConstraint) {
         for (int r = 0; r < nv; ++r) {
           if (raw_constraints) {  // SQP: g itself
-            residuals[term.residual_offset + r] = values_(r);
+            residuals[term.residual_offset + r] = values(r);
             row_scale(r) = 1.0;
             continue;
           }
           double dr_dg = 0.0;
           double lambda_new = 0.0;
           residuals[term.residual_offset + r] =
-              AlResidual(values_(r), (*term.lower)(r), (*term.upper)(r),
+              AlResidual(values(r), (*term.lower)(r), (*term.upper)(r),
                          lambda(term.row_offset + r), mu, &dr_dg, &lambda_new);
           row_scale(r) = dr_dg;
         }
@@ -427,16 +429,16 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
           dlogw = 0.5;
         }
         row_scale.setConstant(w);
-        for (int r = 0; r < nv; ++r) residuals[term.residual_offset + r] = w * values_(r);
+        for (int r = 0; r < nv; ++r) residuals[term.residual_offset + r] = w * values(r);
       }
       if (jacobian == nullptr) continue;
       auto rows = jac.middleRows(term.residual_offset, nv);
       for (int j = 0; j < num_outputs_; ++j) {
         if (num_free_[j] == 0 && (initial_jacobian == nullptr || r0_[j] == 0)) continue;
         // d Z_j / d v_j = diag(T^-d) * basis_free: scale the (few) columns of jf instead.
-        Eigen::Map<Eigen::MatrixXd> jz_(jz_buf_.data(), nv, max_der_[j] + 1);
+        Eigen::Map<Eigen::MatrixXd> jz(jz_buf_.data(), nv, max_der_[j] + 1);
         for (int d = 0; d <= max_der_[j]; ++d) {
-          jz_.col(d) = row_scale.cwiseProduct(jf_.col(flat_offset_[j] + d)) * inv_pow[d];
+          jz.col(d) = row_scale.cwiseProduct(jf.col(flat_offset_[j] + d)) * inv_pow[d];
         }
         if (initial_jacobian != nullptr && r0_[j] > 0) {
           // d r / d z_j^(q)(0) = jz basis_initial T^q (a_q = T^q z^(q)(0)).
@@ -447,7 +449,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
                           static_cast<Eigen::Index>(initial_offset_[j] + q) * num_residuals() + term.residual_offset;
             for (int r = 0; r < nv; ++r) {
               double sum = 0.0;
-              for (int d = 0; d <= max_der_[j]; ++d) sum += jz_(r, d) * bi(d, q);
+              for (int d = 0; d <= max_der_[j]; ++d) sum += jz(r, d) * bi(d, q);
               out[r] = t_pow * sum;
             }
           }
@@ -462,18 +464,18 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
           double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals() +
                         term.residual_offset;
           for (int r = 0; r < nv; ++r) {
-            double sum = jz_(r, 0) * basis(0, c);
-            for (int d = 1; d < nd; ++d) sum += jz_(r, d) * basis(d, c);
+            double sum = jz(r, 0) * basis(0, c);
+            for (int d = 1; d < nd; ++d) sum += jz(r, d) * basis(d, c);
             out[r] = sum;
           }
         }
       }
       if (free_t) {
-        Eigen::Map<Eigen::VectorXd> dval_(dval_buf_.data(), nv);
-        dval_.noalias() = jf_.leftCols(num_flat_).lazyProduct(dz_dlogt_);
-        dval_ += jf_.col(num_flat_) * horizon;
-        rows.col(t_col) = row_scale.cwiseProduct(dval_);
-        if (dlogw != 0.0) rows.col(t_col) += dlogw * row_scale.cwiseProduct(values_);
+        Eigen::Map<Eigen::VectorXd> dval(dval_buf_.data(), nv);
+        dval.noalias() = jf.leftCols(num_flat_).lazyProduct(dz_dlogt_);
+        dval += jf.col(num_flat_) * horizon;
+        rows.col(t_col) = row_scale.cwiseProduct(dval);
+        if (dlogw != 0.0) rows.col(t_col) += dlogw * row_scale.cwiseProduct(values);
       }
     }
   }
@@ -495,7 +497,6 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
   std::vector<int>& differenced = curv_differenced_;  // the flat entries differenced at a breakpoint
   std::vector<size_t>& curved = curv_curved_;        // the terms with curvature there
   std::vector<char>& any_nonlinear = curv_any_nonlinear_;
-  std::vector<int>& weight_offset = curv_weight_offset_;  // term t's weights in curv_weights_
   for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
     bz.setZero();
     for (int j = 0; j < num_outputs_; ++j) {
@@ -510,13 +511,9 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     }
     // Fixed weights per term: w^2 r(Z_i) for costs, the multipliers for constraints.
     const auto& point_terms = terms_[i];
-    weight_offset.assign(point_terms.size() + 1, 0);
-    for (size_t t = 0; t < point_terms.size(); ++t) {
-      weight_offset[t + 1] = weight_offset[t] + point_terms[t].function->NumValues();
-    }
     auto weights = [&](size_t t) {
-      return Eigen::Map<Eigen::VectorXd>(curv_weights_.data() + weight_offset[t],
-                                         weight_offset[t + 1] - weight_offset[t]);
+      return Eigen::Map<Eigen::VectorXd>(curv_weights_.data() + point_terms[t].point_value_offset,
+                                         point_terms[t].function->NumValues());
     };
     bool any = false;
     for (size_t t = 0; t < point_terms.size(); ++t) {
@@ -550,12 +547,9 @@ bool NtgEvaluator::LagrangianCurvature(const double* v, const Eigen::VectorXd& m
     curved.clear();
     std::fill(any_nonlinear.begin(), any_nonlinear.end(), 0);
     for (size_t t = 0; t < point_terms.size(); ++t) {
-      const std::vector<char>& nonlinear = *point_terms[t].nonlinear;
-      if (weights(t).squaredNorm() == 0.0 ||
-          std::find(nonlinear.begin(), nonlinear.end(), 1) == nonlinear.end()) {
-        continue;  // no curvature
-      }
+      if (!point_terms[t].curved || weights(t).squaredNorm() == 0.0) continue;  // no curvature
       curved.push_back(t);
+      const std::vector<char>& nonlinear = *point_terms[t].nonlinear;
       for (int k = 0; k < nf; ++k) any_nonlinear[k] |= nonlinear[k];
       if (!eval_term(t, z_, &gamma_terms_[t])) return false;
     }
@@ -641,10 +635,10 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
     for (const Term& term : terms_[i]) {
       if (term.kind != Kind::kConstraint) continue;
       const int nv = term.function->NumValues();
-      Eigen::Map<Eigen::VectorXd> values_(values_buf_.data(), nv);
-      if (!term.function->Evaluate(z_.data(), horizon, values_.data(), nullptr)) return false;
+      Eigen::Map<Eigen::VectorXd> values(values_buf_.data(), nv);
+      if (!term.function->Evaluate(z_.data(), horizon, values.data(), nullptr)) return false;
       for (int k = 0; k < nv; ++k) {
-        const double g = values_(k);
+        const double g = values(k);
         const double lb = (*term.lower)(k);
         const double ub = (*term.upper)(k);
         viol = std::max({viol, g - ub, lb - g});

@@ -61,8 +61,8 @@ class NtgEvaluator final : public ceres::CostFunction {
   /// coefficient variables (n x n; the log T row and column are left zero):
   ///   S = sum_i B_i' [ sum_costs w_i^2 sum_j r_j d2r_j/dZ2 + sum_rows lambda_k d2g_k/dZ2 ] B_i
   /// with B_i = dZ(t_i)/dv; the Z-space second derivatives by forward differences of the
-  /// analytic Z-Jacobians (1 + one per entry in the nonlinear entries of structure() evaluations
-  /// per term and breakpoint).
+  /// analytic Z-Jacobians: per term and breakpoint, 1 + one evaluation per flat entry the
+  /// term is nonlinear in (structure()).
   bool LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
                            Eigen::MatrixXd* s) const;
   /// Residuals before the first constraint row (the cost part of r).
@@ -101,6 +101,8 @@ class NtgEvaluator final : public ceres::CostFunction {
     const Eigen::VectorXd* lower;
     const Eigen::VectorXd* upper;
     const std::vector<char>* nonlinear;  // the function's entry in structure_
+    bool curved = false;         // nonlinear in some entry
+    int point_value_offset = 0;  // its values' offset among its point's terms
   };
 
   void FillFixedCoefficients(double horizon_s, std::vector<Eigen::VectorXd>* c,
@@ -156,7 +158,7 @@ class NtgEvaluator final : public ceres::CostFunction {
   mutable Eigen::MatrixXd curv_bz_, curv_hz_;
   mutable Eigen::VectorXd curv_zp_;
   mutable std::vector<double> curv_weights_;
-  mutable std::vector<int> curv_weight_offset_, curv_differenced_;
+  mutable std::vector<int> curv_differenced_;
   mutable std::vector<size_t> curv_curved_;
   mutable std::vector<char> curv_any_nonlinear_;
 };

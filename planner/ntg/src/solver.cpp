@@ -63,6 +63,17 @@ double SecondsSince(std::chrono::steady_clock::time_point start) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
+// Levenberg-Marquardt as ceres::TinySolver: the damping u scales diag(J'J), clamped (the
+// Marquardt scaling), and follows the ratio of actual to predicted decrease of an
+// accepted step.
+Eigen::VectorXd MarquardtScale(const Eigen::MatrixXd& jtj) {
+  return jtj.diagonal().cwiseMax(1e-6).cwiseMin(1e32);
+}
+double DampingAfterAcceptedStep(double damping, double ratio) {
+  const double t = 2.0 * std::min(ratio, 1.0) - 1.0;
+  return std::max(damping * std::max(1.0 / 3.0, 1.0 - t * t * t), 1e-12);
+}
+
 }  // namespace
 
 const char* ToString(NtgStatus status) {
@@ -175,7 +186,7 @@ class NtgSolver::SqpIteration {
   void FillRhs(const Eigen::VectorXd& g);
   void BuildQp();
   void Convexify();
-  Eigen::VectorXd SigmaLinear(const std::vector<int>& rows) const;
+  Eigen::VectorXd SigmaLinear(const std::vector<int>& rows, double sigma) const;
   bool Augment(const std::vector<int>& rows);
   void UseEqModel();
   static void Clip(Eigen::MatrixXd* h);
@@ -376,7 +387,6 @@ void NtgSolver::ResetMultipliers() {
   evaluator_->mu = options_.initial_penalty;
 }
 
-
 NtgResult NtgSolver::Solve(double max_solve_time_s) {
   const double configured = options_.max_solve_time_s;
   options_.max_solve_time_s = std::isfinite(max_solve_time_s) ? std::max(0.0, max_solve_time_s) : 0.0;
@@ -407,7 +417,6 @@ NtgResult NtgSolver::Solve() {
     return result;
   }
 }
-
 
 NtgSolver::SqpIteration::SqpIteration(NtgSolver* solver,
                                       std::chrono::steady_clock::time_point start,
@@ -518,11 +527,8 @@ bool NtgSolver::SqpIteration::FeedbackRealTime(const Eigen::VectorXd& dx) {
   // sides follow; the Hessian (and its convexification) stay.
   q_.noalias() = q0_ + qx_ * dx;
   FillRhs(g_ + gx_ * dx);
-  const double sigma = sigma_;
-  sigma_ = sigma_eq_;
-  q_eq_ = SigmaLinear({});
-  sigma_ = sigma;
-  q_qp_ = SigmaLinear(augmented_);
+  q_eq_ = SigmaLinear({}, sigma_eq_);
+  q_qp_ = SigmaLinear(augmented_, sigma_);
   active_ = b_.sqp_active;
   if (!SolveQp(&rti_qp_)) return false;
   TakeMultipliers();
@@ -560,7 +566,7 @@ void NtgSolver::SqpIteration::Linearise() {
   jtj_.setZero();
   jtj_.selfadjointView<Eigen::Lower>().rankUpdate(jr.transpose());
   jtj_.triangularView<Eigen::StrictlyUpper>() = jtj_.transpose();
-  scale_ = jtj_.diagonal().cwiseMax(1e-6).cwiseMin(1e32);  // Marquardt scaling, as TinySolver
+  scale_ = MarquardtScale(jtj_);
   q_.noalias() = jr.transpose() * b_.res.head(m_r_);
   for (int i = 0; i < n_eq_; ++i) a_eq_.row(i) = jg.row(b_.eq_rows[i]);
   for (int i = 0; i < n_in_; ++i) a_in_.row(i) = b_.in_rows[i].second * jg.row(b_.in_rows[i].first);
@@ -643,14 +649,14 @@ void NtgSolver::SqpIteration::Convexify() {
 // The sigma term 1/2 sigma sum_k |a_k'd - b_k|^2 / |a_k|^2 over the equalities and the
 // bound rows `rows`: its quadratic part is added to h by Augment(), its linear part is
 // q - sigma sum_k b_k a_k / |a_k|^2 (also for the second-order correction's b).
-Eigen::VectorXd NtgSolver::SqpIteration::SigmaLinear(const std::vector<int>& rows) const {
+Eigen::VectorXd NtgSolver::SqpIteration::SigmaLinear(const std::vector<int>& rows, double sigma) const {
   Eigen::VectorXd out = q_;
-  if (sigma_ == 0.0) return out;
+  if (sigma == 0.0) return out;
   for (int i = 0; i < n_eq_; ++i) {
-    out.noalias() -= sigma_ / std::max(1e-12, a_eq_.row(i).squaredNorm()) * b_eq_(i) * a_eq_.row(i).transpose();
+    out.noalias() -= sigma / std::max(1e-12, a_eq_.row(i).squaredNorm()) * b_eq_(i) * a_eq_.row(i).transpose();
   }
   for (const int i : rows) {
-    out.noalias() -= sigma_ / std::max(1e-12, a_in_.row(i).squaredNorm()) * b_in_(i) * a_in_.row(i).transpose();
+    out.noalias() -= sigma / std::max(1e-12, a_in_.row(i).squaredNorm()) * b_in_(i) * a_in_.row(i).transpose();
   }
   return out;
 }
@@ -667,7 +673,7 @@ bool NtgSolver::SqpIteration::Augment(const std::vector<int>& rows) {
     for (const int i : rows) {
       h_.noalias() += sigma_ / std::max(1e-12, a_in_.row(i).squaredNorm()) * a_in_.row(i).transpose() * a_in_.row(i);
     }
-    q_qp_ = SigmaLinear(rows);
+    q_qp_ = SigmaLinear(rows, sigma_);
     if (Eigen::LLT<Eigen::MatrixXd>(h_).info() == Eigen::Success) return true;
   }
   return false;
@@ -835,7 +841,7 @@ bool NtgSolver::SqpIteration::SecondOrderCorrection() {
   FillRhs(g_soc);
   std::vector<int> active_soc = b_.sqp_active;
   // The sigma term's linear part follows the corrected right-hand side.
-  const Eigen::VectorXd q_soc = SigmaLinear(augmented_);
+  const Eigen::VectorXd q_soc = SigmaLinear(augmented_, sigma_);
   const DenseQpResult soc = SolveDenseQp(h_, q_soc, a_eq_, b_eq_, a_in_, b_in_, &active_soc, Deadline());
   result_->inner_iterations += soc.iterations;
   return soc.ok && TryStep(soc.x, true);
@@ -879,9 +885,7 @@ bool NtgSolver::SqpIteration::UpdateDamping(bool accepted, bool full_step) {
     return damping_ < 1e8;
   }
   if (full_step) {
-    // Levenberg-Marquardt update of the damping (as ceres::TinySolver).
-    const double t = 2.0 * std::min(ratio_, 1.0) - 1.0;
-    damping_ = std::max(damping_ * std::max(1.0 / 3.0, 1.0 - t * t * t), 1e-12);
+    damping_ = DampingAfterAcceptedStep(damping_, ratio_);
     damping_growth_ = 2.0;
   } else {
     damping_ = std::min(std::max(damping_ * 8.0, 1e-3), 1e8);
@@ -1000,7 +1004,7 @@ NtgResult NtgSolver::SolveLeastSquares(std::chrono::steady_clock::time_point sta
     result.cost = cost;
     if (g.lpNorm<Eigen::Infinity>() <= options_.gradient_tolerance) return finish(NtgStatus::kConverged, "");
     h = jtj;
-    h.diagonal() += damping * jtj.diagonal().cwiseMax(1e-6).cwiseMin(1e32);
+    h.diagonal() += damping * MarquardtScale(jtj);
     llt.compute(h);
     if (llt.info() != Eigen::Success) return finish(NtgStatus::kNumericalFailure, "singular Gauss-Newton model");
     d = -llt.solve(g);
@@ -1020,8 +1024,7 @@ NtgResult NtgSolver::SolveLeastSquares(std::chrono::steady_clock::time_point sta
       b.jac.swap(b.jac_trial);
       cost = cost_trial;
       relinearise = true;
-      const double t = 2.0 * std::min(ratio, 1.0) - 1.0;
-      damping = std::max(damping * std::max(1.0 / 3.0, 1.0 - t * t * t), 1e-12);
+      damping = DampingAfterAcceptedStep(damping, ratio);
       growth = 2.0;
     } else {
       damping *= growth;

@@ -41,20 +41,17 @@ TEST(StructureTest, FindsTheEntriesAFunctionIsNonlinearIn) {
   EXPECT_EQ(nonlinear, (std::vector<char>{1, 1, 1, 0, 0}));
 }
 
-// Fails wherever |z0| > 0.5 (a domain the probes leave at times).
-struct NarrowDomain {
+// A function that cannot be evaluated anywhere (a numerical failure).
+struct Failing {
   template <typename T>
-  bool operator()(const T* z, const T& /*horizon*/, T* r) const {
-    using std::abs;
-    if (abs(z[0]) > 0.5) return false;
-    r[0] = z[0] * z[0] + z[1];
-    return true;
+  bool operator()(const T* /*z*/, const T& /*horizon*/, T* /*r*/) const {
+    return false;
   }
 };
 
 TEST(StructureTest, AFunctionThatFailsEverywhereIsTakenAsNonlinearInEveryEntry) {
-  // Given a function defined only near z0 = 0, probed around z0 = 3
-  const auto f = MakeAutoDiffPointFunction<1, 2>(NarrowDomain{});
+  // Given a function that fails at every point
+  const auto f = MakeAutoDiffPointFunction<1, 2>(Failing{});
   std::vector<char> nonlinear;
   // When no probe can evaluate it, then every entry is assumed nonlinear (safe)
   EXPECT_FALSE(FindNonlinearEntries(*f, 1.0, Eigen::Vector2d(3.0, 0.0), &nonlinear));

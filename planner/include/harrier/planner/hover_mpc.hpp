@@ -65,9 +65,9 @@ struct HoverMpcConfig {
   // 0: never.
   double cold_check_ratio = 2.0;
   double cold_check_floor = 0.02;
-  // Real-time iterations (HoverMpc::SolveRealTime): a prepared iteration whose point
-  // violates a constraint row by more than this (N for the pitch dynamics and the inputs,
-  // m for the positions) is not used; that estimate gets a full solve instead.
+  // Real-time iterations (HoverMpc::SolveRealTime): a plan that violates a constraint row
+  // by more than this (N for the pitch dynamics and the inputs, m for the positions),
+  // measured before the next preparation, makes the next estimate a full solve.
   double rti_max_violation = 0.05;
   // Environment, world frame (z down); none by default. Enforced at the breakpoints with
   // every region grown by region_margin_m (the tracking error, and the path between
