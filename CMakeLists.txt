@@ -31,6 +31,9 @@ endif()
 if(HARRIER_BUILD_DDS)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps REQUIRED)
+  # DDS Security: credentials checked before Fast DDS reads them (services/security.hpp).
+  find_package(OpenSSL 3 REQUIRED)
+  find_package(tinyxml2 REQUIRED)
   find_program(FASTDDSGEN fastddsgen REQUIRED)
 endif()
 

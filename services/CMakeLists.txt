@@ -14,7 +14,8 @@ add_library(harrier_services STATIC
   src/trajectory_conversions.cpp
   src/dds.cpp
   src/log.cpp
-  src/node.cpp)
+  src/node.cpp
+  src/security.cpp)
 add_library(harrier::services ALIAS harrier_services)
 target_include_directories(harrier_services PUBLIC include)
 target_compile_definitions(harrier_services PRIVATE
@@ -22,7 +23,7 @@ target_compile_definitions(harrier_services PRIVATE
 target_compile_options(harrier_services PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_services
   PUBLIC harrier::runtime harrier::idl harrier::model spdlog::spdlog Eigen3::Eigen
-  PRIVATE harrier::config CLI11::CLI11)
+  PRIVATE harrier::config CLI11::CLI11 OpenSSL::Crypto tinyxml2::tinyxml2)
 
 add_subdirectory(record)
 
@@ -30,4 +31,10 @@ if(BUILD_TESTING)
   harrier_test(harrier_services_test
     SOURCES test/runtime_test.cpp
     LIBS harrier::services)
+  # Runs deploy/security_setup.sh (openssl) into a temporary directory.
+  harrier_test(harrier_security_test
+    SOURCES test/security_test.cpp
+    LIBS harrier::services)
+  target_compile_definitions(harrier_security_test PRIVATE
+    HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
 endif()

@@ -60,10 +60,26 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   }
   qos.name(options_.name);
   if (options_.drop_data_percent > 0) UseLossyTransport(options_.drop_data_percent, &qos);
+  if (secure()) {
+    security_ = SecurityFilesFor(options_.security_dir,
+                                 options_.identity.empty() ? options_.name : options_.identity);
+    const SecuritySummary summary = CheckSecurityFiles(security_, options_.domain_id);
+    for (const auto& [name, value] : SecurityProperties(security_)) {
+      qos.properties().properties().emplace_back(name, value);
+    }
+    spdlog::info("DDS Security on: identity '{}' ({}, certificate valid until {})",
+                 security_.identity, summary.subject, summary.not_after);
+  }
   // Discovery callbacks are not gated by the mask; none keeps every data callback with
   // the endpoints' own listeners.
   participant_ = factory->create_participant(options_.domain_id, qos, options_.discovery_listener,
                                              fdds::StatusMask::none());
+  if (participant_ == nullptr && secure()) {
+    // Every credential passed CheckSecurityFiles(): what is left is Fast DDS's own view.
+    throw SecurityError("security: Fast DDS refused identity '" + security_.identity + "' (" +
+                        security_.certificate + ", " + security_.permissions + ") on domain " +
+                        std::to_string(options_.domain_id));
+  }
   if (participant_ == nullptr) {
     throw std::runtime_error("Participant(): cannot create a participant on domain " +
                              std::to_string(options_.domain_id));
@@ -107,6 +123,13 @@ fdds::Topic* Participant::GetTopic(const std::string& topic_name, fdds::TypeSupp
   }
   topics_[topic_name] = topic;
   return topic;
+}
+
+std::string Participant::PermissionsRefusal(const std::string& topic_name, bool publish) const {
+  return "security: " + security_.permissions + ": identity '" + security_.identity +
+         "' may not " + (publish ? "publish" : "subscribe to") + " '" + topic_name +
+         "' on domain " + std::to_string(options_.domain_id) + " (Fast DDS refused the " +
+         (publish ? "writer" : "reader") + ")";
 }
 
 fdds::DataWriterQos Participant::WriterQos(const std::string& profile) const {

@@ -50,6 +50,11 @@ int RunNodeBody(const std::string& process_name, int argc, char** argv, bool con
   app.add_option("--inject-data-loss", options.drop_data_percent,
                  "fault injection: drop this share [%] of outgoing DATA messages")
       ->check(CLI::Range(0, 100));
+  app.add_option("--security", options.security_dir,
+                 "DDS Security credentials directory (deploy/security_setup.sh; default: "
+                 "$HARRIER_SECURITY_DIR, else plain DDS)");
+  app.add_option("--identity", options.identity,
+                 "with --security: the identity in DIR/identities (default: the name)");
   if (extend) extend(app);
   try {
     app.parse(argc, argv);
@@ -65,6 +70,11 @@ int RunNodeBody(const std::string& process_name, int argc, char** argv, bool con
       options.profiles_file =
           (env != nullptr && *env != '\0') ? env : DefaultDeployDir() + "/dds_profiles.xml";
     }
+    if (options.security_dir.empty()) {
+      const char* env = std::getenv("HARRIER_SECURITY_DIR");
+      if (env != nullptr) options.security_dir = env;
+    }
+    if (options.identity.empty()) options.identity = options.name;
     InstallShutdownHandlers();
     if (options.realtime_priority > 0) {
       sched_param param{};
@@ -102,6 +112,8 @@ ParticipantOptions MakeParticipantOptions(const NodeOptions& node) {
   p.profiles_file = node.profiles_file;
   p.name = node.name;
   p.drop_data_percent = node.drop_data_percent;
+  p.security_dir = node.security_dir;
+  p.identity = node.identity;
   return p;
 }
 

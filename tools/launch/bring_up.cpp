@@ -61,6 +61,7 @@ BringUp PlanBringUp(const deploy::Deployment& d, const std::string& via,
     argv.insert(argv.end(), {SelfExe(), "--deployment", description, "--host", h.name(),
                              "--run-dir", run_dir + "/" + h.name(), "--summary-json",
                              run_dir + "/" + h.name() + "/host_summary.json"});
+    if (!d.security_dir.empty()) argv.insert(argv.end(), {"--security", d.security_dir});
     b.host_names.push_back(h.name());
     b.commands.push_back(argv);
   }

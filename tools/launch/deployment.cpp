@@ -34,6 +34,13 @@ class Checker {
     CheckDiscovery();
     if (spec_.has_console_host()) CheckHostRef("console_host", spec_.console_host());
     CheckFaults();
+    // fast-discovery-server runs without DDS Security, and secure clients do not
+    // authenticate with it.
+    if (spec_.has_security_dir() &&
+        spec_.discovery().mode() == config::Discovery::DISCOVERY_SERVER) {
+      Add("security_dir", "secure deployments use discovery { mode: INITIAL_PEERS } (the "
+                          "discovery servers run without DDS Security)");
+    }
     return errors_;
   }
 
@@ -254,6 +261,7 @@ Deployment LoadDeployment(const std::string& path) {
     placed.index = i;
     d.servers.push_back(placed);
   }
+  if (d.spec.has_security_dir()) d.security_dir = d.Resolve(d.spec.security_dir());
   return d;
 }
 
@@ -352,6 +360,7 @@ std::vector<std::string> ProcessCommand(const Deployment& d, const config::Deplo
   if (p.realtime_priority() > 0) {
     argv.insert(argv.end(), {"--realtime-priority", std::to_string(p.realtime_priority())});
   }
+  if (!d.security_dir.empty()) argv.insert(argv.end(), {"--security", d.security_dir});
   for (const config::DeploymentFault& f : d.spec.fault()) {
     if (f.kind() == config::DeploymentFault::DATA_LOSS && f.process() == p.name()) {
       argv.insert(argv.end(), {"--inject-data-loss", std::to_string(f.percent())});

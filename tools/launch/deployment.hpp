@@ -34,6 +34,7 @@ struct Deployment {
   std::string path;
   std::string dir;
   std::vector<ServerPlacement> servers;
+  std::string security_dir;  // absolute; empty: plain DDS
 
   const config::Host* FindHost(const std::string& name) const;
   /// Bring-up's vantage point: console_host, else the recorder's host, else the first.

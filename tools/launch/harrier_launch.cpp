@@ -119,6 +119,9 @@ std::vector<std::string> ProcessCommand(const NodeOptions& node, const config::L
   const uint32_t priority =
       p.realtime_priority() > 0 ? p.realtime_priority() : launch.realtime_priority();
   if (priority > 0) argv.insert(argv.end(), {"--realtime-priority", std::to_string(priority)});
+  if (!node.security_dir.empty()) {
+    argv.insert(argv.end(), {"--security", std::filesystem::absolute(node.security_dir).string()});
+  }
   argv.insert(argv.end(), p.args().begin(), p.args().end());
   return argv;
 }
@@ -200,6 +203,7 @@ LaunchPlan BringUpPlan(const deploy::Deployment& d, const Flags& flags,
   node->domain_id = static_cast<int>(d.spec.domain());
   node->profiles_file = b.profiles_file;
   node->name = "console";
+  node->security_dir = d.security_dir;  // identity: the launcher's ("launch", or --identity)
   return plan;
 }
 
@@ -691,7 +695,8 @@ int Run(const NodeOptions& node, const Flags& flags, int argc, char** argv) {
     }
     return Fly(node, LoadPlan(node, flags), flags);
   }
-  const deploy::Deployment d = deploy::LoadDeployment(flags.deployment);
+  deploy::Deployment d = deploy::LoadDeployment(flags.deployment);
+  if (!node.security_dir.empty()) d.security_dir = std::filesystem::absolute(node.security_dir);
   const std::string run_dir =
       flags.run_dir.empty() ? "/tmp/harrier-" + std::to_string(d.spec.domain()) : flags.run_dir;
   if (!flags.host.empty()) {

@@ -168,6 +168,7 @@ class HostSupervisor {
     p.domain_id = static_cast<int>(d_.spec.domain());
     p.profiles_file = profiles_;
     p.name = "clock_" + options_.host;
+    p.security_dir = d_.security_dir;
     clock_participant_ = std::make_unique<services::Participant>(p);
     const double skew_ms = d_.FindHost(options_.host)->clock_skew_injection_ms();
     if (skew_ms != 0.0) spdlog::warn("fault injection: clock answers {:+.3f} ms off", skew_ms);

@@ -27,6 +27,7 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "harrier/services/runtime.hpp"
+#include "harrier/services/security.hpp"
 
 namespace harrier::services {
 
@@ -57,6 +58,10 @@ struct ParticipantOptions {
   /// Fault injection: this share [%] of the participant's outgoing DATA messages is
   /// dropped (Fast DDS's test UDPv4 transport in place of the profile's); 0: none.
   int drop_data_percent = 0;
+  /// DDS Security (security.hpp): the credentials directory (deploy/security_setup.sh) and
+  /// the identity in it (empty: `name`). Empty directory: plain DDS.
+  std::string security_dir;
+  std::string identity;
 };
 
 class Participant {
@@ -71,6 +76,11 @@ class Participant {
   fdds::Subscriber* subscriber() const { return subscriber_; }
   const std::string& name() const { return options_.name; }
   int domain_id() const { return options_.domain_id; }
+  bool secure() const { return !options_.security_dir.empty(); }
+
+  /// Why a writer (`publish`) or reader on `topic_name` was refused, in secure mode: the
+  /// permissions file and the grant. Thrown by Writer and Reader as a SecurityError.
+  std::string PermissionsRefusal(const std::string& topic_name, bool publish) const;
 
   /// The topic `topic_name` of `type`, registering the type and creating the topic on
   /// first use. Throws on failure.
@@ -83,6 +93,7 @@ class Participant {
 
  private:
   ParticipantOptions options_;
+  SecurityFiles security_;  // in secure mode
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;
@@ -127,6 +138,7 @@ class Writer {
     writer_ = participant.publisher()->create_datawriter(topic, qos, &listener_,
                                                          fdds::StatusMask::all());
     if (writer_ == nullptr) {
+      if (participant.secure()) throw SecurityError(participant.PermissionsRefusal(topic_name, true));
       throw std::runtime_error("Writer(): cannot create a writer on '" + topic_name +
                                "' with profile '" + profile + "' (inconsistent QoS?)");
     }
@@ -214,6 +226,7 @@ class Reader {
     reader_ = participant.subscriber()->create_datareader(topic, qos, &listener_,
                                                           fdds::StatusMask::all());
     if (reader_ == nullptr) {
+      if (participant.secure()) throw SecurityError(participant.PermissionsRefusal(topic_name, false));
       throw std::runtime_error("Reader(): cannot create a reader on '" + topic_name +
                                "' with profile '" + profile + "' (inconsistent QoS?)");
     }

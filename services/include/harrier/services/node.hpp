@@ -1,6 +1,7 @@
 #pragma once
 // Command line and start-up shared by every Harrier process:
 //   <process> --config FILE [--domain N] [--dds-profiles FILE] [--log-level L] [--name ID]
+//             [--security DIR [--identity NAME]]
 // RunNode() parses it, installs the SIGINT/SIGTERM handlers and maps failures to exit
 // codes: 0 clean stop, 1 runtime failure, 2 bad command line or configuration (refused
 // before anything is published).
@@ -26,6 +27,10 @@ struct NodeOptions {
   int realtime_priority = 0;
   // Fault injection (--inject-data-loss): share [%] of outgoing DATA messages dropped.
   int drop_data_percent = 0;
+  // DDS Security (--security DIR, else $HARRIER_SECURITY_DIR; empty: plain DDS) and the
+  // identity in DIR (--identity, default: the name).
+  std::string security_dir;
+  std::string identity;
 };
 
 enum ExitCode : int { kExitOk = 0, kExitFailure = 1, kExitBadConfig = 2 };
