@@ -12,6 +12,8 @@ PACKAGES=(
   libfastrtps-dev libfastcdr-dev fastddsgen fastdds-tools openjdk-17-jre-headless
   coinor-libipopt-dev
   iproute2 python3 gnuplot-nox
+  # DDS Security: credentials (deploy/security_setup.sh) and their checks; the rig's capture.
+  openssl libssl-dev libtinyxml2-dev tcpdump
   # Record and replay tests: the MCAP reader fuzzer (libFuzzer) and the independent
   # TypeScript reader (tests/mcap_js, npm ci).
   clang libclang-rt-14-dev nodejs

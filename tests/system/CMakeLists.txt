@@ -63,3 +63,16 @@ add_test(NAME system_rig_flight
                  ${PROJECT_SOURCE_DIR} ${out_dir})
 set_tests_properties(system_rig_flight PROPERTIES LABELS system TIMEOUT 400 RUN_SERIAL TRUE
                      SKIP_RETURN_CODE 77)
+
+# DDS Security (deploy/security_setup.sh, --security DIR): refusals at start-up, outsiders,
+# secure flights, secure record and replay; the packet capture is a rig mode.
+set(sec_script ${CMAKE_CURRENT_SOURCE_DIR}/security_test.sh)
+set(sec_args $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR} ${out_dir})
+add_test(NAME system_security_refusals COMMAND ${sec_script} refuse ${sec_args})
+add_test(NAME system_security_intruders COMMAND ${sec_script} intruders ${sec_args})
+add_test(NAME system_security_hover COMMAND ${sec_script} hover ${sec_args})
+add_test(NAME system_security_mpc COMMAND ${sec_script} mpc ${sec_args})
+add_test(NAME system_security_record_replay COMMAND ${sec_script} record ${sec_args})
+set_tests_properties(system_security_refusals system_security_intruders system_security_hover
+                     system_security_mpc system_security_record_replay PROPERTIES
+                     LABELS system TIMEOUT 240 RUN_SERIAL TRUE)

@@ -9,13 +9,17 @@
 #            console reports that offset, and about 0 for the others (one clock here);
 #   rejoin   the primary's host loses its link for 2 s with initial peers: the standby
 #            flies, and once the link is back the primary is discovered and owns the
-#            trajectory again.
-# Usage: rig_flight_test.sh BIN_DIR REPO_DIR OUT_DIR [control|peers|servers|clocks|rejoin ...]
+#            trajectory again;
+#   capture  the flight with a known mission target, plain and then with DDS Security
+#            (deploy/security_setup.sh): a packet capture on the switch (tcpdump) holds the
+#            target's bytes in plain mode and not in secure mode, and the secure flight
+#            discovers everything.
+# Usage: rig_flight_test.sh BIN_DIR REPO_DIR OUT_DIR [control|peers|servers|clocks|rejoin|capture ...]
 # RIG_DEPLOY_DIR: the process configs of the rejoin mode (default REPO_DIR/deploy).
 set -euo pipefail
 bin="$1"; repo="$2"; out="$3/rig_flight"; shift 3
 modes=("$@")
-[ ${#modes[@]} -gt 0 ] || modes=(control peers servers clocks rejoin)
+[ ${#modes[@]} -gt 0 ] || modes=(control peers servers clocks rejoin capture)
 here="$(cd "$(dirname "$0")" && pwd)"
 source "$here/rig_common.sh"
 rig_skip_unless_root
@@ -110,6 +114,45 @@ s = json.load(open(sys.argv[1]))
 assert "planner_a" not in s.get("silent_at_end", []), s.get("silent_at_end")
 print("ok: rejoin: the primary owned the trajectory again after its link returned; "
       "silent at the end: %s" % (s.get("silent_at_end") or "none"))
+EOF
+      ;;
+    capture)
+      command -v tcpdump > /dev/null || fail "capture: tcpdump is not installed (deploy/install_deps.sh)"
+      # 0.123456789 m: eight bytes no other field of the flight is likely to hold.
+      "$repo/deploy/security_setup.sh" "$out/credentials" \
+        --hosts "$("$bin/harrier_deploy" hosts "$repo/deploy/rig.deployment.pbtxt" | cut -d= -f1 | xargs)" \
+        > "$out/credentials.log" || fail "capture: security_setup"
+      for kind in plain secure; do
+        sed -e 's/mission { vehicle_id: 0 target_x_m: 0 /mission { vehicle_id: 0 target_x_m: 0.123456789 /' \
+            "$repo/deploy/rig.deployment.pbtxt" > "$out/capture_$kind.pbtxt"
+        echo "config_dir: \"$repo/deploy\"" >> "$out/capture_$kind.pbtxt"
+        [ "$kind" = plain ] || echo "security_dir: \"$out/credentials\"" >> "$out/capture_$kind.pbtxt"
+        ip netns exec "$prefix-sw" tcpdump -i br0 -U -s 0 -w "$out/capture_$kind.pcap" udp \
+          > "$out/tcpdump_$kind.log" 2>&1 &
+        dump=$!
+        sleep 1
+        rc=$(fly "capture_$kind" "$out/capture_$kind.pbtxt" --duration 10)
+        kill -INT $dump; wait $dump || true
+        grep -E "full discovery|hover check" "$out/capture_$kind.txt" || true
+        # The hover check needs more than 10 s after the target: exit 3 is a flight too.
+        [ "$rc" = 0 ] || [ "$rc" = 3 ] || { tail -30 "$out/capture_$kind.txt"; fail "capture $kind: exit $rc"; }
+      done
+      python3 - "$out" <<'EOF'
+import json, os, struct, sys
+o = sys.argv[1]
+needle = struct.pack("<d", 0.123456789)
+found = {}
+for kind in ("plain", "secure"):
+    data = open(os.path.join(o, f"capture_{kind}.pcap"), "rb").read()
+    s = json.load(open(os.path.join(o, f"capture_{kind}.json")))
+    assert s["discovery_s"] is not None, f"{kind}: no full discovery"
+    found[kind] = data.count(needle)
+    print(f"{kind}: {len(data) / 1e6:.1f} MB captured, {data.count(b'RTPS')} RTPS messages, "
+          f"target bytes found {found[kind]} times, full discovery after {s['discovery_s']:.2f} s, "
+          f"final x {s['final_state'][0]:.4f} m (target 0.1235)")
+assert found["plain"] > 0, "the plain capture does not hold the mission target"
+assert found["secure"] == 0, "the secure capture holds the mission target in the clear"
+print("ok: capture: the mission target is on the wire in plain mode and not in secure mode")
 EOF
       ;;
     *) fail "unknown mode $mode" ;;

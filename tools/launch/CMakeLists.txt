@@ -15,6 +15,11 @@ add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_latency PRIVATE harrier_monitor CLI11::CLI11)
 
+# What an outsider (or an identity of a secure deployment) can discover, read and write.
+add_executable(harrier_probe harrier_probe.cpp)
+target_compile_options(harrier_probe PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_probe PRIVATE harrier::services harrier::json CLI11::CLI11)
+
 # Deployments over several hosts: the description, its checks and what each host needs
 # (profiles, commands, systemd units). tinyxml2 edits the QoS profiles file; Fast DDS
 # itself parses XML with it.

@@ -2,6 +2,7 @@
 // The launcher's child processes: start, reap, stop in order.
 #include <sys/types.h>
 
+#include <cstdint>
 #include <string>
 #include <vector>
 
@@ -16,7 +17,14 @@ struct Child {
   bool end_expected = false;  // it was asked to end (a fault, a stop)
   bool stop_last = false;     // stopped after the others (a recorder)
   bool stop_after_all = false;  // stopped after even the stop_last ones (a discovery server)
+  int64_t started_ns = 0;       // [ns] steady clock at the (last) spawn
 };
+
+/// [ns] the steady clock (for process lifetimes).
+int64_t SteadyNs();
+
+/// CPU time [s] (user + system, all threads) a running process has used; -1 if unknown.
+double CpuSeconds(pid_t pid);
 
 /// fork + execvp of argv in a process group of its own (Ctrl-C reaches the launcher
 /// only, which stops the children in order), with SIGTERM if the launcher dies. -1 if the

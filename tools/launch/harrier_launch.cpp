@@ -231,6 +231,7 @@ std::vector<launch::Child> StartChildren(const LaunchPlan& plan) {
     c.stop_last = plan.launch.process(static_cast<int>(i)).stop_last();
     c.argv = plan.commands[i];
     c.pid = launch::Spawn(plan.commands[i]);
+    c.started_ns = launch::SteadyNs();
     if (c.pid < 0) throw std::runtime_error("fork failed for " + c.name);
     children.push_back(c);
   }
@@ -321,6 +322,7 @@ void InjectFault(const config::Fault& f, double t_live, const std::string& launc
       if (cfg != it->argv.end()) *(cfg + 1) = Absolute(launch_dir, f.restart_config());
     }
     it->pid = launch::Spawn(it->argv);
+    it->started_ns = launch::SteadyNs();
     it->exited = false;
     it->end_expected = false;
     spdlog::warn("fault at {:.3f} s: RESTART {} (pid {})", t_live, f.process(), it->pid);
@@ -509,6 +511,9 @@ struct Observed {
   double run_s = 0.0;  // flight time after the plant went live
   std::map<std::string, int64_t> last_discovered;  // bring-up: DiscoveryWatch::LastDiscovered
   std::map<std::string, launch::OffsetEstimate> clock_offsets;  // bring-up: host -> offset
+  // Per process still running at the end: CPU time [s] and its share of one core [%] since
+  // its start (a deployment's are its host launchers).
+  std::map<std::string, std::pair<double, double>> cpu;
 };
 
 
@@ -551,6 +556,11 @@ void PrintSummary(const Observed& o, const msg::Mission& mission, const HoverChe
         static_cast<unsigned long long>(check.samples));
   }
   std::printf("latency (loop, after the plant went live):\n%s", o.latency_report.c_str());
+  if (!o.cpu.empty()) {
+    std::printf("cpu (share of one core since start):");
+    for (const auto& [name, c] : o.cpu) std::printf(" %s %.1f %%", name.c_str(), c.second);
+    std::printf("\n");
+  }
   std::fflush(stdout);
 }
 
@@ -592,6 +602,8 @@ config::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int ex
         {{"at_s", f.at_s}, {"process", f.process}, {"action", f.action}, {"wall_ns", f.wall_ns}});
   }
   j["latency"] = o.latency_json;
+  j["cpu"] = config::Json::object();
+  for (const auto& [name, c] : o.cpu) j["cpu"][name] = {{"cpu_s", c.first}, {"percent", c.second}};
   return j;
 }
 
@@ -636,6 +648,11 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   observed.latency_json = watch.monitor->LatencyJson();
   observed.last_discovered = watch.discovery->LastDiscovered();
   if (watch.clocks) observed.clock_offsets = watch.clocks->Offsets();
+  for (const launch::Child& c : children) {
+    const double cpu_s = c.exited ? -1.0 : launch::CpuSeconds(c.pid);
+    const double alive_s = 1e-9 * static_cast<double>(launch::SteadyNs() - c.started_ns);
+    if (cpu_s >= 0 && alive_s > 0) observed.cpu[c.name] = {cpu_s, 100.0 * cpu_s / alive_s};
+  }
   watch.clocks.reset();
   // Stop watching before the children stop. No Harrier process announces its departure
   // (LeaveDomainsWithoutNotice(), dds.hpp: a Fast DDS 2.9.1 assert can abort a process that

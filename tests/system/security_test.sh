@@ -1,0 +1,147 @@
+#!/usr/bin/env bash
+# System tests of DDS Security (deploy/security_setup.sh, --security DIR). One mode per ctest:
+#   refuse     an expired certificate, permissions signed by another CA, a missing identity
+#              and an identity whose grant lacks the process's topics: each process exits
+#              2 at start-up, naming the file and the reason, before it joins the domain
+#   intruders  a secure io_bridge holding its initial state; a participant without
+#              credentials discovers no endpoint, receives nothing, and its commands reach
+#              no reader; the console's identity (valid, no grant to write command) has its
+#              command writer refused by Fast DDS; io_bridge accepts 0 commands throughout
+#   hover      the secure hover demo passes its hover check
+#   mpc        the secure 6 m receding horizon maneuver (both planners) passes its check
+#   record     a secure stack recorded, the file replayed by the replayer identity into a
+#              secure replay domain and recorded there again, sample for sample; the
+#              replayer is refused a flight domain
+# Usage: security_test.sh MODE BIN_DIR REPO_DIR OUT_DIR
+set -uo pipefail
+mode="$1"; bin="$2"; repo="$3"; out="$4/security_$1"
+source "$(dirname "$0")/common.sh"
+rm -rf "$out"; mkdir -p "$out"
+fail() { echo "FAIL: $*"; exit 1; }
+sec="$out/credentials"
+"$repo/deploy/security_setup.sh" "$sec" > "$out/setup.log" 2>&1 || { cat "$out/setup.log"; fail "setup"; }
+# Flight domains of the credentials are 0-229, replay domains 230-232.
+domain=$(( $(harrier_test_domain "security_$mode") % 229 + 1 ))
+harrier_shm_clean
+
+# expect_refusal NAME PATTERN CMD...: CMD exits 2 and its output holds PATTERN.
+expect_refusal() {
+  local name="$1" pattern="$2" rc=0; shift 2
+  timeout 30 "$@" > "$out/$name.log" 2>&1 || rc=$?
+  [ "$rc" = 2 ] || { tail -5 "$out/$name.log"; fail "$name: exit $rc, expected 2"; }
+  grep -qF -- "$pattern" "$out/$name.log" || { tail -5 "$out/$name.log"; fail "$name: no '$pattern'"; }
+  echo "ok: $name refused: $(grep -F -- "$pattern" "$out/$name.log" | head -1 | sed 's/.*\] //')"
+}
+
+# json FILE EXPR: a Python expression over the JSON document d.
+json() { python3 -c "import json,sys; d=json.load(open(sys.argv[1])); print($2)" "$1"; }
+
+fly() {  # fly NAME LAUNCH_FILE [ARGS...]: a secure flight; exit code checked by the caller
+  local name="$1" file="$2"; shift 2
+  (cd "$out" && timeout 150 "$bin/harrier_launch" --config "$file" --domain "$domain" \
+     --security "$sec" --summary-json "$out/$name.json" "$@" > "$out/$name.txt" 2>&1)
+}
+
+case "$mode" in
+refuse)
+  # Another deployment's CA signs these permissions; an identity expired last year.
+  "$repo/deploy/security_setup.sh" "$out/other" io_bridge=io_bridge > /dev/null
+  "$repo/deploy/security_setup.sh" "$sec" --start 20200101000000Z --end 20210101000000Z \
+    old=io_bridge > /dev/null
+  cp "$out/other/identities/io_bridge/permissions.p7s" "$sec/identities/io_bridge/permissions.p7s"
+  io=("$bin/io_bridge" --config "$repo/deploy/io_bridge.pbtxt" --domain "$domain" --security "$sec")
+  expect_refusal expired "$sec/identities/old/cert.pem: certificate expired on Jan  1 00:00:00 2021 GMT" \
+    "${io[@]}" --identity old
+  expect_refusal other_ca "$sec/identities/io_bridge/permissions.p7s: signature not made by the permissions CA $sec/ca.pem" \
+    "${io[@]}"
+  expect_refusal missing "$sec/identities/io_bridge_2: no such identity directory" \
+    "${io[@]}" --identity io_bridge_2
+  # A valid identity without the grant for what the tracker does.
+  expect_refusal no_grant "$sec/identities/console/permissions.p7s: identity 'console' may not publish 'harrier/command' on domain $domain" \
+    "$bin/tracker" --config "$repo/deploy/tracker.pbtxt" --domain "$domain" --security "$sec" --identity console
+  # The launcher refuses its own credentials before it starts a child.
+  rm "$sec/identities/launch/key.pem"
+  expect_refusal launcher "$sec/identities/launch/key.pem: cannot read" \
+    "$bin/harrier_launch" --config "$repo/deploy/demo.launch.pbtxt" --domain "$domain" --security "$sec"
+  if grep -q "\[io_bridge\]" "$out/launcher.log"; then fail "launcher: a child started"; fi
+  ;;
+intruders)
+  "$bin/io_bridge" --config "$repo/deploy/io_bridge.pbtxt" --domain "$domain" --security "$sec" \
+    > "$out/io_bridge.log" 2>&1 &
+  io_pid=$!
+  sleep 1
+  probe() {  # probe NAME ARGS...: 4 s of harrier_probe, its report in $out/NAME.json
+    local name="$1"; shift
+    timeout 30 "$bin/harrier_probe" --domain "$domain" --duration 4 --json "$out/$name.json" "$@" \
+      > "$out/$name.log" 2>&1 || { tail -5 "$out/$name.log"; fail "$name: probe failed"; }
+    echo "$name: $(tail -1 "$out/$name.log")"
+  }
+  probe outsider --command-rate 100
+  probe outsider_listen
+  probe console --command-rate 100 --security "$sec" --identity console
+  probe recorder --security "$sec" --identity recorder
+  kill -INT $io_pid; wait $io_pid
+  grep "stopping after" "$out/io_bridge.log" | sed 's/.*\] //'
+  python3 - "$out" <<'EOF' || fail "intruders"
+import json, sys, os
+o = sys.argv[1]
+r = {n: json.load(open(os.path.join(o, n + ".json"))) for n in ("outsider", "outsider_listen", "console", "recorder")}
+for n in ("outsider", "outsider_listen"):
+    d = r[n]
+    assert d["writers_discovered"] == 0 and d["readers_discovered"] == 0, f"{n} discovered endpoints: {d}"
+    assert d["samples_received_total"] == 0, f"{n} received samples: {d['samples_received']}"
+assert r["outsider"]["command_writer"] == "created" and r["outsider"]["commands_written"] > 300
+assert r["outsider"]["command_readers_matched"] == 0, "an outsider's command writer matched a reader"
+c = r["console"]
+assert c["command_writer"] == "refused", c
+assert "may not publish 'harrier/command'" in c["command_writer_refusal"], c["command_writer_refusal"]
+rec = r["recorder"]
+assert rec["samples_received"]["harrier/truth"] > 100, "the recorder identity received no truth"
+assert rec["max_commands_accepted_seen"] == 0, "io_bridge accepted a command"
+print(f"ok: outsider: 0 endpoints, 0 samples, {r['outsider']['commands_written']} commands written to 0 readers; "
+      f"console identity: command writer refused; recorder identity: "
+      f"{rec['samples_received']['harrier/truth']} truth samples, io_bridge accepted 0 commands")
+EOF
+  grep -q "0 commands accepted, 0 refused" "$out/io_bridge.log" || fail "io_bridge accepted commands"
+  ;;
+hover|mpc)
+  file="$repo/deploy/demo.launch.pbtxt"
+  [ "$mode" = mpc ] && file="$repo/deploy/mpc.launch.pbtxt"
+  rc=0; fly "$mode" "$file" || rc=$?
+  grep -E "hover check|->|^cpu" "$out/$mode.txt"
+  [ "$rc" = 0 ] || { tail -20 "$out/$mode.txt"; fail "$mode: exit $rc"; }
+  [ "$(grep -c "DDS Security on" "$out/$mode.txt")" -ge 4 ] || fail "$mode: not every process secure"
+  echo "ok: secure $mode flight, hover check $(json "$out/$mode.json" 'd["hover_check"]["pass"]')"
+  ;;
+record)
+  sed -e "s|config: \"\\([a-z_]*\\.pbtxt\\)\"|config: \"$repo/deploy/\\1\"|" \
+      "$repo/deploy/record_demo.launch.pbtxt" > "$out/record.launch.pbtxt"
+  rc=0; fly record "$out/record.launch.pbtxt" || rc=$?
+  [ "$rc" = 0 ] || { tail -20 "$out/record.txt"; fail "record: exit $rc"; }
+  n=$("$bin/harrier_bag" info "$out/harrier_demo.mcap" | sed -n 's/^Messages: *//p')
+  [ "${n:-0}" -gt 2000 ] || fail "secure recording holds ${n:-0} messages"
+  echo "ok: secure stack recorded: $n messages"
+  # The replayer may not publish into a flight domain.
+  expect_refusal replay_flight_domain "grant 'replayer' allows nothing on domain $domain" \
+    "$bin/harrier_replay" --bag "$out/harrier_demo.mcap" --domain "$domain" --security "$sec" \
+    --identity replayer --fast
+  replay_domain=$(( 230 + domain % 3 ))
+  "$bin/harrier_record" --domain "$replay_domain" --security "$sec" --identity recorder \
+    --output "$out/replayed.mcap" > "$out/replay_recorder.log" 2>&1 &
+  rpid=$!
+  timeout 120 "$bin/harrier_replay" --bag "$out/harrier_demo.mcap" --domain "$replay_domain" \
+    --security "$sec" --identity replayer --rate 4 --wait-readers 15 \
+    --timing-json "$out/replay.json" > "$out/replay.log" 2>&1 || { tail -5 "$out/replay.log"; fail "replay"; }
+  sent=$(json "$out/replay.json" 'd["sent"]')
+  for _ in $(seq 100); do
+    m=$("$bin/harrier_bag" info "$out/replayed.mcap" 2> /dev/null | sed -n 's/^Messages: *//p')
+    [ "${m:-0}" -ge "$sent" ] && break
+    sleep 0.1
+  done
+  kill -INT $rpid; wait $rpid
+  m=$("$bin/harrier_bag" info "$out/replayed.mcap" | sed -n 's/^Messages: *//p')
+  [ "$m" = "$sent" ] || fail "replay domain $replay_domain: $m of $sent replayed samples recorded"
+  echo "ok: replayed into secure replay domain $replay_domain: $sent sent, $m recorded"
+  ;;
+*) fail "unknown mode '$mode'" ;;
+esac
