@@ -5,6 +5,7 @@
 #include <memory>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
 #include <spdlog/spdlog.h>
 
@@ -38,6 +39,37 @@ void UseLossyTransport(int percent, fdds::DomainParticipantQos* qos) {
   qos->transport().use_builtin_transports = false;
   spdlog::warn("fault injection: {}% of outgoing DATA messages are dropped", percent);
 }
+// Secure participants discover by unicast only. Why: Fast DDS 2.9.1's SecurityManager
+// matches a discovered participant's handshake and key exchange endpoints through shared
+// temporary proxies (fixed in 2.9.2, eProsima/Fast-DDS#3373); when two receive threads
+// (the multicast and the unicast discovery sockets) process participant announcements at
+// once, a pair can end up with its handshake or key exchange matched to the wrong peer and
+// never see each other's endpoints (measured: 3 of 36 secure start-ups of the 6-participant
+// maneuver stalled so, docs/security.md). With no multicast discovery locator, every
+// announcement arrives on the one unicast socket. Profiles that set discovery locators
+// (a deployment's) are left as they are.
+void UseUnicastDiscovery(fdds::DomainParticipantQos* qos) {
+  auto& builtin = qos->wire_protocol().builtin;
+  if (!builtin.metatrafficMulticastLocatorList.empty() ||
+      !builtin.metatrafficUnicastLocatorList.empty()) {
+    return;
+  }
+  eprosima::fastrtps::rtps::Locator_t any;  // UDPv4, port from the domain and participant id
+  eprosima::fastrtps::rtps::Locator_t loopback;
+  eprosima::fastrtps::rtps::IPLocator::setIPv4(loopback, 127, 0, 0, 1);
+  if (builtin.initialPeersList.empty()) {
+    // No peers given: this host only, announced to every participant port of the domain
+    // in use here (the transport's range; 4 by default is fewer than a stack has).
+    builtin.metatrafficUnicastLocatorList.push_back(loopback);
+    builtin.initialPeersList.push_back(loopback);
+    for (auto& transport : qos->transport().user_transports) {
+      auto udp = std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(transport);
+      if (udp) udp->maxInitialPeersRange = std::max<uint32_t>(udp->maxInitialPeersRange, 32);
+    }
+  } else {
+    builtin.metatrafficUnicastLocatorList.push_back(any);
+  }
+}
 }  // namespace
 
 Participant::Participant(const ParticipantOptions& options) : options_(options) {
@@ -67,6 +99,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     for (const auto& [name, value] : SecurityProperties(security_)) {
       qos.properties().properties().emplace_back(name, value);
     }
+    UseUnicastDiscovery(&qos);
     spdlog::info("DDS Security on: identity '{}' ({}, certificate valid until {})",
                  security_.identity, summary.subject, summary.not_after);
   }
