@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Time from bring-up to full discovery on the six-host rig (deploy/rig.sh), per discovery
-# mode, over N bring-ups each, the modes alternating: every expected writer and reader
+# mode (initial peers, discovery servers, initial peers with DDS Security: credentials from
+# deploy/security_setup.sh), over N bring-ups each, the modes alternating: every expected writer and reader
 # seen by the console (harrier_launch's "full discovery after" figure, from its start), and
 # the plant's first command. Prints p50/p99/max and writes JSON.
 # Usage (root): bench/rig_discovery.sh BIN_DIR [N=10] [OUT_JSON=rig_discovery.json]
@@ -13,13 +14,19 @@ work="$(mktemp -d)"
 prefix="rd$$"
 # shellcheck disable=SC2046
 rig_up "$prefix" $("$bin/harrier_deploy" hosts "$repo/deploy/rig.deployment.pbtxt") > /dev/null
-declare -A files=([peers]=rig.deployment.pbtxt [servers]=rig_servers.deployment.pbtxt)
+declare -A files=([peers]=rig.deployment.pbtxt [servers]=rig_servers.deployment.pbtxt
+                  [secure]=rig.deployment.pbtxt)
+"$repo/deploy/security_setup.sh" "$work/credentials" \
+  --hosts "$("$bin/harrier_deploy" hosts "$repo/deploy/rig.deployment.pbtxt" | cut -d= -f1 | xargs)" > /dev/null
+modes=(peers servers secure)
 for ((i = 1; i <= n; ++i)); do
-  for mode in peers servers; do
+  for mode in "${modes[@]}"; do
     out="$work/$mode-$i"
+    security=()
+    [ "$mode" = secure ] && security=(--security "$work/credentials")
     (cd "$work" && timeout 120 "$bin/harrier_launch" --deployment "$repo/deploy/${files[$mode]}" \
        --via "netns:$prefix" --run-dir "$out" --duration 2 --summary-json "$out.json" \
-       > "$out.txt" 2>&1) || true
+       "${security[@]}" > "$out.txt" 2>&1) || true
     grep -oE "full discovery after [0-9.]+ s|plant live after [0-9.]+ s" "$out.txt" |
       tr '\n' ' ' | sed "s/^/$mode $i: /"; echo
   done
@@ -31,7 +38,7 @@ def pct(v, q):
     v = sorted(v); k = max(0, min(len(v) - 1, round(q * (len(v) - 1))))
     return v[k]
 result = {}
-for mode in ("peers", "servers"):
+for mode in ("peers", "servers", "secure"):
     disc, live, failed = [], [], 0
     for i in range(1, n + 1):
         text = open(f"{work}/{mode}-{i}.txt").read()

@@ -5,6 +5,7 @@
 #   deploy/security_setup.sh DIR [options] [NAME=ROLE ...]
 #
 #   DIR/ca.pem                        the certificate authority (identity and permissions CA)
+#   DIR/crl.pem                       its revocation list (--revoke), signed by the CA
 #   DIR/private/ca.key                its key: keep it off the flight hosts
 #   DIR/governance.xml, .p7s          every domain: no unauthenticated participant, join
 #                                     access control, discovery, liveliness, metadata and
@@ -40,6 +41,9 @@
 #   --start YYYYMMDDHHMMSSZ   certificates valid from (default now), with
 #   --end YYYYMMDDHHMMSSZ     certificates valid until (default now + --days)
 #   --new-ca                  make a new CA even if DIR has one (replaces every file)
+#   --revoke NAME             revoke NAME's certificate (repeatable): crl.pem lists it, and
+#                             every participant that has the new crl.pem refuses it; alone,
+#                             no identity is made
 # Needs openssl (Debian's, 3.x).
 set -euo pipefail
 
@@ -50,7 +54,7 @@ die() { echo "security_setup: $*" >&2; exit 2; }
 case "$1" in -h|--help) usage; exit 0 ;; esac
 dir="$1"; shift
 hosts=""; flight="0-229"; replay="230-232"; days=365; start=""; end=""; new_ca=0
-pairs=()
+pairs=(); revoke=()
 while [ $# -gt 0 ]; do
   case "$1" in
     --hosts) hosts="$2"; shift 2 ;;
@@ -60,6 +64,7 @@ while [ $# -gt 0 ]; do
     --start) start="$2"; shift 2 ;;
     --end) end="$2"; shift 2 ;;
     --new-ca) new_ca=1; shift ;;
+    --revoke) revoke+=("$2"); shift 2 ;;
     -h|--help) usage; exit 0 ;;
     -*) die "unknown option '$1' (see --help)" ;;
     *=*) pairs+=("$1"); shift ;;
@@ -76,12 +81,15 @@ for t in "$start" "$end"; do
   [ -z "$t" ] || [[ "$t" =~ ^[0-9]{14}Z$ ]] || die "'$t' is not YYYYMMDDHHMMSSZ"
 done
 
-if [ ${#pairs[@]} -eq 0 ]; then
+if [ ${#pairs[@]} -eq 0 ] && [ ${#revoke[@]} -eq 0 ]; then
   pairs=(io_bridge=io_bridge estimator=estimator planner_a=planner planner_b=planner
          tracker=tracker console=console launch=launch latency=latency recorder=recorder
          replayer=replayer)
 fi
 for h in $hosts; do pairs+=("clock_$h=clock"); done
+for name in "${revoke[@]}"; do
+  [ -f "$dir/identities/$name/cert.pem" ] || die "--revoke $name: no $dir/identities/$name/cert.pem"
+done
 
 # Topic lists per role: "PUBLISH|SUBSCRIBE", space separated, without the harrier/ prefix.
 recorded="measurement truth command state mission trajectory planner_status customization"
@@ -124,6 +132,7 @@ fi
 # openssl ca's state: issued serials and an index, kept with the CA key.
 [ -f "$dir/private/index.txt" ] || : > "$dir/private/index.txt"
 [ -f "$dir/private/serial" ] || openssl rand -hex 16 > "$dir/private/serial"
+[ -f "$dir/private/crlnumber" ] || echo 01 > "$dir/private/crlnumber"
 cat > "$work/ca.cnf" <<EOF
 [ ca ]
 default_ca = harrier
@@ -131,6 +140,8 @@ default_ca = harrier
 dir = $dir/private
 database = \$dir/index.txt
 serial = \$dir/serial
+crlnumber = \$dir/crlnumber
+default_crl_days = $days
 new_certs_dir = $work
 certificate = $dir/ca.pem
 private_key = $dir/private/ca.key
@@ -192,8 +203,9 @@ EOF
 sign "$dir/governance.xml" "$dir/governance.p7s"
 
 topics_xml() {  # "a b" -> <topic>harrier/a</topic><topic>harrier/b</topic>
-  local t out=""
-  for t in $1; do out+="<topic>harrier/$t</topic>"; done
+  local t out="" topics
+  read -r -a topics <<< "$1"  # word split, no file name expansion of "*"
+  for t in "${topics[@]}"; do out+="<topic>harrier/$t</topic>"; done
   echo "$out"
 }
 rule_xml() {  # range publish subscribe
@@ -250,3 +262,12 @@ EOF
   sign "$id/permissions.xml" "$id/permissions.p7s"
   echo "security_setup: identity $name ($role) in $id"
 done
+
+for name in "${revoke[@]}"; do
+  openssl ca -batch -config "$work/ca.cnf" -revoke "$dir/identities/$name/cert.pem" 2> "$work/ca.log" ||
+    { cat "$work/ca.log" >&2; die "cannot revoke $name"; }
+  echo "security_setup: revoked $name: copy $dir/crl.pem to every host"
+done
+# The revocation list every participant checks its peers (and itself) against.
+openssl ca -batch -config "$work/ca.cnf" -gencrl -out "$dir/crl.pem" 2> "$work/ca.log" ||
+  { cat "$work/ca.log" >&2; die "cannot write $dir/crl.pem"; }

@@ -28,6 +28,7 @@ using Key = std::unique_ptr<EVP_PKEY, Deleter<EVP_PKEY, EVP_PKEY_free>>;
 using Store = std::unique_ptr<X509_STORE, Deleter<X509_STORE, X509_STORE_free>>;
 using StoreCtx = std::unique_ptr<X509_STORE_CTX, Deleter<X509_STORE_CTX, X509_STORE_CTX_free>>;
 using Pkcs7 = std::unique_ptr<PKCS7, Deleter<PKCS7, PKCS7_free>>;
+using Crl = std::unique_ptr<X509_CRL, Deleter<X509_CRL, X509_CRL_free>>;
 
 [[noreturn]] void Refuse(const std::string& file, const std::string& why) {
   throw SecurityError("security: " + file + ": " + why);
@@ -95,10 +96,26 @@ Store StoreOf(X509* ca, std::time_t now) {
   return store;
 }
 
-// `cert` was signed by `ca` and both are valid at `now`.
+// The CA's revocation list, its signature checked.
+Crl ReadCrl(const std::string& path, X509* ca) {
+  const std::string text = ReadFile(path);
+  Crl crl(PEM_read_bio_X509_CRL(MemoryBio(text).get(), nullptr, nullptr, nullptr));
+  if (!crl) Refuse(path, "not a PEM revocation list (" + OpenSslError() + ")");
+  if (X509_CRL_verify(crl.get(), X509_get0_pubkey(ca)) != 1) {
+    ERR_clear_error();
+    Refuse(path, "revocation list not signed by the identity CA");
+  }
+  return crl;
+}
+
+// `cert` was signed by `ca`, both are valid at `now`, and `crl` (if any) does not list it.
 void CheckIssuedBy(const std::string& path, X509* cert, const std::string& ca_path, X509* ca,
-                   std::time_t now) {
+                   X509_CRL* crl, std::time_t now) {
   Store store = StoreOf(ca, now);
+  if (crl != nullptr) {
+    X509_STORE_add_crl(store.get(), crl);
+    X509_STORE_set_flags(store.get(), X509_V_FLAG_CRL_CHECK);
+  }
   StoreCtx ctx(X509_STORE_CTX_new());
   X509_STORE_CTX_init(ctx.get(), store.get(), cert, nullptr);
   if (X509_verify_cert(ctx.get()) != 1) {
@@ -209,6 +226,7 @@ SecurityFiles SecurityFilesFor(const std::string& dir, const std::string& identi
   SecurityFiles f;
   f.identity = identity;
   f.identity_ca = (root / "ca.pem").string();
+  if (std::filesystem::exists(root / "crl.pem")) f.crl = (root / "crl.pem").string();
   f.permissions_ca = f.identity_ca;
   f.governance = (root / "governance.p7s").string();
   f.certificate = (id / "cert.pem").string();
@@ -227,7 +245,8 @@ SecuritySummary CheckSecurityFiles(const SecurityFiles& f, int domain_id, std::t
   CheckDates(f.identity_ca, identity_ca.get(), now);
   X509Ptr cert = ReadCertificate(f.certificate);
   CheckDates(f.certificate, cert.get(), now);
-  CheckIssuedBy(f.certificate, cert.get(), f.identity_ca, identity_ca.get(), now);
+  Crl crl = f.crl.empty() ? Crl() : ReadCrl(f.crl, identity_ca.get());
+  CheckIssuedBy(f.certificate, cert.get(), f.identity_ca, identity_ca.get(), crl.get(), now);
 
   const std::string key_text = ReadFile(f.private_key);
   Key key(PEM_read_bio_PrivateKey(MemoryBio(key_text).get(), nullptr, nullptr, nullptr));
@@ -251,7 +270,7 @@ SecuritySummary CheckSecurityFiles(const SecurityFiles& f, int domain_id, std::t
 std::vector<std::pair<std::string, std::string>> SecurityProperties(const SecurityFiles& f) {
   const std::string pki = "dds.sec.auth.builtin.PKI-DH.";
   const std::string access = "dds.sec.access.builtin.Access-Permissions.";
-  return {
+  std::vector<std::pair<std::string, std::string>> properties = {
       {"dds.sec.auth.plugin", "builtin.PKI-DH"},
       {pki + "identity_ca", "file://" + f.identity_ca},
       {pki + "identity_certificate", "file://" + f.certificate},
@@ -262,6 +281,9 @@ std::vector<std::pair<std::string, std::string>> SecurityProperties(const Securi
       {access + "permissions", "file://" + f.permissions},
       {"dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC"},
   };
+  // Peers (and this participant) whose certificate the CRL lists fail authentication.
+  if (!f.crl.empty()) properties.emplace_back(pki + "identity_crl", "file://" + f.crl);
+  return properties;
 }
 
 }  // namespace harrier::services

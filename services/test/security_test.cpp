@@ -51,6 +51,8 @@ class SecurityFilesTest : public ::testing::Test {
     ASSERT_EQ(MakeCredentials(root_ / "a", "tracker=tracker console=console replayer=replayer"), "");
     ASSERT_EQ(MakeCredentials(root_ / "b", "tracker=tracker"), "");
     ASSERT_EQ(MakeCredentials(root_ / "a", "--start 20200101000000Z --end 20210101000000Z old=tracker"), "");
+    ASSERT_EQ(MakeCredentials(root_ / "a", "lost=tracker"), "");
+    ASSERT_EQ(MakeCredentials(root_ / "a", "--revoke lost"), "");
   }
   static void TearDownTestSuite() { fs::remove_all(root_); }
 
@@ -90,6 +92,30 @@ TEST_F(SecurityFilesTest, RefusesAnExpiredCertificate) {
   const std::string why = Refusal(Files("a", "old"), 7);
   EXPECT_NE(why.find((root_ / "a/identities/old/cert.pem").string()), std::string::npos) << why;
   EXPECT_NE(why.find("certificate expired on Jan  1 00:00:00 2021 GMT"), std::string::npos) << why;
+}
+
+TEST_F(SecurityFilesTest, RefusesARevokedCertificate) {
+  const SecurityFiles f = Files("a", "lost");
+  ASSERT_FALSE(f.crl.empty());
+  const std::string why = Refusal(f, 7);
+  EXPECT_NE(why.find(f.certificate + ": certificate not accepted by the identity CA " +
+                     f.identity_ca + " (certificate revoked)"),
+            std::string::npos)
+      << why;
+  bool passed_to_fast_dds = false;
+  for (const auto& [name, value] : SecurityProperties(f)) {
+    passed_to_fast_dds |= name == "dds.sec.auth.builtin.PKI-DH.identity_crl" && value == "file://" + f.crl;
+  }
+  EXPECT_TRUE(passed_to_fast_dds);
+}
+
+TEST_F(SecurityFilesTest, RefusesARevocationListOfAnotherCa) {
+  const SecurityFiles f = Tampered("tracker", [](const fs::path& copy) {
+    fs::copy_file(root_ / "b/crl.pem", copy / "crl.pem", fs::copy_options::overwrite_existing);
+  });
+  const std::string why = Refusal(f, 7);
+  EXPECT_NE(why.find(f.crl + ": revocation list not signed by the identity CA"), std::string::npos)
+      << why;
 }
 
 TEST_F(SecurityFilesTest, RefusesPermissionsSignedByAnotherCa) {

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # System tests of DDS Security (deploy/security_setup.sh, --security DIR). One mode per ctest:
-#   refuse     an expired certificate, permissions signed by another CA, a missing identity
+#   refuse     an expired or revoked certificate, permissions signed by another CA, a missing identity
 #              and an identity whose grant lacks the process's topics: each process exits
 #              2 at start-up, naming the file and the reason, before it joins the domain
 #   intruders  a secure io_bridge holding its initial state; a participant without
@@ -48,10 +48,15 @@ refuse)
   "$repo/deploy/security_setup.sh" "$out/other" io_bridge=io_bridge > /dev/null
   "$repo/deploy/security_setup.sh" "$sec" --start 20200101000000Z --end 20210101000000Z \
     old=io_bridge > /dev/null
+  # An identity revoked after it was made (a lost machine's).
+  "$repo/deploy/security_setup.sh" "$sec" lost=io_bridge > /dev/null
+  "$repo/deploy/security_setup.sh" "$sec" --revoke lost > /dev/null
   cp "$out/other/identities/io_bridge/permissions.p7s" "$sec/identities/io_bridge/permissions.p7s"
   io=("$bin/io_bridge" --config "$repo/deploy/io_bridge.pbtxt" --domain "$domain" --security "$sec")
   expect_refusal expired "$sec/identities/old/cert.pem: certificate expired on Jan  1 00:00:00 2021 GMT" \
     "${io[@]}" --identity old
+  expect_refusal revoked "$sec/identities/lost/cert.pem: certificate not accepted by the identity CA $sec/ca.pem (certificate revoked)" \
+    "${io[@]}" --identity lost
   expect_refusal other_ca "$sec/identities/io_bridge/permissions.p7s: signature not made by the permissions CA $sec/ca.pem" \
     "${io[@]}"
   expect_refusal missing "$sec/identities/io_bridge_2: no such identity directory" \

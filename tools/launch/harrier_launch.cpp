@@ -713,7 +713,14 @@ int Run(const NodeOptions& node, const Flags& flags, int argc, char** argv) {
     return Fly(node, LoadPlan(node, flags), flags);
   }
   deploy::Deployment d = deploy::LoadDeployment(flags.deployment);
-  if (!node.security_dir.empty()) d.security_dir = std::filesystem::absolute(node.security_dir);
+  if (!node.security_dir.empty()) {
+    if (d.spec.discovery().mode() == config::Discovery::DISCOVERY_SERVER) {
+      throw config::ConfigError("invalid configuration:\n" + flags.deployment +
+                                ": --security needs discovery { mode: INITIAL_PEERS } (the "
+                                "discovery servers run without DDS Security)\n");
+    }
+    d.security_dir = std::filesystem::absolute(node.security_dir);
+  }
   const std::string run_dir =
       flags.run_dir.empty() ? "/tmp/harrier-" + std::to_string(d.spec.domain()) : flags.run_dir;
   if (!flags.host.empty()) {

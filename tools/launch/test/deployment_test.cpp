@@ -78,6 +78,8 @@ TEST(DeploymentTest, RefusesEachBadKindWithItsLocation) {
        "d.pbtxt:2:18: field 'host[1].address': 'b.example' is not an IPv4 address (a.b.c.d)"},
       {Replace(base, "kind: ON_FAILURE ", ""),
        "d.pbtxt:7:21: field 'process[1].restart.restart_config': needs kind: ON_FAILURE"},
+      {base + "security_dir: 'sec'\n",
+       "d.pbtxt:8:1: field 'security_dir': secure deployments use discovery { mode: INITIAL_PEERS }"},
   };
   for (const auto& c : kCases) {
     const std::string e = ErrorOf(c.text);
@@ -114,6 +116,23 @@ TEST(DeploymentTest, ProcessCommandTakesTheRestartConfigOnlyWhenRestarted) {
   EXPECT_EQ(first[2], d.dir + "/p.pbtxt");
   EXPECT_EQ(again[2], d.dir + "/q.pbtxt");
   EXPECT_NE(std::find(first.begin(), first.end(), "7"), first.end());  // the domain
+}
+
+TEST(DeploymentTest, SecurityDirReachesEveryProcessResolved) {
+  const std::string text = Replace(kBase, " server { host: 'b' port: 11811 }", "");
+  const Deployment plain =
+      LoadDeployment(WriteTemp(Replace(text, "DISCOVERY_SERVER", "INITIAL_PEERS")));
+  const auto plain_argv = ProcessCommand(plain, *plain.ProcessesOn("a")[0], "/bin", "/x.xml", false);
+  EXPECT_EQ(std::find(plain_argv.begin(), plain_argv.end(), "--security"), plain_argv.end());
+  const Deployment d = LoadDeployment(
+      WriteTemp(Replace(text, "DISCOVERY_SERVER", "INITIAL_PEERS") + "security_dir: 'sec'\n"));
+  EXPECT_EQ(d.security_dir, d.dir + "/sec");
+  for (const char* host : {"a", "b"}) {
+    const auto argv = ProcessCommand(d, *d.ProcessesOn(host)[0], "/bin", "/x.xml", true);
+    const auto at = std::find(argv.begin(), argv.end(), "--security");
+    ASSERT_NE(at, argv.end()) << host;
+    EXPECT_EQ(*(at + 1), d.dir + "/sec");
+  }
 }
 
 TEST(DeploymentTest, ProfilesCarryTheDiscoveryOfEachMode) {

@@ -23,11 +23,13 @@ class SecurityError : public std::invalid_argument {
 
 /// The files of one identity in a security directory DIR:
 ///   DIR/ca.pem                                  identity and permissions CA
+///   DIR/crl.pem                                 the CA's revocation list (optional)
 ///   DIR/governance.p7s                          the domain's rules, signed by the CA
 ///   DIR/identities/NAME/{cert.pem,key.pem,permissions.p7s}
 struct SecurityFiles {
   std::string identity;  // NAME
   std::string identity_ca;
+  std::string crl;  // empty when DIR has none
   std::string permissions_ca;
   std::string governance;
   std::string certificate;
@@ -35,7 +37,7 @@ struct SecurityFiles {
   std::string permissions;
 };
 
-/// The files of `identity` under `dir` (made absolute); nothing is read.
+/// The files of `identity` under `dir` (made absolute); only crl.pem's existence is looked at.
 SecurityFiles SecurityFilesFor(const std::string& dir, const std::string& identity);
 
 /// What a check found, for the start-up log.
@@ -46,7 +48,7 @@ struct SecuritySummary {
 
 /// Everything Fast DDS will need for `domain_id` at `now`, in the order it would fail:
 /// every file readable; the certificate parses, is within its validity and was signed by
-/// the identity CA; the key is the certificate's; governance and permissions carry a valid
+/// the identity CA and not revoked by the CRL; the key is the certificate's; governance and permissions carry a valid
 /// S/MIME signature of the permissions CA; the governance has a rule for the domain; the
 /// permissions have a grant for the certificate's subject, valid at `now`, with a rule for
 /// the domain. Throws SecurityError naming the file and the reason.
