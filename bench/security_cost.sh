@@ -6,11 +6,13 @@
 # command (discovery and, in secure mode, authentication included). Prints a table and
 # writes JSON.
 # Usage: bench/security_cost.sh BIN_DIR [N=3] [LAUNCH_FILE=deploy/mpc.launch.pbtxt]
-#        [DURATION_S=20] [OUT_JSON=security_cost.json]
+#        [DURATION_S=25] [OUT_JSON=security_cost.json]
+# A run whose plant never went live (no command reached it) is counted apart and left out
+# of the medians.
 set -euo pipefail
 bin="$1"; n="${2:-3}"
 repo="$(cd "$(dirname "$0")/.." && pwd)"
-file="${3:-$repo/deploy/mpc.launch.pbtxt}"; duration="${4:-20}"; json="${5:-security_cost.json}"
+file="${3:-$repo/deploy/mpc.launch.pbtxt}"; duration="${4:-25}"; json="${5:-security_cost.json}"
 work="$(mktemp -d)"
 "$repo/deploy/security_setup.sh" "$work/credentials" > /dev/null
 domain=$(( 100 + RANDOM % 100 ))
@@ -31,11 +33,13 @@ hops = ["measurement_to_state", "state_to_command", "command_delivery", "measure
 result = {}
 for kind in ("plain", "secure"):
     runs = [json.load(open(f"{work}/{kind}-{i}.json")) for i in range(1, n + 1)]
+    not_live = sum(s["latency"]["measurement_to_command"]["samples"] == 0 for s in runs)
+    runs = [s for s in runs if s["latency"]["measurement_to_command"]["samples"] > 0]
     live = []
     for i in range(1, n + 1):
         m = re.search(r"plant live after ([0-9.]+) s", open(f"{work}/{kind}-{i}.txt").read())
         if m: live.append(float(m.group(1)))
-    r = {"runs": n, "hover_check_pass": sum(bool(s["hover_check"]["pass"]) for s in runs),
+    r = {"runs": n, "not_live": not_live, "hover_check_pass": sum(bool(s["hover_check"]["pass"]) for s in runs),
          "startup_s_median": statistics.median(live) if live else None, "hops": {}, "cpu_percent": {}}
     for h in hops:
         r["hops"][h] = {q: statistics.median(s["latency"][h][q] for s in runs) for q in ("p50_ms", "p99_ms")}
@@ -51,7 +55,10 @@ for h in hops:
 print(f"\n{'process':24} {'plain cpu %':>11} {'secure cpu %':>13}")
 for proc in p["cpu_percent"]:
     print(f"{proc:24} {p['cpu_percent'][proc]:11.1f} {s['cpu_percent'].get(proc, float('nan')):13.1f}")
-print(f"\nstart-up to the first command: plain {p['startup_s_median']} s, secure {s['startup_s_median']} s (median)")
-print(f"hover checks passed: plain {p['hover_check_pass']}/{n}, secure {s['hover_check_pass']}/{n}")
+fmt = lambda v: "none" if v is None else f"{v:.2f}"
+print(f"\nstart-up to the first command (median): plain {fmt(p['startup_s_median'])} s, "
+      f"secure {fmt(s['startup_s_median'])} s")
+print(f"hover checks passed: plain {p['hover_check_pass']}/{n}, secure {s['hover_check_pass']}/{n}; "
+      f"plant never live: plain {p['not_live']}, secure {s['not_live']}")
 PY
 rm -rf "$work"

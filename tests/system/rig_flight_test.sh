@@ -13,7 +13,7 @@
 #   capture  the flight with a known mission target, plain and then with DDS Security
 #            (deploy/security_setup.sh): a packet capture on the switch (tcpdump) holds the
 #            target's bytes in plain mode and not in secure mode, and the secure flight
-#            discovers everything.
+#            discovers everything and passes its hover check.
 # Usage: rig_flight_test.sh BIN_DIR REPO_DIR OUT_DIR [control|peers|servers|clocks|rejoin|capture ...]
 # RIG_DEPLOY_DIR: the process configs of the rejoin mode (default REPO_DIR/deploy).
 set -euo pipefail
@@ -131,11 +131,17 @@ EOF
           > "$out/tcpdump_$kind.log" 2>&1 &
         dump=$!
         sleep 1
-        rc=$(fly "capture_$kind" "$out/capture_$kind.pbtxt" --duration 10)
+        # The plain flight only for its traffic (10 s, short of the hover check: exit 3 is
+        # a flight too); the secure one in full, its hover check passed.
+        if [ "$kind" = plain ]; then
+          rc=$(fly "capture_$kind" "$out/capture_$kind.pbtxt" --duration 10)
+        else
+          rc=$(fly "capture_$kind" "$out/capture_$kind.pbtxt")
+        fi
         kill -INT $dump; wait $dump || true
         grep -E "full discovery|hover check" "$out/capture_$kind.txt" || true
-        # The hover check needs more than 10 s after the target: exit 3 is a flight too.
-        [ "$rc" = 0 ] || [ "$rc" = 3 ] || { tail -30 "$out/capture_$kind.txt"; fail "capture $kind: exit $rc"; }
+        [ "$rc" = 0 ] || { [ "$kind" = plain ] && [ "$rc" = 3 ]; } ||
+          { tail -30 "$out/capture_$kind.txt"; fail "capture $kind: exit $rc"; }
       done
       python3 - "$out" <<'EOF'
 import json, os, struct, sys

@@ -7,7 +7,8 @@
 #              credentials discovers no endpoint, receives nothing, and its commands reach
 #              no reader; the console's identity (valid, no grant to write command) has its
 #              command writer refused by Fast DDS; io_bridge accepts 0 commands throughout
-#   hover      the secure hover demo passes its hover check
+#   hover      the hover demo plain and then secure: both pass their hover check; latency
+#              per hop and CPU per process side by side (reported, not asserted)
 #   mpc        the secure 6 m receding horizon maneuver (both planners) passes its check
 #   record     a secure stack recorded, the file replayed by the replayer identity into a
 #              secure replay domain and recorded there again, sample for sample; the
@@ -40,6 +41,10 @@ fly() {  # fly NAME LAUNCH_FILE [ARGS...]: a secure flight; exit code checked by
   local name="$1" file="$2"; shift 2
   (cd "$out" && timeout 150 "$bin/harrier_launch" --config "$file" --domain "$domain" \
      --security "$sec" --summary-json "$out/$name.json" "$@" > "$out/$name.txt" 2>&1)
+}
+fly_plain() {  # fly_plain NAME LAUNCH_FILE: the same flight without DDS Security
+  (cd "$out" && timeout 150 "$bin/harrier_launch" --config "$2" --domain "$domain" \
+     --summary-json "$out/$1.json" > "$out/$1.txt" 2>&1)
 }
 
 case "$mode" in
@@ -112,10 +117,27 @@ EOF
 hover|mpc)
   file="$repo/deploy/demo.launch.pbtxt"
   [ "$mode" = mpc ] && file="$repo/deploy/mpc.launch.pbtxt"
+  if [ "$mode" = hover ]; then
+    rc=0; fly_plain plain "$file" || rc=$?
+    [ "$rc" = 0 ] || { tail -20 "$out/plain.txt"; fail "plain $mode: exit $rc"; }
+  fi
   rc=0; fly "$mode" "$file" || rc=$?
-  grep -E "hover check|->|^cpu" "$out/$mode.txt"
+  grep -E "hover check" "$out/$mode.txt"
   [ "$rc" = 0 ] || { tail -20 "$out/$mode.txt"; fail "$mode: exit $rc"; }
   [ "$(grep -c "DDS Security on" "$out/$mode.txt")" -ge 4 ] || fail "$mode: not every process secure"
+  python3 - "$out" "$mode" <<'EOF'
+import json, os, sys
+o, mode = sys.argv[1], sys.argv[2]
+runs = [("secure", json.load(open(os.path.join(o, mode + ".json"))))]
+if os.path.exists(os.path.join(o, "plain.json")):
+    runs.insert(0, ("plain", json.load(open(os.path.join(o, "plain.json")))))
+print(f"{'hop [ms]':24}" + "".join(f"{k + ' p50':>12}{k + ' p99':>12}" for k, _ in runs))
+for hop in runs[0][1]["latency"]:
+    print(f"{hop:24}" + "".join(f"{s['latency'][hop]['p50_ms']:12.3f}{s['latency'][hop]['p99_ms']:12.3f}" for _, s in runs))
+print(f"{'cpu [% of a core]':24}" + "".join(f"{k:>12}" for k, _ in runs))
+for proc in runs[-1][1]["cpu"]:
+    print(f"{proc:24}" + "".join(f"{s['cpu'].get(proc, {}).get('percent', float('nan')):12.1f}" for _, s in runs))
+EOF
   echo "ok: secure $mode flight, hover check $(json "$out/$mode.json" 'd["hover_check"]["pass"]')"
   ;;
 record)
