@@ -24,7 +24,7 @@
 #   estimator  publishes state; subscribes measurement, command, customization
 #   planner    publishes trajectory, planner_status; subscribes state, mission, customization
 #   tracker    publishes command; subscribes state, trajectory, mission, customization
-#   console    publishes mission, customization, clock_ping; subscribes planner_status, clock_pong
+#   console    publishes mission, customization; subscribes planner_status
 #   launch     the launcher's monitor: publishes mission, clock_ping; subscribes truth,
 #              state, command, trajectory, planner_status, clock_pong
 #   latency    harrier_latency: publishes clock_ping; subscribes what launch does
@@ -99,7 +99,7 @@ role_topics() {
     estimator) echo "state|measurement command customization" ;;
     planner)   echo "trajectory planner_status|state mission customization" ;;
     tracker)   echo "command|state trajectory mission customization" ;;
-    console)   echo "mission customization clock_ping|planner_status clock_pong" ;;
+    console)   echo "mission customization|planner_status" ;;
     launch)    echo "mission clock_ping|truth state command trajectory planner_status clock_pong" ;;
     latency)   echo "clock_ping|truth state command trajectory planner_status clock_pong" ;;
     clock)     echo "clock_pong|clock_ping" ;;
