@@ -31,7 +31,6 @@
 #   clock      a host launcher's clock responder: publishes clock_pong; subscribes clock_ping
 #   recorder   subscribes every harrier/ topic (flight and replay domains), publishes nothing
 #   replayer   publishes the recorded topics, in the replay domains only
-#   none       a valid identity with no grant at all (tests)
 #
 # Options:
 #   --hosts "H1 H2 ..."       also a clock_H identity (role clock) per deployment host
@@ -105,7 +104,6 @@ role_topics() {
     clock)     echo "clock_pong|clock_ping" ;;
     recorder)  echo "|*" ;;
     replayer)  echo "$recorded|" ;;
-    none)      echo "|" ;;
     *) return 1 ;;
   esac
 }
@@ -238,7 +236,6 @@ for p in "${pairs[@]}"; do
   pub="${topics%%|*}"; sub="${topics#*|}"
   rules=""
   case "$role" in
-    none) ;;
     replayer) rules="$(rule_xml "$replay" "$pub" "$sub")" ;;
     recorder) rules="$(rule_xml "$flight" "" "$sub")
 $(rule_xml "$replay" "" "$sub")" ;;
