@@ -63,7 +63,8 @@ void UseUnicastDiscovery(fdds::DomainParticipantQos* qos) {
     builtin.metatrafficUnicastLocatorList.push_back(loopback);
     builtin.initialPeersList.push_back(loopback);
     for (auto& transport : qos->transport().user_transports) {
-      auto udp = std::dynamic_pointer_cast<eprosima::fastdds::rtps::UDPv4TransportDescriptor>(transport);
+      using Udp = eprosima::fastdds::rtps::UDPv4TransportDescriptor;
+      auto udp = std::dynamic_pointer_cast<Udp>(transport);
       if (udp) udp->maxInitialPeersRange = std::max<uint32_t>(udp->maxInitialPeersRange, 32);
     }
   } else {

@@ -135,8 +135,8 @@ std::string SignedContent(const std::string& path, const std::string& ca_path, X
   Store store = StoreOf(ca, now);
   Bio out(BIO_new(BIO_s_mem()));
   if (PKCS7_verify(p7.get(), nullptr, store.get(), content.get(), out.get(), PKCS7_TEXT) != 1) {
-    Refuse(path, "signature not made by the permissions CA " + ca_path + " (" +
-                     OpenSslError() + ")");
+    Refuse(path,
+           "signature not made by the permissions CA " + ca_path + " (" + OpenSslError() + ")");
   }
   char* data = nullptr;
   const long n = BIO_get_mem_data(out.get(), &data);
@@ -201,21 +201,28 @@ void CheckPermissions(const SecurityFiles& f, X509* ca, const std::string& subje
   for (auto* g = permissions->FirstChildElement("grant"); g != nullptr;
        g = g->NextSiblingElement("grant")) {
     if (Text(g->FirstChildElement("subject_name")) != subject) continue;
-    const std::string grant = std::string("grant '") + (g->Attribute("name") ? g->Attribute("name") : "") + "'";
+    const std::string grant =
+        std::string("grant '") + (g->Attribute("name") ? g->Attribute("name") : "") + "'";
     const auto* validity = g->FirstChildElement("validity");
-    const std::time_t from = IsoTime(Text(validity ? validity->FirstChildElement("not_before") : nullptr));
-    const std::time_t to = IsoTime(Text(validity ? validity->FirstChildElement("not_after") : nullptr));
+    const std::time_t from =
+        IsoTime(Text(validity ? validity->FirstChildElement("not_before") : nullptr));
+    const std::time_t to =
+        IsoTime(Text(validity ? validity->FirstChildElement("not_after") : nullptr));
     if (from < 0 || to < 0) Refuse(f.permissions, grant + ": no valid <validity> dates");
-    if (now < from) Refuse(f.permissions, grant + " is not valid before " + Text(validity->FirstChildElement("not_before")) + " UTC");
-    if (now > to) Refuse(f.permissions, grant + " expired on " + Text(validity->FirstChildElement("not_after")) + " UTC");
+    if (now < from)
+      Refuse(f.permissions, grant + " is not valid before " +
+                                Text(validity->FirstChildElement("not_before")) + " UTC");
+    if (now > to)
+      Refuse(f.permissions,
+             grant + " expired on " + Text(validity->FirstChildElement("not_after")) + " UTC");
     for (auto* r = g->FirstChildElement("allow_rule"); r != nullptr;
          r = r->NextSiblingElement("allow_rule")) {
       if (DomainsHold(r->FirstChildElement("domains"), domain_id)) return;
     }
     Refuse(f.permissions, grant + " allows nothing on domain " + std::to_string(domain_id));
   }
-  Refuse(f.permissions, "no grant for the certificate's subject '" + subject + "' (" +
-                            f.certificate + ")");
+  Refuse(f.permissions,
+         "no grant for the certificate's subject '" + subject + "' (" + f.certificate + ")");
 }
 
 }  // namespace

@@ -1,5 +1,7 @@
 // The credential checks a secure process runs before it joins a domain, on credentials
 // made by deploy/security_setup.sh.
+#include "harrier/services/security.hpp"
+
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -8,8 +10,6 @@
 #include <fstream>
 #include <sstream>
 #include <string>
-
-#include "harrier/services/security.hpp"
 
 namespace harrier::services {
 namespace {
@@ -48,9 +48,12 @@ class SecurityFilesTest : public ::testing::Test {
     root_ = fs::temp_directory_path() / ("harrier_security_test_" + std::to_string(getpid()));
     fs::remove_all(root_);
     // Two deployments with CAs of their own, and an identity whose certificate expired.
-    ASSERT_EQ(MakeCredentials(root_ / "a", "tracker=tracker console=console replayer=replayer"), "");
+    ASSERT_EQ(MakeCredentials(root_ / "a", "tracker=tracker console=console replayer=replayer"),
+              "");
     ASSERT_EQ(MakeCredentials(root_ / "b", "tracker=tracker"), "");
-    ASSERT_EQ(MakeCredentials(root_ / "a", "--start 20200101000000Z --end 20210101000000Z old=tracker"), "");
+    ASSERT_EQ(
+        MakeCredentials(root_ / "a", "--start 20200101000000Z --end 20210101000000Z old=tracker"),
+        "");
     ASSERT_EQ(MakeCredentials(root_ / "a", "lost=tracker"), "");
     ASSERT_EQ(MakeCredentials(root_ / "a", "--revoke lost"), "");
   }
@@ -104,7 +107,8 @@ TEST_F(SecurityFilesTest, RefusesARevokedCertificate) {
       << why;
   bool passed_to_fast_dds = false;
   for (const auto& [name, value] : SecurityProperties(f)) {
-    passed_to_fast_dds |= name == "dds.sec.auth.builtin.PKI-DH.identity_crl" && value == "file://" + f.crl;
+    passed_to_fast_dds |=
+        name == "dds.sec.auth.builtin.PKI-DH.identity_crl" && value == "file://" + f.crl;
   }
   EXPECT_TRUE(passed_to_fast_dds);
 }
@@ -121,12 +125,13 @@ TEST_F(SecurityFilesTest, RefusesARevocationListOfAnotherCa) {
 TEST_F(SecurityFilesTest, RefusesPermissionsSignedByAnotherCa) {
   const SecurityFiles f = Tampered("tracker", [](const fs::path& copy) {
     fs::copy_file(root_ / "b/identities/tracker/permissions.p7s",
-                  copy / "identities/tracker/permissions.p7s", fs::copy_options::overwrite_existing);
+                  copy / "identities/tracker/permissions.p7s",
+                  fs::copy_options::overwrite_existing);
   });
   const std::string why = Refusal(f, 7);
-  EXPECT_NE(why.find(f.permissions + ": signature not made by the permissions CA " +
-                     f.permissions_ca),
-            std::string::npos)
+  EXPECT_NE(
+      why.find(f.permissions + ": signature not made by the permissions CA " + f.permissions_ca),
+      std::string::npos)
       << why;
 }
 
@@ -149,7 +154,8 @@ TEST_F(SecurityFilesTest, RefusesAKeyThatIsNotTheCertificates) {
                   fs::copy_options::overwrite_existing);
   });
   const std::string why = Refusal(f, 7);
-  EXPECT_NE(why.find(f.private_key + ": not the key of " + f.certificate), std::string::npos) << why;
+  EXPECT_NE(why.find(f.private_key + ": not the key of " + f.certificate), std::string::npos)
+      << why;
 }
 
 TEST_F(SecurityFilesTest, RefusesAnEditedPermissionsDocument) {
@@ -171,7 +177,8 @@ TEST_F(SecurityFilesTest, RefusesAGrantForAnotherSubject) {
   // A validly signed document, but the tracker's grant given to the console.
   const SecurityFiles f = Tampered("console", [](const fs::path& copy) {
     fs::copy_file(copy / "identities/tracker/permissions.p7s",
-                  copy / "identities/console/permissions.p7s", fs::copy_options::overwrite_existing);
+                  copy / "identities/console/permissions.p7s",
+                  fs::copy_options::overwrite_existing);
   });
   const std::string why = Refusal(f, 7);
   EXPECT_NE(why.find(f.permissions +
@@ -194,8 +201,7 @@ TEST_F(SecurityFilesTest, RefusesAnUnreadableFile) {
   const SecurityFiles f =
       Tampered("tracker", [](const fs::path& copy) { fs::remove(copy / "governance.p7s"); });
   const std::string why = Refusal(f, 7);
-  EXPECT_NE(why.find(f.governance + ": cannot read (No such file or directory)"),
-            std::string::npos)
+  EXPECT_NE(why.find(f.governance + ": cannot read (No such file or directory)"), std::string::npos)
       << why;
 }
 

@@ -4,7 +4,6 @@
 // --command-rate whether it could write commands (its writer refused, or created and
 // matched by how many readers). The audit of a secure deployment: an outsider must see
 // nothing, and an identity without the grant must not get a command writer.
-#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -12,6 +11,7 @@
 #include <atomic>
 #include <chrono>
 #include <cstdio>
+#include <fastdds/dds/domain/DomainParticipantListener.hpp>
 #include <memory>
 #include <set>
 #include <thread>
@@ -52,7 +52,8 @@ class Discovered : public fdds::DomainParticipantListener {
       participants_.insert(info.info.m_participantName.to_string());
     }
   }
-  void on_subscriber_discovery(fdds::DomainParticipant*, rtps::ReaderDiscoveryInfo&& info) override {
+  void on_subscriber_discovery(fdds::DomainParticipant*,
+                               rtps::ReaderDiscoveryInfo&& info) override {
     if (info.status == rtps::ReaderDiscoveryInfo::DISCOVERED_READER &&
         !IsSelf(info.info.guid().guidPrefix)) {
       ++readers_;
@@ -90,9 +91,9 @@ struct Options {
 
 // A reader of one topic that only counts; truth also keeps io_bridge's accepted count.
 template <typename PubSubT>
-std::unique_ptr<hs::Reader<PubSubT>> Counting(hs::Participant& p, const char* topic,
-                                              const char* profile, std::atomic<uint64_t>* count,
-                                              std::function<void(const typename PubSubT::type&)> also = nullptr) {
+std::unique_ptr<hs::Reader<PubSubT>> Counting(
+    hs::Participant& p, const char* topic, const char* profile, std::atomic<uint64_t>* count,
+    std::function<void(const typename PubSubT::type&)> also = nullptr) {
   hs::ReaderCallbacks<typename PubSubT::type> callbacks;
   callbacks.on_sample = [count, also](const typename PubSubT::type& m, const hs::ReceivedInfo&) {
     count->fetch_add(1);
@@ -110,9 +111,9 @@ int Probe(const hs::NodeOptions& node, const Options& o) {
 
   // Readers first: they may be refused in secure mode, which is reported, not fatal.
   std::map<std::string, std::atomic<uint64_t>> received;
-  for (const char* t : {topics::kMeasurement, topics::kTruth, topics::kCommand, topics::kState,
-                        topics::kMission, topics::kTrajectory, topics::kPlannerStatus,
-                        topics::kCustomization}) {
+  for (const char* t :
+       {topics::kMeasurement, topics::kTruth, topics::kCommand, topics::kState, topics::kMission,
+        topics::kTrajectory, topics::kPlannerStatus, topics::kCustomization}) {
     received[t] = 0;
   }
   std::atomic<uint64_t> max_accepted{0};
@@ -125,25 +126,51 @@ int Probe(const hs::NodeOptions& node, const Options& o) {
       refused.push_back(e.what());
     }
   };
-  open([&] { return Counting<msg::MeasurementPubSubType>(participant, topics::kMeasurement, topics::kMeasurementReader, &received[topics::kMeasurement]); });
   open([&] {
-    return Counting<msg::TruthPubSubType>(participant, topics::kTruth, topics::kTruthReader,
-                                          &received[topics::kTruth], [&](const msg::Truth& t) {
-                                            uint64_t seen = max_accepted.load();
-                                            while (t.commands_received() > seen &&
-                                                   !max_accepted.compare_exchange_weak(seen, t.commands_received())) {
-                                            }
-                                          });
+    return Counting<msg::MeasurementPubSubType>(participant, topics::kMeasurement,
+                                                topics::kMeasurementReader,
+                                                &received[topics::kMeasurement]);
+  });
+  open([&] {
+    return Counting<msg::TruthPubSubType>(
+        participant, topics::kTruth, topics::kTruthReader, &received[topics::kTruth],
+        [&](const msg::Truth& t) {
+          uint64_t seen = max_accepted.load();
+          while (t.commands_received() > seen &&
+                 !max_accepted.compare_exchange_weak(seen, t.commands_received())) {
+          }
+        });
   });
   // Its own command reader would match its own writer.
   if (o.command_rate_hz <= 0) {
-    open([&] { return Counting<msg::CommandPubSubType>(participant, topics::kCommand, topics::kCommandReader, &received[topics::kCommand]); });
+    open([&] {
+      return Counting<msg::CommandPubSubType>(participant, topics::kCommand, topics::kCommandReader,
+                                              &received[topics::kCommand]);
+    });
   }
-  open([&] { return Counting<msg::StateEstimatePubSubType>(participant, topics::kState, topics::kStateReader, &received[topics::kState]); });
-  open([&] { return Counting<msg::MissionPubSubType>(participant, topics::kMission, topics::kMissionReader, &received[topics::kMission]); });
-  open([&] { return Counting<msg::TrajectoryPubSubType>(participant, topics::kTrajectory, topics::kTrajectoryReader, &received[topics::kTrajectory]); });
-  open([&] { return Counting<msg::PlannerStatusPubSubType>(participant, topics::kPlannerStatus, topics::kPlannerStatusReader, &received[topics::kPlannerStatus]); });
-  open([&] { return Counting<msg::CustomizationPubSubType>(participant, topics::kCustomization, topics::kCustomizationReader, &received[topics::kCustomization]); });
+  open([&] {
+    return Counting<msg::StateEstimatePubSubType>(participant, topics::kState, topics::kStateReader,
+                                                  &received[topics::kState]);
+  });
+  open([&] {
+    return Counting<msg::MissionPubSubType>(participant, topics::kMission, topics::kMissionReader,
+                                            &received[topics::kMission]);
+  });
+  open([&] {
+    return Counting<msg::TrajectoryPubSubType>(participant, topics::kTrajectory,
+                                               topics::kTrajectoryReader,
+                                               &received[topics::kTrajectory]);
+  });
+  open([&] {
+    return Counting<msg::PlannerStatusPubSubType>(participant, topics::kPlannerStatus,
+                                                  topics::kPlannerStatusReader,
+                                                  &received[topics::kPlannerStatus]);
+  });
+  open([&] {
+    return Counting<msg::CustomizationPubSubType>(participant, topics::kCustomization,
+                                                  topics::kCustomizationReader,
+                                                  &received[topics::kCustomization]);
+  });
 
   std::unique_ptr<hs::Writer<msg::CommandPubSubType>> command_writer;
   std::string writer_refused;
@@ -189,18 +216,19 @@ int Probe(const hs::NodeOptions& node, const Options& o) {
   j["samples_received_total"] = total;
   j["readers_refused"] = refused;
   j["max_commands_accepted_seen"] = max_accepted.load();
-  j["command_writer"] = o.command_rate_hz <= 0   ? "not tried"
-                        : command_writer         ? "created"
-                                                 : "refused";
+  j["command_writer"] = o.command_rate_hz <= 0 ? "not tried"
+                        : command_writer       ? "created"
+                                               : "refused";
   j["command_writer_refusal"] = writer_refused;
   j["commands_written"] = written;
   j["command_readers_matched"] = max_matched;
-  std::printf("participants discovered %zu, writers %d, readers %d; samples received %llu; "
-              "readers refused %zu; command writer %s (%llu written, %d readers matched)\n",
-              discovered.participants().size(), discovered.writers(), discovered.readers(),
-              static_cast<unsigned long long>(total), refused.size(),
-              j["command_writer"].get<std::string>().c_str(),
-              static_cast<unsigned long long>(written), max_matched);
+  std::printf(
+      "participants discovered %zu, writers %d, readers %d; samples received %llu; "
+      "readers refused %zu; command writer %s (%llu written, %d readers matched)\n",
+      discovered.participants().size(), discovered.writers(), discovered.readers(),
+      static_cast<unsigned long long>(total), refused.size(),
+      j["command_writer"].get<std::string>().c_str(), static_cast<unsigned long long>(written),
+      max_matched);
   if (!o.json_path.empty()) harrier::config::WriteJsonFile(o.json_path, j);
   return hs::kExitOk;
 }
@@ -212,7 +240,8 @@ int main(int argc, char** argv) {
   return hs::RunNode(
       "probe", argc, argv, /*config_required=*/false,
       [&o](CLI::App& app) {
-        app.add_option("--duration", o.duration_s, "how long to listen [s]")->check(CLI::Range(0.1, 3600.0));
+        app.add_option("--duration", o.duration_s, "how long to listen [s]")
+            ->check(CLI::Range(0.1, 3600.0));
         app.add_option("--command-rate", o.command_rate_hz,
                        "also try to write commands at this rate [Hz] (0: no)")
             ->check(CLI::Range(0.0, 1000.0));

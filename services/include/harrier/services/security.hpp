@@ -42,16 +42,16 @@ SecurityFiles SecurityFilesFor(const std::string& dir, const std::string& identi
 
 /// What a check found, for the start-up log.
 struct SecuritySummary {
-  std::string subject;      // the certificate's subject, RFC 2253 (as in the grant)
-  std::string not_after;    // the certificate's end of validity
+  std::string subject;    // the certificate's subject, RFC 2253 (as in the grant)
+  std::string not_after;  // the certificate's end of validity
 };
 
 /// Everything Fast DDS will need for `domain_id` at `now`, in the order it would fail:
 /// every file readable; the certificate parses, is within its validity and was signed by
-/// the identity CA and not revoked by the CRL; the key is the certificate's; governance and permissions carry a valid
-/// S/MIME signature of the permissions CA; the governance has a rule for the domain; the
-/// permissions have a grant for the certificate's subject, valid at `now`, with a rule for
-/// the domain. Throws SecurityError naming the file and the reason.
+/// the identity CA and not revoked by the CRL; the key is the certificate's; governance and
+/// permissions carry a valid S/MIME signature of the permissions CA; the governance has a rule for
+/// the domain; the permissions have a grant for the certificate's subject, valid at `now`, with a
+/// rule for the domain. Throws SecurityError naming the file and the reason.
 SecuritySummary CheckSecurityFiles(const SecurityFiles& files, int domain_id,
                                    std::time_t now = std::time(nullptr));
 
