@@ -25,7 +25,8 @@
 #               forward flight (the first 25 s of the Fig. 5 stick profile: the fan reaches
 #               forward flight, the tracker never leaves the planners' trajectory, plots
 #               written) and the bad changes (each refused by both planners with its
-#               reason, the good ones applied, no owner change)
+#               reason, the good ones applied, no owner change); flown once more after a
+#               machine stall, as the experiment
 #   console     harrier_console typed at (its standard input) while the receding horizon
 #               stack flies: a good change applied by both planners, a bad one refused with
 #               its reason, a mistyped line reported and not sent
@@ -166,10 +167,10 @@ EOF
   ;;
 scenarios)
   domain=$(harrier_test_domain mpc_scenarios)
-  python3 "$repo/tools/scenarios/harrier_scenarios.py" --short --bin "$bin" --deploy "$repo/deploy" \
-    --out "$out/scenarios" --domain "$domain" forward_flight bad_changes
-  rc=$?
-  if [ $rc -eq 0 ]; then
+  # Both scenarios and their checks are one flight for the stall probe.
+  flight() {
+    python3 "$repo/tools/scenarios/harrier_scenarios.py" --short --bin "$bin" --deploy "$repo/deploy" \
+      --out "$out/scenarios" --domain "$domain" forward_flight bad_changes || return $?
     python3 - "$out/scenarios" <<'EOF'
 import json, os, sys
 out = sys.argv[1]
@@ -203,8 +204,9 @@ for n, v in sorted(versions.items()):
         for p, a in sorted(v["answers"].items())))
 assert b["owner_changes_after_first_change"] == 0, b["owner_changes_after_first_change"]
 EOF
-    rc=$?
-  fi
+  }
+  fly_with_stall_probe flight scenarios_jitter 45
+  rc=$?
   ;;
 console)
   domain=$(harrier_test_domain mpc_console)
