@@ -31,7 +31,8 @@ endif()
 if(HARRIER_BUILD_DDS)
   find_package(fastcdr REQUIRED)
   find_package(fastrtps REQUIRED)
-  # DDS Security: credentials checked before Fast DDS reads them (services/security.hpp).
+  # DDS Security: credentials checked before Fast DDS reads them (services/security.hpp);
+  # tinyxml2 also edits the deployments' QoS profiles (tools/launch).
   find_package(OpenSSL 3 REQUIRED)
   find_package(tinyxml2 REQUIRED)
   find_program(FASTDDSGEN fastddsgen REQUIRED)

@@ -63,20 +63,23 @@ X509Ptr ReadCertificate(const std::string& path) {
   return cert;
 }
 
+// What an OpenSSL memory BIO holds, as text.
+std::string BioText(BIO* bio) {
+  char* data = nullptr;
+  const long n = BIO_get_mem_data(bio, &data);
+  return std::string(data, static_cast<std::size_t>(n));
+}
+
 std::string Print(const ASN1_TIME* time) {
   Bio out(BIO_new(BIO_s_mem()));
   ASN1_TIME_print(out.get(), time);
-  char* data = nullptr;
-  const long n = BIO_get_mem_data(out.get(), &data);
-  return std::string(data, static_cast<std::size_t>(n));
+  return BioText(out.get());
 }
 
 std::string Rfc2253(const X509_NAME* name) {
   Bio out(BIO_new(BIO_s_mem()));
   X509_NAME_print_ex(out.get(), name, 0, XN_FLAG_RFC2253);
-  char* data = nullptr;
-  const long n = BIO_get_mem_data(out.get(), &data);
-  return std::string(data, static_cast<std::size_t>(n));
+  return BioText(out.get());
 }
 
 void CheckDates(const std::string& path, const X509* cert, std::time_t now) {
@@ -138,9 +141,7 @@ std::string SignedContent(const std::string& path, const std::string& ca_path, X
     Refuse(path,
            "signature not made by the permissions CA " + ca_path + " (" + OpenSslError() + ")");
   }
-  char* data = nullptr;
-  const long n = BIO_get_mem_data(out.get(), &data);
-  return std::string(data, static_cast<std::size_t>(n));
+  return BioText(out.get());
 }
 
 const char* Text(const tinyxml2::XMLElement* e) {

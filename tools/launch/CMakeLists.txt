@@ -23,17 +23,15 @@ target_link_libraries(harrier_probe PRIVATE harrier::services harrier::json CLI1
 # Deployments over several hosts: the description, its checks and what each host needs
 # (profiles, commands, systemd units). tinyxml2 edits the QoS profiles file; Fast DDS
 # itself parses XML with it.
-find_path(TINYXML2_INCLUDE_DIR tinyxml2.h REQUIRED)
-find_library(TINYXML2_LIBRARY tinyxml2 REQUIRED)
 harrier_proto(harrier_deployment_proto deployment.proto)
 target_link_libraries(harrier_deployment_proto PUBLIC harrier_launch_config_proto)
 add_library(harrier_deployment STATIC deployment.cpp)
 # topics.hpp (names only) for the expected endpoints: no DDS linked.
 target_include_directories(harrier_deployment PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
-                           PRIVATE ${TINYXML2_INCLUDE_DIR} ${PROJECT_SOURCE_DIR}/services/include)
+                           PRIVATE ${PROJECT_SOURCE_DIR}/services/include)
 target_compile_options(harrier_deployment PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_deployment PUBLIC harrier_deployment_proto harrier::config
-                      PRIVATE ${TINYXML2_LIBRARY})
+                      PRIVATE tinyxml2::tinyxml2)
 
 add_executable(harrier_deploy harrier_deploy.cpp)
 target_compile_options(harrier_deploy PRIVATE ${HARRIER_WARNINGS})
