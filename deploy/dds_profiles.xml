@@ -15,11 +15,18 @@
     <!-- UDPv4 only, no shared memory: a SIGSTOPped (hung) process's full shared-memory
          port stalled its peers' writers for the whole stop (measured: commands stopped
          for 1.09 s at io_bridge when a planner was stopped for 1 s); a full UDP socket
-         only drops that peer's datagrams. It also works unchanged across hosts. -->
+         only drops that peer's datagrams. It also works unchanged across hosts.
+         non_blocking_send: a send to a peer whose link is down (its ARP unresolved) queues
+         in the kernel against the socket's send buffer; once that is full a blocking
+         sendto waits until ARP gives up, seconds later, and the loop that published waits
+         with it (measured on the rig: io_bridge's 200 Hz loop froze 2.18 s, the tracker
+         never matched io_bridge again after a 2 s cut). Non-blocking, such a datagram is
+         dropped and reliability repairs it later. -->
     <transport_descriptors>
       <transport_descriptor>
         <transport_id>harrier_udp</transport_id>
         <type>UDPv4</type>
+        <non_blocking_send>true</non_blocking_send>
       </transport_descriptor>
     </transport_descriptors>
     <participant profile_name="harrier_participant" is_default_profile="true">

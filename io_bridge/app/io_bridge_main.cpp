@@ -1,7 +1,9 @@
 // io_bridge: the plant interface process. Backend "sim": the ducted
 // fan of paper eq. (20) integrated in real time; publishes encoder-like measurements and
-// ground truth, applies commands as they arrive, and the configured safe command when
-// they stop for longer than command_timeout_s.
+// ground truth and applies commands as they arrive. It is the last line of defence
+// (plant_loop.hpp): when commands stop for longer than command_timeout_s, or the tracker
+// releases control, a hover hold on its own measurements (hover_hold.hpp) keeps the
+// vehicle upright where it was; the open-loop safe command only when that estimate is gone.
 #include <spdlog/spdlog.h>
 
 #include <algorithm>
@@ -66,6 +68,25 @@ BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
   s.gate.safe_command = config::VectorOr<2>(
       c.safe_command_n(), model::InputVector(s.sim.fan.mg_eff_n, 0.0));
   if (c.has_hold_until_first_command()) s.gate.hold_until_first_command = c.hold_until_first_command();
+  const config::HoverHold& h = c.hover_hold();
+  if (!h.has_enabled() || h.enabled()) {
+    HoverHoldConfig hold;
+    hold.fan = s.sim.fan;
+    hold.q_diag = config::VectorOr<6>(h.q_diag(), hold.q_diag);
+    hold.r_diag = config::VectorOr<2>(h.r_diag(), hold.r_diag);
+    hold.u_min = s.sim.u_min;
+    hold.u_max = s.sim.u_max;
+    if (h.has_max_position_error_m()) hold.max_position_error_m = h.max_position_error_m();
+    hold.z_min_m = s.sim.z_min_m;
+    hold.z_max_m = s.sim.z_max_m;
+    if (h.has_z_margin_m()) hold.z_margin_m = h.z_margin_m();
+    if (h.has_measurement_timeout_s()) hold.measurement_timeout_s = h.measurement_timeout_s();
+    hold.ekf.position_sigma_m = std::max(hold.ekf.position_sigma_m, s.sim.position_noise_sigma_m);
+    hold.ekf.theta_sigma_rad = std::max(hold.ekf.theta_sigma_rad, s.sim.theta_noise_sigma_rad);
+    hold.ekf.u_min = s.sim.u_min;
+    hold.ekf.u_max = s.sim.u_max;
+    s.gate.hold = hold;
+  }
   s.min_readers = static_cast<int>(c.min_readers_before_start());
   if (s.sim.integration_rate_hz < s.measurement_rate_hz) {
     throw config::ConfigError("invalid configuration:\n" + path +
@@ -80,39 +101,61 @@ struct CommandInbox {
   std::mutex mutex;
   model::InputVector u = model::InputVector::Zero();
   int64_t last_rx_ns = 0;     // 0: none yet
+  bool released = false;      // the newest command was the tracker's release
   uint64_t accepted = 0;
-  uint64_t rejected = 0;
+  uint64_t rejected = 0;      // non-finite
+  uint64_t stale = 0;         // computed from too old a measurement
+  uint64_t releases = 0;
   int64_t max_gap_ns = 0;     // between accepted commands, once armed
+  int64_t max_age_ns = 0;     // ClassifyCommand's bound
   services::LogThrottle reject_log{1.0};
 };
 
 // What the loop reads of the inbox once per wake-up.
 struct InboxSnapshot {
-  model::InputVector u;
-  int64_t last_rx_ns = 0;
+  CommandGate::Received received;
   uint64_t accepted = 0;
   uint64_t rejected = 0;
+  uint64_t stale = 0;
+  uint64_t releases = 0;
   int64_t max_gap_ns = 0;
 };
 
 InboxSnapshot Read(CommandInbox* inbox) {
   std::lock_guard<std::mutex> lock(inbox->mutex);
-  return {inbox->u, inbox->last_rx_ns, inbox->accepted, inbox->rejected, inbox->max_gap_ns};
+  return {{inbox->last_rx_ns, inbox->u, inbox->released}, inbox->accepted, inbox->rejected,
+          inbox->stale, inbox->releases, inbox->max_gap_ns};
 }
 
-// Non-finite commands are refused and counted; the previous command stays.
+// Commands as ClassifyCommand sorts them: non-finite and stale ones are refused and counted
+// (the previous command stays), a release hands the plant to its hold at once.
 services::ReaderCallbacks<msg::Command> CommandCallbacks(CommandInbox* inbox) {
   services::ReaderCallbacks<msg::Command> callbacks;
   callbacks.on_sample = [inbox](const msg::Command& c, const services::ReceivedInfo& info) {
     const model::InputVector u = services::FromMsg(c);
     std::lock_guard<std::mutex> lock(inbox->mutex);
-    if (!u.allFinite()) {
-      ++inbox->rejected;
+    const CommandVerdict verdict =
+        ClassifyCommand(u, c.mode() == msg::CONTROL_MODE_WATCHDOG, c.measurement_stamp_ns(),
+                        info.receive_ns, inbox->max_age_ns);
+    if (verdict == CommandVerdict::kNonFinite || verdict == CommandVerdict::kStale) {
+      const bool stale = verdict == CommandVerdict::kStale;
+      ++(stale ? inbox->stale : inbox->rejected);
       uint64_t held = 0;
       if (inbox->reject_log.Allow(info.receive_ns, &held)) {
-        spdlog::warn("refused a non-finite command from '{}' ({} refused in all, {} not logged)",
-                     c.header().source(), inbox->rejected, held);
+        spdlog::warn("refused a {} command from '{}'{} ({} non-finite and {} stale refused in "
+                     "all, {} not logged)",
+                     ToString(verdict), c.header().source(),
+                     stale ? fmt::format(" (its measurement is {:.1f} ms old)",
+                                         1e-6 * static_cast<double>(info.receive_ns -
+                                                                    c.measurement_stamp_ns()))
+                           : std::string(),
+                     inbox->rejected, inbox->stale, held);
       }
+      return;
+    }
+    if (verdict == CommandVerdict::kRelease) {
+      inbox->releases += inbox->released ? 0 : 1;
+      inbox->released = true;
       return;
     }
     if (inbox->last_rx_ns != 0) {
@@ -120,21 +163,60 @@ services::ReaderCallbacks<msg::Command> CommandCallbacks(CommandInbox* inbox) {
     }
     inbox->u = u;
     inbox->last_rx_ns = info.receive_ns;
+    inbox->released = false;
     ++inbox->accepted;
   };
   return callbacks;
 }
 
-void LogGate(const CommandGate::Output& gated, const CommandGateConfig& gate) {
+void LogGate(const CommandGate::Output& gated, const CommandGate& gate,
+             const CommandGateConfig& config, const InboxSnapshot& commands) {
   if (gated.just_armed) spdlog::info("first command received: the plant is live");
-  if (gated.safe_changed == true) {
-    spdlog::warn("no command for {:.1f} ms (timeout {:.0f} ms): applying the safe command "
-                 "({:.2f}, {:.2f}) N",
-                 1e-6 * static_cast<double>(gated.silence_ns), gate.command_timeout_s * 1e3,
-                 gate.safe_command(0), gate.safe_command(1));
-  } else if (gated.safe_changed == false) {
-    spdlog::info("commands resumed: leaving the safe command");
+  if (!gated.changed_from) return;
+  const double silence_ms = 1e-6 * static_cast<double>(gated.silence_ns);
+  const std::string why =
+      commands.received.released
+          ? std::string("the tracker released control (its estimates stopped)")
+          : fmt::format("no command for {:.1f} ms (timeout {:.0f} ms)", silence_ms,
+                        config.command_timeout_s * 1e3);
+  switch (gated.rung) {
+    case Rung::kHold:
+      if (*gated.changed_from == Rung::kSafe) {
+        spdlog::warn("measurements usable again: hover hold at x {:.3f} m, z {:.3f} m",
+                     gate.hold()->hold_x_m(), gate.hold()->hold_z_m());
+      } else {
+        spdlog::warn("{}: hover hold at x {:.3f} m, z {:.3f} m on io_bridge's own estimate", why,
+                     gate.hold()->hold_x_m(), gate.hold()->hold_z_m());
+      }
+      break;
+    case Rung::kSafe:
+      spdlog::warn("{}{}: applying the open-loop safe command ({:.2f}, {:.2f}) N", why,
+                   gate.hold() != nullptr ? ", and no measurement fused recently enough to hold"
+                                          : "",
+                   config.safe_command(0), config.safe_command(1));
+      break;
+    case Rung::kCommand:
+      if (*gated.changed_from != Rung::kHeld) {
+        spdlog::info("commands resumed: leaving the {}", ToString(*gated.changed_from));
+      }
+      break;
+    case Rung::kHeld:
+      break;
   }
+}
+
+msg::PlantGuard ToMsg(Rung rung) {
+  switch (rung) {
+    case Rung::kCommand:
+      return msg::PLANT_GUARD_COMMAND;
+    case Rung::kHold:
+      return msg::PLANT_GUARD_HOLD;
+    case Rung::kSafe:
+      return msg::PLANT_GUARD_SAFE;
+    case Rung::kHeld:
+      break;
+  }
+  return msg::PLANT_GUARD_HELD;
 }
 
 // The plant's writers and the samples they send at each tick.
@@ -162,11 +244,13 @@ class PlantOutputs {
     return true;
   }
 
-  /// The samples due at `tick`, stamped sample_ns.
-  void Publish(int64_t tick, int64_t sample_ns, Simulator& sim, bool armed, bool safe_active,
+  /// The samples due at `tick`, stamped sample_ns; every measurement also goes to the gate.
+  void Publish(int64_t tick, int64_t sample_ns, Simulator& sim, CommandGate* gate,
                const InboxSnapshot& commands) {
     if (tick % measurement_every_ == 0) {
-      services::ToMsg(sim.Measure(), &measurement_);
+      const model::PositionVector y = sim.Measure();
+      gate->OnMeasurement(sim.time_s(), y);
+      services::ToMsg(y, &measurement_);
       measurement_.sample_time_ns(sample_ns);
       measurement_writer_.Publish(measurement_);
     }
@@ -175,11 +259,16 @@ class PlantOutputs {
       for (int i = 0; i < model::kStateDim; ++i) truth_.state()[i] = sim.truth()(i);
       truth_.applied_input()[0] = sim.applied()(0);
       truth_.applied_input()[1] = sim.applied()(1);
-      truth_.armed(armed);
-      truth_.safe_command_active(safe_active);
+      truth_.armed(gate->armed());
+      truth_.safe_command_active(gate->safe_active());
+      truth_.guard(ToMsg(gate->rung()));
       truth_.commands_received(commands.accepted);
       truth_.commands_rejected(commands.rejected);
+      truth_.commands_stale(commands.stale);
       truth_.max_command_gap_ns(commands.max_gap_ns);
+      const bool holding = gate->rung() == Rung::kHold;
+      truth_.hold_point()[0] = holding ? gate->hold()->hold_x_m() : std::nan("");
+      truth_.hold_point()[1] = holding ? gate->hold()->hold_z_m() : std::nan("");
       truth_writer_.Publish(truth_);
     }
   }
@@ -207,15 +296,20 @@ int Run(const services::NodeOptions& node) {
   const BridgeSettings settings = FromConfig(config, node.config_path);
   Simulator sim(settings.sim);  // validates the plant configuration
   CommandGate gate(settings.gate);
-  spdlog::info("sim backend: {:.0f} Hz RK4, measurements {:.0f} Hz, command timeout {:.0f} ms, "
-               "safe command ({:.2f}, {:.2f}) N",
+  spdlog::info("sim backend: {:.0f} Hz RK4, measurements {:.0f} Hz; commands stopped or released "
+               "for {:.0f} ms: {}; open-loop safe command ({:.2f}, {:.2f}) N{}",
                settings.sim.integration_rate_hz, settings.measurement_rate_hz,
-               settings.gate.command_timeout_s * 1e3, settings.gate.safe_command(0),
-               settings.gate.safe_command(1));
+               settings.gate.command_timeout_s * 1e3,
+               settings.gate.hold ? "hover hold on io_bridge's own estimate" : "safe command",
+               settings.gate.safe_command(0), settings.gate.safe_command(1),
+               settings.gate.hold ? fmt::format(" only after {:.0f} ms without a fused measurement",
+                                                settings.gate.hold->measurement_timeout_s * 1e3)
+                                  : std::string());
 
   services::Participant participant(services::MakeParticipantOptions(node));
   PlantOutputs outputs(participant, settings);
   CommandInbox inbox;
+  inbox.max_age_ns = static_cast<int64_t>(settings.gate.command_timeout_s * 1e9);
   services::Reader<msg::CommandPubSubType> command_reader(participant, topics::kCommand,
                                                           topics::kCommandReader,
                                                           CommandCallbacks(&inbox));
@@ -234,12 +328,12 @@ int Run(const services::NodeOptions& node) {
     // the commands' arrival just as much, and is not the tracker's silence.
     const int64_t lateness_ns = stepper.LatenessNs(SteadyNs());
     const InboxSnapshot commands = Read(&inbox);
-    const CommandGate::Output gated = gate.Update(now_ns, lateness_ns, commands.last_rx_ns, commands.u);
+    const CommandGate::Output gated = gate.Update(now_ns, lateness_ns, sim.time_s(), commands.received);
     if (gated.just_armed) {
       std::lock_guard<std::mutex> lock(inbox.mutex);
       inbox.max_gap_ns = 0;  // gaps count from arming on
     }
-    LogGate(gated, settings.gate);
+    LogGate(gated, gate, settings.gate, commands);
     if (gated.armed) sim.SetCommand(gated.command);
     const CatchUpStepper::Steps steps = stepper.Owed(SteadyNs());
     uint64_t held = 0;
@@ -253,17 +347,18 @@ int Run(const services::NodeOptions& node) {
       // Sample times are plant time on the wall-clock axis.
       const int64_t sample_ns = SToNs(static_cast<double>(stepper.tick()) * dt_s,
                                       epoch_ns + stepper.ScheduleShiftNs());
-      outputs.Publish(stepper.tick(), sample_ns, sim, gated.armed, gate.safe_active(), commands);
+      outputs.Publish(stepper.tick(), sample_ns, sim, &gate, commands);
     }
     std::this_thread::sleep_until(
         std::chrono::steady_clock::time_point(std::chrono::nanoseconds(stepper.NextWakeNs())));
   }
   const InboxSnapshot final_counts = Read(&inbox);
   spdlog::info("stopping after {:.1f} s: {} measurements and {} truth samples published, {} "
-               "commands accepted, {} refused, safe command entered {} times, {} stalls",
+               "commands accepted, {} non-finite and {} stale refused, {} releases; hover hold "
+               "entered {} times, safe command {} times; {} stalls",
                1e-9 * static_cast<double>(NowNs() - epoch_ns), outputs.measurements(),
-               outputs.truths(), final_counts.accepted, final_counts.rejected,
-               gate.safe_entries(), stepper.pauses());
+               outputs.truths(), final_counts.accepted, final_counts.rejected, final_counts.stale,
+               final_counts.releases, gate.hold_entries(), gate.safe_entries(), stepper.pauses());
   return services::kExitOk;
 }
 

@@ -41,7 +41,55 @@ std::string CommandGateConfig::Validate() const {
     return "command_timeout_s = " + std::to_string(command_timeout_s) + ": must be > 0";
   }
   if (!safe_command.allFinite()) return "safe_command: must be finite";
+  if (hold) {
+    const std::string error = hold->Validate();
+    if (!error.empty()) return "hold." + error;
+    // The ladder: the hold's estimate outlives a command timeout (hover_hold.hpp).
+    if (!(hold->measurement_timeout_s > command_timeout_s)) {
+      return "hold.measurement_timeout_s = " + std::to_string(hold->measurement_timeout_s) +
+             ": must be > command_timeout_s (" + std::to_string(command_timeout_s) + ")";
+    }
+  }
   return {};
+}
+
+const char* ToString(CommandVerdict verdict) {
+  switch (verdict) {
+    case CommandVerdict::kAccept:
+      return "accepted";
+    case CommandVerdict::kRelease:
+      return "release";
+    case CommandVerdict::kNonFinite:
+      return "non-finite";
+    case CommandVerdict::kStale:
+      return "stale";
+  }
+  return "unknown";
+}
+
+CommandVerdict ClassifyCommand(const model::InputVector& u, bool release,
+                               int64_t measurement_stamp_ns, int64_t receive_ns,
+                               int64_t max_age_ns) {
+  if (release) return CommandVerdict::kRelease;
+  if (!u.allFinite()) return CommandVerdict::kNonFinite;
+  if (measurement_stamp_ns > 0 && receive_ns - measurement_stamp_ns > max_age_ns) {
+    return CommandVerdict::kStale;
+  }
+  return CommandVerdict::kAccept;
+}
+
+const char* ToString(Rung rung) {
+  switch (rung) {
+    case Rung::kHeld:
+      return "held";
+    case Rung::kCommand:
+      return "command";
+    case Rung::kHold:
+      return "hover hold";
+    case Rung::kSafe:
+      return "safe command";
+  }
+  return "unknown";
 }
 
 CommandGate::CommandGate(const CommandGateConfig& config)
@@ -50,12 +98,17 @@ CommandGate::CommandGate(const CommandGateConfig& config)
       armed_(!config.hold_until_first_command) {
   const std::string error = config_.Validate();
   if (!error.empty()) throw std::invalid_argument("CommandGate(): config." + error);
+  if (config_.hold) hold_.emplace(*config_.hold);
 }
 
-CommandGate::Output CommandGate::Update(int64_t now_ns, int64_t lateness_ns, int64_t last_rx_ns,
-                                        const model::InputVector& received) {
+void CommandGate::OnMeasurement(double plant_t_s, const model::PositionVector& y) {
+  if (hold_) hold_->OnMeasurement(plant_t_s, y);
+}
+
+CommandGate::Output CommandGate::Update(int64_t now_ns, int64_t lateness_ns, double plant_t_s,
+                                        const Received& received) {
   Output out;
-  if (!armed_ && last_rx_ns != 0) {
+  if (!armed_ && received.last_rx_ns != 0) {
     armed_ = true;
     out.just_armed = true;
   }
@@ -64,14 +117,28 @@ CommandGate::Output CommandGate::Update(int64_t now_ns, int64_t lateness_ns, int
   // The chain (measurement -> estimate -> command) needs one round after a stall to catch
   // up, so a stall's length stays credited for one timeout after it.
   silence_.OnWakeUp(now_ns, lateness_ns);
-  const bool silent = silence_.Silent(now_ns, last_rx_ns, /*silent_before_first=*/true);
-  if (silent != safe_active_) {
-    safe_active_ = silent;
-    if (silent) ++safe_entries_;
-    out.safe_changed = silent;
-    out.silence_ns = now_ns - last_rx_ns;
+  const bool silent = received.released ||
+                      silence_.Silent(now_ns, received.last_rx_ns, /*silent_before_first=*/true);
+  Rung next = Rung::kCommand;
+  if (silent) {
+    next = Rung::kSafe;
+    if (hold_ && (rung_ == Rung::kHold || hold_->Engage(plant_t_s))) next = Rung::kHold;
   }
-  out.command = safe_active_ ? config_.safe_command : received;
+  std::optional<model::InputVector> held;
+  if (next == Rung::kHold) {
+    held = hold_->Command(plant_t_s);
+    if (!held) next = Rung::kSafe;  // the estimate became unusable while holding
+  }
+  if (next != rung_) {
+    out.changed_from = rung_;
+    out.silence_ns = received.last_rx_ns == 0 ? 0 : now_ns - received.last_rx_ns;
+    hold_entries_ += next == Rung::kHold ? 1 : 0;
+    safe_entries_ += next == Rung::kSafe ? 1 : 0;
+    rung_ = next;
+  }
+  out.rung = rung_;
+  out.command = rung_ == Rung::kCommand ? received.u : held ? *held : config_.safe_command;
+  if (hold_) hold_->SetInput(out.command);
   return out;
 }
 

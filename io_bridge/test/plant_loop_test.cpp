@@ -4,6 +4,8 @@
 
 #include <stdexcept>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::io_bridge {
 namespace {
 
@@ -62,64 +64,134 @@ TEST(CatchUpStepperTest, RefusesABadPeriod) {
   EXPECT_THROW(CatchUpStepper(kPeriod, 0, 0), std::invalid_argument);
 }
 
-CommandGateConfig GateConfig(bool hold = true) {
+CommandGateConfig GateConfig(bool hold_initial = true, bool hover_hold = false) {
   CommandGateConfig c;
   c.command_timeout_s = 0.05;
   c.safe_command = model::InputVector(4.0, 0.0);
-  c.hold_until_first_command = hold;
+  c.hold_until_first_command = hold_initial;
+  if (hover_hold) c.hold = HoverHoldConfig{};
   return c;
 }
 
-TEST(CommandGateTest, HoldsThePlantUntilTheFirstCommand) {
-  CommandGate gate(GateConfig());
-  CommandGate::Output out = gate.Update(kT0, 0, 0, model::InputVector::Zero());
-  EXPECT_FALSE(out.armed);
-  EXPECT_FALSE(out.safe_changed.has_value());
-  // When the first command arrives, the plant goes live with it
-  out = gate.Update(kT0 + kMs, 0, kT0 + kMs, model::InputVector(5.0, 0.5));
-  EXPECT_TRUE(out.armed);
-  EXPECT_TRUE(out.just_armed);
-  EXPECT_EQ(out.command, model::InputVector(5.0, 0.5));
-  EXPECT_FALSE(gate.Update(kT0 + 2 * kMs, 0, kT0 + kMs, model::InputVector(5.0, 0.5)).just_armed);
+// The newest command as the inbox holds it.
+CommandGate::Received At(int64_t last_rx_ns, const model::InputVector& u, bool released = false) {
+  return {last_rx_ns, u, released};
 }
 
-TEST(CommandGateTest, AMissedCommandDeadlineAppliesTheSafeCommandUntilCommandsResume) {
+constexpr double kPlantT = 1.0;  // plant time of the updates that need none in particular [s]
+
+TEST(CommandGateTest, HoldsThePlantUntilTheFirstCommand) {
+  CommandGate gate(GateConfig());
+  CommandGate::Output out = gate.Update(kT0, 0, kPlantT, At(0, model::InputVector::Zero()));
+  EXPECT_FALSE(out.armed);
+  EXPECT_EQ(out.rung, Rung::kHeld);
+  EXPECT_FALSE(out.changed_from.has_value());
+  // When the first command arrives, the plant goes live with it
+  out = gate.Update(kT0 + kMs, 0, kPlantT, At(kT0 + kMs, model::InputVector(5.0, 0.5)));
+  EXPECT_TRUE(out.armed);
+  EXPECT_TRUE(out.just_armed);
+  EXPECT_EQ(out.rung, Rung::kCommand);
+  EXPECT_EQ(out.command, model::InputVector(5.0, 0.5));
+  EXPECT_FALSE(gate.Update(kT0 + 2 * kMs, 0, kPlantT, At(kT0 + kMs, model::InputVector(5.0, 0.5))).just_armed);
+}
+
+TEST(CommandGateTest, WithoutAHoverHoldAMissedDeadlineAppliesTheSafeCommandUntilCommandsResume) {
   CommandGate gate(GateConfig());
   const model::InputVector u(5.0, 0.5);
-  gate.Update(kT0, 0, kT0, u);
+  gate.Update(kT0, 0, kPlantT, At(kT0, u));
   // Within the 50 ms timeout: the newest command
-  EXPECT_EQ(gate.Update(kT0 + 50 * kMs, 0, kT0, u).command, u);
+  EXPECT_EQ(gate.Update(kT0 + 50 * kMs, 0, kPlantT, At(kT0, u)).command, u);
   // Past it: the safe command, entered once
-  CommandGate::Output out = gate.Update(kT0 + 51 * kMs, 0, kT0, u);
+  CommandGate::Output out = gate.Update(kT0 + 51 * kMs, 0, kPlantT, At(kT0, u));
   EXPECT_EQ(out.command, model::InputVector(4.0, 0.0));
-  ASSERT_TRUE(out.safe_changed.has_value());
-  EXPECT_TRUE(*out.safe_changed);
+  EXPECT_EQ(out.rung, Rung::kSafe);
+  EXPECT_EQ(out.changed_from, Rung::kCommand);
   EXPECT_EQ(out.silence_ns, 51 * kMs);
-  EXPECT_FALSE(gate.Update(kT0 + 60 * kMs, 0, kT0, u).safe_changed.has_value());
+  EXPECT_FALSE(gate.Update(kT0 + 60 * kMs, 0, kPlantT, At(kT0, u)).changed_from.has_value());
   EXPECT_EQ(gate.safe_entries(), 1u);
   // A new command leaves it
-  out = gate.Update(kT0 + 61 * kMs, 0, kT0 + 61 * kMs, u);
+  out = gate.Update(kT0 + 61 * kMs, 0, kPlantT, At(kT0 + 61 * kMs, u));
   EXPECT_EQ(out.command, u);
-  ASSERT_TRUE(out.safe_changed.has_value());
-  EXPECT_FALSE(*out.safe_changed);
+  EXPECT_EQ(out.changed_from, Rung::kSafe);
   EXPECT_FALSE(gate.safe_active());
+}
+
+// A gate with a hover hold whose estimator has fused 0.2 s of a vehicle hovering at
+// (0.3, 0.1), the last measurement at plant time 0.2 s.
+CommandGate WarmHoldGate() {
+  CommandGate gate(GateConfig(true, /*hover_hold=*/true));
+  for (int k = 0; k <= 40; ++k) gate.OnMeasurement(0.005 * k, model::PositionVector(0.3, 0.1, model::kPi / 2));
+  return gate;
+}
+
+TEST(CommandGateTest, AMissedDeadlineHandsThePlantToTheHoverHoldWhereItIs) {
+  CommandGate gate = WarmHoldGate();
+  const model::InputVector u(4.0, 0.0);  // the hover input: the vehicle is at rest
+  gate.Update(kT0, 0, 0.2, At(kT0, u));
+  // Past the timeout: the hold, engaged at the estimate's position, flying the hover input
+  // there (the vehicle is at rest on its hold point)
+  CommandGate::Output out = gate.Update(kT0 + 51 * kMs, 0, 0.2, At(kT0, u));
+  EXPECT_EQ(out.rung, Rung::kHold);
+  EXPECT_EQ(out.changed_from, Rung::kCommand);
+  ASSERT_NE(gate.hold(), nullptr);
+  EXPECT_NEAR(gate.hold()->hold_x_m(), 0.3, 1e-3);
+  EXPECT_NEAR(gate.hold()->hold_z_m(), 0.1, 1e-3);
+  EXPECT_NEAR(out.command(0), 4.0, 0.05);
+  EXPECT_NEAR(out.command(1), 0.0, 0.05);
+  EXPECT_FALSE(gate.safe_active());
+  EXPECT_EQ(gate.hold_entries(), 1u);
+  // Commands that return take the plant back at once
+  const model::InputVector next(5.0, 0.5);
+  out = gate.Update(kT0 + 60 * kMs, 0, 0.21, At(kT0 + 60 * kMs, next));
+  EXPECT_EQ(out.rung, Rung::kCommand);
+  EXPECT_EQ(out.changed_from, Rung::kHold);
+  EXPECT_EQ(out.command, next);
+}
+
+TEST(CommandGateTest, AReleaseHandsThePlantToTheHoldBeforeTheTimeout) {
+  CommandGate gate = WarmHoldGate();
+  const model::InputVector u(5.0, 0.5);
+  gate.Update(kT0, 0, 0.2, At(kT0, u));
+  // The tracker released control 1 ms after its last command: the hold at once
+  const CommandGate::Output out = gate.Update(kT0 + kMs, 0, 0.2, At(kT0, u, /*released=*/true));
+  EXPECT_EQ(out.rung, Rung::kHold);
+  EXPECT_NE(out.command, u);
+}
+
+TEST(CommandGateTest, TheSafeCommandOnlyWhenTheHoldsMeasurementsAreGoneToo) {
+  CommandGate gate = WarmHoldGate();
+  const model::InputVector u(5.0, 0.5);
+  gate.Update(kT0, 0, 0.2, At(kT0, u));
+  EXPECT_EQ(gate.Update(kT0 + 51 * kMs, 0, 0.25, At(kT0, u)).rung, Rung::kHold);
+  // No measurement fused for over the hold's 0.3 s: the open-loop safe command
+  CommandGate::Output out = gate.Update(kT0 + 400 * kMs, 0, 0.51, At(kT0, u));
+  EXPECT_EQ(out.rung, Rung::kSafe);
+  EXPECT_EQ(out.changed_from, Rung::kHold);
+  EXPECT_EQ(out.command, model::InputVector(4.0, 0.0));
+  // Measurements again: the hold again, engaged anew
+  gate.OnMeasurement(0.52, model::PositionVector(0.3, 0.1, model::kPi / 2));
+  out = gate.Update(kT0 + 410 * kMs, 0, 0.52, At(kT0, u));
+  EXPECT_EQ(out.rung, Rung::kHold);
+  EXPECT_EQ(out.changed_from, Rung::kSafe);
+  EXPECT_EQ(gate.hold_entries(), 2u);
+  EXPECT_EQ(gate.safe_entries(), 1u);
 }
 
 TEST(CommandGateTest, AStallOfTheBridgeItselfIsCredited) {
   CommandGate gate(GateConfig());
   const model::InputVector u(5.0, 0.5);
-  gate.Update(kT0, 0, kT0, u);
+  gate.Update(kT0, 0, kPlantT, At(kT0, u));
   // Given io_bridge's loop held off 80 ms: the newest command is 81 ms old when it wakes
   // Then that is the bridge's stall, not the tracker's silence: no safe command
-  EXPECT_FALSE(gate.Update(kT0 + 81 * kMs, 80 * kMs, kT0, u).safe_changed.has_value());
+  EXPECT_FALSE(gate.Update(kT0 + 81 * kMs, 80 * kMs, kPlantT, At(kT0, u)).changed_from.has_value());
   EXPECT_FALSE(gate.safe_active());
   // and once the credit (one timeout after the stall) has run out, silence trips it
-  EXPECT_TRUE(gate.Update(kT0 + 140 * kMs, 0, kT0, u).safe_changed.value_or(false));
+  EXPECT_EQ(gate.Update(kT0 + 140 * kMs, 0, kPlantT, At(kT0, u)).rung, Rung::kSafe);
 }
 
-TEST(CommandGateTest, WithoutHoldTheSafeCommandAppliesUntilTheFirstCommand) {
-  CommandGate gate(GateConfig(/*hold=*/false));
-  const CommandGate::Output out = gate.Update(kT0, 0, 0, model::InputVector::Zero());
+TEST(CommandGateTest, WithoutHoldingTheInitialStateTheSafeCommandAppliesUntilTheFirstCommand) {
+  CommandGate gate(GateConfig(/*hold_initial=*/false));
+  const CommandGate::Output out = gate.Update(kT0, 0, kPlantT, At(0, model::InputVector::Zero()));
   EXPECT_TRUE(out.armed);
   EXPECT_EQ(out.command, model::InputVector(4.0, 0.0));
 }
@@ -128,6 +200,23 @@ TEST(CommandGateTest, RefusesABadConfig) {
   CommandGateConfig c = GateConfig();
   c.command_timeout_s = -1.0;
   EXPECT_THROW(CommandGate{c}, std::invalid_argument);
+  // The ladder: the hold's estimate must outlive a command timeout
+  c = GateConfig(true, true);
+  c.hold->measurement_timeout_s = c.command_timeout_s;
+  EXPECT_THROW(CommandGate{c}, std::invalid_argument);
+}
+
+TEST(ClassifyCommandTest, RefusesNonFiniteAndStaleCommandsAndSeesReleases) {
+  const model::InputVector u(5.0, 0.5);
+  const int64_t max_age = 120 * kMs;
+  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 2 * kMs, max_age), CommandVerdict::kAccept);
+  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 120 * kMs, max_age), CommandVerdict::kAccept);
+  // Computed from a measurement older than the command timeout: a writer's history
+  // delivered after a cut
+  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 121 * kMs, max_age), CommandVerdict::kStale);
+  EXPECT_EQ(ClassifyCommand(model::InputVector(std::nan(""), 0.0), false, kT0, kT0, max_age),
+            CommandVerdict::kNonFinite);
+  EXPECT_EQ(ClassifyCommand(u, true, 0, kT0, max_age), CommandVerdict::kRelease);
 }
 
 }  // namespace

@@ -54,8 +54,9 @@ LAYERS = [
     ("estimator", "harrier::estimator", ["estimator/include/*", "estimator/src/*"],
      ["model"], []),
     ("tracker", "harrier::tracker", ["tracker/include/*", "tracker/src/*"], ["model"], []),
+    # The plant's hover hold runs its own EKF.
     ("io_bridge", "harrier::io_bridge", ["io_bridge/include/*", "io_bridge/src/*"],
-     ["model"], []),
+     ["model", "estimator"], []),
     # The tools' JSON writer (header only, nlohmann-json): no protobuf, so that the tools
     # that link harrier::runtime only may use it.
     ("json", "harrier::json", ["services/config/include/harrier/config/json_file.hpp"], [], []),

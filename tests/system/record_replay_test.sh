@@ -94,7 +94,7 @@ for s in seq["streams"]:
         print("LOSS", s); ok = False
 # The publishers' own totals, logged at shutdown.
 est = int(re.search(r"\[estimator\] \[info\] stopping: .*; (\d+) estimates published", log).group(1))
-trk = re.search(r"\[tracker\] \[info\] stopping: (\d+) commands from estimates, (\d+) watchdog", log)
+trk = re.search(r"\[tracker\] \[info\] stopping: (\d+) commands from estimates, (\d+) releases", log)
 cmd = int(trk.group(1)) + int(trk.group(2))
 iob = re.search(r"\[io_bridge\] \[info\] stopping after .*: (\d+) measurements and (\d+) truth samples published", log)
 totals = {("harrier/state", "estimator"): est, ("harrier/command", "tracker"): cmd,

@@ -223,7 +223,7 @@ void WriteRunConfigs(const RunSpec& s, const Options& o, const std::string& bin)
   std::filesystem::create_directories(s.dir);
   WriteFile(s.dir + "/io_bridge.pbtxt",
             "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
-            "command_timeout_s: 0.2\nhold_until_first_command: true\n"
+            "command_timeout_s: 0.12\nhold_until_first_command: true\n"
             "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: 1 initial_state: [" +
                 Fmt("%.6f", -o.offset_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
   WriteFile(

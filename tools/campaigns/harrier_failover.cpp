@@ -301,7 +301,7 @@ void WriteLaunch(const Campaign& c, const Phase& phase, const std::string& dir,
   std::filesystem::create_directories(dir);
   WriteFile(dir + "/io_bridge.pbtxt",
             "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
-            "command_timeout_s: 0.2\nhold_until_first_command: true\n"
+            "command_timeout_s: 0.12\nhold_until_first_command: true\n"
             "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: " +
                 std::to_string(c.options.seed) + " initial_state: [" +
                 Fmt("%.6f", phase.initial_x_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");

@@ -435,7 +435,10 @@ void PrintProgress(const StackMonitor::Snapshot& snap, double t_live, const Laun
               snap.truth.state()[2] * 180.0 / kPi,
               snap.have_command ? ToString(snap.command.mode()) : "none",
               static_cast<unsigned long long>(snap.truth.commands_received()),
-              snap.truth.safe_command_active() ? "  SAFE COMMAND" : "", notes.c_str());
+              snap.truth.guard() == msg::PLANT_GUARD_HOLD   ? "  HOVER HOLD"
+              : snap.truth.guard() == msg::PLANT_GUARD_SAFE ? "  SAFE COMMAND"
+                                                            : "",
+              notes.c_str());
   std::fflush(stdout);
 }
 

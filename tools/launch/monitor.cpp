@@ -17,12 +17,13 @@ StackMonitor::StackMonitor(Participant& participant) {
     ++snapshot_.truths;
     if (truth_trace_ != nullptr) {
       const auto& q = t.state();
-      std::fprintf(truth_trace_, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.5f,%d,%d,%d,%s\n",
+      std::fprintf(truth_trace_, "%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.5f,%d,%d,%d,%s,%d\n",
                    1e-9 * static_cast<double>(t.sample_time_ns() - trace_epoch_ns_), q[0], q[1],
                    q[2], q[3], q[4], q[5], t.applied_input()[0], t.applied_input()[1],
                    t.armed() ? 1 : 0, t.safe_command_active() ? 1 : 0,
                    snapshot_.have_command ? static_cast<int>(snapshot_.command.mode()) : -1,
-                   snapshot_.have_command ? snapshot_.command.trajectory_source().c_str() : "");
+                   snapshot_.have_command ? snapshot_.command.trajectory_source().c_str() : "",
+                   static_cast<int>(t.guard()));
     }
   };
   ReaderCallbacks<msg::StateEstimate> state_cb;
@@ -113,7 +114,7 @@ void StackMonitor::StartTrace(const std::string& truth_csv, const std::string& t
   };
   truth_trace_ = open(truth_csv,
                       "t_s,x_m,z_m,theta_rad,x_dot_m_s,z_dot_m_s,theta_dot_rad_s,f_xb_n,f_zb_n,"
-                      "armed,safe_command,mode,trajectory_source\n");
+                      "armed,safe_command,mode,trajectory_source,guard\n");
   trajectory_trace_ = open(trajectory_csv,
                            "t_rx_s,t_start_s,source,seq,solve_time_s,cost,max_violation,"
                            "iterations\n");

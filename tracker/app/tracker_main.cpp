@@ -4,8 +4,9 @@
 // computation is skipped), with the gain schedule K(theta_d) (forward flight plans: the
 // schedule over (theta_d, x'_d), sec. 5.2) and the inner theta PD loop;
 // hover LQR at the mission target when there is no trajectory, or it is stale or past
-// its horizon. A watchdog publishes the safe command (mode WATCHDOG) while estimates are
-// missing. The altitude integral (altitude_integrator.hpp) adds to F_Xb and starts again
+// its horizon. While estimates are missing a watchdog publishes releases (mode WATCHDOG):
+// control passes to io_bridge's hover hold on its own measurements, at once, rather than
+// the tracker flying open loop on an estimate it no longer has. The altitude integral (altitude_integrator.hpp) adds to F_Xb and starts again
 // from zero on every mode change. A customization's condition (customization.idl: model
 // parameters, input bounds) rebuilds the control law between two estimates: the gains for
 // the new model, the saturation at the tighter of the configured limits and the new bounds;
@@ -224,8 +225,8 @@ int Run(const services::NodeOptions& node) {
   ModeManager modes(fan.params(), ModeManagerConfigFrom(config));       // or a failed CARE
   modes.SetHoverTarget(config.target_x_m(), config.target_z_m());
   AltitudeIntegrator integral(IntegratorConfigFrom(config));  // throws on a bad config
-  const model::InputVector safe_command =
-      config::VectorOr<2>(config.safe_command_n(), fan.HoverInput());
+  // A release carries the hover input only for whoever plots it: io_bridge ignores it.
+  const model::InputVector release_input = fan.HoverInput();
   const uint32_t vehicle_id = config.vehicle_id();
   spdlog::info("hover LQR gain K =\n{}", [&] {
     std::ostringstream s;
@@ -316,7 +317,7 @@ int Run(const services::NodeOptions& node) {
   services::Reader<msg::StateEstimatePubSubType> state_reader(
       participant, topics::kState, topics::kStateReader, state_callbacks);
 
-  // Watchdog at the command rate: estimates stopped -> the safe command, said once.
+  // Watchdog at the command rate: estimates stopped -> releases, said once.
   uint64_t watchdog_commands = 0;
   while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
     const int64_t now_ns = NowNs();
@@ -325,7 +326,7 @@ int Run(const services::NodeOptions& node) {
     if (!modes.OnWatchdogTick(now_ns, &change)) continue;
     LogChange(change);
     if (change) integral.Reset();
-    services::ToMsg(safe_command, &command);
+    services::ToMsg(release_input, &command);
     command.mode(ToMsg(modes.mode()));
     command.state_stamp_ns(0);
     command.state_seq(0);
@@ -336,7 +337,7 @@ int Run(const services::NodeOptions& node) {
     ++watchdog_commands;
   }
   std::lock_guard<std::mutex> lock(mutex);
-  spdlog::info("stopping: {} commands from estimates, {} watchdog commands, {} trajectories "
+  spdlog::info("stopping: {} commands from estimates, {} releases (watchdog), {} trajectories "
                "refused, {} owner changes; altitude integral {:.3f} N ({} steps held at the "
                "thrust limit)",
                computed, watchdog_commands, trajectories_refused, modes.owner_changes(),

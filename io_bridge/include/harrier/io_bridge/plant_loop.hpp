@@ -6,11 +6,22 @@
 //                   steps under the current command, as the real fan keeps flying. Only a
 //                   stall longer than max_catch_up_steps (the process was stopped or
 //                   starved) pauses the plant: the schedule moves on by the stall.
-//   CommandGate     what the plant is commanded. Until the first command it holds the
-//                   initial state (when hold_until_first_command); after it, the newest
-//                   command, or the safe command while commands are missing for longer
-//                   than command_timeout (a stall of io_bridge's own loop credited,
-//                   model::SilenceTimeout).
+//   CommandGate     what the plant is commanded, a ladder of three rungs. Until the first
+//                   command it holds the initial state (when hold_until_first_command);
+//                   after it:
+//                     COMMAND  the newest command, while one arrived within command_timeout
+//                              (a stall of io_bridge's own loop credited,
+//                              model::SilenceTimeout) and the tracker has not released
+//                              control (a WATCHDOG command: its estimates stopped);
+//                     HOLD     else the hover hold on io_bridge's own measurements
+//                              (hover_hold.hpp), engaged where the vehicle is;
+//                     SAFE     else, when the hold's estimate is unusable (no measurement
+//                              fused within its measurement_timeout) or no hold is
+//                              configured: the open-loop safe command.
+//                   Commands that return hand control back at once.
+//   ClassifyCommand which received commands count: a non-finite one is refused, and so is
+//                   one computed from a measurement older than the command timeout (a
+//                   writer's history delivered late after a cut link).
 //
 // Times are nanoseconds; neither class is thread safe, and neither throws after
 // construction.
@@ -18,6 +29,7 @@
 #include <optional>
 #include <string>
 
+#include "harrier/io_bridge/hover_hold.hpp"
 #include "harrier/model/silence_timeout.hpp"
 #include "harrier/model/types.hpp"
 
@@ -60,40 +72,78 @@ class CatchUpStepper {
 };
 
 struct CommandGateConfig {
-  double command_timeout_s = 0.05;
+  double command_timeout_s = 0.12;
   model::InputVector safe_command = model::InputVector::Zero();  // [N]
   bool hold_until_first_command = true;
+  // The HOLD rung; absent: commands stopping go straight to the safe command.
+  std::optional<HoverHoldConfig> hold;
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
 };
 
+/// What a received command is.
+enum class CommandVerdict {
+  kAccept,     // a command to apply
+  kRelease,    // the tracker released control (mode WATCHDOG): the plant holds itself
+  kNonFinite,  // refused
+  kStale,      // refused: computed from a measurement older than max_age_ns
+};
+const char* ToString(CommandVerdict verdict);
+
+/// measurement_stamp_ns: the stamp of the measurement the command was computed from, on
+/// io_bridge's own clock (it stamped it), as receive_ns.
+CommandVerdict ClassifyCommand(const model::InputVector& u, bool release,
+                               int64_t measurement_stamp_ns, int64_t receive_ns,
+                               int64_t max_age_ns);
+
+/// The rungs of the ladder (and the plant held before its first command).
+enum class Rung { kHeld, kCommand, kHold, kSafe };
+const char* ToString(Rung rung);
+
 class CommandGate {
  public:
-  /// Throws std::invalid_argument("CommandGate(): config.field = value: rule").
+  /// Throws std::invalid_argument("CommandGate(): config.field = value: rule"), or what
+  /// HoverHold's constructor throws.
   explicit CommandGate(const CommandGateConfig& config);
+
+  /// The newest accepted command, as the process's inbox holds it.
+  struct Received {
+    int64_t last_rx_ns = 0;  // when it arrived (system clock); 0: none yet
+    model::InputVector u = model::InputVector::Zero();
+    bool released = false;   // the newest command was a release (kRelease)
+  };
 
   struct Output {
     bool armed = false;        // the plant is live (integrate it)
     bool just_armed = false;   // the first command arrived on this update
     model::InputVector command = model::InputVector::Zero();  // to apply, when armed
-    std::optional<bool> safe_changed;  // true: entered the safe command, false: left it
-    int64_t silence_ns = 0;    // since the newest command, when safe_changed
+    Rung rung = Rung::kHeld;
+    std::optional<Rung> changed_from;  // the rung changed on this update, from this one
+    int64_t silence_ns = 0;    // since the newest command, when changed_from
   };
-  /// One loop iteration at now_ns (system clock, as last_rx_ns), lateness_ns late, with the
-  /// newest accepted command `received` that arrived at last_rx_ns (0: none yet).
-  Output Update(int64_t now_ns, int64_t lateness_ns, int64_t last_rx_ns,
-                const model::InputVector& received);
+  /// One loop iteration at now_ns (system clock, as last_rx_ns), lateness_ns late, at plant
+  /// time plant_t_s [s] (the measurements' time axis).
+  Output Update(int64_t now_ns, int64_t lateness_ns, double plant_t_s, const Received& received);
+
+  /// A measurement the plant interface took at plant_t_s: the hold's estimator fuses it.
+  void OnMeasurement(double plant_t_s, const model::PositionVector& y);
 
   bool armed() const { return armed_; }
-  bool safe_active() const { return safe_active_; }
+  Rung rung() const { return rung_; }
+  bool safe_active() const { return rung_ == Rung::kSafe; }
+  uint64_t hold_entries() const { return hold_entries_; }
   uint64_t safe_entries() const { return safe_entries_; }
+  /// The hover hold (null when none is configured).
+  const HoverHold* hold() const { return hold_ ? &*hold_ : nullptr; }
 
  private:
   CommandGateConfig config_;
   model::SilenceTimeout silence_;
+  std::optional<HoverHold> hold_;
   bool armed_;
-  bool safe_active_ = false;
+  Rung rung_ = Rung::kHeld;
+  uint64_t hold_entries_ = 0;
   uint64_t safe_entries_ = 0;
 };
 

@@ -12,7 +12,9 @@
 //               target becomes where the vehicle is, at the plan's altitude: the mission's
 //               target may lie far behind.
 //   WATCHDOG    the state estimates stopped (no estimate within state_timeout, a stall of
-//               the tracker's own loop credited, model::SilenceTimeout): the safe command
+//               the tracker's own loop credited, model::SilenceTimeout): control is
+//               released to io_bridge's hover hold (the first rung of the timeout ladder,
+//               io_bridge_config.proto)
 //
 // An estimate always leaves WATCHDOG, to TRAJECTORY or HOVER. The class is not thread safe:
 // the process serialises its calls. Never throws after construction.
@@ -106,8 +108,8 @@ class ModeManager {
   ReferenceChoice OnState(int64_t receive_ns, int64_t now_ns, const TwoDofController& controller,
                           const model::StateVector* x_hat = nullptr);
 
-  /// A wake-up of the watchdog loop at now_ns. True when the safe command is due (the mode
-  /// is then WATCHDOG; the change, if any, in *change).
+  /// A wake-up of the watchdog loop at now_ns. True when a release is due (the mode is then
+  /// WATCHDOG; the change, if any, in *change).
   bool OnWatchdogTick(int64_t now_ns, std::optional<ModeChange>* change);
 
   Mode mode() const { return mode_; }
