@@ -23,7 +23,8 @@
 #   io_bridge  publishes measurement, truth; subscribes command
 #   estimator  publishes state; subscribes measurement, command, customization
 #   planner    publishes trajectory, planner_status; subscribes state, mission, customization
-#   tracker    publishes command; subscribes state, trajectory, mission, customization
+#   tracker    publishes command; subscribes state, trajectory, mission, customization,
+#              planner_status (it arms the plant once the planners are ready)
 #   console    publishes mission, customization; subscribes planner_status
 #   launch     the launcher's monitor: publishes mission, clock_ping; subscribes truth,
 #              state, command, trajectory, planner_status, clock_pong
@@ -97,7 +98,7 @@ role_topics() {
     io_bridge) echo "measurement truth|command" ;;
     estimator) echo "state|measurement command customization" ;;
     planner)   echo "trajectory planner_status|state mission customization" ;;
-    tracker)   echo "command|state trajectory mission customization" ;;
+    tracker)   echo "command|state trajectory mission customization planner_status" ;;
     console)   echo "mission customization|planner_status" ;;
     launch)    echo "mission clock_ping|truth state command trajectory planner_status clock_pong" ;;
     latency)   echo "clock_ping|truth state command trajectory planner_status clock_pong" ;;

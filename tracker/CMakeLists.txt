@@ -1,5 +1,6 @@
 add_library(harrier_tracker
   src/altitude_integrator.cpp
+  src/arming_gate.cpp
   src/controller.cpp
   src/mode_manager.cpp
 )
@@ -10,7 +11,8 @@ target_compile_options(harrier_tracker PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_tracker_test
-    SOURCES test/altitude_integrator_test.cpp test/controller_test.cpp test/mode_manager_test.cpp
+    SOURCES test/altitude_integrator_test.cpp test/arming_gate_test.cpp test/controller_test.cpp
+            test/mode_manager_test.cpp
     LIBS harrier::tracker
   )
 endif()

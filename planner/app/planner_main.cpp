@@ -212,6 +212,7 @@ struct Inbox {
   int64_t received_ns = 0;  // local clock; 0: no estimate yet
   uint64_t estimates = 0;   // accepted since start
   HoverTarget target;
+  bool has_mission = false;     // until one arrives, the vehicle holds where it was first seen
   bool forward_flight = false;  // the mission's mode
   ForwardFlightCommand forward_command;
   std::optional<model::Customization> customization;  // newest received, not yet taken
@@ -319,6 +320,8 @@ class PlannerNode {
   bool in_forward_flight_ = false;
   ForwardFlightCommand forward_command_;  // the last one flown
   std::string hover_blocked_;  // why hover cannot be flown under the version in force
+  bool ready_ = false;          // the last solve was published (planner_status.ready)
+  std::optional<HoverTarget> hold_target_;  // before any mission
   services::LogThrottle hover_blocked_log_{2.0};
   FeasibilityWatch feasibility_;
   services::Participant participant_;
@@ -374,6 +377,7 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
     }
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     inbox_.target = HoverTarget{m.target_x_m(), m.target_z_m()};
+    inbox_.has_mission = true;
     inbox_.forward_flight = forward;
     if (forward) inbox_.forward_command = command;
     if (forward) {
@@ -486,6 +490,7 @@ void PlannerNode::PublishStatusIfDue(int64_t now_ns) {
   if (now_ns < next_status_ns_) return;
   next_status_ns_ = now_ns + static_cast<int64_t>(1e9 / settings_.status_rate_hz);
   status_.publishing(planner_.publishing());
+  status_.ready(ready_);
   status_.solves(planner_.counters().solves + forward_->counters().solves);
   status_.failures(planner_.counters().failures + forward_->counters().failures);
   status_writer_.Publish(status_);
@@ -499,6 +504,11 @@ void PlannerNode::Handle(const PlanStep& step, int64_t now_ns, const PlannerCoun
   status_.last_solve_time_s(solution.solve_time_s);
   status_.last_cost(solution.cost);
   if (step.stop_keepalive()) StopKeepAlive();
+  const bool ready = step.outcome == StepOutcome::kPublish && !planner_.injecting();
+  if (ready != ready_) {
+    ready_ = ready;
+    next_status_ns_ = 0;  // say so at once
+  }
   if (!planner_.injecting() && feasibility_.Solved(solution.ok(), solution.message)) {
     status_.unflyable_version(feasibility_.version());
     status_.unflyable_reason(feasibility_.reason().substr(0, 160));
@@ -609,7 +619,12 @@ LoopEnd PlannerNode::Loop() {
     {
       std::lock_guard<std::mutex> lock(inbox_.mutex);
       if (inbox_.state) estimate = Estimate{*inbox_.state, inbox_.state_time_ns};
-      target = inbox_.target;
+      if (!inbox_.has_mission && estimate && !hold_target_) {
+        hold_target_ = HoverTarget{estimate->x(model::kX), estimate->x(model::kZ)};
+        spdlog::info("no mission yet: holding where the vehicle is, ({:.3f}, {:.3f}) m",
+                     hold_target_->x_m, hold_target_->z_m);
+      }
+      target = inbox_.has_mission || !hold_target_ ? inbox_.target : *hold_target_;
       received_ns = inbox_.received_ns;
       forward_flight = inbox_.forward_flight;
       command = inbox_.forward_command;

@@ -248,7 +248,7 @@ void WriteRunConfigs(const RunSpec& s, const Options& o, const std::string& bin)
           "/planner\" config: \"planner.pbtxt\" realtime_priority: 1 }\n"
           "process { name: \"tracker\" executable: \"" +
           bin + "/tracker\" config: \"" + o.deploy_dir +
-          "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
+          "/mpc_tracker.pbtxt\" args: [\"--min-ready-planners\", \"1\"] realtime_priority: 25 }\n"
           "duration_s: " +
           Fmt("%.3f", o.duration_s) +
           "\nprogress_period_s: 5\n"

@@ -11,7 +11,13 @@
 // parameters, input bounds) rebuilds the control law between two estimates: the gains for
 // the new model, the saturation at the tighter of the configured limits and the new bounds;
 // a change that cannot be applied is logged and the previous law stays.
+//
+// The first command arms the plant (io_bridge holds the vehicle until it): with
+// min_ready_planners set, no command goes out until that many planners report ready and
+// the owner's trajectory has arrived (arming_gate.hpp).
 #include <spdlog/spdlog.h>
+
+#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -27,6 +33,7 @@
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/customizationPubSubTypes.h"
 #include "harrier/msg/missionPubSubTypes.h"
+#include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/msg/trajectoryPubSubTypes.h"
 #include "harrier/services/conversions.hpp"
@@ -37,6 +44,7 @@
 #include "harrier/services/topics.hpp"
 #include "harrier/services/trajectory_conversions.hpp"
 #include "harrier/tracker/altitude_integrator.hpp"
+#include "harrier/tracker/arming_gate.hpp"
 #include "harrier/tracker/controller.hpp"
 #include "harrier/tracker/mode_manager.hpp"
 #include "tracker_config.pb.h"
@@ -46,6 +54,8 @@ namespace {
 
 namespace topics = services::topics;
 using services::NowNs;
+
+int g_min_ready_planners = -1;  // --min-ready-planners; -1: the config's
 
 msg::ControlMode ToMsg(Mode mode) {
   switch (mode) {
@@ -178,6 +188,9 @@ ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {
   if (config.has_trajectory_timeout_s()) mc.trajectory_timeout_s = config.trajectory_timeout_s();
   if (config.has_max_plan_age_s()) mc.max_plan_age_s = config.max_plan_age_s();
   if (config.has_state_timeout_s()) mc.state_timeout_s = config.state_timeout_s();
+  if (config.has_hover_max_position_error_m()) {
+    mc.hover_max_position_error_m = config.hover_max_position_error_m();
+  }
   return mc;
 }
 
@@ -223,7 +236,15 @@ int Run(const services::NodeOptions& node) {
   const model::DuctedFan fan(config::FromConfig(config.fan()));
   ControlLaw law(fan.params(), TrackerConfigFrom(config));  // throws on a bad config
   ModeManager modes(fan.params(), ModeManagerConfigFrom(config));       // or a failed CARE
-  modes.SetHoverTarget(config.target_x_m(), config.target_z_m());
+  if (config.has_target_x_m() || config.has_target_z_m()) {
+    modes.SetHoverTarget(config.target_x_m(), config.target_z_m());
+  }
+  ArmingGateConfig arming_config;
+  arming_config.min_ready_planners = g_min_ready_planners >= 0
+                                         ? g_min_ready_planners
+                                         : static_cast<int>(config.min_ready_planners());
+  ArmingGate arming(arming_config);
+  services::LogThrottle arming_log(2.0);
   AltitudeIntegrator integral(IntegratorConfigFrom(config));  // throws on a bad config
   // A release carries the hover input only for whoever plots it: io_bridge ignores it.
   const model::InputVector release_input = fan.HoverInput();
@@ -249,6 +270,7 @@ int Run(const services::NodeOptions& node) {
   int64_t last_sample_ns = 0;  // of the last estimate, for the integral's step
   uint64_t trajectories_refused = 0;
   services::LogThrottle refuse_log(1.0);
+  bool announced_armed = false;
 
   services::ReaderCallbacks<msg::Mission> mission_callbacks;
   mission_callbacks.on_sample = [&](const msg::Mission& m, const services::ReceivedInfo&) {
@@ -266,6 +288,21 @@ int Run(const services::NodeOptions& node) {
   state_callbacks.on_sample = [&](const msg::StateEstimate& s, const services::ReceivedInfo& info) {
     if (!s.valid()) return;
     std::lock_guard<std::mutex> lock(mutex);
+    if (!arming.Armed(info.receive_ns)) {
+      if (arming_log.Allow(info.receive_ns)) {
+        spdlog::info("not commanding the plant yet: {}", arming.WaitingFor(info.receive_ns));
+      }
+      return;
+    }
+    if (!announced_armed) {
+      announced_armed = true;
+      if (arming_config.min_ready_planners > 0) {
+        const std::vector<std::string> ready = arming.Ready(info.receive_ns);
+        std::string names;
+        for (const std::string& n : ready) names += (names.empty() ? "" : ", ") + n;
+        spdlog::info("commanding the plant: {} ready", names);
+      }
+    }
     const model::StateVector x_hat = services::FromMsg(s);
     const ReferenceChoice choice = modes.OnState(info.receive_ns, NowNs(), law.controller(), &x_hat);
     LogChange(choice.change);
@@ -307,6 +344,12 @@ int Run(const services::NodeOptions& node) {
     if (t.vehicle_id() != vehicle_id) return;
     std::lock_guard<std::mutex> lock(mutex);
     TakeTrajectory(t, info, &modes, &trajectories_refused, &refuse_log);
+    arming.OnTrajectory();
+  };
+  services::ReaderCallbacks<msg::PlannerStatus> status_callbacks;
+  status_callbacks.on_sample = [&](const msg::PlannerStatus& p, const services::ReceivedInfo& info) {
+    std::lock_guard<std::mutex> lock(mutex);
+    arming.OnPlannerStatus(p.planner_id().to_string(), p.ready(), info.receive_ns);
   };
   services::Reader<msg::TrajectoryPubSubType> trajectory_reader(
       participant, topics::kTrajectory, topics::kTrajectoryReader, trajectory_callbacks);
@@ -314,6 +357,11 @@ int Run(const services::NodeOptions& node) {
       participant, topics::kMission, topics::kMissionReader, mission_callbacks);
   services::Reader<msg::CustomizationPubSubType> customization_reader(
       participant, topics::kCustomization, topics::kCustomizationReader, customization_callbacks);
+  std::optional<services::Reader<msg::PlannerStatusPubSubType>> status_reader;
+  if (arming_config.min_ready_planners > 0) {
+    status_reader.emplace(participant, topics::kPlannerStatus, topics::kPlannerStatusReader,
+                          status_callbacks);
+  }
   services::Reader<msg::StateEstimatePubSubType> state_reader(
       participant, topics::kState, topics::kStateReader, state_callbacks);
 
@@ -323,7 +371,7 @@ int Run(const services::NodeOptions& node) {
     const int64_t now_ns = NowNs();
     std::lock_guard<std::mutex> lock(mutex);
     std::optional<ModeChange> change;
-    if (!modes.OnWatchdogTick(now_ns, &change)) continue;
+    if (!arming.Armed(now_ns) || !modes.OnWatchdogTick(now_ns, &change)) continue;
     LogChange(change);
     if (change) integral.Reset();
     services::ToMsg(release_input, &command);
@@ -349,6 +397,13 @@ int Run(const services::NodeOptions& node) {
 }  // namespace harrier::tracker
 
 int main(int argc, char** argv) {
-  return harrier::services::RunNode("tracker", argc, argv, /*config_required=*/true, nullptr,
-                                    harrier::tracker::Run);
+  return harrier::services::RunNode(
+      "tracker", argc, argv, /*config_required=*/true,
+      [](CLI::App& app) {
+        app.add_option("--min-ready-planners", harrier::tracker::g_min_ready_planners,
+                       "planners that must report ready before the first command, whatever "
+                       "the config's min_ready_planners says (a flight with fewer planners)")
+            ->check(CLI::Range(0, 16));
+      },
+      harrier::tracker::Run);
 }

@@ -39,6 +39,10 @@ std::string ModeManagerConfig::Validate() const {
   if (!positive(watchdog_late_after_s)) {
     return "watchdog_late_after_s = " + std::to_string(watchdog_late_after_s) + ": must be > 0";
   }
+  if (!(hover_max_position_error_m > 0.0)) {
+    return "hover_max_position_error_m = " + std::to_string(hover_max_position_error_m) +
+           ": must be > 0";
+  }
   return {};
 }
 
@@ -47,7 +51,8 @@ ModeManager::ModeManager(const model::DuctedFanParams& params, const ModeManager
       trajectory_timeout_ns_(SecondsToNs(config.trajectory_timeout_s)),
       max_plan_age_ns_(SecondsToNs(config.max_plan_age_s)),
       watchdog_late_after_ns_(SecondsToNs(config.watchdog_late_after_s)),
-      state_silence_(SecondsToNs(config.state_timeout_s)) {
+      state_silence_(SecondsToNs(config.state_timeout_s)),
+      hover_max_error_m_(config.hover_max_position_error_m) {
   const std::string error = config.Validate();
   if (!error.empty()) throw std::invalid_argument("ModeManager(): config." + error);
 }
@@ -55,6 +60,7 @@ ModeManager::ModeManager(const model::DuctedFanParams& params, const ModeManager
 void ModeManager::SetHoverTarget(double x_m, double z_m) {
   target_x_m_ = x_m;
   target_z_m_ = z_m;
+  has_target_ = true;
 }
 
 TrajectoryUpdate ModeManager::OnTrajectory(TrajectorySample sample) {
@@ -119,6 +125,9 @@ ReferenceChoice ModeManager::OnState(int64_t receive_ns, int64_t now_ns,
                                      const TwoDofController& controller,
                                      const model::StateVector* x_hat) {
   last_state_rx_ns_ = receive_ns;
+  const bool have_position = x_hat != nullptr && std::isfinite((*x_hat)(model::kX)) &&
+                             std::isfinite((*x_hat)(model::kZ));
+  if (!has_target_ && have_position) SetHoverTarget((*x_hat)(model::kX), (*x_hat)(model::kZ));
   ReferenceChoice choice;
   const char* why_not = "";
   const std::optional<Reference> trajectory_ref = TrajectoryReference(now_ns, &why_not);
@@ -137,7 +146,15 @@ ReferenceChoice ModeManager::OnState(int64_t receive_ns, int64_t now_ns,
           trajectory_->spline.EvaluateOutput(1, trajectory_->spline.horizon_s, 0);
       SetHoverTarget((*x_hat)(model::kX), z_end(0));
     }
-    choice.reference = controller.HoverReference(target_x_m_, target_z_m_);
+    double x_m = target_x_m_, z_m = target_z_m_;
+    if (have_position) {
+      const auto near = [&](double target, double at) {
+        return std::clamp(target, at - hover_max_error_m_, at + hover_max_error_m_);
+      };
+      x_m = near(x_m, (*x_hat)(model::kX));
+      z_m = near(z_m, (*x_hat)(model::kZ));
+    }
+    choice.reference = controller.HoverReference(x_m, z_m);
   }
   return choice;
 }

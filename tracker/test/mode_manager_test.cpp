@@ -46,6 +46,40 @@ class ModeManagerTest : public ::testing::Test {
   ModeManager modes_{fan_.params(), config_};
 };
 
+TEST(ModeManagerHoverTest, AFarTargetIsApproachedWithinTheHoverErrorBound) {
+  // Given a hover fallback bounded to 0.5 m and a target 6 m away in x, 0.2 m in z
+  const model::DuctedFan fan;
+  const TwoDofController controller(fan, TrackerConfig{});
+  ModeManagerConfig config;
+  config.hover_max_position_error_m = 0.5;
+  ModeManager modes(fan.params(), config);
+  modes.SetHoverTarget(0.0, 0.2);
+  const model::StateVector x_hat = model::DuctedFan::HoverState(-6.0, 0.0);
+  // Then the reference is 0.5 m toward it in x and at it in z
+  const ReferenceChoice c = modes.OnState(kT0, kT0, controller, &x_hat);
+  EXPECT_DOUBLE_EQ(c.reference.x_d(model::kX), -5.5);
+  EXPECT_DOUBLE_EQ(c.reference.x_d(model::kZ), 0.2);
+  // and the command asks what a 0.5 m step asks, not a 6 m one
+  const model::InputVector u = controller.Compute(x_hat, c.reference);
+  const model::InputVector u_far = controller.Compute(x_hat, controller.HoverReference(0.0, 0.2));
+  EXPECT_LT(std::abs(u(1)), std::abs(u_far(1)));
+}
+
+TEST(ModeManagerHoverTest, BeforeAnyTargetTheVehicleHoldsWhereItIs) {
+  const model::DuctedFan fan;
+  const TwoDofController controller(fan, TrackerConfig{});
+  ModeManager modes(fan.params(), ModeManagerConfig{});
+  EXPECT_FALSE(modes.has_target());
+  const model::StateVector x_hat = model::DuctedFan::HoverState(-6.0, 0.3);
+  const ReferenceChoice c = modes.OnState(kT0, kT0, controller, &x_hat);
+  EXPECT_TRUE(modes.has_target());
+  EXPECT_DOUBLE_EQ(c.reference.x_d(model::kX), -6.0);
+  EXPECT_DOUBLE_EQ(c.reference.x_d(model::kZ), 0.3);
+  // and it stays there while the vehicle moves, until a mission says otherwise
+  const model::StateVector moved = model::DuctedFan::HoverState(-5.9, 0.3);
+  EXPECT_DOUBLE_EQ(modes.OnState(kT0, kT0, controller, &moved).reference.x_d(model::kX), -6.0);
+}
+
 TEST_F(ModeManagerTest, HoversAtTheTargetBeforeAnyTrajectory) {
   // Given a mission target and no trajectory
   modes_.SetHoverTarget(0.5, -0.2);

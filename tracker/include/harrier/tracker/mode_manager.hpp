@@ -8,7 +8,11 @@
 //               samples are accepted up to its stands_for_s older than a hover plan's.
 //   HOVER       the hover LQR at the mission target: before any trajectory, and whenever
 //               the trajectory is stale (no sample within trajectory_timeout), past its
-//               horizon, or evaluates to non-finite values. Out of forward flight the hover
+//               horizon, or evaluates to non-finite values. The reference is the target
+//               moved to within hover_max_position_error_m of the vehicle (per axis), so
+//               that a far target is approached at hover attitude instead of at what a
+//               6 m error asks of the LQR (the pitch went past 140 deg). Before any target
+//               is set the vehicle holds where the first estimate puts it. Out of forward flight the hover
 //               target becomes where the vehicle is, at the plan's altitude: the mission's
 //               target may lie far behind.
 //   WATCHDOG    the state estimates stopped (no estimate within state_timeout, a stall of
@@ -19,6 +23,7 @@
 // An estimate always leaves WATCHDOG, to TRAJECTORY or HOVER. The class is not thread safe:
 // the process serialises its calls. Never throws after construction.
 #include <cstdint>
+#include <limits>
 #include <optional>
 #include <string>
 
@@ -44,6 +49,8 @@ struct ModeManagerConfig {
   // The watchdog loop runs every 5 ms; a wake-up more than this late is a stall of the
   // tracker itself and is credited to the state timeout.
   double watchdog_late_after_s = 0.010;
+  // The hover reference's largest distance from the vehicle, per axis [m] (inf: none).
+  double hover_max_position_error_m = std::numeric_limits<double>::infinity();
 
   /// Empty when valid, else "field = value: rule".
   std::string Validate() const;
@@ -92,8 +99,10 @@ class ModeManager {
   /// Throws std::invalid_argument("ModeManager(): config.field = value: rule").
   ModeManager(const model::DuctedFanParams& params, const ModeManagerConfig& config);
 
-  /// Mission target of the hover fallback (world frame, z down) [m].
+  /// Mission target of the hover fallback (world frame, z down) [m]. Until the first call,
+  /// the position of the first estimate.
   void SetHoverTarget(double x_m, double z_m);
+  bool has_target() const { return has_target_; }
   /// The model the trajectory's inputs are evaluated with (an online customization).
   void SetModel(const model::DuctedFanParams& params) { params_ = params; }
   double target_x_m() const { return target_x_m_; }
@@ -127,6 +136,8 @@ class ModeManager {
   model::SilenceTimeout state_silence_;
   double target_x_m_ = 0.0;
   double target_z_m_ = 0.0;
+  bool has_target_ = false;
+  double hover_max_error_m_;
   std::optional<TrajectorySample> trajectory_;
   int64_t last_state_rx_ns_ = 0;  // 0: no estimate yet
   int64_t last_wake_ns_ = 0;      // the watchdog loop's previous wake-up (0: none)
