@@ -2,6 +2,7 @@
 # Every JSON file or stream a tool writes goes through harrier::json
 # (services/config/include/harrier/config/json_file.hpp).
 add_subdirectory(common)
+add_subdirectory(analysis)
 add_subdirectory(ntg_solve)
 if(HARRIER_BUILD_DDS)
   add_subdirectory(launch)

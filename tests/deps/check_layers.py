@@ -81,17 +81,23 @@ LAYERS = [
     ("services", "harrier::services", ["services/src/*", "services/include/*"],
      ["runtime", "config", "model"], ["dds", "idl", "spdlog", "cli11"]),
     ("tools_common", "tools/common", ["tools/common/*"], ["runtime"], []),
+    # The traces' analysis behind every campaign figure: plain C++, no DDS, no protobuf.
+    ("analysis", "harrier::trace_analysis", ["tools/analysis/include/*", "tools/analysis/src/*"],
+     [], []),
     # Processes: each app/ folder and each tools/<name>/ is its own process; none may
     # include another's files. The DDS-free tools are built with HARRIER_BUILD_DDS=OFF or
     # link harrier::runtime only, so they must not reach for DDS.
     ("tool_ntg_solve", "process", ["tools/ntg_solve/*"],
      ["planner", "examples", "config", "json", "tools_common"], ["protobuf", "cli11", "ceres"]),
+    # The failover campaign reads the deployed configurations as protobuf messages.
+    ("tool_campaign", "process", ["tools/campaigns/harrier_failover.cpp"],
+     ["runtime", "json", "tools_common", "analysis", "config"], ["cli11", "protobuf"]),
     ("tool_runtime_only", "process", ["tools/campaigns/*", "tools/jitter/*"],
      ["runtime", "json", "tools_common"], ["cli11"]),
     ("tool", "process", ["tools/*"], ["*libraries*", "tools_common"], ALL_EXTERNAL),
     ("app", "process", ["*/app/*"], ["*libraries*"], ALL_EXTERNAL),
 ]
-PROCESS_LAYERS = {"tool_ntg_solve", "tool_runtime_only", "tool", "app"}
+PROCESS_LAYERS = {"tool_ntg_solve", "tool_campaign", "tool_runtime_only", "tool", "app"}
 LIBRARY_LAYERS = [row[0] for row in LAYERS
                   if row[0] not in PROCESS_LAYERS and row[0] != "tools_common"]
 

@@ -112,7 +112,7 @@ print(f"ok: outsider: 0 endpoints, 0 samples, {r['outsider']['commands_written']
       f"console identity: command writer refused; recorder identity: "
       f"{rec['samples_received']['harrier/truth']} truth samples, io_bridge accepted 0 commands")
 EOF
-  grep -q "0 commands accepted, 0 refused" "$out/io_bridge.log" || fail "io_bridge accepted commands"
+  grep -q "0 commands accepted, 0 non-finite and 0 stale refused" "$out/io_bridge.log" || fail "io_bridge accepted commands"
   ;;
 hover|mpc)
   file="$repo/deploy/demo.launch.pbtxt"

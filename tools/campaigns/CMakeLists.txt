@@ -6,3 +6,7 @@ foreach(tool harrier_experiment harrier_failover)
   target_link_libraries(${tool} PRIVATE harrier::runtime harrier_tool_util harrier::json
                         CLI11::CLI11)
 endforeach()
+# The failover campaign flies the deployed configurations, read and changed as protobuf
+# messages, and judges its traces with harrier::trace_analysis.
+target_link_libraries(harrier_failover PRIVATE harrier::trace_analysis harrier::config
+                      harrier_deployment_proto harrier_io_bridge_config_proto)

@@ -1,71 +1,88 @@
-// harrier_failover: fault-injection campaign for the hot standby planners.
+// harrier_failover: fault-injection campaign for the hot standby planners and the rest of
+// the chain.
 //
-// For each phase (the 6 m maneuver, steady hover) it flies one no-fault run, then N trials
-// per fault kind, each on the real multi-process stack (io_bridge, estimator, planner_a
-// primary, planner_b standby, tracker) with the fault at a seeded random time:
-//   kill       SIGKILL of the primary
-//   hang       SIGSTOP of the primary, SIGCONT 1 s later
-//   fail       the primary's solver starts failing (SIGUSR1), recovers 1 s later
-//   kill_both  SIGKILL of the primary, then of the standby 1 s later (hover LQR fallback)
-//   restart    SIGKILL of the primary, restarted 1 s later: it warms up, then takes the
-//              plan back once (no flapping: owner changes are counted)
-// With --deployment FILE --via netns:PREFIX it flies that description across the rig's
-// hosts (deploy/rig.sh; the maneuver phase only) with faults across hosts:
-//   link_cut      the primary's host loses its link for 2 s, then gets it back
-//   host_crash    every process of the primary's host SIGKILLed at once; its launcher
-//                 restarts the planner with its restart_config (as the standby)
-//   server_kill   discovery server 0 killed; 1 s later the standby is killed and its
-//                 launcher restarts it: it must join again through the other server
-//   servers_kill  both discovery servers killed: the flight goes on; the restarted standby
-//                 cannot join (reported, and --check expects it)
-//   loss          the primary's transport drops 3 % of its DATA messages all along
-// Measured per trial from the launcher's traces and summary:
+// For each phase it flies one no-fault run, then N trials per fault kind, each on the real
+// multi-process stack (io_bridge, estimator, planner_a primary, planner_b standby, tracker)
+// with the fault at a seeded random time after the plant goes live:
+//   phases    maneuver  the 6 m maneuver, faults 1-7 s in
+//             start     the same, faults in its first 2 s (the plant's first 2 s: the
+//                       tracker arms the plant with the maneuver's first plan)
+//             hover     steady hover at the target, faults 2-5 s in
+//   kinds (one host)
+//     kill       SIGKILL of the primary
+//     hang       SIGSTOP of the primary, SIGCONT 1 s later
+//     fail       the primary's solver starts failing (SIGUSR1), recovers 1 s later
+//     kill_both  SIGKILL of the primary, then of the standby 1 s later (hover fallback)
+//     restart    SIGKILL of the primary, restarted 1 s later: it warms up, then takes the
+//                plan back once (no flapping: owner changes are counted)
+//   kinds (--deployment FILE --via netns:PREFIX, the rig of deploy/rig.sh)
+//     link_cut      the primary's host loses its link for --cut-s, then gets it back
+//     host_cut      each host of --cut-hosts (default: every host) loses its link for
+//                   --cut-s; reported per host as host_cut:NAME
+//     host_crash    every process of the primary's host SIGKILLed at once; its launcher
+//                   restarts the planner with its restart_config (as the standby)
+//     server_kill   discovery server 0 killed; 1 s later the standby is killed and its
+//                   launcher restarts it: it must join again through the other server
+//     servers_kill  both discovery servers killed: the flight goes on; the restarted standby
+//                   cannot join (reported, and --check expects it)
+//     loss          the primary's transport drops 3 % of its DATA messages all along
+// The configurations flown are the deployed ones (deploy/mpc.launch.pbtxt and the process
+// configs it names, or the deployment description), read as protobuf messages; a trial
+// changes only the fault entries, the flight length and hover check, and io_bridge's seed
+// and initial state.
+//
+// Measured per trial from the launcher's traces and summary (harrier::analysis):
 //   switch latency: fault -> first command computed from the standby's trajectory
-//     (kill_both: second kill -> first hover-mode command);
-//   longest gap between commands seen by io_bridge, beside the machine's own longest stall
-//     in the same run (a 5 ms SCHED_FIFO sleep probe in this process, StallProbe): a gap
-//     can only be laid at the stack's door by what it adds to that. The probe's stalls
-//     (gaps over 2 periods) go to machine_stalls.csv on the trace time axis, and the part of
-//     the switch window they cover is reported beside each switch;
-//   RMS x error over the run against the no-fault run with the same seed;
-//   non-owner samples that reached the control law: commands computed from the standby's
-//     trajectory while the primary was healthy (after its first plan and before the
-//     fault, or after it took the plan back), or from the primary while it was dead or
-//     hung (a conservative count: a primary that misses its deadline under load loses
-//     the plan legitimately, and such samples are counted too);
-//     Of these, the samples from a planner that was dead, hung or failing are counted
-//     apart: none may ever reach the control law (--check asserts it); the rest are a
-//     healthy primary losing the plan for a moment because it missed its 50 ms deadline
-//     (this machine stalls threads for ~100 ms at p99), which --check reports only;
-//   converged: mean |x error| over the last 2 s < --converged-band (5 cm).
-// Prints per fault kind p50 / p99 / max of the switch latency and the rest; writes
-// summary.json (a number that is not finite, e.g. the switch latency of a trial that never
-// switched, is null) and trials.csv in --out.
+//     (kill_both: second fault -> first hover-mode command); "none" when it never switched;
+//   samples of a failed planner at the control law: commands from the primary's plan later
+//     than --grace-ms after it died, hung or began to fail (none may ever reach the law);
+//     non-owner samples count every spurious one, a healthy primary missing its 50 ms
+//     deadline in a machine stall included;
+//   host cuts: the worst excursion from the position at the cut until 1 s after the link
+//     returned (x, z, pitch), the time io_bridge's hover hold flew, and how long after the
+//     link returned the plant was under the tracker again;
+//   every process rejoined: nothing silent and every expected endpoint discovered at the end;
+//   the hover check of the flight's last seconds, and converged (mean |x error| over the
+//     last 2 s < --converged-band);
+//   the longest command gap at io_bridge beside the machine's own longest stall in the same
+//     run (a 5 ms SCHED_FIFO sleep probe in this process, StallProbe).
+// Prints one line per trial and per fault kind (p50 / p99 / max); writes summary.json (a
+// number that is not finite is null) and trials.csv with the same fields in --out.
+// --check: exit 1 unless every trial did what its kind expects.
+#include <google/protobuf/text_format.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <random>
 #include <sstream>
 #include <string>
 #include <utility>
 #include <vector>
 
-#include "harrier/services/latency.hpp"
+#include "deployment.pb.h"
+#include "harrier/analysis/traces.hpp"
+#include "harrier/config/config.hpp"
 #include "harrier/config/json_file.hpp"
+#include "harrier/services/latency.hpp"
+#include "io_bridge_config.pb.h"
+#include "launch_config.pb.h"
 #include "tool_util.hpp"
 
 namespace {
 
-using harrier::tools::Fmt;
-using harrier::config::Json;
-using harrier::config::NumberOr;
-using harrier::config::ReadJsonFile;
-using harrier::tools::SplitCsv;
+namespace analysis = harrier::analysis;
+namespace config = harrier::config;
+using config::Json;
+using config::NumberOr;
+using config::ReadJsonFile;
 using harrier::tools::WriteFile;
-using harrier::config::WriteJsonFile;
+
+constexpr double kNan = analysis::kNan;
 
 struct Phase {
   std::string name;
@@ -73,170 +90,119 @@ struct Phase {
   double duration_s;
   double fault_min_s;
   double fault_max_s;
+  double check_after_s;  // the hover check's window starts here (after the plant went live)
 };
+
+// The longest fault sequence (a fault, its second action 1-2 s later, recovery) ends well
+// before the check window of the last 4 s.
+const std::vector<Phase> kPhases = {{"maneuver", -6.0, 16.0, 1.0, 7.0, 12.0},
+                                    {"start", -6.0, 16.0, 0.0, 2.0, 12.0},
+                                    {"hover", 0.0, 10.0, 2.0, 5.0, 7.0}};
+
+const std::vector<std::string> kLocalKinds = {"kill", "hang", "fail", "kill_both", "restart"};
+const std::vector<std::string> kHostKinds = {"link_cut", "host_cut", "host_crash",
+                                             "server_kill", "servers_kill", "loss"};
 
 struct Trial {
   std::string phase;
-  std::string kind;
+  std::string kind;    // host_cut:NAME for a host cut
+  std::string host;    // the cut host (host_cut, link_cut)
   int index = 0;
-  double fault_s = 0.0;   // plant-live time of the (first) fault
-  double recover_s = NAN; // CONT / RECOVER / second kill
+  double fault_s = 0.0;    // plant-live time of the (first) fault
+  double recover_s = kNan;  // CONT / RECOVER / second kill / LINK_UP
   int launch_exit = -1;
-  double switch_latency_ms = NAN;
-  double max_command_gap_ms = NAN;
-  double machine_gap_ms = NAN;  // the machine's own longest stall in the same run (StallProbe)
+  analysis::SwitchResult sw;
+  double max_command_gap_ms = kNan;
+  double machine_gap_ms = kNan;     // the machine's own longest stall in the same run
   double stall_in_switch_ms = 0.0;  // machine stall time inside [fault, fault + switch]
-  double rms_x_err_m = NAN;
-  double final_abs_x_m = NAN;
-  int non_owner_samples = 0;    // all: see the header
-  int from_failed_planner = 0;  // the part from a planner that was dead, hung or failing
-  int owner_changes = 0;
-  int owner_changes_after_recovery = 0;  // link_cut: after the link came back (flapping)
-  // The primary had not flown a plan yet when the fault came (it was still warming up):
-  // the standby's first plan is then its start-up, not a switch, and is not counted.
-  bool before_primary = false;
-  // link_cut: a command from the primary's plan after its link came back (redundancy
-  // restored).
-  bool primary_back = false;
+  double rms_x_err_m = kNan;
+  double final_abs_x_m = kNan;
+  analysis::Excursion cut;          // host cuts: from the cut to 1 s after the link returned
+  double hold_s = 0.0;              // host cuts: time under io_bridge's hover hold
+  double safe_s = 0.0;              // and under its open-loop safe command
+  double back_under_tracker_ms = kNan;  // link returned -> the plant under the tracker again
   bool standby_discovered_at_end = true;  // server kinds: the restarted standby joined again
+  bool all_rejoined = true;  // nothing silent, every expected endpoint discovered at the end
+  bool hover_check = false;
   bool converged = false;
 };
 
-const std::vector<std::string> kLocalKinds = {"kill", "hang", "fail", "kill_both", "restart"};
-const std::vector<std::string> kHostKinds = {"link_cut", "host_crash", "server_kill",
-                                             "servers_kill", "loss"};
+bool IsHostCut(const std::string& kind) { return kind.rfind("host_cut:", 0) == 0; }
 
-// Kinds after which the standby must take the plan over.
-bool ExpectsSwitch(const std::string& kind) {
-  return kind != "server_kill" && kind != "servers_kill" && kind != "loss";
+// The trial's switch expectation: the standby must take over when the primary fails.
+bool ExpectsSwitch(const Trial& t) {
+  if (IsHostCut(t.kind)) return t.host == "planner_a";
+  return t.kind != "server_kill" && t.kind != "servers_kill" && t.kind != "loss";
 }
 
-// A stall of the machine (StallProbe) on the launcher's trace time axis [s].
+// Every per-trial figure, once: the CSV's columns and the JSON's fields.
+struct Field {
+  const char* name;
+  std::function<Json(const Trial&)> get;
+};
+Json Finite(double v) { return std::isfinite(v) ? Json(v) : Json(nullptr); }
+const std::vector<Field>& Fields() {
+  static const std::vector<Field> fields = {
+      {"phase", [](const Trial& t) { return Json(t.phase); }},
+      {"kind", [](const Trial& t) { return Json(t.kind); }},
+      {"trial", [](const Trial& t) { return Json(t.index); }},
+      {"fault_s", [](const Trial& t) { return Finite(t.fault_s); }},
+      {"launch_exit", [](const Trial& t) { return Json(t.launch_exit); }},
+      {"switch_latency_ms", [](const Trial& t) { return Finite(t.sw.latency_ms); }},
+      {"before_primary", [](const Trial& t) { return Json(t.sw.before_primary); }},
+      {"from_failed_planner", [](const Trial& t) { return Json(t.sw.from_failed_planner); }},
+      {"non_owner_samples", [](const Trial& t) { return Json(t.sw.non_owner_samples); }},
+      {"owner_changes", [](const Trial& t) { return Json(t.sw.owner_changes); }},
+      {"owner_changes_after_recovery",
+       [](const Trial& t) { return Json(t.sw.owner_changes_after_recovery); }},
+      {"primary_back", [](const Trial& t) { return Json(t.sw.primary_back); }},
+      {"max_command_gap_ms", [](const Trial& t) { return Finite(t.max_command_gap_ms); }},
+      {"machine_gap_ms", [](const Trial& t) { return Finite(t.machine_gap_ms); }},
+      {"stall_in_switch_ms", [](const Trial& t) { return Finite(t.stall_in_switch_ms); }},
+      {"rms_x_err_m", [](const Trial& t) { return Finite(t.rms_x_err_m); }},
+      {"final_abs_x_m", [](const Trial& t) { return Finite(t.final_abs_x_m); }},
+      {"cut_max_dx_m", [](const Trial& t) { return t.cut.samples ? Finite(t.cut.max_dx_m) : Json(nullptr); }},
+      {"cut_max_dz_m", [](const Trial& t) { return t.cut.samples ? Finite(t.cut.max_dz_m) : Json(nullptr); }},
+      {"cut_max_pitch_deg",
+       [](const Trial& t) { return t.cut.samples ? Finite(t.cut.max_pitch_deg) : Json(nullptr); }},
+      {"cut_speed_mps",
+       [](const Trial& t) { return t.cut.samples ? Finite(t.cut.speed_at_start_mps) : Json(nullptr); }},
+      {"cut_pitch_deg",
+       [](const Trial& t) { return t.cut.samples ? Finite(t.cut.pitch_at_start_deg) : Json(nullptr); }},
+      {"hold_s", [](const Trial& t) { return Finite(t.hold_s); }},
+      {"safe_s", [](const Trial& t) { return Finite(t.safe_s); }},
+      {"back_under_tracker_ms", [](const Trial& t) { return Finite(t.back_under_tracker_ms); }},
+      {"standby_discovered_at_end", [](const Trial& t) { return Json(t.standby_discovered_at_end); }},
+      {"all_rejoined", [](const Trial& t) { return Json(t.all_rejoined); }},
+      {"hover_check", [](const Trial& t) { return Json(t.hover_check); }},
+      {"converged", [](const Trial& t) { return Json(t.converged); }},
+  };
+  return fields;
+}
+
+std::string CsvCell(const Json& v) {
+  if (v.is_null()) return "";
+  if (v.is_string()) return v.get<std::string>();
+  if (v.is_boolean()) return v.get<bool>() ? "1" : "0";
+  return v.dump();
+}
+
+// A switch latency as printed: "none" when the trial did not switch.
+std::string Ms(double v) { return std::isfinite(v) ? harrier::tools::Fmt("%.1f ms", v) : "none"; }
+
+// A machine stall (StallProbe) on the launcher's trace time axis [s].
 struct StallInterval {
   double start_s;
   double end_s;
   double gap_ms;
 };
 
-struct TraceSummary {
-  double rms_x_err = NAN;
-  double final_abs_x = NAN;   // mean |x error| over the last 2 s of the run
-  double live_t0 = NAN;  // trace time at which the plant went live
-};
-
-TraceSummary ReadTruth(const std::string& dir) {
-  TraceSummary t;
-  std::ifstream in(dir + "/truth.csv");
-  std::string line;
-  std::getline(in, line);
-  double sum = 0.0;
-  std::size_t n = 0;
-  std::vector<std::pair<double, double>> tail;  // (t, |x|)
-  while (std::getline(in, line)) {
-    const auto f = SplitCsv(line);
-    if (f.size() < 11 || f[9] != "1") continue;
-    const double ts = std::stod(f[0]);
-    if (std::isnan(t.live_t0)) t.live_t0 = ts;
-    const double x = std::stod(f[1]);
-    sum += x * x;
-    ++n;
-    tail.emplace_back(ts, std::abs(x));
-  }
-  if (n > 0) t.rms_x_err = std::sqrt(sum / static_cast<double>(n));
-  if (!tail.empty()) {
-    double acc = 0.0;
-    int count = 0;
-    for (const auto& [ts, ax] : tail) {
-      if (ts >= tail.back().first - 2.0) {
-        acc += ax;
-        ++count;
-      }
-    }
-    t.final_abs_x = acc / count;
-  }
-  return t;
-}
-
-// Plant-live time of the launcher's n-th fault, on the trace time axis (NAN when its
-// summary has none).
 double FaultTraceTime(const Json& summary, std::size_t n) {
   const double epoch = NumberOr(summary, "trace_epoch_ns", NAN);
   if (!summary.is_object()) return NAN;
   const auto faults = summary.find("faults");
   if (faults == summary.end() || !faults->is_array() || n >= faults->size()) return NAN;
-  const double wall = NumberOr((*faults)[n], "wall_ns", NAN);
-  return 1e-9 * (wall - epoch);
-}
-
-void AnalyseCommands(const std::string& dir, const std::string& kind, double fault_t,
-                     double second_t, double grace_s, Trial* trial) {
-  std::ifstream in(dir + "/command.csv");
-  std::string line;
-  std::getline(in, line);
-  std::string last_source;
-  bool primary_back = false;  // after hang/fail: the primary took the plan back
-  bool primary_seen = false;  // the standby owns the plan legitimately until the primary
-                              // has warmed up and published for the first time
-  while (std::getline(in, line)) {
-    const auto f = SplitCsv(line);
-    if (f.size() < 3) continue;
-    const double t = std::stod(f[0]);
-    const int mode = std::stoi(f[1]);
-    const std::string source = f[2];
-    if (!source.empty() && !last_source.empty() && source != last_source) {
-      ++trial->owner_changes;
-      if (t >= second_t) ++trial->owner_changes_after_recovery;
-    }
-    if (!source.empty()) last_source = source;
-    if (source == "planner_a") primary_seen = true;
-    if (t >= fault_t && !primary_seen && !trial->before_primary && ExpectsSwitch(kind) &&
-        std::isnan(trial->switch_latency_ms)) {
-      trial->before_primary = true;
-    }
-    if (t < fault_t || !ExpectsSwitch(kind)) {
-      if (source == "planner_b" && primary_seen) ++trial->non_owner_samples;
-      continue;
-    }
-    // A plan published before the fault stays the owner's until the 50 ms deadline expires
-    // after its last (re)publication (keep-alive every 20 ms, plus one solve in flight):
-    // commands computed from it within the grace (--grace-ms, 100 ms) of the fault are the
-    // switch itself. After both planners died the tracker flies the last plan for
-    // trajectory_timeout (0.25 s).
-    const double kGraceS = grace_s;
-    const double kLastPlanS = 0.25 + kGraceS;
-    if (kind == "kill_both") {
-      if (t >= second_t && std::isnan(trial->switch_latency_ms) && mode == 0) {
-        trial->switch_latency_ms = 1e3 * (t - second_t);
-      }
-      if (source == "planner_a") {
-        ++trial->non_owner_samples;
-        if (t > fault_t + kGraceS) ++trial->from_failed_planner;
-      }
-      if (t >= second_t + kLastPlanS && source == "planner_b") {
-        ++trial->non_owner_samples;
-        ++trial->from_failed_planner;
-      }
-      continue;
-    }
-    if (source == "planner_b" && std::isnan(trial->switch_latency_ms)) {
-      trial->switch_latency_ms = 1e3 * (t - fault_t);
-    }
-    // A crashed host's planner comes back as the standby: none of its samples may own.
-    if (kind == "kill" || kind == "host_crash") {
-      if (source == "planner_a") {
-        ++trial->non_owner_samples;
-        if (t > fault_t + kGraceS) ++trial->from_failed_planner;
-      }
-    } else {
-      if (source == "planner_a" && t < second_t) {
-        ++trial->non_owner_samples;
-        if (t > fault_t + kGraceS) ++trial->from_failed_planner;
-      }
-      if (source == "planner_a" && t >= second_t) primary_back = true;
-      trial->primary_back = trial->primary_back || primary_back;
-      if (source == "planner_b" && primary_back) ++trial->non_owner_samples;
-    }
-  }
+  return 1e-9 * (NumberOr((*faults)[n], "wall_ns", NAN) - epoch);
 }
 
 struct Options {
@@ -252,6 +218,8 @@ struct Options {
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
   std::string deployment;  // fly this description across hosts instead of one host
   std::string via;         // netns:PREFIX
+  double cut_s = 2.0;
+  std::vector<std::string> cut_hosts;  // host_cut: default every host
 };
 
 void AddOptions(CLI::App* app, Options* o) {
@@ -261,7 +229,7 @@ void AddOptions(CLI::App* app, Options* o) {
   app->add_option("--faults", o->kinds, "fault kinds")
       ->delimiter(',')
       ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart", "link_cut",
-                             "host_crash", "server_kill", "servers_kill", "loss"}));
+                             "host_cut", "host_crash", "server_kill", "servers_kill", "loss"}));
   app->add_option("--converged-band", o->converged_band_m,
                   "final |x error| counted as converged [m]")
       ->check(CLI::Range(0.001, 10.0));
@@ -270,75 +238,101 @@ void AddOptions(CLI::App* app, Options* o) {
                   "are the switch itself, later ones count as from a failed planner")
       ->check(CLI::Range(0.0, 10000.0));
   app->add_flag("--check", o->check,
-                "exit 1 unless every trial switched, converged, kept its processes alive and "
-                "let no sample of a dead, hung or failing planner reach the control law (for "
-                "ctest; timing and spurious switches are reported, not checked)");
-  app->add_option("--phases", o->phases, "maneuver and/or hover")
+                "exit 1 unless every trial switched when its kind expects it, converged, passed "
+                "its hover check, kept its processes alive and rejoined, and let no sample of a "
+                "dead, hung or failing planner reach the control law (timing and spurious "
+                "switches are reported, not checked)");
+  app->add_option("--phases", o->phases, "maneuver, start (its first 2 s) and/or hover")
       ->delimiter(',')
-      ->check(CLI::IsMember({"maneuver", "hover"}));
+      ->check(CLI::IsMember({"maneuver", "start", "hover"}));
   app->add_option("--out", o->out_dir,
                   "output directory (summary.json: non-finite numbers as null)");
   app->add_option("--domain", o->domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
-  app->add_option("--deploy-dir", o->deploy_dir, "where the process configs are");
+  app->add_option("--deploy-dir", o->deploy_dir,
+                  "where mpc.launch.pbtxt and the process configs are");
   app->add_option("--deployment", o->deployment,
-                  "fly this deployment description across hosts (kinds link_cut, host_crash, "
-                  "server_kill, servers_kill, loss; the maneuver phase)");
+                  "fly this deployment description across hosts (kinds link_cut, host_cut, "
+                  "host_crash, server_kill, servers_kill, loss)");
   app->add_option("--via", o->via, "with --deployment: netns:PREFIX, the rig of deploy/rig.sh");
+  app->add_option("--cut-s", o->cut_s, "link_cut and host_cut: how long the link is down [s]")
+      ->check(CLI::Range(0.05, 60.0));
+  app->add_option("--cut-hosts", o->cut_hosts, "host_cut: the hosts to cut (default: every host)")
+      ->delimiter(',');
 }
 
 // Where the runs are written and what flies them.
 struct Campaign {
   Options options;
   std::string bin;  // the build's bin/, beside this tool
+  config::Launch launch;  // deploy/mpc.launch.pbtxt, its paths absolute
+  config::Deployment deployment;
+  std::string deployment_dir;  // where the description's relative paths resolve
 };
 
-// The process configs and launch file of one run of `phase` in `dir`, with `faults`
-// (launch-file fault entries) appended.
-void WriteLaunch(const Campaign& c, const Phase& phase, const std::string& dir,
-                 const std::string& faults) {
-  const std::string& bin = c.bin;
-  const std::string& deploy_dir = c.options.deploy_dir;
-  std::filesystem::create_directories(dir);
-  WriteFile(dir + "/io_bridge.pbtxt",
-            "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
-            "command_timeout_s: 0.12\nhold_until_first_command: true\n"
-            "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: " +
-                std::to_string(c.options.seed) + " initial_state: [" +
-                Fmt("%.6f", phase.initial_x_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
-  WriteFile(
-      dir + "/launch.pbtxt",
-      "process { name: \"io_bridge\" executable: \"" + bin +
-          "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
-          "process { name: \"estimator\" executable: \"" +
-          bin + "/estimator\" config: \"" + deploy_dir +
-          "/estimator.pbtxt\" realtime_priority: 25 }\n"
-          "process { name: \"planner_a\" executable: \"" +
-          bin + "/planner\" config: \"" + deploy_dir +
-          "/planner_a.pbtxt\" realtime_priority: 1 }\n"
-          "process { name: \"planner_b\" executable: \"" +
-          bin + "/planner\" config: \"" + deploy_dir +
-          "/planner_b.pbtxt\" realtime_priority: 1 }\n"
-          "process { name: \"tracker\" executable: \"" +
-          bin + "/tracker\" config: \"" + deploy_dir +
-          "/mpc_tracker.pbtxt\" realtime_priority: 25 }\n"
-          "duration_s: " +
-          Fmt("%.3f", phase.duration_s) +
-          "\nprogress_period_s: 5\n"
-          "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n" +
-          faults);
+std::string Absolute(const std::string& dir, const std::string& path) {
+  return path.empty() || path[0] == '/' ? path : dir + "/" + path;
 }
 
-// A copy of the deployment description with `faults` appended, its relative paths still
-// resolved against the original's folder.
-void WriteDeployment(const Campaign& c, const std::string& dir, const std::string& faults) {
+void WriteText(const google::protobuf::Message& message, const std::string& path) {
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(message, &text);
+  WriteFile(path, text);
+}
+
+// io_bridge's deployed config with the phase's initial state and the campaign's seed,
+// written into dir; its path.
+std::string WriteIoBridge(const Campaign& c, const Phase& phase, const std::string& source,
+                          const std::string& dir) {
+  config::IoBridge io = config::LoadConfigOrThrow<config::IoBridge>(source);
+  io.mutable_sim()->set_seed(c.options.seed);
+  io.mutable_sim()->clear_initial_state();
+  for (double v : {phase.initial_x_m, 0.0, M_PI / 2, 0.0, 0.0, 0.0}) {
+    io.mutable_sim()->add_initial_state(v);
+  }
+  const std::string path = dir + "/io_bridge.pbtxt";
+  WriteText(io, path);
+  return path;
+}
+
+void SetHoverCheck(const Phase& phase, config::HoverCheck* check) {
+  check->set_check_after_s(phase.check_after_s);
+  if (!check->has_max_x_error_m()) check->set_max_x_error_m(0.05);
+  if (!check->has_max_theta_error_deg()) check->set_max_theta_error_deg(1.0);
+}
+
+// The launch file of one run of `phase` in `dir`: the deployed stack with `faults`.
+void WriteLaunch(const Campaign& c, const Phase& phase, const std::string& dir,
+                 const std::vector<config::Fault>& faults) {
   std::filesystem::create_directories(dir);
-  std::ifstream in(c.options.deployment);
-  std::stringstream text;
-  text << in.rdbuf();
-  const std::string original_dir =
-      std::filesystem::absolute(c.options.deployment).parent_path().string();
-  WriteFile(dir + "/deployment.pbtxt",
-            text.str() + "\nconfig_dir: \"" + original_dir + "\"\n" + faults);
+  config::Launch l = c.launch;
+  for (config::Process& p : *l.mutable_process()) {
+    if (p.name() == "io_bridge") p.set_config(WriteIoBridge(c, phase, p.config(), dir));
+  }
+  l.set_duration_s(phase.duration_s);
+  l.set_progress_period_s(5);
+  l.clear_mission_change();
+  SetHoverCheck(phase, l.mutable_hover_check());
+  for (const config::Fault& f : faults) *l.add_fault() = f;
+  WriteText(l, dir + "/launch.pbtxt");
+}
+
+// The deployment description of one run: the original with `faults`, its relative paths
+// resolved against the original's folder.
+void WriteDeployment(const Campaign& c, const Phase& phase, const std::string& dir,
+                     const std::vector<config::DeploymentFault>& faults) {
+  std::filesystem::create_directories(dir);
+  config::Deployment d = c.deployment;
+  d.set_config_dir(c.deployment_dir);
+  for (config::DeployedProcess& p : *d.mutable_process()) {
+    if (p.name() == "io_bridge") {
+      p.set_config(WriteIoBridge(c, phase, Absolute(c.deployment_dir, p.config()), dir));
+    }
+  }
+  d.set_duration_s(phase.duration_s);
+  d.clear_mission_change();
+  SetHoverCheck(phase, d.mutable_hover_check());
+  for (const config::DeploymentFault& f : faults) *d.add_fault() = f;
+  WriteText(d, dir + "/deployment.pbtxt");
 }
 
 // Flies the run in `dir`, with a probe of the machine's own stalls beside it: a command gap
@@ -355,7 +349,7 @@ int Fly(const Campaign& c, const std::string& dir, double* machine_gap_ms,
                              std::to_string(c.options.domain)});
   } else {
     argv.insert(argv.end(), {"--deployment", dir + "/deployment.pbtxt", "--via", c.options.via,
-                             "--run-dir", dir + "/run", "--duration", "14"});
+                             "--run-dir", dir + "/run"});
   }
   const int rc = harrier::tools::RunAndWait(argv, dir + "/launch.log");
   *machine_gap_ms = probe.MaxGapMs();
@@ -373,106 +367,158 @@ int Fly(const Campaign& c, const std::string& dir, double* machine_gap_ms,
 
 // The no-fault run of a phase: what the machine does without a fault.
 struct Baseline {
-  TraceSummary truth;
+  double rms_x_err = NAN;
   double gap_ms = NAN;  // its own longest command gap
 };
+
+double RmsX(const std::vector<analysis::TruthRow>& truth) {
+  double sum = 0.0;
+  for (const analysis::TruthRow& r : truth) sum += r.q[0] * r.q[0];
+  return truth.empty() ? NAN : std::sqrt(sum / static_cast<double>(truth.size()));
+}
 
 Baseline FlyBaseline(const Campaign& c, const Phase& phase) {
   const std::string dir = c.options.out_dir + "/" + phase.name + "_nofault";
   if (c.options.deployment.empty()) {
-    WriteLaunch(c, phase, dir, "");
+    WriteLaunch(c, phase, dir, {});
   } else {
-    WriteDeployment(c, dir, "");
+    WriteDeployment(c, phase, dir, {});
   }
   double machine_ms = NAN;
   std::vector<StallInterval> stalls;
   const int rc = Fly(c, dir, &machine_ms, &stalls);
+  const std::vector<analysis::TruthRow> truth = analysis::ReadTruth(dir + "/truth.csv");
   Baseline base;
-  base.truth = ReadTruth(dir);
+  base.rms_x_err = RmsX(truth);
   base.gap_ms = NumberOr(ReadJsonFile(dir + "/summary.json"), "max_command_gap_ms", NAN);
   std::printf(
-      "%s: no-fault run exit %d, RMS x error %.4f m, mean |x| over the last 2 s %.4f m, "
+      "%s: no-fault run exit %d (%s), RMS x error %.4f m, mean |x| over the last 2 s %.4f m, "
       "longest command gap %.1f ms (the machine's own longest stall %.1f ms)\n",
-      phase.name.c_str(), rc, base.truth.rms_x_err, base.truth.final_abs_x, base.gap_ms,
-      machine_ms);
+      phase.name.c_str(), rc, rc == 0 ? "hover check passed" : "FAILED", base.rms_x_err,
+      analysis::FinalMeanAbsError(truth, 0.0, 2.0), base.gap_ms, machine_ms);
   std::fflush(stdout);
   return base;
 }
 
-// The launch-file faults of one trial of `kind`, the first at `at_s`, the second 1 s later.
-std::string FaultsOf(const std::string& kind, double at_s) {
-  const double second = at_s + 1.0;
-  std::string faults;
-  auto fault = [&](double at, const char* process, const char* action) {
-    faults += "fault { at_s: " + Fmt("%.4f", at) + " process: \"" + process + "\" action: \"" +
-              action + "\" }\n";
-  };
-  if (kind == "kill") {
-    fault(at_s, "planner_a", "KILL");
-  } else if (kind == "hang") {
-    fault(at_s, "planner_a", "STOP");
-    fault(second, "planner_a", "CONT");
-  } else if (kind == "fail") {
-    fault(at_s, "planner_a", "FAIL");
-    fault(second, "planner_a", "RECOVER");
-  } else if (kind == "kill_both") {
-    fault(at_s, "planner_a", "KILL");
-    fault(second, "planner_b", "KILL");
-  } else {
-    fault(at_s, "planner_a", "KILL");
-    fault(second, "planner_a", "RESTART");
-  }
-  return faults;
+config::Fault LocalFault(double at_s, const char* process, const char* action) {
+  config::Fault f;
+  f.set_at_s(at_s);
+  f.set_process(process);
+  f.set_action(action);
+  return f;
 }
 
-// The deployment faults of one trial of a cross-host `kind`, the first at `at_s`.
-std::string HostFaultsOf(const std::string& kind, double at_s) {
-  std::string faults;
-  auto fault = [&](double at, const char* what, const char* who_field, const char* who) {
-    faults += "fault { at_s: " + Fmt("%.4f", at) + " kind: " + what + " " + who_field + ": \"" +
-              who + "\" }\n";
-  };
-  if (kind == "link_cut") {
-    fault(at_s, "LINK_DOWN", "host", "planner_a");
-    fault(at_s + 2.0, "LINK_UP", "host", "planner_a");
-  } else if (kind == "host_crash") {
-    fault(at_s, "HOST_CRASH", "host", "planner_a");
-  } else if (kind == "server_kill") {
-    fault(at_s, "KILL", "process", "discovery_server_0");
-    fault(at_s + 1.0, "KILL", "process", "planner_b");
-  } else if (kind == "servers_kill") {
-    fault(at_s, "KILL", "process", "discovery_server_0");
-    fault(at_s, "KILL", "process", "discovery_server_1");
-    fault(at_s + 1.0, "KILL", "process", "planner_b");
-  } else {
-    faults += "fault { kind: DATA_LOSS process: \"planner_a\" percent: 3 }\n";
+// The launch-file faults of one trial of `kind`, the first at `at_s`, the second 1 s later.
+std::vector<config::Fault> FaultsOf(const std::string& kind, double at_s) {
+  const double second = at_s + 1.0;
+  if (kind == "kill") return {LocalFault(at_s, "planner_a", "KILL")};
+  if (kind == "hang") return {LocalFault(at_s, "planner_a", "STOP"), LocalFault(second, "planner_a", "CONT")};
+  if (kind == "fail") {
+    return {LocalFault(at_s, "planner_a", "FAIL"), LocalFault(second, "planner_a", "RECOVER")};
   }
-  return faults;
+  if (kind == "kill_both") {
+    return {LocalFault(at_s, "planner_a", "KILL"), LocalFault(second, "planner_b", "KILL")};
+  }
+  return {LocalFault(at_s, "planner_a", "KILL"), LocalFault(second, "planner_a", "RESTART")};
+}
+
+config::DeploymentFault HostFault(double at_s, config::DeploymentFault::Kind kind,
+                                  const std::string& host, const std::string& process) {
+  config::DeploymentFault f;
+  f.set_at_s(at_s);
+  f.set_kind(kind);
+  if (!host.empty()) f.set_host(host);
+  if (!process.empty()) f.set_process(process);
+  return f;
+}
+
+// The deployment faults of one trial of a cross-host kind, the first at `at_s`.
+std::vector<config::DeploymentFault> HostFaultsOf(const Trial& t, double cut_s) {
+  using K = config::DeploymentFault;
+  const double at = t.fault_s;
+  if (t.kind == "link_cut" || IsHostCut(t.kind)) {
+    return {HostFault(at, K::LINK_DOWN, t.host, ""), HostFault(at + cut_s, K::LINK_UP, t.host, "")};
+  }
+  if (t.kind == "host_crash") return {HostFault(at, K::HOST_CRASH, "planner_a", "")};
+  if (t.kind == "server_kill") {
+    return {HostFault(at, K::KILL, "", "discovery_server_0"), HostFault(at + 1.0, K::KILL, "", "planner_b")};
+  }
+  if (t.kind == "servers_kill") {
+    return {HostFault(at, K::KILL, "", "discovery_server_0"),
+            HostFault(at, K::KILL, "", "discovery_server_1"), HostFault(at + 1.0, K::KILL, "", "planner_b")};
+  }
+  config::DeploymentFault loss;
+  loss.set_kind(K::DATA_LOSS);
+  loss.set_process("planner_a");
+  loss.set_percent(3);
+  return {loss};
+}
+
+// The switch the trial's kind implies, on the trace time axis.
+analysis::SwitchSpec SwitchSpecOf(const Trial& t, const Json& summary, double grace_s,
+                                  double cut_s) {
+  analysis::SwitchSpec spec;
+  spec.grace_s = grace_s;
+  spec.expects_switch = ExpectsSwitch(t);
+  spec.fault_s = t.kind == "loss" ? 0.0 : FaultTraceTime(summary, 0);
+  const std::string& k = t.kind;
+  spec.primary_returns = k != "kill" && k != "host_crash" && k != "kill_both";
+  const double second = k == "servers_kill" ? FaultTraceTime(summary, 2) : FaultTraceTime(summary, 1);
+  if (k == "kill_both") {
+    spec.both_fail_s = second;
+  } else if (k == "host_crash" || k == "loss" || k == "kill") {
+    spec.recover_s = std::numeric_limits<double>::infinity();
+  } else if (std::isfinite(second)) {
+    spec.recover_s = second;
+  } else if (k == "link_cut" || IsHostCut(k)) {
+    spec.recover_s = spec.fault_s + cut_s;
+  }
+  return spec;
+}
+
+// Did every process rejoin: nothing silent and every expected endpoint discovered.
+bool AllRejoined(const Json& summary) {
+  const auto empty = [&](const char* key) {
+    const auto it = summary.find(key);
+    return it == summary.end() || (it->is_array() && it->empty());
+  };
+  return summary.is_object() && empty("silent_at_end") && empty("not_discovered_at_end");
 }
 
 // Flies trial `t` (phase, kind, index and fault time set) and measures it.
 void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
+  std::string name = t->kind;
+  std::replace(name.begin(), name.end(), ':', '_');
   const std::string dir =
-      c.options.out_dir + "/" + phase.name + "_" + t->kind + "_" + std::to_string(t->index);
+      c.options.out_dir + "/" + phase.name + "_" + name + "_" + std::to_string(t->index);
   if (c.options.deployment.empty()) {
     WriteLaunch(c, phase, dir, FaultsOf(t->kind, t->fault_s));
   } else {
-    WriteDeployment(c, dir, HostFaultsOf(t->kind, t->fault_s));
+    WriteDeployment(c, phase, dir, HostFaultsOf(*t, c.options.cut_s));
   }
   std::vector<StallInterval> stalls;
   t->launch_exit = Fly(c, dir, &t->machine_gap_ms, &stalls);
   const Json summary = ReadJsonFile(dir + "/summary.json");
   t->max_command_gap_ms = NumberOr(summary, "max_command_gap_ms", NAN);
-  const TraceSummary truth = ReadTruth(dir);
-  t->rms_x_err_m = truth.rms_x_err;
-  t->final_abs_x_m = truth.final_abs_x;
-  t->converged = std::isfinite(truth.final_abs_x) && truth.final_abs_x < c.options.converged_band_m;
-  const double fault_trace_t = t->kind == "loss" ? 0.0 : FaultTraceTime(summary, 0);
-  const double second_trace_t =
-      t->kind == "host_crash" || t->kind == "loss" ? NAN
-      : t->kind == "servers_kill"                  ? FaultTraceTime(summary, 2)
-                                                   : FaultTraceTime(summary, 1);
-  t->recover_s = t->fault_s + (t->kind == "link_cut" ? 2.0 : 1.0);
+  const std::vector<analysis::TruthRow> truth = analysis::ReadTruth(dir + "/truth.csv");
+  t->rms_x_err_m = RmsX(truth);
+  t->final_abs_x_m = analysis::FinalMeanAbsError(truth, 0.0, 2.0);
+  t->converged = std::isfinite(t->final_abs_x_m) && t->final_abs_x_m < c.options.converged_band_m;
+  t->hover_check = summary.contains("hover_check") && summary["hover_check"].value("pass", false);
+  t->all_rejoined = AllRejoined(summary);
+  const analysis::SwitchSpec spec = SwitchSpecOf(*t, summary, 1e-3 * c.options.grace_ms, c.options.cut_s);
+  t->recover_s = t->fault_s + (std::isfinite(spec.recover_s) ? spec.recover_s - spec.fault_s : 0.0);
+  t->sw = analysis::AnalyseSwitch(analysis::ReadCommands(dir + "/command.csv"), spec);
+  if (t->kind == "link_cut" || IsHostCut(t->kind)) {
+    const double up = spec.recover_s;
+    t->cut = analysis::ExcursionBetween(truth, spec.fault_s, up + 1.0);
+    const std::array<double, 4> under = analysis::TimeUnderGuard(truth, spec.fault_s, up + 1.0);
+    t->hold_s = under[static_cast<int>(analysis::Guard::kHold)];
+    t->safe_s = under[static_cast<int>(analysis::Guard::kSafe)];
+    if (t->hold_s + t->safe_s > 0.0) {
+      t->back_under_tracker_ms = 1e3 * (analysis::CommandedAgainAfter(truth, up) - up);
+    }
+  }
   // After the standby was killed, did a new planner_b join? (A dead one stays listed
   // while no server is left to tell the others that it went.)
   if (t->kind == "server_kill" || t->kind == "servers_kill") {
@@ -485,13 +531,9 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
                                  : NAN;
     t->standby_discovered_at_end = joined_ns > kill_ns;
   }
-  AnalyseCommands(dir, t->kind, fault_trace_t,
-                  std::isfinite(second_trace_t) ? second_trace_t : 1e18, 1e-3 * c.options.grace_ms,
-                  t);
-  if (t->before_primary) t->switch_latency_ms = NAN;
   // How much of the switch window the machine spent stalled.
-  const double switch_from_s = t->kind == "kill_both" ? second_trace_t : fault_trace_t;
-  const double switch_to_s = switch_from_s + 1e-3 * t->switch_latency_ms;
+  const double switch_from_s = std::isfinite(spec.both_fail_s) ? spec.both_fail_s : spec.fault_s;
+  const double switch_to_s = switch_from_s + 1e-3 * t->sw.latency_ms;
   for (const StallInterval& st : stalls) {
     if (!std::isfinite(switch_to_s)) break;
     t->stall_in_switch_ms +=
@@ -500,77 +542,134 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
 }
 
 void ReportTrial(const Trial& t, const Baseline& base, std::ofstream* csv) {
-  *csv << t.phase << "," << t.kind << "," << t.index << "," << t.fault_s << "," << t.launch_exit
-       << "," << t.switch_latency_ms << "," << t.max_command_gap_ms << "," << t.machine_gap_ms
-       << "," << t.rms_x_err_m << "," << base.truth.rms_x_err << "," << t.final_abs_x_m << ","
-       << t.non_owner_samples << "," << t.from_failed_planner << "," << t.owner_changes << ","
-       << (t.converged ? 1 : 0) << "\n";
+  std::string row;
+  for (const Field& f : Fields()) row += (row.empty() ? "" : ",") + CsvCell(f.get(t));
+  *csv << row << "\n";
   csv->flush();
+  std::string cut;
+  if (t.cut.samples > 0) {
+    cut = harrier::tools::Fmt(", cut at %.2f m/s:", t.cut.speed_at_start_mps) +
+          harrier::tools::Fmt(" excursion x %.3f m", t.cut.max_dx_m) +
+          harrier::tools::Fmt(" z %.3f m", t.cut.max_dz_m) +
+          harrier::tools::Fmt(" pitch %.1f deg", t.cut.max_pitch_deg) +
+          harrier::tools::Fmt(", hover hold %.2f s", t.hold_s) +
+          (t.safe_s > 0 ? harrier::tools::Fmt(", SAFE COMMAND %.2f s", t.safe_s) : "") +
+          ", back under the tracker " + Ms(t.back_under_tracker_ms) + " after the link";
+  }
   std::printf(
-      "  %s %-9s #%-3d fault at %5.2f s: switch %7.1f ms (machine stalled %.0f ms of "
-      "it), max gap %6.1f ms (machine %5.1f ms), RMS x %.4f m (no fault %.4f), "
-      "non-owner %d (from a failed planner %d), owner changes %d (%d after recovery)%s, %s\n",
-      t.phase.c_str(), t.kind.c_str(), t.index, t.fault_s, t.switch_latency_ms,
+      "  %s %-18s #%-3d fault at %5.2f s: switch %s (machine stalled %.0f ms of it), max gap "
+      "%6.1f ms (machine %5.1f ms), RMS x %.4f m (no fault %.4f), non-owner %d (from a failed "
+      "planner %d), owner changes %d (%d after recovery)%s%s%s, hover check %s, %s\n",
+      t.phase.c_str(), t.kind.c_str(), t.index, t.fault_s,
+      t.sw.before_primary ? "- (before the primary's first plan)" : Ms(t.sw.latency_ms).c_str(),
       t.stall_in_switch_ms, t.max_command_gap_ms, t.machine_gap_ms, t.rms_x_err_m,
-      base.truth.rms_x_err, t.non_owner_samples, t.from_failed_planner, t.owner_changes,
-      t.owner_changes_after_recovery,
+      base.rms_x_err, t.sw.non_owner_samples, t.sw.from_failed_planner, t.sw.owner_changes,
+      t.sw.owner_changes_after_recovery, cut.c_str(),
       t.standby_discovered_at_end ? "" : ", standby NOT discovered at the end",
+      t.all_rejoined ? "" : ", NOT every process rejoined", t.hover_check ? "passed" : "FAILED",
       t.converged ? "converged" : "NOT converged");
   std::fflush(stdout);
+}
+
+// "p50 / p99 / max" of the finite values, "none" when there are none.
+std::string Spread(const std::vector<double>& values, const char* unit) {
+  harrier::services::SampleStats s;
+  for (double v : values) {
+    if (std::isfinite(v)) s.Add(v);
+  }
+  if (s.count() == 0) return "none";
+  return harrier::tools::Fmt("p50 %.1f", s.Percentile(50)) + harrier::tools::Fmt(" / p99 %.1f", s.Percentile(99)) +
+         harrier::tools::Fmt(" / max %.1f ", s.Max()) + unit;
 }
 
 // One line over the trials of one fault kind in one phase.
 void PrintKindSummary(const std::string& phase, const std::string& kind,
                       const std::vector<Trial>& results, const Baseline& base) {
-  harrier::services::SampleStats latency;
-  double max_gap = 0.0, worst_ratio = 0.0, max_machine = 0.0;
-  int non_owner = 0, from_failed = 0, converged = 0, n = 0, missing = 0;
-  int max_after_recovery = 0, standby_back = 0, before_primary = 0, primary_back = 0;
-  int within_2_periods = 0;        // longest gap <= 10 ms
-  int beyond_machine = 0;          // longest gap > the machine's own stall + 10 ms
-  int slow = 0, slow_stalled = 0;  // switches > 100 ms; of them, with >= 20 ms of stall
+  std::vector<double> latency, gap, dx, dz, pitch, back;
+  int n = 0, before = 0, missing = 0, from_failed = 0, non_owner = 0, converged = 0, hover = 0;
+  int rejoined = 0, max_after = 0, primary_back = 0, slow = 0, slow_stalled = 0;
+  double max_machine = 0.0, worst_ratio = 0.0;
   for (const Trial& t : results) {
     if (t.phase != phase || t.kind != kind) continue;
     ++n;
-    if (t.before_primary) {
-      ++before_primary;
-    } else if (std::isfinite(t.switch_latency_ms)) {
-      latency.Add(t.switch_latency_ms);
-    } else {
+    if (t.sw.before_primary) {
+      ++before;
+    } else if (std::isfinite(t.sw.latency_ms)) {
+      latency.push_back(t.sw.latency_ms);
+    } else if (ExpectsSwitch(t)) {
       ++missing;
     }
-    if (std::isfinite(t.max_command_gap_ms)) max_gap = std::max(max_gap, t.max_command_gap_ms);
-    if (std::isfinite(t.machine_gap_ms)) max_machine = std::max(max_machine, t.machine_gap_ms);
-    within_2_periods += t.max_command_gap_ms <= 10.0 ? 1 : 0;
-    beyond_machine += t.max_command_gap_ms > t.machine_gap_ms + 10.0 ? 1 : 0;
-    if (t.switch_latency_ms > 100.0) {
+    if (t.sw.latency_ms > 100.0) {
       ++slow;
       slow_stalled += t.stall_in_switch_ms >= 20.0 ? 1 : 0;
     }
-    if (std::isfinite(t.rms_x_err_m) && base.truth.rms_x_err > 0) {
-      worst_ratio = std::max(worst_ratio, t.rms_x_err_m / base.truth.rms_x_err);
+    gap.push_back(t.max_command_gap_ms);
+    if (std::isfinite(t.machine_gap_ms)) max_machine = std::max(max_machine, t.machine_gap_ms);
+    if (t.cut.samples > 0) {
+      dx.push_back(100.0 * t.cut.max_dx_m);
+      dz.push_back(100.0 * t.cut.max_dz_m);
+      pitch.push_back(t.cut.max_pitch_deg);
+      back.push_back(t.back_under_tracker_ms);
     }
-    non_owner += t.non_owner_samples;
-    from_failed += t.from_failed_planner;
-    max_after_recovery = std::max(max_after_recovery, t.owner_changes_after_recovery);
-    primary_back += t.primary_back ? 1 : 0;
-    standby_back += t.standby_discovered_at_end ? 1 : 0;
+    if (std::isfinite(t.rms_x_err_m) && base.rms_x_err > 0) {
+      worst_ratio = std::max(worst_ratio, t.rms_x_err_m / base.rms_x_err);
+    }
+    from_failed += t.sw.from_failed_planner;
+    non_owner += t.sw.non_owner_samples;
+    max_after = std::max(max_after, t.sw.owner_changes_after_recovery);
+    primary_back += t.sw.primary_back ? 1 : 0;
+    rejoined += t.all_rejoined ? 1 : 0;
+    hover += t.hover_check ? 1 : 0;
     converged += t.converged ? 1 : 0;
   }
   std::printf(
-      "%s %-9s %d trials: switch latency p50 %.1f ms, p99 %.1f ms, max %.1f ms (%d faults "
-      "before the primary's first plan, not counted; %d without a switch; %d over 100 ms, %d "
-      "of them with >= 20 ms of machine stall "
-      "inside); longest command gap %.1f ms (no-fault run %.1f ms), <= 2 "
-      "periods in %d/%d trials, more than 2 periods beyond the machine's own longest "
-      "stall (max %.1f ms) in %d/%d; worst RMS x error %.3f x the "
-      "no-fault run; non-owner samples %d (from a failed planner %d); at most %d owner "
-      "changes after recovery; primary flying again after recovery %d/%d; standby discovered "
-      "at the end %d/%d; converged %d/%d\n",
-      phase.c_str(), kind.c_str(), n, latency.Percentile(50), latency.Percentile(99), latency.Max(),
-      before_primary, missing, slow, slow_stalled, max_gap, base.gap_ms, within_2_periods, n, max_machine,
-      beyond_machine, n, worst_ratio, non_owner, from_failed, max_after_recovery, primary_back, n,
-      standby_back, n, converged, n);
+      "%s %-18s %d trials: switch %s (%d before the primary's first plan, %d with no switch, %d "
+      "over 100 ms, %d of them with >= 20 ms of machine stall inside); longest command gap %s "
+      "(no-fault run %.1f ms, machine max %.1f ms); worst RMS x error %.3f x the no-fault run; "
+      "samples from a failed planner %d (non-owner %d); at most %d owner changes after recovery; "
+      "primary flying again %d/%d",
+      phase.c_str(), kind.c_str(), n, Spread(latency, "ms").c_str(), before, missing, slow,
+      slow_stalled, Spread(gap, "ms").c_str(), base.gap_ms, max_machine, worst_ratio, from_failed,
+      non_owner, max_after, primary_back, n);
+  if (!dx.empty()) {
+    std::printf("; excursion x %s, z %s, pitch %s; back under the tracker %s",
+                Spread(dx, "cm").c_str(), Spread(dz, "cm").c_str(), Spread(pitch, "deg").c_str(),
+                Spread(back, "ms").c_str());
+  }
+  std::printf("; every process rejoined %d/%d; hover check %d/%d; converged %d/%d\n", rejoined, n,
+              hover, n, converged, n);
+}
+
+// --check: 1 when a trial did not do what its kind expects.
+int CheckTrials(const std::vector<Trial>& results) {
+  int bad = 0;
+  for (const Trial& t : results) {
+    const bool servers = t.kind == "server_kill" || t.kind == "servers_kill";
+    const bool rejoin_as_expected =
+        t.kind == "servers_kill" ? !t.standby_discovered_at_end : t.standby_discovered_at_end;
+    // A killed discovery server is never restarted: its host's launcher then ends with 1.
+    const bool lost_process = t.launch_exit == 1 && !servers;
+    std::vector<std::string> why;
+    if (ExpectsSwitch(t) && !t.sw.before_primary && !std::isfinite(t.sw.latency_ms)) {
+      why.push_back("no switch");
+    }
+    if (t.sw.from_failed_planner > 0) {
+      why.push_back(std::to_string(t.sw.from_failed_planner) + " samples from a failed planner");
+    }
+    if (!t.converged) why.push_back("not converged");
+    if (!t.hover_check && !servers) why.push_back("hover check failed");
+    if (lost_process) why.push_back("a process was lost (launch exit 1)");
+    if (t.sw.owner_changes_after_recovery > 1) why.push_back("flapping after recovery");
+    if (!rejoin_as_expected) why.push_back("the standby's rejoin");
+    if (!t.all_rejoined && !servers) why.push_back("not every process rejoined");
+    if (why.empty()) continue;
+    std::string text;
+    for (const std::string& w : why) text += (text.empty() ? "" : ", ") + w;
+    std::printf("FAIL: %s %s #%d (fault at %.2f s): %s\n", t.phase.c_str(), t.kind.c_str(),
+                t.index, t.fault_s, text.c_str());
+    ++bad;
+  }
+  return bad > 0 ? 1 : 0;
 }
 
 // The no-fault run of `phase`, then every trial of every fault kind (fault times drawn
@@ -579,11 +678,24 @@ void RunPhase(const Campaign& c, const Phase& phase, std::mt19937* rng, std::ofs
               std::vector<Trial>* results) {
   const Baseline base = FlyBaseline(c, phase);
   std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
+  std::vector<std::pair<std::string, std::string>> kinds;  // (kind, host)
   for (const std::string& kind : c.options.kinds) {
+    if (kind != "host_cut") {
+      kinds.emplace_back(kind, kind == "link_cut" ? "planner_a" : "");
+      continue;
+    }
+    std::vector<std::string> hosts = c.options.cut_hosts;
+    if (hosts.empty()) {
+      for (const config::Host& h : c.deployment.host()) hosts.push_back(h.name());
+    }
+    for (const std::string& h : hosts) kinds.emplace_back("host_cut:" + h, h);
+  }
+  for (const auto& [kind, host] : kinds) {
     for (int i = 0; i < c.options.trials; ++i) {
       Trial t;
       t.phase = phase.name;
       t.kind = kind;
+      t.host = host;
       t.index = i;
       t.fault_s = fault_time(*rng);
       FlyTrial(c, phase, &t);
@@ -591,63 +703,23 @@ void RunPhase(const Campaign& c, const Phase& phase, std::mt19937* rng, std::ofs
       results->push_back(t);
     }
   }
-  for (const std::string& kind : c.options.kinds)
-    PrintKindSummary(phase.name, kind, *results, base);
+  for (const auto& kind : kinds) PrintKindSummary(phase.name, kind.first, *results, base);
 }
 
-Json SummaryJson(unsigned seed, const std::vector<Trial>& results) {
+Json SummaryJson(const Options& o, const std::vector<Trial>& results) {
   Json trials = Json::array();
   for (const Trial& t : results) {
-    trials.push_back({{"phase", t.phase},
-                      {"kind", t.kind},
-                      {"trial", t.index},
-                      {"fault_s", t.fault_s},
-                      {"launch_exit", t.launch_exit},
-                      {"switch_latency_ms", t.switch_latency_ms},
-                      {"max_command_gap_ms", t.max_command_gap_ms},
-                      {"machine_gap_ms", t.machine_gap_ms},
-                      {"stall_in_switch_ms", t.stall_in_switch_ms},
-                      {"rms_x_err_m", t.rms_x_err_m},
-                      {"non_owner_samples", t.non_owner_samples},
-                      {"from_failed_planner", t.from_failed_planner},
-                      {"owner_changes", t.owner_changes},
-                      {"owner_changes_after_recovery", t.owner_changes_after_recovery},
-                      {"before_primary", t.before_primary},
-                      {"primary_back", t.primary_back},
-                      {"standby_discovered_at_end", t.standby_discovered_at_end},
-                      {"converged", t.converged}});
+    Json j = Json::object();
+    for (const Field& f : Fields()) j[f.name] = f.get(t);
+    trials.push_back(std::move(j));
   }
-  return {{"seed", seed}, {"trials", std::move(trials)}};
-}
-
-// --check: 1 when a trial did not switch, let a sample of a failed planner through, did not
-// converge or lost a process.
-int CheckTrials(const std::vector<Trial>& results) {
-  int bad = 0;
-  for (const Trial& t : results) {
-    const bool rejoin_as_expected = t.kind == "servers_kill" ? !t.standby_discovered_at_end
-                                                             : t.standby_discovered_at_end;
-    // A killed discovery server is never restarted: its host's launcher then ends with 1.
-    const bool lost_process = t.launch_exit == 1 && t.kind != "server_kill" && t.kind != "servers_kill";
-    if ((ExpectsSwitch(t.kind) && !t.before_primary && !std::isfinite(t.switch_latency_ms)) ||
-        t.from_failed_planner > 0 || !t.converged || lost_process ||
-        t.owner_changes_after_recovery > 1 || !rejoin_as_expected) {
-      std::printf(
-          "FAIL: %s %s #%d (switch %.1f ms, samples from a failed planner %d, %s, "
-          "launch exit %d, %d owner changes after recovery, standby %sdiscovered at the end)\n",
-          t.phase.c_str(), t.kind.c_str(), t.index, t.switch_latency_ms, t.from_failed_planner,
-          t.converged ? "converged" : "not converged", t.launch_exit,
-          t.owner_changes_after_recovery, t.standby_discovered_at_end ? "" : "not ");
-      ++bad;
-    }
-  }
-  return bad > 0 ? 1 : 0;
+  return {{"seed", o.seed}, {"cut_s", o.cut_s}, {"trials", std::move(trials)}};
 }
 
 }  // namespace
 
 int main(int argc, char** argv) {
-  CLI::App app{"Harrier: hot standby planner failover campaign"};
+  CLI::App app{"Harrier: hot standby planner failover and fault campaign"};
   Campaign campaign;
   AddOptions(&app, &campaign.options);
   CLI11_PARSE(app, argc, argv);
@@ -657,10 +729,10 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "harrier_failover: --deployment and --via go together\n");
     return 2;
   }
-  if (!options.deployment.empty()) {
-    if (app.count("--faults") == 0) options.kinds = {"link_cut", "host_crash"};
-    options.phases = {"maneuver"};
+  if (!options.deployment.empty() && app.count("--faults") == 0) {
+    options.kinds = {"link_cut", "host_crash"};
   }
+  if (!options.deployment.empty() && app.count("--phases") == 0) options.phases = {"maneuver"};
   for (const std::string& kind : options.kinds) {
     if (std::find(allowed.begin(), allowed.end(), kind) == allowed.end()) {
       std::fprintf(stderr, "harrier_failover: fault kind '%s' %s\n", kind.c_str(),
@@ -669,24 +741,48 @@ int main(int argc, char** argv) {
       return 2;
     }
   }
+  try {
+    if (options.deployment.empty()) {
+      const std::string launch_path = options.deploy_dir + "/mpc.launch.pbtxt";
+      campaign.launch = config::LoadConfigOrThrow<config::Launch>(launch_path);
+      for (config::Process& p : *campaign.launch.mutable_process()) {
+        p.set_config(Absolute(options.deploy_dir, p.config()));
+      }
+    } else {
+      campaign.deployment = config::LoadConfigOrThrow<config::Deployment>(options.deployment);
+      const std::string own_dir =
+          std::filesystem::absolute(options.deployment).parent_path().string();
+      campaign.deployment_dir = campaign.deployment.has_config_dir()
+                                    ? Absolute(own_dir, campaign.deployment.config_dir())
+                                    : own_dir;
+      for (const std::string& h : options.cut_hosts) {
+        const auto& hosts = campaign.deployment.host();
+        if (std::none_of(hosts.begin(), hosts.end(), [&](const config::Host& x) { return x.name() == h; })) {
+          std::fprintf(stderr, "harrier_failover: --cut-hosts: no host '%s' in %s\n", h.c_str(),
+                       options.deployment.c_str());
+          return 2;
+        }
+      }
+    }
+  } catch (const config::ConfigError& e) {
+    std::fprintf(stderr, "harrier_failover: %s\n", e.what());
+    return 2;
+  }
 
-  const std::vector<Phase> all_phases = {{"maneuver", -6.0, 14.0, 1.0, 7.0},
-                                         {"hover", 0.0, 8.0, 2.0, 5.0}};
   std::mt19937 rng(options.seed);
   campaign.bin = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
   std::filesystem::create_directories(options.out_dir);
   std::vector<Trial> results;
   std::ofstream csv(options.out_dir + "/trials.csv");
-  csv << "phase,kind,trial,fault_s,launch_exit,switch_latency_ms,max_command_gap_ms,machine_gap_ms,rms_x_err_m,"
-         "baseline_rms_x_err_m,final_abs_x_m,non_owner_samples,from_failed_planner,owner_changes,"
-         "converged\n";
-  for (const Phase& phase : all_phases) {
-    if (std::find(options.phases.begin(), options.phases.end(), phase.name) ==
-        options.phases.end()) {
+  std::string header;
+  for (const Field& f : Fields()) header += (header.empty() ? "" : ",") + std::string(f.name);
+  csv << header << "\n";
+  for (const Phase& phase : kPhases) {
+    if (std::find(options.phases.begin(), options.phases.end(), phase.name) == options.phases.end()) {
       continue;
     }
     RunPhase(campaign, phase, &rng, &csv, &results);
   }
-  WriteJsonFile(options.out_dir + "/summary.json", SummaryJson(options.seed, results));
+  config::WriteJsonFile(options.out_dir + "/summary.json", SummaryJson(options, results));
   return options.check ? CheckTrials(results) : 0;
 }

@@ -8,10 +8,13 @@
 
 #include <algorithm>
 #include <chrono>
+#include <filesystem>
+#include <set>
 #include <csignal>
 #include <cstring>
 #include <fstream>
 #include <sstream>
+#include <cctype>
 #include <thread>
 
 namespace harrier::launch {
@@ -75,6 +78,74 @@ std::string DescribeStatus(int status) {
   return "stopped";
 }
 
+int SegmentPidBits(const std::string& name) {
+  // fast_datasharing_01.0f.HH.HH.PP.PP.RR.RR.II.II.II.II_<entity id>
+  std::string n = name;
+  if (n.rfind("sem.", 0) == 0) n = n.substr(4);
+  const std::string prefix = "fast_datasharing_";
+  if (n.rfind(prefix, 0) != 0) return -1;
+  std::vector<int> bytes;
+  std::istringstream in(n.substr(prefix.size(), 35));
+  std::string octet;
+  while (bytes.size() < 12 && std::getline(in, octet, '.')) {
+    if (octet.size() != 2 || !std::isxdigit(static_cast<unsigned char>(octet[0])) ||
+        !std::isxdigit(static_cast<unsigned char>(octet[1]))) {
+      return -1;
+    }
+    bytes.push_back(std::stoi(octet, nullptr, 16));
+  }
+  if (bytes.size() != 12) return -1;
+  return bytes[4] | (bytes[5] << 8);
+}
+
+namespace {
+
+// Every /dev/shm path a live process has open or mapped.
+std::set<std::string> SegmentsInUse(const std::string& shm_dir) {
+  std::set<std::string> used;
+  std::error_code ec;
+  for (const auto& proc : std::filesystem::directory_iterator("/proc", ec)) {
+    const std::string pid = proc.path().filename().string();
+    if (pid.empty() || !std::all_of(pid.begin(), pid.end(), ::isdigit)) continue;
+    std::ifstream maps(proc.path() / "maps");
+    std::string line;
+    while (std::getline(maps, line)) {
+      const std::size_t at = line.find(shm_dir + "/");
+      if (at != std::string::npos) used.insert(line.substr(at, line.find(' ', at) - at));
+    }
+    std::error_code fd_ec;
+    for (const auto& fd : std::filesystem::directory_iterator(proc.path() / "fd", fd_ec)) {
+      std::error_code link_ec;
+      const std::string target = std::filesystem::read_symlink(fd.path(), link_ec).string();
+      if (!link_ec && target.rfind(shm_dir + "/", 0) == 0) used.insert(target);
+    }
+  }
+  return used;
+}
+
+}  // namespace
+
+int RemoveSegmentsOf(pid_t pid, const std::string& shm_dir_given) {
+  // As the kernel writes the paths in /proc (no "//", no trailing "/").
+  std::string shm_dir = std::filesystem::path(shm_dir_given).lexically_normal().string();
+  while (shm_dir.size() > 1 && shm_dir.back() == '/') shm_dir.pop_back();
+  std::vector<std::string> candidates;
+  std::error_code ec;
+  for (const auto& e : std::filesystem::directory_iterator(shm_dir, ec)) {
+    if (SegmentPidBits(e.path().filename().string()) == (pid & 0xffff)) {
+      candidates.push_back(e.path().string());
+    }
+  }
+  if (candidates.empty()) return 0;
+  const std::set<std::string> used = SegmentsInUse(shm_dir);
+  int removed = 0;
+  for (const std::string& path : candidates) {
+    std::error_code rm_ec;
+    if (used.count(path) == 0 && std::filesystem::remove(path, rm_ec)) ++removed;
+  }
+  return removed;
+}
+
 std::vector<std::size_t> ReapChildren(std::vector<Child>* children) {
   std::vector<std::size_t> died;
   for (std::size_t i = 0; i < children->size(); ++i) {
@@ -84,6 +155,10 @@ std::vector<std::size_t> ReapChildren(std::vector<Child>* children) {
     if (waitpid(c.pid, &status, WNOHANG) != c.pid) continue;
     c.exited = true;
     c.status = status;
+    if (const int removed = RemoveSegmentsOf(c.pid); removed > 0) {
+      spdlog::info("{} (pid {}): removed the {} shared-memory segments it left", c.name, c.pid,
+                   removed);
+    }
     if (c.end_expected) {
       spdlog::info("{} (pid {}) {}, as asked", c.name, c.pid, DescribeStatus(status));
     } else {
@@ -119,6 +194,7 @@ void StopGroup(std::vector<Child>* children, Group group) {
       if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
         c.exited = true;
         c.status = status;
+        RemoveSegmentsOf(c.pid);
         break;
       }
       if (std::chrono::steady_clock::now() > end) {
@@ -127,6 +203,7 @@ void StopGroup(std::vector<Child>* children, Group group) {
         waitpid(c.pid, &status, 0);
         c.exited = true;
         c.status = status;
+        RemoveSegmentsOf(c.pid);
         break;
       }
       std::this_thread::sleep_for(std::chrono::milliseconds(10));

@@ -36,8 +36,21 @@ pid_t Spawn(const std::vector<std::string>& argv, int realtime_priority = 0);
 /// "exited with code N" / "killed by signal S".
 std::string DescribeStatus(int status);
 
-/// Reaps every child that ended; returns those that ended unexpectedly (indices).
+/// Reaps every child that ended; returns those that ended unexpectedly (indices). The
+/// shared-memory segments each one left behind go with it (RemoveSegmentsOf).
 std::vector<std::size_t> ReapChildren(std::vector<Child>* children);
+
+/// Removes from `shm_dir` the Fast DDS data-sharing segments of the ended process `pid`:
+/// fast_datasharing_<GUID prefix>_<entity> (and its sem. lock) whose prefix names that
+/// process (Fast DDS 2.9 writes the pid's low 16 bits, little-endian, in prefix bytes 4-5)
+/// and that no live process has open or mapped (/proc/*/fd, /proc/*/maps), so that a
+/// segment of a live process sharing those bits is never touched. A killed process leaves
+/// them (~22 kB a writer), and so does a clean stop, which leaves its participant to the
+/// lease. Returns how many were removed.
+int RemoveSegmentsOf(pid_t pid, const std::string& shm_dir = "/dev/shm");
+
+/// The pid's low 16 bits a data-sharing segment's name carries; -1 when the name is not one.
+int SegmentPidBits(const std::string& file_name);
 
 /// SIGINT to every child, the plain ones first (reverse start order, all at once), then
 /// the stop_last ones, then the stop_after_all ones, each group waited for up to 5 s

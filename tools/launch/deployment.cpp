@@ -276,7 +276,15 @@ uint32_t RestartMaxRestarts(const config::RestartPolicy& p) {
 }
 
 const char* ProfileName(ParticipantRole role) {
-  return role == ParticipantRole::kObserver ? "harrier_observer" : "harrier_participant";
+  switch (role) {
+    case ParticipantRole::kObserver:
+      return "harrier_observer";
+    case ParticipantRole::kServer:
+      return "harrier_server";
+    case ParticipantRole::kProcess:
+      break;
+  }
+  return "harrier_participant";
 }
 
 std::string ProfilesXml(const Deployment& d) {
@@ -314,6 +322,15 @@ std::string ProfilesXml(const Deployment& d) {
   observer->SetAttribute("profile_name", ProfileName(ParticipantRole::kObserver));
   observer->DeleteAttribute("is_default_profile");
   profiles->InsertAfterChild(participant, observer);
+  if (d.spec.discovery().mode() == config::Discovery::DISCOVERY_SERVER) {
+    // The server's prefix and listening locator come from its command line (-i, -l, -p).
+    auto* server = participant->DeepClone(&doc)->ToElement();
+    server->SetAttribute("profile_name", ProfileName(ParticipantRole::kServer));
+    server->DeleteAttribute("is_default_profile");
+    SetText(Child(Child(Child(server, "rtps"), "builtin"), "discovery_config"),
+            "discoveryProtocol", "SERVER");
+    profiles->InsertAfterChild(observer, server);
+  }
   SetDiscovery(d, ParticipantRole::kProcess, participant);
   SetDiscovery(d, ParticipantRole::kObserver, observer);
   tinyxml2::XMLComment* origin = doc.NewComment(
@@ -341,9 +358,11 @@ void WriteProfiles(const Deployment& d, const std::string& path) {
   }
 }
 
-std::vector<std::string> ServerCommand(const ServerPlacement& server) {
+std::vector<std::string> ServerCommand(const ServerPlacement& server,
+                                       const std::string& profiles_file) {
   return {"fast-discovery-server", "-i", std::to_string(server.id), "-l", server.address, "-p",
-          std::to_string(server.port)};
+          std::to_string(server.port), "-x",
+          std::string(ProfileName(ParticipantRole::kServer)) + "@" + profiles_file};
 }
 
 std::vector<std::string> ProcessCommand(const Deployment& d, const config::DeployedProcess& p,
@@ -420,7 +439,7 @@ std::vector<Unit> SystemdUnits(const Deployment& d, const std::string& host,
   for (const ServerPlacement& s : d.ServersOn(host)) {
     const std::string name = "harrier-discovery-server-" + std::to_string(s.id) + ".service";
     after_servers += (after_servers.empty() ? "" : " ") + name;
-    std::vector<std::string> argv = ServerCommand(s);
+    std::vector<std::string> argv = ServerCommand(s, profiles_file);
     argv[0] = "/usr/bin/fast-discovery-server";
     const config::DiscoveryServer& spec = d.spec.discovery().server(s.index);
     units.push_back({name, "[Unit]\nDescription=Harrier Fast DDS discovery server " +

@@ -52,6 +52,7 @@ Deployment LoadDeployment(const std::string& path);
 enum class ParticipantRole {
   kProcess,   // every Harrier process: a client of the servers in DISCOVERY_SERVER mode
   kObserver,  // the console: a super client (sees every endpoint, for the discovery report)
+  kServer,    // a discovery server: the deployment's transports and lease, SERVER
 };
 
 /// The name of the participant profile the generated file holds for `role`.
@@ -59,15 +60,19 @@ const char* ProfileName(ParticipantRole role);
 
 /// The Fast DDS XML profiles of every participant of the deployment: the QoS file
 /// (`qos_profiles`) with discovery set as the description says (UDPv4 only; the initial
-/// peers or the server list) and a second participant profile for the observer.
+/// peers or the server list), a second participant profile for the observer and, in
+/// DISCOVERY_SERVER mode, a third for the servers.
 /// Throws config::ConfigError if the QoS file cannot be read or has no harrier_participant.
 std::string ProfilesXml(const Deployment& deployment);
 
 /// ProfilesXml written to `path` (its folder created); throws std::runtime_error.
 void WriteProfiles(const Deployment& deployment, const std::string& path);
 
-/// argv of a discovery server.
-std::vector<std::string> ServerCommand(const ServerPlacement& server);
+/// argv of a discovery server, with the server profile of `profiles_file` (ProfilesXml):
+/// the deployment's transports (without it fast-discovery-server takes Fast DDS's default
+/// ones, shared memory included, and leaves a 549 kB segment behind when killed).
+std::vector<std::string> ServerCommand(const ServerPlacement& server,
+                                       const std::string& profiles_file);
 
 /// argv of a process: executable (bare names from `bin_dir`), its config (or the
 /// restart_config when `restarted`), the domain, the profiles and its name.

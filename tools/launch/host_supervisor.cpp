@@ -130,7 +130,7 @@ class HostSupervisor {
       sv.server = s;
       sv.policy = ServerPolicy(s);
       all_.push_back(sv);
-      commands_.push_back(deploy::ServerCommand(s));
+      commands_.push_back(deploy::ServerCommand(s, profiles_));
     }
     for (const config::DeployedProcess* p : d_.ProcessesOn(options_.host)) {
       Supervised sv;

@@ -102,9 +102,9 @@ TEST(DeploymentTest, PlacesServersAndProcessesOnTheirHosts) {
   EXPECT_EQ(d.ServersOn("a").size(), 0u);
   ASSERT_EQ(d.ProcessesOn("b").size(), 1u);
   EXPECT_EQ(d.ProcessesOn("b")[0]->name(), "planner_a");
-  EXPECT_EQ(ServerCommand(d.servers[0]),
+  EXPECT_EQ(ServerCommand(d.servers[0], "/run/p.xml"),
             (std::vector<std::string>{"fast-discovery-server", "-i", "0", "-l", "10.0.0.2", "-p",
-                                      "11811"}));
+                                      "11811", "-x", "harrier_server@/run/p.xml"}));
 }
 
 TEST(DeploymentTest, ProcessCommandTakesTheRestartConfigOnlyWhenRestarted) {
@@ -147,10 +147,19 @@ TEST(DeploymentTest, ProfilesCarryTheDiscoveryOfEachMode) {
   EXPECT_NE(xml.find("prefix=\"44.53.01.5f.45.50.52.4f.53.49.4d.41\""), std::string::npos);
   EXPECT_NE(xml.find("<port>11812</port>"), std::string::npos);
   EXPECT_EQ(xml.find("initialPeersList"), std::string::npos);
+  // The servers' profile: the deployment's transports (UDPv4 only, non-blocking), a SERVER
+  const std::size_t server = xml.find("profile_name=\"harrier_server\"");
+  ASSERT_NE(server, std::string::npos) << xml;
+  const std::string server_part = xml.substr(server, xml.find("</participant>", server) - server);
+  EXPECT_NE(server_part.find("<discoveryProtocol>SERVER</discoveryProtocol>"), std::string::npos);
+  EXPECT_NE(server_part.find("<useBuiltinTransports>false</useBuiltinTransports>"), std::string::npos);
+  EXPECT_EQ(server_part.find("is_default_profile"), std::string::npos);
+  EXPECT_NE(xml.find("<non_blocking_send>true</non_blocking_send>"), std::string::npos);
 
   Deployment peers = LoadDeployment(std::string(HARRIER_DEPLOY_DIR) + "/rig.deployment.pbtxt");
   const std::string peer_xml = ProfilesXml(peers);
   EXPECT_EQ(peer_xml.find("discoveryProtocol"), std::string::npos);
+  EXPECT_EQ(peer_xml.find("harrier_server"), std::string::npos);
   EXPECT_NE(peer_xml.find("<maxInitialPeersRange>8</maxInitialPeersRange>"), std::string::npos);
   for (int i = 1; i <= 6; ++i) {
     EXPECT_NE(peer_xml.find("<address>10.77.0." + std::to_string(i) + "</address>"),

@@ -1,0 +1,170 @@
+#include "harrier/analysis/traces.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cstdio>
+#include <fstream>
+#include <string>
+
+namespace harrier::analysis {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+
+// Commands at 200 Hz from t0_ms to before t1_ms, from `source`'s plan (mode trajectory).
+void Add(std::vector<CommandRow>* rows, int t0_ms, int t1_ms, const std::string& source,
+         int mode = 1) {
+  for (int ms = t0_ms; ms < t1_ms; ms += 5) rows->push_back({1e-3 * ms, mode, source});
+}
+
+TruthRow Row(double t, double x, double z, double theta, Guard guard = Guard::kCommand) {
+  TruthRow r;
+  r.t_s = t;
+  r.q = {x, z, theta, 0, 0, 0};
+  r.armed = true;
+  r.guard = guard;
+  return r;
+}
+
+TEST(AnalyseSwitchTest, AKilledPrimaryHandsOverAtTheDeadline) {
+  // Given the primary owning until 52 ms after it was killed at 5 s, the standby after
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 5052, "planner_a");
+  Add(&c, 5052, 8000, "planner_b");
+  SwitchSpec spec;
+  spec.fault_s = 5.0;
+  spec.primary_returns = false;
+  const SwitchResult r = AnalyseSwitch(c, spec);
+  // Then the switch took 52 ms, and the dead primary's samples inside the grace are the
+  // switch itself, none from a failed planner
+  EXPECT_NEAR(r.latency_ms, 52.0, 1e-6);
+  EXPECT_EQ(r.non_owner_samples, 11);  // 5.000 ... 5.050
+  EXPECT_EQ(r.from_failed_planner, 0);
+  EXPECT_EQ(r.owner_changes, 1);
+  EXPECT_FALSE(r.before_primary);
+}
+
+TEST(AnalyseSwitchTest, APlanOfAFailedPlannerFlownPastTheGraceIsCounted) {
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 5300, "planner_a");  // flown 300 ms past the fault
+  Add(&c, 5300, 8000, "planner_b");
+  SwitchSpec spec;
+  spec.fault_s = 5.0;
+  spec.primary_returns = false;
+  const SwitchResult r = AnalyseSwitch(c, spec);
+  EXPECT_NEAR(r.latency_ms, 300.0, 1e-6);
+  EXPECT_EQ(r.from_failed_planner, 40);  // 5.105 ... 5.295
+}
+
+TEST(AnalyseSwitchTest, NoSwitchIsReportedAsNone) {
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 5000, "planner_a");
+  Add(&c, 5000, 8000, "", /*mode=*/0);  // hover fallback, the standby never flew
+  SwitchSpec spec;
+  spec.fault_s = 5.0;
+  const SwitchResult r = AnalyseSwitch(c, spec);
+  EXPECT_TRUE(std::isnan(r.latency_ms));
+  EXPECT_FALSE(r.before_primary);
+}
+
+TEST(AnalyseSwitchTest, AFaultBeforeThePrimarysFirstPlanIsNotASwitch) {
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 8000, "planner_b");
+  SwitchSpec spec;
+  spec.fault_s = 0.5;
+  const SwitchResult r = AnalyseSwitch(c, spec);
+  EXPECT_TRUE(r.before_primary);
+  EXPECT_TRUE(std::isnan(r.latency_ms));
+}
+
+TEST(AnalyseSwitchTest, AHungPrimaryTakesThePlanBackOnceAfterRecovery) {
+  // Given a hang at 5 s, the standby from 5.05 s, the primary back at 6.1 s
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 5050, "planner_a");
+  Add(&c, 5050, 6100, "planner_b");
+  Add(&c, 6100, 8000, "planner_a");
+  SwitchSpec spec;
+  spec.fault_s = 5.0;
+  spec.recover_s = 6.0;
+  const SwitchResult r = AnalyseSwitch(c, spec);
+  EXPECT_NEAR(r.latency_ms, 50.0, 1e-6);
+  EXPECT_TRUE(r.primary_back);
+  EXPECT_EQ(r.owner_changes, 2);
+  EXPECT_EQ(r.owner_changes_after_recovery, 1);
+  EXPECT_EQ(r.from_failed_planner, 0);
+  // And a standby sample after the primary is back counts as a spurious one
+  Add(&c, 8000, 8010, "planner_b");
+  EXPECT_EQ(AnalyseSwitch(c, spec).non_owner_samples - r.non_owner_samples, 2);
+}
+
+TEST(AnalyseSwitchTest, BothPlannersKilledSwitchesToTheHoverFallback) {
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 5050, "planner_a");
+  Add(&c, 5050, 6000, "planner_b");
+  Add(&c, 6000, 6260, "planner_b");     // its last plan, flown until the trajectory timeout
+  Add(&c, 6260, 8000, "", /*mode=*/0);  // hover
+  SwitchSpec spec;
+  spec.fault_s = 5.0;
+  spec.both_fail_s = 6.0;
+  spec.primary_returns = false;
+  const SwitchResult r = AnalyseSwitch(c, spec);
+  EXPECT_NEAR(r.latency_ms, 260.0, 1e-6);
+  EXPECT_EQ(r.from_failed_planner, 0);
+}
+
+TEST(TruthTest, ExcursionIsMeasuredFromWhereTheVehicleWasAtTheStart) {
+  std::vector<TruthRow> t;
+  t.push_back(Row(0.0, 1.0, 0.0, kPi / 2));
+  t.push_back(Row(1.0, 1.0, 0.0, kPi / 2));
+  t.push_back(Row(2.0, 1.08, -0.03, kPi / 2 + 0.1, Guard::kHold));
+  t.push_back(Row(3.0, 0.96, 0.02, kPi / 2 - 0.05, Guard::kHold));
+  t.push_back(Row(4.0, 1.0, 0.0, kPi / 2, Guard::kCommand));
+  t.push_back(Row(5.0, 9.0, 0.0, kPi / 2, Guard::kCommand));  // outside the window
+  const Excursion e = ExcursionBetween(t, 1.0, 4.0);
+  EXPECT_DOUBLE_EQ(e.x0_m, 1.0);
+  EXPECT_NEAR(e.max_dx_m, 0.08, 1e-12);
+  EXPECT_NEAR(e.max_dz_m, 0.03, 1e-12);
+  EXPECT_NEAR(e.max_pitch_deg, 0.1 * 180 / kPi, 1e-9);
+  EXPECT_EQ(e.samples, 4);
+  EXPECT_DOUBLE_EQ(CommandedAgainAfter(t, 1.5), 4.0);
+  EXPECT_TRUE(std::isnan(CommandedAgainAfter(t, 5.5)));
+  const std::array<double, 4> under = TimeUnderGuard(t, 0.0, 5.0);
+  EXPECT_DOUBLE_EQ(under[static_cast<int>(Guard::kHold)], 2.0);
+  EXPECT_DOUBLE_EQ(under[static_cast<int>(Guard::kCommand)], 3.0);
+}
+
+TEST(TruthTest, TheHoverCheckWrapsThePitch) {
+  // Given a vehicle that looped once and hovers upright again (theta = 2 pi + pi/2)
+  std::vector<TruthRow> t;
+  for (int k = 0; k < 10; ++k) t.push_back(Row(10.0 + k, 0.01, 0.0, 2 * kPi + kPi / 2 + 0.001));
+  const HoverVerdict v = HoverCheck(t, 10.0, 0.0, 0.05, 1.0);
+  EXPECT_TRUE(v.pass) << v.max_theta_error_deg;
+  EXPECT_NEAR(v.max_theta_error_deg, 0.001 * 180 / kPi, 1e-9);
+  // and fails on an x error, and on no samples at all
+  EXPECT_FALSE(HoverCheck(t, 10.0, 0.1, 0.05, 1.0).pass);
+  EXPECT_FALSE(HoverCheck(t, 30.0, 0.0, 0.05, 1.0).pass);
+}
+
+TEST(TruthTest, ReadsTheLaunchersTracesAndSkipsWhatItCannotRead) {
+  const std::string path = testing::TempDir() + "/truth.csv";
+  {
+    std::ofstream f(path);
+    f << "t_s,x_m,z_m,theta_rad,x_dot_m_s,z_dot_m_s,theta_dot_rad_s,f_xb_n,f_zb_n,armed,"
+         "safe_command,mode,trajectory_source,guard\n"
+      << "0.1,-6,0,1.57,0,0,0,4,0,0,0,-1,,0\n"         // not armed yet
+      << "0.2,-6,0,1.57,0,0,0,4,0,1,0,1,planner_a,1\n"
+      << "garbage\n"
+      << "0.3,-5.9,0,1.57,0.1,0,0,4,0,1,0,1,planner_a,2\n";
+  }
+  const std::vector<TruthRow> t = ReadTruth(path);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_DOUBLE_EQ(LiveTime(t), 0.2);
+  EXPECT_EQ(t[0].guard, Guard::kCommand);
+  EXPECT_EQ(t[1].guard, Guard::kHold);
+  EXPECT_DOUBLE_EQ(t[1].q[3], 0.1);
+  EXPECT_TRUE(ReadTruth(testing::TempDir() + "/none.csv").empty());
+  std::remove(path.c_str());
+}
+
+}  // namespace
+}  // namespace harrier::analysis

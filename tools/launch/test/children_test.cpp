@@ -1,0 +1,67 @@
+#include "children.hpp"
+
+#include <gtest/gtest.h>
+#include <sys/mman.h>
+#include <fcntl.h>
+#include <unistd.h>
+
+#include <filesystem>
+#include <fstream>
+#include <string>
+
+namespace harrier::launch {
+namespace {
+
+// A data-sharing segment's name for a writer of a participant of process `pid`, as Fast
+// DDS 2.9 names it (bytes 4-5 of the GUID prefix: the pid's low 16 bits, little-endian).
+std::string SegmentName(int pid, const char* rest = "a1.b2.00.00.00.00_0.0.1.3") {
+  char name[96];
+  std::snprintf(name, sizeof(name), "fast_datasharing_01.0f.78.fd.%02x.%02x.%s", pid & 0xff,
+                (pid >> 8) & 0xff, rest);
+  return name;
+}
+
+TEST(SegmentPidBitsTest, ReadsThePidBitsOfADataSharingSegment) {
+  EXPECT_EQ(SegmentPidBits(SegmentName(20640)), 20640);
+  EXPECT_EQ(SegmentPidBits("sem." + SegmentName(20640)), 20640);
+  EXPECT_EQ(SegmentPidBits(SegmentName(70000)), 70000 & 0xffff);
+  EXPECT_EQ(SegmentPidBits("fastrtps_port7411"), -1);
+  EXPECT_EQ(SegmentPidBits("fast_datasharing_01.0f.zz.fd.a0.50"), -1);
+  EXPECT_EQ(SegmentPidBits("fast_datasharing_"), -1);
+}
+
+TEST(RemoveSegmentsOfTest, RemovesOnlyTheEndedProcesssSegmentsThatNobodyUses) {
+  const std::string dir = testing::TempDir() + "/shm_" + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  const int dead = 43210;
+  const auto touch = [&](const std::string& name) {
+    std::ofstream(dir + "/" + name) << "x";
+    return dir + "/" + name;
+  };
+  const std::string mine = touch(SegmentName(dead));
+  const std::string mine_sem = touch("sem." + SegmentName(dead, "c3.d4.00.00.00.00_0.0.2.4"));
+  const std::string other = touch(SegmentName(dead + 1));
+  const std::string transport = touch("fastrtps_port7411");
+  // A live process (this one) that shares the dead one's pid bits and has its segment
+  // mapped: never touched
+  const std::string live = touch(SegmentName(dead, "e5.f6.00.00.00.00_0.0.3.3"));
+  const int fd = open(live.c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  void* map = mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  ASSERT_NE(map, MAP_FAILED);
+  close(fd);
+
+  EXPECT_EQ(RemoveSegmentsOf(dead, dir), 2);
+  EXPECT_FALSE(std::filesystem::exists(mine));
+  EXPECT_FALSE(std::filesystem::exists(mine_sem));
+  EXPECT_TRUE(std::filesystem::exists(other));
+  EXPECT_TRUE(std::filesystem::exists(transport));
+  EXPECT_TRUE(std::filesystem::exists(live));
+  munmap(map, 1);
+  // Unmapped, it is the dead process's leftover like the others
+  EXPECT_EQ(RemoveSegmentsOf(dead, dir), 1);
+  std::filesystem::remove_all(dir);
+}
+
+}  // namespace
+}  // namespace harrier::launch
