@@ -159,7 +159,10 @@ bool HoverHold::Engage(double t_s) {
   if (!Usable(t_s)) return false;
   ekf_.PredictTo(t_s);
   const model::StateVector& q = ekf_.state();
-  const model::StateVector dq = fan_.Derivative(q, ekf_.input());
+  // The acceleration the attitude and thrust give, without F_Zb: the reference's attitude
+  // is the thrust's direction, so it must start from the vehicle's own (F_Zb's lateral push
+  // taken as a tilt pitched the reference 14 deg off a vehicle upright under a 1 N command).
+  const model::StateVector dq = fan_.Derivative(q, model::InputVector(ekf_.input()(0), 0.0));
   // The ramps: long enough that the attitude reference turns at most max_pitch_rate,
   // judged from the braking a1 each axis would take with the shortest ramps.
   const double ramp = config_.brake_ramp_s;

@@ -165,6 +165,27 @@ TEST(HoverHoldTest, TheBrakingReferenceStartsWhereTheVehicleIsAndStopsItExactly)
   }
 }
 
+TEST(HoverHoldTest, TakesOverSmoothlyFromACommandHeldOverTheTimeout) {
+  // io_bridge keeps applying the last command until its timeout (120 ms): an F_Zb meant for
+  // one 5 ms period then spins the fan up before the hold engages.
+  for (const double f_zb : {-0.36, 1.0}) {
+    SCOPED_TRACE(f_zb);
+    HoverHold hold{HoverHoldConfig{}};
+    Simulator sim = HoveringAt(0.0, 0.0, &hold);
+    for (int k = 0; k < 120; ++k) {
+      sim.SetCommand(model::InputVector(4.0, f_zb));
+      hold.SetInput(sim.command());
+      sim.Step(0.001);
+      if (k % 5 == 4) hold.OnMeasurement(sim.time_s(), sim.Measure());
+    }
+    const HoldFlight f = FlyHold(&sim, &hold, 5.0);
+    // Then the hold arrests it: within 2 deg and 2 cm for the 0.36 N the rig's tracker last
+    // sent when its link was cut, 7 deg and 7 cm for 1 N
+    EXPECT_LT(f.max_pitch_error_deg, std::abs(f_zb) < 0.5 ? 2.0 : 7.0);
+    EXPECT_LT(f.max_travel_m, std::abs(f_zb) < 0.5 ? 0.02 : 0.07);
+  }
+}
+
 TEST(HoverHoldTest, TheHoldPointStaysInsideTheStandsTravel) {
   // Given a vehicle hovering 5 cm from the stand's lower end (z = 1 m, down)
   HoverHold hold{HoverHoldConfig{}};

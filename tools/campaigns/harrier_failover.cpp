@@ -93,11 +93,11 @@ struct Phase {
   double check_after_s;  // the hover check's window starts here (after the plant went live)
 };
 
-// The longest fault sequence (a fault, its second action 1-2 s later, recovery) ends well
-// before the check window of the last 4 s.
+// The latest fault sequence (a fault, its second action or the link back 1-2 s later) ends
+// at least 3 s before the check window of the last 4 s opens.
 const std::vector<Phase> kPhases = {{"maneuver", -6.0, 16.0, 1.0, 7.0, 12.0},
                                     {"start", -6.0, 16.0, 0.0, 2.0, 12.0},
-                                    {"hover", 0.0, 10.0, 2.0, 5.0, 7.0}};
+                                    {"hover", 0.0, 12.0, 2.0, 5.0, 10.0}};
 
 const std::vector<std::string> kLocalKinds = {"kill", "hang", "fail", "kill_both", "restart"};
 const std::vector<std::string> kHostKinds = {"link_cut", "host_cut", "host_crash",
@@ -772,6 +772,8 @@ int main(int argc, char** argv) {
   std::mt19937 rng(options.seed);
   campaign.bin = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
   std::filesystem::create_directories(options.out_dir);
+  // The generated configs name each other by absolute path.
+  options.out_dir = std::filesystem::absolute(options.out_dir).lexically_normal().string();
   std::vector<Trial> results;
   std::ofstream csv(options.out_dir + "/trials.csv");
   std::string header;
