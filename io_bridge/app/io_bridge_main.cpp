@@ -19,6 +19,7 @@
 #include "harrier/msg/measurementPubSubTypes.h"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
+#include "harrier/services/latency.hpp"
 #include "harrier/services/log.hpp"
 #include "harrier/services/node.hpp"
 #include "harrier/services/topics.hpp"
@@ -219,6 +220,12 @@ msg::PlantGuard ToMsg(Rung rung) {
   return msg::PLANT_GUARD_HELD;
 }
 
+int64_t SteadyNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
 // The plant's writers and the samples they send at each tick.
 class PlantOutputs {
  public:
@@ -248,6 +255,11 @@ class PlantOutputs {
   void Publish(int64_t tick, int64_t sample_ns, Simulator& sim, CommandGate* gate,
                const InboxSnapshot& commands) {
     if (tick % measurement_every_ == 0) {
+      // The period of the measurement step, on the loop's own clock: what a blocked send
+      // or a stall of this process shows in.
+      const int64_t now_ns = SteadyNs();
+      if (last_measurement_ns_ != 0) step_ms_.Add(1e-6 * static_cast<double>(now_ns - last_measurement_ns_));
+      last_measurement_ns_ = now_ns;
       const model::PositionVector y = sim.Measure();
       gate->OnMeasurement(sim.time_s(), y);
       services::ToMsg(y, &measurement_);
@@ -274,6 +286,7 @@ class PlantOutputs {
   }
 
   uint64_t measurements() const { return measurement_writer_.published(); }
+  const services::SampleStats& step_ms() const { return step_ms_; }
   uint64_t truths() const { return truth_writer_.published(); }
 
  private:
@@ -283,13 +296,9 @@ class PlantOutputs {
   int64_t truth_every_;
   msg::Measurement measurement_;
   msg::Truth truth_;
+  int64_t last_measurement_ns_ = 0;
+  services::SampleStats step_ms_;
 };
-
-int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
-}
 
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::IoBridge>(node.config_path);
@@ -359,6 +368,9 @@ int Run(const services::NodeOptions& node) {
                1e-9 * static_cast<double>(NowNs() - epoch_ns), outputs.measurements(),
                outputs.truths(), final_counts.accepted, final_counts.rejected, final_counts.stale,
                final_counts.releases, gate.hold_entries(), gate.safe_entries(), stepper.pauses());
+  const services::SampleStats& step = outputs.step_ms();
+  spdlog::info("measurement step period: p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms over {} steps",
+               step.Percentile(50), step.Percentile(99), step.Max(), step.count());
   return services::kExitOk;
 }
 

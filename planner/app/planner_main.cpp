@@ -313,6 +313,12 @@ class PlannerNode {
     std::lock_guard<std::mutex> lock(shared_.mutex);
     shared_.keepalive.Stop();
   }
+  // The loop's own time in an iteration, beyond its solve (publishing, customization,
+  // status): what a blocked DDS call or a stall would show in.
+  void NoteOverhead(std::chrono::steady_clock::time_point loop_start, double solve_time_s) {
+    const double ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - loop_start).count();
+    overhead_ms_.Add(std::max(0.0, ms - 1e3 * solve_time_s));
+  }
 
   const NodeSettings settings_;
   RecedingHorizonPlanner planner_;
@@ -338,6 +344,7 @@ class PlannerNode {
   services::LogThrottle fail_log_{1.0};
   services::SampleStats solve_ms_;
   services::SampleStats prepare_ms_;  // real-time iterations' preparations
+  services::SampleStats overhead_ms_;  // NoteOverhead
   std::atomic<bool> stop_{false};
   std::thread keepalive_thread_;
 };
@@ -667,10 +674,12 @@ LoopEnd PlannerNode::Loop() {
                                          : planner_.Step(estimate, target, now_ns, to_msg);
     if (step.outcome == StepOutcome::kNoEstimate || step.outcome == StepOutcome::kStaleEstimate ||
         step.outcome == StepOutcome::kNotDue) {
+      NoteOverhead(loop_start, 0.0);
       services::WaitForShutdown(std::chrono::milliseconds(2));
       continue;
     }
     Handle(step, now_ns, forward_flight ? forward_->counters() : planner_.counters());
+    NoteOverhead(loop_start, step.solution.solve_time_s);
     if (step.outcome == StepOutcome::kFailed && settings_.failure_backoff_s > 0.0) {
       services::WaitForShutdown(std::chrono::nanoseconds(static_cast<int64_t>(1e9 * settings_.failure_backoff_s)));
     }
@@ -696,6 +705,9 @@ void PlannerNode::LogSummary() {
                n.solves, n.failures, n.published, shared_.keepalive.republished(),
                status_writer_.published(), n.skipped_stale, n.dropped_stale, n.cold_checks,
                n.cold_kept, solve_ms_.Percentile(50), solve_ms_.Percentile(99), solve_ms_.Max());
+  spdlog::info("loop time beyond the solves: p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms over {} "
+               "iterations", overhead_ms_.Percentile(50), overhead_ms_.Percentile(99),
+               overhead_ms_.Max(), overhead_ms_.count());
   if (settings_.planner.real_time_iterations) {
     uint64_t estimates = 0;
     {

@@ -18,6 +18,7 @@
 #include <vector>
 
 #include "harrier/estimator/ekf.hpp"
+#include "harrier/io_bridge/hover_hold.hpp"
 #include "harrier/io_bridge/simulator.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/hover_mpc.hpp"
@@ -60,6 +61,12 @@ struct MpcRun {
   // its horizon: the median and the largest over the plans [N m].
   double plan_residual_p50 = 0.0;
   double plan_residual_max = 0.0;
+  // A cut of the control side (LoopOptions::cut_at_s): from the cut until 1 s after it
+  // ended, the largest distance from the position at the cut and pitch off upright, the
+  // plant's z range, and its speed and pitch when the cut began.
+  double cut_max_dx_m = 0.0, cut_max_dz_m = 0.0, cut_max_pitch_deg = 0.0;
+  double cut_z_min_m = kInf, cut_z_max_m = -kInf;
+  double cut_speed_mps = 0.0, cut_pitch_deg = 0.0;
 };
 
 // Defaults as deployed (deploy/planner_a.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
@@ -94,6 +101,12 @@ struct LoopOptions {
   // Real-time iterations (HoverMpc::SolveRealTime, then PrepareRealTime for the next
   // estimate) in place of full solves.
   bool real_time = false;
+  // A cut link between the control side and the plant: from cut_at_s for cut_s no command
+  // reaches the plant; io_bridge holds the last one for its command timeout, then its hover
+  // hold (hover_hold.hpp, fed every measurement all along) flies it until commands return.
+  double cut_at_s = -1.0;
+  double cut_s = 0.0;
+  double command_timeout_s = 0.12;
 };
 
 MpcRun RunMpcLoop(const LoopOptions& opt) {
@@ -133,6 +146,12 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   environment.circles = opt.circles;
   environment.boxes = opt.boxes;
   planner::HoverMpc rhc(mpc);
+  io_bridge::HoverHoldConfig hold_config;
+  hold_config.fan = sim_config.fan;
+  io_bridge::HoverHold hold(hold_config);
+  model::InputVector last_command = fan.HoverInput();
+  bool holding = false;
+  double cut_x0 = 0.0, cut_z0 = 0.0;
 
   std::optional<planner::PlannerSolution> active;   // applied trajectory
   std::optional<planner::PlannerSolution> pending;  // computed, not yet arrived
@@ -208,8 +227,35 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
           model::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, t - active->t0_s);
       ref = tracker::Reference{d.state, d.input, true};
     }
-    const model::InputVector u =
+    model::InputVector u =
         ctrl.Compute(ekf.state(), ref, integral.FxbCorrection(ekf.state()(model::kTheta)));
+    const bool cut = opt.cut_at_s >= 0.0 && t >= opt.cut_at_s && t < opt.cut_at_s + opt.cut_s;
+    if (opt.cut_at_s >= 0.0 && t >= opt.cut_at_s && t < opt.cut_at_s + opt.cut_s + 1.0) {
+      const model::StateVector& q = sim.truth();
+      if (run.cut_z_min_m == kInf) {
+        cut_x0 = q(model::kX);
+        cut_z0 = q(model::kZ);
+        run.cut_speed_mps = std::abs(q(model::kXDot));
+        run.cut_pitch_deg = (q(model::kTheta) - kPi / 2) * 180 / kPi;
+      }
+      run.cut_max_dx_m = std::max(run.cut_max_dx_m, std::abs(q(model::kX) - cut_x0));
+      run.cut_max_dz_m = std::max(run.cut_max_dz_m, std::abs(q(model::kZ) - cut_z0));
+      run.cut_max_pitch_deg =
+          std::max(run.cut_max_pitch_deg, std::abs(q(model::kTheta) - kPi / 2) * 180 / kPi);
+      run.cut_z_min_m = std::min(run.cut_z_min_m, q(model::kZ));
+      run.cut_z_max_m = std::max(run.cut_z_max_m, q(model::kZ));
+    }
+    if (cut) {
+      // The plant sees the last command until the timeout, then the hold.
+      u = last_command;
+      if (t >= opt.cut_at_s + opt.command_timeout_s) {
+        if (!holding) holding = hold.Engage(t);
+        if (const std::optional<model::InputVector> held = hold.Command(t)) u = *held;
+      }
+    } else {
+      holding = false;
+      last_command = u;
+    }
     integral.Update(ekf.state()(model::kZ), target.z_m, kControlPeriodS, u,
                     tracker_config.u_min, tracker_config.u_max);
     if (std::getenv("HARRIER_MPC_LOOP_TRACE") != nullptr && k % 40 == 0) {
@@ -220,7 +266,9 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     }
     sim.SetCommand(u);
     ekf.SetInput(u);
+    hold.SetInput(sim.command());
     sim.Step(kControlPeriodS);
+    hold.OnMeasurement(sim.time_s(), sim.Measure());
     run.peak_fxb_n = std::max(run.peak_fxb_n, sim.applied()(0));
     run.min_truth_clearance_m = std::min(
         run.min_truth_clearance_m,
@@ -421,6 +469,47 @@ TEST(MpcClosedLoopTest, TheSixMetreManeuverEndsAtTheTargetAltitude) {
               "F_i %.3f N, max |x| after 20 s %.4f m\n",
               run.mean_z_last_5s, run.integral_force_n, run.max_abs_x_after_20s);
   EXPECT_LT(std::abs(run.mean_z_last_5s), 0.003);
+  EXPECT_LT(run.max_abs_x_after_20s, 0.05);
+}
+
+TEST(MpcClosedLoopTest, ACutLinkInHoverIsHeldByTheHoverHoldAndTheLoopResumes) {
+  // Given the fan hovering at the target 10 s into the flight, when no command reaches the
+  // plant for 2 s (the tracker's host cut off)
+  LoopOptions opt;
+  opt.cut_at_s = 10.0;
+  opt.cut_s = 2.0;
+  opt.max_solve_time_s = 0.2;
+  const MpcRun run = RunMpcLoop(opt);
+  std::printf("cut in hover: %.2f m/s, pitch %+.1f deg: moved x %.3f m z %.3f m, pitch %.2f deg\n",
+              run.cut_speed_mps, run.cut_pitch_deg, run.cut_max_dx_m, run.cut_max_dz_m,
+              run.cut_max_pitch_deg);
+  // Then io_bridge's hold keeps it within 10 cm and 5 deg until the loop has it again
+  EXPECT_LT(run.cut_max_dx_m, 0.1);
+  EXPECT_LT(run.cut_max_dz_m, 0.1);
+  EXPECT_LT(run.cut_max_pitch_deg, 5.0);
+  EXPECT_LT(run.max_abs_x_after_20s, 0.05);
+}
+
+TEST(MpcClosedLoopTest, ACutLinkLateInTheManeuverBrakesInsideTheStandAndTheManeuverResumes) {
+  // Given the 6 m maneuver 2.5 s in (2.4 m/s, pitched 37 deg to brake), when no command
+  // reaches the plant for 2 s
+  LoopOptions opt;
+  opt.cut_at_s = 2.5;
+  opt.cut_s = 2.0;
+  opt.max_solve_time_s = 0.2;
+  const MpcRun run = RunMpcLoop(opt);
+  std::printf("cut in the maneuver: %.2f m/s, pitch %+.1f deg: moved x %.3f m z %.3f m, pitch %.2f "
+              "deg, z in [%.3f, %.3f] m\n",
+              run.cut_speed_mps, run.cut_pitch_deg, run.cut_max_dx_m, run.cut_max_dz_m,
+              run.cut_max_pitch_deg, run.cut_z_min_m, run.cut_z_max_m);
+  // Then the hold brakes it within twice the distance a 30 deg pitch allows
+  // (v^2 / (2 g_eff tan 30 deg) = 2.7 m at 2.4 m/s), inside the stand's travel and without
+  // pitching past the braking attitude, and the maneuver ends at the target
+  const double g_eff = model::DuctedFanParams{}.GravityEff();
+  EXPECT_LT(run.cut_max_dx_m, 2.0 * run.cut_speed_mps * run.cut_speed_mps / (2.0 * g_eff * std::tan(kPi / 6)));
+  EXPECT_GT(run.cut_z_min_m, -1.0 + 0.1);
+  EXPECT_LT(run.cut_z_max_m, 1.0 - 0.1);
+  EXPECT_LT(run.cut_max_pitch_deg, 45.0);
   EXPECT_LT(run.max_abs_x_after_20s, 0.05);
 }
 

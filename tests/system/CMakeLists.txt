@@ -63,6 +63,15 @@ add_test(NAME system_rig_flight
                  ${PROJECT_SOURCE_DIR} ${out_dir})
 set_tests_properties(system_rig_flight PROPERTIES LABELS system TIMEOUT 400 RUN_SERIAL TRUE
                      SKIP_RETURN_CODE 77)
+# Faults no planner failover covers: the tracker's host cut in hover (io_bridge's hover hold),
+# and the primary's host crashing in the plant's first 2 s (the standby ready before it).
+foreach(mode cuts start)
+  add_test(NAME system_rig_${mode}
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/rig_faults_test.sh $<TARGET_FILE_DIR:harrier_launch>
+                   ${PROJECT_SOURCE_DIR} ${out_dir} ${mode})
+  set_tests_properties(system_rig_${mode} PROPERTIES LABELS system TIMEOUT 240 RUN_SERIAL TRUE
+                       SKIP_RETURN_CODE 77)
+endforeach()
 
 # DDS Security (deploy/security_setup.sh, --security DIR): refusals at start-up, outsiders,
 # secure flights, secure record and replay; the packet capture is a rig mode.

@@ -48,7 +48,11 @@
 //     run (a 5 ms SCHED_FIFO sleep probe in this process, StallProbe).
 // Prints one line per trial and per fault kind (p50 / p99 / max); writes summary.json (a
 // number that is not finite is null) and trials.csv with the same fields in --out.
-// --check: exit 1 unless every trial did what its kind expects.
+// --check: exit 1 unless every trial did what its kind expects: the switch, no sample of a
+// failed planner at the control law, the primary flying a plan before any fault, the hover
+// check and convergence, every process alive and rejoined, no flapping, the plant under the
+// tracker again after a cut, and in hover a cut moving the vehicle at most
+// --max-cut-excursion-m and pitching it at most --max-cut-pitch-deg.
 #include <google/protobuf/text_format.h>
 
 #include <CLI/CLI.hpp>
@@ -220,6 +224,8 @@ struct Options {
   std::string via;         // netns:PREFIX
   double cut_s = 2.0;
   std::vector<std::string> cut_hosts;  // host_cut: default every host
+  double max_cut_excursion_m = 0.1;
+  double max_cut_pitch_deg = 5.0;
 };
 
 void AddOptions(CLI::App* app, Options* o) {
@@ -258,6 +264,13 @@ void AddOptions(CLI::App* app, Options* o) {
       ->check(CLI::Range(0.05, 60.0));
   app->add_option("--cut-hosts", o->cut_hosts, "host_cut: the hosts to cut (default: every host)")
       ->delimiter(',');
+  app->add_option("--max-cut-excursion-m", o->max_cut_excursion_m,
+                  "--check: in hover, the farthest a cut may move the vehicle from where it was, "
+                  "in x and in z [m]")
+      ->check(CLI::Range(0.001, 100.0));
+  app->add_option("--max-cut-pitch-deg", o->max_cut_pitch_deg,
+                  "--check: in hover, the most a cut may pitch the vehicle off upright [deg]")
+      ->check(CLI::Range(0.01, 180.0));
 }
 
 // Where the runs are written and what flies them.
@@ -640,8 +653,13 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
               hover, n, converged, n);
 }
 
+struct CheckLimits {
+  double max_cut_excursion_m = 0.1;
+  double max_cut_pitch_deg = 5.0;
+};
+
 // --check: 1 when a trial did not do what its kind expects.
-int CheckTrials(const std::vector<Trial>& results) {
+int CheckTrials(const std::vector<Trial>& results, const CheckLimits& limits) {
   int bad = 0;
   for (const Trial& t : results) {
     const bool servers = t.kind == "server_kill" || t.kind == "servers_kill";
@@ -659,7 +677,25 @@ int CheckTrials(const std::vector<Trial>& results) {
     if (!t.converged) why.push_back("not converged");
     if (!t.hover_check && !servers) why.push_back("hover check failed");
     if (lost_process) why.push_back("a process was lost (launch exit 1)");
-    if (t.sw.owner_changes_after_recovery > 1) why.push_back("flapping after recovery");
+    // Planners rediscovered after another host's cut may take the plan in either order.
+    if (ExpectsSwitch(t) && t.sw.owner_changes_after_recovery > 1) {
+      why.push_back("flapping after recovery");
+    }
+    // The tracker arms the plant only once both planners hold a plan: a fault, however
+    // early, finds the primary flying one.
+    if (t.sw.before_primary) why.push_back("the primary had flown no plan before the fault");
+    if (t.cut.samples > 0 && t.phase == "hover") {
+      if (std::max(t.cut.max_dx_m, t.cut.max_dz_m) > limits.max_cut_excursion_m) {
+        why.push_back(harrier::tools::Fmt("moved %.3f m from where the cut found it",
+                                          std::max(t.cut.max_dx_m, t.cut.max_dz_m)));
+      }
+      if (t.cut.max_pitch_deg > limits.max_cut_pitch_deg) {
+        why.push_back(harrier::tools::Fmt("pitched %.1f deg", t.cut.max_pitch_deg));
+      }
+    }
+    if (t.hold_s + t.safe_s > 0.0 && !std::isfinite(t.back_under_tracker_ms)) {
+      why.push_back("never under the tracker again");
+    }
     if (!rejoin_as_expected) why.push_back("the standby's rejoin");
     if (!t.all_rejoined && !servers) why.push_back("not every process rejoined");
     if (why.empty()) continue;
@@ -786,5 +822,7 @@ int main(int argc, char** argv) {
     RunPhase(campaign, phase, &rng, &csv, &results);
   }
   config::WriteJsonFile(options.out_dir + "/summary.json", SummaryJson(options, results));
-  return options.check ? CheckTrials(results) : 0;
+  return options.check
+             ? CheckTrials(results, {options.max_cut_excursion_m, options.max_cut_pitch_deg})
+             : 0;
 }

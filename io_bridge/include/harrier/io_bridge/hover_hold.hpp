@@ -89,6 +89,7 @@ class HoverHold {
   struct Reference {
     model::StateVector state;
     model::InputVector input;
+    double ax_mps2 = 0.0, az_mps2 = 0.0;  // the profile's acceleration
   };
   Reference ReferenceAt(double t_s) const;
 
