@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Resident memory of a planner across domain rejoins: the deployed primary's config with
-# rejoin_after_silence_s 0.2 runs alone on a domain of its own, so it hears no estimate and
-# leaves and joins the domain again (a new DDS participant, a new planner) about every
-# 0.2 s plus its set-up, REJOINS times. Its VmRSS is sampled after each rejoin; the report
+# rejoin_after_silence_s 0.2, on a domain of its own. io_bridge and the estimator fly it
+# for 2 s, then stop; from then on it hears no estimate and leaves and joins the domain
+# again (a new DDS participant, a new planner) about every 0.2 s plus its set-up,
+# REJOINS times. Its VmRSS is sampled after each rejoin; the report
 # gives it after the 10th and the last, and the slope between them.
 # Usage: bench/rejoin_soak.sh BIN_DIR [REJOINS=100] [OUT_DIR=rejoin_soak]
 set -euo pipefail
@@ -16,6 +17,15 @@ domain=$((200 + $$ % 20))
   --dds-profiles "$repo/deploy/dds_profiles.xml" > "$out/planner.log" 2>&1 &
 pid=$!
 trap 'kill -INT $pid 2> /dev/null || true' EXIT
+for p in io_bridge estimator; do
+  cfg=$p; [ $p = io_bridge ] && cfg=io_bridge
+  "$bin/$p" --config "$repo/deploy/$cfg.pbtxt" --domain "$domain" \
+    --dds-profiles "$repo/deploy/dds_profiles.xml" > "$out/$p.log" 2>&1 &
+  eval "${p}_pid=$!"
+done
+sleep 2
+kill -INT "$io_bridge_pid" "$estimator_pid"; wait "$io_bridge_pid" "$estimator_pid" || true
+grep -q "warmed up\|no mission yet" "$out/planner.log" || { echo "the planner never heard an estimate"; exit 1; }
 echo "rejoin,rss_kb" > "$out/rss.csv"
 last=0
 deadline=$((SECONDS + 30 + rejoins * 3))

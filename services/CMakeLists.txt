@@ -15,6 +15,7 @@ add_library(harrier_services STATIC
   src/dds.cpp
   src/log.cpp
   src/node.cpp
+  src/rtps_guard.cpp
   src/security.cpp)
 add_library(harrier::services ALIAS harrier_services)
 target_include_directories(harrier_services PUBLIC include)
@@ -29,7 +30,7 @@ add_subdirectory(record)
 
 if(BUILD_TESTING)
   harrier_test(harrier_services_test
-    SOURCES test/runtime_test.cpp
+    SOURCES test/runtime_test.cpp test/rtps_guard_test.cpp
     LIBS harrier::services)
   # Runs deploy/security_setup.sh (openssl) into a temporary directory.
   harrier_test(harrier_security_test

@@ -5,9 +5,13 @@
 #include <memory>
 
 #include <fastdds/dds/domain/DomainParticipantFactory.hpp>
+#include <fastdds/rtps/transport/ChainingTransport.h>
+#include <fastdds/rtps/transport/ChainingTransportDescriptor.h>
 #include <fastdds/rtps/transport/UDPv4TransportDescriptor.h>
 #include <fastdds/rtps/transport/test_UDPv4TransportDescriptor.h>
 #include <spdlog/spdlog.h>
+
+#include "harrier/services/rtps_guard.hpp"
 
 namespace harrier::services {
 namespace {
@@ -23,6 +27,66 @@ std::atomic<bool> g_leave_without_notice{false};
 void LeaveDomainsWithoutNotice() { g_leave_without_notice = true; }
 
 namespace {
+namespace frtps = eprosima::fastdds::rtps;
+
+// The guard of rtps_guard.hpp around a participant's transport (Fast DDS's chaining
+// transport: every datagram in and out passes through it).
+class GuardTransportDescriptor : public frtps::ChainingTransportDescriptor {
+ public:
+  GuardTransportDescriptor(std::shared_ptr<frtps::TransportDescriptorInterface> low_level,
+                           std::shared_ptr<GuardState> state)
+      : ChainingTransportDescriptor(std::move(low_level)), state(std::move(state)) {}
+  frtps::TransportInterface* create_transport() const override;
+  std::shared_ptr<GuardState> state;
+};
+
+class GuardTransport : public frtps::ChainingTransport {
+ public:
+  explicit GuardTransport(const GuardTransportDescriptor& descriptor)
+      : ChainingTransport(descriptor), descriptor_(descriptor) {}
+  frtps::TransportDescriptorInterface* get_configuration() override { return &descriptor_; }
+
+  bool send(eprosima::fastrtps::rtps::SenderResource* low_sender_resource,
+            const eprosima::fastrtps::rtps::octet* send_buffer, uint32_t send_buffer_size,
+            eprosima::fastrtps::rtps::LocatorsIterator* destination_locators_begin,
+            eprosima::fastrtps::rtps::LocatorsIterator* destination_locators_end,
+            const std::chrono::steady_clock::time_point& timeout) override {
+    if (descriptor_.state->muted.load(std::memory_order_relaxed)) {
+      descriptor_.state->sends_muted.fetch_add(1, std::memory_order_relaxed);
+      return true;
+    }
+    return low_sender_resource->send(send_buffer, send_buffer_size, destination_locators_begin,
+                                     destination_locators_end, timeout);
+  }
+
+  void receive(frtps::TransportReceiverInterface* next_receiver,
+               const eprosima::fastrtps::rtps::octet* receive_buffer, uint32_t receive_buffer_size,
+               const eprosima::fastrtps::rtps::Locator_t& local_locator,
+               const eprosima::fastrtps::rtps::Locator_t& remote_locator) override {
+    if (ClassifyDatagram(receive_buffer, receive_buffer_size) == DatagramVerdict::kParticipantDispose) {
+      descriptor_.state->disposes_dropped.fetch_add(1, std::memory_order_relaxed);
+      return;
+    }
+    next_receiver->OnDataReceived(receive_buffer, receive_buffer_size, local_locator, remote_locator);
+  }
+
+ private:
+  GuardTransportDescriptor descriptor_;
+};
+
+frtps::TransportInterface* GuardTransportDescriptor::create_transport() const {
+  return new GuardTransport(*this);
+}
+
+// Every user transport of the participant behind the guard.
+std::shared_ptr<GuardState> Guard(fdds::DomainParticipantQos* qos) {
+  auto& transports = qos->transport().user_transports;
+  if (transports.empty() || qos->transport().use_builtin_transports) return nullptr;
+  auto state = std::make_shared<GuardState>();
+  for (auto& t : transports) t = std::make_shared<GuardTransportDescriptor>(t, state);
+  return state;
+}
+
 // The test transport drops DATA submessages only (heartbeats, acknacks and discovery pass),
 // so a reliable writer repairs the loss: what the reader sees is the repair delay. It keeps
 // the profile transport's message size and initial-peer reach.
@@ -104,6 +168,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     spdlog::info("DDS Security on: identity '{}' ({}, certificate valid until {})",
                  security_.identity, summary.subject, summary.not_after);
   }
+  guard_ = Guard(&qos);
   // Discovery callbacks are not gated by the mask; none keeps every data callback with
   // the endpoints' own listeners.
   participant_ = factory->create_participant(options_.domain_id, qos, options_.discovery_listener,
@@ -131,7 +196,17 @@ Participant::~Participant() {
   // Writers and readers are owned (and deleted) by their wrappers, which must not outlive
   // this object; whatever is left (topics, publisher, subscriber) goes here.
   participant_->delete_contained_entities();
-  if (g_leave_without_notice) return;  // the process ends with _Exit() (see the header)
+  if (guard_) {
+    // Leave without a departure message (rtps_guard.hpp): peers drop this participant at
+    // its lease, and none handles a departure.
+    guard_->muted.store(true);
+    if (const uint64_t dropped = guard_->disposes_dropped.load(); dropped > 0) {
+      spdlog::info("{}: {} participant departure messages dropped by the guard, peers left at "
+                   "their lease", options_.name, dropped);
+    }
+  } else if (g_leave_without_notice) {
+    return;  // unguarded, it would announce its departure: left to expire (see the header)
+  }
   fdds::DomainParticipantFactory::get_instance()->delete_participant(participant_);
 }
 

@@ -27,22 +27,26 @@
 #include <fastdds/dds/topic/TypeSupport.hpp>
 
 #include "harrier/services/runtime.hpp"
+#include "harrier/services/rtps_guard.hpp"
 #include "harrier/services/security.hpp"
 
 namespace harrier::services {
 
 namespace fdds = eprosima::fastdds::dds;
 
-/// From this call on, a destroyed Participant deletes its entities (peers still see its
-/// writers and readers go at once) but not the DDS participant itself, which then leaves
-/// without its dispose announcement: peers drop it when its lease runs out (1 s,
-/// deploy/dds_profiles.xml). RunNode() calls it and ends the process with _Exit(), so the
-/// participant factory's static destructor does not delete it either.
+/// A participant behind the guard (rtps_guard.hpp: every profile with user transports)
+/// leaves the domain silently when destroyed: its guard is muted, then it is deleted, so
+/// peers drop it at its lease (1 s, deploy/dds_profiles.xml); and it never handles a
+/// peer's announced departure. From this call on, a participant without a guard is left
+/// undeleted instead (it would announce its departure); RunNode() calls it and ends the
+/// process with _Exit().
 /// Why: Fast DDS 2.9.1 (Debian builds keep asserts) can abort with "Assertion
 /// 'GUID_t::unknown() != remote_participant->m_guid'" in PDP::check_remote_participant_
 /// liveliness when a process handles a peer's announced departure while that peer's lease
 /// timer fires (docs/design.md, "Shutdown"). If no process announces its departure, no
-/// process handles one; a lease expiry is handled inside that timer, with no race.
+/// process handles one; a lease expiry is handled inside that timer, with no race. A
+/// participant left undeleted, though, lives on with its threads and sockets (a planner
+/// that rejoined the domain 100 times held 100 of them, 300 MB): hence the guard.
 void LeaveDomainsWithoutNotice();
 
 struct ParticipantOptions {
@@ -94,6 +98,7 @@ class Participant {
  private:
   ParticipantOptions options_;
   SecurityFiles security_;  // in secure mode
+  std::shared_ptr<GuardState> guard_;  // null: unguarded (no user transports)
   fdds::DomainParticipant* participant_ = nullptr;
   fdds::Publisher* publisher_ = nullptr;
   fdds::Subscriber* subscriber_ = nullptr;
