@@ -89,8 +89,9 @@ LAYERS = [
     # link harrier::runtime only, so they must not reach for DDS.
     ("tool_ntg_solve", "process", ["tools/ntg_solve/*"],
      ["planner", "examples", "config", "json", "tools_common"], ["protobuf", "cli11", "ceres"]),
-    # The failover campaign reads the deployed configurations as protobuf messages.
-    ("tool_campaign", "process", ["tools/campaigns/harrier_failover.cpp"],
+    # The campaigns read the deployed configurations as protobuf messages.
+    ("tool_campaign", "process", ["tools/campaigns/harrier_failover.cpp",
+                                  "tools/campaigns/harrier_experiment.cpp"],
      ["runtime", "json", "tools_common", "analysis", "config"], ["cli11", "protobuf"]),
     ("tool_runtime_only", "process", ["tools/campaigns/*", "tools/jitter/*"],
      ["runtime", "json", "tools_common"], ["cli11"]),

@@ -10,3 +10,6 @@ endforeach()
 # messages, and judges its traces with harrier::trace_analysis.
 target_link_libraries(harrier_failover PRIVATE harrier::trace_analysis harrier::config
                       harrier_deployment_proto harrier_io_bridge_config_proto)
+# The experiment flies the deployed stack with one planner, its configs read the same way.
+target_link_libraries(harrier_experiment PRIVATE harrier::config harrier_launch_config_proto
+                      harrier_io_bridge_config_proto harrier_planner_config_proto)

@@ -8,6 +8,8 @@
 // time of a run that never settled, is null), summary.csv, and fig8_x.png /
 // fig8_compute.png (gnuplot) in --out.
 
+#include <google/protobuf/text_format.h>
+
 #include <CLI/CLI.hpp>
 #include <algorithm>
 #include <cmath>
@@ -21,6 +23,10 @@
 
 #include "harrier/services/latency.hpp"
 #include "harrier/config/json_file.hpp"
+#include "harrier/config/config.hpp"
+#include "io_bridge_config.pb.h"
+#include "launch_config.pb.h"
+#include "planner_config.pb.h"
 #include "tool_util.hpp"
 
 namespace {
@@ -199,7 +205,8 @@ void AddOptions(CLI::App* app, Options* o) {
   app->add_option("--domain", o->domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
   app->add_option("--max-rate", o->max_rate_hz, "planner solves per second at most")
       ->check(CLI::Range(1.0, 1000.0));
-  app->add_option("--deploy-dir", o->deploy_dir, "where estimator.pbtxt and mpc_tracker.pbtxt are");
+  app->add_option("--deploy-dir", o->deploy_dir,
+                  "where mpc.launch.pbtxt and the process configs it names are");
   app->add_flag("--real-time-iterations", o->real_time_iterations,
                 "the planner makes one real-time iteration per estimate (real_time_iterations) "
                 "in place of full solves capped by --max-rate");
@@ -218,46 +225,60 @@ std::vector<RunSpec> Specs(const Options& o) {
   return specs;
 }
 
-// The process configs of one run and its launch file, in spec.dir.
-void WriteRunConfigs(const RunSpec& s, const Options& o, const std::string& bin) {
+void WriteText(const google::protobuf::Message& message, const std::string& path) {
+  std::string text;
+  google::protobuf::TextFormat::PrintToString(message, &text);
+  WriteFile(path, text);
+}
+
+// The process configs of one run and its launch file, in spec.dir: the deployed stack
+// (deploy/mpc.launch.pbtxt and the configs it names) with one planner, the deployed
+// primary's config, changed only in what the experiment varies.
+void WriteRunConfigs(const RunSpec& s, const Options& o) {
+  namespace config = harrier::config;
   std::filesystem::create_directories(s.dir);
-  WriteFile(s.dir + "/io_bridge.pbtxt",
-            "backend: \"sim\"\nmeasurement_rate_hz: 200\ntruth_rate_hz: 100\n"
-            "command_timeout_s: 0.12\nhold_until_first_command: true\n"
-            "sim { integration_rate_hz: 1000 actuator_tau_s: 0.02 seed: 1 initial_state: [" +
-                Fmt("%.6f", -o.offset_m) + ", 0, 1.5707963267948966, 0, 0, 0] }\n");
-  WriteFile(
-      s.dir + "/planner.pbtxt",
-      "ownership_strength: 20\nhorizon_s: " + Fmt("%.4f", s.horizon_s) +
-          "\nnum_breakpoints: " + std::to_string(o.breakpoints) +
-          "\nspline_order: 5\nspline_intervals: 8\nspline_multiplicity: 4\n"
-          "q_diag: [4, 15, 4, 1, 3, 0.3]\nr_diag: [0.5, 0.5]\nclf_gamma: " +
-          Fmt("%.6g", o.clf_gamma) + "\nterminal_cost: " + (s.terminal_cost ? "true" : "false") +
-          "\nfxb_max_n: 9.0\ntie_initial_input: true\nmax_rate_hz: " + Fmt("%.3f", o.max_rate_hz) +
-          "\nwarmup_solves: 3\nmax_z_excursion_m: 0.7\nfzb_max_abs_n: 3.0\n" +
-          (o.real_time_iterations ? "real_time_iterations: true\n" : ""));
-  WriteFile(
-      s.dir + "/launch.pbtxt",
-      "process { name: \"io_bridge\" executable: \"" + bin +
-          "/io_bridge\" config: \"io_bridge.pbtxt\" realtime_priority: 30 }\n"
-          "process { name: \"estimator\" executable: \"" +
-          bin + "/estimator\" config: \"" + o.deploy_dir +
-          "/estimator.pbtxt\" realtime_priority: 25 }\n"
-          "process { name: \"planner\" executable: \"" +
-          bin +
-          "/planner\" config: \"planner.pbtxt\" realtime_priority: 1 }\n"
-          "process { name: \"tracker\" executable: \"" +
-          bin + "/tracker\" config: \"" + o.deploy_dir +
-          "/mpc_tracker.pbtxt\" args: [\"--min-ready-planners\", \"1\"] realtime_priority: 25 }\n"
-          "duration_s: " +
-          Fmt("%.3f", o.duration_s) +
-          "\nprogress_period_s: 5\n"
-          "mission { vehicle_id: 0 target_x_m: 0 target_z_m: 0 }\nmonitor_realtime_priority: 20\n");
+  const auto in_deploy = [&](const std::string& path) {
+    return path.empty() || path[0] == '/' ? path : o.deploy_dir + "/" + path;
+  };
+  config::Launch launch = config::LoadConfigOrThrow<config::Launch>(in_deploy("mpc.launch.pbtxt"));
+  config::Launch run;
+  for (const config::Process& p : launch.process()) {
+    if (p.name() == "planner_b") continue;  // one planner: its solve times are the figure
+    config::Process* q = run.add_process();
+    *q = p;
+    q->set_config(in_deploy(p.config()));
+    if (p.name() == "io_bridge") {
+      config::IoBridge io = config::LoadConfigOrThrow<config::IoBridge>(q->config());
+      io.mutable_sim()->clear_initial_state();
+      for (double v : {-o.offset_m, 0.0, M_PI / 2, 0.0, 0.0, 0.0}) io.mutable_sim()->add_initial_state(v);
+      q->set_config(s.dir + "/io_bridge.pbtxt");
+      WriteText(io, q->config());
+    } else if (p.name() == "planner_a") {
+      config::Planner planner = config::LoadConfigOrThrow<config::Planner>(q->config());
+      planner.set_horizon_s(s.horizon_s);
+      planner.set_num_breakpoints(static_cast<uint32_t>(o.breakpoints));
+      planner.set_clf_gamma(o.clf_gamma);
+      planner.set_terminal_cost(s.terminal_cost);
+      planner.set_max_rate_hz(o.max_rate_hz);
+      if (o.real_time_iterations) planner.set_real_time_iterations(true);
+      q->set_name("planner");
+      q->set_config(s.dir + "/planner.pbtxt");
+      WriteText(planner, q->config());
+    } else if (p.name() == "tracker") {
+      q->add_args("--min-ready-planners");
+      q->add_args("1");
+    }
+  }
+  run.set_duration_s(o.duration_s);
+  run.set_progress_period_s(5);
+  *run.mutable_mission() = launch.mission();
+  run.set_monitor_realtime_priority(launch.monitor_realtime_priority());
+  WriteText(run, s.dir + "/launch.pbtxt");
 }
 
 // Flies one run with harrier_launch and analyses its traces.
 RunResult FlyRun(const RunSpec& s, const Options& o, const std::string& bin) {
-  WriteRunConfigs(s, o, bin);
+  WriteRunConfigs(s, o);
   std::printf("run %-12s ...", s.name.c_str());
   std::fflush(stdout);
   const int rc =

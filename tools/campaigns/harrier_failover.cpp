@@ -805,6 +805,14 @@ int main(int argc, char** argv) {
     return 2;
   }
 
+  // A cut longer than 2 s lengthens every flight by as much, so that the hover check's window
+  // still opens 3 s after the link returns.
+  std::vector<Phase> phases = kPhases;
+  for (Phase& p : phases) {
+    const double extra = std::max(0.0, options.cut_s - 2.0);
+    p.duration_s += extra;
+    p.check_after_s += extra;
+  }
   std::mt19937 rng(options.seed);
   campaign.bin = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
   std::filesystem::create_directories(options.out_dir);
@@ -815,7 +823,7 @@ int main(int argc, char** argv) {
   std::string header;
   for (const Field& f : Fields()) header += (header.empty() ? "" : ",") + std::string(f.name);
   csv << header << "\n";
-  for (const Phase& phase : kPhases) {
+  for (const Phase& phase : phases) {
     if (std::find(options.phases.begin(), options.phases.end(), phase.name) == options.phases.end()) {
       continue;
     }

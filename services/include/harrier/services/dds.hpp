@@ -43,7 +43,7 @@ namespace fdds = eprosima::fastdds::dds;
 /// Why: Fast DDS 2.9.1 (Debian builds keep asserts) can abort with "Assertion
 /// 'GUID_t::unknown() != remote_participant->m_guid'" in PDP::check_remote_participant_
 /// liveliness when a process handles a peer's announced departure while that peer's lease
-/// timer fires (docs/design.md, "Shutdown"). If no process announces its departure, no
+/// timer fires (docs/design.md, "Shutdown, rejoins and the RTPS guard"). If no process announces its departure, no
 /// process handles one; a lease expiry is handled inside that timer, with no race. A
 /// participant left undeleted, though, lives on with its threads and sockets (a planner
 /// that rejoined the domain 100 times held 100 of them, 300 MB): hence the guard.

@@ -7,10 +7,11 @@
 // disposed or unregistered, or that carries no data) is dropped and counted. A departed
 // peer is then dropped at its lease (1 s), as a killed one always is. Departures a Fast DDS
 // discovery server relays (its GUID prefix 44.53.<id>.5f.45.50.52.4f.53.49.4d.41 in the
-// header) pass: with servers, they are how a client learns that a peer went. Why: Fast DDS 2.9.1
-// aborts a process that handles a departure while the peer's lease timer fires
-// (PDP::remove_remote_participant, docs/design.md "Shutdown"), and a forged dispose, one
-// datagram from anyone on the network, unmatches a peer for good.
+// header) pass: with servers, they are how a client learns that a peer went.
+// Why: Fast DDS 2.9.1 aborts a process that handles a departure while the peer's lease
+// timer fires (PDP::remove_remote_participant; docs/design.md, "Shutdown, rejoins and the
+// RTPS guard"), and a forged dispose, one datagram from anyone on the network, unmatches a
+// peer for good.
 //
 // Sent datagrams: none while the guard is muted. A participant mutes its guard before it
 // is deleted, so it leaves the domain without a departure message (peers drop it at the
