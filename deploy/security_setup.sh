@@ -4,9 +4,12 @@
 #
 #   deploy/security_setup.sh DIR [options] [NAME=ROLE ...]
 #
-#   DIR/ca.pem                        the certificate authority (identity and permissions CA)
-#   DIR/crl.pem                       its revocation list (--revoke), signed by the CA
-#   DIR/private/ca.key                its key: keep it off the flight hosts
+#   DIR/ca.pem                        the identity CA: it issues the identities
+#   DIR/crl.pem                       its revocation list (--revoke), signed by it
+#   DIR/permissions_ca.pem            the permissions authority: it signs governance and
+#                                     permissions and issues no identity, so no identity's
+#                                     key can sign a document any participant accepts
+#   DIR/private/ca.key, permissions_ca.key   their keys: keep them off the flight hosts
 #   DIR/governance.xml, .p7s          every domain: no unauthenticated participant, join
 #                                     access control, discovery, liveliness, metadata and
 #                                     data of every topic encrypted
@@ -40,7 +43,7 @@
 #   --days N                  validity of certificates and grants (default 365)
 #   --start YYYYMMDDHHMMSSZ   certificates valid from (default now), with
 #   --end YYYYMMDDHHMMSSZ     certificates valid until (default now + --days)
-#   --new-ca                  make a new CA even if DIR has one (replaces every file)
+#   --new-ca                  make new CAs even if DIR has them (replaces every file)
 #   --revoke NAME             revoke NAME's certificate (repeatable): crl.pem lists it, and
 #                             every participant that has the new crl.pem refuses it; alone,
 #                             no identity is made
@@ -119,13 +122,22 @@ chmod 700 "$dir/private"
 dir="$(cd "$dir" && pwd)"
 work="$(mktemp -d)"; trap 'rm -rf "$work"' EXIT
 
+new_ca() {  # NAME SUBJECT_CN: a self-signed CA, DIR/NAME.pem and DIR/private/NAME.key
+  openssl ecparam -name prime256v1 -genkey -noout -out "$dir/private/$1.key"
+  chmod 600 "$dir/private/$1.key"
+  openssl req -x509 -new -key "$dir/private/$1.key" -sha256 -days $((days * 3)) \
+    -subj "/C=US/O=Harrier/CN=$2" -out "$dir/$1.pem" 2> /dev/null
+}
 if [ "$new_ca" = 1 ] || [ ! -f "$dir/ca.pem" ] || [ ! -f "$dir/private/ca.key" ]; then
-  rm -rf "$dir/identities"/* "$dir/governance".* "$dir/ca.pem" "$dir/private"/*
-  openssl ecparam -name prime256v1 -genkey -noout -out "$dir/private/ca.key"
-  chmod 600 "$dir/private/ca.key"
-  openssl req -x509 -new -key "$dir/private/ca.key" -sha256 -days $((days * 3)) \
-    -subj "/C=US/O=Harrier/CN=Harrier CA" -out "$dir/ca.pem" 2> /dev/null
-  echo "security_setup: new CA $dir/ca.pem"
+  rm -rf "$dir/identities"/* "$dir/governance".* "$dir"/*.pem "$dir/private"/*
+  new_ca ca "Harrier CA"
+  echo "security_setup: new identity CA $dir/ca.pem"
+fi
+resign=0
+if [ ! -f "$dir/permissions_ca.pem" ] || [ ! -f "$dir/private/permissions_ca.key" ]; then
+  new_ca permissions_ca "Harrier permissions CA"
+  echo "security_setup: new permissions authority $dir/permissions_ca.pem"
+  resign=1  # every document signed before is no longer accepted
 fi
 
 # openssl ca's state: issued serials and an index, kept with the CA key.
@@ -155,8 +167,9 @@ organizationName = optional
 commonName = supplied
 EOF
 
-sign() {  # sign XML_IN P7S_OUT: S/MIME signed by the CA, as Fast DDS reads it
-  openssl smime -sign -text -in "$1" -out "$2" -signer "$dir/ca.pem" -inkey "$dir/private/ca.key"
+sign() {  # sign XML_IN P7S_OUT: S/MIME signed by the permissions authority, as Fast DDS reads it
+  openssl smime -sign -text -in "$1" -out "$2" -signer "$dir/permissions_ca.pem" \
+    -inkey "$dir/private/permissions_ca.key"
 }
 
 # Validity of grants, in the permissions document's format (UTC).
@@ -200,6 +213,12 @@ cat > "$dir/governance.xml" <<EOF
 </dds>
 EOF
 sign "$dir/governance.xml" "$dir/governance.p7s"
+# A new permissions authority: the identities kept sign anew.
+if [ "$resign" = 1 ]; then
+  for xml in "$dir"/identities/*/permissions.xml; do
+    [ -f "$xml" ] && sign "$xml" "${xml%.xml}.p7s"
+  done
+fi
 
 topics_xml() {  # "a b" -> <topic>harrier/a</topic><topic>harrier/b</topic>
   local t out="" topics

@@ -38,4 +38,9 @@ if(BUILD_TESTING)
     LIBS harrier::services)
   target_compile_definitions(harrier_security_test PRIVATE
     HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
+  # libFuzzer on the RTPS guard's parser (clang, outside this build's compiler): 20 s.
+  add_test(NAME harrier_rtps_guard_fuzz
+           COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/fuzz/run_fuzz.sh ${PROJECT_SOURCE_DIR}
+                   ${CMAKE_BINARY_DIR}/rtps_guard_fuzz 20)
+  set_tests_properties(harrier_rtps_guard_fuzz PROPERTIES LABELS fuzz TIMEOUT 180)
 endif()

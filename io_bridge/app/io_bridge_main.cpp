@@ -29,8 +29,8 @@ namespace harrier::io_bridge {
 namespace {
 
 using services::NowNs;
-using services::SToNs;
 namespace topics = services::topics;
+namespace fdds = eprosima::fastdds::dds;
 
 struct BridgeSettings {
   SimConfig sim;
@@ -88,6 +88,19 @@ BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
     hold.ekf.u_max = s.sim.u_max;
     s.gate.hold = hold;
   }
+  const model::InputVector& safe = s.gate.safe_command;
+  if ((safe.array() < s.sim.u_min.array()).any() || (safe.array() > s.sim.u_max.array()).any()) {
+    throw config::ConfigError(fmt::format(
+        "invalid configuration:\n{}: field 'safe_command_n' = [{}, {}]: must lie within the "
+        "actuator limits sim.u_min_n [{}, {}] .. sim.u_max_n [{}, {}]",
+        path, safe(0), safe(1), s.sim.u_min(0), s.sim.u_min(1), s.sim.u_max(0), s.sim.u_max(1)));
+  }
+  try {
+    CommandGate check(s.gate);  // the hold's LQR is solved here: a weight it cannot use
+  } catch (const std::exception& e) {
+    throw config::ConfigError("invalid configuration:\n" + path + ": field 'hover_hold': " +
+                              e.what());
+  }
   s.min_readers = static_cast<int>(c.min_readers_before_start());
   if (s.sim.integration_rate_hz < s.measurement_rate_hz) {
     throw config::ConfigError("invalid configuration:\n" + path +
@@ -97,18 +110,31 @@ BridgeSettings FromConfig(const config::IoBridge& c, const std::string& path) {
   return s;
 }
 
-// Latest command as received on the DDS listener thread.
+int64_t SteadyNs() {
+  return std::chrono::duration_cast<std::chrono::nanoseconds>(
+             std::chrono::steady_clock::now().time_since_epoch())
+      .count();
+}
+
+// Latest command as received on the DDS listener thread. Its times are steady_clock's: a
+// step of the system clock neither holds a stale command nor drops a live one.
 struct CommandInbox {
   std::mutex mutex;
   model::InputVector u = model::InputVector::Zero();
-  int64_t last_rx_ns = 0;     // 0: none yet
+  int64_t last_rx_ns = 0;     // steady clock; 0: none yet
+  int64_t stamp_in_force_ns = 0;  // the measurement stamp of the command in force
+  fdds::InstanceHandle_t writer_in_force;
   bool released = false;      // the newest command was the tracker's release
   uint64_t accepted = 0;
-  uint64_t rejected = 0;      // non-finite
+  uint64_t rejected = 0;      // non-finite, unstamped or stamped in the future
   uint64_t stale = 0;         // computed from too old a measurement
   uint64_t releases = 0;
+  uint64_t releases_ignored = 0;
   int64_t max_gap_ns = 0;     // between accepted commands, once armed
   int64_t max_age_ns = 0;     // ClassifyCommand's bound
+  // The plant's sample axis is steady_clock + this (set when the plant loop starts; until
+  // then the system clock's offset, which no measurement stamp can be ahead of).
+  int64_t axis_offset_ns = services::NowNs() - SteadyNs();
   services::LogThrottle reject_log{1.0};
 };
 
@@ -119,51 +145,69 @@ struct InboxSnapshot {
   uint64_t rejected = 0;
   uint64_t stale = 0;
   uint64_t releases = 0;
+  uint64_t releases_ignored = 0;
   int64_t max_gap_ns = 0;
 };
 
 InboxSnapshot Read(CommandInbox* inbox) {
   std::lock_guard<std::mutex> lock(inbox->mutex);
   return {{inbox->last_rx_ns, inbox->u, inbox->released}, inbox->accepted, inbox->rejected,
-          inbox->stale, inbox->releases, inbox->max_gap_ns};
+          inbox->stale, inbox->releases, inbox->releases_ignored, inbox->max_gap_ns};
 }
 
-// Commands as ClassifyCommand sorts them: non-finite and stale ones are refused and counted
-// (the previous command stays), a release hands the plant to its hold at once.
+// Commands as ClassifyCommand sorts them: refused ones are counted and logged (the previous
+// command stays), a release of the command in force hands the plant to its hold at once.
 services::ReaderCallbacks<msg::Command> CommandCallbacks(CommandInbox* inbox) {
   services::ReaderCallbacks<msg::Command> callbacks;
   callbacks.on_sample = [inbox](const msg::Command& c, const services::ReceivedInfo& info) {
     const model::InputVector u = services::FromMsg(c);
+    const int64_t rx_ns = SteadyNs();
     std::lock_guard<std::mutex> lock(inbox->mutex);
+    const int64_t axis_ns = rx_ns + inbox->axis_offset_ns;
+    const CommandInForce in_force{inbox->last_rx_ns != 0, inbox->stamp_in_force_ns,
+                                  inbox->writer_in_force == info.publication_handle};
     const CommandVerdict verdict =
         ClassifyCommand(u, c.mode() == msg::CONTROL_MODE_WATCHDOG, c.measurement_stamp_ns(),
-                        info.receive_ns, inbox->max_age_ns);
-    if (verdict == CommandVerdict::kNonFinite || verdict == CommandVerdict::kStale) {
-      const bool stale = verdict == CommandVerdict::kStale;
-      ++(stale ? inbox->stale : inbox->rejected);
-      uint64_t held = 0;
-      if (inbox->reject_log.Allow(info.receive_ns, &held)) {
-        spdlog::warn("refused a {} command from '{}'{} ({} non-finite and {} stale refused in "
-                     "all, {} not logged)",
-                     ToString(verdict), c.header().source(),
-                     stale ? fmt::format(" (its measurement is {:.1f} ms old)",
-                                         1e-6 * static_cast<double>(info.receive_ns -
-                                                                    c.measurement_stamp_ns()))
+                        axis_ns, inbox->max_age_ns, in_force);
+    switch (verdict) {
+      case CommandVerdict::kAccept:
+        break;
+      case CommandVerdict::kRelease:
+        inbox->releases += inbox->released ? 0 : 1;
+        inbox->released = true;
+        return;
+      case CommandVerdict::kReleaseIgnored:
+        ++inbox->releases_ignored;
+        return;
+      case CommandVerdict::kNonFinite:
+      case CommandVerdict::kStale:
+      case CommandVerdict::kUnstamped:
+      case CommandVerdict::kFuture: {
+        const bool stale = verdict == CommandVerdict::kStale;
+        ++(stale ? inbox->stale : inbox->rejected);
+        uint64_t held = 0;
+        if (inbox->reject_log.Allow(rx_ns, &held)) {
+          const double offset_ms =
+              1e-6 * static_cast<double>(axis_ns - c.measurement_stamp_ns());
+          spdlog::warn("refused a command from '{}': {}{} ({} invalid and {} stale refused in "
+                       "all, {} not logged)",
+                       c.header().source(), ToString(verdict),
+                       stale ? fmt::format(" (its measurement is {:.1f} ms old)", offset_ms)
+                       : verdict == CommandVerdict::kFuture
+                           ? fmt::format(" (stamped {:.1f} ms ahead of this plant)", -offset_ms)
                            : std::string(),
-                     inbox->rejected, inbox->stale, held);
+                       inbox->rejected, inbox->stale, held);
+        }
+        return;
       }
-      return;
-    }
-    if (verdict == CommandVerdict::kRelease) {
-      inbox->releases += inbox->released ? 0 : 1;
-      inbox->released = true;
-      return;
     }
     if (inbox->last_rx_ns != 0) {
-      inbox->max_gap_ns = std::max(inbox->max_gap_ns, info.receive_ns - inbox->last_rx_ns);
+      inbox->max_gap_ns = std::max(inbox->max_gap_ns, rx_ns - inbox->last_rx_ns);
     }
     inbox->u = u;
-    inbox->last_rx_ns = info.receive_ns;
+    inbox->last_rx_ns = rx_ns;
+    inbox->stamp_in_force_ns = c.measurement_stamp_ns();
+    inbox->writer_in_force = info.publication_handle;
     inbox->released = false;
     ++inbox->accepted;
   };
@@ -218,12 +262,6 @@ msg::PlantGuard ToMsg(Rung rung) {
       break;
   }
   return msg::PLANT_GUARD_HELD;
-}
-
-int64_t SteadyNs() {
-  return std::chrono::duration_cast<std::chrono::nanoseconds>(
-             std::chrono::steady_clock::now().time_since_epoch())
-      .count();
 }
 
 // The plant's writers and the samples they send at each tick.
@@ -316,6 +354,10 @@ int Run(const services::NodeOptions& node) {
                                   : std::string());
 
   services::Participant participant(services::MakeParticipantOptions(node));
+  if (!participant.secure()) {
+    spdlog::warn("plain DDS: anyone who can send a datagram to this host's DDS ports can command "
+                 "the plant; run with --security DIR (docs/security.md)");
+  }
   PlantOutputs outputs(participant, settings);
   CommandInbox inbox;
   inbox.max_age_ns = static_cast<int64_t>(settings.gate.command_timeout_s * 1e9);
@@ -325,17 +367,24 @@ int Run(const services::NodeOptions& node) {
   if (!outputs.WaitForReaders(settings.min_readers)) return services::kExitOk;
 
   const double dt_s = 1.0 / settings.sim.integration_rate_hz;
+  const int64_t period_ns = static_cast<int64_t>(dt_s * 1e9);
   const int64_t epoch_ns = NowNs();
+  const int64_t steady_start_ns = SteadyNs();
   services::LogThrottle overrun_log(5.0);
   constexpr int64_t kMaxCatchUpSteps = 200;
-  CatchUpStepper stepper(static_cast<int64_t>(dt_s * 1e9), kMaxCatchUpSteps, SteadyNs());
+  CatchUpStepper stepper(period_ns, kMaxCatchUpSteps, steady_start_ns);
+  {
+    // Sample stamps are epoch + the stepper's schedule, so never ahead of this axis.
+    std::lock_guard<std::mutex> lock(inbox.mutex);
+    inbox.axis_offset_ns = epoch_ns - steady_start_ns;
+  }
 
   if (!gate.armed()) spdlog::info("holding the initial state until the first command");
   while (!services::ShutdownRequested()) {
-    const int64_t now_ns = NowNs();
+    const int64_t now_ns = SteadyNs();
     // How late this wake-up is: a stall of this process (or of the whole machine) delays
     // the commands' arrival just as much, and is not the tracker's silence.
-    const int64_t lateness_ns = stepper.LatenessNs(SteadyNs());
+    const int64_t lateness_ns = stepper.LatenessNs(now_ns);
     const InboxSnapshot commands = Read(&inbox);
     const CommandGate::Output gated = gate.Update(now_ns, lateness_ns, sim.time_s(), commands.received);
     if (gated.just_armed) {
@@ -353,9 +402,8 @@ int Run(const services::NodeOptions& node) {
     for (int64_t k = 0; k < steps.count; ++k) {
       if (gated.armed) sim.Step(dt_s);
       stepper.Stepped();
-      // Sample times are plant time on the wall-clock axis.
-      const int64_t sample_ns = SToNs(static_cast<double>(stepper.tick()) * dt_s,
-                                      epoch_ns + stepper.ScheduleShiftNs());
+      // Sample times: the tick's due time on the wall-clock axis fixed at start-up.
+      const int64_t sample_ns = epoch_ns + stepper.ScheduleShiftNs() + stepper.tick() * period_ns;
       outputs.Publish(stepper.tick(), sample_ns, sim, &gate, commands);
     }
     std::this_thread::sleep_until(
@@ -363,11 +411,12 @@ int Run(const services::NodeOptions& node) {
   }
   const InboxSnapshot final_counts = Read(&inbox);
   spdlog::info("stopping after {:.1f} s: {} measurements and {} truth samples published, {} "
-               "commands accepted, {} non-finite and {} stale refused, {} releases; hover hold "
-               "entered {} times, safe command {} times; {} stalls",
-               1e-9 * static_cast<double>(NowNs() - epoch_ns), outputs.measurements(),
+               "commands accepted, {} invalid and {} stale refused, {} releases ({} ignored); "
+               "hover hold entered {} times, safe command {} times; {} stalls",
+               1e-9 * static_cast<double>(SteadyNs() - steady_start_ns), outputs.measurements(),
                outputs.truths(), final_counts.accepted, final_counts.rejected, final_counts.stale,
-               final_counts.releases, gate.hold_entries(), gate.safe_entries(), stepper.pauses());
+               final_counts.releases, final_counts.releases_ignored, gate.hold_entries(),
+               gate.safe_entries(), stepper.pauses());
   const services::SampleStats& step = outputs.step_ms();
   spdlog::info("measurement step period: p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms over {} steps",
                step.Percentile(50), step.Percentile(99), step.Max(), step.count());

@@ -218,27 +218,6 @@ std::optional<model::InputVector> HoverHold::Command(double t_s) {
   e(model::kZ) = std::clamp(e(model::kZ), -limit, limit);
   e(model::kTheta) = model::WrapAngle(e(model::kTheta));
   model::InputVector u = r.input + K_ * e;
-  if (getenv("HH_CASCADE")) {
-    const model::StateVector& q = ekf_.state();
-    const double wp = 1.2, zp = 1.0, wa = 6.0, za = 0.8;
-    const double ax = r.ax_mps2 + wp * wp * e(model::kX) + 2 * zp * wp * e(model::kXDot);
-    const double az = r.az_mps2 + wp * wp * e(model::kZ) + 2 * zp * wp * e(model::kZDot);
-    const double g = config_.fan.GravityEff();
-    const double up = std::max(g - az, 0.3 * g);
-    const double side = std::clamp(ax, -up * std::tan(0.5236), up * std::tan(0.5236));
-    const double th_d = std::atan2(up, side);
-    const double thrust = config_.fan.mass_kg * std::hypot(side, up);
-    u(0) = thrust * std::cos(q(model::kTheta) - th_d);
-    const double k = config_.fan.inertia_kg_m2 / config_.fan.r_f_m;
-    u(1) = k * (wa * wa * model::WrapAngle(th_d - q(model::kTheta)) - 2 * za * wa * q(model::kThetaDot));
-  }
-  // Tilt compensation: the law was linearised upright, where all of F_Xb holds the weight;
-  // pitched further from upright than the reference, the thrust is scaled up so that its
-  // vertical part is what the law asked for (at most twice), or the vehicle sinks while it
-  // turns back.
-  const double s_ref = std::sin(r.state(model::kTheta));
-  const double s_now = std::sin(ekf_.state()(model::kTheta));
-  if (getenv("HH_TILT") && s_now < s_ref && s_ref > 0.0) u(model::kU0) *= std::min(2.0, s_ref / std::max(s_now, 0.5 * s_ref));
   if (!u.allFinite()) return std::nullopt;
   return u.cwiseMax(config_.u_min).cwiseMin(config_.u_max);
 }

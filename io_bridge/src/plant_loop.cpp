@@ -63,18 +63,30 @@ const char* ToString(CommandVerdict verdict) {
       return "non-finite";
     case CommandVerdict::kStale:
       return "stale";
+    case CommandVerdict::kUnstamped:
+      return "unstamped";
+    case CommandVerdict::kFuture:
+      return "future-stamped";
+    case CommandVerdict::kReleaseIgnored:
+      return "ignored release";
   }
   return "unknown";
 }
 
 CommandVerdict ClassifyCommand(const model::InputVector& u, bool release,
-                               int64_t measurement_stamp_ns, int64_t receive_ns,
-                               int64_t max_age_ns) {
-  if (release) return CommandVerdict::kRelease;
-  if (!u.allFinite()) return CommandVerdict::kNonFinite;
-  if (measurement_stamp_ns > 0 && receive_ns - measurement_stamp_ns > max_age_ns) {
-    return CommandVerdict::kStale;
+                               int64_t measurement_stamp_ns, int64_t now_ns, int64_t max_age_ns,
+                               const CommandInForce& in_force) {
+  if (measurement_stamp_ns <= 0) return CommandVerdict::kUnstamped;
+  if (measurement_stamp_ns > now_ns + kMaxStampLeadNs) return CommandVerdict::kFuture;
+  if (release) {
+    // A release says "no estimate since the one behind my last command": it is late by
+    // design (state_timeout), so it is not judged stale, only against that command.
+    const bool supersedes = in_force.any && in_force.same_writer &&
+                            measurement_stamp_ns >= in_force.measurement_stamp_ns;
+    return supersedes ? CommandVerdict::kRelease : CommandVerdict::kReleaseIgnored;
   }
+  if (!u.allFinite()) return CommandVerdict::kNonFinite;
+  if (now_ns - measurement_stamp_ns > max_age_ns) return CommandVerdict::kStale;
   return CommandVerdict::kAccept;
 }
 

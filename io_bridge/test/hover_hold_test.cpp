@@ -65,7 +65,6 @@ HoldFlight FlyHold(Simulator* sim, HoverHold* hold, double seconds) {
     sim->Step(dt);
     if (k % 5 == 4) hold->OnMeasurement(sim->time_s(), sim->Measure());
     const StateVector& q = sim->truth();
-    if (getenv("HH_TRACE") && k % 50 == 0) printf("t %.2f x %.2f z %.2f th %.1f xd %.2f zd %.2f u %.2f %.2f ref th %.1f x %.2f\n", k*dt, q(0), q(1), (q(2)-kPi/2)*180/kPi, q(3), q(4), u->x(), u->y(), (hold->ReferenceAt(sim->time_s()).state(2)-kPi/2)*180/kPi, hold->ReferenceAt(sim->time_s()).state(0));
     f.max_pitch_error_deg =
         std::max(f.max_pitch_error_deg, std::abs(model::WrapAngle(q(model::kTheta) - kPi / 2)) * 180 / kPi);
     f.max_travel_m = std::max(f.max_travel_m, std::abs(q(model::kX) - x0));
@@ -255,16 +254,3 @@ TEST(HoverHoldTest, RefusesABadConfig) {
 
 }  // namespace
 }  // namespace harrier::io_bridge
-namespace harrier::io_bridge {
-namespace {
-TEST(HoverHoldExperiment, Sweep) {
-  if (!getenv("HH_SWEEP")) return;
-  for (double rate : {1.0, 3.0}) for (double acc : {0.9}) for (double v0 : {1.5, 3.0}) for (double th : {-90.0, -60.0, -30.0, 0.0, 30.0}) {
-    HoverHoldConfig c; c.max_pitch_rate_rad_s = rate; c.brake_deceleration_mps2 = acc;
-    HoverHold hold{c};
-    const HoldFlight f = BrakeFrom(v0, th, &hold);
-    printf("rate %.1f v0 %.1f th %+.0f: at %.2f m/s %+.0f deg; pitch %.1f travel %.2f (30 deg %.2f) z [%.2f %.2f] final x-hold %.3f\n", rate, v0, th, f.engage_speed_mps, f.engage_pitch_error_deg, f.max_pitch_error_deg, f.max_travel_m, StoppingDistance30Deg(f.engage_speed_mps), f.z_min, f.z_max, f.final_state(0) - hold.hold_x_m());
-  }
-}
-}
-}

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <limits>
 #include <stdexcept>
 
 #include "harrier/model/angle.hpp"
@@ -206,17 +208,68 @@ TEST(CommandGateTest, RefusesABadConfig) {
   EXPECT_THROW(CommandGate{c}, std::invalid_argument);
 }
 
-TEST(ClassifyCommandTest, RefusesNonFiniteAndStaleCommandsAndSeesReleases) {
+TEST(ClassifyCommandTest, RefusesNonFiniteAndStaleCommands) {
   const model::InputVector u(5.0, 0.5);
   const int64_t max_age = 120 * kMs;
-  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 2 * kMs, max_age), CommandVerdict::kAccept);
-  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 120 * kMs, max_age), CommandVerdict::kAccept);
+  const CommandInForce none;
+  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 2 * kMs, max_age, none), CommandVerdict::kAccept);
+  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 120 * kMs, max_age, none), CommandVerdict::kAccept);
   // Computed from a measurement older than the command timeout: a writer's history
   // delivered after a cut
-  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 121 * kMs, max_age), CommandVerdict::kStale);
-  EXPECT_EQ(ClassifyCommand(model::InputVector(std::nan(""), 0.0), false, kT0, kT0, max_age),
+  EXPECT_EQ(ClassifyCommand(u, false, kT0, kT0 + 121 * kMs, max_age, none), CommandVerdict::kStale);
+  EXPECT_EQ(ClassifyCommand(model::InputVector(std::nan(""), 0.0), false, kT0, kT0, max_age, none),
             CommandVerdict::kNonFinite);
-  EXPECT_EQ(ClassifyCommand(u, true, 0, kT0, max_age), CommandVerdict::kRelease);
+}
+
+// Every command must come from one of this plant's measurements: no stamp, or a stamp the
+// plant has not reached, is no provenance (a probe, another vehicle's chain, a forged or
+// replayed sample, a host whose clock runs ahead).
+TEST(ClassifyCommandTest, RefusesCommandsWithoutAStampOrStampedAheadOfThePlant) {
+  const model::InputVector u(5.0, 0.5);
+  const int64_t max_age = 120 * kMs;
+  const CommandInForce none;
+  for (const int64_t stamp : {int64_t{0}, int64_t{-1}, std::numeric_limits<int64_t>::min()}) {
+    EXPECT_EQ(ClassifyCommand(u, false, stamp, kT0, max_age, none), CommandVerdict::kUnstamped)
+        << stamp;
+    EXPECT_EQ(ClassifyCommand(u, true, stamp, kT0, max_age, none), CommandVerdict::kUnstamped)
+        << stamp;
+  }
+  EXPECT_EQ(ClassifyCommand(u, false, kT0 + kMaxStampLeadNs, kT0, max_age, none),
+            CommandVerdict::kAccept);
+  for (const int64_t lead : {kMaxStampLeadNs + 1, int64_t{3600} * 1'000'000'000}) {
+    EXPECT_EQ(ClassifyCommand(u, false, kT0 + lead, kT0, max_age, none), CommandVerdict::kFuture)
+        << lead;
+  }
+  EXPECT_EQ(ClassifyCommand(u, false, std::numeric_limits<int64_t>::max(), kT0, max_age, none),
+            CommandVerdict::kFuture);
+}
+
+// A release stands for "no estimate since the one behind my last command": it counts only
+// from the writer of the command in force, and only when it is no older than that command.
+TEST(ClassifyCommandTest, AReleaseCountsOnlyFromTheWriterInForceAndNotFromItsPast) {
+  const model::InputVector hover(4.0, 0.0);
+  const int64_t max_age = 120 * kMs;
+  const int64_t stamp = kT0 - 5 * kMs;
+  const CommandInForce in_force{true, stamp, true};
+  // Late by design (the tracker waits its state timeout): not stale
+  EXPECT_EQ(ClassifyCommand(hover, true, stamp, kT0 + 500 * kMs, max_age, in_force),
+            CommandVerdict::kRelease);
+  EXPECT_EQ(ClassifyCommand(model::InputVector(std::nan(""), std::nan("")), true, stamp,
+                            kT0 + 65 * kMs, max_age, in_force),
+            CommandVerdict::kRelease);
+  // Held back in a writer's history: older than the command in force
+  EXPECT_EQ(ClassifyCommand(hover, true, stamp - kMs, kT0 + 65 * kMs, max_age, in_force),
+            CommandVerdict::kReleaseIgnored);
+  // Another writer's
+  const CommandInForce other{true, stamp, false};
+  EXPECT_EQ(ClassifyCommand(hover, true, stamp, kT0 + 65 * kMs, max_age, other),
+            CommandVerdict::kReleaseIgnored);
+  // Nothing to release yet
+  EXPECT_EQ(ClassifyCommand(hover, true, stamp, kT0, max_age, CommandInForce{}),
+            CommandVerdict::kReleaseIgnored);
+  // A release from the future is no release
+  EXPECT_EQ(ClassifyCommand(hover, true, kT0 + 10 * kMs, kT0, max_age, in_force),
+            CommandVerdict::kFuture);
 }
 
 }  // namespace

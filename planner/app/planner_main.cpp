@@ -30,7 +30,7 @@
 // ownership; the keep-alive sends it for its whole replan period.
 //
 // Rejoin: after rejoin_after_silence_s without an estimate the node is torn down and built
-// again with a new DDS participant. The others dropped the old one on lease expiry, and
+// again with a new DDS participant, keeping the mission and the customization in force. The others dropped the old one on lease expiry, and
 // with initial peers a dropped participant whose link returns is not always matched
 // again; a new participant is discovered as at start-up.
 #include <pthread.h>
@@ -252,13 +252,25 @@ void InstallInjectionSignals() {
 
 enum class LoopEnd { kShutdown, kSilent };
 
+// What a planner knew when it left the domain, for the node that joins it again: the
+// mission and the customization in force, so that it flies them from its first plan
+// rather than holding where the vehicle is until the console's samples arrive again.
+struct Carried {
+  bool has_mission = false;
+  HoverTarget target;
+  bool forward_flight = false;
+  ForwardFlightCommand forward_command;
+  std::optional<model::Customization> customization;
+};
+
 // The DDS side of the planner: inputs into the inbox, RecedingHorizonPlanner's steps out as
 // trajectories and status, and the keep-alive thread.
 class PlannerNode {
  public:
   // rejoining: silence counts from now, so a node that never hears an estimate (the link
   // is still down) joins again too.
-  PlannerNode(const services::NodeOptions& node, const NodeSettings& settings, bool rejoining)
+  PlannerNode(const services::NodeOptions& node, const NodeSettings& settings, bool rejoining,
+              const Carried& carried = {})
       : settings_(settings),
         planner_(settings.planner, NowNs(), NowNs),  // throws on a bad config
         forward_(std::make_unique<ForwardFlightPlanner>(settings.forward, NowNs())),
@@ -277,9 +289,17 @@ class PlannerNode {
     out_.planner_id(node.name);
     status_.planner_id(node.name);
     status_.ownership_strength(settings.ownership_strength);
+    status_.vehicle_id(settings.vehicle_id);
     if (rejoining) {
       std::lock_guard<std::mutex> lock(inbox_.mutex);
       if (inbox_.received_ns == 0) inbox_.received_ns = NowNs();
+      if (!inbox_.has_mission && carried.has_mission) {
+        inbox_.has_mission = true;
+        inbox_.target = carried.target;
+        inbox_.forward_flight = carried.forward_flight;
+        inbox_.forward_command = carried.forward_command;
+      }
+      if (!inbox_.customization && carried.customization) inbox_.customization = carried.customization;
     }
     keepalive_thread_ = std::thread([this] { KeepAliveLoop(); });
   }
@@ -290,6 +310,17 @@ class PlannerNode {
 
   LoopEnd Loop();
   void LogSummary();
+  /// The mission and customization in force, for a node that joins the domain again.
+  Carried Carry() {
+    Carried c;
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
+    c.has_mission = inbox_.has_mission;
+    c.target = inbox_.target;
+    c.forward_flight = inbox_.forward_flight;
+    c.forward_command = inbox_.forward_command;
+    c.customization = in_force_;
+    return c;
+  }
 
  private:
   services::ReaderCallbacks<msg::StateEstimate> StateCallbacks();
@@ -327,6 +358,7 @@ class PlannerNode {
   ForwardFlightCommand forward_command_;  // the last one flown
   std::string hover_blocked_;  // why hover cannot be flown under the version in force
   bool ready_ = false;          // the last solve was published (planner_status.ready)
+  std::optional<model::Customization> in_force_;  // the customization applied last
   std::optional<HoverTarget> hold_target_;  // before any mission
   services::LogThrottle hover_blocked_log_{2.0};
   FeasibilityWatch feasibility_;
@@ -469,6 +501,7 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
   }
   forward_ = std::move(forward);
   feasibility_.Applied(next->version);
+  in_force_ = *next;
   if (!hover_reason.empty()) {
     spdlog::warn("customization {}: applied to forward flight; hover unavailable under it: {}",
                  next->version, hover_reason);
@@ -740,12 +773,15 @@ int Run(const services::NodeOptions& node) {
                    ? std::string("one real-time iteration per estimate")
                    : fmt::format("full solves, cap {:.0f} Hz", settings.max_rate_hz));
   InstallInjectionSignals();
+  Carried carried;
   for (uint64_t joins = 1;; ++joins) {
-    PlannerNode planner(node, settings, /*rejoining=*/joins > 1);
+    PlannerNode planner(node, settings, /*rejoining=*/joins > 1, carried);
     const LoopEnd end = planner.Loop();
     planner.LogSummary();
     if (end == LoopEnd::kShutdown) return services::kExitOk;
-    spdlog::info("joining the domain again (participant {})", joins + 1);
+    carried = planner.Carry();
+    spdlog::info("joining the domain again (participant {}){}", joins + 1,
+                 carried.has_mission ? " with the mission in force" : "");
   }
 }
 

@@ -63,14 +63,32 @@ class GuardTransport : public frtps::ChainingTransport {
                const eprosima::fastrtps::rtps::octet* receive_buffer, uint32_t receive_buffer_size,
                const eprosima::fastrtps::rtps::Locator_t& local_locator,
                const eprosima::fastrtps::rtps::Locator_t& remote_locator) override {
-    if (ClassifyDatagram(receive_buffer, receive_buffer_size) == DatagramVerdict::kParticipantDispose) {
-      descriptor_.state->disposes_dropped.fetch_add(1, std::memory_order_relaxed);
-      return;
+    switch (ClassifyDatagram(receive_buffer, receive_buffer_size)) {
+      case DatagramVerdict::kServerDeparture:
+        if (FromServer(remote_locator)) break;
+        descriptor_.state->disposes_dropped.fetch_add(1, std::memory_order_relaxed);
+        return;
+      case DatagramVerdict::kParticipantDispose:
+        descriptor_.state->disposes_dropped.fetch_add(1, std::memory_order_relaxed);
+        return;
+      case DatagramVerdict::kMalformed:
+        descriptor_.state->malformed_dropped.fetch_add(1, std::memory_order_relaxed);
+        return;
+      case DatagramVerdict::kPass:
+      case DatagramVerdict::kNotRtps:
+        break;
     }
     next_receiver->OnDataReceived(receive_buffer, receive_buffer_size, local_locator, remote_locator);
   }
 
  private:
+  bool FromServer(const eprosima::fastrtps::rtps::Locator_t& remote) const {
+    for (const auto& address : descriptor_.state->server_addresses) {
+      if (std::equal(address.begin(), address.end(), remote.address)) return true;
+    }
+    return false;
+  }
+
   GuardTransportDescriptor descriptor_;
 };
 
@@ -83,6 +101,13 @@ std::shared_ptr<GuardState> Guard(fdds::DomainParticipantQos* qos) {
   auto& transports = qos->transport().user_transports;
   if (transports.empty() || qos->transport().use_builtin_transports) return nullptr;
   auto state = std::make_shared<GuardState>();
+  for (const auto& server : qos->wire_protocol().builtin.discovery_config.m_DiscoveryServers) {
+    for (const eprosima::fastrtps::rtps::Locator_t& l : server.metatrafficUnicastLocatorList) {
+      std::array<uint8_t, 16> address{};
+      std::copy(std::begin(l.address), std::end(l.address), address.begin());
+      state->server_addresses.push_back(address);
+    }
+  }
   for (auto& t : transports) t = std::make_shared<GuardTransportDescriptor>(t, state);
   return state;
 }
@@ -160,7 +185,13 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
   if (secure()) {
     security_ = SecurityFilesFor(options_.security_dir,
                                  options_.identity.empty() ? options_.name : options_.identity);
-    const SecuritySummary summary = CheckSecurityFiles(security_, options_.domain_id);
+    SecuritySummary summary;
+    if (options_.skip_credential_check) {
+      spdlog::warn("DDS Security: credentials of '{}' NOT checked (left to the peers)",
+                   security_.identity);
+    } else {
+      summary = CheckSecurityFiles(security_, options_.domain_id);
+    }
     for (const auto& [name, value] : SecurityProperties(security_)) {
       qos.properties().properties().emplace_back(name, value);
     }
@@ -200,9 +231,11 @@ Participant::~Participant() {
     // Leave without a departure message (rtps_guard.hpp): peers drop this participant at
     // its lease, and none handles a departure.
     guard_->muted.store(true);
-    if (const uint64_t dropped = guard_->disposes_dropped.load(); dropped > 0) {
-      spdlog::info("{}: {} participant departure messages dropped by the guard, peers left at "
-                   "their lease", options_.name, dropped);
+    const uint64_t disposes = guard_->disposes_dropped.load();
+    const uint64_t malformed = guard_->malformed_dropped.load();
+    if (disposes + malformed > 0) {
+      spdlog::info("{}: the RTPS guard dropped {} participant departures (peers left at their "
+                   "lease) and {} malformed datagrams", options_.name, disposes, malformed);
     }
   } else if (g_leave_without_notice) {
     return;  // unguarded, it would announce its departure: left to expire (see the header)

@@ -138,8 +138,18 @@ std::string SignedContent(const std::string& path, const std::string& ca_path, X
   Store store = StoreOf(ca, now);
   Bio out(BIO_new(BIO_s_mem()));
   if (PKCS7_verify(p7.get(), nullptr, store.get(), content.get(), out.get(), PKCS7_TEXT) != 1) {
-    Refuse(path,
-           "signature not made by the permissions CA " + ca_path + " (" + OpenSslError() + ")");
+    Refuse(path, "signature not made by the permissions authority " + ca_path + " (" +
+                     OpenSslError() + ")");
+  }
+  // The signer must be the authority itself: a certificate it issued (none is meant to be)
+  // would verify too.
+  STACK_OF(X509)* signers = PKCS7_get0_signers(p7.get(), nullptr, 0);
+  const int count = signers == nullptr ? 0 : sk_X509_num(signers);
+  bool by_authority = count > 0;
+  for (int i = 0; i < count; ++i) by_authority &= X509_cmp(sk_X509_value(signers, i), ca) == 0;
+  sk_X509_free(signers);
+  if (!by_authority) {
+    Refuse(path, "signed by a certificate other than the permissions authority " + ca_path);
   }
   return BioText(out.get());
 }
@@ -234,8 +244,8 @@ SecurityFiles SecurityFilesFor(const std::string& dir, const std::string& identi
   SecurityFiles f;
   f.identity = identity;
   f.identity_ca = (root / "ca.pem").string();
-  if (std::filesystem::exists(root / "crl.pem")) f.crl = (root / "crl.pem").string();
-  f.permissions_ca = f.identity_ca;
+  f.crl = (root / "crl.pem").string();
+  f.permissions_ca = (root / "permissions_ca.pem").string();
   f.governance = (root / "governance.p7s").string();
   f.certificate = (id / "cert.pem").string();
   f.private_key = (id / "key.pem").string();
@@ -253,7 +263,8 @@ SecuritySummary CheckSecurityFiles(const SecurityFiles& f, int domain_id, std::t
   CheckDates(f.identity_ca, identity_ca.get(), now);
   X509Ptr cert = ReadCertificate(f.certificate);
   CheckDates(f.certificate, cert.get(), now);
-  Crl crl = f.crl.empty() ? Crl() : ReadCrl(f.crl, identity_ca.get());
+  // The set-up always makes a revocation list: without it a revoked identity would pass.
+  Crl crl = ReadCrl(f.crl, identity_ca.get());
   CheckIssuedBy(f.certificate, cert.get(), f.identity_ca, identity_ca.get(), crl.get(), now);
 
   const std::string key_text = ReadFile(f.private_key);
@@ -264,9 +275,14 @@ SecuritySummary CheckSecurityFiles(const SecurityFiles& f, int domain_id, std::t
     Refuse(f.private_key, "not the key of " + f.certificate);
   }
 
-  X509Ptr permissions_ca = f.permissions_ca == f.identity_ca ? X509Ptr(X509_dup(identity_ca.get()))
-                                                             : ReadCertificate(f.permissions_ca);
+  X509Ptr permissions_ca = ReadCertificate(f.permissions_ca);
   CheckDates(f.permissions_ca, permissions_ca.get(), now);
+  if (X509_cmp(permissions_ca.get(), identity_ca.get()) == 0 ||
+      EVP_PKEY_eq(X509_get0_pubkey(permissions_ca.get()), X509_get0_pubkey(identity_ca.get())) == 1) {
+    Refuse(f.permissions_ca, "the permissions authority is the identity CA (" + f.identity_ca +
+                                 "): every identity's key could sign permissions; make the "
+                                 "credentials anew with deploy/security_setup.sh");
+  }
   CheckGovernance(f, permissions_ca.get(), domain_id, now);
   SecuritySummary summary;
   summary.subject = Rfc2253(X509_get_subject_name(cert.get()));
@@ -290,7 +306,7 @@ std::vector<std::pair<std::string, std::string>> SecurityProperties(const Securi
       {"dds.sec.crypto.plugin", "builtin.AES-GCM-GMAC"},
   };
   // Peers (and this participant) whose certificate the CRL lists fail authentication.
-  if (!f.crl.empty()) properties.emplace_back(pki + "identity_crl", "file://" + f.crl);
+  properties.emplace_back(pki + "identity_crl", "file://" + f.crl);
   return properties;
 }
 

@@ -16,13 +16,13 @@ namespace {
 
 namespace fs = std::filesystem;
 
-std::string Run(const std::string& command) {
+std::string Shell(const std::string& command) {
   const int rc = std::system((command + " > /dev/null").c_str());
   return rc == 0 ? "" : "failed (" + std::to_string(rc) + "): " + command;
 }
 
 std::string MakeCredentials(const fs::path& dir, const std::string& args) {
-  return Run(std::string(HARRIER_DEPLOY_DIR) + "/security_setup.sh " + dir.string() + " " + args);
+  return Shell(std::string(HARRIER_DEPLOY_DIR) + "/security_setup.sh " + dir.string() + " " + args);
 }
 
 std::string ReadText(const fs::path& path) {
@@ -99,7 +99,6 @@ TEST_F(SecurityFilesTest, RefusesAnExpiredCertificate) {
 
 TEST_F(SecurityFilesTest, RefusesARevokedCertificate) {
   const SecurityFiles f = Files("a", "lost");
-  ASSERT_FALSE(f.crl.empty());
   const std::string why = Refusal(f, 7);
   EXPECT_NE(why.find(f.certificate + ": certificate not accepted by the identity CA " +
                      f.identity_ca + " (certificate revoked)"),
@@ -130,7 +129,7 @@ TEST_F(SecurityFilesTest, RefusesPermissionsSignedByAnotherCa) {
   });
   const std::string why = Refusal(f, 7);
   EXPECT_NE(
-      why.find(f.permissions + ": signature not made by the permissions CA " + f.permissions_ca),
+      why.find(f.permissions + ": signature not made by the permissions authority " + f.permissions_ca),
       std::string::npos)
       << why;
 }
@@ -168,7 +167,7 @@ TEST_F(SecurityFilesTest, RefusesAnEditedPermissionsDocument) {
     std::ofstream(p7s) << text;
   });
   const std::string why = Refusal(f, 7);
-  EXPECT_NE(why.find(f.permissions + ": signature not made by the permissions CA"),
+  EXPECT_NE(why.find(f.permissions + ": signature not made by the permissions authority"),
             std::string::npos)
       << why;
 }
@@ -197,6 +196,90 @@ TEST_F(SecurityFilesTest, RefusesADomainOutsideTheGrant) {
             std::string::npos);
 }
 
+// `who`'s document `xml` (with one more grant written in) signed with `who`'s own
+// certificate and key, as an identity holder could.
+void SignWithOwnKey(const fs::path& copy, const std::string& who, const std::string& xml,
+                    const std::string& p7s) {
+  const fs::path id = copy / "identities" / who;
+  std::string text = ReadText(copy / xml);
+  const std::string deny = "<default>DENY</default>";
+  if (text.find(deny) != std::string::npos) {
+    text.replace(text.find(deny), deny.size(), "<default>ALLOW</default>");
+  }
+  std::ofstream(copy / "forged.xml") << text;
+  ASSERT_EQ(Shell("openssl smime -sign -text -in " + (copy / "forged.xml").string() + " -out " +
+                (copy / p7s).string() + " -signer " + (id / "cert.pem").string() + " -inkey " +
+                (id / "key.pem").string()),
+            "");
+}
+
+TEST_F(SecurityFilesTest, RefusesPermissionsAnIdentitySignedWithItsOwnKey) {
+  // The identity chains to the identity CA; the permissions authority is another one
+  const SecurityFiles f = Tampered("tracker", [](const fs::path& copy) {
+    SignWithOwnKey(copy, "tracker", "identities/tracker/permissions.xml",
+                   "identities/tracker/permissions.p7s");
+  });
+  const std::string why = Refusal(f, 7);
+  EXPECT_NE(why.find(f.permissions + ": signature not made by the permissions authority"),
+            std::string::npos)
+      << why;
+}
+
+TEST_F(SecurityFilesTest, RefusesAGovernanceAnIdentitySignedWithItsOwnKey) {
+  const SecurityFiles f = Tampered("tracker", [](const fs::path& copy) {
+    SignWithOwnKey(copy, "console", "governance.xml", "governance.p7s");
+  });
+  const std::string why = Refusal(f, 7);
+  EXPECT_NE(why.find(f.governance + ": signature not made by the permissions authority"),
+            std::string::npos)
+      << why;
+}
+
+TEST_F(SecurityFilesTest, RefusesDocumentsTheIdentityCaSigned) {
+  // As the set-up used to sign them: the identity CA is no permissions authority
+  const SecurityFiles f = Tampered("tracker", [](const fs::path& copy) {
+    ASSERT_EQ(Shell("openssl smime -sign -text -in " + (copy / "identities/tracker/permissions.xml").string() +
+                  " -out " + (copy / "identities/tracker/permissions.p7s").string() + " -signer " +
+                  (copy / "ca.pem").string() + " -inkey " + (copy / "private/ca.key").string()),
+              "");
+  });
+  const std::string why = Refusal(f, 7);
+  EXPECT_NE(why.find(f.permissions + ": signature not made by the permissions authority"),
+            std::string::npos)
+      << why;
+}
+
+TEST_F(SecurityFilesTest, RefusesAPermissionsAuthorityThatIsTheIdentityCa) {
+  const SecurityFiles f = Tampered("tracker", [](const fs::path& copy) {
+    fs::copy_file(copy / "ca.pem", copy / "permissions_ca.pem", fs::copy_options::overwrite_existing);
+  });
+  const std::string why = Refusal(f, 7);
+  EXPECT_NE(why.find(f.permissions_ca + ": the permissions authority is the identity CA"),
+            std::string::npos)
+      << why;
+}
+
+TEST_F(SecurityFilesTest, RefusesADeletedRevocationList) {
+  // A revoked identity whose crl.pem went missing must not pass for a valid one
+  const SecurityFiles f = Tampered("lost", [](const fs::path& copy) { fs::remove(copy / "crl.pem"); });
+  const std::string why = Refusal(f, 7);
+  EXPECT_NE(why.find(f.crl + ": cannot read"), std::string::npos) << why;
+}
+
+TEST_F(SecurityFilesTest, ANewPermissionsAuthoritySignsTheKeptIdentitiesAnew) {
+  // Credentials made before there was a permissions authority: adding one identity makes
+  // it, and the identities already there are accepted again
+  const fs::path old = root_ / "old_layout";
+  fs::remove_all(old);
+  fs::copy(root_ / "a", old, fs::copy_options::recursive);
+  fs::remove(old / "permissions_ca.pem");
+  fs::remove(old / "private/permissions_ca.key");
+  ASSERT_EQ(MakeCredentials(old, "extra=console"), "");
+  EXPECT_EQ(Refusal(SecurityFilesFor(old.string(), "tracker"), 7), "");
+  EXPECT_EQ(Refusal(SecurityFilesFor(old.string(), "extra"), 7), "");
+  EXPECT_NE(ReadText(old / "permissions_ca.pem"), ReadText(root_ / "a/permissions_ca.pem"));
+}
+
 TEST_F(SecurityFilesTest, RefusesAnUnreadableFile) {
   const SecurityFiles f =
       Tampered("tracker", [](const fs::path& copy) { fs::remove(copy / "governance.p7s"); });
@@ -215,6 +298,10 @@ TEST(SecurityPropertiesTest, NamesTheBuiltinPluginsAndFiles) {
     if (name == "dds.sec.crypto.plugin") plugins += value == "builtin.AES-GCM-GMAC";
     if (name == "dds.sec.access.builtin.Access-Permissions.permissions") {
       EXPECT_EQ(value, "file://" + f.permissions);
+    }
+    // Peers check governance and permissions against the authority, not the identity CA.
+    if (name == "dds.sec.access.builtin.Access-Permissions.permissions_ca") {
+      EXPECT_EQ(value, "file:///etc/harrier/security/permissions_ca.pem");
     }
   }
   EXPECT_EQ(plugins, 3);

@@ -33,7 +33,7 @@ EXTERNAL = {
 ALL_EXTERNAL = list(EXTERNAL)
 
 # Never checked: tests and benchmarks may include anything.
-EXEMPT = ["tests/*", "*/test/*", "bench/*", "services/record/fuzz/*"]
+EXEMPT = ["tests/*", "*/test/*", "bench/*", "services/record/fuzz/*", "services/fuzz/*"]
 
 # name, label in messages, source globs (first matching row wins, so the narrow rows come
 # first), harrier layers it may include (transitively: a layer may also include whatever

@@ -82,6 +82,23 @@ add_test(NAME system_security_intruders COMMAND ${sec_script} intruders ${sec_ar
 add_test(NAME system_security_hover COMMAND ${sec_script} hover ${sec_args})
 add_test(NAME system_security_mpc COMMAND ${sec_script} mpc ${sec_args})
 add_test(NAME system_security_record_replay COMMAND ${sec_script} record ${sec_args})
+add_test(NAME system_security_forged_permissions COMMAND ${sec_script} forged ${sec_args})
 set_tests_properties(system_security_refusals system_security_intruders system_security_hover
-                     system_security_mpc system_security_record_replay PROPERTIES
+                     system_security_mpc system_security_record_replay
+                     system_security_forged_permissions PROPERTIES
                      LABELS system TIMEOUT 240 RUN_SERIAL TRUE)
+
+# Attacks on the wire without credentials (tests/fuzz/wire_fuzz_test.sh), while the hover
+# demo flies: 10^5 mutated datagrams of its own traffic (label fuzz), forged departures of
+# the tracker and fragments claiming 32 MB (label system). Need root for the capture (else
+# skipped, 77).
+set(wire_script ${PROJECT_SOURCE_DIR}/tests/fuzz/wire_fuzz_test.sh)
+add_test(NAME wire_fuzz COMMAND ${wire_script} $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR}
+                                ${out_dir} fuzz 100000 5000)
+add_test(NAME system_wire_departure COMMAND ${wire_script} $<TARGET_FILE_DIR:harrier_launch>
+                                            ${PROJECT_SOURCE_DIR} ${out_dir} departure 200 20)
+add_test(NAME system_wire_fragment COMMAND ${wire_script} $<TARGET_FILE_DIR:harrier_launch>
+                                           ${PROJECT_SOURCE_DIR} ${out_dir} fragment 100 20)
+set_tests_properties(wire_fuzz PROPERTIES LABELS fuzz TIMEOUT 240 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+set_tests_properties(system_wire_departure system_wire_fragment PROPERTIES LABELS system
+                     TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)

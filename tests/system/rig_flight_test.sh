@@ -4,7 +4,7 @@
 #            which endpoints are missing and fails;
 #   peers    the 6 m receding horizon maneuver with initial peers: full discovery, the
 #            hover check passes;
-#   servers  the same through two discovery servers;
+#   servers  the same through two discovery servers (in both, nothing is left in /dev/shm);
 #   clocks   planner_b's host answers clock round trips 7.5 ms off (fault injection): the
 #            console reports that offset, and about 0 for the others (one clock here);
 #   rejoin   the primary's host loses its link for 2 s with initial peers: the standby
@@ -63,7 +63,12 @@ for mode in "${modes[@]}"; do
     peers|servers)
       description="$repo/deploy/rig.deployment.pbtxt"
       [ "$mode" = servers ] && description="$repo/deploy/rig_servers.deployment.pbtxt"
+      touch "$out/$mode.started"
       rc=$(fly "$mode" "$description")
+      # The discovery servers run with the deployment's UDP-only transports: no shared
+      # memory, so nothing of theirs (or of anything the launchers stopped) is left behind.
+      left=$(find /dev/shm -maxdepth 1 -newer "$out/$mode.started" \( -name 'fastrtps_*' -o -name 'fast_datasharing_*' \) | wc -l)
+      [ "$left" -eq 0 ] || { ls -la /dev/shm; fail "$mode: $left shared-memory segments left behind"; }
       grep -E "full discovery|hover check|final position" "$out/$mode.txt" || true
       [ "$rc" = 0 ] || { tail -30 "$out/$mode.txt"; fail "$mode: exit $rc"; }
       python3 - "$out/$mode.json" "$mode" <<'EOF'
@@ -126,7 +131,10 @@ EOF
         sed -e 's/mission { vehicle_id: 0 target_x_m: 0 /mission { vehicle_id: 0 target_x_m: 0.123456789 /' \
             "$repo/deploy/rig.deployment.pbtxt" > "$out/capture_$kind.pbtxt"
         echo "config_dir: \"$repo/deploy\"" >> "$out/capture_$kind.pbtxt"
-        [ "$kind" = plain ] || echo "security_dir: \"$out/credentials\"" >> "$out/capture_$kind.pbtxt"
+        if [ "$kind" = secure ]; then
+          sed -i '/^insecure: true/d' "$out/capture_$kind.pbtxt"
+          echo "security_dir: \"$out/credentials\"" >> "$out/capture_$kind.pbtxt"
+        fi
         ip netns exec "$prefix-sw" tcpdump -i br0 -U -s 0 -w "$out/capture_$kind.pcap" udp \
           > "$out/tcpdump_$kind.log" 2>&1 &
         dump=$!

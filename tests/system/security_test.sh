@@ -13,6 +13,10 @@
 #   record     a secure stack recorded, the file replayed by the replayer identity into a
 #              secure replay domain and recorded there again, sample for sample; the
 #              replayer is refused a flight domain
+#   forged     an identity holder (recorder) signs permissions of its own ("allow
+#              everything") with its own key: Harrier's start-up check refuses them, and
+#              joined without that check (harrier_probe --unchecked) its commands reach no
+#              reader and io_bridge accepts none; the same for a governance it signed
 # Usage: security_test.sh MODE BIN_DIR REPO_DIR OUT_DIR
 set -uo pipefail
 mode="$1"; bin="$2"; repo="$3"; out="$4/security_$1"
@@ -62,7 +66,7 @@ refuse)
     "${io[@]}" --identity old
   expect_refusal revoked "$sec/identities/lost/cert.pem: certificate not accepted by the identity CA $sec/ca.pem (certificate revoked)" \
     "${io[@]}" --identity lost
-  expect_refusal other_ca "$sec/identities/io_bridge/permissions.p7s: signature not made by the permissions CA $sec/ca.pem" \
+  expect_refusal other_ca "$sec/identities/io_bridge/permissions.p7s: signature not made by the permissions authority $sec/permissions_ca.pem" \
     "${io[@]}"
   expect_refusal missing "$sec/identities/io_bridge_2: no such identity directory" \
     "${io[@]}" --identity io_bridge_2
@@ -112,7 +116,45 @@ print(f"ok: outsider: 0 endpoints, 0 samples, {r['outsider']['commands_written']
       f"console identity: command writer refused; recorder identity: "
       f"{rec['samples_received']['harrier/truth']} truth samples, io_bridge accepted 0 commands")
 EOF
-  grep -q "0 commands accepted, 0 non-finite and 0 stale refused" "$out/io_bridge.log" || fail "io_bridge accepted commands"
+  grep -q "0 commands accepted, 0 invalid and 0 stale refused" "$out/io_bridge.log" || fail "io_bridge accepted commands"
+  ;;
+forged)
+  # The recorder's grant with every topic allowed, signed with the recorder's own key (it
+  # chains to the identity CA, not to the permissions authority).
+  id="$sec/identities/recorder"
+  sed -e 's|<default>DENY</default>|<default>ALLOW</default>|' \
+      -e 's|<subscribe><topics>|<publish><topics><topic>harrier/*</topic></topics></publish><subscribe><topics>|' \
+      "$id/permissions.xml" > "$out/forged.xml"
+  openssl smime -sign -text -in "$out/forged.xml" -out "$id/permissions.p7s" \
+    -signer "$id/cert.pem" -inkey "$id/key.pem" || fail "forged: openssl"
+  "$bin/io_bridge" --config "$repo/deploy/io_bridge.pbtxt" --domain "$domain" --security "$sec" \
+    > "$out/io_bridge.log" 2>&1 &
+  io_pid=$!
+  sleep 1
+  expect_refusal forged_check "$id/permissions.p7s: signature not made by the permissions authority" \
+    "$bin/harrier_probe" --domain "$domain" --duration 2 --security "$sec" --identity recorder --command-rate 1000
+  rc=0
+  timeout 30 "$bin/harrier_probe" --domain "$domain" --duration 4 --security "$sec" --identity recorder \
+    --unchecked --command-rate 1000 --json "$out/unchecked.json" > "$out/unchecked.log" 2>&1 || rc=$?
+  echo "unchecked recorder with forged permissions: exit $rc: $(tail -1 "$out/unchecked.log")"
+  # A forged governance, signed by an identity, refused the same way.
+  cp "$sec/governance.p7s" "$out/governance.p7s.orig"
+  openssl smime -sign -text -in "$sec/governance.xml" -out "$sec/governance.p7s" \
+    -signer "$sec/identities/console/cert.pem" -inkey "$sec/identities/console/key.pem" || fail "forged: openssl"
+  expect_refusal forged_governance "$sec/governance.p7s: signature not made by the permissions authority" \
+    "$bin/harrier_probe" --domain "$domain" --duration 2 --security "$sec" --identity console
+  cp "$out/governance.p7s.orig" "$sec/governance.p7s"
+  kill -INT $io_pid; wait $io_pid
+  grep "stopping after" "$out/io_bridge.log" | sed 's/.*\] //'
+  # Fast DDS (the probe's own access control, or the peers') refuses the forged permissions:
+  # either the participant is never created, or its command writer matches no reader.
+  if [ "$rc" = 0 ]; then
+    [ "$(json "$out/unchecked.json" 'd["command_readers_matched"]')" = 0 ] ||
+      fail "forged: a command writer with forged permissions matched a reader"
+  fi
+  grep -q "0 commands accepted, 0 invalid and 0 stale refused" "$out/io_bridge.log" ||
+    fail "forged: io_bridge accepted commands"
+  echo "ok: forged permissions and governance refused by Harrier's check and by Fast DDS; io_bridge accepted 0 commands"
   ;;
 hover|mpc)
   file="$repo/deploy/demo.launch.pbtxt"

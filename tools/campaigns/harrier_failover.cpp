@@ -4,7 +4,7 @@
 // For each phase it flies one no-fault run, then N trials per fault kind, each on the real
 // multi-process stack (io_bridge, estimator, planner_a primary, planner_b standby, tracker)
 // with the fault at a seeded random time after the plant goes live:
-//   phases    maneuver  the 6 m maneuver, faults 1-7 s in
+//   phases    maneuver  the 6 m maneuver, faults 1-7 s in, its hover check from 20 s
 //             start     the same, faults in its first 2 s (the plant's first 2 s: the
 //                       tracker arms the plant with the maneuver's first plan)
 //             hover     steady hover at the target, faults 2-5 s in
@@ -97,10 +97,11 @@ struct Phase {
   double check_after_s;  // the hover check's window starts here (after the plant went live)
 };
 
-// The latest fault sequence (a fault, its second action or the link back 1-2 s later) ends
-// at least 3 s before the check window of the last 4 s opens.
-const std::vector<Phase> kPhases = {{"maneuver", -6.0, 16.0, 1.0, 7.0, 12.0},
-                                    {"start", -6.0, 16.0, 0.0, 2.0, 12.0},
+// The maneuver's hover check is the deployed one (deploy/mpc.launch.pbtxt: from 20 s, which
+// the 6 m maneuver meets with margin); the latest fault sequence in hover (a fault, its
+// second action or the link back 1-2 s later) ends at least 3 s before its window opens.
+const std::vector<Phase> kPhases = {{"maneuver", -6.0, 24.0, 1.0, 7.0, 20.0},
+                                    {"start", -6.0, 24.0, 0.0, 2.0, 20.0},
                                     {"hover", 0.0, 12.0, 2.0, 5.0, 10.0}};
 
 const std::vector<std::string> kLocalKinds = {"kill", "hang", "fail", "kill_both", "restart"};
@@ -129,6 +130,9 @@ struct Trial {
   bool all_rejoined = true;  // nothing silent, every expected endpoint discovered at the end
   bool hover_check = false;
   bool converged = false;
+  bool expects_primary_back = false;  // the failed primary recovers (hang, fail, cuts, ...)
+  double stand_z_min_m = -1.0;        // the stand's vertical travel (io_bridge's sim config;
+  double stand_z_max_m = 1.0;         // SimConfig's defaults when absent)
 };
 
 bool IsHostCut(const std::string& kind) { return kind.rfind("host_cut:", 0) == 0; }
@@ -226,6 +230,7 @@ struct Options {
   std::vector<std::string> cut_hosts;  // host_cut: default every host
   double max_cut_excursion_m = 0.1;
   double max_cut_pitch_deg = 5.0;
+  double max_maneuver_cut_pitch_deg = 30.0;
 };
 
 void AddOptions(CLI::App* app, Options* o) {
@@ -244,10 +249,12 @@ void AddOptions(CLI::App* app, Options* o) {
                   "are the switch itself, later ones count as from a failed planner")
       ->check(CLI::Range(0.0, 10000.0));
   app->add_flag("--check", o->check,
-                "exit 1 unless every trial switched when its kind expects it, converged, passed "
-                "its hover check, kept its processes alive and rejoined, and let no sample of a "
-                "dead, hung or failing planner reach the control law (timing and spurious "
-                "switches are reported, not checked)");
+                "exit 1 unless every trial flew, switched when its kind expects it (and back "
+                "when the primary recovers), converged, passed its hover check, kept its "
+                "processes alive and rejoined, let no sample of a dead, hung or failing planner "
+                "reach the control law, and through a cut kept the vehicle within the cut "
+                "limits, off the stand's ends and off the open-loop safe command (timing and "
+                "spurious switches are reported, not checked)");
   app->add_option("--phases", o->phases, "maneuver, start (its first 2 s) and/or hover")
       ->delimiter(',')
       ->check(CLI::IsMember({"maneuver", "start", "hover"}));
@@ -270,6 +277,10 @@ void AddOptions(CLI::App* app, Options* o) {
       ->check(CLI::Range(0.001, 100.0));
   app->add_option("--max-cut-pitch-deg", o->max_cut_pitch_deg,
                   "--check: in hover, the most a cut may pitch the vehicle off upright [deg]")
+      ->check(CLI::Range(0.01, 180.0));
+  app->add_option("--max-maneuver-cut-pitch-deg", o->max_maneuver_cut_pitch_deg,
+                  "--check: in the maneuver and start phases, the most a cut may pitch the "
+                  "vehicle off upright [deg]")
       ->check(CLI::Range(0.01, 180.0));
 }
 
@@ -392,6 +403,7 @@ double RmsX(const std::vector<analysis::TruthRow>& truth) {
 
 Baseline FlyBaseline(const Campaign& c, const Phase& phase) {
   const std::string dir = c.options.out_dir + "/" + phase.name + "_nofault";
+  std::filesystem::remove_all(dir);
   if (c.options.deployment.empty()) {
     WriteLaunch(c, phase, dir, {});
   } else {
@@ -504,6 +516,8 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
   std::replace(name.begin(), name.end(), ':', '_');
   const std::string dir =
       c.options.out_dir + "/" + phase.name + "_" + name + "_" + std::to_string(t->index);
+  // Nothing of an earlier campaign in this directory may pass for this trial's flight.
+  std::filesystem::remove_all(dir);
   if (c.options.deployment.empty()) {
     WriteLaunch(c, phase, dir, FaultsOf(t->kind, t->fault_s));
   } else {
@@ -522,7 +536,22 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
   const analysis::SwitchSpec spec = SwitchSpecOf(*t, summary, 1e-3 * c.options.grace_ms, c.options.cut_s);
   t->recover_s = t->fault_s + (std::isfinite(spec.recover_s) ? spec.recover_s - spec.fault_s : 0.0);
   t->sw = analysis::AnalyseSwitch(analysis::ReadCommands(dir + "/command.csv"), spec);
-  if (t->kind == "link_cut" || IsHostCut(t->kind)) {
+  t->expects_primary_back = spec.primary_returns;
+  if (std::filesystem::exists(dir + "/io_bridge.pbtxt")) {
+    const config::IoBridge io = config::LoadConfigOrThrow<config::IoBridge>(dir + "/io_bridge.pbtxt");
+    if (io.sim().has_z_min_m()) t->stand_z_min_m = io.sim().z_min_m();
+    if (io.sim().has_z_max_m()) t->stand_z_max_m = io.sim().z_max_m();
+  }
+  // A cut of a host the control chain runs on (the plant's, the estimator's, the tracker's):
+  // how far the vehicle went and who flew it meanwhile. A planner host's cut is a failover.
+  const auto chain_host = [&](const std::string& host) {
+    for (const config::DeployedProcess& p : c.deployment.process()) {
+      const std::string exe = std::filesystem::path(p.executable()).filename().string();
+      if (p.host() == host && (exe == "io_bridge" || exe == "estimator" || exe == "tracker")) return true;
+    }
+    return false;
+  };
+  if ((t->kind == "link_cut" || IsHostCut(t->kind)) && chain_host(t->host)) {
     const double up = spec.recover_s;
     t->cut = analysis::ExcursionBetween(truth, spec.fault_s, up + 1.0);
     const std::array<double, 4> under = analysis::TimeUnderGuard(truth, spec.fault_s, up + 1.0);
@@ -656,6 +685,7 @@ void PrintKindSummary(const std::string& phase, const std::string& kind,
 struct CheckLimits {
   double max_cut_excursion_m = 0.1;
   double max_cut_pitch_deg = 5.0;
+  double max_maneuver_cut_pitch_deg = 30.0;
 };
 
 // --check: 1 when a trial did not do what its kind expects.
@@ -668,6 +698,12 @@ int CheckTrials(const std::vector<Trial>& results, const CheckLimits& limits) {
     // A killed discovery server is never restarted: its host's launcher then ends with 1.
     const bool lost_process = t.launch_exit == 1 && !servers;
     std::vector<std::string> why;
+    // harrier_launch: 0 flown and checked, 3 flown with its hover check failed, 1 a process
+    // lost; anything else (2 a refused configuration, 127, a signal) flew nothing to judge.
+    const bool flown = t.launch_exit == 0 || t.launch_exit == 1 || t.launch_exit == 3;
+    if (!flown) {
+      why.push_back("the launch failed (exit " + std::to_string(t.launch_exit) + ")");
+    }
     if (ExpectsSwitch(t) && !t.sw.before_primary && !std::isfinite(t.sw.latency_ms)) {
       why.push_back("no switch");
     }
@@ -681,17 +717,32 @@ int CheckTrials(const std::vector<Trial>& results, const CheckLimits& limits) {
     if (ExpectsSwitch(t) && t.sw.owner_changes_after_recovery > 1) {
       why.push_back("flapping after recovery");
     }
+    if (ExpectsSwitch(t) && t.expects_primary_back && !t.sw.primary_back) {
+      why.push_back("the recovered primary never flew again");
+    }
     // The tracker arms the plant only once both planners hold a plan: a fault, however
     // early, finds the primary flying one.
     if (t.sw.before_primary) why.push_back("the primary had flown no plan before the fault");
-    if (t.cut.samples > 0 && t.phase == "hover") {
-      if (std::max(t.cut.max_dx_m, t.cut.max_dz_m) > limits.max_cut_excursion_m) {
-        why.push_back(harrier::tools::Fmt("moved %.3f m from where the cut found it",
-                                          std::max(t.cut.max_dx_m, t.cut.max_dz_m)));
+    if (t.cut.samples > 0) {
+      // In hover the vehicle stays where the cut found it; in a maneuver it brakes to a
+      // hover upright, inside the stand's travel.
+      const bool hover = t.phase == "hover";
+      const double excursion = std::max(t.cut.max_dx_m, t.cut.max_dz_m);
+      if (hover && !(excursion <= limits.max_cut_excursion_m)) {
+        why.push_back(harrier::tools::Fmt("moved %.3f m from where the cut found it", excursion));
       }
-      if (t.cut.max_pitch_deg > limits.max_cut_pitch_deg) {
+      const double pitch_limit = hover ? limits.max_cut_pitch_deg : limits.max_maneuver_cut_pitch_deg;
+      if (!(t.cut.max_pitch_deg <= pitch_limit)) {
         why.push_back(harrier::tools::Fmt("pitched %.1f deg", t.cut.max_pitch_deg));
       }
+      constexpr double kAtEndM = 0.005;  // the simulated stand stops z at its ends
+      if (!(t.cut.z_min_m > t.stand_z_min_m + kAtEndM && t.cut.z_max_m < t.stand_z_max_m - kAtEndM)) {
+        why.push_back(harrier::tools::Fmt("reached the stand's end (z %.3f", t.cut.z_min_m) +
+                      harrier::tools::Fmt(" .. %.3f m)", t.cut.z_max_m));
+      }
+    }
+    if (t.safe_s > 0.0) {
+      why.push_back(harrier::tools::Fmt("%.2f s under the open-loop safe command", t.safe_s));
     }
     if (t.hold_s + t.safe_s > 0.0 && !std::isfinite(t.back_under_tracker_ms)) {
       why.push_back("never under the tracker again");
@@ -831,6 +882,7 @@ int main(int argc, char** argv) {
   }
   config::WriteJsonFile(options.out_dir + "/summary.json", SummaryJson(options, results));
   return options.check
-             ? CheckTrials(results, {options.max_cut_excursion_m, options.max_cut_pitch_deg})
+             ? CheckTrials(results, {options.max_cut_excursion_m, options.max_cut_pitch_deg,
+                                    options.max_maneuver_cut_pitch_deg})
              : 0;
 }

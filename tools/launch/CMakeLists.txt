@@ -5,15 +5,14 @@ target_include_directories(harrier_monitor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_monitor PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_monitor PUBLIC harrier::services harrier::json)
 
-# The launcher's children (start, reap, stop, what they leave behind): a library of its own
-# for its tests.
-add_library(harrier_children STATIC children.cpp)
+# The launcher's children (start, reap, stop, what they leave behind) and its discovery
+# watch: a library of their own for their tests.
+add_library(harrier_children STATIC children.cpp discovery_watch.cpp)
 target_include_directories(harrier_children PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_children PRIVATE ${HARRIER_WARNINGS})
-target_link_libraries(harrier_children PUBLIC spdlog::spdlog)
+target_link_libraries(harrier_children PUBLIC spdlog::spdlog fastrtps)
 
-add_executable(harrier_launch harrier_launch.cpp host_supervisor.cpp bring_up.cpp
-               discovery_watch.cpp)
+add_executable(harrier_launch harrier_launch.cpp host_supervisor.cpp bring_up.cpp)
 target_compile_options(harrier_launch PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier_children harrier::config
                       harrier_launch_config_proto harrier_tool_util CLI11::CLI11)
@@ -52,7 +51,7 @@ if(BUILD_TESTING)
   target_compile_definitions(harrier_deployment_test PRIVATE
     HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
   harrier_test(harrier_children_test
-    SOURCES test/children_test.cpp
+    SOURCES test/children_test.cpp test/discovery_watch_test.cpp
     LIBS harrier_children)
   harrier_test(harrier_clock_probe_test
     SOURCES test/clock_probe_test.cpp

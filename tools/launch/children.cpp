@@ -9,6 +9,7 @@
 #include <algorithm>
 #include <chrono>
 #include <filesystem>
+#include <optional>
 #include <set>
 #include <csignal>
 #include <cstring>
@@ -100,14 +101,42 @@ int SegmentPidBits(const std::string& name) {
 
 namespace {
 
-// Every /dev/shm path a live process has open or mapped.
-std::set<std::string> SegmentsInUse(const std::string& shm_dir) {
+// Whether /proc hides other users' processes (mounted with hidepid): then what a process
+// maps cannot be known.
+bool ProcHidesProcesses() {
+  std::ifstream mounts("/proc/mounts");
+  std::string device, mount_point, type, options;
+  while (mounts >> device >> mount_point >> type >> options) {
+    std::string rest;
+    std::getline(mounts, rest);
+    if (mount_point == "/proc" && type == "proc" &&
+        (options.find("hidepid=1") != std::string::npos ||
+         options.find("hidepid=2") != std::string::npos ||
+         options.find("hidepid=invisible") != std::string::npos ||
+         options.find("hidepid=noaccess") != std::string::npos)) {
+      return true;
+    }
+  }
+  return false;
+}
+
+// Every path under shm_dir a live process has open or mapped; nullopt when a live process
+// that could own the segments (its pid has `pid_bits`) cannot be read (another user's, not
+// dumpable): then nothing is known free. Other processes that cannot be read can only be
+// readers of a segment, and removing a name does not take the mapping from a reader.
+std::optional<std::set<std::string>> SegmentsInUse(const std::string& shm_dir, int pid_bits) {
   std::set<std::string> used;
   std::error_code ec;
   for (const auto& proc : std::filesystem::directory_iterator("/proc", ec)) {
     const std::string pid = proc.path().filename().string();
     if (pid.empty() || !std::all_of(pid.begin(), pid.end(), ::isdigit)) continue;
     std::ifstream maps(proc.path() / "maps");
+    if (!maps) {
+      std::error_code gone_ec;
+      if (!std::filesystem::exists(proc.path(), gone_ec)) continue;  // it exited meanwhile
+      if ((std::stol(pid) & 0xffff) == pid_bits) return std::nullopt;
+      continue;
+    }
     std::string line;
     while (std::getline(maps, line)) {
       const std::size_t at = line.find(shm_dir + "/");
@@ -126,22 +155,25 @@ std::set<std::string> SegmentsInUse(const std::string& shm_dir) {
 }  // namespace
 
 int RemoveSegmentsOf(pid_t pid, const std::string& shm_dir_given) {
-  // As the kernel writes the paths in /proc (no "//", no trailing "/").
-  std::string shm_dir = std::filesystem::path(shm_dir_given).lexically_normal().string();
-  while (shm_dir.size() > 1 && shm_dir.back() == '/') shm_dir.pop_back();
-  std::vector<std::string> candidates;
+  // As the kernel writes the paths in /proc: symbolic links resolved, no "//", no trailing
+  // "/" (a /dev/shm that is a link to /run/shm is seen as /run/shm).
   std::error_code ec;
+  const std::string shm_dir = std::filesystem::canonical(shm_dir_given, ec).string();
+  if (ec || shm_dir.empty()) return 0;
+  std::vector<std::string> candidates;
   for (const auto& e : std::filesystem::directory_iterator(shm_dir, ec)) {
     if (SegmentPidBits(e.path().filename().string()) == (pid & 0xffff)) {
       candidates.push_back(e.path().string());
     }
   }
-  if (candidates.empty()) return 0;
-  const std::set<std::string> used = SegmentsInUse(shm_dir);
+  if (candidates.empty() || ProcHidesProcesses()) return 0;
+  // Fails closed: nothing is removed while a possible owner cannot be seen.
+  const std::optional<std::set<std::string>> used = SegmentsInUse(shm_dir, pid & 0xffff);
+  if (!used) return 0;
   int removed = 0;
   for (const std::string& path : candidates) {
     std::error_code rm_ec;
-    if (used.count(path) == 0 && std::filesystem::remove(path, rm_ec)) ++removed;
+    if (used->count(path) == 0 && std::filesystem::remove(path, rm_ec)) ++removed;
   }
   return removed;
 }

@@ -46,7 +46,11 @@ std::vector<std::size_t> ReapChildren(std::vector<Child>* children);
 /// and that no live process has open or mapped (/proc/*/fd, /proc/*/maps), so that a
 /// segment of a live process sharing those bits is never touched. A killed process leaves
 /// them (~22 kB a writer), and so does a clean stop, which leaves its participant to the
-/// lease. Returns how many were removed.
+/// lease. It fails closed: nothing is removed when a live process whose pid shares those
+/// bits cannot be read (another user's, not dumpable), or /proc hides processes (hidepid). Processes in
+/// another PID namespace sharing the directory (a container run with --ipc=host) are not
+/// visible at all: do not share /dev/shm with such a namespace. Returns how many were
+/// removed.
 int RemoveSegmentsOf(pid_t pid, const std::string& shm_dir = "/dev/shm");
 
 /// The pid's low 16 bits a data-sharing segment's name carries; -1 when the name is not one.

@@ -41,6 +41,15 @@ class Checker {
       Add("security_dir", "secure deployments use discovery { mode: INITIAL_PEERS } (the "
                           "discovery servers run without DDS Security)");
     }
+    // Secure by default: plain DDS is something a description must say it wants.
+    if (!spec_.has_security_dir() && !spec_.insecure()) {
+      Add("security_dir", "missing: a deployment is secure (deploy/security_setup.sh makes the "
+                          "directory) unless it says insecure: true, and then anyone who can "
+                          "reach its hosts can command the vehicle");
+    }
+    if (spec_.has_security_dir() && spec_.insecure()) {
+      Add("insecure", "true with a security_dir: say one or the other");
+    }
     return errors_;
   }
 

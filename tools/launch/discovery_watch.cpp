@@ -18,25 +18,11 @@ std::string PrefixOf(const rtps::GUID_t& guid) {
 
 void DiscoveryWatch::on_participant_discovery(eprosima::fastdds::dds::DomainParticipant*,
                                               rtps::ParticipantDiscoveryInfo&& info) {
-  const std::string prefix = PrefixOf(info.info.m_guid);
-  std::lock_guard<std::mutex> lock(mutex_);
-  if (info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT) {
-    const std::string name = info.info.m_participantName.to_string();
-    names_[prefix] = name;
-    last_discovered_ns_[name] = std::chrono::duration_cast<std::chrono::nanoseconds>(
-                                    std::chrono::system_clock::now().time_since_epoch())
-                                    .count();
-    // Endpoints that arrived before their participant (a server may relay them so).
-    for (const auto& [topic, writer] : pending_[prefix]) endpoints_.insert({name, topic, writer});
-    pending_.erase(prefix);
-  } else if (info.status == rtps::ParticipantDiscoveryInfo::REMOVED_PARTICIPANT ||
-             info.status == rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT) {
-    const auto it = names_.find(prefix);
-    if (it == names_.end()) return;
-    for (auto e = endpoints_.begin(); e != endpoints_.end();) {
-      e = std::get<0>(*e) == it->second ? endpoints_.erase(e) : std::next(e);
-    }
-    names_.erase(it);
+  const bool alive = info.status == rtps::ParticipantDiscoveryInfo::DISCOVERED_PARTICIPANT;
+  const bool gone = info.status == rtps::ParticipantDiscoveryInfo::REMOVED_PARTICIPANT ||
+                    info.status == rtps::ParticipantDiscoveryInfo::DROPPED_PARTICIPANT;
+  if (alive || gone) {
+    OnParticipant(PrefixOf(info.info.m_guid), info.info.m_participantName.to_string(), alive);
   }
 }
 
@@ -44,29 +30,47 @@ void DiscoveryWatch::on_subscriber_discovery(eprosima::fastdds::dds::DomainParti
                                              rtps::ReaderDiscoveryInfo&& info) {
   const bool alive = info.status == rtps::ReaderDiscoveryInfo::DISCOVERED_READER;
   const bool gone = info.status == rtps::ReaderDiscoveryInfo::REMOVED_READER;
-  if (alive || gone) Update(PrefixOf(info.info.guid()), info.info.topicName().to_string(), false, alive);
+  if (alive || gone) OnEndpoint(PrefixOf(info.info.guid()), info.info.topicName().to_string(), false, alive);
 }
 
 void DiscoveryWatch::on_publisher_discovery(eprosima::fastdds::dds::DomainParticipant*,
                                             rtps::WriterDiscoveryInfo&& info) {
   const bool alive = info.status == rtps::WriterDiscoveryInfo::DISCOVERED_WRITER;
   const bool gone = info.status == rtps::WriterDiscoveryInfo::REMOVED_WRITER;
-  if (alive || gone) Update(PrefixOf(info.info.guid()), info.info.topicName().to_string(), true, alive);
+  if (alive || gone) OnEndpoint(PrefixOf(info.info.guid()), info.info.topicName().to_string(), true, alive);
 }
 
-void DiscoveryWatch::Update(const std::string& prefix, const std::string& topic, bool writer,
-                            bool alive) {
+void DiscoveryWatch::OnParticipant(const std::string& prefix, const std::string& name, bool alive) {
   std::lock_guard<std::mutex> lock(mutex_);
-  const auto name = names_.find(prefix);
-  if (name == names_.end()) {
+  if (alive) {
+    names_[prefix] = name;
+    last_discovered_ns_[name] = std::chrono::duration_cast<std::chrono::nanoseconds>(
+                                    std::chrono::system_clock::now().time_since_epoch())
+                                    .count();
+    // Endpoints that arrived before their participant (a server may relay them so).
+    for (const auto& [topic, writer] : pending_[prefix]) endpoints_[prefix].insert({topic, writer});
+    pending_.erase(prefix);
+    return;
+  }
+  // Only this participant's endpoints go: another of the same name (the process joined
+  // again) keeps its own.
+  names_.erase(prefix);
+  endpoints_.erase(prefix);
+  pending_.erase(prefix);
+}
+
+void DiscoveryWatch::OnEndpoint(const std::string& prefix, const std::string& topic, bool writer,
+                                bool alive) {
+  std::lock_guard<std::mutex> lock(mutex_);
+  if (names_.count(prefix) == 0) {
     if (alive) pending_[prefix].emplace_back(topic, writer);
     return;
   }
-  const Endpoint e{name->second, topic, writer};
+  auto& mine = endpoints_[prefix];
   if (alive) {
-    endpoints_.insert(e);
-  } else if (const auto it = endpoints_.find(e); it != endpoints_.end()) {
-    endpoints_.erase(it);
+    mine.insert({topic, writer});
+  } else if (const auto it = mine.find({topic, writer}); it != mine.end()) {
+    mine.erase(it);
   }
 }
 
@@ -75,7 +79,14 @@ std::vector<DiscoveryWatch::Endpoint> DiscoveryWatch::Missing(
   std::lock_guard<std::mutex> lock(mutex_);
   std::vector<Endpoint> missing;
   for (const Endpoint& e : expected) {
-    if (endpoints_.count(e) == 0) missing.push_back(e);
+    const auto& [name, topic, writer] = e;
+    bool found = false;
+    for (const auto& [prefix, participant] : names_) {
+      if (participant != name) continue;
+      const auto it = endpoints_.find(prefix);
+      found = found || (it != endpoints_.end() && it->second.count({topic, writer}) > 0);
+    }
+    if (!found) missing.push_back(e);
   }
   return missing;
 }

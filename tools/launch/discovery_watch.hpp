@@ -26,6 +26,11 @@ class DiscoveryWatch : public eprosima::fastdds::dds::DomainParticipantListener 
   void on_publisher_discovery(eprosima::fastdds::dds::DomainParticipant* participant,
                               eprosima::fastrtps::rtps::WriterDiscoveryInfo&& info) override;
 
+  /// What the listener calls, by GUID prefix (a process that joins again, or restarts, is
+  /// a new participant of the same name: its endpoints stay when the old one goes).
+  void OnParticipant(const std::string& prefix, const std::string& name, bool alive);
+  void OnEndpoint(const std::string& prefix, const std::string& topic, bool writer, bool alive);
+
   /// Of `expected`, those not discovered (now alive).
   std::vector<Endpoint> Missing(const std::vector<Endpoint>& expected) const;
   /// Names of the participants alive now.
@@ -35,12 +40,11 @@ class DiscoveryWatch : public eprosima::fastdds::dds::DomainParticipantListener 
   std::map<std::string, int64_t> LastDiscovered() const;
 
  private:
-  void Update(const std::string& prefix, const std::string& topic, bool writer, bool alive);
-
   mutable std::mutex mutex_;
   std::map<std::string, std::string> names_;      // GUID prefix -> participant name
   std::map<std::string, int64_t> last_discovered_ns_;
-  std::multiset<Endpoint> endpoints_;             // alive, one entry per remote endpoint
+  // Alive, one entry per remote endpoint (topic, writer), by GUID prefix.
+  std::map<std::string, std::multiset<std::pair<std::string, bool>>> endpoints_;
   std::map<std::string, std::vector<std::pair<std::string, bool>>> pending_;  // before its participant
 };
 

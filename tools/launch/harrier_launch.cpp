@@ -13,6 +13,7 @@
 #include <algorithm>
 #include <cerrno>
 #include <cmath>
+#include <limits>
 #include <csignal>
 #include <cstdio>
 #include <cstdlib>
@@ -365,8 +366,11 @@ void SampleHoverCheck(const StackMonitor::Snapshot& snap, double t_live, Flight*
   if (t_live - flight->check_from_s < check->after_s) return;
   const double x_err = std::abs(snap.truth.state()[0] - flight->mission.target_x_m());
   const double th_err = std::abs(snap.truth.state()[2] - kPi / 2) * 180.0 / kPi;
-  check->worst_x_err_m = std::max(check->worst_x_err_m, x_err);
-  check->worst_theta_err_deg = std::max(check->worst_theta_err_deg, th_err);
+  // A diverged (non-finite) state is the worst error, not none (std::max(x, NaN) is x).
+  const double kWorst = std::numeric_limits<double>::infinity();
+  check->worst_x_err_m = std::max(check->worst_x_err_m, std::isfinite(x_err) ? x_err : kWorst);
+  check->worst_theta_err_deg =
+      std::max(check->worst_theta_err_deg, std::isfinite(th_err) ? th_err : kWorst);
   ++check->samples;
 }
 

@@ -3,7 +3,9 @@
 // endpoints it discovered, which samples of every harrier/ topic reached it, and with
 // --command-rate whether it could write commands (its writer refused, or created and
 // matched by how many readers). The audit of a secure deployment: an outsider must see
-// nothing, and an identity without the grant must not get a command writer.
+// nothing, and an identity without the grant must not get a command writer. --unchecked
+// joins without Harrier's credential check, as an attacker's own program would (forged
+// permissions then meet the peers' Fast DDS only).
 #include <spdlog/spdlog.h>
 
 #include <CLI/CLI.hpp>
@@ -87,6 +89,7 @@ struct Options {
   double duration_s = 5.0;
   double command_rate_hz = 0.0;
   std::string json_path;
+  bool unchecked = false;
 };
 
 // A reader of one topic that only counts; truth also keeps io_bridge's accepted count.
@@ -106,6 +109,7 @@ int Probe(const hs::NodeOptions& node, const Options& o) {
   Discovered discovered;
   hs::ParticipantOptions po = hs::MakeParticipantOptions(node);
   po.discovery_listener = &discovered;
+  po.skip_credential_check = o.unchecked;
   hs::Participant participant(po);
   discovered.set_self(participant.get()->guid().guidPrefix);
 
@@ -246,6 +250,9 @@ int main(int argc, char** argv) {
                        "also try to write commands at this rate [Hz] (0: no)")
             ->check(CLI::Range(0.0, 1000.0));
         app.add_option("--json", o.json_path, "also write the report as JSON");
+        app.add_flag("--unchecked", o.unchecked,
+                     "join with the credentials as they are, without Harrier's start-up check "
+                     "(as an attacker's own program would: the peers decide)");
       },
       [&o](const hs::NodeOptions& node) { return Probe(node, o); });
 }

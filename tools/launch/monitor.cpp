@@ -2,10 +2,24 @@
 
 #include <cstdio>
 #include <stdexcept>
+#include <string>
 
 #include "harrier/services/topics.hpp"
 
 namespace harrier::services {
+namespace {
+
+// A field any writer chooses (a trajectory source), made safe for the traces' unquoted
+// CSV: a separator or line break in it would shift every later column.
+std::string CsvField(const std::string& text) {
+  std::string out = text;
+  for (char& ch : out) {
+    if (ch == ',' || ch == '\n' || ch == '\r' || ch == '"') ch = '_';
+  }
+  return out;
+}
+
+}  // namespace
 
 StackMonitor::StackMonitor(Participant& participant) {
   ReaderCallbacks<msg::Truth> truth_cb;
@@ -22,7 +36,7 @@ StackMonitor::StackMonitor(Participant& participant) {
                    q[2], q[3], q[4], q[5], t.applied_input()[0], t.applied_input()[1],
                    t.armed() ? 1 : 0, t.safe_command_active() ? 1 : 0,
                    snapshot_.have_command ? static_cast<int>(snapshot_.command.mode()) : -1,
-                   snapshot_.have_command ? snapshot_.command.trajectory_source().c_str() : "",
+                   snapshot_.have_command ? CsvField(snapshot_.command.trajectory_source().to_string()).c_str() : "",
                    static_cast<int>(t.guard()));
     }
   };
@@ -57,7 +71,7 @@ StackMonitor::StackMonitor(Participant& participant) {
       std::fprintf(command_trace_,
                    "%.6f,%d,%s,%llu,%.5f,%.5f,%.6f,%.6f,%.6f,%.6f,%.6f,%.6f,%.5f,%.5f\n",
                    1e-9 * static_cast<double>(info.receive_ns - trace_epoch_ns_),
-                   static_cast<int>(c.mode()), c.trajectory_source().c_str(),
+                   static_cast<int>(c.mode()), CsvField(c.trajectory_source().to_string()).c_str(),
                    static_cast<unsigned long long>(c.trajectory_seq()), c.f_xb_n(), c.f_zb_n(),
                    xd[0], xd[1], xd[2], xd[3], xd[4], xd[5], ud[0], ud[1]);
     }

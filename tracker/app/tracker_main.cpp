@@ -196,7 +196,8 @@ ModeManagerConfig ModeManagerConfigFrom(const config::Tracker& config) {
 
 // A trajectory sample of the owning planner: converted, checked and handed to the mode
 // manager; a refused one is counted and logged (throttled).
-void TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info,
+// True when the trajectory was taken (valid, not too old).
+bool TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info,
                     ModeManager* modes, uint64_t* refused, services::LogThrottle* log) {
   TrajectorySample sample;
   std::string error;
@@ -206,7 +207,7 @@ void TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info
       spdlog::warn("refused trajectory {} from '{}': {} ({} refused in all)", t.header().seq(),
                    t.header().source(), error, *refused);
     }
-    return;
+    return false;
   }
   sample.t_start_ns = t.t_start_ns();
   sample.received_ns = info.receive_ns;
@@ -223,12 +224,15 @@ void TakeTrajectory(const msg::Trajectory& t, const services::ReceivedInfo& info
                    "arrived (max_plan_age_s) ({} refused in all)",
                    t.header().seq(), source, update.plan_age_ms, *refused);
     }
-  } else if (update.owner_changed) {
+    return false;
+  }
+  if (update.owner_changed) {
     spdlog::warn("trajectory owner {} -> {}: {:.1f} ms since the last sample of {}",
                  update.previous_source, source, update.since_previous_ms, update.previous_source);
   } else if (update.first) {
     spdlog::info("first trajectory, from {}", source);
   }
+  return true;
 }
 
 int Run(const services::NodeOptions& node) {
@@ -244,7 +248,7 @@ int Run(const services::NodeOptions& node) {
                                          ? g_min_ready_planners
                                          : static_cast<int>(config.min_ready_planners());
   ArmingGate arming(arming_config);
-  services::LogThrottle arming_log(2.0);
+  services::LogThrottle arming_log(5.0);
   AltitudeIntegrator integral(IntegratorConfigFrom(config));  // throws on a bad config
   // A release carries the hover input only for whoever plots it: io_bridge ignores it.
   const model::InputVector release_input = fan.HoverInput();
@@ -268,6 +272,9 @@ int Run(const services::NodeOptions& node) {
   msg::Command command;
   uint64_t computed = 0;
   int64_t last_sample_ns = 0;  // of the last estimate, for the integral's step
+  // The measurement stamp of the last estimate commanded from: a release carries it, so
+  // io_bridge knows it supersedes that command and no later one.
+  int64_t last_measurement_stamp_ns = 0;
   uint64_t trajectories_refused = 0;
   services::LogThrottle refuse_log(1.0);
   bool announced_armed = false;
@@ -288,12 +295,7 @@ int Run(const services::NodeOptions& node) {
   state_callbacks.on_sample = [&](const msg::StateEstimate& s, const services::ReceivedInfo& info) {
     if (!s.valid()) return;
     std::lock_guard<std::mutex> lock(mutex);
-    if (!arming.Armed(info.receive_ns)) {
-      if (arming_log.Allow(info.receive_ns)) {
-        spdlog::info("not commanding the plant yet: {}", arming.WaitingFor(info.receive_ns));
-      }
-      return;
-    }
+    if (!arming.Armed(info.receive_ns)) return;  // the watchdog loop says why
     if (!announced_armed) {
       announced_armed = true;
       if (arming_config.min_ready_planners > 0) {
@@ -323,6 +325,7 @@ int Run(const services::NodeOptions& node) {
     command.state_stamp_ns(s.header().stamp_ns());
     command.state_seq(s.header().seq());
     command.measurement_stamp_ns(s.measurement_stamp_ns());
+    last_measurement_stamp_ns = s.measurement_stamp_ns();
     command.trajectory_source(choice.trajectory_source);
     command.trajectory_seq(choice.trajectory_seq);
     std::copy(choice.reference.x_d.data(), choice.reference.x_d.data() + model::kStateDim,
@@ -343,11 +346,11 @@ int Run(const services::NodeOptions& node) {
                                        const services::ReceivedInfo& info) {
     if (t.vehicle_id() != vehicle_id) return;
     std::lock_guard<std::mutex> lock(mutex);
-    TakeTrajectory(t, info, &modes, &trajectories_refused, &refuse_log);
-    arming.OnTrajectory();
+    if (TakeTrajectory(t, info, &modes, &trajectories_refused, &refuse_log)) arming.OnTrajectory();
   };
   services::ReaderCallbacks<msg::PlannerStatus> status_callbacks;
   status_callbacks.on_sample = [&](const msg::PlannerStatus& p, const services::ReceivedInfo& info) {
+    if (p.vehicle_id() != vehicle_id) return;
     std::lock_guard<std::mutex> lock(mutex);
     arming.OnPlannerStatus(p.planner_id().to_string(), p.ready(), info.receive_ns);
   };
@@ -367,18 +370,30 @@ int Run(const services::NodeOptions& node) {
 
   // Watchdog at the command rate: estimates stopped -> releases, said once.
   uint64_t watchdog_commands = 0;
+  const int64_t start_ns = NowNs();
   while (!services::WaitForShutdown(std::chrono::milliseconds(5))) {
     const int64_t now_ns = NowNs();
     std::lock_guard<std::mutex> lock(mutex);
     std::optional<ModeChange> change;
-    if (!arming.Armed(now_ns) || !modes.OnWatchdogTick(now_ns, &change)) continue;
+    if (!arming.Armed(now_ns)) {
+      // Said from here, not from the estimates, so that it is said without them too.
+      if (arming_log.Allow(now_ns)) {
+        const double up_s = 1e-9 * static_cast<double>(now_ns - start_ns);
+        // Planners take a few seconds to warm up; past that, waiting is worth a warning.
+        spdlog::log(up_s > 10.0 ? spdlog::level::warn : spdlog::level::info,
+                    "not commanding the plant yet ({:.0f} s up): {}", up_s,
+                    arming.WaitingFor(now_ns));
+      }
+      continue;
+    }
+    if (!modes.OnWatchdogTick(now_ns, &change)) continue;
     LogChange(change);
     if (change) integral.Reset();
     services::ToMsg(release_input, &command);
     command.mode(ToMsg(modes.mode()));
     command.state_stamp_ns(0);
     command.state_seq(0);
-    command.measurement_stamp_ns(0);
+    command.measurement_stamp_ns(last_measurement_stamp_ns);
     command.reference_state().fill(std::nan(""));
     command.reference_input().fill(std::nan(""));
     command_writer.Publish(command);

@@ -2,12 +2,14 @@
 
 #include <algorithm>
 #include <fstream>
+#include <limits>
 #include <sstream>
 
 namespace harrier::analysis {
 namespace {
 
 constexpr double kPi = 3.14159265358979323846;
+constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::vector<std::string> Split(const std::string& line) {
   std::vector<std::string> fields;
@@ -27,6 +29,15 @@ double Number(const std::string& s) {
   } catch (const std::exception&) {
     return kNan;
   }
+}
+
+// The larger (smaller) of a running extreme and a sample, a non-finite sample the worst:
+// a diverged state must not read as no excursion (std::max(x, NaN) is x).
+double Worst(double extreme, double sample) {
+  return std::isfinite(sample) ? std::max(extreme, sample) : kInf;
+}
+double Least(double extreme, double sample) {
+  return std::isfinite(sample) ? std::min(extreme, sample) : -kInf;
 }
 
 // |theta - 90 deg| wrapped into [0, 180] [deg].
@@ -95,11 +106,11 @@ Excursion ExcursionBetween(const std::vector<TruthRow>& truth, double t_from, do
       e.z_min_m = e.z_max_m = r.q[1];
     }
     ++e.samples;
-    e.max_dx_m = std::max(e.max_dx_m, std::abs(r.q[0] - e.x0_m));
-    e.max_dz_m = std::max(e.max_dz_m, std::abs(r.q[1] - e.z0_m));
-    e.max_pitch_deg = std::max(e.max_pitch_deg, PitchErrorDeg(r.q[2]));
-    e.z_min_m = std::min(e.z_min_m, r.q[1]);
-    e.z_max_m = std::max(e.z_max_m, r.q[1]);
+    e.max_dx_m = Worst(e.max_dx_m, std::abs(r.q[0] - e.x0_m));
+    e.max_dz_m = Worst(e.max_dz_m, std::abs(r.q[1] - e.z0_m));
+    e.max_pitch_deg = Worst(e.max_pitch_deg, PitchErrorDeg(r.q[2]));
+    e.z_min_m = Least(e.z_min_m, r.q[1]);
+    e.z_max_m = Worst(e.z_max_m, r.q[1]);
   }
   return e;
 }

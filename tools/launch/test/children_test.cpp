@@ -63,5 +63,30 @@ TEST(RemoveSegmentsOfTest, RemovesOnlyTheEndedProcesssSegmentsThatNobodyUses) {
   std::filesystem::remove_all(dir);
 }
 
+// The kernel names a mapping by its resolved path: a directory given through a symbolic
+// link (a /dev/shm linked to /run/shm) must still see the live mapping.
+TEST(RemoveSegmentsOfTest, SeesALiveMappingThroughALinkedDirectory) {
+  const std::string base = testing::TempDir() + "/shm_link_" + std::to_string(getpid());
+  const std::string real = base + "/real";
+  const std::string link = base + "/link";
+  std::filesystem::create_directories(real);
+  std::filesystem::create_directory_symlink(real, link);
+  const int dead = 43211;
+  const std::string live = real + "/" + SegmentName(dead);
+  std::ofstream(live) << "x";
+  const int fd = open(live.c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  void* map = mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  ASSERT_NE(map, MAP_FAILED);
+  close(fd);
+  EXPECT_EQ(RemoveSegmentsOf(dead, link), 0);
+  EXPECT_EQ(RemoveSegmentsOf(dead, link + "/"), 0);
+  EXPECT_TRUE(std::filesystem::exists(live));
+  munmap(map, 1);
+  EXPECT_EQ(RemoveSegmentsOf(dead, link), 1);
+  EXPECT_FALSE(std::filesystem::exists(live));
+  std::filesystem::remove_all(base);
+}
+
 }  // namespace
 }  // namespace harrier::launch

@@ -21,6 +21,9 @@ const char kBase[] =
     "process { name: 'planner_a' host: 'b' executable: 'planner' config: 'p.pbtxt'\n"  // 6
     "          restart { kind: ON_FAILURE restart_config: 'q.pbtxt' } }\n";      // 7
 
+// The base as a plain deployment says it wants plain DDS (line 8).
+const std::string kPlain = std::string(kBase) + "insecure: true\n";
+
 std::string WriteTemp(const std::string& text) {
   const std::string path = ::testing::TempDir() + "/harrier_deployment_test.pbtxt";
   std::ofstream(path) << text;
@@ -45,7 +48,7 @@ std::string Replace(std::string text, const std::string& from, const std::string
 }
 
 TEST(DeploymentTest, AcceptsTheBaseAndTheShippedRigDescriptions) {
-  EXPECT_EQ(ErrorOf(kBase), "");
+  EXPECT_EQ(ErrorOf(kPlain), "");
   for (const char* file : {"/rig.deployment.pbtxt", "/rig_servers.deployment.pbtxt"}) {
     const Deployment d = LoadDeployment(std::string(HARRIER_DEPLOY_DIR) + file);
     EXPECT_EQ(d.spec.host_size(), 6) << file;
@@ -54,7 +57,7 @@ TEST(DeploymentTest, AcceptsTheBaseAndTheShippedRigDescriptions) {
 }
 
 TEST(DeploymentTest, RefusesEachBadKindWithItsLocation) {
-  const std::string base = kBase;
+  const std::string base = kPlain;
   const struct {
     std::string text, expected;
   } kCases[] = {
@@ -78,8 +81,11 @@ TEST(DeploymentTest, RefusesEachBadKindWithItsLocation) {
        "d.pbtxt:2:18: field 'host[1].address': 'b.example' is not an IPv4 address (a.b.c.d)"},
       {Replace(base, "kind: ON_FAILURE ", ""),
        "d.pbtxt:7:21: field 'process[1].restart.restart_config': needs kind: ON_FAILURE"},
-      {base + "security_dir: 'sec'\n",
+      {std::string(kBase) + "security_dir: 'sec'\n",
        "d.pbtxt:8:1: field 'security_dir': secure deployments use discovery { mode: INITIAL_PEERS }"},
+      // Secure by default: plain DDS only when the description says so, and not both
+      {kBase, "field 'security_dir': missing: a deployment is secure"},
+      {base + "security_dir: 'sec'\n", "d.pbtxt:8:1: field 'insecure': true with a security_dir"},
   };
   for (const auto& c : kCases) {
     const std::string e = ErrorOf(c.text);
@@ -88,7 +94,7 @@ TEST(DeploymentTest, RefusesEachBadKindWithItsLocation) {
 }
 
 TEST(DeploymentTest, ReportsEveryViolationNotOnlyTheFirst) {
-  std::string text = Replace(kBase, "host: 'a' executable", "host: 'c' executable");
+  std::string text = Replace(kPlain, "host: 'a' executable", "host: 'c' executable");
   text = Replace(text, "'10.0.0.2'", "'x'");
   const std::string e = ErrorOf(text);
   EXPECT_NE(e.find("'process[0].host'"), std::string::npos) << e;
@@ -96,7 +102,7 @@ TEST(DeploymentTest, ReportsEveryViolationNotOnlyTheFirst) {
 }
 
 TEST(DeploymentTest, PlacesServersAndProcessesOnTheirHosts) {
-  const Deployment d = LoadDeployment(WriteTemp(kBase));
+  const Deployment d = LoadDeployment(WriteTemp(kPlain));
   ASSERT_EQ(d.servers.size(), 1u);
   EXPECT_EQ(d.servers[0].address, "10.0.0.2");
   EXPECT_EQ(d.ServersOn("a").size(), 0u);
@@ -108,7 +114,7 @@ TEST(DeploymentTest, PlacesServersAndProcessesOnTheirHosts) {
 }
 
 TEST(DeploymentTest, ProcessCommandTakesTheRestartConfigOnlyWhenRestarted) {
-  const Deployment d = LoadDeployment(WriteTemp(kBase));
+  const Deployment d = LoadDeployment(WriteTemp(kPlain));
   const auto& p = *d.ProcessesOn("b")[0];
   const auto first = ProcessCommand(d, p, "/bin", "/x.xml", false);
   const auto again = ProcessCommand(d, p, "/bin", "/x.xml", true);
@@ -120,8 +126,8 @@ TEST(DeploymentTest, ProcessCommandTakesTheRestartConfigOnlyWhenRestarted) {
 
 TEST(DeploymentTest, SecurityDirReachesEveryProcessResolved) {
   const std::string text = Replace(kBase, " server { host: 'b' port: 11811 }", "");
-  const Deployment plain =
-      LoadDeployment(WriteTemp(Replace(text, "DISCOVERY_SERVER", "INITIAL_PEERS")));
+  const Deployment plain = LoadDeployment(
+      WriteTemp(Replace(text, "DISCOVERY_SERVER", "INITIAL_PEERS") + "insecure: true\n"));
   const auto plain_argv = ProcessCommand(plain, *plain.ProcessesOn("a")[0], "/bin", "/x.xml", false);
   EXPECT_EQ(std::find(plain_argv.begin(), plain_argv.end(), "--security"), plain_argv.end());
   const Deployment d = LoadDeployment(
@@ -190,7 +196,7 @@ TEST(DeploymentTest, UnitsOrderServersFirstAndCarryRestartAndScheduling) {
 }
 
 TEST(DeploymentTest, ExpectedEndpointsFollowTheExecutables) {
-  const Deployment d = LoadDeployment(WriteTemp(kBase));
+  const Deployment d = LoadDeployment(WriteTemp(kPlain));
   const auto endpoints = ExpectedEndpoints(d);
   // io_bridge: 2 writers + 1 reader; planner: 2 + 2.
   EXPECT_EQ(endpoints.size(), 7u);

@@ -19,11 +19,20 @@
 //                              fused within its measurement_timeout) or no hold is
 //                              configured: the open-loop safe command.
 //                   Commands that return hand control back at once.
-//   ClassifyCommand which received commands count: a non-finite one is refused, and so is
-//                   one computed from a measurement older than the command timeout (a
-//                   writer's history delivered late after a cut link).
+//   ClassifyCommand which received commands count. Every command carries the stamp of the
+//                   measurement it was computed from, and io_bridge stamped that
+//                   measurement itself, so the stamp is checked on io_bridge's own time
+//                   axis: one without a stamp or stamped after the present is refused
+//                   (it was not computed from this plant's measurements), and so is one
+//                   computed from a measurement older than the command timeout (a writer's
+//                   history delivered late after a cut link), or a non-finite one. A
+//                   release counts only from the writer of the command in force and only
+//                   when it is no older than that command: a release held back in a
+//                   history, or another writer's, cannot take the plant from the tracker.
 //
-// Times are nanoseconds; neither class is thread safe, and neither throws after
+// Times are nanoseconds on monotonic clocks (the system clock may step): the gate's on
+// one (io_bridge: steady_clock), the stamps' on the plant's sample axis, which io_bridge
+// derives from steady_clock too. Neither class is thread safe, and neither throws after
 // construction.
 #include <cstdint>
 #include <optional>
@@ -84,18 +93,32 @@ struct CommandGateConfig {
 
 /// What a received command is.
 enum class CommandVerdict {
-  kAccept,     // a command to apply
-  kRelease,    // the tracker released control (mode WATCHDOG): the plant holds itself
-  kNonFinite,  // refused
-  kStale,      // refused: computed from a measurement older than max_age_ns
+  kAccept,          // a command to apply
+  kRelease,         // the tracker released control (mode WATCHDOG): the plant holds itself
+  kNonFinite,       // refused
+  kStale,           // refused: computed from a measurement older than max_age_ns
+  kUnstamped,       // refused: no measurement stamp (not computed from this plant's)
+  kFuture,          // refused: stamped after the present on the plant's axis
+  kReleaseIgnored,  // a release from another writer than the command in force, or older
 };
 const char* ToString(CommandVerdict verdict);
 
+/// The command in force, as a release is judged against it.
+struct CommandInForce {
+  bool any = false;                 // a command was accepted
+  int64_t measurement_stamp_ns = 0;  // its stamp
+  bool same_writer = false;         // the sample being classified comes from its writer
+};
+
+/// A stamp may lead the present by this much (the two clock readings that put io_bridge's
+/// axis together), no more.
+constexpr int64_t kMaxStampLeadNs = 2'000'000;
+
 /// measurement_stamp_ns: the stamp of the measurement the command was computed from, on
-/// io_bridge's own clock (it stamped it), as receive_ns.
+/// the plant's sample axis; now_ns: the present on that axis.
 CommandVerdict ClassifyCommand(const model::InputVector& u, bool release,
-                               int64_t measurement_stamp_ns, int64_t receive_ns,
-                               int64_t max_age_ns);
+                               int64_t measurement_stamp_ns, int64_t now_ns, int64_t max_age_ns,
+                               const CommandInForce& in_force);
 
 /// The rungs of the ladder (and the plant held before its first command).
 enum class Rung { kHeld, kCommand, kHold, kSafe };
@@ -109,7 +132,7 @@ class CommandGate {
 
   /// The newest accepted command, as the process's inbox holds it.
   struct Received {
-    int64_t last_rx_ns = 0;  // when it arrived (system clock); 0: none yet
+    int64_t last_rx_ns = 0;  // when it arrived (the gate's monotonic clock); 0: none yet
     model::InputVector u = model::InputVector::Zero();
     bool released = false;   // the newest command was a release (kRelease)
   };
@@ -122,7 +145,7 @@ class CommandGate {
     std::optional<Rung> changed_from;  // the rung changed on this update, from this one
     int64_t silence_ns = 0;    // since the newest command, when changed_from
   };
-  /// One loop iteration at now_ns (system clock, as last_rx_ns), lateness_ns late, at plant
+  /// One loop iteration at now_ns (monotonic, as last_rx_ns), lateness_ns late, at plant
   /// time plant_t_s [s] (the measurements' time axis).
   Output Update(int64_t now_ns, int64_t lateness_ns, double plant_t_s, const Received& received);
 

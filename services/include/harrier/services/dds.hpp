@@ -66,6 +66,9 @@ struct ParticipantOptions {
   /// the identity in it (empty: `name`). Empty directory: plain DDS.
   std::string security_dir;
   std::string identity;
+  /// Skip CheckSecurityFiles (harrier_probe --unchecked: an attacker's own program runs no
+  /// such check, and what the peers' Fast DDS makes of the credentials is then all there is).
+  bool skip_credential_check = false;
 };
 
 class Participant {

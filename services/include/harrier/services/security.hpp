@@ -22,14 +22,15 @@ class SecurityError : public std::invalid_argument {
 };
 
 /// The files of one identity in a security directory DIR:
-///   DIR/ca.pem                                  identity and permissions CA
-///   DIR/crl.pem                                 the CA's revocation list (optional)
-///   DIR/governance.p7s                          the domain's rules, signed by the CA
+///   DIR/ca.pem                                  the identity CA
+///   DIR/crl.pem                                 its revocation list
+///   DIR/permissions_ca.pem                      the permissions authority (issues no identity)
+///   DIR/governance.p7s                          the domain's rules, signed by the authority
 ///   DIR/identities/NAME/{cert.pem,key.pem,permissions.p7s}
 struct SecurityFiles {
   std::string identity;  // NAME
   std::string identity_ca;
-  std::string crl;  // empty when DIR has none
+  std::string crl;
   std::string permissions_ca;
   std::string governance;
   std::string certificate;
@@ -37,7 +38,7 @@ struct SecurityFiles {
   std::string permissions;
 };
 
-/// The files of `identity` under `dir` (made absolute); only crl.pem's existence is looked at.
+/// The files of `identity` under `dir` (made absolute); nothing is read.
 SecurityFiles SecurityFilesFor(const std::string& dir, const std::string& identity);
 
 /// What a check found, for the start-up log.
@@ -47,11 +48,14 @@ struct SecuritySummary {
 };
 
 /// Everything Fast DDS will need for `domain_id` at `now`, in the order it would fail:
-/// every file readable; the certificate parses, is within its validity and was signed by
-/// the identity CA and not revoked by the CRL; the key is the certificate's; governance and
-/// permissions carry a valid S/MIME signature of the permissions CA; the governance has a rule for
-/// the domain; the permissions have a grant for the certificate's subject, valid at `now`, with a
-/// rule for the domain. Throws SecurityError naming the file and the reason.
+/// every file readable, the revocation list included; the certificate parses, is within its
+/// validity and was signed by the identity CA and not revoked by the CRL; the key is the
+/// certificate's; the permissions authority is not the identity CA; governance and
+/// permissions carry a valid S/MIME signature made by the permissions authority's own
+/// certificate (a signer that merely chains to a CA, an identity's key, is refused); the
+/// governance has a rule for the domain; the permissions have a grant for the certificate's
+/// subject, valid at `now`, with a rule for the domain. Throws SecurityError naming the file
+/// and the reason.
 SecuritySummary CheckSecurityFiles(const SecurityFiles& files, int domain_id,
                                    std::time_t now = std::time(nullptr));
 
