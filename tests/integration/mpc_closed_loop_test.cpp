@@ -171,7 +171,11 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
       k += static_cast<int>(std::lround(opt.stall_s / kControlPeriodS));
       continue;
     }
-    ekf.Update(t, sim.Measure());
+    // One measurement a step, fused by both estimators (a second draw would change the
+    // noise every other flight of this loop sees).
+    const model::PositionVector y = sim.Measure();
+    ekf.Update(t, y);
+    hold.OnMeasurement(t, y);
     if (pending && t >= pending_arrival_s) {
       active = std::move(pending);
       pending.reset();
@@ -268,7 +272,6 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     ekf.SetInput(u);
     hold.SetInput(sim.command());
     sim.Step(kControlPeriodS);
-    hold.OnMeasurement(sim.time_s(), sim.Measure());
     run.peak_fxb_n = std::max(run.peak_fxb_n, sim.applied()(0));
     run.min_truth_clearance_m = std::min(
         run.min_truth_clearance_m,
@@ -356,8 +359,8 @@ INSTANTIATE_TEST_SUITE_P(PaperHorizon, MpcClosedLoopTest, ::testing::Values(1.5,
 TEST(MpcClosedLoopTest, WithoutTheClfAOneSecondHorizonDoesNotSettle) {
   // Paper sec. 5.3: "tests omitting the terminal cost ... lead to instability". In this loop
   // the horizons of Fig. 8 (1.5-6 s) settle with or without it (docs/ntg.md); the paper's
-  // shortest, T = 1 s, shows the CLF's effect. Measured: max |x| after 20 s 0.025 m with the
-  // CLF, 0.475 m without.
+  // shortest, T = 1 s, shows the CLF's effect. Measured: max |x| after 20 s 0.012 m with the
+  // CLF, 0.19 m without.
   LoopOptions with_clf;
   with_clf.horizon_s = 1.0;
   LoopOptions without_clf = with_clf;
