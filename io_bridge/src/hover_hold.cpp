@@ -89,6 +89,13 @@ HoverHold::HoverHold(const HoverHoldConfig& config)
 void HoverHold::SetInput(const model::InputVector& u) { ekf_.SetInput(u); }
 
 estimator::MeasurementStatus HoverHold::OnMeasurement(double t_s, const model::PositionVector& y) {
+  // The stand bounds z: a reading beyond it (by more than the encoder could err) is a
+  // glitch, and the first one would set the estimate the hold flies from.
+  constexpr double kStandSlackM = 0.1;
+  if (!(y(model::kZ) >= config_.z_min_m - kStandSlackM && y(model::kZ) <= config_.z_max_m + kStandSlackM)) {
+    return std::isfinite(y(model::kZ)) ? estimator::MeasurementStatus::kRejectedGate
+                                       : estimator::MeasurementStatus::kRejectedNonFinite;
+  }
   const estimator::MeasurementStatus status = ekf_.Update(t_s, y);
   if (status == estimator::MeasurementStatus::kFused ||
       status == estimator::MeasurementStatus::kInitialized) {

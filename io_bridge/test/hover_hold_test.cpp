@@ -219,6 +219,22 @@ TEST(HoverHoldTest, WithoutRecentMeasurementsTheEstimateIsNotFlown) {
   EXPECT_TRUE(hold.Command(0.43).has_value());
 }
 
+TEST(HoverHoldTest, AReadingBeyondTheStandIsAGlitchNotAnEstimate) {
+  // Given a hold that has measured nothing yet, when the first reading is far off the
+  // stand's travel, it does not set the estimate
+  HoverHoldConfig c;
+  HoverHold hold(c);
+  EXPECT_EQ(hold.OnMeasurement(0.0, model::PositionVector(0.0, 1e300, kPi / 2)),
+            estimator::MeasurementStatus::kRejectedGate);
+  EXPECT_EQ(hold.OnMeasurement(0.005, model::PositionVector(0.0, c.z_max_m + 0.2, kPi / 2)),
+            estimator::MeasurementStatus::kRejectedGate);
+  EXPECT_FALSE(hold.Usable(0.005));
+  // Resting at the stand's end is a reading like any other
+  EXPECT_EQ(hold.OnMeasurement(0.01, model::PositionVector(0.0, c.z_max_m, kPi / 2)),
+            estimator::MeasurementStatus::kInitialized);
+  EXPECT_TRUE(hold.Usable(0.01));
+}
+
 TEST(HoverHoldTest, TheCommandStaysWithinTheActuatorLimits) {
   // Given a hold engaged at the origin and an estimate pulled 3 m and 60 deg off it
   HoverHold hold{HoverHoldConfig{}};

@@ -73,7 +73,9 @@ class HoverHold {
 
   /// The input the plant is given from t_s on (the EKF's input).
   void SetInput(const model::InputVector& u);
-  /// A measurement of (x, z, theta) taken at t_s [s, plant time]. Returns the EKF's verdict.
+  /// A measurement of (x, z, theta) taken at t_s [s, plant time]. Returns the EKF's verdict;
+  /// one whose z lies beyond the stand's travel by more than 0.1 m is a glitch, refused
+  /// (kRejectedGate) before the EKF sees it.
   estimator::MeasurementStatus OnMeasurement(double t_s, const model::PositionVector& y);
 
   /// Whether the estimate may be flown at t_s.
