@@ -14,6 +14,10 @@ constexpr uint8_t kInfoTs = 0x09;
 constexpr uint8_t kNackFrag = 0x12;
 constexpr uint8_t kData = 0x15;
 constexpr uint8_t kDataFrag = 0x16;
+// eProsima's network statistics submessage (FASTDDS_STATISTICS_NETWORK_SUBMESSAGE): a
+// locator, a timestamp and a sequence, sizeof(StatisticsSubmessageData) = 56 bytes.
+constexpr uint8_t kStatistics = 0x80;
+constexpr std::size_t kStatisticsLength = 56;
 constexpr uint8_t kFlagLittleEndian = 0x01;
 constexpr uint8_t kFlagInlineQos = 0x02;
 constexpr uint8_t kFlagData = 0x04;
@@ -141,9 +145,16 @@ bool NumberSetFits(const uint8_t* d, std::size_t p, std::size_t end, bool le, st
 }
 
 Finding CheckSubmessage(const uint8_t* d, uint8_t id, uint8_t flags, std::size_t body,
-                        std::size_t end) {
+                        std::size_t end, std::size_t n) {
   const bool le = (flags & kFlagLittleEndian) != 0;
   switch (id) {
+    // Fast DDS 2.9.1 built with statistics (Debian's is) reads one of 56 bytes wherever it
+    // is and asserts that it ends the datagram (RTPSStatisticsMessages.hpp:128): anywhere
+    // else one datagram aborts the process. Its senders append it last.
+    case kStatistics:
+      return end - body == kStatisticsLength && end != n
+                 ? Malformed("a statistics submessage before the datagram's end")
+                 : Finding{};
     case kData:
       return CheckData(d, body, end, flags);
     case kDataFrag:
@@ -201,7 +212,7 @@ DatagramVerdict ClassifyDatagram(const uint8_t* d, std::size_t n, const char** w
     // 0: the submessage runs to the end of the message (but for PAD and INFO_TS, RTPS 9.4.5.1.3).
     const std::size_t end = length == 0 && id != kPad && id != kInfoTs ? n : body + length;
     if (end > n) return verdict(DatagramVerdict::kMalformed, "a submessage longer than the datagram");
-    const Finding f = CheckSubmessage(d, id, flags, body, end);
+    const Finding f = CheckSubmessage(d, id, flags, body, end, n);
     if (f.verdict == DatagramVerdict::kMalformed) return verdict(f.verdict, f.why);
     dispose = dispose || f.verdict == DatagramVerdict::kParticipantDispose;
     // The next submessage where Fast DDS 2.9.1 reads it: 4-byte aligned (MessageReceiver.cpp).

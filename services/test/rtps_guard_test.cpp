@@ -231,5 +231,28 @@ TEST(RtpsGuardTest, ANumberSetWiderThanRtpsAllowsIsMalformed) {
   EXPECT_EQ(ClassifyDatagram(short_bitmap.data(), short_bitmap.size()), DatagramVerdict::kMalformed);
 }
 
+// eProsima's statistics submessage (id 0x80, 56 bytes), with `length` in its header.
+std::vector<uint8_t> Statistics(uint16_t length = 56) {
+  std::vector<uint8_t> s = {0x80, 0x01};
+  Put16(&s, length);
+  s.insert(s.end(), 56, 0);
+  return s;
+}
+
+TEST(RtpsGuardTest, AStatisticsSubmessageMustEndTheDatagram) {
+  const auto check = [](const std::vector<std::vector<uint8_t>>& subs) {
+    const auto m = Message(subs);
+    return ClassifyDatagram(m.data(), m.size());
+  };
+  // As Fast DDS sends it: last
+  EXPECT_EQ(check({kInfoTs, Data(kUserWriter, 0x04, -1), Statistics()}), DatagramVerdict::kPass);
+  // Length 0: it runs to the end, so it ends the datagram
+  EXPECT_EQ(check({kInfoTs, Statistics(0)}), DatagramVerdict::kPass);
+  // Anywhere else Fast DDS 2.9.1 asserts on it
+  EXPECT_EQ(check({Statistics(), kInfoTs}), DatagramVerdict::kMalformed);
+  EXPECT_EQ(check({kInfoTs, Statistics(), Data(kUserWriter, 0x04, -1)}), DatagramVerdict::kMalformed);
+  EXPECT_EQ(check({Statistics(), Statistics()}), DatagramVerdict::kMalformed);
+}
+
 }  // namespace
 }  // namespace harrier::services

@@ -9,9 +9,9 @@
 # hover check passed, nothing silent at the end; the tracker's commands kept reaching
 # io_bridge), and the RTPS guards must have dropped what they are for.
 # Needs root (tcpdump); skipped (77) otherwise.
-# Usage: wire_fuzz_test.sh BIN_DIR REPO_DIR OUT_DIR MODE [COUNT=100000] [RATE=5000]
+# Usage: wire_fuzz_test.sh BIN_DIR REPO_DIR OUT_DIR MODE [COUNT=100000] [RATE=5000] [SEED=1]
 set -uo pipefail
-bin="$1"; repo="$2"; mode="$4"; out="$3/wire_$mode"; count="${5:-100000}"; rate="${6:-5000}"
+bin="$1"; repo="$2"; mode="$4"; out="$3/wire_$mode"; count="${5:-100000}"; rate="${6:-5000}"; seed="${7:-1}"
 case "$mode" in
   fuzz) attack=() ;;
   departure) attack=(--attack departure --name tracker) ;;
@@ -42,7 +42,7 @@ tcpdump -i any -U -s 0 -w "$out/capture.pcap" udp > "$out/tcpdump.log" 2>&1 &
 dump=$!
 sleep 2
 kill -INT $dump; wait $dump 2> /dev/null
-python3 "$here/wire_fuzz.py" "$out/capture.pcap" "$count" --rate "$rate" --stats "$out/fuzz.json" \
+python3 "$here/wire_fuzz.py" "$out/capture.pcap" "$count" --rate "$rate" --seed "$seed" --stats "$out/fuzz.json" \
   "${attack[@]}" ||
   { kill -INT $launcher; wait $launcher; echo "FAIL: the fuzzer"; exit 1; }
 wait $launcher
