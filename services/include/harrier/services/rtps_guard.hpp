@@ -24,7 +24,9 @@
 // the datagram or do not fit the sample it claims (or claims a sample over
 // kMaxSampleBytes). Fast DDS 2.9.1 trusts DATA_FRAG's sizes: one datagram claiming a 32 MB
 // sample and carrying 64 bytes killed io_bridge with SIGSEGV (the class Fast DDS fixed
-// later, CVE-2026-22590, not in Debian's 2.9.1).
+// later, CVE-2026-22590, not in Debian's 2.9.1); and a 56-byte eProsima statistics
+// submessage (0x80) anywhere but last, on which Debian's Fast DDS (statistics and
+// assertions built in) aborts the process.
 //
 // Sent datagrams: none while the guard is muted. A participant mutes its guard before it
 // is deleted, so it leaves the domain without a departure message (peers drop it at the
