@@ -16,6 +16,8 @@ add_library(harrier_services STATIC
   src/log.cpp
   src/node.cpp
   src/rtps_guard.cpp
+  src/rtps_guard_payload.cpp
+  src/rtps_guard_state.cpp
   src/security.cpp)
 add_library(harrier::services ALIAS harrier_services)
 target_include_directories(harrier_services PUBLIC include)

@@ -1,5 +1,7 @@
-// libFuzzer target: ClassifyDatagram on any bytes never reads outside them, never loops
-// forever and returns one of its verdicts (services/include/harrier/services/rtps_guard.hpp).
+// libFuzzer target: ClassifyDatagram on any bytes, plain or secure, never reads outside
+// them, never loops forever and returns one of its verdicts, and the guard's state takes
+// what it states (services/include/harrier/services/rtps_guard.hpp).
+#include <chrono>
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -7,8 +9,17 @@
 #include "harrier/services/rtps_guard.hpp"
 
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, std::size_t size) {
-  const char* why = nullptr;
-  const harrier::services::DatagramVerdict v = harrier::services::ClassifyDatagram(data, size, &why);
-  if (why == nullptr || harrier::services::ToString(v) == nullptr) std::abort();
+  namespace hs = harrier::services;
+  static hs::DatagramFacts facts;
+  static hs::SequenceWindow window;
+  static hs::AnnouncementPins pins;
+  for (const bool secure : {false, true}) {
+    const char* why = nullptr;
+    const hs::DatagramVerdict v = hs::ClassifyDatagram(data, size, &why, &facts, secure);
+    if (why == nullptr || hs::ToString(v) == nullptr) std::abort();
+    const auto now = std::chrono::steady_clock::now();
+    pins.Admit(facts.announcements, now);
+    window.Admit(facts.claims, now);
+  }
   return 0;
 }

@@ -28,6 +28,7 @@ for name, msg in {"announce": head + ts + data(spdp, 4), "depart": head + ts + d
 PY
 clang++ -std=c++17 -O1 -g -fsanitize=fuzzer,address,undefined -fno-sanitize-recover=undefined \
   -I "$src/include" "$src/fuzz/rtps_guard_fuzz.cpp" "$src/src/rtps_guard.cpp" \
+  "$src/src/rtps_guard_payload.cpp" "$src/src/rtps_guard_state.cpp" \
   -o "$out/rtps_guard_fuzz"
 cd "$out"
 ./rtps_guard_fuzz -max_total_time="$seconds" -max_len=2048 -timeout=5 -print_final_stats=1 \

@@ -63,18 +63,32 @@ class GuardTransport : public frtps::ChainingTransport {
                const eprosima::fastrtps::rtps::octet* receive_buffer, uint32_t receive_buffer_size,
                const eprosima::fastrtps::rtps::Locator_t& local_locator,
                const eprosima::fastrtps::rtps::Locator_t& remote_locator) override {
-    switch (ClassifyDatagram(receive_buffer, receive_buffer_size)) {
-      case DatagramVerdict::kServerDeparture:
+    // One per receive thread, so a datagram costs no allocation once it has grown.
+    thread_local DatagramFacts facts;
+    GuardState& state = *descriptor_.state;
+    switch (ClassifyDatagram(receive_buffer, receive_buffer_size, nullptr, &facts, state.secure)) {
+      case DatagramVerdict::kServerRelay:
         if (FromServer(remote_locator)) break;
-        descriptor_.state->disposes_dropped.fetch_add(1, std::memory_order_relaxed);
+        state.disposes_dropped.fetch_add(1, std::memory_order_relaxed);
         return;
       case DatagramVerdict::kParticipantDispose:
-        descriptor_.state->disposes_dropped.fetch_add(1, std::memory_order_relaxed);
+        state.disposes_dropped.fetch_add(1, std::memory_order_relaxed);
         return;
       case DatagramVerdict::kMalformed:
-        descriptor_.state->malformed_dropped.fetch_add(1, std::memory_order_relaxed);
+        state.malformed_dropped.fetch_add(1, std::memory_order_relaxed);
         return;
-      case DatagramVerdict::kPass:
+      case DatagramVerdict::kPass: {
+        const auto now = std::chrono::steady_clock::now();
+        if (!state.announcements.Admit(facts.announcements, now)) {
+          state.announcements_dropped.fetch_add(1, std::memory_order_relaxed);
+          return;
+        }
+        if (!state.sequences.Admit(facts.claims, now)) {
+          state.jumps_dropped.fetch_add(1, std::memory_order_relaxed);
+          return;
+        }
+        break;
+      }
       case DatagramVerdict::kNotRtps:
         break;
     }
@@ -97,10 +111,11 @@ frtps::TransportInterface* GuardTransportDescriptor::create_transport() const {
 }
 
 // Every user transport of the participant behind the guard.
-std::shared_ptr<GuardState> Guard(fdds::DomainParticipantQos* qos) {
+std::shared_ptr<GuardState> Guard(fdds::DomainParticipantQos* qos, bool secure) {
   auto& transports = qos->transport().user_transports;
   if (transports.empty() || qos->transport().use_builtin_transports) return nullptr;
   auto state = std::make_shared<GuardState>();
+  state->secure = secure;
   for (const auto& server : qos->wire_protocol().builtin.discovery_config.m_DiscoveryServers) {
     for (const eprosima::fastrtps::rtps::Locator_t& l : server.metatrafficUnicastLocatorList) {
       std::array<uint8_t, 16> address{};
@@ -199,7 +214,7 @@ Participant::Participant(const ParticipantOptions& options) : options_(options) 
     spdlog::info("DDS Security on: identity '{}' ({}, certificate valid until {})",
                  security_.identity, summary.subject, summary.not_after);
   }
-  guard_ = Guard(&qos);
+  guard_ = Guard(&qos, secure());
   // Discovery callbacks are not gated by the mask; none keeps every data callback with
   // the endpoints' own listeners.
   participant_ = factory->create_participant(options_.domain_id, qos, options_.discovery_listener,
@@ -233,9 +248,12 @@ Participant::~Participant() {
     guard_->muted.store(true);
     const uint64_t disposes = guard_->disposes_dropped.load();
     const uint64_t malformed = guard_->malformed_dropped.load();
-    if (disposes + malformed > 0) {
+    const uint64_t jumps = guard_->jumps_dropped.load();
+    const uint64_t rewrites = guard_->announcements_dropped.load();
+    if (disposes + malformed + jumps + rewrites > 0) {
       spdlog::info("{}: the RTPS guard dropped {} participant departures (peers left at their "
-                   "lease) and {} malformed datagrams", options_.name, disposes, malformed);
+                   "lease), {} malformed datagrams, {} sequence jumps and {} rewritten "
+                   "announcements", options_.name, disposes, malformed, jumps, rewrites);
     }
   } else if (g_leave_without_notice) {
     return;  // unguarded, it would announce its departure: left to expire (see the header)

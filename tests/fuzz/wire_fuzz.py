@@ -4,6 +4,7 @@
     wire_fuzz.py PCAP COUNT [--rate N] [--seed S] [--stats FILE]
     wire_fuzz.py PCAP COUNT --attack departure --name NAME   forged departures of NAME
     wire_fuzz.py PCAP COUNT --attack fragment                fragments claiming 32 MB
+    wire_fuzz.py PCAP COUNT --attack sequence --name NAME    NAME's samples numbered 2^52
 
 PCAP holds traffic captured from the stack (tcpdump -i any -w PCAP udp). Every UDP payload
 that is an RTPS message becomes a seed; COUNT datagrams are made from the seeds by the
@@ -20,7 +21,10 @@ the same seed sends the same datagrams.
 The attacks need no credential, only UDP to the participants' ports: `departure` sends the
 participant departure (an SPDP DATA whose status info says disposed and unregistered) of the
 participant named NAME, as if from it, to every port; `fragment` sends a DATA_FRAG to the
-discovery readers that claims a 32 MB sample and carries 64 bytes.
+discovery readers that claims a 32 MB sample and carries 64 bytes; `sequence` resends the
+captured samples of NAME's own writers, as if from it, numbered 2^52, and their HEARTBEATs
+saying the first sample is 2^52, to every port (a best-effort reader ignores every sample
+numbered below the last it delivered, a reliable one every sample below a HEARTBEAT's first).
 """
 
 import argparse
@@ -223,6 +227,33 @@ def huge_fragment(prefix):
     return head + bytes([0x16, 0x01]) + struct.pack("<H", len(body)) + body
 
 
+def renumbered(captured, prefix):
+    """The captured datagrams from `prefix` that carry samples of its user writers (entity
+    kind 0x02 or 0x03), every DATA renumbered 2^52, and a HEARTBEAT of each such writer."""
+    out = []
+    for _, p in captured:
+        if bytes(p[8:20]) != prefix:
+            continue
+        msg, hit = bytearray(p), False
+        for pos, sid, flags, length in submessages(msg):
+            if sid == 0x15 and length >= 20 and msg[pos + 4 + 11] in (0x02, 0x03):
+                le = "<" if flags & 1 else ">"
+                msg[pos + 4 + 12:pos + 4 + 20] = struct.pack(le + "iI", 1 << 20, 0)
+                hit = True
+        if hit:
+            out.append(bytes(msg))
+    # A HEARTBEAT of each of those writers to every reader saying its first sample is 2^52:
+    # a reliable reader takes every sample below as lost.
+    writers = sorted({bytes(p[pos + 12:pos + 16]) for _, p in captured if bytes(p[8:20]) == prefix
+                      for pos, sid, _, length in submessages(bytearray(p))
+                      if sid == 0x15 and length >= 20 and p[pos + 15] in (0x02, 0x03)})
+    for k, writer in enumerate(writers):
+        body = b"\x00\x00\x00\x00" + writer + struct.pack("<iIiII", 1 << 20, 0, 1 << 20, 0, 0x40000000 + k)
+        out.append(b"RTPS" + bytes([2, 3, 1, 15]) + prefix + bytes([0x07, 0x01]) +
+                   struct.pack("<H", len(body)) + body)
+    return out
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("pcap")
@@ -230,8 +261,8 @@ def main():
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--stats", default="")
-    ap.add_argument("--attack", choices=["departure", "fragment"])
-    ap.add_argument("--name", default="tracker", help="--attack departure: whose")
+    ap.add_argument("--attack", choices=["departure", "fragment", "sequence"])
+    ap.add_argument("--name", default="tracker", help="--attack departure or sequence: whose")
     a = ap.parse_args()
     captured = [(port, p) for port, p in read_pcap(a.pcap) if p[:4] == b"RTPS" and len(p) >= 20]
     ports = sorted({port for port, _ in captured if port is not None})
@@ -242,19 +273,22 @@ def main():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sent, errors, start = 0, 0, time.monotonic()
     attack = None
-    if a.attack == "departure":
+    if a.attack in ("departure", "sequence"):
         names = participant_names(captured)
         victim = [prefix for prefix, name in names.items() if name == a.name]
         if not victim:
             sys.exit(f"wire_fuzz: no participant named {a.name} in {a.pcap} (seen: {sorted(names.values())})")
-        attack = forged_departure(victim[0])
+        attack = [forged_departure(victim[0])] if a.attack == "departure" else renumbered(captured, victim[0])
+        if not attack:
+            sys.exit(f"wire_fuzz: no sample of {a.name}'s writers in {a.pcap}")
     elif a.attack == "fragment":
-        attack = huge_fragment(rng.randbytes(12))
+        attack = [huge_fragment(rng.randbytes(12))]
     for i in range(a.count):
         port, seed = rng.choice(captured)
         if port is None:
             port = rng.choice(ports)
-        datagram = attack if attack is not None else mutate(seed, rng, prefixes)
+        # every forged datagram to every port in turn
+        datagram = attack[(i // len(ports)) % len(attack)] if attack is not None else mutate(seed, rng, prefixes)
         if attack is not None:
             port = ports[i % len(ports)]
         try:

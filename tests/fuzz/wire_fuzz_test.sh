@@ -5,6 +5,7 @@
 #   fuzz       COUNT of them mutated in every way the fuzzer knows
 #   departure  COUNT forged departures of the tracker, as if from it
 #   fragment   COUNT fragments claiming a 32 MB sample and carrying 64 bytes
+#   sequence   COUNT samples of the tracker's own writers, as if from it, numbered 2^52
 # Every process must keep running and matched (the launcher exits 0: nothing died, the
 # hover check passed, nothing silent at the end; the tracker's commands kept reaching
 # io_bridge), and the RTPS guards must have dropped what they are for.
@@ -16,6 +17,7 @@ case "$mode" in
   fuzz) attack=() ;;
   departure) attack=(--attack departure --name tracker) ;;
   fragment) attack=(--attack fragment) ;;
+  sequence) attack=(--attack sequence --name tracker) ;;
   *) echo "unknown mode $mode"; exit 2 ;;
 esac
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -52,9 +54,11 @@ python3 - "$out" "$rc" "$mode" <<'PY'
 import json, re, sys
 out, rc, mode = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 log = open(f"{out}/launch.log").read()
-drops = re.findall(r"\[(\w+)\] \[info\] \w+: the RTPS guard dropped (\d+) participant departures .*? and (\d+) malformed", log)
-departures = sum(int(d) for _, d, _ in drops)
-malformed = sum(int(m) for _, _, m in drops)
+drops = re.findall(r"\[(\w+)\] \[info\] \w+: the RTPS guard dropped (\d+) participant departures "
+                   r".*?, (\d+) malformed datagrams and (\d+) sequence jumps", log)
+departures = sum(int(d) for _, d, _, _ in drops)
+malformed = sum(int(m) for _, _, m, _ in drops)
+jumps = sum(int(j) for _, _, _, j in drops)
 fuzz = json.load(open(f"{out}/fuzz.json"))
 ok = rc == 0
 gap = float("nan")
@@ -65,15 +69,19 @@ try:
 except (OSError, KeyError, ValueError):
     ok = False
 print(f"longest command gap at io_bridge {gap:.1f} ms")
-if mode == "departure" and not gap < 100.0:
+if mode in ("departure", "sequence") and not gap < 100.0:
     print("FAIL: the tracker's commands stopped reaching io_bridge"); ok = False
 if mode == "departure" and departures < fuzz["sent"] // 2:
     print("FAIL: the forged departures were not dropped"); ok = False
 if mode == "fragment" and malformed < fuzz["sent"] // 2:
     print("FAIL: the fragments were not dropped"); ok = False
+# io_bridge and the launcher's monitor read the tracker's writers: two participants of four
+if mode == "sequence" and jumps < fuzz["sent"] // 4:
+    print("FAIL: the sequence jumps were not dropped"); ok = False
 print(f"{fuzz['sent']} mutated datagrams sent; launcher exit {rc}; the guards dropped {departures} "
-      f"forged departures and {malformed} malformed datagrams ({', '.join(f'{n} {d}+{m}' for n, d, m in drops)})")
-if departures + malformed == 0:
+      f"forged departures, {malformed} malformed datagrams and {jumps} sequence jumps "
+      f"({', '.join(f'{n} {d}+{m}+{j}' for n, d, m, j in drops)})")
+if departures + malformed + jumps == 0:
     print("FAIL: the guards dropped nothing"); ok = False
 print(f"wire {mode}: PASS" if ok else f"wire {mode}: FAIL (a process died, lost its peers or the hover check failed)")
 sys.exit(0 if ok else 1)

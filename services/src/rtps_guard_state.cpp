@@ -1,0 +1,90 @@
+// The RTPS guard's memory across datagrams (rtps_guard.hpp): per writer its highest
+// sequence number, per participant its announcement.
+#include <algorithm>
+#include <iterator>
+
+#include "harrier/services/rtps_guard.hpp"
+
+namespace harrier::services {
+namespace {
+
+template <std::size_t N>
+std::size_t Fnv(const std::array<uint8_t, N>& bytes) {
+  uint64_t h = 1469598103934665603ull;  // FNV-1a
+  for (const uint8_t b : bytes) h = (h ^ b) * 1099511628211ull;
+  return static_cast<std::size_t>(h);
+}
+
+// Room for one more record: those unseen for `forget` go once the map is full; false
+// when it is still full (a flood of senders: the new one is left untracked).
+template <typename Map, typename Time, typename Duration>
+bool MakeRoom(Map* records, std::size_t capacity, Time now, Duration forget) {
+  if (records->size() < capacity) return true;
+  for (auto r = records->begin(); r != records->end();) {
+    r = now - r->second.seen > forget ? records->erase(r) : std::next(r);
+  }
+  return records->size() < capacity;
+}
+
+}  // namespace
+
+std::size_t SequenceWindow::Hash::operator()(const Guid& guid) const { return Fnv(guid); }
+
+bool SequenceWindow::Admit(const std::vector<SequenceClaim>& claims, Clock::time_point now) {
+  if (claims.empty()) return true;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const SequenceClaim& c : claims) {
+    const auto it = records_.find(c.writer);
+    if (it == records_.end()) continue;
+    const double age_s = std::max(0.0, std::chrono::duration<double>(now - it->second.seen).count());
+    // In double: an age of years must not overflow the bound.
+    const double bound = static_cast<double>(it->second.highest) + kSlack + kTopRateHz * age_s;
+    if (static_cast<double>(c.sequence) > bound) return false;
+  }
+  for (const SequenceClaim& c : claims) {
+    auto it = records_.find(c.writer);
+    if (it == records_.end()) {
+      if (!MakeRoom(&records_, kMaxWriters, now, kForget)) continue;
+      it = records_.emplace(c.writer, Record{c.sequence, now}).first;
+    }
+    it->second.highest = std::max(it->second.highest, c.sequence);
+    it->second.seen = now;
+  }
+  return true;
+}
+
+std::size_t SequenceWindow::writers() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return records_.size();
+}
+
+std::size_t AnnouncementPins::Hash::operator()(const GuidPrefix& prefix) const { return Fnv(prefix); }
+
+bool AnnouncementPins::Admit(const std::vector<Announcement>& announcements, Clock::time_point now) {
+  if (announcements.empty()) return true;
+  std::lock_guard<std::mutex> lock(mutex_);
+  for (const Announcement& a : announcements) {
+    const auto it = pins_.find(a.participant);
+    // A pin unseen for kForget goes: what it pinned, if anything, has not been heard since.
+    if (it != pins_.end() && it->second.digest != a.digest && now - it->second.seen <= kForget) {
+      return false;
+    }
+  }
+  for (const Announcement& a : announcements) {
+    auto it = pins_.find(a.participant);
+    if (it == pins_.end()) {
+      if (!MakeRoom(&pins_, kMaxParticipants, now, kForget)) continue;
+      it = pins_.emplace(a.participant, Pin{a.digest, now}).first;
+    }
+    it->second.digest = a.digest;
+    it->second.seen = now;
+  }
+  return true;
+}
+
+std::size_t AnnouncementPins::participants() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return pins_.size();
+}
+
+}  // namespace harrier::services
