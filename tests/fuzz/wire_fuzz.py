@@ -4,7 +4,7 @@
     wire_fuzz.py PCAP COUNT [--rate N] [--seed S] [--stats FILE]
     wire_fuzz.py PCAP COUNT --attack departure --name NAME   forged departures of NAME
     wire_fuzz.py PCAP COUNT --attack fragment                fragments claiming 32 MB
-    wire_fuzz.py PCAP COUNT --attack sequence --name NAME    NAME's samples numbered 2^52
+    wire_fuzz.py PCAP COUNT --attack sequence --name NAME    NAME's samples numbered 2^40
 
 PCAP holds traffic captured from the stack (tcpdump -i any -w PCAP udp). Every UDP payload
 that is an RTPS message becomes a seed; COUNT datagrams are made from the seeds by the
@@ -22,8 +22,8 @@ The attacks need no credential, only UDP to the participants' ports: `departure`
 participant departure (an SPDP DATA whose status info says disposed and unregistered) of the
 participant named NAME, as if from it, to every port; `fragment` sends a DATA_FRAG to the
 discovery readers that claims a 32 MB sample and carries 64 bytes; `sequence` resends the
-captured samples of NAME's own writers, as if from it, numbered 2^52, and their HEARTBEATs
-saying the first sample is 2^52, to every port (a best-effort reader ignores every sample
+captured samples of NAME's own writers, as if from it, numbered 2^40, and their HEARTBEATs
+saying the first sample is 2^40, to every port (a best-effort reader ignores every sample
 numbered below the last it delivered, a reliable one every sample below a HEARTBEAT's first).
 """
 
@@ -229,7 +229,7 @@ def huge_fragment(prefix):
 
 def renumbered(captured, prefix):
     """The captured datagrams from `prefix` that carry samples of its user writers (entity
-    kind 0x02 or 0x03), every DATA renumbered 2^52, and a HEARTBEAT of each such writer."""
+    kind 0x02 or 0x03), every DATA renumbered 2^40, and a HEARTBEAT of each such writer."""
     out = []
     for _, p in captured:
         if bytes(p[8:20]) != prefix:
@@ -238,17 +238,17 @@ def renumbered(captured, prefix):
         for pos, sid, flags, length in submessages(msg):
             if sid == 0x15 and length >= 20 and msg[pos + 4 + 11] in (0x02, 0x03):
                 le = "<" if flags & 1 else ">"
-                msg[pos + 4 + 12:pos + 4 + 20] = struct.pack(le + "iI", 1 << 20, 0)
+                msg[pos + 4 + 12:pos + 4 + 20] = struct.pack(le + "iI", 1 << 8, 0)
                 hit = True
         if hit:
             out.append(bytes(msg))
-    # A HEARTBEAT of each of those writers to every reader saying its first sample is 2^52:
+    # A HEARTBEAT of each of those writers to every reader saying its first sample is 2^40:
     # a reliable reader takes every sample below as lost.
     writers = sorted({bytes(p[pos + 12:pos + 16]) for _, p in captured if bytes(p[8:20]) == prefix
                       for pos, sid, _, length in submessages(bytearray(p))
                       if sid == 0x15 and length >= 20 and p[pos + 15] in (0x02, 0x03)})
     for k, writer in enumerate(writers):
-        body = b"\x00\x00\x00\x00" + writer + struct.pack("<iIiII", 1 << 20, 0, 1 << 20, 0, 0x40000000 + k)
+        body = b"\x00\x00\x00\x00" + writer + struct.pack("<iIiII", 1 << 8, 0, 1 << 8, 0, 0x40000000 + k)
         out.append(b"RTPS" + bytes([2, 3, 1, 15]) + prefix + bytes([0x07, 0x01]) +
                    struct.pack("<H", len(body)) + body)
     return out

@@ -5,7 +5,7 @@
 #   fuzz       COUNT of them mutated in every way the fuzzer knows
 #   departure  COUNT forged departures of the tracker, as if from it
 #   fragment   COUNT fragments claiming a 32 MB sample and carrying 64 bytes
-#   sequence   COUNT samples of the tracker's own writers, as if from it, numbered 2^52
+#   sequence   COUNT samples of the tracker's own writers, as if from it, numbered 2^40
 # Every process must keep running and matched (the launcher exits 0: nothing died, the
 # hover check passed, nothing silent at the end; the tracker's commands kept reaching
 # io_bridge), and the RTPS guards must have dropped what they are for.
@@ -55,10 +55,11 @@ import json, re, sys
 out, rc, mode = sys.argv[1], int(sys.argv[2]), sys.argv[3]
 log = open(f"{out}/launch.log").read()
 drops = re.findall(r"\[(\w+)\] \[info\] \w+: the RTPS guard dropped (\d+) participant departures "
-                   r".*?, (\d+) malformed datagrams and (\d+) sequence jumps", log)
-departures = sum(int(d) for _, d, _, _ in drops)
-malformed = sum(int(m) for _, _, m, _ in drops)
-jumps = sum(int(j) for _, _, _, j in drops)
+                   r".*?, (\d+) malformed datagrams, (\d+) sequence jumps and (\d+) rewritten", log)
+departures = sum(int(d[1]) for d in drops)
+malformed = sum(int(d[2]) for d in drops)
+jumps = sum(int(d[3]) for d in drops)
+rewrites = sum(int(d[4]) for d in drops)
 fuzz = json.load(open(f"{out}/fuzz.json"))
 ok = rc == 0
 gap = float("nan")
@@ -79,9 +80,9 @@ if mode == "fragment" and malformed < fuzz["sent"] // 2:
 if mode == "sequence" and jumps < fuzz["sent"] // 4:
     print("FAIL: the sequence jumps were not dropped"); ok = False
 print(f"{fuzz['sent']} mutated datagrams sent; launcher exit {rc}; the guards dropped {departures} "
-      f"forged departures, {malformed} malformed datagrams and {jumps} sequence jumps "
-      f"({', '.join(f'{n} {d}+{m}+{j}' for n, d, m, j in drops)})")
-if departures + malformed + jumps == 0:
+      f"forged departures, {malformed} malformed datagrams, {jumps} sequence jumps and {rewrites} "
+      f"rewritten announcements ({', '.join(f'{n} {d}+{m}+{j}+{r}' for n, d, m, j, r in drops)})")
+if departures + malformed + jumps + rewrites == 0:
     print("FAIL: the guards dropped nothing"); ok = False
 print(f"wire {mode}: PASS" if ok else f"wire {mode}: FAIL (a process died, lost its peers or the hover check failed)")
 sys.exit(0 if ok else 1)

@@ -90,7 +90,7 @@ set_tests_properties(system_security_refusals system_security_intruders system_s
 
 # Attacks on the wire without credentials (tests/fuzz/wire_fuzz_test.sh), while the hover
 # demo flies: 10^5 mutated datagrams of its own traffic (label fuzz), forged departures of
-# the tracker, fragments claiming 32 MB and the tracker's samples renumbered 2^52 (label
+# the tracker, fragments claiming 32 MB and the tracker's samples renumbered 2^40 (label
 # system). Need root for the capture (else
 # skipped, 77).
 set(wire_script ${PROJECT_SOURCE_DIR}/tests/fuzz/wire_fuzz_test.sh)
