@@ -3,7 +3,7 @@
 
     wire_fuzz.py PCAP COUNT [--rate N] [--seed S] [--stats FILE]
     wire_fuzz.py PCAP COUNT --attack departure --name NAME   forged departures of NAME
-    wire_fuzz.py PCAP COUNT --attack fragment                fragments claiming 32 MB
+    wire_fuzz.py PCAP COUNT --attack fragment                malformed fragments
     wire_fuzz.py PCAP COUNT --attack sequence --name NAME    NAME's samples numbered 2^40
 
 PCAP holds traffic captured from the stack (tcpdump -i any -w PCAP udp). Every UDP payload
@@ -20,8 +20,9 @@ the same seed sends the same datagrams.
 
 The attacks need no credential, only UDP to the participants' ports: `departure` sends the
 participant departure (an SPDP DATA whose status info says disposed and unregistered) of the
-participant named NAME, as if from it, to every port; `fragment` sends a DATA_FRAG to the
-discovery readers that claims a 32 MB sample and carries 64 bytes; `sequence` resends the
+participant named NAME, as if from it, to every port; `fragment` sends, in turn, a DATA_FRAG
+to the discovery readers that claims a 32 MB sample and carries 64 bytes, and one whose
+inline QoS offset lies inside its fixed fields; `sequence` resends the
 captured samples of NAME's own writers, as if from it, numbered 2^40, and their HEARTBEATs
 saying the first sample is 2^40, to every port (a best-effort reader ignores every sample
 numbered below the last it delivered, a reliable one every sample below a HEARTBEAT's first).
@@ -215,22 +216,33 @@ def forged_departure(prefix):
     ts = bytes([0x09, 0x01]) + struct.pack("<H", 8) + struct.pack("<iI", int(time.time()), 0)
     qos = (struct.pack("<HH", 0x70, 16) + prefix + b"\x00\x00\x01\xc1" +
            struct.pack("<HH", 0x71, 4) + b"\x00\x00\x00\x03" + struct.pack("<HH", 1, 0))
-    body = struct.pack("<HH", 0, 16) + b"\x00\x01\x00\xc7" + SPDP_WRITER + struct.pack("<iI", 0, 99) + qos
+    # the serialized key: PL_CDR_LE, PID_PARTICIPANT_GUID, the sentinel (Fast DDS refuses
+    # a key flag without one)
+    key = b"\x00\x03\x00\x00" + struct.pack("<HH", 0x50, 16) + prefix + b"\x00\x00\x01\xc1" + b"\x01\x00\x00\x00"
+    body = (struct.pack("<HH", 0, 16) + b"\x00\x01\x00\xc7" + SPDP_WRITER + struct.pack("<iI", 0, 99) + qos +
+            key)
     return head + ts + bytes([0x15, 0x01 | 0x02 | 0x08]) + struct.pack("<H", len(body)) + body
 
 
-def huge_fragment(prefix):
-    """A DATA_FRAG to the discovery readers claiming a 32 MB sample, carrying 64 bytes."""
+def malformed_fragments(prefix):
+    """Two DATA_FRAGs: one to the discovery readers claiming a 32 MB sample and carrying
+    64 bytes; one to any reader with an inline QoS (a sentinel) and octetsToInlineQos 0,
+    which Fast DDS 2.9.1 sizes 28 bytes past the datagram and then frees a pointer into its
+    receive buffer."""
     head = b"RTPS" + bytes([2, 3, 1, 15]) + prefix
     body = (struct.pack("<HH", 0, 28) + b"\x00\x01\x00\xc7" + SPDP_WRITER + struct.pack("<iI", 0, 7) +
             struct.pack("<IHHI", 1, 1, 64, 32 << 20) + b"\x41" * 64)
-    return head + bytes([0x16, 0x01]) + struct.pack("<H", len(body)) + body
+    huge = head + bytes([0x16, 0x01]) + struct.pack("<H", len(body)) + body
+    body = (struct.pack("<HH", 0, 0) + b"\x00\x00\x00\x00" + b"\x00\x00\x01\x03" + struct.pack("<iI", 0, 1) +
+            struct.pack("<IHHI", 1, 1, 4, 4) + b"\x01\x00\x00\x00" + b"\xde\xad\xbe\xef")
+    bad_free = head + bytes([0x16, 0x01 | 0x02]) + struct.pack("<H", len(body)) + body
+    return [huge, bad_free]
 
 
 def renumbered(captured, prefix):
     """The captured datagrams from `prefix` that carry samples of its user writers (entity
     kind 0x02 or 0x03), every DATA renumbered 2^40, and a HEARTBEAT of each such writer."""
-    out = []
+    samples = []
     for _, p in captured:
         if bytes(p[8:20]) != prefix:
             continue
@@ -241,9 +253,10 @@ def renumbered(captured, prefix):
                 msg[pos + 4 + 12:pos + 4 + 20] = struct.pack(le + "iI", 1 << 8, 0)
                 hit = True
         if hit:
-            out.append(bytes(msg))
-    # A HEARTBEAT of each of those writers to every reader saying its first sample is 2^40:
-    # a reliable reader takes every sample below as lost.
+            samples.append(bytes(msg))
+    # First, a HEARTBEAT of each of those writers to every reader saying its first sample
+    # is 2^40: a reliable reader takes every sample below as lost.
+    out = []
     writers = sorted({bytes(p[pos + 12:pos + 16]) for _, p in captured if bytes(p[8:20]) == prefix
                       for pos, sid, _, length in submessages(bytearray(p))
                       if sid == 0x15 and length >= 20 and p[pos + 15] in (0x02, 0x03)})
@@ -251,7 +264,7 @@ def renumbered(captured, prefix):
         body = b"\x00\x00\x00\x00" + writer + struct.pack("<iIiII", 1 << 8, 0, 1 << 8, 0, 0x40000000 + k)
         out.append(b"RTPS" + bytes([2, 3, 1, 15]) + prefix + bytes([0x07, 0x01]) +
                    struct.pack("<H", len(body)) + body)
-    return out
+    return out + samples
 
 
 def main():
@@ -282,7 +295,7 @@ def main():
         if not attack:
             sys.exit(f"wire_fuzz: no sample of {a.name}'s writers in {a.pcap}")
     elif a.attack == "fragment":
-        attack = [huge_fragment(rng.randbytes(12))]
+        attack = malformed_fragments(rng.randbytes(12))
     for i in range(a.count):
         port, seed = rng.choice(captured)
         if port is None:

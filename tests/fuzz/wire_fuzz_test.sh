@@ -4,7 +4,8 @@
 # while datagrams made from its own captured traffic are sent at its participants' ports:
 #   fuzz       COUNT of them mutated in every way the fuzzer knows
 #   departure  COUNT forged departures of the tracker, as if from it
-#   fragment   COUNT fragments claiming a 32 MB sample and carrying 64 bytes
+#   fragment   COUNT malformed fragments: claiming a 32 MB sample and carrying 64 bytes,
+#              and with the inline QoS offset inside the fixed fields
 #   sequence   COUNT samples of the tracker's own writers, as if from it, numbered 2^40
 # Every process must keep running and matched (the launcher exits 0: nothing died, the
 # hover check passed, nothing silent at the end; the tracker's commands kept reaching
