@@ -5,6 +5,7 @@
     wire_fuzz.py PCAP COUNT --attack departure --name NAME   forged departures of NAME
     wire_fuzz.py PCAP COUNT --attack fragment                malformed fragments
     wire_fuzz.py PCAP COUNT --attack sequence --name NAME    NAME's samples numbered 2^40
+    wire_fuzz.py PCAP COUNT --attack rewrite --name NAME     NAME's announcement, lease 0
 
 PCAP holds traffic captured from the stack (tcpdump -i any -w PCAP udp). Every UDP payload
 that is an RTPS message becomes a seed; COUNT datagrams are made from the seeds by the
@@ -25,7 +26,9 @@ to the discovery readers that claims a 32 MB sample and carries 64 bytes, and on
 inline QoS offset lies inside its fixed fields; `sequence` resends the
 captured samples of NAME's own writers, as if from it, numbered 2^40, and their HEARTBEATs
 saying the first sample is 2^40, to every port (a best-effort reader ignores every sample
-numbered below the last it delivered, a reliable one every sample below a HEARTBEAT's first).
+numbered below the last it delivered, a reliable one every sample below a HEARTBEAT's first);
+`rewrite` sends NAME's own announcement with its lease set to 0, as its next one and under
+a stranger's prefix, to every port.
 """
 
 import argparse
@@ -267,6 +270,42 @@ def renumbered(captured, prefix):
     return out + samples
 
 
+def rewritten_announcements(captured, prefix, rng):
+    """NAME's own announcement with its lease set to 0, renumbered 2, under its prefix; and
+    the same under a random prefix, numbered 1 (Fast DDS takes either as NAME's update and
+    drops NAME at once)."""
+    for _, p in captured:
+        if bytes(p[8:20]) != prefix:
+            continue
+        msg = bytearray(p)
+        for pos, sid, flags, length in submessages(msg):
+            if sid != 0x15 or length < 24 or msg[pos + 12:pos + 16] != SPDP_WRITER or not flags & 0x04:
+                continue
+            le = "<" if flags & 1 else ">"
+            body = pos + 4
+            q = body + 4 + struct.unpack(le + "H", msg[body + 2:body + 4])[0]
+            if flags & 0x02:  # skip the inline QoS
+                while q + 4 <= len(msg):
+                    pid, plen = struct.unpack(le + "HH", msg[q:q + 4])
+                    q += 4 + plen
+                    if pid == 1:
+                        break
+            q += 4  # the payload's encapsulation (PL_CDR_LE)
+            while q + 4 <= len(msg):
+                pid, plen = struct.unpack("<HH", msg[q:q + 4])
+                if pid == 1:
+                    break
+                if pid == 0x0002 and plen == 8:  # PID_PARTICIPANT_LEASE_DURATION
+                    msg[q + 4:q + 12] = bytes(8)
+                    own = bytearray(msg)
+                    own[body + 12:body + 20] = struct.pack(le + "iI", 0, 2)
+                    other = bytearray(msg)
+                    other[8:20] = rng.randbytes(12)
+                    return [bytes(own), bytes(other)]
+                q += 4 + ((plen + 3) & ~3)
+    return []
+
+
 def main():
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("pcap")
@@ -274,8 +313,8 @@ def main():
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--stats", default="")
-    ap.add_argument("--attack", choices=["departure", "fragment", "sequence"])
-    ap.add_argument("--name", default="tracker", help="--attack departure or sequence: whose")
+    ap.add_argument("--attack", choices=["departure", "fragment", "sequence", "rewrite"])
+    ap.add_argument("--name", default="tracker", help="--attack departure, sequence or rewrite: whose")
     a = ap.parse_args()
     captured = [(port, p) for port, p in read_pcap(a.pcap) if p[:4] == b"RTPS" and len(p) >= 20]
     ports = sorted({port for port, _ in captured if port is not None})
@@ -286,12 +325,14 @@ def main():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sent, errors, start = 0, 0, time.monotonic()
     attack = None
-    if a.attack in ("departure", "sequence"):
+    if a.attack in ("departure", "sequence", "rewrite"):
         names = participant_names(captured)
         victim = [prefix for prefix, name in names.items() if name == a.name]
         if not victim:
             sys.exit(f"wire_fuzz: no participant named {a.name} in {a.pcap} (seen: {sorted(names.values())})")
-        attack = [forged_departure(victim[0])] if a.attack == "departure" else renumbered(captured, victim[0])
+        attack = {"departure": lambda: [forged_departure(victim[0])],
+                  "sequence": lambda: renumbered(captured, victim[0]),
+                  "rewrite": lambda: rewritten_announcements(captured, victim[0], rng)}[a.attack]()
         if not attack:
             sys.exit(f"wire_fuzz: no sample of {a.name}'s writers in {a.pcap}")
     elif a.attack == "fragment":

@@ -7,6 +7,8 @@
 #   fragment   COUNT malformed fragments: claiming a 32 MB sample and carrying 64 bytes,
 #              and with the inline QoS offset inside the fixed fields
 #   sequence   COUNT samples of the tracker's own writers, as if from it, numbered 2^40
+#   rewrite    COUNT announcements of the tracker with a lease of 0, as if from it and from
+#              a stranger
 # Every process must keep running and matched (the launcher exits 0: nothing died, the
 # hover check passed, nothing silent at the end; the tracker's commands kept reaching
 # io_bridge), and the RTPS guards must have dropped what they are for.
@@ -19,6 +21,7 @@ case "$mode" in
   departure) attack=(--attack departure --name tracker) ;;
   fragment) attack=(--attack fragment) ;;
   sequence) attack=(--attack sequence --name tracker) ;;
+  rewrite) attack=(--attack rewrite --name tracker) ;;
   *) echo "unknown mode $mode"; exit 2 ;;
 esac
 here="$(cd "$(dirname "$0")" && pwd)"
@@ -71,7 +74,7 @@ try:
 except (OSError, KeyError, ValueError):
     ok = False
 print(f"longest command gap at io_bridge {gap:.1f} ms")
-if mode in ("departure", "sequence") and not gap < 100.0:
+if mode in ("departure", "sequence", "rewrite") and not gap < 100.0:
     print("FAIL: the tracker's commands stopped reaching io_bridge"); ok = False
 if mode == "departure" and departures < fuzz["sent"] // 2:
     print("FAIL: the forged departures were not dropped"); ok = False
@@ -80,6 +83,8 @@ if mode == "fragment" and malformed < fuzz["sent"] // 2:
 # io_bridge and the launcher's monitor read the tracker's writers: two participants of four
 if mode == "sequence" and jumps < fuzz["sent"] // 4:
     print("FAIL: the sequence jumps were not dropped"); ok = False
+if mode == "rewrite" and malformed + rewrites < fuzz["sent"] // 2:
+    print("FAIL: the rewritten announcements were not dropped"); ok = False
 print(f"{fuzz['sent']} mutated datagrams sent; launcher exit {rc}; the guards dropped {departures} "
       f"forged departures, {malformed} malformed datagrams, {jumps} sequence jumps and {rewrites} "
       f"rewritten announcements ({', '.join(f'{n} {d}+{m}+{j}+{r}' for n, d, m, j, r in drops)})")

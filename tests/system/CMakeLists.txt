@@ -90,8 +90,8 @@ set_tests_properties(system_security_refusals system_security_intruders system_s
 
 # Attacks on the wire without credentials (tests/fuzz/wire_fuzz_test.sh), while the hover
 # demo flies: 10^5 mutated datagrams of its own traffic (label fuzz), forged departures of
-# the tracker, fragments claiming 32 MB and the tracker's samples renumbered 2^40 (label
-# system). Need root for the capture (else
+# the tracker, malformed fragments, the tracker's samples renumbered 2^40 and its
+# announcement rewritten with a lease of 0 (label system). Need root for the capture (else
 # skipped, 77).
 set(wire_script ${PROJECT_SOURCE_DIR}/tests/fuzz/wire_fuzz_test.sh)
 add_test(NAME wire_fuzz COMMAND ${wire_script} $<TARGET_FILE_DIR:harrier_launch> ${PROJECT_SOURCE_DIR}
@@ -102,6 +102,9 @@ add_test(NAME system_wire_fragment COMMAND ${wire_script} $<TARGET_FILE_DIR:harr
                                            ${PROJECT_SOURCE_DIR} ${out_dir} fragment 100 20)
 add_test(NAME system_wire_sequence COMMAND ${wire_script} $<TARGET_FILE_DIR:harrier_launch>
                                            ${PROJECT_SOURCE_DIR} ${out_dir} sequence 400 40)
+add_test(NAME system_wire_rewrite COMMAND ${wire_script} $<TARGET_FILE_DIR:harrier_launch>
+                                          ${PROJECT_SOURCE_DIR} ${out_dir} rewrite 200 20)
 set_tests_properties(wire_fuzz PROPERTIES LABELS fuzz TIMEOUT 240 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
-set_tests_properties(system_wire_departure system_wire_fragment system_wire_sequence PROPERTIES LABELS system
+set_tests_properties(system_wire_departure system_wire_fragment system_wire_sequence
+                     system_wire_rewrite PROPERTIES LABELS system
                      TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
