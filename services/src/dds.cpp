@@ -96,8 +96,13 @@ class GuardTransport : public frtps::ChainingTransport {
   }
 
  private:
+  // From a configured server's address, or from loopback when servers are configured: a
+  // server on this host sends to its local clients from 127.0.0.1, and a loopback source
+  // is this host's anyway (servers run without DDS Security, docs/security.md, "Limits").
   bool FromServer(const eprosima::fastrtps::rtps::Locator_t& remote) const {
-    for (const auto& address : descriptor_.state->server_addresses) {
+    const auto& servers = descriptor_.state->server_addresses;
+    if (!servers.empty() && remote.address[12] == 127) return true;
+    for (const auto& address : servers) {
       if (std::equal(address.begin(), address.end(), remote.address)) return true;
     }
     return false;

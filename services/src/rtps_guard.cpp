@@ -77,14 +77,18 @@ struct Walk {
   bool secure;
   bool wrapped;  // between SEC_PREFIX and SEC_POSTFIX: protected, Fast DDS checks it
   DatagramFacts* facts;
+  int64_t gap_span;  // numbers the datagram's GAPs declare irrelevant so far
 };
 
-void Claim(const Walk& w, const uint8_t* writer_id, int64_t sequence) {
+// A claim of the sender's endpoint `entity_id` (a writer's sequence number, or a count).
+void Claim(const Walk& w, const uint8_t* entity_id, int64_t value,
+           SequenceClaim::Kind kind = SequenceClaim::Kind::kSequence) {
   if (w.facts == nullptr) return;
   SequenceClaim c;
   std::copy(w.source, w.source + 12, c.writer.begin());
-  std::copy(writer_id, writer_id + 4, c.writer.begin() + 12);
-  c.sequence = sequence;
+  std::copy(entity_id, entity_id + 4, c.writer.begin() + 12);
+  c.sequence = value;
+  c.kind = kind;
   w.facts->claims.push_back(c);
 }
 
@@ -123,7 +127,9 @@ std::size_t InlineQosAt(const uint8_t* d, std::size_t body, bool le, std::size_t
 // and samples in the clear only from SPDP and the authentication handshake.
 bool ClearOnSecure(const uint8_t* writer_id, bool sample) {
   if (sample) return Is(writer_id, kSpdpWriter) || Is(writer_id, kStatelessWriter);
-  return (writer_id[3] & 0xc0) == 0xc0;  // a builtin entity kind
+  // a builtin entity kind, but not a secure builtin endpoint's (ff.xx.xx.xx: discovery,
+  // liveliness and key exchange, always protected)
+  return (writer_id[3] & 0xc0) == 0xc0 && writer_id[0] != 0xff;
 }
 
 // DATA: extraFlags (2), octetsToInlineQos (2), readerId (4), writerId (4), writerSN (8),
@@ -241,7 +247,7 @@ bool NumberSetFits(const uint8_t* d, std::size_t p, std::size_t end, bool le, st
 }
 
 // HEARTBEAT, HEARTBEAT_FRAG, GAP, ACKNACK and NACK_FRAG: readerId, writerId, then their own.
-Finding CheckControl(const Walk& w, uint8_t id, std::size_t body, std::size_t end, uint8_t flags) {
+Finding CheckControl(Walk& w, uint8_t id, std::size_t body, std::size_t end, uint8_t flags) {
   const uint8_t* d = w.d;
   const bool le = (flags & kFlagLittleEndian) != 0;
   if (end - body < 8) return Malformed("a submessage shorter than its entity ids");
@@ -256,6 +262,8 @@ Finding CheckControl(const Walk& w, uint8_t id, std::size_t body, std::size_t en
       const int64_t last = ReadSequence(d + body + 16, le);
       if (!InRange(first) || !InRange(last, 0)) return Malformed("HEARTBEAT sequence number out of range");
       Claim(w, writer, std::max(first, last));
+      // A reader ignores every HEARTBEAT whose count is not above the last it took.
+      Claim(w, writer, Read32(d + body + 24, le), SequenceClaim::Kind::kHeartbeatCount);
       return {};
     }
     case kHeartbeatFrag: {  // writerSN, lastFragmentNum, count
@@ -263,6 +271,7 @@ Finding CheckControl(const Walk& w, uint8_t id, std::size_t body, std::size_t en
       const int64_t sequence = ReadSequence(d + body + 8, le);
       if (!InRange(sequence)) return Malformed("HEARTBEAT_FRAG sequence number out of range");
       Claim(w, writer, sequence);
+      Claim(w, writer, Read32(d + body + 20, le), SequenceClaim::Kind::kHeartbeatFragCount);
       return {};
     }
     case kGap: {  // gapStart, gapList
@@ -271,7 +280,9 @@ Finding CheckControl(const Walk& w, uint8_t id, std::size_t body, std::size_t en
       const int64_t base = ReadSequence(d + body + 16, le);
       if (!InRange(start) || !InRange(base)) return Malformed("GAP sequence number out of range");
       // Fast DDS marks every number from gapStart to the bitmap's base one by one.
-      if (base - start > kMaxGapRange) return Malformed("GAP over more numbers than a reader can miss");
+      // So does a datagram of many GAPs, one after the other.
+      w.gap_span += std::max<int64_t>(0, base - start);
+      if (w.gap_span > kMaxGapRange) return Malformed("GAPs over more numbers than a reader can miss");
       const uint32_t bits = Read32(d + body + 24, le);
       int64_t highest = base - 1;
       for (uint32_t i = 0; i < bits; ++i) {
@@ -280,21 +291,30 @@ Finding CheckControl(const Walk& w, uint8_t id, std::size_t body, std::size_t en
       Claim(w, writer, highest);
       return {};
     }
-    case kAckNack:  // readerSNState, count
+    case kAckNack: {  // readerSNState, count
       if (!NumberSetFits(d, body + 8, end, le, 8)) return Malformed("ACKNACK bitmap malformed");
       // base 0: a reader that has nothing yet
       if (!InRange(ReadSequence(d + body + 8, le), 0)) return Malformed("ACKNACK sequence number out of range");
+      const std::size_t count_at = body + 8 + 12 + 4 * ((Read32(d + body + 16, le) + 31) / 32);
+      if (end - count_at < 4) return Malformed("ACKNACK without its count");
+      // A writer ignores every ACKNACK of that reader whose count is not above the last.
+      Claim(w, d + body, Read32(d + count_at, le), SequenceClaim::Kind::kAckNackCount);
       return {};
-    case kNackFrag:  // writerSN, fragmentNumberState, count
+    }
+    case kNackFrag: {  // writerSN, fragmentNumberState, count
       if (!NumberSetFits(d, body + 16, end, le, 4)) return Malformed("NACK_FRAG bitmap malformed");
       if (!InRange(ReadSequence(d + body + 8, le))) return Malformed("NACK_FRAG sequence number out of range");
+      const std::size_t count_at = body + 16 + 8 + 4 * ((Read32(d + body + 20, le) + 31) / 32);
+      if (end - count_at < 4) return Malformed("NACK_FRAG without its count");
+      Claim(w, d + body, Read32(d + count_at, le), SequenceClaim::Kind::kNackFragCount);
       return {};
+    }
     default:
       return {};
   }
 }
 
-Finding CheckSubmessage(const Walk& w, uint8_t id, uint8_t flags, std::size_t body, std::size_t end) {
+Finding CheckSubmessage(Walk& w, uint8_t id, uint8_t flags, std::size_t body, std::size_t end) {
   switch (id) {
     case kData:
       return CheckData(w, body, end, flags);
@@ -346,7 +366,7 @@ DatagramVerdict ClassifyDatagram(const uint8_t* d, std::size_t n, const char** w
   if (d == nullptr || n < kHeaderSize || std::memcmp(d, "RTPS", 4) != 0) {
     return verdict(DatagramVerdict::kNotRtps, "not an RTPS message");
   }
-  Walk w{d, n, d + 8, secure, false, facts};
+  Walk w{d, n, d + 8, secure, false, facts, 0};
   Finding outcome;  // the first departure or relay found
   std::size_t pos = kHeaderSize;
   while (pos < n) {

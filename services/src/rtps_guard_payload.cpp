@@ -1,6 +1,7 @@
 #include "rtps_guard_payload.hpp"
 
 #include <algorithm>
+#include <cstring>
 
 namespace harrier::services::guard_detail {
 namespace {
@@ -10,6 +11,7 @@ constexpr uint16_t kPidSentinel = 0x0001;
 constexpr uint16_t kPidTopicName = 0x0005;
 constexpr uint16_t kPidTypeName = 0x0007;
 constexpr uint16_t kPidPartition = 0x0029;
+constexpr uint16_t kPidKeyHash = 0x0070;
 constexpr uint16_t kPidUserData = 0x002c;
 constexpr uint16_t kPidGroupData = 0x002d;
 constexpr uint16_t kPidTopicData = 0x002e;
@@ -162,8 +164,13 @@ const char* CheckParameterList(const uint8_t* p, std::size_t n, const uint8_t** 
     if (!ParameterFits(p, q + 4, length, le, pid)) {
       return "a discovery parameter whose contents do not fit it";
     }
-    if (pid == kPidParticipantGuid && guid != nullptr) {
+    // Fast DDS takes the participant from PID_PARTICIPANT_GUID and from PID_KEY_HASH, the
+    // last one read winning (ParticipantProxyData::readFromCDRMessage): all must agree.
+    if ((pid == kPidParticipantGuid || pid == kPidKeyHash) && guid != nullptr) {
       if (length < 16) return "a participant GUID shorter than 16 bytes";
+      if (*guid != nullptr && std::memcmp(*guid, p + q + 4, 12) != 0) {
+        return "an announcement naming two participants";
+      }
       *guid = p + q + 4;
     }
     q += (4 + static_cast<std::size_t>(length) + 3) & ~std::size_t{3};

@@ -28,13 +28,22 @@ bool MakeRoom(Map* records, std::size_t capacity, Time now, Duration forget) {
 
 }  // namespace
 
-std::size_t SequenceWindow::Hash::operator()(const Guid& guid) const { return Fnv(guid); }
+std::size_t SequenceWindow::Hash::operator()(const Key& key) const { return Fnv(key); }
+
+namespace {
+SequenceWindow::Key KeyOf(const SequenceClaim& c) {
+  SequenceWindow::Key key{};
+  std::copy(c.writer.begin(), c.writer.end(), key.begin());
+  key[16] = static_cast<uint8_t>(c.kind);
+  return key;
+}
+}  // namespace
 
 bool SequenceWindow::Admit(const std::vector<SequenceClaim>& claims, Clock::time_point now) {
   if (claims.empty()) return true;
   std::lock_guard<std::mutex> lock(mutex_);
   for (const SequenceClaim& c : claims) {
-    const auto it = records_.find(c.writer);
+    const auto it = records_.find(KeyOf(c));
     if (it == records_.end()) continue;
     const double age_s = std::max(0.0, std::chrono::duration<double>(now - it->second.seen).count());
     // In double: an age of years must not overflow the bound.
@@ -42,10 +51,11 @@ bool SequenceWindow::Admit(const std::vector<SequenceClaim>& claims, Clock::time
     if (static_cast<double>(c.sequence) > bound) return false;
   }
   for (const SequenceClaim& c : claims) {
-    auto it = records_.find(c.writer);
+    const Key key = KeyOf(c);
+    auto it = records_.find(key);
     if (it == records_.end()) {
       if (!MakeRoom(&records_, kMaxWriters, now, kForget)) continue;
-      it = records_.emplace(c.writer, Record{c.sequence, now}).first;
+      it = records_.emplace(key, Record{c.sequence, now}).first;
     }
     it->second.highest = std::max(it->second.highest, c.sequence);
     it->second.seen = now;

@@ -315,10 +315,13 @@ std::vector<SequenceClaim> Claims(const std::vector<uint8_t>& m) {
 
 TEST(RtpsGuardTest, SamplesHeartbeatsAndGapsClaimTheirWritersSequenceNumbers) {
   const auto claims = Claims(Message({kInfoTs, DataNumbered(41), Heartbeat(3, 1L << 40)}));
-  ASSERT_EQ(claims.size(), 2u);
+  ASSERT_EQ(claims.size(), 3u);
   EXPECT_EQ(claims[0].sequence, 41);
   EXPECT_EQ(claims[1].sequence, 1L << 40);
   EXPECT_EQ(claims[0].writer, claims[1].writer);
+  // and the HEARTBEAT's count, which a reader takes only when above the last
+  EXPECT_EQ(claims[2].kind, SequenceClaim::Kind::kHeartbeatCount);
+  EXPECT_EQ(claims[2].sequence, 7);
   EXPECT_EQ(claims[0].writer[0], 0xa0);  // the header's prefix
   EXPECT_EQ(claims[0].writer[15], 0x03);  // the writer's entity id
   // A HEARTBEAT whose first is beyond its last claims the first
@@ -491,6 +494,58 @@ TEST(RtpsGuardTest, OnASecureParticipantOnlyBuiltinEndpointsSpeakInTheClear) {
   const std::vector<uint8_t> postfix = {0x32, 0x01, 4, 0, 1, 2, 3, 4};
   const auto m = Message({prefix, Heartbeat(1, 2), postfix});
   EXPECT_EQ(ClassifyDatagram(m.data(), m.size(), nullptr, nullptr, true), DatagramVerdict::kPass);
+}
+
+TEST(RtpsGuardTest, ACountFarAheadIsAJumpAndGapsAreBoundedPerDatagram) {
+  SequenceWindow window;
+  const auto t0 = SequenceWindow::Clock::time_point{} + std::chrono::hours(1);
+  auto hb = Heartbeat(1, 10);
+  EXPECT_TRUE(window.Admit(Claims(Message({hb})), t0));
+  // count 0xffffffff: the reader would ignore every real HEARTBEAT of that writer after it
+  hb[4 + 24] = 0xff;
+  hb[4 + 25] = 0xff;
+  hb[4 + 26] = 0xff;
+  hb[4 + 27] = 0xff;
+  EXPECT_FALSE(window.Admit(Claims(Message({hb})), t0 + std::chrono::milliseconds(100)));
+  // Many GAPs in one datagram: their spans add up
+  std::vector<std::vector<uint8_t>> gaps;
+  for (int i = 0; i < 3; ++i) gaps.push_back(Gap(1, 1 + kMaxGapRange / 2));
+  const auto m = Message(gaps);
+  const char* why = nullptr;
+  EXPECT_EQ(ClassifyDatagram(m.data(), m.size(), &why), DatagramVerdict::kMalformed);
+  EXPECT_STREQ(why, "GAPs over more numbers than a reader can miss");
+}
+
+TEST(RtpsGuardTest, AnAnnouncementsKeyHashNamesItsSenderToo) {
+  // PID_PARTICIPANT_GUID says the sender, PID_KEY_HASH (read last) a live peer
+  std::vector<uint8_t> key = {0x70, 0x00, 16, 0};
+  for (int i = 0; i < 12; ++i) key.push_back(static_cast<uint8_t>(0x11 * (i + 1)));
+  key.insert(key.end(), {0, 0, 1, 0xc1});
+  std::vector<uint8_t> body;
+  Put16(&body, 0);
+  Put16(&body, 16);
+  body.insert(body.end(), {0x00, 0x01, 0x00, 0xc7, 0x00, 0x01, 0x00, 0xc2, 0, 0, 0, 0, 1, 0, 0, 0});
+  const auto a = Announcement(kDefaultPrefix, key);
+  body.insert(body.end(), a.begin(), a.end());
+  std::vector<uint8_t> sub = {0x15, 0x05};
+  Put16(&sub, static_cast<uint16_t>(body.size()));
+  sub.insert(sub.end(), body.begin(), body.end());
+  const auto m = Message({sub});
+  const char* why = nullptr;
+  EXPECT_EQ(ClassifyDatagram(m.data(), m.size(), &why), DatagramVerdict::kMalformed);
+  EXPECT_STREQ(why, "an announcement naming two participants");
+}
+
+TEST(RtpsGuardTest, OnASecureParticipantSecureBuiltinEndpointsNeverSpeakInTheClear) {
+  // a HEARTBEAT of the secure SEDP writer ff.00.03.c2 in the clear
+  auto hb = Heartbeat(1L << 40, 1L << 40);
+  hb[8] = 0xff;
+  hb[9] = 0x00;
+  hb[10] = 0x03;
+  hb[11] = 0xc2;
+  const auto m = Message({hb});
+  EXPECT_EQ(ClassifyDatagram(m.data(), m.size(), nullptr, nullptr, true), DatagramVerdict::kMalformed);
+  EXPECT_EQ(ClassifyDatagram(m.data(), m.size(), nullptr, nullptr, false), DatagramVerdict::kPass);
 }
 
 TEST(RtpsGuardTest, AWritersSequenceNumberMayNotRunAheadOfItsRate) {

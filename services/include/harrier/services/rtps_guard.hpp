@@ -88,8 +88,13 @@ using Guid = std::array<uint8_t, 16>;
 /// HEARTBEAT_FRAG), the larger of a HEARTBEAT's first and last, the last a GAP declares
 /// irrelevant.
 struct SequenceClaim {
-  Guid writer{};  // GUID prefix and entity id
+  // What is claimed: a sequence number, or the count of the endpoint's HEARTBEATs,
+  // HEARTBEAT_FRAGs (a writer's), ACKNACKs or NACK_FRAGs (a reader's), which a peer takes
+  // only when above the last it took.
+  enum class Kind : uint8_t { kSequence, kHeartbeatCount, kHeartbeatFragCount, kAckNackCount, kNackFragCount };
+  Guid writer{};  // GUID prefix and entity id (of the writer, or the reader for its counts)
   int64_t sequence = 0;
+  Kind kind = Kind::kSequence;
 };
 
 /// An SPDP announcement: the participant it announces (its sender, else it is not passed)
@@ -130,16 +135,18 @@ class SequenceWindow {
   bool Admit(const std::vector<SequenceClaim>& claims, Clock::time_point now);
   std::size_t writers() const;
 
+  using Key = std::array<uint8_t, 17>;  // the GUID and the claim's kind
+
  private:
   struct Record {
     int64_t highest = 0;
     Clock::time_point seen;
   };
   struct Hash {
-    std::size_t operator()(const Guid& guid) const;
+    std::size_t operator()(const Key& key) const;
   };
   mutable std::mutex mutex_;
-  std::unordered_map<Guid, Record, Hash> records_;
+  std::unordered_map<Key, Record, Hash> records_;
 };
 
 /// Per participant, the digest of the first announcement let through. Thread-safe.
