@@ -21,15 +21,17 @@
 // one announcement with a live peer's GUID and a lease of 0 dropped the peer. So an
 // announcement of another participant than its sender, and one that differs from the
 // first a participant made (a participant announces the same bytes all its life), are
-// dropped. Discovery servers relay their clients' announcements and departures: those
-// pass only from the address of a server the participant is configured with (the
-// server's GUID prefix, 44.53.<id>.5f.45.50.52.4f.53.49.4d.41, is anyone's to write).
+// dropped; the announced participant is read from its GUID and its key hash, as Fast DDS
+// reads it. Discovery servers relay their clients' announcements and departures: those
+// pass only from the address of a server the participant is configured with, or from
+// loopback when it has servers (the server's GUID prefix,
+// 44.53.<id>.5f.45.50.52.4f.53.49.4d.41, is anyone's to write).
 //
 // Malformed datagrams. A submessage longer than the datagram; an inline QoS running past
 // its submessage or before the fixed fields end; a sequence or fragment number set wider
 // than 256 bits; a sequence number below 1 or at 2^48 and above (no writer gets there; a
-// HEARTBEAT's last of 2^63-1 trips an assertion); a GAP over more than kMaxGapRange
-// numbers (Fast DDS walks every one under the reader's lock); a DATA_FRAG whose fragments
+// HEARTBEAT's last of 2^63-1 trips an assertion); GAPs over more than kMaxGapRange
+// numbers in one datagram (Fast DDS walks every one under the reader's lock); a DATA_FRAG whose fragments
 // are not backed by the datagram or do not fit its sample, or of a sample over
 // kMaxSampleBytes (one claiming 32 MB killed io_bridge, CVE-2026-22590's class), or of a
 // discovery or handshake sample (never fragmented, and its contents must be checked); a
@@ -37,12 +39,13 @@
 // a discovery payload whose strings, sequences, counts or tokens do not fit their
 // parameter (Fast DDS's readers resize to a claimed length before checking it); and, on a
 // secure participant, a submessage in the clear for an endpoint that the governance
-// protects (only SPDP, the authentication handshake and the unused plain builtin
-// endpoints are in the clear).
+// protects, or of a secure builtin endpoint (only SPDP, the authentication handshake and
+// the unused plain builtin endpoints are in the clear).
 //
 // Sequence jumps. A DATA, DATA_FRAG, HEARTBEAT, HEARTBEAT_FRAG or GAP of a writer whose
-// number is more than SequenceWindow's slack plus its top rate times the time since that
-// writer's last datagram above the highest it let through. Fast DDS takes the sender's
+// number (or a HEARTBEAT's, HEARTBEAT_FRAG's, ACKNACK's or NACK_FRAG's count, which peers
+// take only when above the last) is more than SequenceWindow's slack plus its top rate
+// times the time since that endpoint's last datagram above the highest it let through. Fast DDS takes the sender's
 // word: a best-effort reader ignores every sample at or below the last it delivered, a
 // reliable one every sample below a HEARTBEAT's first, so one datagram under a live
 // writer's GUID numbered 2^40 silenced that writer at the reader for good. A real writer
