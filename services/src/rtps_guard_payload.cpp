@@ -178,12 +178,6 @@ const char* CheckParameterList(const uint8_t* p, std::size_t n, const uint8_t** 
   }
 }
 
-uint64_t Digest(const uint8_t* p, std::size_t n) {
-  uint64_t h = 1469598103934665603ull;  // FNV-1a
-  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
-  return h;
-}
-
 }  // namespace
 
 const char* CheckAnnouncement(const uint8_t* payload, std::size_t size, Announcement* a) {
@@ -191,7 +185,7 @@ const char* CheckAnnouncement(const uint8_t* payload, std::size_t size, Announce
   if (const char* why = CheckParameterList(payload, size, &guid)) return why;
   if (guid == nullptr) return "an announcement without a participant GUID";
   std::copy(guid, guid + 12, a->participant.begin());
-  a->digest = Digest(payload, size);
+  a->digest = Fnv1a(payload, size);
   return nullptr;
 }
 

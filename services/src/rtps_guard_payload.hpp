@@ -21,6 +21,14 @@ inline uint32_t Read32(const uint8_t* p, bool le) {
                   static_cast<uint32_t>(p[1]) << 16 | static_cast<uint32_t>(p[0]) << 24;
 }
 
+/// FNV-1a, 64 bits: the guard's digests and hash keys (no cryptographic use: an attacker
+/// who can forge bytes can send the real ones).
+inline uint64_t Fnv1a(const uint8_t* p, std::size_t n) {
+  uint64_t h = 1469598103934665603ull;
+  for (std::size_t i = 0; i < n; ++i) h = (h ^ p[i]) * 1099511628211ull;
+  return h;
+}
+
 /// An SPDP announcement's payload (PL_CDR: ParticipantProxyData): nullptr when it is
 /// sound, and then *a says whom it announces and its digest; else what is wrong.
 const char* CheckAnnouncement(const uint8_t* payload, std::size_t size, Announcement* a);

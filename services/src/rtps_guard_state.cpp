@@ -4,15 +4,14 @@
 #include <iterator>
 
 #include "harrier/services/rtps_guard.hpp"
+#include "rtps_guard_payload.hpp"
 
 namespace harrier::services {
 namespace {
 
 template <std::size_t N>
 std::size_t Fnv(const std::array<uint8_t, N>& bytes) {
-  uint64_t h = 1469598103934665603ull;  // FNV-1a
-  for (const uint8_t b : bytes) h = (h ^ b) * 1099511628211ull;
-  return static_cast<std::size_t>(h);
+  return static_cast<std::size_t>(guard_detail::Fnv1a(bytes.data(), N));
 }
 
 // Room for one more record: those unseen for `forget` go once the map is full; false
