@@ -313,10 +313,14 @@ def main():
     ap.add_argument("--rate", type=float, default=5000.0)
     ap.add_argument("--seed", type=int, default=1)
     ap.add_argument("--stats", default="")
+    ap.add_argument("--domain", type=int, help="only the traffic to this DDS domain's ports")
     ap.add_argument("--attack", choices=["departure", "fragment", "sequence", "rewrite"])
     ap.add_argument("--name", default="tracker", help="--attack departure, sequence or rewrite: whose")
     a = ap.parse_args()
     captured = [(port, p) for port, p in read_pcap(a.pcap) if p[:4] == b"RTPS" and len(p) >= 20]
+    if a.domain is not None:  # RTPS 9.6.1.1: a domain's ports are 7400 + 250 d and up
+        lo = 7400 + 250 * a.domain
+        captured = [(port, p) for port, p in captured if port is None or lo <= port < lo + 250]
     ports = sorted({port for port, _ in captured if port is not None})
     if not captured or not ports:
         sys.exit(f"wire_fuzz: no RTPS datagram to a unicast port in {a.pcap}")

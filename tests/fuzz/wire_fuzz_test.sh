@@ -48,7 +48,7 @@ tcpdump -i any -U -s 0 -w "$out/capture.pcap" udp > "$out/tcpdump.log" 2>&1 &
 dump=$!
 sleep 2
 kill -INT $dump; wait $dump 2> /dev/null
-python3 "$here/wire_fuzz.py" "$out/capture.pcap" "$count" --rate "$rate" --seed "$seed" --stats "$out/fuzz.json" \
+python3 "$here/wire_fuzz.py" "$out/capture.pcap" "$count" --rate "$rate" --seed "$seed" --domain "$domain" --stats "$out/fuzz.json" \
   "${attack[@]}" ||
   { kill -INT $launcher; wait $launcher; echo "FAIL: the fuzzer"; exit 1; }
 wait $launcher
