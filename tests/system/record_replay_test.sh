@@ -90,7 +90,11 @@ seq = json.load(open(sys.argv[1])); stats = json.load(open(sys.argv[2])); log = 
 ok = True
 streams = {(s["topic"], s["source"]): s for s in seq["streams"]}
 for s in seq["streams"]:
-    if s["missing"] or s["duplicates"] or s["undecodable"]:
+    # The standby's trajectory samples reach the recorder only while it owns the topic
+    # (EXCLUSIVE): before the primary's first and after the primary left, so its gaps are
+    # ownership, not loss.
+    standby = s["topic"] == "harrier/trajectory" and s["source"] != "planner_a"
+    if s["duplicates"] or s["undecodable"] or (s["missing"] and not standby):
         print("LOSS", s); ok = False
 # The publishers' own totals, logged at shutdown.
 est = int(re.search(r"\[estimator\] \[info\] stopping: .*; (\d+) estimates published", log).group(1))
