@@ -29,8 +29,9 @@
 // once on a new command (forward_flight_planner.hpp), on the same topic with the same
 // ownership; the keep-alive sends it for its whole replan period.
 //
-// Rejoin: after rejoin_after_silence_s without an estimate the node is torn down and built
-// again with a new DDS participant, keeping the mission and the customization in force. The others dropped the old one on lease expiry, and
+// Rejoin: after rejoin_after_silence_s without an estimate, or a stall of its own loop of
+// rejoin_after_stall_s, the node is torn down and built again with a new DDS participant,
+// keeping the mission and the customization in force. The others dropped the old one on lease expiry, and
 // with initial peers a dropped participant whose link returns is not always matched
 // again; a new participant is discovered as at start-up.
 #include <pthread.h>
@@ -89,6 +90,7 @@ struct NodeSettings {
   double max_rate_hz = 100.0;
   double status_rate_hz = 10.0;
   double rejoin_after_silence_s = 1.5;
+  double rejoin_after_stall_s = 0.5;
   double failure_backoff_s = 0.05;
   double estimate_period_s = 0.005;
   double keepalive_period_s = 0.02;
@@ -181,6 +183,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_max_state_age_s()) s.planner.max_state_age_s = c.max_state_age_s();
   if (c.has_status_rate_hz()) s.status_rate_hz = c.status_rate_hz();
   if (c.has_rejoin_after_silence_s()) s.rejoin_after_silence_s = c.rejoin_after_silence_s();
+  if (c.has_rejoin_after_stall_s()) s.rejoin_after_stall_s = c.rejoin_after_stall_s();
   s.forward = ForwardFromConfig(c, s.planner.mpc);
   if (c.has_failure_backoff_s()) s.failure_backoff_s = c.failure_backoff_s();
   s.planner.real_time_iterations = c.real_time_iterations();
@@ -250,7 +253,7 @@ void InstallInjectionSignals() {
   sigaction(SIGUSR2, &inject, nullptr);
 }
 
-enum class LoopEnd { kShutdown, kSilent };
+enum class LoopEnd { kShutdown, kRejoin };
 
 // What a planner knew when it left the domain, for the node that joins it again: the
 // mission and the customization in force, so that it flies them from its first plan
@@ -378,6 +381,7 @@ class PlannerNode {
   services::SampleStats prepare_ms_;  // real-time iterations' preparations
   services::SampleStats overhead_ms_;  // NoteOverhead
   std::atomic<bool> stop_{false};
+  std::atomic<double> frozen_s_{0.0};  // > 0: the keep-alive thread saw the process frozen this long
   std::thread keepalive_thread_;
 };
 
@@ -520,7 +524,15 @@ void PlannerNode::KeepAliveLoop() {
   RaiseAboveSolveLoop();
   const auto poll = std::chrono::microseconds(
       static_cast<int64_t>(std::min(5e3, 0.5e6 * settings_.keepalive_period_s)));
+  // This thread wakes every few ms at a priority above the solves, so a long gap between
+  // its wake-ups is the whole process frozen; the solve loop, whose solves may last their
+  // budget, cannot tell.
+  auto last_wake = std::chrono::steady_clock::now();
   while (!stop_.load() && !services::WaitForShutdown(poll)) {
+    const auto wake = std::chrono::steady_clock::now();
+    const double gap_s = std::chrono::duration<double>(wake - last_wake).count();
+    last_wake = wake;
+    if (settings_.rejoin_after_stall_s > 0.0 && gap_s > settings_.rejoin_after_stall_s) frozen_s_.store(gap_s);
     std::lock_guard<std::mutex> lock(shared_.mutex);
     if (shared_.keepalive.Due(NowNs())) trajectory_writer_.Publish(shared_.plan);
   }
@@ -639,7 +651,13 @@ LoopEnd PlannerNode::Loop() {
   while (!services::ShutdownRequested()) {
     const auto loop_start = std::chrono::steady_clock::now();
     const bool was_publishing = planner_.publishing();
-    if (planner_.OnLoopStart(std::chrono::duration<double>(loop_start - last_loop).count())) {
+    const double stall_s = std::chrono::duration<double>(loop_start - last_loop).count();
+    if (const double frozen_s = frozen_s_.exchange(0.0); frozen_s > 0.0) {
+      spdlog::warn("the process was frozen for {:.0f} ms (stopped or starved): leaving the domain "
+                   "to join it again (peers may have dropped this participant)", 1e3 * frozen_s);
+      return LoopEnd::kRejoin;
+    }
+    if (planner_.OnLoopStart(stall_s)) {
       if (was_publishing) {
         spdlog::warn("loop stalled for {:.0f} ms: warming up again before publishing",
                      std::chrono::duration<double, std::milli>(loop_start - last_loop).count());
@@ -674,7 +692,7 @@ LoopEnd PlannerNode::Loop() {
     if (silence_ns > 0 && received_ns > 0 && now_ns - received_ns > silence_ns) {
       spdlog::warn("no estimate for {:.2f} s: leaving the domain to join it again",
                    1e-9 * static_cast<double>(now_ns - received_ns));
-      return LoopEnd::kSilent;
+      return LoopEnd::kRejoin;
     }
     PublishStatusIfDue(now_ns);
     if (!forward_flight && in_forward_flight_ && !hover_blocked_.empty()) {
