@@ -2,8 +2,8 @@
 // (sec. 5.3, Fig. 7-8):
 //   Simulator (1 kHz) -> Ekf (200 Hz) -> HoverMpc (every solve_period, from
 //   the newest estimate; the trajectory applies from when the solve "arrives", one period
-//   later, evaluated at the current time) -> TwoDofController (trajectory reference,
-//   gain schedule, inner theta loop) -> Simulator.
+//   later, evaluated at the current time) -> tracker::Tracker (the tracker process's
+//   core: mode machine, gain schedule, inner theta loop, altitude integral) -> Simulator.
 // From the 6 m horizontal offset the fan must reach hover: |x error| < 5 cm within 20 s,
 // also after a 0.2 s stall of the control side near hover. HARRIER_MPC_LOOP_TRACE=1
 // prints the loop every 0.2 s.
@@ -23,8 +23,7 @@
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/hover_mpc.hpp"
 #include "harrier/planner/plan_check.hpp"
-#include "harrier/tracker/altitude_integrator.hpp"
-#include "harrier/tracker/controller.hpp"
+#include "harrier/tracker/tracker.hpp"
 
 namespace harrier {
 namespace {
@@ -32,6 +31,7 @@ namespace {
 constexpr double kPi = 3.14159265358979323846;
 constexpr double kControlPeriodS = 0.005;
 constexpr double kInf = std::numeric_limits<double>::infinity();
+constexpr int64_t kClockOriginNs = 1'000'000'000;  // the loop's t = 0 on the tracker's clock
 
 struct MpcRun {
   double max_abs_x_after_20s = 0.0;
@@ -119,13 +119,20 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   sim_config.fan.mass_kg *= 1.0 + opt.payload_fraction;
   sim_config.fan.mg_eff_n *= 1.0 + opt.payload_fraction;
   io_bridge::Simulator sim(sim_config);
-  tracker::AltitudeIntegrator integral(opt.integrator);
   estimator::EkfConfig ekf_config;
   estimator::Ekf ekf(fan, ekf_config);
-  tracker::TrackerConfig tracker_config;
-  tracker_config.theta_kp_n_per_rad = 1.0;
-  tracker_config.theta_kd_n_s_per_rad = 0.2;
-  const tracker::TwoDofController ctrl(fan, tracker_config);
+  // The tracker as deployed (deploy/mpc_tracker.pbtxt), on the loop's clock.
+  tracker::TrackerNodeConfig tracker_config;
+  tracker_config.params = fan.params();
+  tracker_config.law.theta_kp_n_per_rad = 1.0;
+  tracker_config.law.theta_kd_n_s_per_rad = 0.2;
+  tracker_config.modes.state_timeout_s = 0.06;
+  tracker_config.modes.hover_max_position_error_m = 0.5;
+  tracker_config.integral = opt.integrator;
+  tracker_config.target_x_m = 0.0;
+  tracker_config.target_z_m = 0.0;
+  tracker::Tracker tracker(tracker_config);
+  const auto to_ns = [](double t_s) { return kClockOriginNs + static_cast<int64_t>(std::llround(t_s * 1e9)); };
   planner::HoverMpcConfig mpc;
   mpc.horizon_s = horizon_s;
   mpc.clf_gamma = opt.clf_gamma;
@@ -179,6 +186,13 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
     if (pending && t >= pending_arrival_s) {
       active = std::move(pending);
       pending.reset();
+      tracker::TrajectorySample sample;
+      sample.spline = active->trajectory;
+      sample.t_start_ns = to_ns(active->t0_s);
+      sample.received_ns = to_ns(t);
+      sample.source = "planner";
+      sample.seq = static_cast<uint64_t>(run.solves);
+      tracker.OnTrajectory(std::move(sample));
     }
     if (ekf.initialized() && t >= next_solve_s) {
       model::InputVector u_prev = fan.HoverInput();
@@ -225,14 +239,9 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
         run.max_plan_violation = std::max(run.max_plan_violation, prep.max_violation);
       }
     }
-    tracker::Reference ref = ctrl.HoverReference(target.x_m, target.z_m);
-    if (active && t - active->t0_s <= active->trajectory.horizon_s) {
-      const model::DesiredPoint d =
-          model::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, t - active->t0_s);
-      ref = tracker::Reference{d.state, d.input, true};
-    }
-    model::InputVector u =
-        ctrl.Compute(ekf.state(), ref, integral.FxbCorrection(ekf.state()(model::kTheta)));
+    const std::optional<tracker::PlantCommand> command =
+        tracker.OnEstimate({ekf.state(), to_ns(t), to_ns(t)}, to_ns(t), to_ns(t));
+    model::InputVector u = command ? command->u : last_command;
     const bool cut = opt.cut_at_s >= 0.0 && t >= opt.cut_at_s && t < opt.cut_at_s + opt.cut_s;
     if (opt.cut_at_s >= 0.0 && t >= opt.cut_at_s && t < opt.cut_at_s + opt.cut_s + 1.0) {
       const model::StateVector& q = sim.truth();
@@ -260,13 +269,11 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
       holding = false;
       last_command = u;
     }
-    integral.Update(ekf.state()(model::kZ), target.z_m, kControlPeriodS, u,
-                    tracker_config.u_min, tracker_config.u_max);
-    if (std::getenv("HARRIER_MPC_LOOP_TRACE") != nullptr && k % 40 == 0) {
+    if (command && std::getenv("HARRIER_MPC_LOOP_TRACE") != nullptr && k % 40 == 0) {
       std::printf("t %6.2f x %+7.3f z %+7.3f th %+7.2f vx %+6.3f thdot %+6.3f | xd %+7.3f zd %+7.3f thd %+7.2f vxd %+6.3f thdotd %+6.3f | ud %5.2f %+5.2f u %5.2f %+5.2f %s\n",
-                  t, sim.truth()(0), sim.truth()(1), sim.truth()(2) * 180 / kPi, sim.truth()(3), sim.truth()(5), ref.x_d(0),
-                  ref.x_d(1), ref.x_d(2) * 180 / kPi, ref.x_d(3), ref.x_d(5), ref.u_d(0), ref.u_d(1), u(0), u(1),
-                  ref.inner_loop ? "traj" : "hover");
+                  t, sim.truth()(0), sim.truth()(1), sim.truth()(2) * 180 / kPi, sim.truth()(3), sim.truth()(5),
+                  command->x_d(0), command->x_d(1), command->x_d(2) * 180 / kPi, command->x_d(3), command->x_d(5),
+                  command->u_d(0), command->u_d(1), u(0), u(1), tracker::ToString(command->mode));
     }
     sim.SetCommand(u);
     ekf.SetInput(u);
@@ -289,7 +296,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   }
   run.final_x = sim.truth()(model::kX);
   run.final_z = sim.truth()(model::kZ);
-  run.integral_force_n = integral.force_n();
+  run.integral_force_n = tracker.stats().integral_force_n;
   if (!solve_ms.empty()) {
     std::sort(solve_ms.begin(), solve_ms.end());
     run.solve_ms_p50 = solve_ms[solve_ms.size() / 2];

@@ -1,0 +1,227 @@
+#include "harrier/tracker/tracker.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <stdexcept>
+
+#include "harrier/model/bspline.hpp"
+
+namespace harrier::tracker {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr int64_t kMs = 1'000'000;
+constexpr int64_t kT0 = 1'700'000'000'000'000'000;  // a system-clock time [ns]
+
+// A hover-at-(x, z) trajectory of horizon T: every output constant.
+TrajectorySample HoverPlan(const std::string& source, int64_t t_start_ns, double x_m) {
+  const model::BSplineSpec spec{5, 4, 4};
+  std::vector<double> knots = model::MakeClampedKnots(spec);
+  for (double& k : knots) k *= 2.0;
+  TrajectorySample s;
+  s.spline.horizon_s = 2.0;
+  for (double value : {x_m, 0.0, kPi / 2}) {
+    s.spline.outputs.push_back({spec.order, knots, Eigen::VectorXd::Constant(spec.NumCoefficients(), value)});
+  }
+  s.t_start_ns = t_start_ns;
+  s.received_ns = t_start_ns;
+  s.source = source;
+  s.seq = 1;
+  return s;
+}
+
+EstimateSample Estimate(double x_m, double z_m, int64_t t_ns) {
+  return {model::DuctedFan::HoverState(x_m, z_m), t_ns, t_ns - 2 * kMs};
+}
+
+TrackerNodeConfig Config() {
+  TrackerNodeConfig c;
+  c.modes.state_timeout_s = 0.06;
+  c.target_x_m = 0.0;
+  c.target_z_m = 0.0;
+  return c;
+}
+
+TEST(TrackerTest, NoCommandUntilTheReadyPlannersAndTheOwnersPlan) {
+  TrackerNodeConfig config = Config();
+  config.arming.min_ready_planners = 2;
+  Tracker tracker(config);
+  EXPECT_FALSE(tracker.OnEstimate(Estimate(0, 0, kT0), kT0, kT0));
+  EXPECT_FALSE(tracker.OnWatchdogTick(kT0 + 500 * kMs));  // not armed: no release either
+  tracker.OnPlannerStatus("planner_a", true, kT0);
+  tracker.OnPlannerStatus("planner_b", true, kT0);
+  EXPECT_FALSE(tracker.OnEstimate(Estimate(0, 0, kT0 + kMs), kT0 + kMs, kT0 + kMs));
+  EXPECT_NE(tracker.WaitingFor(kT0 + kMs), "");
+  tracker.OnTrajectory(HoverPlan("planner_a", kT0, 0.0));
+  const auto first = tracker.OnEstimate(Estimate(0, 0, kT0 + 2 * kMs), kT0 + 2 * kMs, kT0 + 2 * kMs);
+  ASSERT_TRUE(first);
+  EXPECT_TRUE(first->first);
+  EXPECT_EQ(first->mode, Mode::kTrajectory);
+  EXPECT_EQ(first->trajectory_source, "planner_a");
+  const auto second = tracker.OnEstimate(Estimate(0, 0, kT0 + 7 * kMs), kT0 + 7 * kMs, kT0 + 7 * kMs);
+  ASSERT_TRUE(second);
+  EXPECT_FALSE(second->first);
+  EXPECT_EQ(tracker.stats().commands, 2u);
+}
+
+TEST(TrackerTest, SilenceReleasesControlAndTheNextEstimateTakesItBack) {
+  Tracker tracker(Config());
+  const auto c = tracker.OnEstimate(Estimate(0.1, 0, kT0), kT0, kT0);
+  ASSERT_TRUE(c);
+  EXPECT_FALSE(c->release);
+  EXPECT_EQ(c->mode, Mode::kHover);
+  EXPECT_EQ(c->measurement_stamp_ns, kT0 - 2 * kMs);
+  // Within the state timeout nothing; past it a release naming the last command's measurement
+  EXPECT_FALSE(tracker.OnWatchdogTick(kT0 + 5 * kMs));
+  std::optional<PlantCommand> release;
+  for (int64_t t = kT0 + 10 * kMs; t <= kT0 + 70 * kMs && !release; t += 5 * kMs) {
+    release = tracker.OnWatchdogTick(t);
+  }
+  ASSERT_TRUE(release);
+  EXPECT_TRUE(release->release);
+  EXPECT_EQ(release->mode, Mode::kWatchdog);
+  ASSERT_TRUE(release->change);
+  EXPECT_EQ(release->measurement_stamp_ns, kT0 - 2 * kMs);
+  EXPECT_TRUE(release->x_d.array().isNaN().all());
+  EXPECT_EQ(tracker.stats().releases, 1u);
+  const int64_t back = kT0 + 100 * kMs;
+  const auto resumed = tracker.OnEstimate(Estimate(0.1, 0, back), back, back);
+  ASSERT_TRUE(resumed);
+  EXPECT_EQ(resumed->mode, Mode::kHover);
+  ASSERT_TRUE(resumed->change);
+  EXPECT_EQ(resumed->change->from, Mode::kWatchdog);
+}
+
+TEST(TrackerTest, CommandsStayWithinTheActuatorLimits) {
+  Tracker tracker(Config());
+  const TrackerConfig& law = tracker.controller().config();
+  // A vehicle 40 m off and tumbling asks for far more than the actuators give.
+  EstimateSample e = Estimate(-40.0, 0.9, kT0);
+  e.x_hat(model::kTheta) = 0.1;
+  e.x_hat(model::kThetaDot) = 8.0;
+  const auto c = tracker.OnEstimate(e, kT0, kT0);
+  ASSERT_TRUE(c);
+  EXPECT_TRUE((c->u.array() >= law.u_min.array()).all());
+  EXPECT_TRUE((c->u.array() <= law.u_max.array()).all());
+  EXPECT_TRUE(c->u(0) == law.u_min(0) || c->u(0) == law.u_max(0) || c->u(1) == law.u_min(1) ||
+              c->u(1) == law.u_max(1));
+}
+
+TEST(TrackerTest, AConditionRebuildsTheLawWithTheTighterBounds) {
+  Tracker tracker(Config());
+  ASSERT_TRUE(tracker.OnEstimate(Estimate(0, 0, kT0), kT0, kT0));
+  const double configured_fxb_max = tracker.controller().config().u_max(0);
+  const double configured_fzb_min = tracker.controller().config().u_min(1);
+  model::Customization c;
+  c.version = 1;
+  c.fxb_bounds = model::InputBounds{0.0, configured_fxb_max - 2.0};   // tighter
+  c.fzb_bounds = model::InputBounds{configured_fzb_min - 5.0, 2.0};   // wider below
+  const CustomizationOutcome o = tracker.OnCustomization(c);
+  EXPECT_EQ(o.kind, CustomizationOutcome::Kind::kRebuilt) << o.reason;
+  EXPECT_EQ(o.in_force, 1u);
+  EXPECT_DOUBLE_EQ(tracker.controller().config().u_max(0), configured_fxb_max - 2.0);
+  EXPECT_DOUBLE_EQ(tracker.controller().config().u_min(1), configured_fzb_min);  // the actuator's
+  EXPECT_DOUBLE_EQ(tracker.controller().config().u_max(1), 2.0);
+  // The same version again: nothing
+  EXPECT_EQ(tracker.OnCustomization(c).kind, CustomizationOutcome::Kind::kSame);
+}
+
+TEST(TrackerTest, AMissionOnlyVersionKeepsTheLaw) {
+  Tracker tracker(Config());
+  model::Customization heavy;
+  heavy.version = 1;
+  heavy.mass_kg = tracker.config().params.mass_kg * 1.1;
+  heavy.mg_eff_n = tracker.config().params.mg_eff_n * 1.1;
+  ASSERT_EQ(tracker.OnCustomization(heavy).kind, CustomizationOutcome::Kind::kRebuilt);
+  const TwoDofController* law = &tracker.controller();
+  model::Customization weights = heavy;  // the whole set of overrides: the condition too
+  weights.version = 2;
+  weights.q_diag = (Eigen::Matrix<double, 6, 1>() << 8, 15, 4, 1, 3, 0.3).finished();
+  const CustomizationOutcome o = tracker.OnCustomization(weights);
+  EXPECT_EQ(o.kind, CustomizationOutcome::Kind::kKept);
+  EXPECT_EQ(&tracker.controller(), law);
+  EXPECT_EQ(tracker.customization().version, 2u);
+}
+
+TEST(TrackerTest, ARefusedVersionLeavesThePreviousInForce) {
+  Tracker tracker(Config());
+  model::Customization damaged;
+  damaged.version = 1;
+  damaged.fxb_bounds = model::InputBounds{0.0, 10.0};
+  ASSERT_EQ(tracker.OnCustomization(damaged).kind, CustomizationOutcome::Kind::kRebuilt);
+  // Thrust below the weight: no law can hover
+  model::Customization too_weak;
+  too_weak.version = 2;
+  too_weak.fxb_bounds = model::InputBounds{0.0, 0.5 * tracker.config().params.mg_eff_n};
+  CustomizationOutcome o = tracker.OnCustomization(too_weak);
+  EXPECT_EQ(o.kind, CustomizationOutcome::Kind::kRefused);
+  EXPECT_FALSE(o.reason.empty());
+  EXPECT_EQ(o.in_force, 1u);
+  EXPECT_DOUBLE_EQ(tracker.controller().config().u_max(0), 10.0);
+  // Invalid on its own rules, and one that could not be converted
+  model::Customization negative;
+  negative.version = 3;
+  negative.mass_kg = -1.0;
+  o = tracker.OnCustomization(negative);
+  EXPECT_EQ(o.kind, CustomizationOutcome::Kind::kRefused);
+  EXPECT_NE(o.reason.find("mass"), std::string::npos) << o.reason;
+  model::Customization garbled;
+  garbled.version = 4;
+  o = tracker.OnCustomization(garbled, "q_diag: 5 values, expected 6");
+  EXPECT_EQ(o.kind, CustomizationOutcome::Kind::kRefused);
+  EXPECT_EQ(o.reason, "q_diag: 5 values, expected 6");
+  EXPECT_EQ(tracker.customization().version, 1u);
+}
+
+TEST(TrackerTest, AKeepOutRegionAroundTheVehicleIsRefused) {
+  Tracker tracker(Config());
+  ASSERT_TRUE(tracker.OnEstimate(Estimate(1.0, 0.2, kT0), kT0, kT0));
+  model::Customization c;
+  c.version = 1;
+  c.circles.push_back({1.0, 0.2, 0.5});
+  EXPECT_EQ(tracker.OnCustomization(c).kind, CustomizationOutcome::Kind::kRefused);
+}
+
+TEST(TrackerTest, TheAltitudeIntegralRestartsOnEveryModeChange) {
+  TrackerNodeConfig config = Config();
+  config.integral.ki_n_per_m_s = 2.0;
+  Tracker tracker(config);
+  // 10 cm below the target for a second of hover: the integral builds
+  int64_t t = kT0;
+  for (int i = 0; i < 200; ++i, t += 5 * kMs) ASSERT_TRUE(tracker.OnEstimate(Estimate(0, 0.1, t), t, t));
+  EXPECT_GT(tracker.stats().integral_force_n, 0.1);
+  // A trajectory takes over: the mode changes and the integral starts from zero
+  tracker.OnTrajectory(HoverPlan("planner_a", t, 0.0));
+  const auto c = tracker.OnEstimate(Estimate(0, 0.1, t), t, t);
+  ASSERT_TRUE(c && c->change);
+  EXPECT_EQ(c->mode, Mode::kTrajectory);
+  EXPECT_LT(std::abs(tracker.stats().integral_force_n), 0.01);
+}
+
+TEST(TrackerTest, StaleAndNonFiniteInputsAreRefusedAndCounted) {
+  Tracker tracker(Config());
+  EXPECT_FALSE(tracker.SetHoverTarget(std::nan(""), 0.0));
+  EXPECT_DOUBLE_EQ(tracker.target_x_m(), 0.0);
+  // A plan that started a second before it arrived (held back in a writer during a cut)
+  TrajectorySample old = HoverPlan("planner_a", kT0 - 1000 * kMs, 0.0);
+  old.received_ns = kT0;
+  EXPECT_TRUE(tracker.OnTrajectory(old).refused);
+  tracker.OnTrajectoryRefused();
+  EXPECT_EQ(tracker.stats().trajectories_refused, 2u);
+  const auto c = tracker.OnEstimate(Estimate(0, 0, kT0), kT0, kT0);
+  ASSERT_TRUE(c);
+  EXPECT_EQ(c->mode, Mode::kHover);  // the old plan was not flown
+}
+
+TEST(TrackerTest, ABadConfigIsRefusedAtConstruction) {
+  TrackerNodeConfig config = Config();
+  config.modes.state_timeout_s = -1.0;
+  EXPECT_THROW(Tracker{config}, std::invalid_argument);
+  config = Config();
+  config.integral.max_force_n = -1.0;
+  EXPECT_THROW(Tracker{config}, std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace harrier::tracker
