@@ -1,0 +1,180 @@
+#include "harrier/planner/planner_core.hpp"
+
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <cstdio>
+#include <string>
+
+namespace harrier::planner {
+namespace {
+
+constexpr int64_t kMs = 1'000'000;
+constexpr int64_t kEpoch = 1'700'000'000'000'000'000;  // system clock [ns]
+
+const PlannerCore::Serializer kAccept = [](const PlannerSolution&, std::string*) { return true; };
+
+Estimate HoverAt(double x_m, double z_m, int64_t t_ns) {
+  Estimate e;
+  e.x << x_m, z_m, M_PI / 2, 0, 0, 0;
+  e.sample_time_ns = t_ns;
+  return e;
+}
+
+MissionInput Hover(double x_m, double z_m) {
+  MissionInput m;
+  m.has_mission = true;
+  m.target = HoverTarget{x_m, z_m};
+  return m;
+}
+
+MissionInput Forward(double v_mps) {
+  MissionInput m = Hover(0.0, 0.0);
+  m.forward_flight = true;
+  m.command = ForwardFlightCommand{v_mps, 0.0};
+  return m;
+}
+
+// ModeSelector alone: the validator refuses speeds above 3 m/s.
+class ModeSelectorTest : public ::testing::Test {
+ protected:
+  ModeSelector::Choice Select(const MissionInput& m, const std::string& hover_unavailable = "") {
+    return selector_.Select(m, hover_unavailable, [](const ForwardFlightCommand& c) {
+      return std::abs(c.velocity_mps) > 3.0 ? std::string("too fast") : std::string();
+    });
+  }
+  ModeSelector selector_;
+};
+
+TEST_F(ModeSelectorTest, FollowsTheMissionsMode) {
+  EXPECT_FALSE(Select(Hover(0, 0)).forward_flight);
+  ModeSelector::Choice c = Select(Forward(2.0));
+  EXPECT_TRUE(c.forward_flight);
+  EXPECT_TRUE(c.changed);
+  EXPECT_DOUBLE_EQ(c.command.velocity_mps, 2.0);
+  EXPECT_FALSE(Select(Forward(2.5)).changed);
+  c = Select(Hover(0, 0));
+  EXPECT_FALSE(c.forward_flight);
+  EXPECT_TRUE(c.changed);
+}
+
+TEST_F(ModeSelectorTest, ForwardFlightGoesOnWhileHoverIsUnavailable) {
+  ASSERT_TRUE(Select(Forward(2.0)).forward_flight);
+  const ModeSelector::Choice c = Select(Hover(0, 0), "F_Xb max below the weight");
+  EXPECT_TRUE(c.forward_flight);
+  EXPECT_FALSE(c.changed);
+  EXPECT_DOUBLE_EQ(c.command.velocity_mps, 2.0);
+  EXPECT_EQ(c.hover_refused, "F_Xb max below the weight");
+  // Hover available again: the mission is flown
+  EXPECT_FALSE(Select(Hover(0, 0)).forward_flight);
+}
+
+TEST_F(ModeSelectorTest, ARefusedCommandIsNotFlown) {
+  // In forward flight: the last command goes on
+  ASSERT_TRUE(Select(Forward(2.0)).forward_flight);
+  ModeSelector::Choice c = Select(Forward(5.0));
+  EXPECT_TRUE(c.forward_flight);
+  EXPECT_DOUBLE_EQ(c.command.velocity_mps, 2.0);
+  EXPECT_EQ(c.command_refused, "too fast");
+  // From hover: hover goes on
+  ModeSelector from_hover;
+  c = from_hover.Select(Forward(5.0), "", [](const ForwardFlightCommand&) { return std::string("too fast"); });
+  EXPECT_FALSE(c.forward_flight);
+  EXPECT_FALSE(c.changed);
+  EXPECT_EQ(c.command_refused, "too fast");
+}
+
+class PlannerCoreTest : public ::testing::Test {
+ protected:
+  PlannerCoreTest() : core_(PlannerCoreConfig{}, kEpoch, [this] { return clock_ns_; }) {}
+
+  // One loop step k (20 ms apart) from a hover estimate at (x, z) taken 5 ms before it.
+  CoreStep StepAt(int k, const MissionInput& mission, double x_m = 0.0, double z_m = 0.0,
+                  const PlannerCore::Serializer& serialize = kAccept) {
+    const int64_t now = kEpoch + (k + 1) * 20 * kMs;
+    clock_ns_ = now;
+    return core_.Step(HoverAt(x_m, z_m, now - 5 * kMs), mission, now, serialize);
+  }
+
+  int64_t clock_ns_ = kEpoch;
+  PlannerCore core_;
+};
+
+TEST_F(PlannerCoreTest, BeforeAnyMissionItHoldsWhereTheVehicleWasFirstSeen) {
+  MissionInput none;
+  CoreStep step = StepAt(0, none, 0.4, -0.2);
+  ASSERT_TRUE(step.hold_target_set);
+  EXPECT_DOUBLE_EQ(step.hold_target_set->x_m, 0.4);
+  EXPECT_DOUBLE_EQ(step.hold_target_set->z_m, -0.2);
+  // The vehicle moves: the hold target stays, said once
+  for (int k = 1; k < 4; ++k) step = StepAt(k, none, 0.5, -0.2);
+  EXPECT_FALSE(step.hold_target_set);
+  ASSERT_EQ(step.step.outcome, StepOutcome::kPublish) << step.step.solution.message;
+  const model::SplineTrajectory& t = step.step.solution.trajectory;
+  // The plan heads back toward 0.4 and stops short of it (a 3 s horizon from 0.1 m off
+  // ends at ~0.46); one toward the mission's default target at 0 passes 0.4 (~0.33).
+  const double end = t.EvaluateOutput(0, t.horizon_s, 0)(0);
+  std::printf("hold plan ends at x %.4f m\n", end);
+  EXPECT_GT(end, 0.4);
+  EXPECT_LT(end, 0.5);
+}
+
+TEST_F(PlannerCoreTest, ReadyAfterTheWarmUpAndNotWhileFailing) {
+  CoreStep step;
+  for (int k = 0; k < 3; ++k) step = StepAt(k, Hover(0, 0));
+  ASSERT_EQ(step.step.outcome, StepOutcome::kPublish);
+  EXPECT_TRUE(core_.ready());
+  EXPECT_TRUE(step.ready_changed);
+  EXPECT_FALSE(StepAt(3, Hover(0, 0)).ready_changed);
+  // A plan the message cannot carry is a failed solve: not ready
+  const PlannerCore::Serializer refuse = [](const PlannerSolution&, std::string* e) {
+    *e = "too many coefficients";
+    return false;
+  };
+  step = StepAt(4, Hover(0, 0), 0.0, 0.0, refuse);
+  EXPECT_EQ(step.step.outcome, StepOutcome::kFailed);
+  EXPECT_NE(step.step.solution.message.find("too many coefficients"), std::string::npos);
+  EXPECT_FALSE(core_.ready());
+  EXPECT_TRUE(step.ready_changed);
+  // Injected failures: every solve fails, and the feasibility watch does not count them
+  EXPECT_TRUE(core_.SetInjectedFailure(true));
+  for (int k = 5; k < 12; ++k) EXPECT_EQ(StepAt(k, Hover(0, 0)).step.outcome, StepOutcome::kFailed);
+  EXPECT_FALSE(core_.feasibility().unflyable());
+}
+
+TEST_F(PlannerCoreTest, ACustomizationIsAppliedToBothProblemsOrRefusedWhole) {
+  ASSERT_EQ(StepAt(0, Hover(0, 0)).step.outcome, StepOutcome::kWarmingUp);
+  model::Customization c;
+  c.version = 1;
+  c.fxb_bounds = model::InputBounds{0.0, 8.0};
+  PlannerCustomizationOutcome o = core_.OnCustomization(c, HoverAt(0, 0, kEpoch));
+  ASSERT_EQ(o.kind, PlannerCustomizationOutcome::Kind::kApplied) << o.reason;
+  EXPECT_EQ(core_.customization_version(), 1u);
+  EXPECT_DOUBLE_EQ(core_.hover().mpc_config().fxb_max_n, 8.0);
+  EXPECT_DOUBLE_EQ(core_.forward().config().mpc.fxb_max_n, 8.0);
+  EXPECT_EQ(core_.OnCustomization(c, HoverAt(0, 0, kEpoch)).kind, PlannerCustomizationOutcome::Kind::kSame);
+  // A keep-out circle around the vehicle: refused, version 1 stays with its bounds
+  model::Customization around = c;
+  around.version = 2;
+  around.circles.push_back({0.0, 0.0, 0.5});
+  o = core_.OnCustomization(around, HoverAt(0, 0, kEpoch));
+  EXPECT_EQ(o.kind, PlannerCustomizationOutcome::Kind::kRefused);
+  EXPECT_FALSE(o.reason.empty());
+  EXPECT_EQ(core_.customization_version(), 1u);
+  EXPECT_DOUBLE_EQ(core_.hover().mpc_config().fxb_max_n, 8.0);
+  ASSERT_TRUE(core_.in_force());
+  EXPECT_TRUE(core_.in_force()->circles.empty());
+}
+
+TEST_F(PlannerCoreTest, InHoverAConditionWithoutHoverIsRefused) {
+  model::Customization weak;
+  weak.version = 1;
+  weak.fxb_bounds = model::InputBounds{0.0, 0.8 * PlannerCoreConfig{}.hover.mpc.params.mg_eff_n};
+  const PlannerCustomizationOutcome o = core_.OnCustomization(weak, HoverAt(0, 0, kEpoch));
+  EXPECT_EQ(o.kind, PlannerCustomizationOutcome::Kind::kRefused);
+  EXPECT_EQ(core_.customization_version(), 0u);
+  EXPECT_TRUE(core_.hover_unavailable().empty());
+}
+
+}  // namespace
+}  // namespace harrier::planner
