@@ -12,7 +12,7 @@
 # shared-memory segments left in /dev/shm by processes that are gone.
 # Usage (root): bench/rig_soak.sh BIN_DIR [MINUTES=30] [OUT_DIR=rig_soak] [DESCRIPTION]
 set -euo pipefail
-bin="$1"; minutes="${2:-30}"; out="${3:-rig_soak}"
+bin="$(cd "$1" && pwd)"; minutes="${2:-30}"; out="${3:-rig_soak}"
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 description="${4:-$repo/deploy/rig.deployment.pbtxt}"
 source "$repo/tests/system/rig_common.sh"
