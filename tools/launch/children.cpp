@@ -120,22 +120,23 @@ bool ProcHidesProcesses() {
   return false;
 }
 
-// Every path under shm_dir a live process has open or mapped; nullopt when a live process
-// that could own the segments (its pid has `pid_bits`) cannot be read (another user's, not
-// dumpable): then nothing is known free. Other processes that cannot be read can only be
-// readers of a segment, and removing a name does not take the mapping from a reader.
+// Every path under shm_dir that a live process which could own the segments (its pid has
+// `pid_bits`) has open or mapped; nullopt when such a process cannot be read (another
+// user's, not dumpable): then nothing is known free. Other processes can only be the other
+// side of a segment (a reader mapping a writer's, a writer notifying a reader's), and
+// removing a name does not take the mapping from them: they keep it until they unmatch.
 std::optional<std::set<std::string>> SegmentsInUse(const std::string& shm_dir, int pid_bits) {
   std::set<std::string> used;
   std::error_code ec;
   for (const auto& proc : std::filesystem::directory_iterator("/proc", ec)) {
     const std::string pid = proc.path().filename().string();
     if (pid.empty() || !std::all_of(pid.begin(), pid.end(), ::isdigit)) continue;
+    if ((std::stol(pid) & 0xffff) != pid_bits) continue;
     std::ifstream maps(proc.path() / "maps");
     if (!maps) {
       std::error_code gone_ec;
       if (!std::filesystem::exists(proc.path(), gone_ec)) continue;  // it exited meanwhile
-      if ((std::stol(pid) & 0xffff) == pid_bits) return std::nullopt;
-      continue;
+      return std::nullopt;
     }
     std::string line;
     while (std::getline(maps, line)) {

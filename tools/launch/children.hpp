@@ -43,8 +43,11 @@ std::vector<std::size_t> ReapChildren(std::vector<Child>* children);
 /// Removes from `shm_dir` the Fast DDS data-sharing segments of the ended process `pid`:
 /// fast_datasharing_<GUID prefix>_<entity> (and its sem. lock) whose prefix names that
 /// process (Fast DDS 2.9 writes the pid's low 16 bits, little-endian, in prefix bytes 4-5)
-/// and that no live process has open or mapped (/proc/*/fd, /proc/*/maps), so that a
-/// segment of a live process sharing those bits is never touched. A killed process leaves
+/// and that no live process sharing those bits has open or mapped (/proc/*/fd,
+/// /proc/*/maps), so that a segment of a live owner is never touched. A segment that only
+/// the other side maps (a live writer notifying the dead process's reader, a live reader of
+/// its writer) is removed: they keep their mapping until they unmatch, and no one else
+/// would ever remove the name. A killed process leaves
 /// them (~22 kB a writer), and so does a clean stop, which leaves its participant to the
 /// lease. It fails closed: nothing is removed when a live process whose pid shares those
 /// bits cannot be read (another user's, not dumpable), or /proc hides processes (hidepid). Processes in

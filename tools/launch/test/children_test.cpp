@@ -33,7 +33,8 @@ TEST(SegmentPidBitsTest, ReadsThePidBitsOfADataSharingSegment) {
 TEST(RemoveSegmentsOfTest, RemovesOnlyTheEndedProcesssSegmentsThatNobodyUses) {
   const std::string dir = testing::TempDir() + "/shm_" + std::to_string(getpid());
   std::filesystem::create_directories(dir);
-  const int dead = 43210;
+  // A pid that is not alive but shares this process's low 16 bits.
+  const int dead = getpid() + 0x10000;
   const auto touch = [&](const std::string& name) {
     std::ofstream(dir + "/" + name) << "x";
     return dir + "/" + name;
@@ -63,6 +64,26 @@ TEST(RemoveSegmentsOfTest, RemovesOnlyTheEndedProcesssSegmentsThatNobodyUses) {
   std::filesystem::remove_all(dir);
 }
 
+// The other side of a dead process's segment (a live writer notifying its reader, here this
+// process, whose pid bits differ) keeps its mapping: the name goes all the same.
+TEST(RemoveSegmentsOfTest, ASegmentMappedOnlyByThePeerSideIsRemoved) {
+  const std::string dir = testing::TempDir() + "/shm_peer_" + std::to_string(getpid());
+  std::filesystem::create_directories(dir);
+  const int dead = getpid() ^ 0x5a5a;  // other low bits than this process's
+  const std::string reader = dir + "/" + SegmentName(dead, "a1.b2.00.00.00.00_0.0.5.4");
+  std::ofstream(reader) << "x";
+  const int fd = open(reader.c_str(), O_RDWR);
+  ASSERT_GE(fd, 0);
+  void* map = mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  ASSERT_NE(map, MAP_FAILED);
+  close(fd);
+  EXPECT_EQ(RemoveSegmentsOf(dead, dir), 1);
+  EXPECT_FALSE(std::filesystem::exists(reader));
+  EXPECT_EQ(*static_cast<const char*>(map), 'x');  // the mapping stays valid
+  munmap(map, 1);
+  std::filesystem::remove_all(dir);
+}
+
 // The kernel names a mapping by its resolved path: a directory given through a symbolic
 // link (a /dev/shm linked to /run/shm) must still see the live mapping.
 TEST(RemoveSegmentsOfTest, SeesALiveMappingThroughALinkedDirectory) {
@@ -71,7 +92,7 @@ TEST(RemoveSegmentsOfTest, SeesALiveMappingThroughALinkedDirectory) {
   const std::string link = base + "/link";
   std::filesystem::create_directories(real);
   std::filesystem::create_directory_symlink(real, link);
-  const int dead = 43211;
+  const int dead = getpid() + 0x10000;  // shares this process's low 16 bits
   const std::string live = real + "/" + SegmentName(dead);
   std::ofstream(live) << "x";
   const int fd = open(live.c_str(), O_RDWR);
