@@ -10,3 +10,15 @@ harrier_test(harrier_mpc_loop_test
   LIBS harrier::io_bridge harrier::estimator harrier::tracker harrier::planner
   LABELS integration
 )
+
+# The deployed planner, tracker and estimator configurations (deploy/) flown in one process
+# by the cores their processes run; needs the processes' configuration translations.
+if(TARGET harrier_planner_settings AND TARGET harrier_tracker_settings)
+  harrier_test(harrier_deployed_stack_test
+    SOURCES deployed_stack_test.cpp
+    LIBS harrier::io_bridge harrier::estimator harrier::estimator_config harrier_planner_settings
+         harrier_tracker_settings
+    LABELS integration
+  )
+  target_compile_definitions(harrier_deployed_stack_test PRIVATE HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
+endif()

@@ -1,19 +1,15 @@
 #pragma once
-// The tracker node's edges: its configuration file (tracker_config.proto) as the core's
-// configuration, the DDS samples as the core's types and back, and the core's outcomes as
-// log lines.
+// The tracker node's edges: the DDS samples as the core's types and back, and the core's
+// outcomes as log lines.
 #include <cstdint>
 #include <string>
 
 #include "harrier/msg/command.h"
 #include "harrier/msg/trajectory.h"
 #include "harrier/tracker/tracker.hpp"
-#include "tracker_config.pb.h"
+#include "tracker_settings.hpp"
 
 namespace harrier::tracker {
-
-/// Unset fields keep the core's defaults; min_ready_planners >= 0 overrides the file's.
-TrackerNodeConfig TrackerNodeConfigFrom(const config::Tracker& config, int min_ready_planners);
 
 /// The command as its message (state stamp and sequence left to the caller); logs its mode
 /// change.

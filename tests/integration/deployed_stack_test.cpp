@@ -1,0 +1,159 @@
+// The deployed stack in one process: the planner, tracker and estimator configured from the
+// files in deploy/ through the same translations their processes use (planner_settings.cpp,
+// tracker_settings.cpp, ekf_config_from_proto.hpp), and flown as the processes fly them:
+//   Simulator (1 kHz) -> Ekf (200 Hz) -> planner::PlannerCore (from the newest estimate at
+//   up to max_rate_hz; the plan reaches the tracker one estimate period later)
+//   -> tracker::Tracker (every estimate; its watchdog every 5 ms) -> Simulator.
+// One planner flies (the deployed tracker waits for two: overridden to one, as the Figure 8
+// runner does). What differs from the DDS flights is only time: solves take no simulated
+// time, and nothing stalls.
+#include <gtest/gtest.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <optional>
+#include <string>
+
+#include "harrier/config/config.hpp"
+#include "harrier/estimator/ekf.hpp"
+#include "harrier/estimator/ekf_config_from_proto.hpp"
+#include "harrier/io_bridge/simulator.hpp"
+#include "harrier/model/ducted_fan.hpp"
+#include "harrier/planner/planner_core.hpp"
+#include "harrier/tracker/tracker.hpp"
+#include "planner_settings.hpp"
+#include "tracker_settings.hpp"
+
+namespace harrier {
+namespace {
+
+constexpr double kPi = 3.14159265358979323846;
+constexpr double kEstimatePeriodS = 0.005;
+constexpr int64_t kOriginNs = 1'000'000'000;  // the loop's t = 0 on the nodes' clock
+
+int64_t ToNs(double t_s) { return kOriginNs + static_cast<int64_t>(std::llround(t_s * 1e9)); }
+
+std::string Deployed(const std::string& file) { return std::string(HARRIER_DEPLOY_DIR) + "/" + file; }
+
+struct Flight {
+  double max_abs_x_after_20s = 0.0;
+  double max_pitch_after_20s_deg = 0.0;
+  double max_pitch_deg = 0.0;
+  double final_x = 0.0, final_z = 0.0;
+  uint64_t plans = 0, failures = 0;
+  uint64_t trajectories_refused = 0, owner_changes = 0, releases = 0;
+  tracker::Mode final_mode = tracker::Mode::kHover;
+};
+
+Flight FlyDeployed(double start_x_m, double duration_s) {
+  planner::NodeSettings planner_settings =
+      planner::FromConfig(config::LoadConfigOrThrow<config::Planner>(Deployed("planner_a.pbtxt")));
+  const tracker::TrackerNodeConfig tracker_config = tracker::TrackerNodeConfigFrom(
+      config::LoadConfigOrThrow<config::Tracker>(Deployed("mpc_tracker.pbtxt")), /*min_ready_planners=*/1);
+  const estimator::EkfConfig ekf_config =
+      estimator::EkfConfigFromProto(config::LoadConfigOrThrow<config::Estimator>(Deployed("estimator.pbtxt")));
+
+  io_bridge::SimConfig sim_config;
+  sim_config.initial_state = model::DuctedFan::HoverState(start_x_m, 0.0);
+  io_bridge::Simulator sim(sim_config);
+  const model::DuctedFan fan(tracker_config.params);
+  estimator::Ekf ekf(fan, ekf_config);
+  int64_t clock_ns = ToNs(0.0);
+  planner::PlannerCore planner(planner_settings.core, clock_ns, [&clock_ns] { return clock_ns; });
+  tracker::Tracker tracker(tracker_config);
+  const planner::PlannerCore::Serializer accept = [](const planner::PlannerSolution&, std::string*) { return true; };
+  planner::MissionInput mission;
+  mission.has_mission = true;  // the launcher's mission: hover at the origin
+  tracker.SetHoverTarget(0.0, 0.0);
+
+  const int64_t solve_period_ns = static_cast<int64_t>(1e9 / planner_settings.max_rate_hz);
+  int64_t next_solve_ns = 0;
+  std::optional<tracker::TrajectorySample> in_flight;  // published, not yet received
+  Flight f;
+  model::InputVector u = fan.HoverInput();
+  const int steps = static_cast<int>(std::lround(duration_s / kEstimatePeriodS));
+  for (int k = 0; k < steps; ++k) {
+    const double t = sim.time_s();
+    const int64_t now = ToNs(t);
+    clock_ns = now;
+    ekf.Update(t, sim.Measure());
+    if (in_flight) {
+      in_flight->received_ns = now;
+      tracker.OnTrajectory(std::move(*in_flight));
+      in_flight.reset();
+    }
+    if (ekf.initialized() && now >= next_solve_ns) {
+      next_solve_ns = now + solve_period_ns;
+      const planner::CoreStep step =
+          planner.Step(planner::Estimate{ekf.state(), now}, mission, now, accept);
+      if (step.step.outcome == planner::StepOutcome::kPublish) {
+        ++f.plans;
+        tracker::TrajectorySample sample;
+        sample.spline = step.step.solution.trajectory;
+        sample.t_start_ns = step.step.t0_ns;
+        sample.source = "planner_a";
+        sample.seq = f.plans;
+        in_flight = std::move(sample);
+      } else if (step.step.outcome == planner::StepOutcome::kFailed) {
+        ++f.failures;
+      }
+      tracker.OnPlannerStatus("planner_a", planner.ready(), now);
+    }
+    if (ekf.initialized()) {
+      if (const auto c = tracker.OnEstimate({ekf.state(), now, now}, now, now)) u = c->u;
+    }
+    if (tracker.OnWatchdogTick(now)) ++f.releases;
+    sim.SetCommand(u);
+    ekf.SetInput(sim.command());
+    sim.Step(kEstimatePeriodS);
+    const model::StateVector& q = sim.truth();
+    const double pitch_deg = std::abs(q(model::kTheta) - kPi / 2) * 180.0 / kPi;
+    f.max_pitch_deg = std::max(f.max_pitch_deg, pitch_deg);
+    if (sim.time_s() >= 20.0) {
+      f.max_abs_x_after_20s = std::max(f.max_abs_x_after_20s, std::abs(q(model::kX)));
+      f.max_pitch_after_20s_deg = std::max(f.max_pitch_after_20s_deg, pitch_deg);
+    }
+  }
+  f.final_x = sim.truth()(model::kX);
+  f.final_z = sim.truth()(model::kZ);
+  const tracker::TrackerStats s = tracker.stats();
+  f.trajectories_refused = s.trajectories_refused;
+  f.owner_changes = s.owner_changes;
+  f.final_mode = tracker.mode();
+  return f;
+}
+
+TEST(DeployedStackTest, FliesTheSixMetreManeuverToHover) {
+  // The paper's receding horizon experiment as deployed (deploy/mpc_io_bridge.pbtxt starts
+  // the fan 6 m off)
+  const Flight f = FlyDeployed(-6.0, 24.0);
+  std::printf("deployed 6 m maneuver: max |x| after 20 s %.4f m, pitch after 20 s %.2f deg (max %.1f deg "
+              "over the flight), final (%.4f, %.4f), %llu plans, %llu failed solves, %llu refused by the "
+              "tracker, %llu releases\n",
+              f.max_abs_x_after_20s, f.max_pitch_after_20s_deg, f.max_pitch_deg, f.final_x, f.final_z,
+              static_cast<unsigned long long>(f.plans), static_cast<unsigned long long>(f.failures),
+              static_cast<unsigned long long>(f.trajectories_refused),
+              static_cast<unsigned long long>(f.releases));
+  // Then it hovers at the target within the launcher's hover check (5 cm, 1 deg)
+  EXPECT_LT(f.max_abs_x_after_20s, 0.05);
+  EXPECT_LT(f.max_pitch_after_20s_deg, 1.0);
+  EXPECT_LT(std::abs(f.final_z), 0.05);
+  // flying the planner's plans all along: every one taken, no release, no fallback
+  EXPECT_EQ(f.final_mode, tracker::Mode::kTrajectory);
+  EXPECT_EQ(f.trajectories_refused, 0u);
+  EXPECT_EQ(f.releases, 0u);
+  EXPECT_GT(f.plans, 2000u);
+}
+
+TEST(DeployedStackTest, HoldsHover) {
+  const Flight f = FlyDeployed(0.0, 21.0);
+  std::printf("deployed hover: max |x| after 20 s %.4f m, max pitch %.2f deg, %llu failed solves\n",
+              f.max_abs_x_after_20s, f.max_pitch_deg, static_cast<unsigned long long>(f.failures));
+  EXPECT_LT(f.max_abs_x_after_20s, 0.02);
+  EXPECT_LT(f.max_pitch_deg, 1.0);
+  EXPECT_EQ(f.failures, 0u);
+}
+
+}  // namespace
+}  // namespace harrier
