@@ -7,6 +7,7 @@
 // One planner flies (the deployed tracker waits for two: overridden to one, as the Figure 8
 // runner does). What differs from the DDS flights is only time: solves take no simulated
 // time, and nothing stalls.
+#include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
 #include <algorithm>
@@ -153,6 +154,25 @@ TEST(DeployedStackTest, HoldsHover) {
   EXPECT_LT(f.max_abs_x_after_20s, 0.02);
   EXPECT_LT(f.max_pitch_deg, 1.0);
   EXPECT_EQ(f.failures, 0u);
+}
+
+// The planners of a deployment fly one problem: the primary, the hot standby and the primary
+// as it comes back after a restart differ in their ownership strength only. A field added to
+// one of them alone is a drift that failover would fly only after a fault.
+TEST(DeployedStackTest, EveryPlannerConfigIsThePrimarysButForItsStrength) {
+  namespace pb = google::protobuf;
+  config::Planner primary = config::LoadConfigOrThrow<config::Planner>(Deployed("planner_a.pbtxt"));
+  ASSERT_TRUE(primary.has_ownership_strength());
+  primary.clear_ownership_strength();
+  for (const char* file : {"planner_b.pbtxt", "planner_a_standby.pbtxt"}) {
+    config::Planner other = config::LoadConfigOrThrow<config::Planner>(Deployed(file));
+    EXPECT_NE(other.ownership_strength(), 20u) << file << ": the primary's strength";
+    other.clear_ownership_strength();
+    pb::util::MessageDifferencer diff;
+    std::string report;
+    diff.ReportDifferencesToString(&report);
+    EXPECT_TRUE(diff.Compare(primary, other)) << file << " differs from planner_a.pbtxt:\n" << report;
+  }
 }
 
 }  // namespace
