@@ -329,16 +329,19 @@ void PlannerNode::KeepAliveLoop() {
   RaiseAboveSolveLoop();
   const auto poll = std::chrono::microseconds(
       static_cast<int64_t>(std::min(5e3, 0.5e6 * settings_.keepalive_period_s)));
-  // This thread wakes every few ms at a priority above the solves, so a long gap between
-  // its wake-ups is the whole process frozen; the solve loop, whose solves may last their
-  // budget, cannot tell.
-  auto last_wake = std::chrono::steady_clock::now();
-  while (!stop_.load() && !services::WaitForShutdown(poll)) {
-    const auto wake = std::chrono::steady_clock::now();
-    const double gap_s = std::chrono::duration<double>(wake - last_wake).count();
-    last_wake = wake;
-    if (settings_.rejoin_after_stall_s > 0.0 && gap_s > settings_.rejoin_after_stall_s) frozen_s_.store(gap_s);
+  // This thread sleeps a few ms at a time at a priority above the solves, so oversleeping
+  // by long is the whole process frozen; the solve loop, whose solves may last their
+  // budget, cannot tell. Only the sleep is measured: waiting for the mutex or inside a
+  // publish is not a freeze.
+  for (;;) {
+    const auto asleep = std::chrono::steady_clock::now();
+    if (stop_.load() || services::WaitForShutdown(poll)) break;
+    const double over_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - asleep - poll).count();
     std::lock_guard<std::mutex> lock(shared_.mutex);
+    if (settings_.rejoin_after_stall_s > 0.0 && over_s > settings_.rejoin_after_stall_s) {
+      frozen_s_.store(over_s);
+      shared_.keepalive.Stop();  // the plan from before the freeze is not sent again
+    }
     if (shared_.keepalive.Due(NowNs())) trajectory_writer_.Publish(shared_.plan);
   }
 }
@@ -457,7 +460,12 @@ LoopEnd PlannerNode::Loop() {
 
 int Run(const services::NodeOptions& node) {
   const auto config = config::LoadConfigOrThrow<config::Planner>(node.config_path);
-  NodeSettings settings = FromConfig(config);
+  NodeSettings settings;
+  try {
+    settings = FromConfig(config);
+  } catch (const config::ConfigError& e) {
+    throw config::ConfigError("invalid configuration:\n" + node.config_path + ": " + e.what());
+  }
   if (g_real_time_flag) settings.core.hover.real_time_iterations = true;
   LogSettings(settings);
   InstallInjectionSignals();

@@ -1,5 +1,7 @@
 #include "planner_settings.hpp"
 
+#include <string>
+
 #include "harrier/config/config.hpp"
 #include "harrier/config/model_config.hpp"
 
@@ -68,7 +70,15 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_max_state_age_s()) s.core.hover.max_state_age_s = c.max_state_age_s();
   if (c.has_status_rate_hz()) s.status_rate_hz = c.status_rate_hz();
   if (c.has_rejoin_after_silence_s()) s.rejoin_after_silence_s = c.rejoin_after_silence_s();
-  if (c.has_rejoin_after_stall_s()) s.rejoin_after_stall_s = c.rejoin_after_stall_s();
+  if (c.has_rejoin_after_stall_s()) {
+    if (c.rejoin_after_stall_s() > 0.0 && c.rejoin_after_stall_s() < 0.05) {
+      throw config::ConfigError("field 'rejoin_after_stall_s' = " +
+                                std::to_string(c.rejoin_after_stall_s()) +
+                                ": must be 0 (never) or at least 0.05 s (the keep-alive thread "
+                                "that sees a freeze sleeps up to 5 ms at a time)");
+    }
+    s.rejoin_after_stall_s = c.rejoin_after_stall_s();
+  }
   s.core.forward = ForwardFromConfig(c, mpc);
   if (c.has_failure_backoff_s()) s.failure_backoff_s = c.failure_backoff_s();
   s.core.hover.real_time_iterations = c.real_time_iterations();

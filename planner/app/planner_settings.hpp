@@ -21,7 +21,8 @@ struct NodeSettings {
   double keepalive_period_s = 0.02;
 };
 
-/// Unset fields keep the defaults above and the core's.
+/// Unset fields keep the defaults above and the core's. Throws config::ConfigError
+/// ("field 'name' = value: rule") on a rule that spans what the schema cannot say.
 NodeSettings FromConfig(const config::Planner& c);
 
 }  // namespace harrier::planner

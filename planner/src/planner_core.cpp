@@ -143,10 +143,20 @@ CoreStep PlannerCore::Step(const std::optional<Estimate>& estimate, const Missio
     hold_target_ = HoverTarget{estimate->x(model::kX), estimate->x(model::kZ)};
     out.hold_target_set = hold_target_;
   }
-  const HoverTarget target = mission.has_mission || !hold_target_ ? mission.target : *hold_target_;
+  HoverTarget target = mission.has_mission || !hold_target_ ? mission.target : *hold_target_;
   out.mode = mode_.Select(mission, hover_unavailable_, [this](const ForwardFlightCommand& c) {
     return forward_->config().mpc.ValidateCommand(c);
   });
+  if (!out.mode.forward_flight) {
+    if (mission.forward_flight) {
+      // A refused forward flight command: the hover in force goes on (where the vehicle is,
+      // if none was flown yet), not the target the forward mission happens to carry.
+      if (!hover_target_ && estimate) hover_target_ = HoverTarget{estimate->x(model::kX), estimate->x(model::kZ)};
+      if (hover_target_) target = *hover_target_;
+    } else {
+      hover_target_ = target;
+    }
+  }
   if (out.mode.changed) forward_->Leave();
   if (out.mode.forward_flight) {
     const HoverMpcConfig bounds = ForwardCheckConfig(forward_->config().mpc);

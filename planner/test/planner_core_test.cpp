@@ -166,6 +166,23 @@ TEST_F(PlannerCoreTest, ACustomizationIsAppliedToBothProblemsOrRefusedWhole) {
   EXPECT_TRUE(core_.in_force()->circles.empty());
 }
 
+TEST_F(PlannerCoreTest, ARefusedForwardCommandFromHoverKeepsTheHoverInForce) {
+  // Hovering at (0.4, 0), a forward flight command beyond the forward problem's speed limit
+  // whose mission carries the console's default target (0, 0)
+  for (int k = 0; k < 3; ++k) ASSERT_FALSE(StepAt(k, Hover(0.4, 0.0), 0.45).mode.forward_flight);
+  MissionInput too_fast = Forward(1e3);
+  too_fast.target = HoverTarget{0.0, 0.0};
+  const CoreStep step = StepAt(3, too_fast, 0.45);
+  EXPECT_FALSE(step.mode.forward_flight);
+  EXPECT_FALSE(step.mode.command_refused.empty());
+  ASSERT_EQ(step.step.outcome, StepOutcome::kPublish) << step.step.solution.message;
+  // The plan still heads for 0.4 (from 0.45: it ends between them), not for 0
+  const model::SplineTrajectory& t = step.step.solution.trajectory;
+  const double end = t.EvaluateOutput(0, t.horizon_s, 0)(0);
+  EXPECT_GT(end, 0.4);
+  EXPECT_LT(end, 0.45);
+}
+
 TEST_F(PlannerCoreTest, InHoverAConditionWithoutHoverIsRefused) {
   model::Customization weak;
   weak.version = 1;

@@ -20,5 +20,6 @@ check estimator "$data/bad_estimator_unknown.pbtxt" "bad_estimator_unknown.pbtxt
 check estimator "$data/bad_estimator_type.pbtxt" "bad_estimator_type.pbtxt:1:"
 check tracker "$data/bad_tracker_count.pbtxt" "has 5 values, must have 6"
 check tracker "$data/bad_tracker_syntax.pbtxt" "bad_tracker_syntax.pbtxt:"
+check planner "$data/bad_planner_stall.pbtxt" "field 'rejoin_after_stall_s' = 0.001000: must be 0 (never) or at least 0.05 s"
 check harrier_launch "$data/bad_launch_missing_exe.pbtxt" "not found or not executable"
 exit $fail

@@ -120,18 +120,30 @@ bool ProcHidesProcesses() {
   return false;
 }
 
+// Whether `proc` (a /proc/<pid> directory) runs in another PID namespace than this
+// process: Fast DDS then wrote its namespaced pid, which /proc does not show here. False
+// when that cannot be read.
+bool InOtherPidNamespace(const std::filesystem::path& proc, const std::filesystem::path& own_ns) {
+  std::error_code ec;
+  const std::filesystem::path ns = std::filesystem::read_symlink(proc / "ns" / "pid", ec);
+  return !ec && !own_ns.empty() && ns != own_ns;
+}
+
 // Every path under shm_dir that a live process which could own the segments (its pid has
-// `pid_bits`) has open or mapped; nullopt when such a process cannot be read (another
-// user's, not dumpable): then nothing is known free. Other processes can only be the other
-// side of a segment (a reader mapping a writer's, a writer notifying a reader's), and
-// removing a name does not take the mapping from them: they keep it until they unmatch.
+// `pid_bits`, or it runs in another PID namespace) has open or mapped; nullopt when such a
+// process cannot be read (another user's, not dumpable): then nothing is known free. Other
+// processes can only be the other side of a segment (a reader mapping a writer's, a writer
+// notifying a reader's), and removing a name does not take the mapping from them: they keep
+// it until they unmatch.
 std::optional<std::set<std::string>> SegmentsInUse(const std::string& shm_dir, int pid_bits) {
   std::set<std::string> used;
   std::error_code ec;
+  std::error_code own_ec;
+  const std::filesystem::path own_ns = std::filesystem::read_symlink("/proc/self/ns/pid", own_ec);
   for (const auto& proc : std::filesystem::directory_iterator("/proc", ec)) {
     const std::string pid = proc.path().filename().string();
     if (pid.empty() || !std::all_of(pid.begin(), pid.end(), ::isdigit)) continue;
-    if ((std::stol(pid) & 0xffff) != pid_bits) continue;
+    if ((std::stol(pid) & 0xffff) != pid_bits && !InOtherPidNamespace(proc.path(), own_ns)) continue;
     std::ifstream maps(proc.path() / "maps");
     if (!maps) {
       std::error_code gone_ec;

@@ -49,11 +49,11 @@ std::vector<std::size_t> ReapChildren(std::vector<Child>* children);
 /// its writer) is removed: they keep their mapping until they unmatch, and no one else
 /// would ever remove the name. A killed process leaves
 /// them (~22 kB a writer), and so does a clean stop, which leaves its participant to the
-/// lease. It fails closed: nothing is removed when a live process whose pid shares those
-/// bits cannot be read (another user's, not dumpable), or /proc hides processes (hidepid). Processes in
-/// another PID namespace sharing the directory (a container run with --ipc=host) are not
-/// visible at all: do not share /dev/shm with such a namespace. Returns how many were
-/// removed.
+/// lease. A process in another PID namespace (a container run with --ipc=host) counts as a
+/// possible owner whatever its pid here. It fails closed: nothing is removed when a
+/// possible owner cannot be read (another user's, not dumpable), or /proc hides processes
+/// (hidepid). A launcher inside a PID namespace cannot see the processes outside it: do not
+/// share its /dev/shm with them. Returns how many were removed.
 int RemoveSegmentsOf(pid_t pid, const std::string& shm_dir = "/dev/shm");
 
 /// The pid's low 16 bits a data-sharing segment's name carries; -1 when the name is not one.

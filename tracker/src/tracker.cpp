@@ -113,6 +113,8 @@ std::optional<PlantCommand> Tracker::OnEstimate(const EstimateSample& estimate, 
   cmd.trajectory_seq = choice.trajectory_seq;
   cmd.measurement_stamp_ns = estimate.measurement_stamp_ns;
   last_measurement_stamp_ns_ = estimate.measurement_stamp_ns;
+  last_trajectory_source_ = cmd.trajectory_source;
+  last_trajectory_seq_ = cmd.trajectory_seq;
   cmd.first = !commanded_;
   commanded_ = true;
   ++stats_.commands;
@@ -130,6 +132,9 @@ std::optional<PlantCommand> Tracker::OnWatchdogTick(int64_t now_ns) {
   cmd.mode = modes_.mode();
   cmd.release = true;
   cmd.measurement_stamp_ns = last_measurement_stamp_ns_;
+  // The trajectory the last command flew: the traces attribute a release to its owner.
+  cmd.trajectory_source = last_trajectory_source_;
+  cmd.trajectory_seq = last_trajectory_seq_;
   cmd.change = change;
   ++stats_.releases;
   return cmd;

@@ -67,10 +67,12 @@ TEST(TrackerTest, NoCommandUntilTheReadyPlannersAndTheOwnersPlan) {
 
 TEST(TrackerTest, SilenceReleasesControlAndTheNextEstimateTakesItBack) {
   Tracker tracker(Config());
+  tracker.OnTrajectory(HoverPlan("planner_b", kT0, 0.1));
   const auto c = tracker.OnEstimate(Estimate(0.1, 0, kT0), kT0, kT0);
   ASSERT_TRUE(c);
   EXPECT_FALSE(c->release);
-  EXPECT_EQ(c->mode, Mode::kHover);
+  EXPECT_EQ(c->mode, Mode::kTrajectory);
+  EXPECT_EQ(c->trajectory_source, "planner_b");
   EXPECT_EQ(c->measurement_stamp_ns, kT0 - 2 * kMs);
   // Within the state timeout nothing; past it a release naming the last command's measurement
   EXPECT_FALSE(tracker.OnWatchdogTick(kT0 + 5 * kMs));
@@ -83,12 +85,14 @@ TEST(TrackerTest, SilenceReleasesControlAndTheNextEstimateTakesItBack) {
   EXPECT_EQ(release->mode, Mode::kWatchdog);
   ASSERT_TRUE(release->change);
   EXPECT_EQ(release->measurement_stamp_ns, kT0 - 2 * kMs);
+  EXPECT_EQ(release->trajectory_source, "planner_b");  // the traces attribute it to its owner
+  EXPECT_EQ(release->trajectory_seq, 1u);
   EXPECT_TRUE(release->x_d.array().isNaN().all());
   EXPECT_EQ(tracker.stats().releases, 1u);
   const int64_t back = kT0 + 100 * kMs;
   const auto resumed = tracker.OnEstimate(Estimate(0.1, 0, back), back, back);
   ASSERT_TRUE(resumed);
-  EXPECT_EQ(resumed->mode, Mode::kHover);
+  EXPECT_NE(resumed->mode, Mode::kWatchdog);
   ASSERT_TRUE(resumed->change);
   EXPECT_EQ(resumed->change->from, Mode::kWatchdog);
 }

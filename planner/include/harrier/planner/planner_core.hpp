@@ -48,7 +48,8 @@ struct MissionInput {
 /// unavailable under the customization in force, forward flight goes on at its last
 /// command; and a forward flight command that the forward problem refuses (a damaged
 /// actuator leaves only some speeds flyable) is not flown: the last command goes on, or
-/// hover when forward flight has not begun.
+/// hover when forward flight has not begun (PlannerCore then flies the hover target in
+/// force, not the forward mission's).
 class ModeSelector {
  public:
   struct Choice {
@@ -158,6 +159,7 @@ class PlannerCore {
   std::optional<model::Customization> in_force_;
   std::string hover_unavailable_;
   std::optional<HoverTarget> hold_target_;
+  std::optional<HoverTarget> hover_target_;  // the hover target flown last
   bool ready_ = false;
 };
 

@@ -64,7 +64,8 @@ struct PlantCommand {
   // The reference flown (NaN in a release).
   model::StateVector x_d = model::StateVector::Constant(std::nan(""));
   model::InputVector u_d = model::InputVector::Constant(std::nan(""));
-  std::string trajectory_source;  // empty: not from a trajectory
+  // The trajectory flown (a release: that of the last command); empty: none.
+  std::string trajectory_source;
   uint64_t trajectory_seq = 0;
   // The measurement the estimate was made from (a release: that of the last command), so
   // io_bridge can tell which command a release supersedes.
@@ -152,6 +153,8 @@ class Tracker {
   model::StateVector last_x_hat_ = model::StateVector::Constant(std::nan(""));
   int64_t last_sample_ns_ = 0;  // of the last estimate (0: none), for the integral's step
   int64_t last_measurement_stamp_ns_ = 0;
+  std::string last_trajectory_source_;
+  uint64_t last_trajectory_seq_ = 0;
   bool commanded_ = false;
   TrackerStats stats_;
 };
