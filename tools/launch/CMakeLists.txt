@@ -7,7 +7,7 @@ target_link_libraries(harrier_monitor PUBLIC harrier::services harrier::json)
 
 # The launcher's children (start, reap, stop, what they leave behind) and its discovery
 # watch: a library of their own for their tests.
-add_library(harrier_children STATIC children.cpp discovery_watch.cpp)
+add_library(harrier_children STATIC children.cpp discovery_watch.cpp restart_schedule.cpp)
 target_include_directories(harrier_children PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_children PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_children PUBLIC spdlog::spdlog fastrtps)
@@ -51,7 +51,7 @@ if(BUILD_TESTING)
   target_compile_definitions(harrier_deployment_test PRIVATE
     HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
   harrier_test(harrier_children_test
-    SOURCES test/children_test.cpp test/discovery_watch_test.cpp
+    SOURCES test/children_test.cpp test/discovery_watch_test.cpp test/restart_schedule_test.cpp
     LIBS harrier_children)
   harrier_test(harrier_clock_probe_test
     SOURCES test/clock_probe_test.cpp

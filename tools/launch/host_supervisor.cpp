@@ -17,6 +17,7 @@
 
 #include "children.hpp"
 #include "clock_probe.hpp"
+#include "restart_schedule.hpp"
 #include "harrier/config/config.hpp"
 #include "harrier/config/json_file.hpp"
 #include "harrier/services/runtime.hpp"
@@ -30,15 +31,21 @@ using Clock = std::chrono::steady_clock;
 struct Supervised {
   const config::DeployedProcess* process = nullptr;  // null: a discovery server
   deploy::ServerPlacement server;
-  config::RestartPolicy policy;
-  int restarts = 0;
-  double next_backoff_s = 1.0;
+  RestartSchedule schedule;
   std::optional<Clock::time_point> restart_at;
   std::vector<std::string> failures;  // each unexpected end, in order
-  bool given_up = false;
   long rss_kb_start = -1;  // resident memory 10 s after the start, and before the stop
   long rss_kb_end = -1;
 };
+
+RestartPolicySpec Spec(const config::RestartPolicy& p) {
+  RestartPolicySpec s;
+  s.on_failure = p.kind() == config::RestartPolicy::ON_FAILURE;
+  s.backoff_s = deploy::RestartBackoffS(p);
+  s.max_backoff_s = deploy::RestartMaxBackoffS(p);
+  s.max_restarts = deploy::RestartMaxRestarts(p);
+  return s;
+}
 
 // VmRSS of a live process [kB]; -1 if it is gone.
 long ResidentKb(pid_t pid) {
@@ -128,18 +135,17 @@ class HostSupervisor {
     for (const deploy::ServerPlacement& s : d_.ServersOn(options_.host)) {
       Supervised sv;
       sv.server = s;
-      sv.policy = ServerPolicy(s);
+      sv.schedule = RestartSchedule(Spec(ServerPolicy(s)));
       all_.push_back(sv);
       commands_.push_back(deploy::ServerCommand(s, profiles_));
     }
     for (const config::DeployedProcess* p : d_.ProcessesOn(options_.host)) {
       Supervised sv;
       sv.process = p;
-      sv.policy = p->restart();
+      sv.schedule = RestartSchedule(Spec(p->restart()));
       all_.push_back(sv);
       commands_.push_back(deploy::ProcessCommand(d_, *p, bin_dir_, profiles_, false));
     }
-    for (Supervised& sv : all_) sv.next_backoff_s = deploy::RestartBackoffS(sv.policy);
     CheckFiles(d_, all_, commands_);
     for (std::size_t i = 0; i < all_.size(); ++i) {
       Child c;
@@ -200,10 +206,10 @@ class HostSupervisor {
       return;
     }
     if (!restart) return;
-    ++sv.restarts;
+    sv.schedule.OnRestarted();
     const auto cfg = std::find(c.argv.begin(), c.argv.end(), "--config");
     spdlog::warn("{} restarted (pid {}), restart {} of {}, after: {}{}", c.name, c.pid,
-                 sv.restarts, deploy::RestartMaxRestarts(sv.policy), sv.failures.back(),
+                 sv.schedule.restarts(), sv.schedule.max_restarts(), sv.failures.back(),
                  cfg != c.argv.end() ? ", config " + *(cfg + 1) : "");
   }
 
@@ -212,21 +218,13 @@ class HostSupervisor {
     const Child& c = children_[i];
     const std::string cause = DescribeStatus(c.status);
     sv.failures.push_back(cause);
-    if (sv.policy.kind() != config::RestartPolicy::ON_FAILURE) {
-      spdlog::error("{} (pid {}) {}: not restarted (restart policy never)", c.name, c.pid, cause);
-      sv.given_up = true;
+    const RestartSchedule::Decision d = sv.schedule.OnFailure();
+    if (!d.delay_s) {
+      spdlog::error("{} (pid {}) {}: not restarted ({})", c.name, c.pid, cause, d.why_not);
       return;
     }
-    if (static_cast<uint32_t>(sv.restarts) >= deploy::RestartMaxRestarts(sv.policy)) {
-      spdlog::error("{} (pid {}) {}: not restarted, {} restarts used", c.name, c.pid, cause,
-                    sv.restarts);
-      sv.given_up = true;
-      return;
-    }
-    spdlog::error("{} (pid {}) {}: restart in {:.2f} s", c.name, c.pid, cause, sv.next_backoff_s);
-    sv.restart_at = now + std::chrono::duration_cast<Clock::duration>(
-                              std::chrono::duration<double>(sv.next_backoff_s));
-    sv.next_backoff_s = std::min(2.0 * sv.next_backoff_s, deploy::RestartMaxBackoffS(sv.policy));
+    spdlog::error("{} (pid {}) {}: restart in {:.2f} s", c.name, c.pid, cause, *d.delay_s);
+    sv.restart_at = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(*d.delay_s));
   }
 
   int Summarise() const {
@@ -237,17 +235,17 @@ class HostSupervisor {
     std::printf("\n=== host %s ===\n", options_.host.c_str());
     for (std::size_t i = 0; i < all_.size(); ++i) {
       const Child& c = children_[i];
-      const bool clean = !all_[i].given_up && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
+      const bool clean = !all_[i].schedule.given_up() && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
       if (!clean) exit_code = 1;
       std::printf("%-20s %d restarts, %zu failures, last end: %s%s; resident %ld kB at 10 s, "
                   "%ld kB at the end\n",
-                  c.name.c_str(), all_[i].restarts, all_[i].failures.size(),
-                  DescribeStatus(c.status).c_str(), all_[i].given_up ? " (not restarted)" : "",
+                  c.name.c_str(), all_[i].schedule.restarts(), all_[i].failures.size(),
+                  DescribeStatus(c.status).c_str(), all_[i].schedule.given_up() ? " (not restarted)" : "",
                   all_[i].rss_kb_start, all_[i].rss_kb_end);
       j["processes"].push_back({{"name", c.name},
-                                {"restarts", all_[i].restarts},
+                                {"restarts", all_[i].schedule.restarts()},
                                 {"failures", all_[i].failures},
-                                {"given_up", all_[i].given_up},
+                                {"given_up", all_[i].schedule.given_up()},
                                 {"last_end", DescribeStatus(c.status)},
                                 {"rss_kb_start", all_[i].rss_kb_start},
                                 {"rss_kb_end", all_[i].rss_kb_end}});
