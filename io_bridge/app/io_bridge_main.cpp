@@ -335,7 +335,9 @@ class PlantOutputs {
   msg::Measurement measurement_;
   msg::Truth truth_;
   int64_t last_measurement_ns_ = 0;
-  services::SampleStats step_ms_;
+  // The newest 2^16 steps (5.5 min at 200 Hz, 512 kB): a whole flight's would grow 8 bytes
+  // a step (2.9 MB in 30 min); the maximum covers every step.
+  services::SampleStats step_ms_{1 << 16};
 };
 
 int Run(const services::NodeOptions& node) {
@@ -418,8 +420,9 @@ int Run(const services::NodeOptions& node) {
                final_counts.releases, final_counts.releases_ignored, gate.hold_entries(),
                gate.safe_entries(), stepper.pauses());
   const services::SampleStats& step = outputs.step_ms();
-  spdlog::info("measurement step period: p50 {:.3f} ms, p99 {:.3f} ms, max {:.3f} ms over {} steps",
-               step.Percentile(50), step.Percentile(99), step.Max(), step.count());
+  spdlog::info("measurement step period: p50 {:.3f} ms, p99 {:.3f} ms over the last {} steps, "
+               "max {:.3f} ms over {} steps",
+               step.Percentile(50), step.Percentile(99), step.kept(), step.Max(), step.count());
   return services::kExitOk;
 }
 

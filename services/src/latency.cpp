@@ -7,6 +7,7 @@
 namespace harrier::services {
 
 void SampleStats::Add(double value) {
+  max_ = total_ == 0 ? value : std::max(max_, value);
   if (values_.size() < capacity_) {
     values_.push_back(value);
   } else {
@@ -23,10 +24,6 @@ double SampleStats::Percentile(double p) const {
   const std::size_t index =
       static_cast<std::size_t>(std::clamp(rank, 1.0, static_cast<double>(sorted.size()))) - 1;
   return sorted[index];
-}
-
-double SampleStats::Max() const {
-  return values_.empty() ? 0.0 : *std::max_element(values_.begin(), values_.end());
 }
 
 double SampleStats::Mean() const {

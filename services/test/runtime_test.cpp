@@ -47,6 +47,12 @@ TEST(RuntimeTest, PercentilesAreNearestRank) {
   for (int i = 0; i < 25; ++i) ring.Add(i);
   EXPECT_EQ(ring.count(), 25u);
   EXPECT_EQ(ring.Percentile(0), 15);  // only the newest 10 are kept
+  EXPECT_EQ(ring.kept(), 10u);
+  // the largest of all, though, even once it has left the ring
+  SampleStats peak(4);
+  for (double v : {1.0, 90.0, 2.0, 3.0, 4.0, 5.0, 6.0}) peak.Add(v);
+  EXPECT_EQ(peak.Percentile(100), 6);
+  EXPECT_EQ(peak.Max(), 90);
 }
 
 }  // namespace
