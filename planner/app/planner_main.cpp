@@ -233,9 +233,11 @@ class PlannerNode {
   msg::PlannerStatus status_;
   int64_t next_status_ns_ = 0;
   services::LogThrottle fail_log_{1.0};
-  services::SampleStats solve_ms_;
-  services::SampleStats prepare_ms_;  // real-time iterations' preparations
-  services::SampleStats overhead_ms_;  // NoteOverhead
+  // The newest 2^16 of each (11 min at 100 Hz, 512 kB; the maximum covers all): a whole
+  // flight's would grow 8 bytes a solve.
+  services::SampleStats solve_ms_{1 << 16};
+  services::SampleStats prepare_ms_{1 << 16};  // real-time iterations' preparations
+  services::SampleStats overhead_ms_{1 << 16};  // NoteOverhead
   std::atomic<bool> stop_{false};
   std::atomic<double> frozen_s_{0.0};  // > 0: the keep-alive thread saw the process frozen this long
   std::thread keepalive_thread_;
