@@ -139,24 +139,19 @@ PlannerCustomizationOutcome PlannerCore::OnCustomization(const model::Customizat
 CoreStep PlannerCore::Step(const std::optional<Estimate>& estimate, const MissionInput& mission,
                            int64_t now_ns, const Serializer& serialize) {
   CoreStep out;
-  if (!mission.has_mission && estimate && !hold_target_) {
-    hold_target_ = HoverTarget{estimate->x(model::kX), estimate->x(model::kZ)};
-    out.hold_target_set = hold_target_;
-  }
-  HoverTarget target = mission.has_mission || !hold_target_ ? mission.target : *hold_target_;
   out.mode = mode_.Select(mission, hover_unavailable_, [this](const ForwardFlightCommand& c) {
     return forward_->config().mpc.ValidateCommand(c);
   });
-  if (!out.mode.forward_flight) {
-    if (mission.forward_flight) {
-      // A refused forward flight command: the hover in force goes on (where the vehicle is,
-      // if none was flown yet), not the target the forward mission happens to carry.
-      if (!hover_target_ && estimate) hover_target_ = HoverTarget{estimate->x(model::kX), estimate->x(model::kZ)};
-      if (hover_target_) target = *hover_target_;
-    } else {
-      hover_target_ = target;
-    }
+  // The hover target: the mission's. Before any mission, and after a forward flight command
+  // refused from hover, the one in force goes on (where the vehicle was first seen if none
+  // was flown yet), not the target a forward mission happens to carry.
+  if (mission.has_mission && !mission.forward_flight) {
+    hover_target_ = mission.target;
+  } else if (!hover_target_ && estimate) {
+    hover_target_ = HoverTarget{estimate->x(model::kX), estimate->x(model::kZ)};
+    if (!mission.has_mission) out.hold_target_set = hover_target_;
   }
+  const HoverTarget target = hover_target_.value_or(mission.target);
   if (out.mode.changed) forward_->Leave();
   if (out.mode.forward_flight) {
     const HoverMpcConfig bounds = ForwardCheckConfig(forward_->config().mpc);

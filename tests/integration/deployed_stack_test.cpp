@@ -6,7 +6,8 @@
 //   -> tracker::Tracker (every estimate; its watchdog every 5 ms) -> Simulator.
 // One planner flies (the deployed tracker waits for two: overridden to one, as the Figure 8
 // runner does). What differs from the DDS flights is only time: solves take no simulated
-// time, and nothing stalls.
+// time, nothing stalls, and so the solve budgets (wall-clock time) are off: a machine stall
+// in the middle of a solve would otherwise fail it here with nothing simulated behind it.
 #include <google/protobuf/util/message_differencer.h>
 #include <gtest/gtest.h>
 
@@ -50,6 +51,8 @@ struct Flight {
 Flight FlyDeployed(double start_x_m, double duration_s) {
   planner::NodeSettings planner_settings =
       planner::FromConfig(config::LoadConfigOrThrow<config::Planner>(Deployed("planner_a.pbtxt")));
+  planner_settings.core.hover.mpc.solver.max_solve_time_s = 0.0;  // none (see the top)
+  planner_settings.core.forward.mpc.solver.max_solve_time_s = 0.0;
   const tracker::TrackerNodeConfig tracker_config = tracker::TrackerNodeConfigFrom(
       config::LoadConfigOrThrow<config::Tracker>(Deployed("mpc_tracker.pbtxt")), /*min_ready_planners=*/1);
   const estimator::EkfConfig ekf_config =

@@ -20,7 +20,6 @@ msg::ControlMode ModeMsg(Mode mode) {
 
 }  // namespace
 
-
 void ToMsg(const PlantCommand& c, msg::Command* out) {
   services::ToMsg(c.u, out);
   out->mode(ModeMsg(c.mode));
@@ -29,7 +28,10 @@ void ToMsg(const PlantCommand& c, msg::Command* out) {
   out->trajectory_seq(c.trajectory_seq);
   std::copy(c.x_d.data(), c.x_d.data() + model::kStateDim, out->reference_state().begin());
   std::copy(c.u_d.data(), c.u_d.data() + model::kInputDim, out->reference_input().begin());
-  if (c.change) spdlog::info("mode {} -> {}: {}", ToString(c.change->from), ToString(c.change->to), c.change->why);
+}
+
+void Log(const ModeChange& change) {
+  spdlog::info("mode {} -> {}: {}", ToString(change.from), ToString(change.to), change.why);
 }
 
 void Log(const CustomizationOutcome& o, const Tracker& tracker) {
@@ -89,6 +91,7 @@ void LogArmed(const Tracker& tracker, int64_t now_ns) {
   for (const std::string& n : tracker.ReadyPlanners(now_ns)) names += (names.empty() ? "" : ", ") + n;
   spdlog::info("commanding the plant: {} ready", names);
 }
+
 void LogRefused(const msg::Trajectory& t, const std::string& error, uint64_t refused) {
   spdlog::warn("refused trajectory {} from '{}': {} ({} refused in all)", t.header().seq(),
                t.header().source(), error, refused);
@@ -100,4 +103,5 @@ void Log(const TrackerStats& st) {
                "thrust limit)", st.commands, st.releases, st.trajectories_refused, st.owner_changes,
                st.integral_force_n, st.integral_held_at_limit);
 }
+
 }  // namespace harrier::tracker

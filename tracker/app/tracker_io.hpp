@@ -11,9 +11,10 @@
 
 namespace harrier::tracker {
 
-/// The command as its message (state stamp and sequence left to the caller); logs its mode
-/// change.
+/// The command as its message (state stamp and sequence left to the caller).
 void ToMsg(const PlantCommand& c, msg::Command* out);
+
+void Log(const ModeChange& change);
 
 /// The trajectory sample received at receive_ns; false with *error when its spline is
 /// not valid.

@@ -46,6 +46,7 @@ int Run(const services::NodeOptions& node) {
   msg::Command command;
   services::LogThrottle refuse_log(1.0), arming_log(5.0);
   const auto publish = [&](const PlantCommand& c, const msg::StateEstimate* s) {
+    if (c.change) Log(*c.change);
     ToMsg(c, &command);
     command.state_stamp_ns(s ? s->header().stamp_ns() : 0);
     command.state_seq(s ? s->header().seq() : 0);

@@ -21,6 +21,15 @@ std::string SegmentName(int pid, const char* rest = "a1.b2.00.00.00.00_0.0.1.3")
   return name;
 }
 
+// Maps the file's first byte, as a process maps a segment it uses; MAP_FAILED on failure.
+void* MapFirstByte(const std::string& path) {
+  const int fd = open(path.c_str(), O_RDWR);
+  if (fd < 0) return MAP_FAILED;
+  void* map = mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  close(fd);
+  return map;
+}
+
 TEST(SegmentPidBitsTest, ReadsThePidBitsOfADataSharingSegment) {
   EXPECT_EQ(SegmentPidBits(SegmentName(20640)), 20640);
   EXPECT_EQ(SegmentPidBits("sem." + SegmentName(20640)), 20640);
@@ -46,11 +55,8 @@ TEST(RemoveSegmentsOfTest, RemovesOnlyTheEndedProcesssSegmentsThatNobodyUses) {
   // A live process (this one) that shares the dead one's pid bits and has its segment
   // mapped: never touched
   const std::string live = touch(SegmentName(dead, "e5.f6.00.00.00.00_0.0.3.3"));
-  const int fd = open(live.c_str(), O_RDWR);
-  ASSERT_GE(fd, 0);
-  void* map = mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  void* map = MapFirstByte(live);
   ASSERT_NE(map, MAP_FAILED);
-  close(fd);
 
   EXPECT_EQ(RemoveSegmentsOf(dead, dir), 2);
   EXPECT_FALSE(std::filesystem::exists(mine));
@@ -72,11 +78,8 @@ TEST(RemoveSegmentsOfTest, ASegmentMappedOnlyByThePeerSideIsRemoved) {
   const int dead = getpid() ^ 0x5a5a;  // other low bits than this process's
   const std::string reader = dir + "/" + SegmentName(dead, "a1.b2.00.00.00.00_0.0.5.4");
   std::ofstream(reader) << "x";
-  const int fd = open(reader.c_str(), O_RDWR);
-  ASSERT_GE(fd, 0);
-  void* map = mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  void* map = MapFirstByte(reader);
   ASSERT_NE(map, MAP_FAILED);
-  close(fd);
   EXPECT_EQ(RemoveSegmentsOf(dead, dir), 1);
   EXPECT_FALSE(std::filesystem::exists(reader));
   EXPECT_EQ(*static_cast<const char*>(map), 'x');  // the mapping stays valid
@@ -95,11 +98,8 @@ TEST(RemoveSegmentsOfTest, SeesALiveMappingThroughALinkedDirectory) {
   const int dead = getpid() + 0x10000;  // shares this process's low 16 bits
   const std::string live = real + "/" + SegmentName(dead);
   std::ofstream(live) << "x";
-  const int fd = open(live.c_str(), O_RDWR);
-  ASSERT_GE(fd, 0);
-  void* map = mmap(nullptr, 1, PROT_READ, MAP_SHARED, fd, 0);
+  void* map = MapFirstByte(live);
   ASSERT_NE(map, MAP_FAILED);
-  close(fd);
   EXPECT_EQ(RemoveSegmentsOf(dead, link), 0);
   EXPECT_EQ(RemoveSegmentsOf(dead, link + "/"), 0);
   EXPECT_TRUE(std::filesystem::exists(live));

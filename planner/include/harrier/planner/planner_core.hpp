@@ -158,8 +158,7 @@ class PlannerCore {
   FeasibilityWatch feasibility_;
   std::optional<model::Customization> in_force_;
   std::string hover_unavailable_;
-  std::optional<HoverTarget> hold_target_;
-  std::optional<HoverTarget> hover_target_;  // the hover target flown last
+  std::optional<HoverTarget> hover_target_;  // the hover target in force (none: not yet known)
   bool ready_ = false;
 };
 
