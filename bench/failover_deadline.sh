@@ -4,7 +4,7 @@
 #   1. For each deadline D [ms]: deploy/dds_profiles.xml with the trajectory writer's and
 #      reader's deadline set to D, both planners in real-time iterations (a plan for every
 #      estimate) with the keep-alive every D/4 ms; one healthy flight of
-#      deploy/mpc.launch.pbtxt for DURATION s: changes of owner to the standby counted
+#      deploy/scenarios/mpc/launch.pbtxt for DURATION s: changes of owner to the standby counted
 #      (each is spurious).
 #   2. At the shortest D without an owner change: harrier_failover, kill and hang of the
 #      primary, TRIALS trials each (the maneuver phase), switch latency p50 / p99.

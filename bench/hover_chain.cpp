@@ -97,7 +97,7 @@ int main(int argc, char** argv) {
     std::fprintf(stderr, "harrier_hover_chain: %s\n", err.c_str());
     return 2;
   }
-  tracker::TrackerConfig tracker_config;  // the gains of deploy/mpc_tracker.pbtxt
+  tracker::TrackerConfig tracker_config;  // the gains of deploy/tracker.pbtxt
   tracker_config.theta_kp_n_per_rad = 1.0;
   tracker_config.theta_kd_n_s_per_rad = 0.2;
   const tracker::TwoDofController ctrl(model::DuctedFan(cfg.params), tracker_config);

@@ -100,7 +100,7 @@ void BM_HoverRti(benchmark::State& state) {
     cfg.num_breakpoints = 16;
     cfg.spline.intervals = 8;
   }
-  if (state.range(1) == 2) {  // and the deployed bounds (deploy/planner_a.pbtxt)
+  if (state.range(1) == 2) {  // and the deployed bounds (deploy/planner.pbtxt)
     cfg.intermediate_points = 3;
     cfg.max_z_excursion_m = 0.7;
     cfg.fzb_min_n = -3.0;

@@ -10,16 +10,14 @@ set -euo pipefail
 bin="$1"; rejoins="${2:-100}"; out="${3:-rejoin_soak}"
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 mkdir -p "$out"; out="$(cd "$out" && pwd)"
-cp "$repo/deploy/planner_a.pbtxt" "$out/planner.pbtxt"
-echo "rejoin_after_silence_s: 0.2" >> "$out/planner.pbtxt"
 domain=$((200 + $$ % 20))
-"$bin/planner" --config "$out/planner.pbtxt" --domain "$domain" --name planner_soak \
+"$bin/planner" --config "$repo/deploy/planner.pbtxt" --set "rejoin_after_silence_s: 0.2" \
+  --domain "$domain" --name planner_soak \
   --dds-profiles "$repo/deploy/dds_profiles.xml" > "$out/planner.log" 2>&1 &
 pid=$!
 trap 'kill -INT $pid 2> /dev/null || true' EXIT
 for p in io_bridge estimator; do
-  cfg=$p; [ $p = io_bridge ] && cfg=io_bridge
-  "$bin/$p" --config "$repo/deploy/$cfg.pbtxt" --domain "$domain" \
+  "$bin/$p" --config "$repo/deploy/$p.pbtxt" --domain "$domain" \
     --dds-profiles "$repo/deploy/dds_profiles.xml" > "$out/$p.log" 2>&1 &
   eval "${p}_pid=$!"
 done

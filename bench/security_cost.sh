@@ -6,14 +6,14 @@
 # delivery, measurement -> command) the median over runs of each run's p50 and p99; per
 # process the median CPU share of one core; the start-up time to the plant's first command
 # (discovery and, in secure mode, authentication included). Prints a table and writes JSON.
-# Usage: bench/security_cost.sh BIN_DIR [N=3] [LAUNCH_FILE=deploy/mpc.launch.pbtxt]
+# Usage: bench/security_cost.sh BIN_DIR [N=3] [LAUNCH_FILE=deploy/scenarios/mpc/launch.pbtxt]
 #        [DURATION_S=25] [OUT_JSON=security_cost.json] [COMPARE_BIN]
 # A run whose plant never went live (no command reached it) is counted apart and left out
 # of the medians.
 set -euo pipefail
 bin="$1"; n="${2:-3}"
 repo="$(cd "$(dirname "$0")/.." && pwd)"
-file="${3:-$repo/deploy/mpc.launch.pbtxt}"; duration="${4:-25}"; json="${5:-security_cost.json}"
+file="${3:-$repo/deploy/scenarios/mpc/launch.pbtxt}"; duration="${4:-25}"; json="${5:-security_cost.json}"
 compare="${6:-}"
 work="$(mktemp -d)"
 "$repo/deploy/security_setup.sh" "$work/credentials" > /dev/null

@@ -27,7 +27,7 @@ namespace {
 namespace topics = services::topics;
 
 int Run(const services::NodeOptions& node) {
-  const auto config = config::LoadConfigOrThrow<config::Estimator>(node.config_path);
+  const auto config = config::LoadConfigOrThrow<config::Estimator>(node.config_path, node.config_overrides);
   const model::DuctedFan fan(config::FromConfig(config.fan()));
   Ekf ekf(fan, EkfConfigFromProto(config));  // throws std::invalid_argument on a bad config
 

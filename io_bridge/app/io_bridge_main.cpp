@@ -341,7 +341,7 @@ class PlantOutputs {
 };
 
 int Run(const services::NodeOptions& node) {
-  const auto config = config::LoadConfigOrThrow<config::IoBridge>(node.config_path);
+  const auto config = config::LoadConfigOrThrow<config::IoBridge>(node.config_path, node.config_overrides);
   const BridgeSettings settings = FromConfig(config, node.config_path);
   Simulator sim(settings.sim);  // validates the plant configuration
   CommandGate gate(settings.gate);

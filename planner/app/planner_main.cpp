@@ -42,7 +42,6 @@
 #include <sched.h>
 #include <spdlog/spdlog.h>
 
-#include <CLI/CLI.hpp>
 
 #include <algorithm>
 #include <atomic>
@@ -76,7 +75,6 @@ namespace harrier::planner {
 namespace {
 
 std::atomic<bool> g_inject_failure{false};
-bool g_real_time_flag = false;  // --real-time-iterations
 extern "C" void OnInjectSignal(int sig) { g_inject_failure.store(sig == SIGUSR1); }
 
 namespace topics = services::topics;
@@ -461,14 +459,13 @@ LoopEnd PlannerNode::Loop() {
 }
 
 int Run(const services::NodeOptions& node) {
-  const auto config = config::LoadConfigOrThrow<config::Planner>(node.config_path);
+  const auto config = config::LoadConfigOrThrow<config::Planner>(node.config_path, node.config_overrides);
   NodeSettings settings;
   try {
     settings = FromConfig(config);
   } catch (const config::ConfigError& e) {
     throw config::ConfigError("invalid configuration:\n" + node.config_path + ": " + e.what());
   }
-  if (g_real_time_flag) settings.core.hover.real_time_iterations = true;
   LogSettings(settings);
   InstallInjectionSignals();
   Carried carried;
@@ -488,11 +485,5 @@ int Run(const services::NodeOptions& node) {
 
 int main(int argc, char** argv) {
   return harrier::services::RunNode(
-      "planner", argc, argv, /*config_required=*/true,
-      [](CLI::App& app) {
-        app.add_flag("--real-time-iterations", harrier::planner::g_real_time_flag,
-                     "one real-time iteration per estimate, whatever the config's "
-                     "real_time_iterations says");
-      },
-      harrier::planner::Run);
+      "planner", argc, argv, /*config_required=*/true, nullptr, harrier::planner::Run);
 }

@@ -191,7 +191,7 @@ TEST(HoverMpcTest, BadConfigThrowsAtConstruction) {
   EXPECT_THROW(HoverMpc{cfg}, std::invalid_argument);
 }
 
-// The deployed sizing (deploy/planner_a.pbtxt).
+// The deployed sizing (deploy/planner.pbtxt).
 HoverMpcConfig Deployed() {
   HoverMpcConfig cfg;
   cfg.num_breakpoints = 16;

@@ -38,6 +38,12 @@ int RunNodeBody(const std::string& process_name, int argc, char** argv, bool con
   auto* config = app.add_option("--config", options.config_path,
                                 "configuration file (protobuf text format)");
   if (config_required) config->required();
+  app.add_option("--set", options.config_overrides,
+                 "a change to the configuration file in protobuf text format, e.g. "
+                 "'horizon_s: 2' (repeatable, applied in order; repeated fields replaced)")
+      ->needs(config)
+      ->take_all()
+      ->expected(1);
   app.add_option("--domain", options.domain_id,
                  "DDS domain id (default: $HARRIER_DOMAIN_ID, else 0)");
   app.add_option("--dds-profiles", options.profiles_file,

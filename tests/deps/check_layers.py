@@ -60,6 +60,9 @@ LAYERS = [
     # The tools' JSON writer (header only, nlohmann-json): no protobuf, so that the tools
     # that link harrier::runtime only may use it.
     ("json", "harrier::json", ["services/config/include/harrier/config/json_file.hpp"], [], []),
+    # The topic names alone (no DDS), for what a deployment expects to discover.
+    ("topic_names", "harrier topic names", ["services/include/harrier/services/topics.hpp"],
+     [], []),
     ("config", "harrier::config", ["services/config/include/*", "services/config/src/*"],
      ["model"], ["protobuf"]),
     # Schema -> EkfConfig, shared by the estimator process and the replay tool.
@@ -79,8 +82,13 @@ LAYERS = [
      ["services", "mcap"], ["dds", "idl", "spdlog"]),
     # node.cpp parses the command line, hence CLI11 (linked PRIVATE).
     ("services", "harrier::services", ["services/src/*", "services/include/*"],
-     ["runtime", "config", "model"], ["dds", "idl", "spdlog", "cli11"]),
+     ["runtime", "config", "model", "topic_names"], ["dds", "idl", "spdlog", "cli11"]),
     ("tools_common", "tools/common", ["tools/common/*"], ["runtime"], []),
+    # Launch descriptions and deployments as data: bases resolved, configurations, drift,
+    # host files. No DDS, so that the campaigns and the deployment tools use them.
+    ("launch_model", "harrier launch descriptions",
+     ["tools/launch/launch_description.*", "tools/launch/deployment.*"],
+     ["config", "topic_names"], ["protobuf"]),
     # The traces' analysis behind every campaign figure: plain C++, no DDS, no protobuf.
     ("analysis", "harrier::trace_analysis", ["tools/analysis/include/*", "tools/analysis/src/*"],
      [], []),
@@ -89,10 +97,11 @@ LAYERS = [
     # link harrier::runtime only, so they must not reach for DDS.
     ("tool_ntg_solve", "process", ["tools/ntg_solve/*"],
      ["planner", "examples", "config", "json", "tools_common"], ["protobuf", "cli11", "ceres"]),
-    # The campaigns read the deployed configurations as protobuf messages.
+    # The campaigns write overlays of the deployed stack as protobuf messages.
     ("tool_campaign", "process", ["tools/campaigns/harrier_failover.cpp",
                                   "tools/campaigns/harrier_experiment.cpp"],
-     ["runtime", "json", "tools_common", "analysis", "config"], ["cli11", "protobuf"]),
+     ["runtime", "json", "tools_common", "analysis", "config", "launch_model"],
+     ["cli11", "protobuf"]),
     ("tool_runtime_only", "process", ["tools/campaigns/*", "tools/jitter/*"],
      ["runtime", "json", "tools_common"], ["cli11"]),
     ("tool", "process", ["tools/*"], ["*libraries*", "tools_common"], ALL_EXTERNAL),

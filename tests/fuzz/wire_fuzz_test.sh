@@ -33,9 +33,8 @@ rm -rf "$out"; mkdir -p "$out"
 domain=$(harrier_test_domain "wire_$mode")
 fuzz_s=$(python3 -c "print(int($count / $rate) + 1)")
 duration=$((fuzz_s + 16))
-sed -e "s/^duration_s: .*/duration_s: $duration/" "$repo/deploy/demo.launch.pbtxt" > "$out/demo.launch.pbtxt"
-sed -i "s|config: \"\([a-z_]*\).pbtxt\"|config: \"$repo/deploy/\1.pbtxt\"|" "$out/demo.launch.pbtxt"
-"$bin/harrier_launch" --config "$out/demo.launch.pbtxt" --domain "$domain" \
+"$bin/harrier_launch" --config "$repo/deploy/scenarios/demo/launch.pbtxt" --duration "$duration" \
+  --domain "$domain" \
   --summary-json "$out/summary.json" > "$out/launch.log" 2>&1 &
 launcher=$!
 for _ in $(seq 1 300); do

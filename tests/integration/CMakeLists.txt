@@ -17,7 +17,7 @@ if(TARGET harrier_planner_settings AND TARGET harrier_tracker_settings)
   harrier_test(harrier_deployed_stack_test
     SOURCES deployed_stack_test.cpp
     LIBS harrier::io_bridge harrier::estimator harrier::estimator_config harrier_planner_settings
-         harrier_tracker_settings
+         harrier_tracker_settings harrier_launch_description harrier_io_bridge_config_proto
     LABELS integration
   )
   target_compile_definitions(harrier_deployed_stack_test PRIVATE HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")

@@ -15,6 +15,7 @@
 #include <cmath>
 #include <cstdio>
 #include <optional>
+#include <stdexcept>
 #include <string>
 
 #include "harrier/config/config.hpp"
@@ -24,6 +25,8 @@
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/planner_core.hpp"
 #include "harrier/tracker/tracker.hpp"
+#include "io_bridge_config.pb.h"
+#include "launch_description.hpp"
 #include "planner_settings.hpp"
 #include "tracker_settings.hpp"
 
@@ -36,7 +39,20 @@ constexpr int64_t kOriginNs = 1'000'000'000;  // the loop's t = 0 on the nodes' 
 
 int64_t ToNs(double t_s) { return kOriginNs + static_cast<int64_t>(std::llround(t_s * 1e9)); }
 
-std::string Deployed(const std::string& file) { return std::string(HARRIER_DEPLOY_DIR) + "/" + file; }
+// The deployed stack (deploy/stack.launch.pbtxt) and the configuration each of its
+// processes runs with: its file and its `set`.
+const config::Launch& Stack() {
+  static const config::Launch stack =
+      launch::LoadLaunch(std::string(HARRIER_DEPLOY_DIR) + "/stack.launch.pbtxt");
+  return stack;
+}
+
+template <typename ConfigT>
+ConfigT Deployed(const std::string& process) {
+  const config::Process* p = launch::FindProcess(Stack(), process);
+  if (p == nullptr) throw std::runtime_error("the deployed stack has no " + process);
+  return dynamic_cast<const ConfigT&>(*launch::EffectiveConfig(*p));
+}
 
 struct Flight {
   double max_abs_x_after_20s = 0.0;
@@ -50,13 +66,13 @@ struct Flight {
 
 Flight FlyDeployed(double start_x_m, double duration_s) {
   planner::NodeSettings planner_settings =
-      planner::FromConfig(config::LoadConfigOrThrow<config::Planner>(Deployed("planner_a.pbtxt")));
+      planner::FromConfig(Deployed<config::Planner>("planner_a"));
   planner_settings.core.hover.mpc.solver.max_solve_time_s = 0.0;  // none (see the top)
   planner_settings.core.forward.mpc.solver.max_solve_time_s = 0.0;
   const tracker::TrackerNodeConfig tracker_config = tracker::TrackerNodeConfigFrom(
-      config::LoadConfigOrThrow<config::Tracker>(Deployed("mpc_tracker.pbtxt")), /*min_ready_planners=*/1);
+      Deployed<config::Tracker>("tracker"), /*min_ready_planners=*/1);
   const estimator::EkfConfig ekf_config =
-      estimator::EkfConfigFromProto(config::LoadConfigOrThrow<config::Estimator>(Deployed("estimator.pbtxt")));
+      estimator::EkfConfigFromProto(Deployed<config::Estimator>("estimator"));
 
   io_bridge::SimConfig sim_config;
   sim_config.initial_state = model::DuctedFan::HoverState(start_x_m, 0.0);
@@ -129,9 +145,10 @@ Flight FlyDeployed(double start_x_m, double duration_s) {
 }
 
 TEST(DeployedStackTest, FliesTheSixMetreManeuverToHover) {
-  // The paper's receding horizon experiment as deployed (deploy/mpc_io_bridge.pbtxt starts
-  // the fan 6 m off)
-  const Flight f = FlyDeployed(-6.0, 24.0);
+  // The paper's receding horizon experiment as deployed (io_bridge starts the fan 6 m off)
+  const double start_x_m = Deployed<config::IoBridge>("io_bridge").sim().initial_state(0);
+  ASSERT_EQ(start_x_m, -6.0);
+  const Flight f = FlyDeployed(start_x_m, 24.0);
   std::printf("deployed 6 m maneuver: max |x| after 20 s %.4f m, pitch after 20 s %.2f deg (max %.1f deg "
               "over the flight), final (%.4f, %.4f), %llu plans, %llu failed solves, %llu refused by the "
               "tracker, %llu releases\n",
@@ -159,23 +176,21 @@ TEST(DeployedStackTest, HoldsHover) {
   EXPECT_EQ(f.failures, 0u);
 }
 
-// The planners of a deployment fly one problem: the primary, the hot standby and the primary
-// as it comes back after a restart differ in their ownership strength only. A field added to
-// one of them alone is a drift that failover would fly only after a fault.
-TEST(DeployedStackTest, EveryPlannerConfigIsThePrimarysButForItsStrength) {
+// The planners of the stack fly one problem: the primary and the hot standby differ in their
+// ownership strength only (so do the rig's restarted primary: its restart_set names only
+// the strength). A field changed for one of them alone is a drift that failover would fly
+// only after a fault.
+TEST(DeployedStackTest, BothPlannersFlyOneProblemButForTheirStrength) {
   namespace pb = google::protobuf;
-  config::Planner primary = config::LoadConfigOrThrow<config::Planner>(Deployed("planner_a.pbtxt"));
-  ASSERT_TRUE(primary.has_ownership_strength());
+  config::Planner primary = Deployed<config::Planner>("planner_a");
+  config::Planner standby = Deployed<config::Planner>("planner_b");
+  EXPECT_GT(primary.ownership_strength(), standby.ownership_strength());
   primary.clear_ownership_strength();
-  for (const char* file : {"planner_b.pbtxt", "planner_a_standby.pbtxt"}) {
-    config::Planner other = config::LoadConfigOrThrow<config::Planner>(Deployed(file));
-    EXPECT_NE(other.ownership_strength(), 20u) << file << ": the primary's strength";
-    other.clear_ownership_strength();
-    pb::util::MessageDifferencer diff;
-    std::string report;
-    diff.ReportDifferencesToString(&report);
-    EXPECT_TRUE(diff.Compare(primary, other)) << file << " differs from planner_a.pbtxt:\n" << report;
-  }
+  standby.clear_ownership_strength();
+  pb::util::MessageDifferencer diff;
+  std::string report;
+  diff.ReportDifferencesToString(&report);
+  EXPECT_TRUE(diff.Compare(primary, standby)) << "planner_b differs from planner_a:\n" << report;
 }
 
 }  // namespace

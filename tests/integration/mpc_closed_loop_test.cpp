@@ -69,7 +69,7 @@ struct MpcRun {
   double cut_speed_mps = 0.0, cut_pitch_deg = 0.0;
 };
 
-// Defaults as deployed (deploy/planner_a.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
+// Defaults as deployed (deploy/planner.pbtxt): replanning at 100 Hz, |F_Zb| <= 3 N.
 struct LoopOptions {
   double horizon_s = 3.0;
   double clf_gamma = 0.075;
@@ -121,7 +121,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   io_bridge::Simulator sim(sim_config);
   estimator::EkfConfig ekf_config;
   estimator::Ekf ekf(fan, ekf_config);
-  // The tracker as deployed (deploy/mpc_tracker.pbtxt), on the loop's clock.
+  // The tracker as deployed (deploy/tracker.pbtxt), on the loop's clock.
   tracker::TrackerNodeConfig tracker_config;
   tracker_config.params = fan.params();
   tracker_config.law.theta_kp_n_per_rad = 1.0;
@@ -138,7 +138,7 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   mpc.clf_gamma = opt.clf_gamma;
   mpc.fzb_min_n = -opt.fzb_max_abs_n;
   mpc.fzb_max_n = opt.fzb_max_abs_n;
-  // The deployed sizing (deploy/planner_a.pbtxt): 16 breakpoints, 12 coefficients per
+  // The deployed sizing (deploy/planner.pbtxt): 16 breakpoints, 12 coefficients per
   // output. With 4 intervals (8 coefficients) at 11 breakpoints the plan violates the pitch
   // dynamics between breakpoints and this loop limit-cycles at +-0.3 m even from hover.
   mpc.num_breakpoints = 16;
@@ -446,7 +446,7 @@ TEST(MpcClosedLoopTest, TheVehicleNeverEntersAKeepOutCircleOnItsPath) {
 TEST(MpcClosedLoopTest, TheAltitudeIntegralTakesOutAnUnannouncedPayload) {
   // Given hover at the target with the plant 15 % heavier (mass and weight) than the model
   // of the estimator, planner and tracker. Measured: without the integral the loop settles
-  // 14 cm low; with k_i = 2 N/(m s) (deploy/mpc_tracker.pbtxt) within 1 cm after ~7 s.
+  // 14 cm low; with k_i = 2 N/(m s) (deploy/tracker.pbtxt) within 1 cm after ~7 s.
   LoopOptions opt;
   opt.start_x_m = 0.0;
   opt.duration_s = 20.0;

@@ -3,10 +3,10 @@ set(out_dir ${CMAKE_BINARY_DIR}/system_test_output)
 
 add_test(NAME system_hover_demo
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/hover_demo_test.sh $<TARGET_FILE:harrier_launch>
-                 ${PROJECT_SOURCE_DIR}/deploy/demo.launch.pbtxt ${out_dir})
+                 ${PROJECT_SOURCE_DIR}/deploy/scenarios/demo/launch.pbtxt ${out_dir})
 add_test(NAME system_process_death
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/process_death_test.sh $<TARGET_FILE:harrier_launch>
-                 ${PROJECT_SOURCE_DIR}/deploy/demo.launch.pbtxt ${out_dir})
+                 ${PROJECT_SOURCE_DIR}/deploy/scenarios/demo/launch.pbtxt ${out_dir})
 add_test(NAME system_bad_config_refused
          COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/bad_config_test.sh $<TARGET_FILE_DIR:io_bridge>
                  ${PROJECT_SOURCE_DIR}/tests/data)
@@ -108,3 +108,9 @@ set_tests_properties(wire_fuzz PROPERTIES LABELS fuzz TIMEOUT 240 RUN_SERIAL TRU
 set_tests_properties(system_wire_departure system_wire_fragment system_wire_sequence
                      system_wire_rewrite PROPERTIES LABELS system
                      TIMEOUT 180 RUN_SERIAL TRUE SKIP_RETURN_CODE 77)
+
+# The stack defined once: no scenario, deployment or campaign run drifts from it (seconds).
+add_test(NAME system_stack_drift
+         COMMAND ${CMAKE_CURRENT_SOURCE_DIR}/stack_drift_test.sh $<TARGET_FILE_DIR:harrier_launch>
+                 ${PROJECT_SOURCE_DIR} ${out_dir})
+set_tests_properties(system_stack_drift PROPERTIES LABELS "fast;system" TIMEOUT 120)

@@ -29,7 +29,7 @@ report=$(systemd-analyze verify "$planted" 2>&1 || true)
 echo "ok: a planted bad key is reported: $report"
 
 # A bad description: nothing starts, the location is named.
-sed 's/host: "planner_b" executable/host: "planner_c" executable/' \
+sed -e 's/name: "planner_b" host: "planner_b"/name: "planner_b" host: "planner_c"/' -e "s|base: \"|base: \"$repo/deploy/|" \
   "$repo/deploy/rig.deployment.pbtxt" > "$out/bad.pbtxt"
 rc=0
 "$bin/harrier_launch" --deployment "$out/bad.pbtxt" --host io > "$out/bad.txt" 2>&1 || rc=$?

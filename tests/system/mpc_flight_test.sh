@@ -7,19 +7,19 @@
 #               held off for over 50 ms (ten control periods) is flown once more, and the
 #               second verdict stands (docs/design.md, "Timing on a 2-core x86-64 VM").
 #   rti         the 6 m maneuver with both planners in real-time iterations
-#               (deploy/mpc_rti.launch.pbtxt), with the stall probe as above: the hover
+#               (deploy/scenarios/mpc_rti/launch.pbtxt), with the stall probe as above: the hover
 #               check passes, most steps are one
 #               iteration and each planner publishes more plans than the full mode's 100 Hz
 #               cap would allow (a plan for nearly every estimate)
-#   mission     a target change in flight (deploy/mpc_mission_change.launch.pbtxt) reaches
+#   mission     a target change in flight (deploy/scenarios/mpc_mission_change/launch.pbtxt) reaches
 #               the planners and the tracker and is followed: |x - x_target| < 10 cm and
 #               |theta - 90 deg| < 10 deg from 15 s after it
-#   customize   online customization in flight (deploy/customize.launch.pbtxt and its
+#   customize   online customization in flight (deploy/scenarios/customize/launch.pbtxt and its
 #               console profile): both planners apply every valid version and refuse the
 #               two bad ones with their reason, the previous version staying in force; no
 #               process restarts; the hover check passes
 #   payload     receding horizon hover, then a 15 % payload that no model knows
-#               (deploy/mpc_payload.launch.pbtxt): the tracker's altitude integral brings z
+#               (deploy/scenarios/mpc_payload/launch.pbtxt): the tracker's altitude integral brings z
 #               within 1 cm of the target within 10 s and holds it within 3 mm on average
 #   scenarios   short versions of two scenarios of tools/scenarios/harrier_scenarios.py:
 #               forward flight (the first 25 s of the Fig. 5 stick profile: the fan reaches
@@ -72,7 +72,7 @@ experiment)
 rti)
   domain=$(harrier_test_domain mpc_rti)
   flight() {
-    "$bin/harrier_launch" --config "$repo/deploy/mpc_rti.launch.pbtxt" --domain "$domain" \
+    "$bin/harrier_launch" --config "$repo/deploy/scenarios/mpc_rti/launch.pbtxt" --domain "$domain" \
       --summary-json "$out/rti_summary.json" > "$out/rti.log" 2>&1
   }
   fly_with_stall_probe flight rti_jitter 32
@@ -101,7 +101,7 @@ EOF
   ;;
 mission)
   domain=$(harrier_test_domain mpc_mission)
-  "$bin/harrier_launch" --config "$repo/deploy/mpc_mission_change.launch.pbtxt" --domain "$domain" \
+  "$bin/harrier_launch" --config "$repo/deploy/scenarios/mpc_mission_change/launch.pbtxt" --domain "$domain" \
     --summary-json "$out/mission_change_summary.json" > "$out/mission_change.log" 2>&1
   rc=$?
   sed -n '/=== summary ===/,$p' "$out/mission_change.log"
@@ -110,7 +110,7 @@ mission)
 customize)
   domain=$(harrier_test_domain mpc_customize)
   rm -f "$out/customize_versions.json"
-  (cd "$out" && "$bin/harrier_launch" --config "$repo/deploy/customize.launch.pbtxt" \
+  (cd "$out" && "$bin/harrier_launch" --config "$repo/deploy/scenarios/customize/launch.pbtxt" \
      --domain "$domain" --summary-json "$out/customize_summary.json" > "$out/customize.log" 2>&1)
   rc=$?
   sed -n '/=== summary ===/,/hover check/p' "$out/customize.log"
@@ -141,7 +141,7 @@ EOF
 payload)
   domain=$(harrier_test_domain mpc_payload)
   rm -rf "$out/payload" && mkdir -p "$out/payload"
-  "$bin/harrier_launch" --config "$repo/deploy/mpc_payload.launch.pbtxt" --domain "$domain" \
+  "$bin/harrier_launch" --config "$repo/deploy/scenarios/mpc_payload/launch.pbtxt" --domain "$domain" \
     --trace "$out/payload/" > "$out/payload.log" 2>&1
   rc=$?
   grep -E "hover check|altitude integral" "$out/payload.log"
@@ -149,7 +149,7 @@ payload)
     python3 - "$out/payload/truth.csv" <<'EOF'
 import csv, sys
 rows = [r for r in csv.DictReader(open(sys.argv[1])) if r["armed"] == "1"]
-onset = float(rows[0]["t_s"]) + 8.0  # payload_at_s of deploy/mpc_payload_io_bridge.pbtxt
+onset = float(rows[0]["t_s"]) + 8.0  # payload_at_s of deploy/scenarios/mpc_payload/launch.pbtxt
 after = [(float(r["t_s"]) - onset, float(r["z_m"])) for r in rows if float(r["t_s"]) >= onset]
 assert after and after[-1][0] > 15.0, "the flight ended too soon after the payload"
 sag = max(abs(z) for _, z in after)
@@ -211,7 +211,7 @@ EOF
 console)
   domain=$(harrier_test_domain mpc_console)
   rm -f "$out/console_versions.json"
-  "$bin/harrier_launch" --config "$repo/deploy/mpc.launch.pbtxt" --domain "$domain" \
+  "$bin/harrier_launch" --config "$repo/deploy/scenarios/mpc/launch.pbtxt" --domain "$domain" \
     --duration 22 > "$out/console_stack.log" 2>&1 &
   stack=$!
   # The operator types three lines a second apart once the stack flies, then waits for answers.

@@ -1,6 +1,6 @@
 #!/usr/bin/env bash
 # System tests of recording and replay. One script, one mode per ctest:
-#   record   records the full stack (deploy/record_mpc.launch.pbtxt: plant, EKF, both
+#   record   records the full stack (deploy/scenarios/record_mpc: plant, EKF, both
 #            planners, tracker, and harrier_record) for DURATION s; checks that no sample is
 #            lost (header.seq continuity per source from seq 1, last seq = the publishers'
 #            own totals), 0 dropped, reports the recorder's CPU use
@@ -17,7 +17,7 @@ set -uo pipefail
 mode="$1"; bin="$2"; repo="$3"; out="$4"; duration="${5:-60}"
 source "$(dirname "$0")/common.sh"
 mkdir -p "$out"
-rec="$out/record_test.mcap"
+rec="$out/harrier_mpc.mcap"
 fail() { echo "FAIL: $*"; exit 1; }
 
 # wait_for TIMEOUT_S WHAT PREDICATE...: runs PREDICATE every 0.1 s until it succeeds (0).
@@ -56,13 +56,10 @@ case "$mode" in
 record)
   domain=$(harrier_test_domain record)
   harrier_shm_clean
-  # The full-stack launch file with absolute configs and the output in $out.
-  sed -e "s|config: \"\\([a-z_]*\\.pbtxt\\)\"|config: \"$repo/deploy/\\1\"|" \
-      -e "s|harrier_mpc.mcap|$rec|; s|harrier_mpc_record_stats.json|$out/record_test_stats.json|" \
-      "$repo/deploy/record_mpc.launch.pbtxt" > "$out/record_test.launch.pbtxt"
+  # The deployed full-stack recording, run in $out: its recording lands there.
   rm -f "$rec"
-  "$bin/harrier_launch" --config "$out/record_test.launch.pbtxt" --domain "$domain" \
-    --duration "$duration" > "$out/record_test.log" 2>&1
+  (cd "$out" && "$bin/harrier_launch" --config "$repo/deploy/scenarios/record_mpc/launch.pbtxt" \
+     --domain "$domain" --duration "$duration" > "$out/record_test.log" 2>&1)
   rc=$?
   harrier_shm_clean
   # 3 = the hover check failed (a loaded machine); not this test's subject.
@@ -84,7 +81,7 @@ print(f"CRCs: data section 0x{data_crc:08x}, summary 0x{summary_crc:08x}: "
 sys.exit(0 if ok else 1)
 PY
   "$bin/harrier_bag" seq "$rec" --json "$out/record_test_seq.json" || fail "harrier_bag seq"
-  python3 - "$out/record_test_seq.json" "$out/record_test_stats.json" "$out/record_test.log" <<'PY' || exit 1
+  python3 - "$out/record_test_seq.json" "$out/harrier_mpc_record_stats.json" "$out/record_test.log" <<'PY' || exit 1
 import json, re, sys
 seq = json.load(open(sys.argv[1])); stats = json.load(open(sys.argv[2])); log = open(sys.argv[3]).read()
 ok = True

@@ -72,11 +72,12 @@ refuse)
     "${io[@]}" --identity io_bridge_2
   # A valid identity without the grant for what the tracker does.
   expect_refusal no_grant "$sec/identities/console/permissions.p7s: identity 'console' may not publish 'harrier/command' on domain $domain" \
-    "$bin/tracker" --config "$repo/deploy/tracker.pbtxt" --domain "$domain" --security "$sec" --identity console
+    "$bin/tracker" --config "$repo/deploy/tracker.pbtxt" --set "min_ready_planners: 0" --domain "$domain" \
+    --security "$sec" --identity console
   # The launcher refuses its own credentials before it starts a child.
   rm "$sec/identities/launch/key.pem"
   expect_refusal launcher "$sec/identities/launch/key.pem: cannot read" \
-    "$bin/harrier_launch" --config "$repo/deploy/demo.launch.pbtxt" --domain "$domain" --security "$sec"
+    "$bin/harrier_launch" --config "$repo/deploy/scenarios/demo/launch.pbtxt" --domain "$domain" --security "$sec"
   if grep -q "\[io_bridge\]" "$out/launcher.log"; then fail "launcher: a child started"; fi
   ;;
 intruders)
@@ -157,8 +158,8 @@ forged)
   echo "ok: forged permissions and governance refused by Harrier's check and by Fast DDS; io_bridge accepted 0 commands"
   ;;
 hover|mpc)
-  file="$repo/deploy/demo.launch.pbtxt"
-  [ "$mode" = mpc ] && file="$repo/deploy/mpc.launch.pbtxt"
+  file="$repo/deploy/scenarios/demo/launch.pbtxt"
+  [ "$mode" = mpc ] && file="$repo/deploy/scenarios/mpc/launch.pbtxt"
   if [ "$mode" = hover ]; then
     rc=0; fly_plain plain "$file" || rc=$?
     [ "$rc" = 0 ] || { tail -20 "$out/plain.txt"; fail "plain $mode: exit $rc"; }
@@ -183,9 +184,7 @@ EOF
   echo "ok: secure $mode flight, hover check $(json "$out/$mode.json" 'd["hover_check"]["pass"]')"
   ;;
 record)
-  sed -e "s|config: \"\\([a-z_]*\\.pbtxt\\)\"|config: \"$repo/deploy/\\1\"|" \
-      "$repo/deploy/record_demo.launch.pbtxt" > "$out/record.launch.pbtxt"
-  rc=0; fly record "$out/record.launch.pbtxt" || rc=$?
+  rc=0; fly record "$repo/deploy/scenarios/record_demo/launch.pbtxt" || rc=$?
   [ "$rc" = 0 ] || { tail -20 "$out/record.txt"; fail "record: exit $rc"; }
   n=$("$bin/harrier_bag" info "$out/harrier_demo.mcap" | sed -n 's/^Messages: *//p')
   [ "${n:-0}" -gt 2000 ] || fail "secure recording holds ${n:-0} messages"

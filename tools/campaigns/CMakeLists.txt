@@ -9,7 +9,6 @@ endforeach()
 # The failover campaign flies the deployed configurations, read and changed as protobuf
 # messages, and judges its traces with harrier::trace_analysis.
 target_link_libraries(harrier_failover PRIVATE harrier::trace_analysis harrier::config
-                      harrier_deployment_proto harrier_io_bridge_config_proto)
-# The experiment flies the deployed stack with one planner, its configs read the same way.
-target_link_libraries(harrier_experiment PRIVATE harrier::config harrier_launch_config_proto
-                      harrier_io_bridge_config_proto harrier_planner_config_proto)
+                      harrier_deployment harrier_io_bridge_config_proto)
+# The experiment flies overlays of the deployed stack with one planner.
+target_link_libraries(harrier_experiment PRIVATE harrier::config harrier_launch_config_proto)

@@ -24,9 +24,7 @@
 #include "harrier/services/latency.hpp"
 #include "harrier/config/json_file.hpp"
 #include "harrier/config/config.hpp"
-#include "io_bridge_config.pb.h"
 #include "launch_config.pb.h"
-#include "planner_config.pb.h"
 #include "tool_util.hpp"
 
 namespace {
@@ -181,6 +179,7 @@ struct Options {
   bool require_converged = false;
   double settle_band_m = 0.05;
   bool real_time_iterations = false;
+  bool dry_run = false;
 };
 
 void AddOptions(CLI::App* app, Options* o) {
@@ -206,7 +205,9 @@ void AddOptions(CLI::App* app, Options* o) {
   app->add_option("--max-rate", o->max_rate_hz, "planner solves per second at most")
       ->check(CLI::Range(1.0, 1000.0));
   app->add_option("--deploy-dir", o->deploy_dir,
-                  "where mpc.launch.pbtxt and the process configs it names are");
+                  "where the deployed stack (stack.launch.pbtxt) is");
+  app->add_flag("--dry-run", o->dry_run,
+                "write each run's launch file (an overlay of the deployed stack) and fly none");
   app->add_flag("--real-time-iterations", o->real_time_iterations,
                 "the planner makes one real-time iteration per estimate (real_time_iterations) "
                 "in place of full solves capped by --max-rate");
@@ -231,48 +232,36 @@ void WriteText(const google::protobuf::Message& message, const std::string& path
   WriteFile(path, text);
 }
 
-// The process configs of one run and its launch file, in spec.dir: the deployed stack
-// (deploy/mpc.launch.pbtxt and the configs it names) with one planner, the deployed
-// primary's config, changed only in what the experiment varies.
+// "sim { initial_state: [x, 0, pi/2, 0, 0, 0] }": io_bridge's start `offset_m` to the left.
+std::string InitialStateSet(double x_m) {
+  return Fmt("sim { initial_state: [%.17g, 0, ", x_m) + Fmt("%.17g, 0, 0, 0] }", M_PI / 2);
+}
+
+// The launch file of one run, in spec.dir: an overlay of the deployed stack
+// (deploy/stack.launch.pbtxt) with one planner (its solve times are the figure), changed
+// only in what the experiment varies, each change a `set`.
 void WriteRunConfigs(const RunSpec& s, const Options& o) {
   namespace config = harrier::config;
   std::filesystem::create_directories(s.dir);
-  const auto in_deploy = [&](const std::string& path) {
-    return path.empty() || path[0] == '/' ? path : o.deploy_dir + "/" + path;
-  };
-  config::Launch launch = config::LoadConfigOrThrow<config::Launch>(in_deploy("mpc.launch.pbtxt"));
   config::Launch run;
-  for (const config::Process& p : launch.process()) {
-    if (p.name() == "planner_b") continue;  // one planner: its solve times are the figure
-    config::Process* q = run.add_process();
-    *q = p;
-    q->set_config(in_deploy(p.config()));
-    if (p.name() == "io_bridge") {
-      config::IoBridge io = config::LoadConfigOrThrow<config::IoBridge>(q->config());
-      io.mutable_sim()->clear_initial_state();
-      for (double v : {-o.offset_m, 0.0, M_PI / 2, 0.0, 0.0, 0.0}) io.mutable_sim()->add_initial_state(v);
-      q->set_config(s.dir + "/io_bridge.pbtxt");
-      WriteText(io, q->config());
-    } else if (p.name() == "planner_a") {
-      config::Planner planner = config::LoadConfigOrThrow<config::Planner>(q->config());
-      planner.set_horizon_s(s.horizon_s);
-      planner.set_num_breakpoints(static_cast<uint32_t>(o.breakpoints));
-      planner.set_clf_gamma(o.clf_gamma);
-      planner.set_terminal_cost(s.terminal_cost);
-      planner.set_max_rate_hz(o.max_rate_hz);
-      if (o.real_time_iterations) planner.set_real_time_iterations(true);
-      q->set_name("planner");
-      q->set_config(s.dir + "/planner.pbtxt");
-      WriteText(planner, q->config());
-    } else if (p.name() == "tracker") {
-      q->add_args("--min-ready-planners");
-      q->add_args("1");
-    }
-  }
+  run.set_base(std::filesystem::absolute(o.deploy_dir + "/stack.launch.pbtxt").string());
+  run.add_remove_process("planner_b");
+  config::Process* io = run.add_process();
+  io->set_name("io_bridge");
+  io->add_set(InitialStateSet(-o.offset_m));
+  config::Process* planner = run.add_process();
+  planner->set_name("planner_a");
+  planner->add_set(Fmt("horizon_s: %.17g", s.horizon_s) +
+                   " num_breakpoints: " + std::to_string(o.breakpoints) +
+                   Fmt(" clf_gamma: %.17g", o.clf_gamma) +
+                   " terminal_cost: " + (s.terminal_cost ? "true" : "false") +
+                   Fmt(" max_rate_hz: %.17g", o.max_rate_hz));
+  if (o.real_time_iterations) planner->add_set("real_time_iterations: true");
+  config::Process* tracker = run.add_process();
+  tracker->set_name("tracker");
+  tracker->add_set("min_ready_planners: 1");
   run.set_duration_s(o.duration_s);
   run.set_progress_period_s(5);
-  *run.mutable_mission() = launch.mission();
-  run.set_monitor_realtime_priority(launch.monitor_realtime_priority());
   WriteText(run, s.dir + "/launch.pbtxt");
 }
 
@@ -418,6 +407,13 @@ int main(int argc, char** argv) {
   const std::vector<RunSpec> specs = Specs(options);
   std::filesystem::create_directories(options.out_dir);
   const std::string bin = std::filesystem::read_symlink("/proc/self/exe").parent_path().string();
+  if (options.dry_run) {
+    for (const RunSpec& s : specs) {
+      WriteRunConfigs(s, options);
+      std::printf("%s/launch.pbtxt\n", s.dir.c_str());
+    }
+    return 0;
+  }
   std::vector<RunResult> results;
   for (const RunSpec& s : specs) results.push_back(FlyRun(s, options, bin));
 

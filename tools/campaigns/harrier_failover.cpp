@@ -20,16 +20,16 @@
 //     host_cut      each host of --cut-hosts (default: every host) loses its link for
 //                   --cut-s; reported per host as host_cut:NAME
 //     host_crash    every process of the primary's host SIGKILLed at once; its launcher
-//                   restarts the planner with its restart_config (as the standby)
+//                   restarts the planner with its restart_set (as the standby)
 //     server_kill   discovery server 0 killed; 1 s later the standby is killed and its
 //                   launcher restarts it: it must join again through the other server
 //     servers_kill  both discovery servers killed: the flight goes on; the restarted standby
 //                   cannot join (reported, and --check expects it)
 //     loss          the primary's transport drops 3 % of its DATA messages all along
-// The configurations flown are the deployed ones (deploy/mpc.launch.pbtxt and the process
-// configs it names, or the deployment description), read as protobuf messages; a trial
-// changes only the fault entries, the flight length and hover check, and io_bridge's seed
-// and initial state.
+// The configurations flown are the deployed ones: each trial's launch file is an overlay of
+// deploy/stack.launch.pbtxt (or a copy of the deployment description) that changes only the
+// fault entries, the flight length and hover check, and, in a `set`, io_bridge's seed and
+// initial state (--dry-run writes them for harrier_deploy drift).
 //
 // Measured per trial from the launcher's traces and summary (harrier::analysis):
 //   switch latency: fault -> first command computed from the standby's trajectory
@@ -68,19 +68,22 @@
 #include <utility>
 #include <vector>
 
-#include "deployment.pb.h"
+#include "deployment.hpp"
 #include "harrier/analysis/traces.hpp"
 #include "harrier/config/config.hpp"
 #include "harrier/config/json_file.hpp"
 #include "harrier/services/latency.hpp"
 #include "io_bridge_config.pb.h"
 #include "launch_config.pb.h"
+#include "launch_description.hpp"
 #include "tool_util.hpp"
 
 namespace {
 
 namespace analysis = harrier::analysis;
 namespace config = harrier::config;
+namespace deploy = harrier::deploy;
+namespace launch = harrier::launch;
 using config::Json;
 using config::NumberOr;
 using config::ReadJsonFile;
@@ -97,7 +100,7 @@ struct Phase {
   double check_after_s;  // the hover check's window starts here (after the plant went live)
 };
 
-// The maneuver's hover check is the deployed one (deploy/mpc.launch.pbtxt: from 20 s, which
+// The maneuver's hover check is the deployed one (deploy/scenarios/mpc: from 20 s, which
 // the 6 m maneuver meets with margin); the latest fault sequence in hover (a fault, its
 // second action or the link back 1-2 s later) ends at least 3 s before its window opens.
 const std::vector<Phase> kPhases = {{"maneuver", -6.0, 24.0, 1.0, 7.0, 20.0},
@@ -224,6 +227,7 @@ struct Options {
   std::string out_dir = "failover";
   int domain = 160;
   std::string deploy_dir = HARRIER_DEPLOY_DIR;
+  bool dry_run = false;
   std::string deployment;  // fly this description across hosts instead of one host
   std::string via;         // netns:PREFIX
   double cut_s = 2.0;
@@ -262,7 +266,10 @@ void AddOptions(CLI::App* app, Options* o) {
                   "output directory (summary.json: non-finite numbers as null)");
   app->add_option("--domain", o->domain, "DDS domain of the runs")->check(CLI::Range(0, 232));
   app->add_option("--deploy-dir", o->deploy_dir,
-                  "where mpc.launch.pbtxt and the process configs are");
+                  "where the deployed stack (stack.launch.pbtxt) is");
+  app->add_flag("--dry-run", o->dry_run,
+                "write every trial's launch file or deployment (overlays of the deployed stack) "
+                "and fly none");
   app->add_option("--deployment", o->deployment,
                   "fly this deployment description across hosts (kinds link_cut, host_cut, "
                   "host_crash, server_kill, servers_kill, loss)");
@@ -288,9 +295,10 @@ void AddOptions(CLI::App* app, Options* o) {
 struct Campaign {
   Options options;
   std::string bin;  // the build's bin/, beside this tool
-  config::Launch launch;  // deploy/mpc.launch.pbtxt, its paths absolute
+  std::string stack_path;  // deploy/stack.launch.pbtxt, absolute
   config::Deployment deployment;
   std::string deployment_dir;  // where the description's relative paths resolve
+  std::string deployment_own_dir;  // its folder (where its base resolves)
 };
 
 std::string Absolute(const std::string& dir, const std::string& path) {
@@ -303,19 +311,13 @@ void WriteText(const google::protobuf::Message& message, const std::string& path
   WriteFile(path, text);
 }
 
-// io_bridge's deployed config with the phase's initial state and the campaign's seed,
-// written into dir; its path.
-std::string WriteIoBridge(const Campaign& c, const Phase& phase, const std::string& source,
-                          const std::string& dir) {
-  config::IoBridge io = config::LoadConfigOrThrow<config::IoBridge>(source);
-  io.mutable_sim()->set_seed(c.options.seed);
-  io.mutable_sim()->clear_initial_state();
-  for (double v : {phase.initial_x_m, 0.0, M_PI / 2, 0.0, 0.0, 0.0}) {
-    io.mutable_sim()->add_initial_state(v);
-  }
-  const std::string path = dir + "/io_bridge.pbtxt";
-  WriteText(io, path);
-  return path;
+// What a trial changes in io_bridge's deployed config: the phase's initial state and the
+// campaign's seed.
+std::string IoBridgeSet(const Campaign& c, const Phase& phase) {
+  char text[160];
+  std::snprintf(text, sizeof(text), "sim { seed: %u initial_state: [%.17g, 0, %.17g, 0, 0, 0] }",
+                c.options.seed, phase.initial_x_m, M_PI / 2);
+  return text;
 }
 
 void SetHoverCheck(const Phase& phase, config::HoverCheck* check) {
@@ -324,17 +326,18 @@ void SetHoverCheck(const Phase& phase, config::HoverCheck* check) {
   if (!check->has_max_theta_error_deg()) check->set_max_theta_error_deg(1.0);
 }
 
-// The launch file of one run of `phase` in `dir`: the deployed stack with `faults`.
+// The launch file of one run of `phase` in `dir`: an overlay of the deployed stack with
+// `faults`.
 void WriteLaunch(const Campaign& c, const Phase& phase, const std::string& dir,
                  const std::vector<config::Fault>& faults) {
   std::filesystem::create_directories(dir);
-  config::Launch l = c.launch;
-  for (config::Process& p : *l.mutable_process()) {
-    if (p.name() == "io_bridge") p.set_config(WriteIoBridge(c, phase, p.config(), dir));
-  }
+  config::Launch l;
+  l.set_base(c.stack_path);
+  config::Process* io = l.add_process();
+  io->set_name("io_bridge");
+  io->add_set(IoBridgeSet(c, phase));
   l.set_duration_s(phase.duration_s);
   l.set_progress_period_s(5);
-  l.clear_mission_change();
   SetHoverCheck(phase, l.mutable_hover_check());
   for (const config::Fault& f : faults) *l.add_fault() = f;
   WriteText(l, dir + "/launch.pbtxt");
@@ -347,10 +350,9 @@ void WriteDeployment(const Campaign& c, const Phase& phase, const std::string& d
   std::filesystem::create_directories(dir);
   config::Deployment d = c.deployment;
   d.set_config_dir(c.deployment_dir);
+  if (d.has_base()) d.set_base(Absolute(c.deployment_own_dir, d.base()));
   for (config::DeployedProcess& p : *d.mutable_process()) {
-    if (p.name() == "io_bridge") {
-      p.set_config(WriteIoBridge(c, phase, Absolute(c.deployment_dir, p.config()), dir));
-    }
+    if (p.name() == "io_bridge") p.add_set(IoBridgeSet(c, phase));
   }
   d.set_duration_s(phase.duration_s);
   d.clear_mission_change();
@@ -399,6 +401,16 @@ double RmsX(const std::vector<analysis::TruthRow>& truth) {
   double sum = 0.0;
   for (const analysis::TruthRow& r : truth) sum += r.q[0] * r.q[0];
   return truth.empty() ? NAN : std::sqrt(sum / static_cast<double>(truth.size()));
+}
+
+// io_bridge's configuration as the run in `dir` flew it (its file and its sets).
+config::IoBridge FlownIoBridge(const std::string& dir) {
+  const config::Launch stack = std::filesystem::exists(dir + "/launch.pbtxt")
+                                   ? launch::LoadLaunch(dir + "/launch.pbtxt")
+                                   : deploy::StackOf(deploy::LoadDeployment(dir + "/deployment.pbtxt"));
+  const config::Process* io = launch::FindProcess(stack, "io_bridge");
+  const auto flown = io != nullptr ? launch::EffectiveConfig(*io) : nullptr;
+  return flown != nullptr ? dynamic_cast<const config::IoBridge&>(*flown) : config::IoBridge();
 }
 
 Baseline FlyBaseline(const Campaign& c, const Phase& phase) {
@@ -510,19 +522,25 @@ bool AllRejoined(const Json& summary) {
   return summary.is_object() && empty("silent_at_end") && empty("not_discovered_at_end");
 }
 
-// Flies trial `t` (phase, kind, index and fault time set) and measures it.
-void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
-  std::string name = t->kind;
+// Writes the launch file (or deployment) of trial `t` into a directory of its own, emptied
+// first: nothing of an earlier campaign there may pass for this trial's flight. Its path.
+std::string WriteTrial(const Campaign& c, const Phase& phase, const Trial& t) {
+  std::string name = t.kind;
   std::replace(name.begin(), name.end(), ':', '_');
   const std::string dir =
-      c.options.out_dir + "/" + phase.name + "_" + name + "_" + std::to_string(t->index);
-  // Nothing of an earlier campaign in this directory may pass for this trial's flight.
+      c.options.out_dir + "/" + phase.name + "_" + name + "_" + std::to_string(t.index);
   std::filesystem::remove_all(dir);
   if (c.options.deployment.empty()) {
-    WriteLaunch(c, phase, dir, FaultsOf(t->kind, t->fault_s));
+    WriteLaunch(c, phase, dir, FaultsOf(t.kind, t.fault_s));
   } else {
-    WriteDeployment(c, phase, dir, HostFaultsOf(*t, c.options.cut_s));
+    WriteDeployment(c, phase, dir, HostFaultsOf(t, c.options.cut_s));
   }
+  return dir;
+}
+
+// Flies trial `t` (phase, kind, index and fault time set) and measures it.
+void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
+  const std::string dir = WriteTrial(c, phase, *t);
   std::vector<StallInterval> stalls;
   t->launch_exit = Fly(c, dir, &t->machine_gap_ms, &stalls);
   const Json summary = ReadJsonFile(dir + "/summary.json");
@@ -537,11 +555,9 @@ void FlyTrial(const Campaign& c, const Phase& phase, Trial* t) {
   t->recover_s = t->fault_s + (std::isfinite(spec.recover_s) ? spec.recover_s - spec.fault_s : 0.0);
   t->sw = analysis::AnalyseSwitch(analysis::ReadCommands(dir + "/command.csv"), spec);
   t->expects_primary_back = spec.primary_returns;
-  if (std::filesystem::exists(dir + "/io_bridge.pbtxt")) {
-    const config::IoBridge io = config::LoadConfigOrThrow<config::IoBridge>(dir + "/io_bridge.pbtxt");
-    if (io.sim().has_z_min_m()) t->stand_z_min_m = io.sim().z_min_m();
-    if (io.sim().has_z_max_m()) t->stand_z_max_m = io.sim().z_max_m();
-  }
+  const config::IoBridge io = FlownIoBridge(dir);
+  if (io.sim().has_z_min_m()) t->stand_z_min_m = io.sim().z_min_m();
+  if (io.sim().has_z_max_m()) t->stand_z_max_m = io.sim().z_max_m();
   // A cut of a host the control chain runs on (the plant's, the estimator's, the tracker's):
   // how far the vehicle went and who flew it meanwhile. A planner host's cut is a failover.
   const auto chain_host = [&](const std::string& host) {
@@ -763,7 +779,7 @@ int CheckTrials(const std::vector<Trial>& results, const CheckLimits& limits) {
 // from `rng` in that order), then one line per kind.
 void RunPhase(const Campaign& c, const Phase& phase, std::mt19937* rng, std::ofstream* csv,
               std::vector<Trial>* results) {
-  const Baseline base = FlyBaseline(c, phase);
+  const Baseline base = c.options.dry_run ? Baseline{} : FlyBaseline(c, phase);
   std::uniform_real_distribution<double> fault_time(phase.fault_min_s, phase.fault_max_s);
   std::vector<std::pair<std::string, std::string>> kinds;  // (kind, host)
   for (const std::string& kind : c.options.kinds) {
@@ -785,11 +801,16 @@ void RunPhase(const Campaign& c, const Phase& phase, std::mt19937* rng, std::ofs
       t.host = host;
       t.index = i;
       t.fault_s = fault_time(*rng);
+      if (c.options.dry_run) {
+        std::printf("%s\n", WriteTrial(c, phase, t).c_str());
+        continue;
+      }
       FlyTrial(c, phase, &t);
       ReportTrial(t, base, csv);
       results->push_back(t);
     }
   }
+  if (c.options.dry_run) return;
   for (const auto& kind : kinds) PrintKindSummary(phase.name, kind.first, *results, base);
 }
 
@@ -830,15 +851,15 @@ int main(int argc, char** argv) {
   }
   try {
     if (options.deployment.empty()) {
-      const std::string launch_path = options.deploy_dir + "/mpc.launch.pbtxt";
-      campaign.launch = config::LoadConfigOrThrow<config::Launch>(launch_path);
-      for (config::Process& p : *campaign.launch.mutable_process()) {
-        p.set_config(Absolute(options.deploy_dir, p.config()));
-      }
+      campaign.stack_path =
+          std::filesystem::absolute(options.deploy_dir + "/stack.launch.pbtxt").string();
+      launch::LoadLaunch(campaign.stack_path);  // refused here, not in every trial
     } else {
       campaign.deployment = config::LoadConfigOrThrow<config::Deployment>(options.deployment);
+      deploy::LoadDeployment(options.deployment);  // refused here, not in every trial
       const std::string own_dir =
           std::filesystem::absolute(options.deployment).parent_path().string();
+      campaign.deployment_own_dir = own_dir;
       campaign.deployment_dir = campaign.deployment.has_config_dir()
                                     ? Absolute(own_dir, campaign.deployment.config_dir())
                                     : own_dir;
@@ -880,6 +901,7 @@ int main(int argc, char** argv) {
     }
     RunPhase(campaign, phase, &rng, &csv, &results);
   }
+  if (options.dry_run) return 0;
   config::WriteJsonFile(options.out_dir + "/summary.json", SummaryJson(options, results));
   return options.check
              ? CheckTrials(results, {options.max_cut_excursion_m, options.max_cut_pitch_deg,

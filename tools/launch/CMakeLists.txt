@@ -1,5 +1,14 @@
 # harrier_launch and harrier_latency: supervise a stack and watch its topics.
 harrier_proto(harrier_launch_config_proto launch_config.proto)
+
+# Launch files as stacks: bases and overlays resolved, each process's configuration, drift
+# from the deployed stack. Knows the schemas of the processes' configurations.
+add_library(harrier_launch_description STATIC launch_description.cpp)
+target_include_directories(harrier_launch_description PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(harrier_launch_description PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_launch_description PUBLIC harrier_launch_config_proto harrier::config
+                      PRIVATE harrier_planner_config_proto harrier_tracker_config_proto
+                              harrier_estimator_config_proto harrier_io_bridge_config_proto)
 add_library(harrier_monitor STATIC monitor.cpp clock_probe.cpp)
 target_include_directories(harrier_monitor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_monitor PRIVATE ${HARRIER_WARNINGS})
@@ -15,7 +24,7 @@ target_link_libraries(harrier_children PUBLIC spdlog::spdlog fastrtps)
 add_executable(harrier_launch harrier_launch.cpp host_supervisor.cpp bring_up.cpp)
 target_compile_options(harrier_launch PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier_children harrier::config
-                      harrier_launch_config_proto harrier_tool_util CLI11::CLI11)
+                      harrier_launch_description harrier_tool_util CLI11::CLI11)
 
 add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})
@@ -37,11 +46,12 @@ target_include_directories(harrier_deployment PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}
                            PRIVATE ${PROJECT_SOURCE_DIR}/services/include)
 target_compile_options(harrier_deployment PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_deployment PUBLIC harrier_deployment_proto harrier::config
-                      PRIVATE tinyxml2::tinyxml2)
+                      harrier_launch_description PRIVATE tinyxml2::tinyxml2)
 
 add_executable(harrier_deploy harrier_deploy.cpp)
 target_compile_options(harrier_deploy PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_deploy PRIVATE harrier_deployment CLI11::CLI11)
+target_compile_definitions(harrier_deploy PRIVATE HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
 target_link_libraries(harrier_launch PRIVATE harrier_deployment)
 
 if(BUILD_TESTING)
@@ -49,6 +59,11 @@ if(BUILD_TESTING)
     SOURCES test/deployment_test.cpp
     LIBS harrier_deployment)
   target_compile_definitions(harrier_deployment_test PRIVATE
+    HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
+  harrier_test(harrier_launch_description_test
+    SOURCES test/launch_description_test.cpp
+    LIBS harrier_launch_description harrier_planner_config_proto)
+  target_compile_definitions(harrier_launch_description_test PRIVATE
     HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
   harrier_test(harrier_children_test
     SOURCES test/children_test.cpp test/discovery_watch_test.cpp test/restart_schedule_test.cpp

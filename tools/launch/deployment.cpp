@@ -13,6 +13,7 @@
 
 #include "harrier/config/config.hpp"
 #include "harrier/services/topics.hpp"
+#include "launch_description.hpp"
 
 namespace harrier::deploy {
 namespace {
@@ -54,8 +55,9 @@ class Checker {
   }
 
  private:
-  void Add(const std::string& path, const std::string& rule) {
-    errors_ += where_.Where(path) + ": field '" + path + "': " + rule + "\n";
+  // `located`: where to point when the field itself was not written (a missing one).
+  void Add(const std::string& path, const std::string& rule, const std::string& located = "") {
+    errors_ += where_.Where(located.empty() ? path : located) + ": field '" + path + "': " + rule + "\n";
   }
 
   void CheckHostRef(const std::string& path, const std::string& host) {
@@ -90,9 +92,12 @@ class Checker {
         Add(at + ".name", "process name '" + p.name() + "' is used twice");
       }
       CheckHostRef(at + ".host", p.host());
+      if (p.executable().empty()) {
+        Add(at + ".executable", "is required (no process of the base stack has this name)", at);
+      }
       const auto& r = p.restart();
-      if (r.has_restart_config() && r.kind() != config::RestartPolicy::ON_FAILURE) {
-        Add(at + ".restart.restart_config", "needs kind: ON_FAILURE");
+      if (r.restart_set_size() > 0 && r.kind() != config::RestartPolicy::ON_FAILURE) {
+        Add(at + ".restart.restart_set", "needs kind: ON_FAILURE");
       }
       if (r.has_max_backoff_s() && r.max_backoff_s() < r.backoff_s()) {
         Add(at + ".restart.max_backoff_s", "must be >= backoff_s");
@@ -248,10 +253,63 @@ std::string Deployment::Resolve(const std::string& relative_path) const {
   return dir + "/" + relative_path;
 }
 
+namespace {
+
+// Each process named like one of `stack`'s takes that one's fields before its own (which
+// replace them; args and set appended); every process of the stack must be placed.
+void PlaceStack(const config::Launch& stack, const std::string& where, config::Deployment* spec) {
+  std::string errors;
+  for (config::DeployedProcess& p : *spec->mutable_process()) {
+    const config::Process* from = launch::FindProcess(stack, p.name());
+    if (from == nullptr) continue;
+    config::DeployedProcess placed;
+    placed.set_executable(from->executable());
+    if (from->has_config()) placed.set_config(from->config());
+    *placed.mutable_args() = from->args();
+    *placed.mutable_set() = from->set();
+    const uint32_t priority =
+        from->realtime_priority() > 0 ? from->realtime_priority() : stack.realtime_priority();
+    if (priority > 0) placed.set_realtime_priority(priority);
+    placed.MergeFrom(p);
+    p = placed;
+  }
+  for (const config::Process& from : stack.process()) {
+    const auto& placed = spec->process();
+    if (std::none_of(placed.begin(), placed.end(),
+                     [&](const config::DeployedProcess& p) { return p.name() == from.name(); })) {
+      errors += where + ": field 'base': process '" + from.name() +
+                "' of the stack is placed on no host\n";
+    }
+  }
+  if (!errors.empty()) throw ConfigError("invalid configuration:\n" + errors);
+}
+
+}  // namespace
+
+config::Launch StackOf(const Deployment& d) {
+  config::Launch stack;
+  for (const config::DeployedProcess& p : d.spec.process()) {
+    config::Process* q = stack.add_process();
+    q->set_name(p.name());
+    q->set_executable(p.executable());
+    if (p.has_config()) q->set_config(d.Resolve(p.config()));
+    *q->mutable_set() = p.set();
+    *q->mutable_args() = p.args();
+  }
+  return stack;
+}
+
 Deployment LoadDeployment(const std::string& path) {
   Deployment d;
   config::SourceMap where;
   config::LoadConfig(path, &d.spec, &where);
+  if (d.spec.has_base()) {
+    const std::string base =
+        d.spec.base()[0] == '/'
+            ? d.spec.base()
+            : (std::filesystem::absolute(path).parent_path() / d.spec.base()).lexically_normal().string();
+    PlaceStack(launch::LoadLaunch(base), where.Where("base"), &d.spec);
+  }
   const std::string errors = Checker(d.spec, where).Run();
   if (!errors.empty()) throw ConfigError("invalid configuration:\n" + errors);
   d.path = path;
@@ -380,9 +438,13 @@ std::vector<std::string> ProcessCommand(const Deployment& d, const config::Deplo
   std::vector<std::string> argv = {
       p.executable().find('/') == std::string::npos ? bin_dir + "/" + p.executable()
                                                    : d.Resolve(p.executable())};
-  const std::string config =
-      restarted && p.restart().has_restart_config() ? p.restart().restart_config() : p.config();
-  if (!config.empty()) argv.insert(argv.end(), {"--config", d.Resolve(config)});
+  if (!p.config().empty()) argv.insert(argv.end(), {"--config", d.Resolve(p.config())});
+  for (const std::string& change : p.set()) argv.insert(argv.end(), {"--set", change});
+  if (restarted) {
+    for (const std::string& change : p.restart().restart_set()) {
+      argv.insert(argv.end(), {"--set", change});
+    }
+  }
   argv.insert(argv.end(), {"--domain", std::to_string(d.spec.domain()), "--dds-profiles",
                            profiles_file, "--name", p.name()});
   if (p.realtime_priority() > 0) {

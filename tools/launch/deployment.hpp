@@ -44,9 +44,13 @@ struct Deployment {
   std::string Resolve(const std::string& relative_path) const;
 };
 
-/// Loads and checks `path`; throws config::ConfigError with one "file:line:column: field
-/// 'path': rule" line per violation.
+/// Loads and checks `path` (its base stack placed: deployment.proto, field base); throws
+/// config::ConfigError with one "file:line:column: field 'path': rule" line per violation.
 Deployment LoadDeployment(const std::string& path);
+
+/// The processes the deployment runs as a launch stack (name, executable, config resolved,
+/// set, args), for launch::Drift against the deployed stack.
+config::Launch StackOf(const Deployment& deployment);
 
 /// Which participant profile a generated file's default is.
 enum class ParticipantRole {

@@ -4,8 +4,10 @@
 //   harrier_deploy hosts FILE                       NAME=ADDRESS per host (deploy/rig.sh up takes them)
 //   harrier_deploy profile FILE [--out XML]         the Fast DDS profiles every participant loads
 //   harrier_deploy units FILE --host NAME --out DIR systemd units of one host (+ its profile)
+//   harrier_deploy drift [--stack FILE] FILE...       what launch files and deployments fly
+//                                                   beyond what they declare in a `set`
 //
-// Exit: 0 ok, 2 bad description or arguments, 1 a file could not be written.
+// Exit: 0 ok, 2 bad description or arguments, 1 a file could not be written or drifts.
 #include <CLI/CLI.hpp>
 #include <cstdio>
 #include <filesystem>
@@ -15,6 +17,7 @@
 
 #include "deployment.hpp"
 #include "harrier/config/config.hpp"
+#include "launch_description.hpp"
 
 namespace harrier::deploy {
 namespace {
@@ -45,6 +48,23 @@ bool WriteFile(const std::string& path, const std::string& text) {
     return false;
   }
   return true;
+}
+
+// Each file's processes against the deployed stack: launch files (with their bases) and,
+// by the name *deployment.pbtxt, deployment descriptions. 0 when none drifts, else 1.
+int PrintDrift(const std::string& stack_path, const std::vector<std::string>& files) {
+  const harrier::config::Launch stack = harrier::launch::LoadLaunch(stack_path);
+  int drifting = 0;
+  for (const std::string& file : files) {
+    const bool deployment = file.size() >= 16 && file.rfind("deployment.pbtxt") == file.size() - 16;
+    const harrier::config::Launch flown =
+        deployment ? StackOf(LoadDeployment(file)) : harrier::launch::LoadLaunch(file);
+    const std::vector<std::string> drift = harrier::launch::Drift(stack, flown);
+    for (const std::string& line : drift) std::printf("%s: %s\n", file.c_str(), line.c_str());
+    if (drift.empty()) std::printf("%s: flies the deployed stack\n", file.c_str());
+    drifting += drift.empty() ? 0 : 1;
+  }
+  return drifting == 0 ? 0 : 1;
 }
 
 std::string OwnBinDir() {
@@ -79,9 +99,17 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   units->add_option("--profiles-path", profiles_path,
                     "where the profile will be on that host (default: OUT/harrier_profiles.xml)");
+  CLI::App* drift = app.add_subcommand(
+      "drift", "check that launch files and deployments fly the deployed stack's configurations, "
+               "changed only where their `set` says");
+  std::string stack = std::string(HARRIER_DEPLOY_DIR) + "/stack.launch.pbtxt";
+  std::vector<std::string> files;
+  drift->add_option("--stack", stack, "the deployed stack")->capture_default_str();
+  drift->add_option("files", files, "launch files and deployment descriptions")->required();
   CLI11_PARSE(app, argc, argv);
 
   try {
+    if (*drift) return PrintDrift(stack, files);
     const Deployment d = LoadDeployment(file);
     if (*check) {
       PrintSummary(d);

@@ -33,6 +33,7 @@
 #include "harrier/services/topics.hpp"
 #include "harrier/config/json_file.hpp"
 #include "launch_config.pb.h"
+#include "launch_description.hpp"
 #include "bring_up.hpp"
 #include "children.hpp"
 #include "clock_probe.hpp"
@@ -53,16 +54,6 @@ struct FaultRecord {
   int64_t wall_ns = 0;
 };
 
-std::string Dirname(const std::string& path) {
-  const auto slash = path.find_last_of('/');
-  return slash == std::string::npos ? "." : path.substr(0, slash);
-}
-
-std::string Absolute(const std::string& base_dir, const std::string& path) {
-  if (path.empty() || path[0] == '/') return path;
-  return base_dir + "/" + path;
-}
-
 struct Flags {
   double duration_s = -1.0;
   bool keep_flying = false;
@@ -78,7 +69,6 @@ struct Flags {
 // before every binary and config has been found.
 struct LaunchPlan {
   config::Launch launch;
-  std::string launch_dir;
   double duration_s = 12.0;  // 0: until Ctrl-C
   double progress_s = 1.0;
   double startup_timeout_s = 30.0;
@@ -96,25 +86,25 @@ struct LaunchPlan {
 }
 
 // The argv of one process: its executable (bare names from the launcher's own bin/), its
-// config and the node flags every Harrier process takes.
+// config with its overrides and the node flags every Harrier process takes. The launch is
+// resolved (LoadLaunch): its paths are absolute.
 std::vector<std::string> ProcessCommand(const NodeOptions& node, const config::Launch& launch,
-                                        const config::Process& p, const std::string& launch_dir,
-                                        const std::string& bin_dir) {
+                                        const config::Process& p, const std::string& bin_dir) {
   const std::string exe = p.executable().find('/') == std::string::npos
                               ? bin_dir + "/" + p.executable()
-                              : Absolute(launch_dir, p.executable());
+                              : p.executable();
   if (access(exe.c_str(), X_OK) != 0) {
     Refuse(node.config_path,
            "process '" + p.name() + "': executable '" + exe + "' not found or not executable");
   }
   std::vector<std::string> argv = {exe};
   if (p.has_config()) {
-    const std::string cfg = Absolute(launch_dir, p.config());
-    if (access(cfg.c_str(), R_OK) != 0) {
-      Refuse(node.config_path, "process '" + p.name() + "': config '" + cfg + "' cannot be read");
+    if (access(p.config().c_str(), R_OK) != 0) {
+      Refuse(node.config_path, "process '" + p.name() + "': config '" + p.config() + "' cannot be read");
     }
-    argv.insert(argv.end(), {"--config", cfg});
+    argv.insert(argv.end(), {"--config", p.config()});
   }
+  for (const std::string& change : p.set()) argv.insert(argv.end(), {"--set", change});
   argv.insert(argv.end(), {"--domain", std::to_string(node.domain_id), "--dds-profiles",
                            node.profiles_file, "--name", p.name()});
   const uint32_t priority =
@@ -152,12 +142,14 @@ std::vector<config::Fault> CheckedFaults(const std::string& config_path,
 
 LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
   LaunchPlan plan;
-  plan.launch = config::LoadConfigOrThrow<config::Launch>(node.config_path);
+  plan.launch = launch::LoadLaunch(node.config_path);
+  auto* processes = plan.launch.mutable_process();
+  std::stable_partition(processes->begin(), processes->end(),
+                        [](const config::Process& p) { return p.start_first(); });
   const config::Launch& launch = plan.launch;
   if (launch.process_size() == 0) {
     Refuse(node.config_path, "field 'process': at least one process is required");
   }
-  plan.launch_dir = Dirname(node.config_path);
   if (launch.has_duration_s()) plan.duration_s = launch.duration_s();
   if (flags.duration_s >= 0) plan.duration_s = flags.duration_s;
   if (flags.keep_flying) plan.duration_s = 0.0;
@@ -169,7 +161,7 @@ LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
   for (const auto& p : launch.process()) {
     if (names[p.name()]++ > 0)
       Refuse(node.config_path, "process name '" + p.name() + "' is used twice");
-    plan.commands.push_back(ProcessCommand(node, launch, p, plan.launch_dir, bin_dir));
+    plan.commands.push_back(ProcessCommand(node, launch, p, bin_dir));
   }
   plan.faults = CheckedFaults(node.config_path, launch, names);
   return plan;
@@ -187,7 +179,6 @@ LaunchPlan BringUpPlan(const deploy::Deployment& d, const Flags& flags,
     p->set_executable(b.commands[i][0]);
   }
   plan.commands = b.commands;
-  plan.launch_dir = d.dir;
   plan.duration_s = plan.launch.has_duration_s() ? plan.launch.duration_s() : 0.0;
   if (flags.duration_s >= 0) plan.duration_s = flags.duration_s;
   if (flags.keep_flying) plan.duration_s = 0.0;
@@ -309,8 +300,7 @@ void PublishDueMissionChange(const config::Launch& launch, double t_live,
                mission.target_x_m(), mission.target_z_m());
 }
 
-void InjectFault(const config::Fault& f, double t_live, const std::string& launch_dir,
-                 std::vector<launch::Child>* children) {
+void InjectFault(const config::Fault& f, double t_live, std::vector<launch::Child>* children) {
   auto it = std::find_if(children->begin(), children->end(),
                          [&](const launch::Child& c) { return c.name == f.process(); });
   if (f.action() == "RESTART") {
@@ -318,10 +308,7 @@ void InjectFault(const config::Fault& f, double t_live, const std::string& launc
       spdlog::warn("fault RESTART {}: still running, not restarted", f.process());
       return;
     }
-    if (f.has_restart_config()) {
-      auto cfg = std::find(it->argv.begin(), it->argv.end(), "--config");
-      if (cfg != it->argv.end()) *(cfg + 1) = Absolute(launch_dir, f.restart_config());
-    }
+    for (const std::string& change : f.restart_set()) it->argv.insert(it->argv.end(), {"--set", change});
     it->pid = launch::Spawn(it->argv);
     it->started_ns = launch::SteadyNs();
     it->exited = false;
@@ -353,7 +340,7 @@ void InjectDueFaults(const LaunchPlan& plan, double t_live, std::vector<launch::
          t_live >= plan.faults[flight->next_fault].at_s()) {
     const config::Fault& f = plan.faults[flight->next_fault++];
     const FaultRecord record{t_live, f.process(), f.action(), NowNs()};
-    InjectFault(f, t_live, plan.launch_dir, children);
+    InjectFault(f, t_live, children);
     flight->fault_log.push_back(record);
   }
 }

@@ -84,10 +84,9 @@ void CheckFiles(const deploy::Deployment& d, const std::vector<Supervised>& all,
                           (all[i].process == nullptr ? " (Debian package fastdds-tools)" : "") + "\n";
     const config::DeployedProcess* p = all[i].process;
     if (p == nullptr) continue;
-    for (const std::string& cfg : {p->config(), p->restart().restart_config()}) {
-      if (!cfg.empty() && access(d.Resolve(cfg).c_str(), R_OK) != 0) {
-        errors += d.path + ": " + who + ": config '" + d.Resolve(cfg) + "' cannot be read\n";
-      }
+    const std::string& cfg = p->config();
+    if (!cfg.empty() && access(d.Resolve(cfg).c_str(), R_OK) != 0) {
+      errors += d.path + ": " + who + ": config '" + d.Resolve(cfg) + "' cannot be read\n";
     }
   }
   if (!errors.empty()) throw config::ConfigError("invalid configuration:\n" + errors);

@@ -31,19 +31,19 @@ REPO = os.path.dirname(os.path.dirname(os.path.dirname(os.path.abspath(__file__)
 
 # name: (launch file, kind of analysis, duration of the short run used by the system test)
 SCENARIOS = {
-    "forward_flight": ("forward_flight.launch.pbtxt", "forward", 25),
-    "damage": ("forward_damage.launch.pbtxt", "forward", 30),
-    "forward_failover": ("forward_failover.launch.pbtxt", "forward", 30),
-    "keep_out": ("keep_out.launch.pbtxt", "hover", 12),
-    "payload": ("mpc_payload.launch.pbtxt", "hover", 20),
-    "payload_announced": ("payload_announced.launch.pbtxt", "hover", 20),
-    "cost_change": ("cost_change.launch.pbtxt", "hover", 12),
-    "bad_changes": ("bad_changes.launch.pbtxt", "hover", 12),
+    "forward_flight": ("scenarios/forward_flight/launch.pbtxt", "forward", 25),
+    "damage": ("scenarios/forward_damage/launch.pbtxt", "forward", 30),
+    "forward_failover": ("scenarios/forward_failover/launch.pbtxt", "forward", 30),
+    "keep_out": ("scenarios/keep_out/launch.pbtxt", "hover", 12),
+    "payload": ("scenarios/mpc_payload/launch.pbtxt", "hover", 20),
+    "payload_announced": ("scenarios/payload_announced/launch.pbtxt", "hover", 20),
+    "cost_change": ("scenarios/cost_change/launch.pbtxt", "hover", 12),
+    "bad_changes": ("scenarios/bad_changes/launch.pbtxt", "hover", 12),
 }
 PLANNERS = ("planner_a", "planner_b")
-KEEP_OUT = (-2.5, 0.0, 0.3)  # deploy/keep_out.profile: circle (x, z, r)
-PAYLOAD_AT_S = 8.0            # deploy/mpc_payload_io_bridge.pbtxt
-FXB_BOUNDS = (0.0, 9.0)       # deploy/planner_*.pbtxt
+KEEP_OUT = (-2.5, 0.0, 0.3)  # deploy/scenarios/keep_out/console.profile: circle (x, z, r)
+PAYLOAD_AT_S = 8.0            # deploy/scenarios/mpc_payload/launch.pbtxt
+FXB_BOUNDS = (0.0, 9.0)       # deploy/planner.pbtxt
 FZB_BOUNDS = (-3.0, 3.0)
 
 

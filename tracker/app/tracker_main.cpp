@@ -34,7 +34,7 @@ using services::NowNs;
 int g_min_ready_planners = -1;  // --min-ready-planners; -1: the config's
 
 int Run(const services::NodeOptions& node) {
-  const auto file = config::LoadConfigOrThrow<config::Tracker>(node.config_path);
+  const auto file = config::LoadConfigOrThrow<config::Tracker>(node.config_path, node.config_overrides);
   Tracker tracker(TrackerNodeConfigFrom(file, g_min_ready_planners));  // throws on a bad config
   const uint32_t vehicle_id = file.vehicle_id();
   LogLaw(tracker.controller());

@@ -7,7 +7,9 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <memory>
 #include <sstream>
+#include <vector>
 
 #include "harrier_options.pb.h"
 
@@ -103,9 +105,10 @@ bool InRange(const options::Range& range, double v) {
 
 // Walks the message against the rules of its schema; appends one line per violation.
 // `here` locates the message itself, where a missing required field would have been.
+// Without `required`, absent required fields pass (an override sets only what it changes).
 void Check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree,
            const std::string& origin, const std::string& here, const std::string& prefix,
-           std::string* errors) {
+           std::string* errors, bool required = true) {
   const pb::Descriptor* d = m.GetDescriptor();
   const pb::Reflection* r = m.GetReflection();
   for (int i = 0; i < d->field_count(); ++i) {
@@ -113,7 +116,7 @@ void Check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree,
     const pb::FieldOptions& opts = f->options();
     const std::string name = prefix + f->name();
     const int size = f->is_repeated() ? r->FieldSize(m, f) : (r->HasField(m, f) ? 1 : 0);
-    if (opts.GetExtension(options::required) && size == 0) {
+    if (required && opts.GetExtension(options::required) && size == 0) {
       *errors += here + ": field '" + name + "': is required but missing\n";
       continue;
     }
@@ -149,7 +152,8 @@ void Check(const pb::Message& m, const pb::TextFormat::ParseInfoTree* tree,
         const pb::TextFormat::ParseInfoTree* subtree =
             tree != nullptr ? tree->GetTreeForNested(f, index) : nullptr;
         Check(sub, subtree, origin, Where(origin, tree, f, index),
-              name + (f->is_repeated() ? "[" + std::to_string(k) + "]" : "") + ".", errors);
+              name + (f->is_repeated() ? "[" + std::to_string(k) + "]" : "") + ".", errors,
+              required);
       }
     }
   }
@@ -208,6 +212,49 @@ void ParseConfig(const std::string& text, const std::string& origin, pb::Message
   Check(*message, &impl->tree, origin, origin, "", &errors);
   if (!errors.empty()) throw ConfigError("invalid configuration:\n" + errors);
   if (where != nullptr) where->impl_ = std::move(impl);
+}
+
+void MergeOverride(const pb::Message& from, pb::Message* to) {
+  // MergeFrom sets scalars and appends repeated fields: clear those first so that they are
+  // replaced, and take singular messages out of it to merge them field by field.
+  std::unique_ptr<pb::Message> rest(from.New());
+  rest->CopyFrom(from);
+  std::vector<const pb::FieldDescriptor*> fields;
+  from.GetReflection()->ListFields(from, &fields);
+  for (const pb::FieldDescriptor* f : fields) {
+    if (f->is_repeated()) {
+      to->GetReflection()->ClearField(to, f);
+    } else if (f->cpp_type() == pb::FieldDescriptor::CPPTYPE_MESSAGE) {
+      MergeOverride(from.GetReflection()->GetMessage(from, f),
+                    to->GetReflection()->MutableMessage(to, f));
+      rest->GetReflection()->ClearField(rest.get(), f);
+    }
+  }
+  to->MergeFrom(*rest);
+}
+
+void ApplyOverride(const std::string& text, const std::string& origin, pb::Message* message) {
+  Collector collector(origin);
+  pb::TextFormat::ParseInfoTree tree;
+  pb::TextFormat::Parser parser;
+  parser.RecordErrorsTo(&collector);
+  parser.WriteLocationsTo(&tree);
+  std::unique_ptr<pb::Message> change(message->New());
+  if (!parser.ParseFromString(text, change.get())) {
+    throw ConfigError("invalid configuration override:\n" + collector.text());
+  }
+  std::string errors;
+  Check(*change, &tree, origin, origin, "", &errors, /*required=*/false);
+  if (!errors.empty()) throw ConfigError("invalid configuration override:\n" + errors);
+  MergeOverride(*change, message);
+}
+
+void LoadConfig(const std::string& path, const std::vector<std::string>& overrides,
+                pb::Message* message, SourceMap* where) {
+  LoadConfig(path, message, where);
+  for (std::size_t i = 0; i < overrides.size(); ++i) {
+    ApplyOverride(overrides[i], "--set #" + std::to_string(i + 1), message);
+  }
 }
 
 void LoadConfig(const std::string& path, pb::Message* message, SourceMap* where) {

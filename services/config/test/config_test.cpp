@@ -111,5 +111,73 @@ TEST(ConfigTest, LoadsFromFile) {
   std::remove(path.c_str());
 }
 
+harrier::test::TestConfig Parsed(const std::string& text) {
+  harrier::test::TestConfig config;
+  ParseConfig(text, "cfg.pbtxt", &config);
+  return config;
+}
+
+TEST(ConfigOverrideTest, ReplacesScalarsAndWholeRepeatedFieldsAndMergesNestedMessages) {
+  harrier::test::TestConfig config = Parsed(
+      "must: 1 rate_hz: 200 name: 'a' vec: [0, 0.5, -1] inner { gain: 3 } "
+      "item { key: 'x' } item { key: 'y' }");
+  ApplyOverride("rate_hz: 50 vec: [1, 1, 1] item { key: 'z' }", "--set #1", &config);
+  EXPECT_EQ(config.rate_hz(), 50);
+  EXPECT_EQ(config.name(), "a");  // not named: kept
+  ASSERT_EQ(config.vec_size(), 3);
+  EXPECT_EQ(config.vec(0), 1);  // replaced, not appended
+  ASSERT_EQ(config.item_size(), 1);
+  EXPECT_EQ(config.item(0).key(), "z");
+  EXPECT_EQ(config.inner().gain(), 3);
+  ApplyOverride("inner { }", "--set #2", &config);
+  EXPECT_EQ(config.inner().gain(), 3);  // an empty nested message changes nothing
+}
+
+TEST(ConfigOverrideTest, NestedMessageChangesOnlyTheFieldsItNames) {
+  harrier::test::TestConfig config = Parsed("must: 1 item { key: 'k' inner { gain: 2 } }");
+  ApplyOverride("inner { gain: 4 }", "--set #1", &config);
+  EXPECT_EQ(config.inner().gain(), 4);
+  EXPECT_EQ(config.must(), 1);
+  EXPECT_EQ(config.item(0).inner().gain(), 2);
+}
+
+TEST(ConfigOverrideTest, RefusesWhatTheSchemaRefusesNamingTheOverride) {
+  harrier::test::TestConfig config = Parsed("must: 1");
+  const auto error_of = [&](const std::string& text) -> std::string {
+    try {
+      ApplyOverride(text, "--set #3", &config);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error_of("rate_hz: 5000").find("--set #3:1:1: field 'rate_hz' = 5000"),
+            std::string::npos)
+      << error_of("rate_hz: 5000");
+  EXPECT_NE(error_of("rat_hz: 3").find("--set #3:1:"), std::string::npos);
+  EXPECT_NE(error_of("vec: [0]").find("has 1 values, must have 3"), std::string::npos);
+  EXPECT_NE(error_of("inner { gain: 11 }").find("'inner.gain' = 11"), std::string::npos);
+  EXPECT_EQ(error_of("count: 4"), "");  // a required field need not be repeated
+  EXPECT_EQ(config.count(), 4u);
+  EXPECT_FALSE(config.has_rate_hz());  // a refused override changes nothing
+}
+
+TEST(ConfigOverrideTest, LoadConfigAppliesOverridesInOrder) {
+  const std::string path = ::testing::TempDir() + "/harrier_config_override.pbtxt";
+  std::ofstream(path) << "must: 2\nrate_hz: 100\n";
+  const auto config =
+      LoadConfigOrThrow<harrier::test::TestConfig>(path, {"rate_hz: 10", "rate_hz: 20 count: 1"});
+  EXPECT_EQ(config.rate_hz(), 20);
+  EXPECT_EQ(config.count(), 1u);
+  EXPECT_EQ(config.must(), 2);
+  try {
+    LoadConfigOrThrow<harrier::test::TestConfig>(path, {"rate_hz: 10", "rate_hz: -1"});
+    FAIL() << "no error";
+  } catch (const ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("--set #2"), std::string::npos) << e.what();
+  }
+  std::remove(path.c_str());
+}
+
 }  // namespace
 }  // namespace harrier::config

@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include <cstdio>
+#include <filesystem>
 #include <fstream>
 #include <regex>
 
@@ -19,7 +20,7 @@ const char kBase[] =
     "discovery { mode: DISCOVERY_SERVER server { host: 'b' port: 11811 } }\n"    // 4
     "process { name: 'io_bridge' host: 'a' executable: 'io_bridge' }\n"          // 5
     "process { name: 'planner_a' host: 'b' executable: 'planner' config: 'p.pbtxt'\n"  // 6
-    "          restart { kind: ON_FAILURE restart_config: 'q.pbtxt' } }\n";      // 7
+    "          restart { kind: ON_FAILURE restart_set: 'x: 1' } set: 'y: 2' }\n";  // 7
 
 // The base as a plain deployment says it wants plain DDS (line 8).
 const std::string kPlain = std::string(kBase) + "insecure: true\n";
@@ -80,7 +81,10 @@ TEST(DeploymentTest, RefusesEachBadKindWithItsLocation) {
       {Replace(base, "'10.0.0.2'", "'b.example'"),
        "d.pbtxt:2:18: field 'host[1].address': 'b.example' is not an IPv4 address (a.b.c.d)"},
       {Replace(base, "kind: ON_FAILURE ", ""),
-       "d.pbtxt:7:21: field 'process[1].restart.restart_config': needs kind: ON_FAILURE"},
+       "d.pbtxt:7:21: field 'process[1].restart.restart_set': needs kind: ON_FAILURE"},
+      {Replace(base, " executable: 'io_bridge'", ""),
+       "d.pbtxt:5:1: field 'process[0].executable': is required (no process of the base stack "
+       "has this name)"},
       {std::string(kBase) + "security_dir: 'sec'\n",
        "d.pbtxt:8:1: field 'security_dir': secure deployments use discovery { mode: INITIAL_PEERS }"},
       // Secure by default: plain DDS only when the description says so, and not both
@@ -113,15 +117,67 @@ TEST(DeploymentTest, PlacesServersAndProcessesOnTheirHosts) {
                                       "11811", "-x", "harrier_server@/run/p.xml"}));
 }
 
-TEST(DeploymentTest, ProcessCommandTakesTheRestartConfigOnlyWhenRestarted) {
+TEST(DeploymentTest, ProcessCommandAddsTheRestartSetOnlyWhenRestarted) {
   const Deployment d = LoadDeployment(WriteTemp(kPlain));
   const auto& p = *d.ProcessesOn("b")[0];
   const auto first = ProcessCommand(d, p, "/bin", "/x.xml", false);
   const auto again = ProcessCommand(d, p, "/bin", "/x.xml", true);
   EXPECT_EQ(first[0], "/bin/planner");
   EXPECT_EQ(first[2], d.dir + "/p.pbtxt");
-  EXPECT_EQ(again[2], d.dir + "/q.pbtxt");
+  const auto sets = [](const std::vector<std::string>& argv) {
+    std::vector<std::string> out;
+    for (std::size_t i = 0; i + 1 < argv.size(); ++i) {
+      if (argv[i] == "--set") out.push_back(argv[i + 1]);
+    }
+    return out;
+  };
+  EXPECT_EQ(sets(first), std::vector<std::string>({"y: 2"}));
+  EXPECT_EQ(sets(again), std::vector<std::string>({"y: 2", "x: 1"}));
   EXPECT_NE(std::find(first.begin(), first.end(), "7"), first.end());  // the domain
+}
+
+// A deployment of a stack: each process takes the stack's executable, config, set and
+// priority, its own fields after them; a process of the stack placed nowhere is refused.
+TEST(DeploymentTest, PlacesTheBaseStack) {
+  const std::string dir =
+      std::filesystem::path(::testing::TempDir() + "/harrier_deployment_stack").lexically_normal().string();
+  std::filesystem::create_directories(dir);
+  std::ofstream(dir + "/stack.launch.pbtxt")
+      << "process { name: 'io_bridge' executable: 'io_bridge' config: 'io.pbtxt' realtime_priority: 30 }\n"
+         "process { name: 'planner_b' executable: 'planner' config: 'p.pbtxt' set: 'ownership_strength: 10' }\n";
+  const std::string placed =
+      "host { name: 'a' address: '10.0.0.1' }\ndomain: 7\ndiscovery { mode: INITIAL_PEERS }\n"
+      "insecure: true\nbase: 'stack.launch.pbtxt'\n"
+      "process { name: 'io_bridge' host: 'a' realtime_priority: 31 }\n";
+  std::ofstream(dir + "/d.deployment.pbtxt")
+      << placed << "process { name: 'planner_b' host: 'a' set: 'horizon_s: 2' args: ['--v'] }\n";
+  const Deployment d = LoadDeployment(dir + "/d.deployment.pbtxt");
+  ASSERT_EQ(d.spec.process_size(), 2);
+  const config::DeployedProcess& io = d.spec.process(0);
+  EXPECT_EQ(io.executable(), "io_bridge");
+  EXPECT_EQ(io.config(), dir + "/io.pbtxt");
+  EXPECT_EQ(io.realtime_priority(), 31u);  // its own
+  const config::DeployedProcess& planner = d.spec.process(1);
+  EXPECT_EQ(planner.executable(), "planner");
+  ASSERT_EQ(planner.set_size(), 2);
+  EXPECT_EQ(planner.set(0), "ownership_strength: 10");
+  EXPECT_EQ(planner.set(1), "horizon_s: 2");
+  EXPECT_EQ(planner.args_size(), 1);
+  const config::Launch stack = StackOf(d);
+  EXPECT_EQ(stack.process(1).config(), dir + "/p.pbtxt");
+  EXPECT_EQ(stack.process(1).set_size(), 2);
+
+  std::ofstream(dir + "/d.deployment.pbtxt") << placed;
+  try {
+    LoadDeployment(dir + "/d.deployment.pbtxt");
+    FAIL() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("d.deployment.pbtxt:5:1: field 'base': process "
+                                         "'planner_b' of the stack is placed on no host"),
+              std::string::npos)
+        << e.what();
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(DeploymentTest, SecurityDirReachesEveryProcessResolved) {

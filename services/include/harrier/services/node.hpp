@@ -1,12 +1,13 @@
 #pragma once
 // Command line and start-up shared by every Harrier process:
-//   <process> --config FILE [--domain N] [--dds-profiles FILE] [--log-level L] [--name ID]
+//   <process> --config FILE [--set TEXT]... [--domain N] [--dds-profiles FILE] [--log-level L] [--name ID]
 //             [--security DIR [--identity NAME]]
 // RunNode() parses it, installs the SIGINT/SIGTERM handlers and maps failures to exit
 // codes: 0 clean stop, 1 runtime failure, 2 bad command line or configuration (refused
 // before anything is published).
 #include <functional>
 #include <string>
+#include <vector>
 
 #include "harrier/services/dds.hpp"
 
@@ -18,6 +19,9 @@ namespace harrier::services {
 
 struct NodeOptions {
   std::string config_path;
+  // --set: changes to the file, in protobuf text format, merged in order
+  // (config::LoadConfig's overrides; how a launch file's `set` reaches the process).
+  std::vector<std::string> config_overrides;
   int domain_id = -1;  // resolved: --domain, else $HARRIER_DOMAIN_ID, else 0
   std::string profiles_file;  // --dds-profiles, else $HARRIER_DDS_PROFILES, else the repo's
   std::string log_level = "info";

@@ -13,6 +13,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 namespace harrier::config {
 
@@ -50,10 +51,27 @@ void LoadConfig(const std::string& path, google::protobuf::Message* message,
 void ParseConfig(const std::string& text, const std::string& origin,
                  google::protobuf::Message* message, SourceMap* where = nullptr);
 
+/// Merges an override onto `message`: every field `from` sets replaces the one in
+/// `message`, a repeated field as a whole (so `initial_state: [...]` is the new list); a
+/// singular nested message merges field by field (so `sim { seed: 2 }` changes only the
+/// seed). Fields `from` leaves unset keep their values.
+void MergeOverride(const google::protobuf::Message& from, google::protobuf::Message* message);
+
+/// Parses `text` (protobuf text format, of `message`'s type; only what it changes) and
+/// merges it onto `message` with MergeOverride. The schema's rules hold for what it sets;
+/// throws ConfigError naming `origin`.
+void ApplyOverride(const std::string& text, const std::string& origin,
+                   google::protobuf::Message* message);
+
+/// LoadConfig, then each override in order (a process's --set; a launch file's `set`),
+/// named "--set #N" in errors.
+void LoadConfig(const std::string& path, const std::vector<std::string>& overrides,
+                google::protobuf::Message* message, SourceMap* where = nullptr);
+
 template <typename ProtoT>
-ProtoT LoadConfigOrThrow(const std::string& path) {
+ProtoT LoadConfigOrThrow(const std::string& path, const std::vector<std::string>& overrides = {}) {
   ProtoT config;
-  LoadConfig(path, &config);
+  LoadConfig(path, overrides, &config);
   return config;
 }
 

@@ -1,5 +1,5 @@
 # harrier_console profile (tools/console/command_script.hpp): online customization during
-# the 6 m receding horizon maneuver of customize.launch.pbtxt. Time [s] after the console
+# the 6 m receding horizon maneuver of launch.pbtxt. Time [s] after the console
 # starts, then the command.
 4.0  set fxb_bounds 0 5          # condition: F_Xb^max 9 N -> 5 N (a damaged fan)
 6.0  circle 0 0 50               # environment: a region around the vehicle: refused

@@ -1,0 +1,178 @@
+#include "launch_description.hpp"
+
+#include <google/protobuf/text_format.h>
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "harrier/config/config.hpp"
+#include "planner_config.pb.h"
+
+namespace harrier::launch {
+namespace {
+
+namespace fs = std::filesystem;
+
+config::Launch Parse(const std::string& text) {
+  config::Launch launch;
+  config::ParseConfig(text, "test.pbtxt", &launch);
+  return launch;
+}
+
+class LaunchFiles : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::path(::testing::TempDir()) / ("harrier_launch_" + std::to_string(getpid()));
+    fs::create_directories(dir_ / "scenarios" / "s");
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string Write(const std::string& relative, const std::string& text) {
+    const fs::path path = dir_ / relative;
+    std::ofstream(path) << text;
+    return path.string();
+  }
+  fs::path dir_;
+};
+
+TEST(OverlayTest, MergesProcessesByNameAddsRemovesAndMergesTheRest) {
+  const config::Launch base = Parse(
+      "process { name: 'io' executable: 'io_bridge' config: '/d/io.pbtxt' realtime_priority: 30 }"
+      "process { name: 'pa' executable: 'planner' config: '/d/p.pbtxt' set: 'ownership_strength: 20'"
+      "          args: ['--x'] }"
+      "process { name: 'pb' executable: 'planner' config: '/d/p.pbtxt' }"
+      "duration_s: 25 mission { target_x_m: 1 target_z_m: 2 }"
+      "fault { at_s: 1 process: 'pa' action: 'KILL' }");
+  const config::Launch overlay = Parse(
+      "base: 'x' remove_process: 'pb'"
+      "process { name: 'pa' set: 'horizon_s: 2' args: ['--y'] realtime_priority: 2 }"
+      "process { name: 'console' executable: 'harrier_console' }"
+      "duration_s: 12 mission { target_z_m: -1 }"
+      "fault { at_s: 3 process: 'pa' action: 'FAIL' }");
+  const config::Launch out = Overlay(base, overlay, "overlay.pbtxt");
+  EXPECT_FALSE(out.has_base());
+  EXPECT_EQ(out.remove_process_size(), 0);
+  ASSERT_EQ(out.process_size(), 3);
+  EXPECT_EQ(out.process(0).name(), "io");
+  EXPECT_EQ(out.process(0).realtime_priority(), 30u);
+  const config::Process& pa = out.process(1);
+  EXPECT_EQ(pa.executable(), "planner");
+  EXPECT_EQ(pa.config(), "/d/p.pbtxt");
+  EXPECT_EQ(pa.realtime_priority(), 2u);
+  ASSERT_EQ(pa.set_size(), 2);
+  EXPECT_EQ(pa.set(0), "ownership_strength: 20");
+  EXPECT_EQ(pa.set(1), "horizon_s: 2");
+  ASSERT_EQ(pa.args_size(), 2);
+  EXPECT_EQ(out.process(2).name(), "console");
+  EXPECT_EQ(out.duration_s(), 12);
+  EXPECT_EQ(out.mission().target_x_m(), 1);
+  EXPECT_EQ(out.mission().target_z_m(), -1);
+  EXPECT_EQ(out.fault_size(), 2);
+}
+
+TEST(OverlayTest, RefusesRemovingAProcessTheBaseHasNot) {
+  const config::Launch base = Parse("process { name: 'io' executable: 'io_bridge' }");
+  try {
+    Overlay(base, Parse("remove_process: 'planner_c'"), "o.pbtxt");
+    FAIL() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("o.pbtxt: remove_process: the base has no process named "
+                                         "'planner_c'"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+TEST_F(LaunchFiles, ResolvesPathsAgainstTheFileThatNamesThem) {
+  Write("stack.launch.pbtxt",
+        "process { name: 'pa' executable: 'planner' config: 'p.pbtxt' }"
+        "process { name: 'x' executable: 'tools/run' }");
+  const std::string overlay = Write(
+      "scenarios/s/launch.pbtxt",
+      "base: '../../stack.launch.pbtxt'"
+      "process { name: 'console' executable: 'harrier_console' config: 'console.profile' }");
+  const config::Launch out = LoadLaunch(overlay);
+  ASSERT_EQ(out.process_size(), 3);
+  EXPECT_EQ(out.process(0).config(), (dir_ / "p.pbtxt").string());
+  EXPECT_EQ(out.process(1).executable(), (dir_ / "tools/run").string());
+  EXPECT_EQ(out.process(2).executable(), "harrier_console");  // a bare name: from bin/
+  EXPECT_EQ(out.process(2).config(), (dir_ / "scenarios/s/console.profile").string());
+}
+
+TEST_F(LaunchFiles, RefusesALoopAMissingBaseAndANameUsedTwice) {
+  const std::string a = Write("a.pbtxt", "base: 'b.pbtxt' process { name: 'x' executable: 'e' }");
+  Write("b.pbtxt", "base: 'a.pbtxt'");
+  const auto error_of = [](const std::string& path) -> std::string {
+    try {
+      LoadLaunch(path);
+    } catch (const config::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error_of(a).find("the chain of bases loops"), std::string::npos) << error_of(a);
+  const std::string c = Write("c.pbtxt", "base: 'none.pbtxt'");
+  EXPECT_NE(error_of(c).find("none.pbtxt: cannot open"), std::string::npos) << error_of(c);
+  const std::string d = Write("d.pbtxt", "process { name: 'x' executable: 'e' } "
+                                         "process { name: 'x' executable: 'f' }");
+  EXPECT_NE(error_of(d).find("process name 'x' is used twice"), std::string::npos);
+  const std::string self = Write("self.pbtxt", "base: 'self.pbtxt'");
+  EXPECT_NE(error_of(self).find("loops"), std::string::npos);
+  const std::string e = Write("e.pbtxt", "process { name: 'x' }");
+  EXPECT_NE(error_of(e).find("process 'x': field 'executable' is required"), std::string::npos);
+}
+
+TEST_F(LaunchFiles, EffectiveConfigIsTheFileWithItsSetsInOrder) {
+  const std::string p = Write("p.pbtxt", "horizon_s: 3 ownership_strength: 20 r_diag: [1, 2]");
+  config::Process process;
+  process.set_executable("/opt/bin/planner");
+  process.set_config(p);
+  process.add_set("horizon_s: 2");
+  const auto message = EffectiveConfig(process, {"r_diag: [5, 6]"});
+  ASSERT_NE(message, nullptr);
+  const auto& planner = dynamic_cast<const config::Planner&>(*message);
+  EXPECT_EQ(planner.horizon_s(), 2);
+  EXPECT_EQ(planner.ownership_strength(), 20u);
+  ASSERT_EQ(planner.r_diag_size(), 2);
+  EXPECT_EQ(planner.r_diag(0), 5);
+  process.set_executable("harrier_console");
+  EXPECT_EQ(EffectiveConfig(process), nullptr);
+}
+
+TEST_F(LaunchFiles, DriftIsWhatASetDoesNotDeclare) {
+  const std::string deployed_file =
+      Write("p.pbtxt", "horizon_s: 3 ownership_strength: 20 intermediate_points: 3");
+  const config::Launch deployed = Parse(
+      "process { name: 'pa' executable: 'planner' config: '" + deployed_file + "' }"
+      "process { name: 'pb' executable: 'planner' config: '" + deployed_file +
+      "' set: 'ownership_strength: 10' }");
+  // The deployed stack itself, and a scenario that declares what it changes.
+  EXPECT_TRUE(Drift(deployed, deployed).empty());
+  config::Launch flown = deployed;
+  flown.mutable_process(0)->add_set("horizon_s: 2");
+  flown.add_process()->set_executable("harrier_console");
+  EXPECT_TRUE(Drift(deployed, flown).empty());
+
+  // A copy of the file that lost a field, and a standby that lost its strength.
+  flown = deployed;
+  flown.mutable_process(0)->set_config(Write("copy.pbtxt", "horizon_s: 3 ownership_strength: 20"));
+  flown.mutable_process(1)->clear_set();
+  const std::vector<std::string> drift = Drift(deployed, flown);
+  ASSERT_EQ(drift.size(), 2u);
+  EXPECT_NE(drift[0].find("process 'pa'"), std::string::npos) << drift[0];
+  EXPECT_NE(drift[0].find("intermediate_points"), std::string::npos) << drift[0];
+  EXPECT_NE(drift[1].find("process 'pb'"), std::string::npos) << drift[1];
+  EXPECT_NE(drift[1].find("ownership_strength"), std::string::npos) << drift[1];
+
+  // A planner the deployed stack does not have, and another executable under a name.
+  flown = deployed;
+  flown.mutable_process(0)->set_name("planner");
+  flown.mutable_process(1)->set_executable("tracker");
+  const std::vector<std::string> other = Drift(deployed, flown);
+  ASSERT_EQ(other.size(), 2u);
+  EXPECT_NE(other[0].find("no process of this name"), std::string::npos) << other[0];
+  EXPECT_NE(other[1].find("runs 'tracker'"), std::string::npos) << other[1];
+}
+
+}  // namespace
+}  // namespace harrier::launch
