@@ -24,7 +24,7 @@
 #
 # Roles (permissions follow the data flow and nothing more):
 #   io_bridge  publishes measurement, truth; subscribes command
-#   estimator  publishes state; subscribes measurement, command, customization
+#   estimator  publishes state; subscribes measurement, command, customization, planner_status
 #   planner    publishes trajectory, planner_status; subscribes state, mission, customization
 #   tracker    publishes command; subscribes state, trajectory, mission, customization,
 #              planner_status (it arms the plant once the planners are ready)
@@ -99,7 +99,7 @@ recorded="measurement truth command state mission trajectory planner_status cust
 role_topics() {
   case "$1" in
     io_bridge) echo "measurement truth|command" ;;
-    estimator) echo "state|measurement command customization" ;;
+    estimator) echo "state|measurement command customization planner_status" ;;
     planner)   echo "trajectory planner_status|state mission customization" ;;
     tracker)   echo "command|state trajectory mission customization planner_status" ;;
     console)   echo "mission customization|planner_status" ;;

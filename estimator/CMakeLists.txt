@@ -1,5 +1,6 @@
 add_library(harrier_estimator
   src/ekf.cpp
+  src/model_customizer.cpp
 )
 add_library(harrier::estimator ALIAS harrier_estimator)
 target_include_directories(harrier_estimator PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
@@ -8,7 +9,7 @@ target_compile_options(harrier_estimator PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_estimator_test
-    SOURCES test/ekf_test.cpp
+    SOURCES test/ekf_test.cpp test/model_customizer_test.cpp
     LIBS harrier::estimator
   )
 endif()

@@ -4,15 +4,19 @@
 #include <spdlog/spdlog.h>
 
 #include <mutex>
+#include <optional>
+#include <string>
 
 #include "estimator_config.pb.h"
 #include "harrier/config/config.hpp"
 #include "harrier/config/model_config.hpp"
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/estimator/ekf_config_from_proto.hpp"
+#include "harrier/estimator/model_customizer.hpp"
 #include "harrier/msg/commandPubSubTypes.h"
 #include "harrier/msg/customizationPubSubTypes.h"
 #include "harrier/msg/measurementPubSubTypes.h"
+#include "harrier/msg/planner_statusPubSubTypes.h"
 #include "harrier/msg/statePubSubTypes.h"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/customization_conversions.hpp"
@@ -41,30 +45,36 @@ int Run(const services::NodeOptions& node) {
   services::LogThrottle input_log(1.0);
   uint64_t input_command_seq = 0;
 
-  // A customization's model parameters (customization.idl) replace the filter's model.
-  uint32_t customization_version = 0;
-  services::ReaderCallbacks<msg::Customization> customization_callbacks;
-  customization_callbacks.on_sample = [&](const msg::Customization& m, const services::ReceivedInfo&) {
-    model::Customization c;
-    std::lock_guard<std::mutex> lock(mutex);
-    if (m.version() == customization_version) return;
-    std::string reason =
-        services::FromMsgValidated(m, ekf.state()(model::kX), ekf.state()(model::kZ), &c);
-    if (reason.empty()) {
-      try {
-        const model::DuctedFan customized(model::Customized(fan.params(), c));  // validates
-        ekf.SetModel(customized);
-        customization_version = c.version;
-        spdlog::info("customization {} in force: mass {} kg, inertia {} kg m^2, weight {} N",
-                     c.version, customized.params().mass_kg, customized.params().inertia_kg_m2,
-                     customized.params().mg_eff_n);
-        return;
-      } catch (const std::exception& e) {
-        reason = e.what();
-      }
+  // A customization's model parameters (customization.idl) replace the filter's model, as
+  // the planners decide (ModelCustomizer).
+  const uint32_t vehicle_id = config.vehicle_id();
+  ModelCustomizer customizer(fan.params(), config.customization_from_planners());
+  const auto log_change = [](const std::optional<ModelChange>& c) {
+    if (!c) return;
+    if (c->applied) {
+      spdlog::info("customization {} in force: mass {} kg, inertia {} kg m^2, weight {} N", c->version,
+                   c->params.mass_kg, c->params.inertia_kg_m2, c->params.mg_eff_n);
+    } else {
+      spdlog::warn("customization {} refused ({} stays in force): {}", c->version, c->in_force, c->reason);
     }
-    spdlog::warn("customization {} refused ({} stays in force): {}", m.version(),
-                 customization_version, reason);
+  };
+  services::ReaderCallbacks<msg::Customization> customization_callbacks;
+  customization_callbacks.on_sample = [&](const msg::Customization& m, const services::ReceivedInfo& info) {
+    if (m.vehicle_id() != vehicle_id) return;
+    model::Customization c;
+    std::string error;
+    if (!services::FromMsg(m, &c, &error)) c.version = m.version();
+    std::lock_guard<std::mutex> lock(mutex);
+    log_change(customizer.OnCustomization(c, error, ekf.state()(model::kX), ekf.state()(model::kZ),
+                                          info.receive_ns, &ekf));
+  };
+  services::ReaderCallbacks<msg::PlannerStatus> status_callbacks;
+  status_callbacks.on_sample = [&](const msg::PlannerStatus& p, const services::ReceivedInfo& info) {
+    if (p.vehicle_id() != vehicle_id) return;
+    const model::PlannerReport report{p.planner_id().to_string(), p.ownership_strength(), p.publishing(),
+                                      p.customization_version(), info.receive_ns};
+    std::lock_guard<std::mutex> lock(mutex);
+    log_change(customizer.OnPlannerStatus(report, &ekf));
   };
   services::ReaderCallbacks<msg::Command> command_callbacks;
   command_callbacks.on_sample = [&](const msg::Command& c, const services::ReceivedInfo& info) {
@@ -113,6 +123,10 @@ int Run(const services::NodeOptions& node) {
   };
   services::Reader<msg::CustomizationPubSubType> customization_reader(
       participant, topics::kCustomization, topics::kCustomizationReader, customization_callbacks);
+  std::optional<services::Reader<msg::PlannerStatusPubSubType>> status_reader;
+  if (config.customization_from_planners()) {
+    status_reader.emplace(participant, topics::kPlannerStatus, topics::kPlannerStatusReader, status_callbacks);
+  }
   services::Reader<msg::CommandPubSubType> command_reader(
       participant, topics::kCommand, topics::kCommandReader, command_callbacks);
   services::Reader<msg::MeasurementPubSubType> measurement_reader(

@@ -149,6 +149,90 @@ bool SameCondition(const Customization& a, const Customization& b) {
          same_bounds(a.fxb_bounds, b.fxb_bounds) && same_bounds(a.fzb_bounds, b.fzb_bounds);
 }
 
+bool SameContent(const Customization& a, const Customization& b) {
+  const auto same_circles = [](const std::vector<KeepOutCircle>& x, const std::vector<KeepOutCircle>& y) {
+    return std::equal(x.begin(), x.end(), y.begin(), y.end(), [](const KeepOutCircle& p, const KeepOutCircle& q) {
+      return p.x_m == q.x_m && p.z_m == q.z_m && p.radius_m == q.radius_m;
+    });
+  };
+  const auto same_boxes = [](const std::vector<KeepOutBox>& x, const std::vector<KeepOutBox>& y) {
+    return std::equal(x.begin(), x.end(), y.begin(), y.end(), [](const KeepOutBox& p, const KeepOutBox& q) {
+      return p.x_min_m == q.x_min_m && p.x_max_m == q.x_max_m && p.z_min_m == q.z_min_m &&
+             p.z_max_m == q.z_max_m;
+    });
+  };
+  return SameCondition(a, b) && a.q_diag == b.q_diag && a.r_diag == b.r_diag &&
+         a.clf_gamma == b.clf_gamma && a.horizon_s == b.horizon_s && a.z_floor_m == b.z_floor_m &&
+         a.z_ceiling_m == b.z_ceiling_m && same_circles(a.circles, b.circles) &&
+         same_boxes(a.boxes, b.boxes);
+}
+
+VersionVerdict CheckVersion(const Customization* in_force, const Customization& next,
+                            std::string* reason) {
+  const uint32_t current = in_force != nullptr ? in_force->version : 0;
+  if (next.version == 0) {
+    *reason = "version 0 means nothing customized and cannot be sent";
+    return VersionVerdict::kRefused;
+  }
+  if (in_force != nullptr && next.version == current) {
+    if (SameContent(*in_force, next)) return VersionVerdict::kRepeat;
+    *reason = "version " + std::to_string(next.version) + " is in force with other content";
+    return VersionVerdict::kRefused;
+  }
+  if (next.version < current) {
+    *reason = "version " + std::to_string(next.version) + " is below " + std::to_string(current) +
+              " in force (versions only increase)";
+    return VersionVerdict::kRefused;
+  }
+  return VersionVerdict::kNew;
+}
+
+void VersionFollower::OnVersion(const Customization& c) {
+  for (Customization& held : held_) {
+    if (held.version == c.version) {
+      held = c;  // the newest content of a number (the planners judge what they received)
+      return;
+    }
+  }
+  held_.push_back(c);
+  if (held_.size() > kHeld) held_.erase(held_.begin());
+}
+
+void VersionFollower::OnReport(const PlannerReport& r) {
+  for (PlannerReport& known : reports_) {
+    if (known.planner == r.planner) {
+      known = r;
+      return;
+    }
+  }
+  reports_.push_back(r);
+}
+
+const PlannerReport* VersionFollower::Owner(int64_t now_ns) const {
+  const PlannerReport* owner = nullptr;
+  for (const PlannerReport& r : reports_) {
+    if (!r.publishing || now_ns - r.received_ns > timeout_ns_) continue;
+    if (owner == nullptr || r.strength > owner->strength) owner = &r;
+  }
+  return owner;
+}
+
+uint32_t VersionFollower::owner_version(int64_t now_ns) const {
+  const PlannerReport* owner = Owner(now_ns);
+  return owner != nullptr ? owner->in_force : 0;
+}
+
+std::optional<Customization> VersionFollower::Due(int64_t now_ns) const {
+  const PlannerReport* owner = Owner(now_ns);
+  if (owner == nullptr || owner->in_force == settled_) return std::nullopt;
+  // A planner with nothing in force (restarted, not yet applied the newest): keep ours.
+  if (owner->in_force == 0) return std::nullopt;
+  for (const Customization& held : held_) {
+    if (held.version == owner->in_force) return held;
+  }
+  return std::nullopt;
+}
+
 DuctedFanParams Customized(const DuctedFanParams& params, const Customization& c) {
   DuctedFanParams p = params;
   if (c.mass_kg) p.mass_kg = *c.mass_kg;

@@ -142,5 +142,69 @@ TEST(CustomizationTest, SameConditionComparesOnlyTheModelAndTheBounds) {
   EXPECT_FALSE(SameCondition(a, b));
 }
 
+Customization Version(uint32_t v, double mass_kg) {
+  Customization c;
+  c.version = v;
+  c.mass_kg = mass_kg;
+  return c;
+}
+
+TEST(CustomizationVersionTest, VersionsOnlyIncreaseAndMeanOneContent) {
+  std::string reason;
+  const Customization five = Version(5, 2.2);
+  EXPECT_EQ(CheckVersion(nullptr, Version(1, 2.2), &reason), VersionVerdict::kNew);
+  EXPECT_EQ(CheckVersion(nullptr, Version(0, 2.2), &reason), VersionVerdict::kRefused);
+  EXPECT_NE(reason.find("version 0"), std::string::npos) << reason;
+  EXPECT_EQ(CheckVersion(&five, Version(6, 2.3), &reason), VersionVerdict::kNew);
+  EXPECT_EQ(CheckVersion(&five, Version(5, 2.2), &reason), VersionVerdict::kRepeat);
+  EXPECT_EQ(CheckVersion(&five, Version(5, 2.4), &reason), VersionVerdict::kRefused);
+  EXPECT_NE(reason.find("version 5 is in force with other content"), std::string::npos) << reason;
+  EXPECT_EQ(CheckVersion(&five, Version(3, 2.2), &reason), VersionVerdict::kRefused);
+  EXPECT_NE(reason.find("below 5"), std::string::npos) << reason;
+  Customization circle = five;
+  circle.circles.push_back({1, 0, 0.2});
+  EXPECT_FALSE(SameContent(five, circle));
+  EXPECT_EQ(CheckVersion(&five, circle, &reason), VersionVerdict::kRefused);
+}
+
+constexpr int64_t kS = 1'000'000'000;
+
+TEST(VersionFollowerTest, AdoptsWhatTheStrongestPublishingPlannerHasInForce) {
+  VersionFollower f(1.0);
+  f.OnVersion(Version(1, 2.2));
+  f.OnVersion(Version(2, 50.0));  // a version the planners refuse: never reported
+  EXPECT_FALSE(f.Due(10 * kS));   // no planner yet: nothing
+  f.OnReport({"planner_b", 10, true, 1, 10 * kS});
+  f.OnReport({"planner_a", 20, true, 0, 10 * kS});  // the owner, nothing in force yet
+  EXPECT_FALSE(f.Due(10 * kS));
+  f.OnReport({"planner_a", 20, true, 1, 10 * kS + 1});
+  ASSERT_TRUE(f.Due(10 * kS + 1));
+  EXPECT_EQ(f.Due(10 * kS + 1)->version, 1u);
+  f.Settled(1);
+  EXPECT_FALSE(f.Due(10 * kS + 2));  // settled: tried once
+  // The owner dies (no status for over 1 s): the standby's word counts.
+  f.OnVersion(Version(3, 2.3));
+  f.OnReport({"planner_b", 10, true, 3, 12 * kS});
+  ASSERT_TRUE(f.Due(12 * kS));
+  EXPECT_EQ(f.Due(12 * kS)->version, 3u);
+  // A version whose content was never received cannot be adopted.
+  f.OnReport({"planner_b", 10, true, 4, 12 * kS + 1});
+  EXPECT_FALSE(f.Due(12 * kS + 1));
+  // A planner that does not publish (warming up) is not the owner.
+  VersionFollower g(1.0);
+  g.OnVersion(Version(7, 2.2));
+  g.OnReport({"planner_a", 20, false, 7, kS});
+  EXPECT_FALSE(g.Due(kS));
+}
+
+TEST(VersionFollowerTest, HoldsTheNewestVersionsOnly) {
+  VersionFollower f(1.0);
+  for (uint32_t v = 1; v <= VersionFollower::kHeld + 2; ++v) f.OnVersion(Version(v, 2.2));
+  f.OnReport({"planner_a", 20, true, 1, kS});
+  EXPECT_FALSE(f.Due(kS));  // dropped: the oldest of more than kHeld
+  f.OnReport({"planner_a", 20, true, VersionFollower::kHeld + 2, kS});
+  EXPECT_TRUE(f.Due(kS));
+}
+
 }  // namespace
 }  // namespace harrier::model

@@ -6,6 +6,6 @@ target_include_directories(harrier_planner_settings PUBLIC ${CMAKE_CURRENT_SOURC
 target_compile_options(harrier_planner_settings PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_planner_settings PUBLIC harrier::planner harrier::config
                       harrier_planner_config_proto)
-add_executable(planner planner_main.cpp planner_io.cpp)
+add_executable(planner planner_main.cpp planner_node.cpp planner_io.cpp)
 target_compile_options(planner PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(planner PRIVATE harrier_planner_settings harrier::services CLI11::CLI11)

@@ -98,9 +98,19 @@ PlannerCustomizationOutcome PlannerCore::OnCustomization(const model::Customizat
                                                          const Estimate& estimate) {
   PlannerCustomizationOutcome out;
   out.version = c.version;
-  if (c.version == customization_version()) return out;
+  std::string reason;
+  switch (model::CheckVersion(in_force_ ? &*in_force_ : nullptr, c, &reason)) {
+    case model::VersionVerdict::kRepeat:
+      return out;
+    case model::VersionVerdict::kRefused:
+      out.kind = PlannerCustomizationOutcome::Kind::kRefused;
+      out.reason = reason;
+      return out;
+    case model::VersionVerdict::kNew:
+      break;
+  }
   const double x = estimate.x(model::kX), z = estimate.x(model::kZ);
-  std::string reason = model::Validate(c, x, z);
+  reason = model::Validate(c, x, z);
   std::unique_ptr<ForwardFlightPlanner> forward;
   if (reason.empty()) {
     try {

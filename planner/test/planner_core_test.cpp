@@ -166,6 +166,27 @@ TEST_F(PlannerCoreTest, ACustomizationIsAppliedToBothProblemsOrRefusedWhole) {
   EXPECT_TRUE(core_.in_force()->circles.empty());
 }
 
+TEST_F(PlannerCoreTest, VersionsOnlyIncreaseAndEachMeansOneContent) {
+  ASSERT_EQ(StepAt(0, Hover(0, 0)).step.outcome, StepOutcome::kWarmingUp);
+  model::Customization c;
+  c.version = 5;
+  c.fxb_bounds = model::InputBounds{0.0, 8.0};
+  ASSERT_EQ(core_.OnCustomization(c, HoverAt(0, 0, kEpoch)).kind, PlannerCustomizationOutcome::Kind::kApplied);
+  model::Customization other = c;
+  other.fxb_bounds = model::InputBounds{0.0, 6.0};
+  for (uint32_t version : {5u, 3u, 0u}) {
+    other.version = version;
+    const PlannerCustomizationOutcome o = core_.OnCustomization(other, HoverAt(0, 0, kEpoch));
+    EXPECT_EQ(o.kind, PlannerCustomizationOutcome::Kind::kRefused) << version;
+    EXPECT_FALSE(o.reason.empty()) << version;
+  }
+  EXPECT_EQ(core_.customization_version(), 5u);
+  EXPECT_DOUBLE_EQ(core_.hover().mpc_config().fxb_max_n, 8.0);
+  other.version = 6;
+  EXPECT_EQ(core_.OnCustomization(other, HoverAt(0, 0, kEpoch)).kind, PlannerCustomizationOutcome::Kind::kApplied);
+  EXPECT_DOUBLE_EQ(core_.hover().mpc_config().fxb_max_n, 6.0);
+}
+
 TEST_F(PlannerCoreTest, ARefusedForwardCommandFromHoverKeepsTheHoverInForce) {
   // Hovering at (0.4, 0), a forward flight command beyond the forward problem's speed limit
   // whose mission carries the console's default target (0, 0)

@@ -17,6 +17,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <vector>
 
 #include "harrier/config/config.hpp"
 #include "harrier/estimator/ekf.hpp"
@@ -47,11 +48,12 @@ const config::Launch& Stack() {
   return stack;
 }
 
+// `changes`: what this test flies differently, said as the launch files say it.
 template <typename ConfigT>
-ConfigT Deployed(const std::string& process) {
+ConfigT Deployed(const std::string& process, const std::vector<std::string>& changes = {}) {
   const config::Process* p = launch::FindProcess(Stack(), process);
   if (p == nullptr) throw std::runtime_error("the deployed stack has no " + process);
-  return dynamic_cast<const ConfigT&>(*launch::EffectiveConfig(*p));
+  return dynamic_cast<const ConfigT&>(*launch::EffectiveConfig(*p, changes));
 }
 
 struct Flight {
@@ -70,7 +72,7 @@ Flight FlyDeployed(double start_x_m, double duration_s) {
   planner_settings.core.hover.mpc.solver.max_solve_time_s = 0.0;  // none (see the top)
   planner_settings.core.forward.mpc.solver.max_solve_time_s = 0.0;
   const tracker::TrackerNodeConfig tracker_config = tracker::TrackerNodeConfigFrom(
-      Deployed<config::Tracker>("tracker"), /*min_ready_planners=*/1);
+      Deployed<config::Tracker>("tracker", {"min_ready_planners: 1"}));  // one planner here
   const estimator::EkfConfig ekf_config =
       estimator::EkfConfigFromProto(Deployed<config::Estimator>("estimator"));
 
@@ -118,7 +120,9 @@ Flight FlyDeployed(double start_x_m, double duration_s) {
       } else if (step.step.outcome == planner::StepOutcome::kFailed) {
         ++f.failures;
       }
-      tracker.OnPlannerStatus("planner_a", planner.ready(), now);
+      tracker.OnPlannerStatus({"planner_a", planner_settings.ownership_strength, planner.publishing(),
+                               planner.customization_version(), now},
+                              planner.ready());
     }
     if (ekf.initialized()) {
       if (const auto c = tracker.OnEstimate({ekf.state(), now, now}, now, now)) u = c->u;

@@ -50,7 +50,7 @@ for mode in "${modes[@]}"; do
       sed -e 's/discovery { mode: INITIAL_PEERS }/discovery { mode: MULTICAST }/' \
           -e 's/startup_timeout_s: 60/startup_timeout_s: 8/' \
           -e "s|\([ {]\)config: \"|\1config: \"$repo/deploy/|" \
-          -e "s|restart_config: \"|restart_config: \"$repo/deploy/|" \
+          -e "s|^base: \"|base: \"$repo/deploy/|" \
           "$repo/deploy/rig.deployment.pbtxt" > "$out/control.pbtxt"
       echo "qos_profiles: \"$repo/deploy/dds_profiles.xml\"" >> "$out/control.pbtxt"
       rc=$(fly control "$out/control.pbtxt")

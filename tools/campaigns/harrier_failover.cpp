@@ -298,7 +298,6 @@ struct Campaign {
   std::string stack_path;  // deploy/stack.launch.pbtxt, absolute
   config::Deployment deployment;
   std::string deployment_dir;  // where the description's relative paths resolve
-  std::string deployment_own_dir;  // its folder (where its base resolves)
 };
 
 std::string Absolute(const std::string& dir, const std::string& path) {
@@ -350,7 +349,6 @@ void WriteDeployment(const Campaign& c, const Phase& phase, const std::string& d
   std::filesystem::create_directories(dir);
   config::Deployment d = c.deployment;
   d.set_config_dir(c.deployment_dir);
-  if (d.has_base()) d.set_base(Absolute(c.deployment_own_dir, d.base()));
   for (config::DeployedProcess& p : *d.mutable_process()) {
     if (p.name() == "io_bridge") p.add_set(IoBridgeSet(c, phase));
   }
@@ -859,7 +857,6 @@ int main(int argc, char** argv) {
       deploy::LoadDeployment(options.deployment);  // refused here, not in every trial
       const std::string own_dir =
           std::filesystem::absolute(options.deployment).parent_path().string();
-      campaign.deployment_own_dir = own_dir;
       campaign.deployment_dir = campaign.deployment.has_config_dir()
                                     ? Absolute(own_dir, campaign.deployment.config_dir())
                                     : own_dir;

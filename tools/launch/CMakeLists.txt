@@ -24,7 +24,8 @@ target_link_libraries(harrier_children PUBLIC spdlog::spdlog fastrtps)
 add_executable(harrier_launch harrier_launch.cpp host_supervisor.cpp bring_up.cpp)
 target_compile_options(harrier_launch PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier_children harrier::config
-                      harrier_launch_description harrier_tool_util CLI11::CLI11)
+                      harrier_launch_description harrier::trace_analysis harrier_tool_util
+                      CLI11::CLI11)
 
 add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})

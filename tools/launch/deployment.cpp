@@ -303,21 +303,15 @@ Deployment LoadDeployment(const std::string& path) {
   Deployment d;
   config::SourceMap where;
   config::LoadConfig(path, &d.spec, &where);
-  if (d.spec.has_base()) {
-    const std::string base =
-        d.spec.base()[0] == '/'
-            ? d.spec.base()
-            : (std::filesystem::absolute(path).parent_path() / d.spec.base()).lexically_normal().string();
-    PlaceStack(launch::LoadLaunch(base), where.Where("base"), &d.spec);
-  }
-  const std::string errors = Checker(d.spec, where).Run();
-  if (!errors.empty()) throw ConfigError("invalid configuration:\n" + errors);
   d.path = path;
   d.dir = d.spec.has_config_dir()
               ? std::filesystem::absolute(std::filesystem::path(path).parent_path() / d.spec.config_dir())
                     .lexically_normal()
                     .string()
               : std::filesystem::absolute(path).parent_path().string();
+  if (d.spec.has_base()) PlaceStack(launch::LoadLaunch(d.Resolve(d.spec.base())), where.Where("base"), &d.spec);
+  const std::string errors = Checker(d.spec, where).Run();
+  if (!errors.empty()) throw ConfigError("invalid configuration:\n" + errors);
   for (int i = 0; i < d.spec.discovery().server_size(); ++i) {
     const config::DiscoveryServer& s = d.spec.discovery().server(i);
     ServerPlacement placed;

@@ -25,6 +25,7 @@
 #include <string>
 #include <vector>
 
+#include "harrier/analysis/traces.hpp"
 #include "harrier/config/config.hpp"
 #include "harrier/msg/missionPubSubTypes.h"
 #include "harrier/services/conversions.hpp"
@@ -230,20 +231,19 @@ std::vector<launch::Child> StartChildren(const LaunchPlan& plan) {
   return children;
 }
 
-// The hover check's limits and, as the flight goes on, its worst errors.
+// The hover check's limits and, as the flight goes on, its verdict (analysis::HoverJudge:
+// the campaigns judge their traces with the same rule).
 struct HoverCheck {
   bool enabled = false;
   double after_s = 10.0;
   double max_x_err_m = 0.05;
   double max_theta_err_deg = 1.0;
-  double worst_x_err_m = 0.0;
-  double worst_theta_err_deg = 0.0;
-  uint64_t samples = 0;
+  analysis::HoverJudge judge{max_x_err_m, max_theta_err_deg};
 
-  bool ok() const {
-    return enabled && samples > 0 && worst_x_err_m < max_x_err_m &&
-           worst_theta_err_deg < max_theta_err_deg;
-  }
+  bool ok() const { return enabled && judge.verdict().pass; }
+  double worst_x_err_m() const { return judge.verdict().max_x_error_m; }
+  double worst_theta_err_deg() const { return judge.verdict().max_theta_error_deg; }
+  int samples() const { return judge.verdict().samples; }
 };
 
 HoverCheck HoverCheckFrom(const config::Launch& launch) {
@@ -253,6 +253,7 @@ HoverCheck HoverCheckFrom(const config::Launch& launch) {
   if (c.has_check_after_s()) check.after_s = c.check_after_s();
   if (c.has_max_x_error_m()) check.max_x_err_m = c.max_x_error_m();
   if (c.has_max_theta_error_deg()) check.max_theta_err_deg = c.max_theta_error_deg();
+  check.judge = analysis::HoverJudge(check.max_x_err_m, check.max_theta_err_deg);
   return check;
 }
 
@@ -351,14 +352,7 @@ void SampleHoverCheck(const StackMonitor::Snapshot& snap, double t_live, Flight*
   if (snap.truths == flight->last_truth_count) return;
   flight->last_truth_count = snap.truths;
   if (t_live - flight->check_from_s < check->after_s) return;
-  const double x_err = std::abs(snap.truth.state()[0] - flight->mission.target_x_m());
-  const double th_err = std::abs(snap.truth.state()[2] - kPi / 2) * 180.0 / kPi;
-  // A diverged (non-finite) state is the worst error, not none (std::max(x, NaN) is x).
-  const double kWorst = std::numeric_limits<double>::infinity();
-  check->worst_x_err_m = std::max(check->worst_x_err_m, std::isfinite(x_err) ? x_err : kWorst);
-  check->worst_theta_err_deg =
-      std::max(check->worst_theta_err_deg, std::isfinite(th_err) ? th_err : kWorst);
-  ++check->samples;
+  check->judge.Add(snap.truth.state()[0], snap.truth.state()[2], flight->mission.target_x_m());
 }
 
 std::string DescribeEndpoints(const std::vector<launch::DiscoveryWatch::Endpoint>& endpoints) {
@@ -545,9 +539,9 @@ void PrintSummary(const Observed& o, const msg::Mission& mission, const HoverChe
         "hover check          %s: %.1f s after the last target was set, max |x - x_target| = %.4f "
         "m (< %.3f), "
         "max |theta - 90 deg| = %.3f deg (< %.2f), %llu samples\n",
-        check.ok() ? "PASS" : "FAIL", check.after_s, check.worst_x_err_m, check.max_x_err_m,
-        check.worst_theta_err_deg, check.max_theta_err_deg,
-        static_cast<unsigned long long>(check.samples));
+        check.ok() ? "PASS" : "FAIL", check.after_s, check.worst_x_err_m(), check.max_x_err_m,
+        check.worst_theta_err_deg(), check.max_theta_err_deg,
+        static_cast<unsigned long long>(check.samples()));
   }
   std::printf("latency (loop, after the plant went live):\n%s", o.latency_report.c_str());
   if (!o.cpu.empty()) {
@@ -586,9 +580,9 @@ config::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int ex
   }
   if (check.enabled) {
     j["hover_check"] = {{"pass", check.ok()},
-                        {"max_x_error_m", check.worst_x_err_m},
-                        {"max_theta_error_deg", check.worst_theta_err_deg},
-                        {"samples", check.samples}};
+                        {"max_x_error_m", check.worst_x_err_m()},
+                        {"max_theta_error_deg", check.worst_theta_err_deg()},
+                        {"samples", check.samples()}};
   }
   j["faults"] = config::Json::array();
   for (const FaultRecord& f : fault_log) {

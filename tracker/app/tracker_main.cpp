@@ -4,8 +4,6 @@
 // command at once; a 5 ms watchdog loop publishes releases while estimates are missing.
 #include <spdlog/spdlog.h>
 
-#include <CLI/CLI.hpp>
-
 #include <chrono>
 #include <mutex>
 #include <optional>
@@ -31,11 +29,9 @@ namespace {
 namespace topics = services::topics;
 using services::NowNs;
 
-int g_min_ready_planners = -1;  // --min-ready-planners; -1: the config's
-
 int Run(const services::NodeOptions& node) {
   const auto file = config::LoadConfigOrThrow<config::Tracker>(node.config_path, node.config_overrides);
-  Tracker tracker(TrackerNodeConfigFrom(file, g_min_ready_planners));  // throws on a bad config
+  Tracker tracker(TrackerNodeConfigFrom(file));  // throws on a bad config
   const uint32_t vehicle_id = file.vehicle_id();
   LogLaw(tracker.controller());
 
@@ -80,7 +76,7 @@ int Run(const services::NodeOptions& node) {
     model::Customization c;
     std::string error;
     if (!services::FromMsg(m, &c, &error)) c.version = m.version();
-    Log(tracker.OnCustomization(c, error), tracker);
+    if (const auto outcome = tracker.OnCustomizationReceived(c, error, NowNs())) Log(*outcome, tracker);
   };
   services::ReaderCallbacks<msg::Trajectory> trajectories;
   trajectories.on_sample = [&](const msg::Trajectory& t, const services::ReceivedInfo& info) {
@@ -100,7 +96,9 @@ int Run(const services::NodeOptions& node) {
   statuses.on_sample = [&](const msg::PlannerStatus& p, const services::ReceivedInfo& info) {
     if (p.vehicle_id() != vehicle_id) return;
     std::lock_guard<std::mutex> lock(mutex);
-    tracker.OnPlannerStatus(p.planner_id().to_string(), p.ready(), info.receive_ns);
+    const model::PlannerReport report{p.planner_id().to_string(), p.ownership_strength(), p.publishing(),
+                                      p.customization_version(), info.receive_ns};
+    if (const auto outcome = tracker.OnPlannerStatus(report, p.ready())) Log(*outcome, tracker);
   };
   services::Reader<msg::TrajectoryPubSubType> trajectory_reader(
       participant, topics::kTrajectory, topics::kTrajectoryReader, trajectories);
@@ -109,7 +107,7 @@ int Run(const services::NodeOptions& node) {
   services::Reader<msg::CustomizationPubSubType> customization_reader(
       participant, topics::kCustomization, topics::kCustomizationReader, customizations);
   std::optional<services::Reader<msg::PlannerStatusPubSubType>> status_reader;
-  if (tracker.config().arming.min_ready_planners > 0) {
+  if (tracker.config().arming.min_ready_planners > 0 || tracker.config().customization_from_planners) {
     status_reader.emplace(participant, topics::kPlannerStatus, topics::kPlannerStatusReader, statuses);
   }
   services::Reader<msg::StateEstimatePubSubType> state_reader(participant, topics::kState,
@@ -141,12 +139,5 @@ int Run(const services::NodeOptions& node) {
 
 int main(int argc, char** argv) {
   return harrier::services::RunNode(
-      "tracker", argc, argv, /*config_required=*/true,
-      [](CLI::App& app) {
-        app.add_option("--min-ready-planners", harrier::tracker::g_min_ready_planners,
-                       "planners that must report ready before the first command, whatever "
-                       "the config's min_ready_planners says (a flight with fewer planners)")
-            ->check(CLI::Range(0, 16));
-      },
-      harrier::tracker::Run);
+      "tracker", argc, argv, /*config_required=*/true, nullptr, harrier::tracker::Run);
 }

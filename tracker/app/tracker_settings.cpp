@@ -37,7 +37,7 @@ TrackerConfig LawFrom(const config::Tracker& config) {
 
 }  // namespace
 
-TrackerNodeConfig TrackerNodeConfigFrom(const config::Tracker& config, int min_ready_planners) {
+TrackerNodeConfig TrackerNodeConfigFrom(const config::Tracker& config) {
   TrackerNodeConfig c;
   c.params = config::FromConfig(config.fan());
   c.law = LawFrom(config);
@@ -52,8 +52,8 @@ TrackerNodeConfig TrackerNodeConfigFrom(const config::Tracker& config, int min_r
   if (config.has_altitude_ki_n_per_m_s()) ic.ki_n_per_m_s = config.altitude_ki_n_per_m_s();
   if (config.has_altitude_integral_band_m()) ic.band_m = config.altitude_integral_band_m();
   if (config.has_altitude_integral_max_n()) ic.max_force_n = config.altitude_integral_max_n();
-  c.arming.min_ready_planners =
-      min_ready_planners >= 0 ? min_ready_planners : static_cast<int>(config.min_ready_planners());
+  c.arming.min_ready_planners = static_cast<int>(config.min_ready_planners());
+  c.customization_from_planners = config.customization_from_planners();
   if (config.has_target_x_m() || config.has_target_z_m()) {
     c.target_x_m = config.target_x_m();
     c.target_z_m = config.target_z_m();

@@ -6,7 +6,7 @@
 
 namespace harrier::tracker {
 
-/// Unset fields keep the core's defaults; min_ready_planners >= 0 overrides the file's.
-TrackerNodeConfig TrackerNodeConfigFrom(const config::Tracker& config, int min_ready_planners);
+/// Unset fields keep the core's defaults.
+TrackerNodeConfig TrackerNodeConfigFrom(const config::Tracker& config);
 
 }  // namespace harrier::tracker

@@ -49,8 +49,44 @@ TrajectoryUpdate Tracker::OnTrajectory(TrajectorySample sample) {
   return update;
 }
 
-void Tracker::OnPlannerStatus(const std::string& planner_id, bool ready, int64_t now_ns) {
-  arming_.OnPlannerStatus(planner_id, ready, now_ns);
+std::optional<CustomizationOutcome> Tracker::OnPlannerStatus(const model::PlannerReport& report,
+                                                             bool ready) {
+  arming_.OnPlannerStatus(report.planner, ready, report.received_ns);
+  if (!config_.customization_from_planners) return std::nullopt;
+  follower_.OnReport(report);
+  return AdoptDue(report.received_ns);
+}
+
+std::optional<CustomizationOutcome> Tracker::OnCustomizationReceived(
+    const model::Customization& c, const std::string& conversion_error, int64_t now_ns) {
+  if (config_.customization_from_planners) {
+    if (!conversion_error.empty()) return std::nullopt;  // the planners refuse it, and say why
+    follower_.OnVersion(c);
+    return AdoptDue(now_ns);
+  }
+  std::string reason;
+  switch (model::CheckVersion(in_force_.version != 0 ? &in_force_ : nullptr, c, &reason)) {
+    case model::VersionVerdict::kRepeat:
+      return std::nullopt;
+    case model::VersionVerdict::kRefused: {
+      CustomizationOutcome out;
+      out.kind = CustomizationOutcome::Kind::kRefused;
+      out.version = c.version;
+      out.in_force = in_force_.version;
+      out.reason = reason;
+      return out;
+    }
+    case model::VersionVerdict::kNew:
+      break;
+  }
+  return OnCustomization(c, conversion_error);
+}
+
+std::optional<CustomizationOutcome> Tracker::AdoptDue(int64_t now_ns) {
+  const std::optional<model::Customization> due = follower_.Due(now_ns);
+  if (!due) return std::nullopt;
+  follower_.Settled(due->version);
+  return OnCustomization(*due);
 }
 
 CustomizationOutcome Tracker::OnCustomization(const model::Customization& c,

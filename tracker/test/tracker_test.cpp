@@ -49,8 +49,8 @@ TEST(TrackerTest, NoCommandUntilTheReadyPlannersAndTheOwnersPlan) {
   Tracker tracker(config);
   EXPECT_FALSE(tracker.OnEstimate(Estimate(0, 0, kT0), kT0, kT0));
   EXPECT_FALSE(tracker.OnWatchdogTick(kT0 + 500 * kMs));  // not armed: no release either
-  tracker.OnPlannerStatus("planner_a", true, kT0);
-  tracker.OnPlannerStatus("planner_b", true, kT0);
+  tracker.OnPlannerStatus({"planner_a", 20, true, 0, kT0}, true);
+  tracker.OnPlannerStatus({"planner_b", 10, true, 0, kT0}, true);
   EXPECT_FALSE(tracker.OnEstimate(Estimate(0, 0, kT0 + kMs), kT0 + kMs, kT0 + kMs));
   EXPECT_NE(tracker.WaitingFor(kT0 + kMs), "");
   tracker.OnTrajectory(HoverPlan("planner_a", kT0, 0.0));
@@ -129,6 +129,60 @@ TEST(TrackerTest, AConditionRebuildsTheLawWithTheTighterBounds) {
   EXPECT_DOUBLE_EQ(tracker.controller().config().u_max(1), 2.0);
   // The same version again: nothing
   EXPECT_EQ(tracker.OnCustomization(c).kind, CustomizationOutcome::Kind::kSame);
+}
+
+// One decision per version: the tracker takes a version only once the owning planner has
+// it in force, so one the planners refuse (a weight the actuator cannot hold) never is.
+TEST(TrackerTest, FollowsTheVersionTheOwningPlannerHasInForce) {
+  Tracker tracker(Config());
+  ASSERT_TRUE(tracker.OnEstimate(Estimate(0, 0, kT0), kT0, kT0));
+  model::Customization heavy;
+  heavy.version = 1;
+  heavy.mass_kg = 2.4;
+  model::Customization absurd;
+  absurd.version = 2;
+  absurd.mg_eff_n = 1000.0;
+  EXPECT_FALSE(tracker.OnCustomizationReceived(heavy, "", kT0));  // held, not in force
+  EXPECT_EQ(tracker.customization().version, 0u);
+  const auto adopted = tracker.OnPlannerStatus({"planner_a", 20, true, 1, kT0 + kMs}, true);
+  ASSERT_TRUE(adopted);
+  EXPECT_EQ(adopted->kind, CustomizationOutcome::Kind::kRebuilt) << adopted->reason;
+  EXPECT_EQ(tracker.customization().version, 1u);
+  // The planners refuse version 2: they keep reporting 1, and so the tracker keeps 1.
+  EXPECT_FALSE(tracker.OnCustomizationReceived(absurd, "", kT0 + 2 * kMs));
+  EXPECT_FALSE(tracker.OnPlannerStatus({"planner_a", 20, true, 1, kT0 + 3 * kMs}, true));
+  EXPECT_EQ(tracker.customization().version, 1u);
+  // A weaker planner's word does not count while the owner publishes.
+  model::Customization lighter = heavy;
+  lighter.version = 3;
+  lighter.mass_kg = 2.0;
+  tracker.OnCustomizationReceived(lighter, "", kT0 + 4 * kMs);
+  EXPECT_FALSE(tracker.OnPlannerStatus({"planner_b", 10, true, 3, kT0 + 4 * kMs}, true));
+  EXPECT_EQ(tracker.customization().version, 1u);
+}
+
+TEST(TrackerTest, AloneItRefusesVersionsThatDoNotIncrease) {
+  TrackerNodeConfig config = Config();
+  config.customization_from_planners = false;
+  Tracker tracker(config);
+  ASSERT_TRUE(tracker.OnEstimate(Estimate(0, 0, kT0), kT0, kT0));
+  model::Customization c;
+  c.version = 5;
+  c.mass_kg = 2.4;
+  ASSERT_TRUE(tracker.OnCustomizationReceived(c, "", kT0));
+  EXPECT_EQ(tracker.customization().version, 5u);
+  EXPECT_FALSE(tracker.OnCustomizationReceived(c, "", kT0));  // a repeat: nothing to say
+  model::Customization other = c;
+  other.mass_kg = 2.0;
+  const auto same_number = tracker.OnCustomizationReceived(other, "", kT0);
+  ASSERT_TRUE(same_number);
+  EXPECT_EQ(same_number->kind, CustomizationOutcome::Kind::kRefused);
+  other.version = 3;
+  const auto lower = tracker.OnCustomizationReceived(other, "", kT0);
+  ASSERT_TRUE(lower);
+  EXPECT_EQ(lower->kind, CustomizationOutcome::Kind::kRefused);
+  EXPECT_NE(lower->reason.find("below 5"), std::string::npos) << lower->reason;
+  EXPECT_EQ(tracker.customization().version, 5u);
 }
 
 TEST(TrackerTest, AMissionOnlyVersionKeepsTheLaw) {

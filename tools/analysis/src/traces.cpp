@@ -135,20 +135,29 @@ std::array<double, 4> TimeUnderGuard(const std::vector<TruthRow>& truth, double 
   return seconds;
 }
 
+void HoverJudge::Add(double x_m, double theta_rad, double target_x_m) {
+  ++v_.samples;
+  const double x_error = std::abs(x_m - target_x_m);
+  const double pitch = PitchErrorDeg(theta_rad);
+  const double worst = std::numeric_limits<double>::infinity();
+  v_.max_x_error_m = std::max(v_.max_x_error_m, std::isfinite(x_error) ? x_error : worst);
+  v_.max_theta_error_deg = std::max(v_.max_theta_error_deg, std::isfinite(pitch) ? pitch : worst);
+}
+
+HoverVerdict HoverJudge::verdict() const {
+  HoverVerdict v = v_;
+  v.pass = v.samples > 0 && v.max_x_error_m < max_x_error_m_ &&
+           v.max_theta_error_deg < max_theta_error_deg_;
+  return v;
+}
+
 HoverVerdict HoverCheck(const std::vector<TruthRow>& truth, double t_from, double target_x_m,
                         double max_x_error_m, double max_theta_error_deg) {
-  HoverVerdict v;
+  HoverJudge judge(max_x_error_m, max_theta_error_deg);
   for (const TruthRow& r : truth) {
-    if (r.t_s < t_from) continue;
-    ++v.samples;
-    const double x_error = std::abs(r.q[0] - target_x_m);
-    v.max_x_error_m = std::max(v.max_x_error_m, std::isfinite(x_error) ? x_error : 1e9);
-    const double pitch = PitchErrorDeg(r.q[2]);
-    v.max_theta_error_deg = std::max(v.max_theta_error_deg, std::isfinite(pitch) ? pitch : 1e9);
+    if (r.t_s >= t_from) judge.Add(r.q[0], r.q[2], target_x_m);
   }
-  v.pass = v.samples > 0 && v.max_x_error_m < max_x_error_m &&
-           v.max_theta_error_deg < max_theta_error_deg;
-  return v;
+  return judge.verdict();
 }
 
 double FinalMeanAbsError(const std::vector<TruthRow>& truth, double target_x_m, double window_s) {

@@ -145,6 +145,22 @@ TEST(TruthTest, TheHoverCheckWrapsThePitch) {
   EXPECT_FALSE(HoverCheck(t, 30.0, 0.0, 0.05, 1.0).pass);
 }
 
+TEST(TruthTest, TheLiveHoverJudgeCountsADivergedStateAsTheWorstError) {
+  HoverJudge judge(0.05, 1.0);
+  EXPECT_FALSE(judge.verdict().pass);  // no sample: no pass
+  judge.Add(0.01, kPi / 2 - 0.01, 0.0);
+  EXPECT_TRUE(judge.verdict().pass);
+  EXPECT_NEAR(judge.verdict().max_theta_error_deg, 0.01 * 180 / kPi, 1e-9);
+  judge.Add(0.0, kPi / 2 + kPi, 0.0);  // upside down: 180 deg, the most a wrap allows
+  EXPECT_NEAR(judge.verdict().max_theta_error_deg, 180.0, 1e-9);
+  HoverJudge diverged(0.05, 1.0);
+  diverged.Add(0.0, kPi / 2, 0.0);
+  diverged.Add(std::nan(""), kPi / 2, 0.0);
+  EXPECT_FALSE(diverged.verdict().pass);
+  EXPECT_TRUE(std::isinf(diverged.verdict().max_x_error_m));
+  EXPECT_EQ(diverged.verdict().samples, 2);
+}
+
 TEST(TruthTest, ReadsTheLaunchersTracesAndSkipsWhatItCannotRead) {
   const std::string path = testing::TempDir() + "/truth.csv";
   {

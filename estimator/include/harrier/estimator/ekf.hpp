@@ -100,6 +100,7 @@ class Ekf {
   /// The model the prediction uses from now on (an online customization of its
   /// parameters); the state and covariance carry over.
   void SetModel(const model::DuctedFan& model) { model_ = model; }
+  const model::DuctedFan& model() const { return model_; }
 
   const model::StateVector& state() const { return x_; }
   const model::StateMatrix& covariance() const { return P_; }

@@ -83,6 +83,60 @@ std::string Validate(const Customization& c, double x_m, double z_m);
 /// process whose control law depends only on the condition need not rebuild it.
 bool SameCondition(const Customization& a, const Customization& b);
 
+/// True when `a` and `b` override the same fields with the same values (the version aside).
+bool SameContent(const Customization& a, const Customization& b);
+
+/// Versions of a vehicle only increase. `next` against the version in force (`in_force`,
+/// nullptr: none yet): kNew when it is above it and may be validated, kRepeat when it is
+/// the version in force again with the same content (a repeated delivery: nothing to do),
+/// kRefused with the reason otherwise: version 0, a version below the one in force, or the
+/// version in force with other content.
+enum class VersionVerdict { kNew, kRepeat, kRefused };
+VersionVerdict CheckVersion(const Customization* in_force, const Customization& next,
+                            std::string* reason);
+
+/// One planner's word on the customization, from its status.
+struct PlannerReport {
+  std::string planner;
+  uint32_t strength = 0;    // its ownership strength
+  bool publishing = false;  // its plans go out (warmed up, solving)
+  uint32_t in_force = 0;    // the version it has in force
+  int64_t received_ns = 0;  // when the status arrived (local clock)
+};
+
+/// One decision per version for the whole vehicle: the planners validate a customization
+/// with every rule (the configured vehicle, the estimate, a solve), and a process that
+/// only adopts one (the estimator, the tracker) puts in force the version that the
+/// strongest publishing planner reports in force: the owner of the trajectory topic, whose
+/// plans the vehicle flies. A version no planner put in force is never adopted; with no
+/// planner publishing (none reported within the timeout) the version in force stays.
+/// Not thread-safe: one caller at a time.
+class VersionFollower {
+ public:
+  explicit VersionFollower(double report_timeout_s = 1.0)
+      : timeout_ns_(static_cast<int64_t>(1e9 * report_timeout_s)) {}
+  /// A version received on the topic: its content, kept until a planner decides (the
+  /// newest kHeld versions).
+  void OnVersion(const Customization& c);
+  void OnReport(const PlannerReport& r);
+  /// The customization to put in force now: the owner's version when it is not the last
+  /// one settled and its content is held. The caller settles it (Settled) whether it could
+  /// put it in force or not, so that a version is tried once.
+  std::optional<Customization> Due(int64_t now_ns) const;
+  void Settled(uint32_t version) { settled_ = version; }
+  /// The version the owner reports in force (0: no owner), for the log.
+  uint32_t owner_version(int64_t now_ns) const;
+
+  static constexpr std::size_t kHeld = 8;
+
+ private:
+  const PlannerReport* Owner(int64_t now_ns) const;
+  int64_t timeout_ns_;
+  std::vector<Customization> held_;
+  std::vector<PlannerReport> reports_;
+  uint32_t settled_ = 0;
+};
+
 /// The model parameters with the condition overrides of `c` applied.
 DuctedFanParams Customized(const DuctedFanParams& params, const Customization& c);
 

@@ -46,6 +46,10 @@ struct TrackerNodeConfig {
   // The hover target until a mission sets one (world frame, z down) [m]; none: where the
   // first estimate puts the vehicle.
   std::optional<double> target_x_m, target_z_m;
+  // Customizations take effect here as the planners decide (model::VersionFollower): the
+  // version the owning planner reports in force. false: each one is validated and applied
+  // here alone (a stack without planners).
+  bool customization_from_planners = true;
 };
 
 /// The configured law with a customization's condition: its model, and its input bounds
@@ -116,8 +120,19 @@ class Tracker {
   TrajectoryUpdate OnTrajectory(TrajectorySample sample);
   /// A trajectory that could not be converted: counted as refused.
   void OnTrajectoryRefused() { ++stats_.trajectories_refused; }
-  void OnPlannerStatus(const std::string& planner_id, bool ready, int64_t now_ns);
-  /// A customization, or the reason it could not be converted (`c.version` set either way).
+  /// A planner's status: its readiness (the arming gate) and, with
+  /// customization_from_planners, its version in force, which may put that version in
+  /// force here (the outcome, when it did or could not).
+  std::optional<CustomizationOutcome> OnPlannerStatus(const model::PlannerReport& report,
+                                                      bool ready);
+  /// A customization received, or the reason it could not be converted (`c.version` set
+  /// either way). With customization_from_planners it is held until the owning planner
+  /// reports it in force; else validated and applied at once, versions only increasing
+  /// (model::CheckVersion). Nothing when there is nothing to say.
+  std::optional<CustomizationOutcome> OnCustomizationReceived(const model::Customization& c,
+                                                              const std::string& conversion_error,
+                                                              int64_t now_ns);
+  /// Puts `c` in force if the law can be built for it (the step both paths above end in).
   CustomizationOutcome OnCustomization(const model::Customization& c,
                                        const std::string& conversion_error = {});
 
@@ -149,7 +164,10 @@ class Tracker {
   ArmingGate arming_;
   AltitudeIntegrator integral_;
   model::InputVector release_input_;
+  std::optional<CustomizationOutcome> AdoptDue(int64_t now_ns);
+
   model::Customization in_force_;
+  model::VersionFollower follower_;
   model::StateVector last_x_hat_ = model::StateVector::Constant(std::nan(""));
   int64_t last_sample_ns_ = 0;  // of the last estimate (0: none), for the integral's step
   int64_t last_measurement_stamp_ns_ = 0;

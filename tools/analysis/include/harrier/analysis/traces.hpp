@@ -73,6 +73,23 @@ struct HoverVerdict {
 HoverVerdict HoverCheck(const std::vector<TruthRow>& truth, double t_from, double target_x_m,
                         double max_x_error_m, double max_theta_error_deg);
 
+/// The same check one sample at a time (the launcher judges the flight live with it). A
+/// non-finite state is the worst error, not none; pitch is |theta - 90 deg| wrapped into
+/// [0, 180] deg, so a full loop that ends upright is not a 360 deg error, and no pass
+/// without a sample.
+class HoverJudge {
+ public:
+  HoverJudge(double max_x_error_m, double max_theta_error_deg)
+      : max_x_error_m_(max_x_error_m), max_theta_error_deg_(max_theta_error_deg) {}
+  void Add(double x_m, double theta_rad, double target_x_m);
+  HoverVerdict verdict() const;
+
+ private:
+  double max_x_error_m_;
+  double max_theta_error_deg_;
+  HoverVerdict v_;
+};
+
 /// Mean |x - target_x| over the last `window_s` of the trace, NaN when empty.
 double FinalMeanAbsError(const std::vector<TruthRow>& truth, double target_x_m, double window_s);
 
