@@ -119,6 +119,7 @@ int Run(const services::NodeOptions& node) {
     out.input_used()[0] = ekf.input()(0);
     out.input_used()[1] = ekf.input()(1);
     out.input_command_seq(input_command_seq);
+    out.customization_version(customizer.in_force());
     state_writer.Publish(out);
   };
   services::Reader<msg::CustomizationPubSubType> customization_reader(

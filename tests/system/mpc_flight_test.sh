@@ -189,9 +189,9 @@ for png in ("fig5a.png", "fig5b.png", "fig6.png"):
     assert os.path.getsize(path) > 10000, f"{path}: no plot"
 b = s["bad_changes"]
 refused = {2: "q_diag[0] = nan", 4: "r_diag[0] = -0.5", 6: "fzb_bounds", 8: "contains the vehicle",
-           10: "mass_kg = -1"}
+           10: "mass_kg = -1", 12: "F_Xb"}
 versions = {v["version"]: v for v in b["versions"]}
-assert sorted(versions) == list(range(1, 12)), sorted(versions)
+assert sorted(versions) == list(range(1, 14)), sorted(versions)
 for n, v in sorted(versions.items()):
     for planner, a in v["answers"].items():
         assert a is not None, f"version {n} ({v['command']}): no answer from {planner}"
@@ -203,6 +203,16 @@ for n, v in sorted(versions.items()):
         f"{p} {'REFUSED (' + a['reason'] + ')' if a['refused'] else 'applied'} after {a['after_ms']:.1f} ms"
         for p, a in sorted(v["answers"].items())))
 assert b["owner_changes_after_first_change"] == 0, b["owner_changes_after_first_change"]
+# One version for the vehicle: no process ever had a refused version in force, and all end
+# on the planners' last.
+in_force = b["customization_in_force"]
+for process in ("estimator", "tracker", "planner_a", "planner_b"):
+    assert process in in_force, (process, sorted(in_force))
+    bad = sorted(set(in_force[process]["seen"]) & set(refused))
+    assert not bad, f"{process} had refused versions {bad} in force"
+    assert in_force[process]["last"] == 13, (process, in_force[process])
+print("ok: in force at the estimator, the tracker and both planners: " +
+      ", ".join(f"{p} {sorted(v['seen'])}" for p, v in sorted(in_force.items())))
 EOF
   }
   fly_with_stall_probe flight scenarios_jitter 45

@@ -494,6 +494,7 @@ int ShutdownExitCode(const std::vector<launch::Child>& children, int exit_code) 
 struct Observed {
   StackMonitor::Snapshot final_snap;
   std::map<std::string, msg::PlannerStatus> planners;
+  std::map<std::string, StackMonitor::VersionsSeen> customization_versions;
   std::string latency_report;
   config::Json latency_json;
   double run_s = 0.0;  // flight time after the plant went live
@@ -578,6 +579,11 @@ config::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int ex
   for (const auto& [id, st] : o.planners) {
     j["planners"][id] = {{"solves", st.solves()}, {"failures", st.failures()}};
   }
+  // What each process said it had in force: one version for the vehicle.
+  j["customization_in_force"] = config::Json::object();
+  for (const auto& [source, v] : o.customization_versions) {
+    j["customization_in_force"][source] = {{"seen", v.seen}, {"last", v.last}};
+  }
   if (check.enabled) {
     j["hover_check"] = {{"pass", check.ok()},
                         {"max_x_error_m", check.worst_x_err_m()},
@@ -632,6 +638,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   observed.final_snap = watch.monitor->Get();
   watch.monitor->StopTrace();
   observed.planners = watch.monitor->PlannerStatuses();
+  observed.customization_versions = watch.monitor->CustomizationVersions();
   observed.latency_report = watch.monitor->LatencyReport();
   observed.latency_json = watch.monitor->LatencyJson();
   observed.last_discovered = watch.discovery->LastDiscovered();

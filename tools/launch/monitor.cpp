@@ -44,6 +44,7 @@ StackMonitor::StackMonitor(Participant& participant) {
   state_cb.on_sample = [this](const msg::StateEstimate& s, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
     heard_ns_[s.header().source().to_string()] = info.receive_ns;
+    NoteVersion(s.header().source().to_string(), s.customization_version());
     snapshot_.state = s;
     snapshot_.have_state = true;
     ++snapshot_.states;
@@ -55,6 +56,7 @@ StackMonitor::StackMonitor(Participant& participant) {
   command_cb.on_sample = [this](const msg::Command& c, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
     heard_ns_[c.header().source().to_string()] = info.receive_ns;
+    NoteVersion(c.header().source().to_string(), c.customization_version());
     snapshot_.command = c;
     snapshot_.have_command = true;
     ++snapshot_.commands;
@@ -91,6 +93,7 @@ StackMonitor::StackMonitor(Participant& participant) {
   status_cb.on_sample = [this](const msg::PlannerStatus& s, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
     heard_ns_[s.header().source().to_string()] = info.receive_ns;
+    NoteVersion(s.planner_id().to_string(), s.customization_version());
     statuses_[s.planner_id().to_string()] = s;
   };
   truth_reader_ = std::make_unique<Reader<msg::TruthPubSubType>>(participant, topics::kTruth,
@@ -149,6 +152,11 @@ void StackMonitor::StopTrace() {
 std::map<std::string, msg::PlannerStatus> StackMonitor::PlannerStatuses() const {
   std::lock_guard<std::mutex> lock(mutex_);
   return statuses_;
+}
+
+std::map<std::string, StackMonitor::VersionsSeen> StackMonitor::CustomizationVersions() const {
+  std::lock_guard<std::mutex> lock(mutex_);
+  return versions_;
 }
 
 std::map<std::string, int64_t> StackMonitor::LastHeard() const {

@@ -9,6 +9,7 @@
 // All stamps are one host's system clock on loopback; across hosts they need PTP/NTP.
 #include <cstdio>
 #include <map>
+#include <set>
 #include <memory>
 #include <mutex>
 #include <string>
@@ -52,6 +53,13 @@ class StackMonitor {
 
   /// Newest status of each planner, by planner id.
   std::map<std::string, msg::PlannerStatus> PlannerStatuses() const;
+  /// Per writer (the estimator's states, the tracker's commands, each planner's status):
+  /// every customization version it said it had in force, and the newest.
+  struct VersionsSeen {
+    std::set<uint32_t> seen;
+    uint32_t last = 0;
+  };
+  std::map<std::string, VersionsSeen> CustomizationVersions() const;
   /// Per writer (header.source) of truth, state, command and planner status: when its
   /// newest sample arrived [ns, system clock]. A process that is discovered but silent
   /// (a ghost left without a discovery server to retire it) shows here.
@@ -79,6 +87,12 @@ class StackMonitor {
   std::unique_ptr<Reader<msg::PlannerStatusPubSubType>> status_reader_;
   std::map<std::string, msg::PlannerStatus> statuses_;
   std::map<std::string, int64_t> heard_ns_;
+  std::map<std::string, VersionsSeen> versions_;
+  void NoteVersion(const std::string& source, uint32_t version) {
+    VersionsSeen& v = versions_[source];
+    v.seen.insert(version);
+    v.last = version;
+  }
   std::FILE* truth_trace_ = nullptr;
   std::FILE* trajectory_trace_ = nullptr;
   std::FILE* command_trace_ = nullptr;

@@ -189,6 +189,9 @@ def analyse_common(f, result):
     result["tracker_left_trajectory"] = f.left_trajectory()
     result["owner_switch_gaps_ms"] = f.owner_switch_gaps_ms()
     result["versions"] = versions
+    # What each process said it had in force (the launcher's summary): states, commands and
+    # planner statuses carry the version.
+    result["customization_in_force"] = f.summary.get("customization_in_force", {})
     applied = [a["after_ms"] for v in versions for a in v["answers"].values() if a and not a["refused"]]
     refused = [a["after_ms"] for v in versions for a in v["answers"].values() if a and a["refused"]]
     result["applied_latency_ms"] = {"n": len(applied), "p50": statistics.median(applied) if applied else None,

@@ -46,6 +46,7 @@ int Run(const services::NodeOptions& node) {
     ToMsg(c, &command);
     command.state_stamp_ns(s ? s->header().stamp_ns() : 0);
     command.state_seq(s ? s->header().seq() : 0);
+    command.customization_version(tracker.customization().version);
     command_writer.Publish(command);
   };
   services::ReaderCallbacks<msg::Mission> missions;

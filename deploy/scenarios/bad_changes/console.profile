@@ -12,3 +12,6 @@
  6.5 clear regions                 # 9
  7.0 set mass_kg -1                # 10: a model parameter out of its physical range: refused
  7.5 clear mass_kg                 # 11
+ 8.0 set mg_eff_n 1000             # 12: a weight the actuator cannot hold: refused by the
+                                   #     planners, so the estimator and tracker never take it
+ 8.5 clear mg_eff_n                # 13
