@@ -122,14 +122,32 @@
       </qos>
     </data_reader>
     <!-- Customization: the newest version in force reaches a late joiner. -->
+    <!-- The newest 8 versions (model::VersionFollower::kHeld), so that a late joiner also
+         gets the content of the version in force when a newer one was refused. -->
     <data_writer profile_name="customization_writer">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_writer>
     <data_reader profile_name="customization_reader">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_reader>
+    <!-- Each planner's version in force, kept for late joiners (a console started after the
+         one that sent it exited; a restarted process). -->
+    <data_writer profile_name="customization_in_force_writer">
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <qos>
+        <reliability><kind>RELIABLE</kind></reliability>
+        <durability><kind>TRANSIENT_LOCAL</kind></durability>
+      </qos>
+    </data_writer>
+    <data_reader profile_name="customization_in_force_reader">
       <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>

@@ -24,11 +24,15 @@
 #
 # Roles (permissions follow the data flow and nothing more):
 #   io_bridge  publishes measurement, truth; subscribes command
-#   estimator  publishes state; subscribes measurement, command, customization, planner_status
-#   planner    publishes trajectory, planner_status; subscribes state, mission, customization
+#   estimator  publishes state; subscribes measurement, command, customization,
+#              customization_in_force, planner_status
+#   planner    publishes trajectory, planner_status, customization_in_force; subscribes
+#              state, mission, customization, customization_in_force
 #   tracker    publishes command; subscribes state, trajectory, mission, customization,
-#              planner_status (it arms the plant once the planners are ready)
-#   console    publishes mission, customization; subscribes planner_status
+#              customization_in_force, planner_status (it arms the plant once the planners
+#              are ready)
+#   console    publishes mission, customization; subscribes planner_status, customization,
+#              customization_in_force
 #   launch     the launcher's monitor: publishes mission, clock_ping; subscribes truth,
 #              state, command, trajectory, planner_status, clock_pong
 #   latency    harrier_latency: publishes clock_ping; subscribes what launch does
@@ -95,14 +99,14 @@ for name in "${revoke[@]}"; do
 done
 
 # Topic lists per role: "PUBLISH|SUBSCRIBE", space separated, without the harrier/ prefix.
-recorded="measurement truth command state mission trajectory planner_status customization"
+recorded="measurement truth command state mission trajectory planner_status customization customization_in_force"
 role_topics() {
   case "$1" in
     io_bridge) echo "measurement truth|command" ;;
-    estimator) echo "state|measurement command customization planner_status" ;;
-    planner)   echo "trajectory planner_status|state mission customization" ;;
-    tracker)   echo "command|state trajectory mission customization planner_status" ;;
-    console)   echo "mission customization|planner_status" ;;
+    estimator) echo "state|measurement command customization customization_in_force planner_status" ;;
+    planner)   echo "trajectory planner_status customization_in_force|state mission customization customization_in_force" ;;
+    tracker)   echo "command|state trajectory mission customization customization_in_force planner_status" ;;
+    console)   echo "mission customization|planner_status customization customization_in_force" ;;
     launch)    echo "mission clock_ping|truth state command trajectory planner_status clock_pong" ;;
     latency)   echo "clock_ping|truth state command trajectory planner_status clock_pong" ;;
     clock)     echo "clock_pong|clock_ping" ;;

@@ -122,8 +122,13 @@ int Run(const services::NodeOptions& node) {
     out.customization_version(customizer.in_force());
     state_writer.Publish(out);
   };
+  // Following the planners, the versions they have in force (with their content); alone,
+  // the operator's.
+  const bool follow = config.customization_from_planners();
   services::Reader<msg::CustomizationPubSubType> customization_reader(
-      participant, topics::kCustomization, topics::kCustomizationReader, customization_callbacks);
+      participant, follow ? topics::kCustomizationInForce : topics::kCustomization,
+      follow ? topics::kCustomizationInForceReader : topics::kCustomizationReader,
+      customization_callbacks);
   std::optional<services::Reader<msg::PlannerStatusPubSubType>> status_reader;
   if (config.customization_from_planners()) {
     status_reader.emplace(participant, topics::kPlannerStatus, topics::kPlannerStatusReader, status_callbacks);

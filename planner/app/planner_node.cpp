@@ -81,14 +81,18 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
   return cb;
 }
 
-services::ReaderCallbacks<msg::Customization> PlannerNode::CustomizationCallbacks() {
+services::ReaderCallbacks<msg::Customization> PlannerNode::CustomizationCallbacks(bool in_force) {
   services::ReaderCallbacks<msg::Customization> cb;
-  cb.on_sample = [this](const msg::Customization& m, const services::ReceivedInfo&) {
+  cb.on_sample = [this, in_force](const msg::Customization& m, const services::ReceivedInfo&) {
     if (m.vehicle_id() != settings_.vehicle_id) return;
     model::Customization c;
     std::string error;
     const bool ok = services::FromMsg(m, &c, &error);
     std::lock_guard<std::mutex> lock(inbox_.mutex);
+    if (in_force) {
+      const uint32_t pending = inbox_.customization ? inbox_.customization->version : 0;
+      if (!ok || m.version() <= std::max(pending, inbox_.in_force_version)) return;
+    }
     if (ok) {
       inbox_.customization = std::move(c);
     } else {
@@ -128,6 +132,20 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
   status_.customization_version(o.version);
   next_status_ns_ = 0;  // say so at once
   LogApplied(o, core_);
+  {
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
+    inbox_.in_force_version = o.version;
+  }
+  // What is in force, with its content, for whoever joins later.
+  msg::Customization m;
+  std::string error;
+  if (services::ToMsg(*core_.in_force(), &m, &error)) {
+    m.vehicle_id(settings_.vehicle_id);
+    in_force_writer_.Publish(m);
+  } else {
+    spdlog::error("customization {} in force but not publishable on {}: {}", o.version,
+                  services::topics::kCustomizationInForce, error);
+  }
 }
 
 void PlannerNode::KeepAliveLoop() {

@@ -37,6 +37,7 @@ struct Inbox {
   uint64_t estimates = 0;   // accepted since start
   MissionInput mission;
   std::optional<model::Customization> customization;  // newest received, not yet taken
+  uint32_t in_force_version = 0;                      // the core's, as of the last loop
   uint32_t malformed_version = 0;                     // newest that did not convert
   std::string malformed_reason;
 };
@@ -79,7 +80,11 @@ class PlannerNode {
         status_writer_(participant_, services::topics::kPlannerStatus, services::topics::kPlannerStatusWriter),
         mission_reader_(participant_, services::topics::kMission, services::topics::kMissionReader, MissionCallbacks()),
         customization_reader_(participant_, services::topics::kCustomization, services::topics::kCustomizationReader,
-                              CustomizationCallbacks()),
+                              CustomizationCallbacks(/*in_force=*/false)),
+        in_force_writer_(participant_, services::topics::kCustomizationInForce,
+                         services::topics::kCustomizationInForceWriter),
+        in_force_reader_(participant_, services::topics::kCustomizationInForce,
+                         services::topics::kCustomizationInForceReader, CustomizationCallbacks(/*in_force=*/true)),
         state_reader_(participant_, services::topics::kState, services::topics::kStateReader, StateCallbacks()),
         shared_(settings.keepalive_period_s) {
     out_.vehicle_id(settings.vehicle_id);
@@ -112,7 +117,9 @@ class PlannerNode {
  private:
   services::ReaderCallbacks<msg::StateEstimate> StateCallbacks();
   services::ReaderCallbacks<msg::Mission> MissionCallbacks();
-  services::ReaderCallbacks<msg::Customization> CustomizationCallbacks();
+  // in_force: the versions planners have in force (this one's after a restart, the other's):
+  // taken only when newer than anything received or in force here.
+  services::ReaderCallbacks<msg::Customization> CustomizationCallbacks(bool in_force);
   void ApplyCustomization(const std::optional<Estimate>& estimate);
   void RefuseCustomization(uint32_t version, const std::string& reason);
   void KeepAliveLoop();
@@ -146,6 +153,8 @@ class PlannerNode {
   Inbox inbox_;  // before the readers, whose callbacks fill it
   services::Reader<msg::MissionPubSubType> mission_reader_;
   services::Reader<msg::CustomizationPubSubType> customization_reader_;
+  services::Writer<msg::CustomizationPubSubType> in_force_writer_;
+  services::Reader<msg::CustomizationPubSubType> in_force_reader_;
   services::Reader<msg::StateEstimatePubSubType> state_reader_;
   msg::Trajectory out_;
   SharedPlan shared_;

@@ -230,15 +230,21 @@ console)
     "$bin/harrier_console" --domain "$domain" --summary-json "$out/console_versions.json" \
       > "$out/console.log" 2>&1
   console_rc=$?
+  # A second console, started mid-flight: it builds on the version in force (1, the horizon;
+  # 2 was refused) and numbers its change above every version so far.
+  { sleep 1; echo "circle 3 0 0.2"; sleep 3; } |
+    "$bin/harrier_console" --domain "$domain" --summary-json "$out/console2_versions.json" \
+      > "$out/console2.log" 2>&1
+  console_rc=$(( console_rc != 0 || $? != 0 ))
   wait "$stack"
   stack_rc=$?
-  grep -E "customization|not a command" "$out/console.log"
+  grep -E "customization|not a command" "$out/console.log" "$out/console2.log"
   rc=$(( console_rc != 0 || stack_rc != 0 ))
   if [ $rc -eq 0 ]; then
     grep -q "not a command: unknown command 'sett'" "$out/console.log" || { echo "mistyped line not reported"; rc=1; }
   fi
   if [ $rc -eq 0 ]; then
-    python3 - "$out/console_versions.json" <<'EOF'
+    python3 - "$out/console_versions.json" "$out/console2_versions.json" <<'EOF'
 import json, sys
 versions = {v["version"]: v for v in json.load(open(sys.argv[1]))["versions"]}
 assert sorted(versions) == [1, 2], sorted(versions)  # the mistyped line made no version
@@ -248,8 +254,20 @@ for planner in ("planner_a", "planner_b"):
     assert bad is not None and bad["refused"] and "mass_kg = -1" in bad["reason"], (planner, bad)
     print(f"ok: {planner} applied 'set horizon_s 2.5' after {good['after_ms']:.1f} ms, refused "
           f"'set mass_kg -1' after {bad['after_ms']:.1f} ms: {bad['reason']}")
+second = {v["version"]: v for v in json.load(open(sys.argv[2]))["versions"]}
+assert sorted(second) == [3], sorted(second)  # above the refused 2
+for planner, a in second[3]["answers"].items():
+    assert a is not None and not a["refused"], (planner, a)
+print("ok: a console started mid-flight sent version 3, applied by " + ", ".join(sorted(second[3]["answers"])))
 EOF
     rc=$?
+  fi
+  if [ $rc -eq 0 ]; then
+    # and version 3 kept what was in force: the horizon of 1, with the new circle.
+    for p in planner_a planner_b; do
+      grep -qE "\[$p\] \[info\] customization 3 in force: horizon 2.50 s.* 1 circles" "$out/console_stack.log" ||
+        { grep "customization 3" "$out/console_stack.log"; echo "$p: version 3 lost the horizon in force"; rc=1; }
+    done
   fi
   ;;
 *)

@@ -7,6 +7,7 @@
 #include <CLI/CLI.hpp>
 #include <spdlog/spdlog.h>
 
+#include <algorithm>
 #include <atomic>
 #include <chrono>
 #include <cstdio>
@@ -14,6 +15,7 @@
 #include <iostream>
 #include <map>
 #include <mutex>
+#include <optional>
 #include <sstream>
 #include <thread>
 
@@ -53,6 +55,7 @@ struct Version {
   std::string command;
   int64_t published_ns = 0;
   std::map<std::string, Answer> answers;  // by planner id
+  model::Customization content;
 };
 
 class Console {
@@ -63,10 +66,15 @@ class Console {
         customization_writer_(participant_, topics::kCustomization, topics::kCustomizationWriter),
         mission_writer_(participant_, topics::kMission, topics::kMissionWriter),
         status_reader_(participant_, topics::kPlannerStatus, topics::kPlannerStatusReader,
-                       StatusCallbacks()) {}
+                       StatusCallbacks()),
+        customization_reader_(participant_, topics::kCustomization, topics::kCustomizationReader,
+                              CustomizationCallbacks()),
+        in_force_reader_(participant_, topics::kCustomizationInForce,
+                         topics::kCustomizationInForceReader, CustomizationCallbacks()) {}
 
   // Applies and sends one command; false when it could not be sent.
   bool Send(const Command& c) {
+    if (c.kind != Command::Kind::kTarget && c.kind != Command::Kind::kForward) CatchUp();
     if (!Apply(c, &state_)) {
       msg::Mission m;
       m.vehicle_id(options_.vehicle_id);
@@ -96,7 +104,7 @@ class Console {
     const uint32_t v = state_.customization.version;
     {
       std::lock_guard<std::mutex> lock(mutex_);
-      versions_[v] = Version{c.text, NowNs(), {}};
+      versions_[v] = Version{c.text, NowNs(), {}, state_.customization};
     }
     customization_writer_.Publish(m);
     spdlog::info("customization {} sent: {}", v, c.text);
@@ -143,6 +151,9 @@ class Console {
     cb.on_sample = [this](const msg::PlannerStatus& s, const services::ReceivedInfo& info) {
       std::lock_guard<std::mutex> lock(mutex_);
       const std::string planner = s.planner_id().to_string();
+      if (s.vehicle_id() != options_.vehicle_id) return;
+      in_force_[planner] = s.customization_version();
+      highest_seen_ = std::max({highest_seen_, s.customization_version(), s.refused_version()});
       Note(s.customization_version(), planner, false, "", info.receive_ns);
       if (s.refused_version() != 0) {
         Note(s.refused_version(), planner, true, s.refused_reason().to_string(), info.receive_ns);
@@ -156,6 +167,56 @@ class Console {
           spdlog::warn("customization {} in force, but {} finds no plan under it: {}",
                        s.unflyable_version(), planner, a.unflyable_reason);
         }
+      }
+    };
+    return cb;
+  }
+
+  // The vehicle's versions, not only this console's: a change builds on the version the
+  // planners have in force, numbered above every version any planner has answered or the
+  // topic holds (versions only increase), and never on an override the planners refused.
+  // A console (re)started mid-flight so keeps what is in force.
+  void CatchUp() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    const uint32_t ours = state_.customization.version;
+    const auto sent = versions_.find(ours);
+    bool refused = false, applied = false;
+    if (sent != versions_.end()) {
+      for (const auto& [planner, a] : sent->second.answers) (a.refused ? refused : applied) = true;
+    }
+    // Our last version stands while unanswered or applied; a fresh console, or one whose last
+    // version was refused, starts from what is in force.
+    if (sent == versions_.end() || (refused && !applied)) {
+      uint32_t in_force = 0;
+      for (const auto& [planner, v] : in_force_) in_force = std::max(in_force, v);
+      const model::Customization* content = nullptr;
+      if (const auto it = versions_.find(in_force); it != versions_.end()) content = &it->second.content;
+      if (const auto it = on_topic_.find(in_force); it != on_topic_.end()) content = &it->second;
+      if (content != nullptr) {
+        if (content->version != ours) spdlog::info("building on customization {}, in force", in_force);
+        state_.customization = *content;
+      } else if (in_force != 0) {
+        spdlog::warn("customization {} is in force but its content is not on the topic: this "
+                     "change starts from the configured values", in_force);
+        state_.customization = model::Customization{};
+      } else if (refused) {
+        state_.customization = model::Customization{};  // nothing in force: the configured values
+      }
+    }
+    state_.customization.version = std::max(highest_seen_, ours);
+  }
+
+  services::ReaderCallbacks<msg::Customization> CustomizationCallbacks() {
+    services::ReaderCallbacks<msg::Customization> cb;
+    cb.on_sample = [this](const msg::Customization& m, const services::ReceivedInfo&) {
+      if (m.vehicle_id() != options_.vehicle_id) return;
+      model::Customization c;
+      std::string error;
+      std::lock_guard<std::mutex> lock(mutex_);
+      highest_seen_ = std::max(highest_seen_, m.version());
+      if (services::FromMsg(m, &c, &error)) {
+        on_topic_[m.version()] = std::move(c);
+        while (on_topic_.size() > model::VersionFollower::kHeld) on_topic_.erase(on_topic_.begin());
       }
     };
     return cb;
@@ -184,7 +245,14 @@ class Console {
   mutable std::mutex mutex_;  // versions_, fresh_ (the status listener writes them)
   std::map<uint32_t, Version> versions_;
   std::vector<std::pair<uint32_t, std::pair<std::string, Answer>>> fresh_;
+  std::map<std::string, uint32_t> in_force_;        // by planner, from its status
+  uint32_t highest_seen_ = 0;                       // any version answered or on the topic
+  std::map<uint32_t, model::Customization> on_topic_;  // the topic's newest versions
   services::Reader<msg::PlannerStatusPubSubType> status_reader_;
+  services::Reader<msg::CustomizationPubSubType> customization_reader_;
+  // The planners' versions in force with their content (the console that sent them may be
+  // gone).
+  services::Reader<msg::CustomizationPubSubType> in_force_reader_;
 };
 
 // Typed commands, one per line, from a thread (getline blocks).

@@ -105,8 +105,12 @@ int Run(const services::NodeOptions& node) {
       participant, topics::kTrajectory, topics::kTrajectoryReader, trajectories);
   services::Reader<msg::MissionPubSubType> mission_reader(participant, topics::kMission,
                                                          topics::kMissionReader, missions);
+  // Following the planners, the versions they have in force (with their content); alone,
+  // the operator's.
+  const bool follow = tracker.config().customization_from_planners;
   services::Reader<msg::CustomizationPubSubType> customization_reader(
-      participant, topics::kCustomization, topics::kCustomizationReader, customizations);
+      participant, follow ? topics::kCustomizationInForce : topics::kCustomization,
+      follow ? topics::kCustomizationInForceReader : topics::kCustomizationReader, customizations);
   std::optional<services::Reader<msg::PlannerStatusPubSubType>> status_reader;
   if (tracker.config().arming.min_ready_planners > 0 || tracker.config().customization_from_planners) {
     status_reader.emplace(participant, topics::kPlannerStatus, topics::kPlannerStatusReader, statuses);

@@ -40,6 +40,8 @@ const std::vector<TopicInfo>& HarrierTopics() {
         topics::kPlannerStatusWriter, false);
     add(topics::kCustomization, "harrier::msg::Customization", "customization",
         topics::kCustomizationWriter, true);
+    add(topics::kCustomizationInForce, "harrier::msg::Customization", "customization",
+        topics::kCustomizationInForceWriter, true);
     return t;
   }();
   return kTopics;

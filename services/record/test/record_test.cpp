@@ -51,7 +51,8 @@ TEST(RecordCatalogTest, MatchesTheGeneratedTypes) {
   ExpectCatalogMatches<msg::TrajectoryPubSubType>("harrier/trajectory");
   ExpectCatalogMatches<msg::PlannerStatusPubSubType>("harrier/planner_status");
   ExpectCatalogMatches<msg::CustomizationPubSubType>("harrier/customization");
-  EXPECT_EQ(HarrierTopics().size(), 8u);
+  ExpectCatalogMatches<msg::CustomizationPubSubType>("harrier/customization_in_force");
+  EXPECT_EQ(HarrierTopics().size(), 9u);
   EXPECT_EQ(FindTopic("harrier/nope"), nullptr);
   EXPECT_THROW(IdlText("nope"), std::invalid_argument);
 }

@@ -29,7 +29,9 @@ class ModelCustomizer {
       : configured_(configured), from_planners_(from_planners) {}
 
   /// A version received (`conversion_error`: why it could not be converted), with the
-  /// vehicle at (x_m, z_m). What changed in `ekf`, when something is to be said.
+  /// vehicle at (x_m, z_m): following the planners, one a planner has in force
+  /// (customization_in_force); alone, the operator's. What changed in `ekf`, when something
+  /// is to be said.
   std::optional<ModelChange> OnCustomization(const model::Customization& c,
                                              const std::string& conversion_error, double x_m,
                                              double z_m, int64_t now_ns, Ekf* ekf);

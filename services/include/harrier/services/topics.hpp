@@ -10,6 +10,9 @@ inline constexpr char kMission[] = "harrier/mission";
 inline constexpr char kTrajectory[] = "harrier/trajectory";
 inline constexpr char kPlannerStatus[] = "harrier/planner_status";
 inline constexpr char kCustomization[] = "harrier/customization";
+// The version each planner has in force, with its content (customization.idl): what a
+// process or console that joins later builds on, whoever sent it.
+inline constexpr char kCustomizationInForce[] = "harrier/customization_in_force";
 // Clock offset round trips between a console and the host launchers (clock.idl).
 inline constexpr char kClockPing[] = "harrier/clock_ping";
 inline constexpr char kClockPong[] = "harrier/clock_pong";
@@ -31,6 +34,8 @@ inline constexpr char kPlannerStatusWriter[] = "planner_status_writer";
 inline constexpr char kPlannerStatusReader[] = "planner_status_reader";
 inline constexpr char kCustomizationWriter[] = "customization_writer";
 inline constexpr char kCustomizationReader[] = "customization_reader";
+inline constexpr char kCustomizationInForceWriter[] = "customization_in_force_writer";
+inline constexpr char kCustomizationInForceReader[] = "customization_in_force_reader";
 inline constexpr char kClockWriter[] = "clock_writer";  // both clock topics
 inline constexpr char kClockReader[] = "clock_reader";
 

@@ -126,8 +126,9 @@ class Tracker {
   std::optional<CustomizationOutcome> OnPlannerStatus(const model::PlannerReport& report,
                                                       bool ready);
   /// A customization received, or the reason it could not be converted (`c.version` set
-  /// either way). With customization_from_planners it is held until the owning planner
-  /// reports it in force; else validated and applied at once, versions only increasing
+  /// either way). With customization_from_planners it is a planner's version in force
+  /// (customization_in_force), held until the owning planner reports it in force; else the
+  /// operator's, validated and applied at once, versions only increasing
   /// (model::CheckVersion). Nothing when there is nothing to say.
   std::optional<CustomizationOutcome> OnCustomizationReceived(const model::Customization& c,
                                                               const std::string& conversion_error,
