@@ -105,85 +105,83 @@ std::unique_ptr<hs::Reader<PubSubT>> Counting(
   return std::make_unique<hs::Reader<PubSubT>>(p, topic, profile, std::move(callbacks));
 }
 
-int Probe(const hs::NodeOptions& node, const Options& o) {
-  Discovered discovered;
-  hs::ParticipantOptions po = hs::MakeParticipantOptions(node);
-  po.discovery_listener = &discovered;
-  po.skip_credential_check = o.unchecked;
-  hs::Participant participant(po);
-  discovered.set_self(participant.get()->guid().guidPrefix);
-
-  // Readers first: they may be refused in secure mode, which is reported, not fatal.
+// What the probe reads: per topic the samples it received, the readers refused it (in
+// secure mode, reported, not fatal), and the most commands the plant said it accepted.
+struct Listening {
   std::map<std::string, std::atomic<uint64_t>> received;
-  for (const char* t :
-       {topics::kMeasurement, topics::kTruth, topics::kCommand, topics::kState, topics::kMission,
-        topics::kTrajectory, topics::kPlannerStatus, topics::kCustomization}) {
-    received[t] = 0;
-  }
   std::atomic<uint64_t> max_accepted{0};
   std::vector<std::string> refused;
   std::vector<std::shared_ptr<void>> readers;
-  auto open = [&](auto make) {
+};
+
+// A reader on every topic (not on command when it writes commands: its own reader would
+// match its own writer).
+void OpenReaders(hs::Participant& participant, bool writes_commands, Listening* l) {
+  const auto open = [&](const char* topic, auto make) {
+    l->received[topic] = 0;
     try {
-      readers.push_back(make());
+      l->readers.push_back(make(&l->received[topic]));
     } catch (const hs::SecurityError& e) {
-      refused.push_back(e.what());
+      l->refused.push_back(e.what());
     }
   };
-  open([&] {
-    return Counting<msg::MeasurementPubSubType>(participant, topics::kMeasurement,
-                                                topics::kMeasurementReader,
-                                                &received[topics::kMeasurement]);
+  open(topics::kMeasurement, [&](std::atomic<uint64_t>* n) {
+    return Counting<msg::MeasurementPubSubType>(participant, topics::kMeasurement, topics::kMeasurementReader, n);
   });
-  open([&] {
-    return Counting<msg::TruthPubSubType>(
-        participant, topics::kTruth, topics::kTruthReader, &received[topics::kTruth],
-        [&](const msg::Truth& t) {
-          uint64_t seen = max_accepted.load();
-          while (t.commands_received() > seen &&
-                 !max_accepted.compare_exchange_weak(seen, t.commands_received())) {
-          }
-        });
+  open(topics::kTruth, [&](std::atomic<uint64_t>* n) {
+    return Counting<msg::TruthPubSubType>(participant, topics::kTruth, topics::kTruthReader, n,
+                                          [l](const msg::Truth& t) {
+                                            uint64_t seen = l->max_accepted.load();
+                                            while (t.commands_received() > seen &&
+                                                   !l->max_accepted.compare_exchange_weak(seen, t.commands_received())) {
+                                            }
+                                          });
   });
-  // Its own command reader would match its own writer.
-  if (o.command_rate_hz <= 0) {
-    open([&] {
-      return Counting<msg::CommandPubSubType>(participant, topics::kCommand, topics::kCommandReader,
-                                              &received[topics::kCommand]);
+  if (!writes_commands) {
+    open(topics::kCommand, [&](std::atomic<uint64_t>* n) {
+      return Counting<msg::CommandPubSubType>(participant, topics::kCommand, topics::kCommandReader, n);
     });
   }
-  open([&] {
-    return Counting<msg::StateEstimatePubSubType>(participant, topics::kState, topics::kStateReader,
-                                                  &received[topics::kState]);
+  open(topics::kState, [&](std::atomic<uint64_t>* n) {
+    return Counting<msg::StateEstimatePubSubType>(participant, topics::kState, topics::kStateReader, n);
   });
-  open([&] {
-    return Counting<msg::MissionPubSubType>(participant, topics::kMission, topics::kMissionReader,
-                                            &received[topics::kMission]);
+  open(topics::kMission, [&](std::atomic<uint64_t>* n) {
+    return Counting<msg::MissionPubSubType>(participant, topics::kMission, topics::kMissionReader, n);
   });
-  open([&] {
-    return Counting<msg::TrajectoryPubSubType>(participant, topics::kTrajectory,
-                                               topics::kTrajectoryReader,
-                                               &received[topics::kTrajectory]);
+  open(topics::kTrajectory, [&](std::atomic<uint64_t>* n) {
+    return Counting<msg::TrajectoryPubSubType>(participant, topics::kTrajectory, topics::kTrajectoryReader, n);
   });
-  open([&] {
+  open(topics::kPlannerStatus, [&](std::atomic<uint64_t>* n) {
     return Counting<msg::PlannerStatusPubSubType>(participant, topics::kPlannerStatus,
-                                                  topics::kPlannerStatusReader,
-                                                  &received[topics::kPlannerStatus]);
+                                                  topics::kPlannerStatusReader, n);
   });
-  open([&] {
+  open(topics::kCustomization, [&](std::atomic<uint64_t>* n) {
     return Counting<msg::CustomizationPubSubType>(participant, topics::kCustomization,
-                                                  topics::kCustomizationReader,
-                                                  &received[topics::kCustomization]);
+                                                  topics::kCustomizationReader, n);
   });
+  open(topics::kCustomizationInForce, [&](std::atomic<uint64_t>* n) {
+    return Counting<msg::CustomizationPubSubType>(participant, topics::kCustomizationInForce,
+                                                  topics::kCustomizationInForceReader, n);
+  });
+}
 
-  std::unique_ptr<hs::Writer<msg::CommandPubSubType>> command_writer;
-  std::string writer_refused;
+// The command writer's side: whether it could be created, what it wrote, how many readers
+// matched it at most.
+struct Commanding {
+  std::unique_ptr<hs::Writer<msg::CommandPubSubType>> writer;
+  std::string refused;
+  uint64_t written = 0;
+  int max_matched = 0;
+};
+
+// For the probe's duration: a sideways push at the command rate, were it applied.
+void WriteCommands(hs::Participant& participant, const Options& o, Commanding* c) {
   if (o.command_rate_hz > 0) {
     try {
-      command_writer = std::make_unique<hs::Writer<msg::CommandPubSubType>>(
-          participant, topics::kCommand, topics::kCommandWriter);
+      c->writer = std::make_unique<hs::Writer<msg::CommandPubSubType>>(participant, topics::kCommand,
+                                                                      topics::kCommandWriter);
     } catch (const hs::SecurityError& e) {
-      writer_refused = e.what();
+      c->refused = e.what();
       spdlog::warn("{}", e.what());
     }
   }
@@ -191,19 +189,30 @@ int Probe(const hs::NodeOptions& node, const Options& o) {
                    std::chrono::microseconds(static_cast<int64_t>(o.duration_s * 1e6));
   const auto period = std::chrono::microseconds(
       o.command_rate_hz > 0 ? static_cast<int64_t>(1e6 / o.command_rate_hz) : 100000);
-  int max_matched = 0;
-  uint64_t written = 0;
   while (std::chrono::steady_clock::now() < end && !hs::ShutdownRequested()) {
-    if (command_writer) {
-      msg::Command c;
-      c.f_xb_n(0.0);
-      c.f_zb_n(-3.0);  // a sideways push, were it applied
-      c.mode(msg::CONTROL_MODE_TRAJECTORY);
-      written += command_writer->Publish(c) ? 1 : 0;
-      max_matched = std::max(max_matched, command_writer->matched());
+    if (c->writer) {
+      msg::Command m;
+      m.f_xb_n(0.0);
+      m.f_zb_n(-3.0);
+      m.mode(msg::CONTROL_MODE_TRAJECTORY);
+      c->written += c->writer->Publish(m) ? 1 : 0;
+      c->max_matched = std::max(c->max_matched, c->writer->matched());
     }
     std::this_thread::sleep_for(period);
   }
+}
+
+int Probe(const hs::NodeOptions& node, const Options& o) {
+  Discovered discovered;
+  hs::ParticipantOptions po = hs::MakeParticipantOptions(node);
+  po.discovery_listener = &discovered;
+  po.skip_credential_check = o.unchecked;
+  hs::Participant participant(po);
+  discovered.set_self(participant.get()->guid().guidPrefix);
+  Listening l;
+  OpenReaders(participant, o.command_rate_hz > 0, &l);
+  Commanding c;
+  WriteCommands(participant, o, &c);
 
   harrier::config::Json j;
   j["identity"] = node.security_dir.empty() ? "" : node.identity;
@@ -213,26 +222,24 @@ int Probe(const hs::NodeOptions& node, const Options& o) {
   j["readers_discovered"] = discovered.readers();
   j["samples_received"] = harrier::config::Json::object();
   uint64_t total = 0;
-  for (const auto& [topic, n] : received) {
+  for (const auto& [topic, n] : l.received) {
     j["samples_received"][topic] = n.load();
     total += n.load();
   }
   j["samples_received_total"] = total;
-  j["readers_refused"] = refused;
-  j["max_commands_accepted_seen"] = max_accepted.load();
-  j["command_writer"] = o.command_rate_hz <= 0 ? "not tried"
-                        : command_writer       ? "created"
-                                               : "refused";
-  j["command_writer_refusal"] = writer_refused;
-  j["commands_written"] = written;
-  j["command_readers_matched"] = max_matched;
+  j["readers_refused"] = l.refused;
+  j["max_commands_accepted_seen"] = l.max_accepted.load();
+  j["command_writer"] = o.command_rate_hz <= 0 ? "not tried" : c.writer ? "created" : "refused";
+  j["command_writer_refusal"] = c.refused;
+  j["commands_written"] = c.written;
+  j["command_readers_matched"] = c.max_matched;
   std::printf(
       "participants discovered %zu, writers %d, readers %d; samples received %llu; "
       "readers refused %zu; command writer %s (%llu written, %d readers matched)\n",
       discovered.participants().size(), discovered.writers(), discovered.readers(),
-      static_cast<unsigned long long>(total), refused.size(),
-      j["command_writer"].get<std::string>().c_str(), static_cast<unsigned long long>(written),
-      max_matched);
+      static_cast<unsigned long long>(total), l.refused.size(),
+      j["command_writer"].get<std::string>().c_str(), static_cast<unsigned long long>(c.written),
+      c.max_matched);
   if (!o.json_path.empty()) harrier::config::WriteJsonFile(o.json_path, j);
   return hs::kExitOk;
 }
