@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <map>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 
@@ -17,17 +18,26 @@ const std::map<std::string, std::size_t>& Fields() {
   return kFields;
 }
 
+// A decimal number as an operator writes one ("2.5", "-1e-3"), or nan / inf spelled out
+// (which the planners then refuse with their reason); not hex ("0x10" is not 16) and
+// nothing after it. std::stod alone takes both.
+bool ParseNumber(const std::string& word, double* v) {
+  static const std::regex kDecimal(R"([+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?)");
+  static const std::regex kSpelled(R"([+-]?(nan|inf|infinity))", std::regex::icase);
+  if (!std::regex_match(word, kDecimal) && !std::regex_match(word, kSpelled)) return false;
+  try {
+    *v = std::stod(word);
+  } catch (const std::out_of_range&) {
+    return false;  // beyond a double
+  }
+  return true;
+}
+
 bool ReadNumbers(std::istringstream& in, std::vector<double>* out, std::string* error) {
   std::string word;
   while (in >> word) {
-    std::size_t used = 0;
     double v = 0.0;
-    try {
-      v = std::stod(word, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != word.size()) {
+    if (!ParseNumber(word, &v)) {
       *error = "'" + word + "' is not a number";
       return false;
     }
@@ -114,14 +124,8 @@ std::vector<Command> ParseProfile(const std::string& text, const std::string& pa
     std::istringstream words(body);
     std::string time_word;
     words >> time_word;
-    std::size_t used = 0;
     double at_s = NAN;
-    try {
-      at_s = std::stod(time_word, &used);
-    } catch (const std::exception&) {
-      used = 0;
-    }
-    if (used != time_word.size() || !std::isfinite(at_s) || at_s < 0.0) {
+    if (!ParseNumber(time_word, &at_s) || !std::isfinite(at_s) || at_s < 0.0) {
       throw where("'" + time_word + "' is not a time [s] >= 0");
     }
     if (at_s < last_s) throw where("time " + time_word + " s is before the previous line's");

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include <cmath>
+
 #include <stdexcept>
 #include <string>
 
@@ -53,6 +55,17 @@ TEST(CommandScriptTest, BadLinesNameWhatIsWrong) {
   EXPECT_NE(Refusal("fly home").find("unknown command 'fly'"), std::string::npos);
   EXPECT_EQ(Refusal("clear regions now"), "clear regions: unexpected 'now'");
   EXPECT_EQ(Refusal("   # only a comment"), "");
+}
+
+TEST(CommandScriptTest, NumbersAreDecimalAndWholeOrSpelledOut) {
+  EXPECT_EQ(Refusal("target 0x10 0"), "'0x10' is not a number");  // not 16 m
+  EXPECT_EQ(Refusal("target 1.5m 0"), "'1.5m' is not a number");
+  EXPECT_EQ(Refusal("set mass_kg 2,2"), "'2,2' is not a number");
+  EXPECT_EQ(Refusal("set mass_kg 1e999"), "'1e999' is not a number");
+  EXPECT_EQ(Parsed("target -1.5 .25").values, std::vector<double>({-1.5, 0.25}));
+  EXPECT_EQ(Parsed("set horizon_s 2e0").values, std::vector<double>({2.0}));
+  EXPECT_TRUE(std::isnan(Parsed("set q_diag nan 15 4 1 3 0.3").values[0]));  // for the planners to refuse
+  EXPECT_THROW(ParseProfile("0x2 target 0 0\n", "p"), std::invalid_argument);
 }
 
 TEST(CommandScriptTest, AProfileIsTimedAndOrdered) {
