@@ -304,7 +304,8 @@ def plot(out, scenario, kind, fxb_limit_change=None):
         fxb_hi = f"{FXB_BOUNDS[1]}"
         if fxb_limit_change is not None:
             t_c, limit = fxb_limit_change
-            fxb_hi = f"(x < {t_c:.3f} ? {FXB_BOUNDS[1]} : {limit})"
+            # In a `using` expression the abscissa is $1 (x is only the plot variable).
+            fxb_hi = f"($1 < {t_c:.3f} ? {FXB_BOUNDS[1]} : {limit})"
             change = f"set arrow from {t_c:.3f}, graph 0 to {t_c:.3f}, graph 1 nohead dt 2 lc rgb 'gray40'\n"
         scripts.append(("fig5a", 2, 700, change + f"""
 set title '{name}: pitch (Fig. 5a)'
