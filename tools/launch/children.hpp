@@ -16,6 +16,7 @@ struct Child {
   int status = 0;
   bool end_expected = false;  // it was asked to end (a fault, a stop)
   bool stop_last = false;     // stopped after the others (a recorder)
+  bool flight_critical = true;  // its unexpected end stops the flight
   bool stop_after_all = false;  // stopped after even the stop_last ones (a discovery server)
   int64_t started_ns = 0;       // [ns] steady clock at the (last) spawn
 };

@@ -222,6 +222,7 @@ std::vector<launch::Child> StartChildren(const LaunchPlan& plan) {
     launch::Child c;
     c.name = plan.launch.process(static_cast<int>(i)).name();
     c.stop_last = plan.launch.process(static_cast<int>(i)).stop_last();
+    c.flight_critical = plan.launch.process(static_cast<int>(i)).flight_critical();
     c.argv = plan.commands[i];
     c.pid = launch::Spawn(plan.commands[i]);
     c.started_ns = launch::SteadyNs();
@@ -272,6 +273,7 @@ struct Flight {
   double discovery_s = -1.0;  // bring-up: when every expected endpoint was first seen
   std::vector<launch::DiscoveryWatch::Endpoint> missing;  // bring-up: not discovered now
   std::vector<std::string> silent;  // bring-up: expected processes not heard for 1 s
+  std::vector<std::string> noncritical_exits;  // "name how it ended", the flight going on
 };
 
 // The launcher's own participant and endpoints. Owned by pointer so that they can be
@@ -433,9 +435,14 @@ void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<launch::C
   const auto start = std::chrono::steady_clock::now();
   auto next_progress = start;
   while (!ShutdownRequested()) {
-    const std::vector<std::size_t> died = launch::ReapChildren(children);
-    if (!died.empty()) {
-      const launch::Child& c = (*children)[died.front()];
+    for (const std::size_t i : launch::ReapChildren(children)) {
+      const launch::Child& c = (*children)[i];
+      if (!c.flight_critical) {
+        spdlog::warn("{} (pid {}) {}: not flight-critical, the flight goes on", c.name, c.pid,
+                     launch::DescribeStatus(c.status));
+        flight->noncritical_exits.push_back(c.name + " " + launch::DescribeStatus(c.status));
+        continue;
+      }
       spdlog::error("{} (pid {}) {}: stopping the stack", c.name, c.pid,
                     launch::DescribeStatus(c.status));
       flight->exit_code = kExitFailure;
@@ -478,10 +485,11 @@ void Supervise(const LaunchPlan& plan, const Watch& watch, std::vector<launch::C
 }
 
 // A process that was asked to stop and did so cleanly ended with 0; the first that did
-// not fails a run that had not failed yet.
+// not fails a run that had not failed yet. One that is not flight-critical and ended on its
+// own during the flight was reported then (noncritical_exits) and does not.
 int ShutdownExitCode(const std::vector<launch::Child>& children, int exit_code) {
   for (const launch::Child& c : children) {
-    if (c.end_expected) continue;
+    if (c.end_expected || !c.flight_critical) continue;
     if (exit_code == kExitOk && !(WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0)) {
       spdlog::error("{} {} on shutdown", c.name, launch::DescribeStatus(c.status));
       exit_code = kExitFailure;
@@ -685,6 +693,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   if (!flags.summary_json.empty()) {
     config::Json j =
         SummaryJson(node, trace_epoch_ns, exit_code, observed, check, flight.fault_log);
+    j["noncritical_exits"] = flight.noncritical_exits;
     if (!plan.expected.empty()) {
       j["discovery_s"] = flight.discovery_s;
       j["clock_offsets"] = launch::ClockOffsetsJson(observed.clock_offsets);
