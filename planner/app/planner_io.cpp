@@ -97,6 +97,12 @@ void LogStep(const CoreStep& core_step, const PlannerCore& core, int64_t now_ns,
   const PlanStep& step = core_step.step;
   const PlannerSolution& solution = step.solution;
   const bool forward = core_step.mode.forward_flight;
+  if (core_step.forward_abandoned) {
+    spdlog::warn("forward flight to {:.2f} m/s, z {:.3f} m given up after {} failed solves with no "
+                 "forward plan in force: hovering again until another command",
+                 core_step.mode.command.velocity_mps, core_step.mode.command.z_m,
+                 core.forward().config().max_attempts);
+  }
   if (core_step.forward_given_up) {
     const ForwardFlightPlanner& f = core.forward();
     spdlog::warn("forward flight to {:.2f} m/s, z {:.3f} m given up after {} failed solves: holding "

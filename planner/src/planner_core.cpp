@@ -150,6 +150,11 @@ CoreStep PlannerCore::Step(const std::optional<Estimate>& estimate, const Missio
                            int64_t now_ns, const Serializer& serialize) {
   CoreStep out;
   out.mode = mode_.Select(mission, hover_unavailable_, [this](const ForwardFlightCommand& c) {
+    if (abandoned_ && SameCommand(c, *abandoned_)) {
+      return "no plan found for it in " + std::to_string(forward_->config().max_attempts) +
+             " solves from hover: given up until another command";
+    }
+    abandoned_.reset();
     return forward_->config().mpc.ValidateCommand(c);
   });
   // The hover target: the mission's. Before any mission, and after a forward flight command
@@ -162,12 +167,26 @@ CoreStep PlannerCore::Step(const std::optional<Estimate>& estimate, const Missio
     if (!mission.has_mission) out.hold_target_set = hover_target_;
   }
   const HoverTarget target = hover_target_.value_or(mission.target);
-  if (out.mode.changed) forward_->Leave();
+  if (out.mode.changed) {
+    forward_->Leave();
+    entry_failures_ = 0;
+  }
   if (out.mode.forward_flight) {
     const HoverMpcConfig bounds = ForwardCheckConfig(forward_->config().mpc);
     const bool was_unreachable = forward_->unreachable().has_value();
     out.step = forward_->Step(estimate, out.mode.command, now_ns, Checked(bounds, serialize));
     out.forward_given_up = !was_unreachable && forward_->unreachable() && forward_->held();
+    // Entering forward flight, no plan found: the vehicle is on the tracker's hover fallback
+    // meanwhile, so after max_attempts give up and hover again (an injected failure is the
+    // standby's to take over, not a reason).
+    if (out.step.outcome == StepOutcome::kFailed && !forward_->held() && !hover_.injecting() &&
+        ++entry_failures_ >= forward_->config().max_attempts) {
+      abandoned_ = out.mode.command;
+      entry_failures_ = 0;
+      mode_.LeaveForwardFlight();
+      forward_->Leave();
+      out.forward_abandoned = true;
+    }
     out.stands_for_s =
         forward_->config().replan_period_s + 2.0 * forward_->config().mpc.solver.max_solve_time_s;
   } else {

@@ -204,6 +204,31 @@ TEST_F(PlannerCoreTest, ARefusedForwardCommandFromHoverKeepsTheHoverInForce) {
   EXPECT_LT(end, 0.45);
 }
 
+TEST_F(PlannerCoreTest, AForwardCommandWithNoPlanFoundFromHoverIsGivenUp) {
+  CoreStep step;
+  for (int k = 0; k < 3; ++k) step = StepAt(k, Hover(0, 0));
+  ASSERT_EQ(step.step.outcome, StepOutcome::kPublish);  // warmed up
+  // Every forward plan fails its publish check (as plans for an unflyable command would)
+  const PlannerCore::Serializer refuse = [](const PlannerSolution&, std::string* e) {
+    *e = "refused";
+    return false;
+  };
+  const int attempts = PlannerCoreConfig{}.forward.max_attempts;
+  for (int k = 3; k < 3 + attempts; ++k) {
+    step = StepAt(k, Forward(2.0), 0.0, 0.0, refuse);
+    ASSERT_TRUE(step.mode.forward_flight) << k;
+    ASSERT_EQ(step.step.outcome, StepOutcome::kFailed) << k;
+  }
+  EXPECT_TRUE(step.forward_abandoned);
+  EXPECT_FALSE(core_.forward_flight());
+  // The same command again: refused, hover flies on; another one is tried.
+  step = StepAt(3 + attempts, Forward(2.0));
+  EXPECT_FALSE(step.mode.forward_flight);
+  EXPECT_NE(step.mode.command_refused.find("given up"), std::string::npos) << step.mode.command_refused;
+  EXPECT_NE(step.step.outcome, StepOutcome::kFailed);
+  EXPECT_TRUE(StepAt(4 + attempts, Forward(1.0)).mode.forward_flight);
+}
+
 TEST_F(PlannerCoreTest, InHoverAConditionWithoutHoverIsRefused) {
   model::Customization weak;
   weak.version = 1;

@@ -65,6 +65,9 @@ class ModeSelector {
                 const std::function<std::string(const ForwardFlightCommand&)>& validate);
 
   bool forward_flight() const { return forward_flight_; }
+  /// Back to hover until the mission asks for forward flight again and `validate` lets it
+  /// (a command given up with no forward plan in force).
+  void LeaveForwardFlight() { forward_flight_ = false; }
   /// The forward command last flown.
   const ForwardFlightCommand& command() const { return command_; }
 
@@ -93,6 +96,9 @@ struct CoreStep {
   ModeSelector::Choice mode;    // which planner stepped, and why the mission was not flown as asked
   std::optional<HoverTarget> hold_target_set;  // the hold target was set on this step
   bool forward_given_up = false;  // a forward command was given up on this step
+  // A forward command was given up with no forward plan in force (max_attempts failed
+  // solves from hover): back to hover, and refused until another command comes.
+  bool forward_abandoned = false;
   bool ready_changed = false;     // ready() changed on this step
   bool feasibility_changed = false;  // feasibility().unflyable() changed on this step
   // A published plan stands for this long past the usual keep-alive age (forward flight:
@@ -158,6 +164,8 @@ class PlannerCore {
   FeasibilityWatch feasibility_;
   std::optional<model::Customization> in_force_;
   std::string hover_unavailable_;
+  std::optional<ForwardFlightCommand> abandoned_;  // refused until another command comes
+  int entry_failures_ = 0;  // failed forward solves with no forward plan in force
   std::optional<HoverTarget> hover_target_;  // the hover target in force (none: not yet known)
   bool ready_ = false;
 };
