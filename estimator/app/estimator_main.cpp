@@ -66,7 +66,7 @@ int Run(const services::NodeOptions& node) {
     if (!services::FromMsg(m, &c, &error)) c.version = m.version();
     std::lock_guard<std::mutex> lock(mutex);
     log_change(customizer.OnCustomization(c, error, ekf.state()(model::kX), ekf.state()(model::kZ),
-                                          info.receive_ns, &ekf));
+                                          info.receive_ns, &ekf, m.header().source().to_string()));
   };
   services::ReaderCallbacks<msg::PlannerStatus> status_callbacks;
   status_callbacks.on_sample = [&](const msg::PlannerStatus& p, const services::ReceivedInfo& info) {

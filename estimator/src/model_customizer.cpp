@@ -23,10 +23,10 @@ ModelChange ModelCustomizer::Apply(const model::Customization& c, Ekf* ekf) {
 std::optional<ModelChange> ModelCustomizer::OnCustomization(const model::Customization& c,
                                                             const std::string& conversion_error,
                                                             double x_m, double z_m, int64_t now_ns,
-                                                            Ekf* ekf) {
+                                                            Ekf* ekf, const std::string& source) {
   if (from_planners_) {
     if (!conversion_error.empty()) return std::nullopt;  // the planners refuse it, and say why
-    follower_.OnVersion(c);
+    follower_.OnVersion(c, source);
     if (const auto due = follower_.Due(now_ns)) {
       follower_.Settled(due->version);
       return Apply(*due, ekf);

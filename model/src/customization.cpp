@@ -187,15 +187,22 @@ VersionVerdict CheckVersion(const Customization* in_force, const Customization& 
   return VersionVerdict::kNew;
 }
 
-void VersionFollower::OnVersion(const Customization& c) {
-  for (Customization& held : held_) {
-    if (held.version == c.version) {
-      held = c;  // the newest content of a number (the planners judge what they received)
+void VersionFollower::OnVersion(const Customization& c, const std::string& source) {
+  std::size_t from_source = 0;
+  for (Held& held : held_) {
+    if (held.source != source) continue;
+    if (held.c.version == c.version) {
+      held.c = c;
       return;
     }
+    ++from_source;
   }
-  held_.push_back(c);
-  if (held_.size() > kHeld) held_.erase(held_.begin());
+  held_.push_back({source, c});
+  if (from_source + 1 > kHeld) {
+    const auto oldest = std::find_if(held_.begin(), held_.end(),
+                                     [&](const Held& h) { return h.source == source; });
+    held_.erase(oldest);
+  }
 }
 
 void VersionFollower::OnReport(const PlannerReport& r) {
@@ -227,9 +234,13 @@ std::optional<Customization> VersionFollower::Due(int64_t now_ns) const {
   if (owner == nullptr || owner->in_force == settled_) return std::nullopt;
   // A planner with nothing in force (restarted, not yet applied the newest): keep ours.
   if (owner->in_force == 0) return std::nullopt;
-  for (const Customization& held : held_) {
-    if (held.version == owner->in_force) return held;
+  const Customization* any = nullptr;
+  for (const Held& held : held_) {
+    if (held.c.version != owner->in_force) continue;
+    if (held.source == owner->planner) return held.c;
+    if (any == nullptr) any = &held.c;
   }
+  if (any != nullptr) return *any;
   return std::nullopt;
 }
 

@@ -197,6 +197,18 @@ TEST(VersionFollowerTest, AdoptsWhatTheStrongestPublishingPlannerHasInForce) {
   EXPECT_FALSE(g.Due(kS));
 }
 
+// Two consoles that sent version 1 at once: the planners hold different contents under one
+// number. The follower takes the owner's.
+TEST(VersionFollowerTest, TakesTheOwnersContentOfANumber) {
+  VersionFollower f(1.0);
+  f.OnVersion(Version(1, 2.1), "planner_b");
+  f.OnVersion(Version(1, 2.5), "planner_a");
+  f.OnReport({"planner_b", 10, true, 1, kS});
+  f.OnReport({"planner_a", 20, true, 1, kS});
+  ASSERT_TRUE(f.Due(kS));
+  EXPECT_EQ(*f.Due(kS)->mass_kg, 2.5);
+}
+
 TEST(VersionFollowerTest, HoldsTheNewestVersionsOnly) {
   VersionFollower f(1.0);
   for (uint32_t v = 1; v <= VersionFollower::kHeld + 2; ++v) f.OnVersion(Version(v, 2.2));

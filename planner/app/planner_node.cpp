@@ -90,6 +90,15 @@ services::ReaderCallbacks<msg::Customization> PlannerNode::CustomizationCallback
     const bool ok = services::FromMsg(m, &c, &error);
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     if (in_force) {
+      // Another planner with other content under the number in force here: two consoles sent
+      // it at once, and each planner took one. The followers take the owner's; say so.
+      if (ok && inbox_.in_force && m.version() == inbox_.in_force->version &&
+          m.header().source().to_string() != participant_.name() &&
+          !model::SameContent(c, *inbox_.in_force)) {
+        spdlog::error("customization {}: {} has other content under this number (two senders?): "
+                      "the owner's is the vehicle's; send a new version", m.version(),
+                      m.header().source().to_string());
+      }
       const uint32_t pending = inbox_.customization ? inbox_.customization->version : 0;
       if (!ok || m.version() <= std::max(pending, inbox_.in_force_version)) return;
     }
@@ -135,6 +144,7 @@ void PlannerNode::ApplyCustomization(const std::optional<Estimate>& estimate) {
   {
     std::lock_guard<std::mutex> lock(inbox_.mutex);
     inbox_.in_force_version = o.version;
+    inbox_.in_force = core_.in_force();
   }
   // What is in force, with its content, for whoever joins later.
   msg::Customization m;

@@ -38,6 +38,7 @@ struct Inbox {
   MissionInput mission;
   std::optional<model::Customization> customization;  // newest received, not yet taken
   uint32_t in_force_version = 0;                      // the core's, as of the last loop
+  std::optional<model::Customization> in_force;       // and its content
   uint32_t malformed_version = 0;                     // newest that did not convert
   std::string malformed_reason;
 };

@@ -4,6 +4,8 @@
 #include <cmath>
 #include <cstring>
 #include <memory>
+#include <optional>
+#include <sstream>
 #include <stdexcept>
 #include <type_traits>
 
@@ -239,9 +241,41 @@ HoverMpcConfig Customized(const HoverMpcConfig& base, const model::Customization
   return cfg;
 }
 
+std::string PlausibleCustomization(const HoverMpcConfig& base, const model::Customization& c) {
+  const auto num = [](double v) {
+    std::ostringstream os;
+    os << v;
+    return os.str();
+  };
+  // A damaged actuator narrows the bounds; none widens them past the configured ones (the
+  // actuator cannot push harder, nor F_Xb pull).
+  const auto within = [&](const char* field, const std::optional<model::InputBounds>& b, double lo,
+                          double hi) -> std::string {
+    if (!b || (b->min_n >= lo && b->max_n <= hi)) return "";
+    return std::string(field) + " [" + num(b->min_n) + ", " + num(b->max_n) +
+           "] N: outside the configured [" + num(lo) + ", " + num(hi) + "] N (a customization may narrow them only)";
+  };
+  std::string e = within("fxb_bounds", c.fxb_bounds, base.fxb_min_n, base.fxb_max_n);
+  if (e.empty()) e = within("fzb_bounds", c.fzb_bounds, base.fzb_min_n, base.fzb_max_n);
+  if (!e.empty()) return e;
+  // A payload or a worn part changes the model by tens of percent, a typo by a factor.
+  const auto near = [&](const char* field, const std::optional<double>& v, double configured,
+                        const char* unit) -> std::string {
+    if (!v || (*v >= configured / kMaxModelFactor && *v <= configured * kMaxModelFactor)) return "";
+    return std::string(field) + " = " + num(*v) + " " + unit + ": not within a factor " +
+           num(kMaxModelFactor) + " of the configured " + num(configured) + " " + unit;
+  };
+  e = near("mass_kg", c.mass_kg, base.params.mass_kg, "kg");
+  if (e.empty()) e = near("inertia_kg_m2", c.inertia_kg_m2, base.params.inertia_kg_m2, "kg m^2");
+  if (e.empty()) e = near("mg_eff_n", c.mg_eff_n, base.params.mg_eff_n, "N");
+  return e;
+}
+
 std::string ValidateCustomization(const HoverMpcConfig& base, const model::Customization& c,
                                   double x_m, double z_m) {
   std::string e = model::Validate(c, x_m, z_m);
+  if (!e.empty()) return e;
+  e = PlausibleCustomization(base, c);
   if (!e.empty()) return e;
   e = Customized(base, c).Validate();
   return e.empty() ? e : "planner config." + e;

@@ -229,6 +229,28 @@ TEST_F(PlannerCoreTest, AForwardCommandWithNoPlanFoundFromHoverIsGivenUp) {
   EXPECT_TRUE(StepAt(4 + attempts, Forward(1.0)).mode.forward_flight);
 }
 
+// Plausibility before physics: bounds the actuator cannot have and typos of the model.
+TEST(PlausibleCustomizationTest, BoundsOnlyNarrowAndTheModelStaysNearTheConfiguredOne) {
+  const HoverMpcConfig base = PlannerCoreConfig{}.hover.mpc;
+  const auto reason = [&](auto set) {
+    model::Customization c;
+    c.version = 1;
+    set(&c);
+    return PlausibleCustomization(base, c);
+  };
+  EXPECT_NE(reason([](model::Customization* c) { c->fxb_bounds = model::InputBounds{-100, 100}; })
+                .find("fxb_bounds [-100, 100] N: outside the configured"),
+            std::string::npos);
+  EXPECT_NE(reason([&](model::Customization* c) { c->fxb_bounds = model::InputBounds{0, base.fxb_max_n + 0.5}; }), "");
+  EXPECT_EQ(reason([](model::Customization* c) { c->fxb_bounds = model::InputBounds{0, 5}; }), "");
+  const double m = base.params.mass_kg;
+  EXPECT_NE(reason([&](model::Customization* c) { c->mass_kg = 10 * m; }).find("mass_kg"), std::string::npos);
+  EXPECT_NE(reason([&](model::Customization* c) { c->mass_kg = 1.6 * m; }), "");
+  EXPECT_EQ(reason([&](model::Customization* c) { c->mass_kg = 1.15 * m; }), "");  // a payload
+  EXPECT_NE(reason([&](model::Customization* c) { c->mg_eff_n = 250 * base.params.mg_eff_n; }), "");
+  EXPECT_NE(reason([&](model::Customization* c) { c->inertia_kg_m2 = 0.1 * base.params.inertia_kg_m2; }), "");
+}
+
 TEST_F(PlannerCoreTest, InHoverAConditionWithoutHoverIsRefused) {
   model::Customization weak;
   weak.version = 1;

@@ -189,7 +189,7 @@ for png in ("fig5a.png", "fig5b.png", "fig6.png"):
     assert os.path.getsize(path) > 10000, f"{path}: no plot"
 b = s["bad_changes"]
 refused = {2: "q_diag[0] = nan", 4: "r_diag[0] = -0.5", 6: "fzb_bounds", 8: "contains the vehicle",
-           10: "mass_kg = -1", 12: "F_Xb"}
+           10: "mass_kg = -1", 12: "mg_eff_n = 1000"}
 versions = {v["version"]: v for v in b["versions"]}
 assert sorted(versions) == list(range(1, 14)), sorted(versions)
 for n, v in sorted(versions.items()):

@@ -184,11 +184,12 @@ class Console {
     if (sent != versions_.end()) {
       for (const auto& [planner, a] : sent->second.answers) (a.refused ? refused : applied) = true;
     }
-    // Our last version stands while unanswered or applied; a fresh console, or one whose last
-    // version was refused, starts from what is in force.
-    if (sent == versions_.end() || (refused && !applied)) {
-      uint32_t in_force = 0;
-      for (const auto& [planner, v] : in_force_) in_force = std::max(in_force, v);
+    uint32_t in_force = 0;
+    for (const auto& [planner, v] : in_force_) in_force = std::max(in_force, v);
+    // Our last version stands while unanswered or applied and nothing newer is in force; a
+    // fresh console, one whose last version was refused, or one that another console's
+    // newer version overtook, starts from what is in force.
+    if (sent == versions_.end() || (refused && !applied) || in_force > ours) {
       const model::Customization* content = nullptr;
       if (const auto it = versions_.find(in_force); it != versions_.end()) content = &it->second.content;
       if (const auto it = on_topic_.find(in_force); it != on_topic_.end()) content = &it->second;

@@ -286,6 +286,17 @@ void PlaceStack(const config::Launch& stack, const std::string& where, config::D
 
 }  // namespace
 
+void CheckConfigs(const Deployment& d) {
+  config::Launch stack = StackOf(d);
+  for (const config::DeployedProcess& p : d.spec.process()) {
+    if (p.restart().restart_set_size() == 0) continue;
+    config::Fault* restart = stack.add_fault();
+    restart->set_process(p.name());
+    *restart->mutable_restart_set() = p.restart().restart_set();
+  }
+  launch::CheckConfigs(stack);
+}
+
 config::Launch StackOf(const Deployment& d) {
   config::Launch stack;
   for (const config::DeployedProcess& p : d.spec.process()) {

@@ -48,6 +48,10 @@ struct Deployment {
 /// config::ConfigError with one "file:line:column: field 'path': rule" line per violation.
 Deployment LoadDeployment(const std::string& path);
 
+/// Every process's configuration with its sets, and with its restart_set, loaded: a bad
+/// change refused before anything starts (launch::CheckConfigs). Throws config::ConfigError.
+void CheckConfigs(const Deployment& deployment);
+
 /// The processes the deployment runs as a launch stack (name, executable, config resolved,
 /// set, args), for launch::Drift against the deployed stack.
 config::Launch StackOf(const Deployment& deployment);

@@ -112,6 +112,7 @@ int main(int argc, char** argv) {
     if (*drift) return PrintDrift(stack, files);
     const Deployment d = LoadDeployment(file);
     if (*check) {
+      CheckConfigs(d);
       PrintSummary(d);
       return 0;
     }

@@ -165,6 +165,7 @@ LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
     plan.commands.push_back(ProcessCommand(node, launch, p, bin_dir));
   }
   plan.faults = CheckedFaults(node.config_path, launch, names);
+  launch::CheckConfigs(launch);  // every set and restart_set, before anything starts
   return plan;
 }
 
@@ -717,6 +718,7 @@ int Run(const NodeOptions& node, const Flags& flags, int argc, char** argv) {
     return Fly(node, LoadPlan(node, flags), flags);
   }
   deploy::Deployment d = deploy::LoadDeployment(flags.deployment);
+  deploy::CheckConfigs(d);  // every set and restart_set, before anything starts
   if (!node.security_dir.empty()) {
     if (d.spec.discovery().mode() == config::Discovery::DISCOVERY_SERVER) {
       throw config::ConfigError("invalid configuration:\n" + flags.deployment +

@@ -69,6 +69,14 @@ std::string OneLine(std::string report) {
 
 }  // namespace
 
+std::string ExecutableName(const std::string& executable) {
+  std::error_code error;
+  const fs::path resolved = executable.find('/') != std::string::npos
+                                ? fs::canonical(executable, error)
+                                : fs::path(executable);
+  return (error ? fs::path(executable) : resolved).filename().string();
+}
+
 config::Launch Overlay(const config::Launch& base, const config::Launch& overlay,
                        const std::string& origin) {
   config::Launch out = base;
@@ -136,7 +144,7 @@ const pb::Message* ConfigPrototype(const std::string& executable) {
 
 std::unique_ptr<pb::Message> EffectiveConfig(const config::Process& process,
                                              const std::vector<std::string>& extra) {
-  const pb::Message* prototype = ConfigPrototype(process.executable());
+  const pb::Message* prototype = ConfigPrototype(ExecutableName(process.executable()));
   if (prototype == nullptr || !process.has_config()) return nullptr;
   std::vector<std::string> overrides(process.set().begin(), process.set().end());
   overrides.insert(overrides.end(), extra.begin(), extra.end());
@@ -145,19 +153,49 @@ std::unique_ptr<pb::Message> EffectiveConfig(const config::Process& process,
   return message;
 }
 
+void CheckConfigs(const config::Launch& launch) {
+  std::string errors;
+  const auto check = [&](const config::Process& p, const std::vector<std::string>& extra,
+                         const std::string& when) {
+    try {
+      EffectiveConfig(p, extra);
+    } catch (const ConfigError& e) {
+      errors += "process '" + p.name() + "'" + when + ": " + e.what();
+    }
+  };
+  for (const config::Process& p : launch.process()) {
+    check(p, {}, "");
+    for (const config::Fault& f : launch.fault()) {
+      if (f.process() == p.name() && f.restart_set_size() > 0) {
+        check(p, {f.restart_set().begin(), f.restart_set().end()}, " restarted (fault at " +
+              std::to_string(f.at_s()) + " s)");
+      }
+    }
+  }
+  if (!errors.empty()) throw ConfigError(errors);
+}
+
 std::vector<std::string> Drift(const config::Launch& deployed, const config::Launch& flown) {
   std::vector<std::string> drift;
   for (const config::Process& p : flown.process()) {
-    if (ConfigPrototype(p.executable()) == nullptr) continue;
     const std::string who = "process '" + p.name() + "'";
     const config::Process* d = FindProcess(deployed, p.name());
-    if (d == nullptr) {
-      drift.push_back(who + ": the deployed stack has no process of this name");
-      continue;
-    }
-    if (fs::path(d->executable()).filename() != fs::path(p.executable()).filename()) {
+    // Under a deployed name, the same binary (a link or a copy under another name is not).
+    if (d != nullptr && ConfigPrototype(d->executable()) != nullptr &&
+        ExecutableName(d->executable()) != ExecutableName(p.executable())) {
       drift.push_back(who + ": runs '" + p.executable() + "', the deployed stack '" +
                       d->executable() + "'");
+      continue;
+    }
+    if (ConfigPrototype(ExecutableName(p.executable())) == nullptr) continue;
+    // A configuration is changed by `set` alone, where Drift can read it.
+    for (const std::string& arg : p.args()) {
+      if (arg.rfind("--set", 0) == 0 || arg.rfind("--config", 0) == 0) {
+        drift.push_back(who + ": passes '" + arg + "' in args (a change of its configuration is a `set`)");
+      }
+    }
+    if (d == nullptr) {
+      drift.push_back(who + ": the deployed stack has no process of this name");
       continue;
     }
     const std::vector<std::string> declared(p.set().begin(), p.set().end());

@@ -32,6 +32,10 @@ config::Launch LoadLaunch(const std::string& path);
 /// The process named `name`, or nullptr.
 const config::Process* FindProcess(const config::Launch& launch, const std::string& name);
 
+/// The file name an executable runs as: a path's target when it is a link ("/x/plnr" ->
+/// the planner it points at), else the name given.
+std::string ExecutableName(const std::string& executable);
+
 /// The message type of an executable's configuration ("planner" -> harrier.config.Planner,
 /// likewise tracker, estimator, io_bridge; by the file name of a path), or nullptr for one
 /// without a protobuf configuration (the console, the recorder).
@@ -43,11 +47,18 @@ const google::protobuf::Message* ConfigPrototype(const std::string& executable);
 std::unique_ptr<google::protobuf::Message> EffectiveConfig(
     const config::Process& process, const std::vector<std::string>& extra = {});
 
+/// Loads the configuration of every process with a schema, with its `set`s, and again with
+/// each RESTART fault's restart_set: a bad change is refused before anything starts, not
+/// when the process starts (or restarts mid-flight). Throws config::ConfigError with one
+/// "process 'NAME': ..." block per process that fails.
+void CheckConfigs(const config::Launch& launch);
+
 /// How `flown` departs from `deployed` beyond what it declares: one line for each of its
 /// processes with a configuration schema whose configuration differs from that of the
 /// deployed process of the same name with the flown process's own `set` applied, naming
-/// the fields; also one for such a process the deployed stack has not, or runs with
-/// another executable. Empty: `flown` changes only what its `set`s say.
+/// the fields; also one for such a process the deployed stack has not, runs under a
+/// deployed name with another executable (a link resolved), or passes --set or --config in
+/// its args. Empty: `flown` changes only what its `set`s say.
 std::vector<std::string> Drift(const config::Launch& deployed, const config::Launch& flown);
 
 }  // namespace harrier::launch

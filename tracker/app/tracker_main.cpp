@@ -77,7 +77,9 @@ int Run(const services::NodeOptions& node) {
     model::Customization c;
     std::string error;
     if (!services::FromMsg(m, &c, &error)) c.version = m.version();
-    if (const auto outcome = tracker.OnCustomizationReceived(c, error, NowNs())) Log(*outcome, tracker);
+    if (const auto outcome = tracker.OnCustomizationReceived(c, error, NowNs(), m.header().source().to_string())) {
+      Log(*outcome, tracker);
+    }
   };
   services::ReaderCallbacks<msg::Trajectory> trajectories;
   trajectories.on_sample = [&](const msg::Trajectory& t, const services::ReceivedInfo& info) {

@@ -58,10 +58,11 @@ std::optional<CustomizationOutcome> Tracker::OnPlannerStatus(const model::Planne
 }
 
 std::optional<CustomizationOutcome> Tracker::OnCustomizationReceived(
-    const model::Customization& c, const std::string& conversion_error, int64_t now_ns) {
+    const model::Customization& c, const std::string& conversion_error, int64_t now_ns,
+    const std::string& source) {
   if (config_.customization_from_planners) {
     if (!conversion_error.empty()) return std::nullopt;  // the planners refuse it, and say why
-    follower_.OnVersion(c);
+    follower_.OnVersion(c, source);
     return AdoptDue(now_ns);
   }
   std::string reason;

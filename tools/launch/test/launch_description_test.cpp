@@ -174,5 +174,41 @@ TEST_F(LaunchFiles, DriftIsWhatASetDoesNotDeclare) {
   EXPECT_NE(other[1].find("runs 'tracker'"), std::string::npos) << other[1];
 }
 
+TEST_F(LaunchFiles, DriftSeesArgsThatSetAndCopiesOfTheBinary) {
+  const std::string file = Write("p.pbtxt", "horizon_s: 3");
+  const config::Launch deployed =
+      Parse("process { name: 'pa' executable: 'planner' config: '" + file + "' }");
+  config::Launch flown = deployed;
+  flown.mutable_process(0)->add_args("--set");
+  flown.mutable_process(0)->add_args("fxb_max_n: 30");
+  ASSERT_EQ(Drift(deployed, flown).size(), 1u);
+  EXPECT_NE(Drift(deployed, flown)[0].find("passes '--set' in args"), std::string::npos);
+  // A copy of a binary under another name runs under a deployed name: drift.
+  const std::string copy = Write("plcopy", "#!/bin/sh\n");
+  flown = deployed;
+  flown.mutable_process(0)->set_executable(copy);
+  ASSERT_EQ(Drift(deployed, flown).size(), 1u);
+  EXPECT_NE(Drift(deployed, flown)[0].find("runs '"), std::string::npos);
+}
+
+TEST_F(LaunchFiles, CheckConfigsRefusesABadSetOrRestartSetBeforeAnythingStarts) {
+  const std::string file = Write("p.pbtxt", "horizon_s: 3");
+  config::Launch launch = Parse("process { name: 'pa' executable: 'planner' config: '" + file +
+                                "' set: 'horizon_s: 2' }"
+                                "fault { at_s: 4 process: 'pa' action: 'RESTART' restart_set: 'ownership_strength: 5' }");
+  EXPECT_NO_THROW(CheckConfigs(launch));
+  launch.mutable_fault(0)->set_restart_set(0, "ownrship_strength: 5");
+  try {
+    CheckConfigs(launch);
+    FAIL() << "no error";
+  } catch (const config::ConfigError& e) {
+    EXPECT_NE(std::string(e.what()).find("process 'pa' restarted (fault at 4"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("ownrship_strength"), std::string::npos) << e.what();
+  }
+  launch.mutable_fault(0)->set_restart_set(0, "ownership_strength: 5");
+  launch.mutable_process(0)->add_set("horizon_s: -1");
+  EXPECT_THROW(CheckConfigs(launch), config::ConfigError);
+}
+
 }  // namespace
 }  // namespace harrier::launch

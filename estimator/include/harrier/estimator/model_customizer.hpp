@@ -34,7 +34,8 @@ class ModelCustomizer {
   /// is to be said.
   std::optional<ModelChange> OnCustomization(const model::Customization& c,
                                              const std::string& conversion_error, double x_m,
-                                             double z_m, int64_t now_ns, Ekf* ekf);
+                                             double z_m, int64_t now_ns, Ekf* ekf,
+                                             const std::string& source = "");
   /// A planner's status: following the planners, the owner's version may take effect.
   std::optional<ModelChange> OnPlannerStatus(const model::PlannerReport& report, Ekf* ekf);
 

@@ -115,9 +115,11 @@ class VersionFollower {
  public:
   explicit VersionFollower(double report_timeout_s = 1.0)
       : timeout_ns_(static_cast<int64_t>(1e9 * report_timeout_s)) {}
-  /// A version received on the topic: its content, kept until a planner decides (the
-  /// newest kHeld versions).
-  void OnVersion(const Customization& c);
+  /// A version received, its content kept until a planner decides (the newest kHeld per
+  /// sender). `source`: the planner that has it in force (customization_in_force), so that
+  /// the owner's own content is the one taken should two planners hold different contents
+  /// under one number (two consoles that sent it at once).
+  void OnVersion(const Customization& c, const std::string& source = "");
   void OnReport(const PlannerReport& r);
   /// The customization to put in force now: the owner's version when it is not the last
   /// one settled and its content is held. The caller settles it (Settled) whether it could
@@ -132,7 +134,11 @@ class VersionFollower {
  private:
   const PlannerReport* Owner(int64_t now_ns) const;
   int64_t timeout_ns_;
-  std::vector<Customization> held_;
+  struct Held {
+    std::string source;
+    Customization c;
+  };
+  std::vector<Held> held_;
   std::vector<PlannerReport> reports_;
   uint32_t settled_ = 0;
 };

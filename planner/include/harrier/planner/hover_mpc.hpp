@@ -104,8 +104,15 @@ HoverMpcConfig Customized(const HoverMpcConfig& base, const model::Customization
 /// model::RegionClearance; has_regions() false when it has none.
 model::Customization EnvironmentOf(const HoverMpcConfig& config);
 
-/// The customization's own rules (model::Validate) and those of the config it makes.
-/// Empty when it can be applied with the vehicle at (x_m, z_m), else the reason.
+/// Plausible against the configured vehicle: input bounds within the configured ones (a
+/// customization narrows them), mass, inertia and weight within kMaxModelFactor of the
+/// configured values. Empty, or the reason naming the field.
+inline constexpr double kMaxModelFactor = 1.5;
+std::string PlausibleCustomization(const HoverMpcConfig& base, const model::Customization& c);
+
+/// The customization's own rules (model::Validate), plausibility, and the rules of the
+/// config it makes. Empty when it can be applied with the vehicle at (x_m, z_m), else the
+/// reason.
 std::string ValidateCustomization(const HoverMpcConfig& base, const model::Customization& c,
                                   double x_m, double z_m);
 

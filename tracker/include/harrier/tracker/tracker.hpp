@@ -132,7 +132,8 @@ class Tracker {
   /// (model::CheckVersion). Nothing when there is nothing to say.
   std::optional<CustomizationOutcome> OnCustomizationReceived(const model::Customization& c,
                                                               const std::string& conversion_error,
-                                                              int64_t now_ns);
+                                                              int64_t now_ns,
+                                                              const std::string& source = "");
   /// Puts `c` in force if the law can be built for it (the step both paths above end in).
   CustomizationOutcome OnCustomization(const model::Customization& c,
                                        const std::string& conversion_error = {});
