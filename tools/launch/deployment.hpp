@@ -82,8 +82,8 @@ void WriteProfiles(const Deployment& deployment, const std::string& path);
 std::vector<std::string> ServerCommand(const ServerPlacement& server,
                                        const std::string& profiles_file);
 
-/// argv of a process: executable (bare names from `bin_dir`), its config (or the
-/// restart_config when `restarted`), the domain, the profiles and its name.
+/// argv of a process: executable (bare names from `bin_dir`), its config with its sets (and
+/// its restart_set when `restarted`), the domain, the profiles and its name.
 std::vector<std::string> ProcessCommand(const Deployment& deployment,
                                         const config::DeployedProcess& process,
                                         const std::string& bin_dir,
