@@ -19,19 +19,18 @@ harrier_shm_clean() {
   done
 }
 
-# harrier_near_target SUMMARY_JSON: exit 0 when the flight ended near its hover target (x
-# within 0.1 m, pitch within 5 deg). For tests whose subject is not hover precision (DDS
-# Security, a packet capture): on a loaded 2-core machine their flights may miss the hover
-# check's 5 cm / 1 deg band (exit 3) and still have flown the vehicle home.
+# harrier_near_target SUMMARY_JSON: exit 0 when, over the hover check's window, the flight
+# stayed near its target (x within 0.1 m, pitch within 5 deg). For tests whose subject is not
+# hover precision (DDS Security, a packet capture): on a loaded 2-core machine their flights
+# may miss the hover check's 5 cm / 1 deg band (exit 3) and still have flown the vehicle home.
 harrier_near_target() {
   python3 - "$1" <<'PY'
-import json, math, sys
-s = json.load(open(sys.argv[1]))
-x, theta = s["final_state"][0], s["final_state"][2]
-ok = abs(x) < 0.1 and abs(math.degrees(theta) - 90.0) < 5.0
-hc = s.get("hover_check", {})
-print(f"hover check band missed (max |x| {hc.get('max_x_error_m')} m, pitch {hc.get('max_theta_error_deg')} deg); "
-      f"final x {x:+.4f} m, pitch {math.degrees(theta):.2f} deg: {'near the target' if ok else 'NOT near the target'}")
+import json, sys
+hc = json.load(open(sys.argv[1])).get("hover_check", {})
+x, pitch, n = hc.get("max_x_error_m"), hc.get("max_theta_error_deg"), hc.get("samples", 0)
+ok = n > 0 and x is not None and pitch is not None and x < 0.1 and pitch < 5.0
+print(f"hover check band missed: max |x| {x} m, pitch {pitch} deg over {n} samples: "
+      f"{'near the target' if ok else 'NOT near the target'}")
 sys.exit(0 if ok else 1)
 PY
 }
