@@ -147,8 +147,9 @@
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
       </qos>
     </data_writer>
+    <!-- Both planners write the one vehicle instance: room for each one's sample. -->
     <data_reader profile_name="customization_in_force_reader">
-      <topic><historyQos><kind>KEEP_LAST</kind><depth>1</depth></historyQos></topic>
+      <topic><historyQos><kind>KEEP_LAST</kind><depth>8</depth></historyQos></topic>
       <qos>
         <reliability><kind>RELIABLE</kind></reliability>
         <durability><kind>TRANSIENT_LOCAL</kind></durability>
