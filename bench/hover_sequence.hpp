@@ -33,11 +33,7 @@ struct Sample {
   model::InputVector u;
 };
 
-inline model::StateVector Hover(double x) {
-  model::StateVector q;
-  q << x, 0, M_PI / 2, 0, 0, 0;
-  return q;
-}
+inline model::StateVector Hover(double x) { return model::DuctedFan::HoverState(x, 0.0); }
 
 /// The input applied to the plant at time t into a plan: by default its feedforward;
 /// harrier_hover_chain --tracked passes the tracker's 2-DOF law on the true state.

@@ -1,6 +1,8 @@
-# planner/: the generic NTG library (ntg/), the paper's problems written for it (examples/),
+# planner/: the generic NTG library (ntg/), the ducted fan's problem family in its terms
+# (fan_problem/), the paper's problems written for it (examples/),
 # and the product formulation: the receding-horizon hover MPC with its CLF terminal cost.
 add_subdirectory(ntg)
+add_subdirectory(fan_problem)
 add_subdirectory(examples)
 
 # harrier::planner: hover MPC (paper sec. 5.3), CLF, Lyapunov check and the receding
@@ -17,7 +19,7 @@ add_library(harrier_planner
 )
 add_library(harrier::planner ALIAS harrier_planner)
 target_include_directories(harrier_planner PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(harrier_planner PUBLIC harrier::ntg harrier::model Ceres::ceres Eigen3::Eigen)
+target_link_libraries(harrier_planner PUBLIC harrier::ntg harrier::fan_problem harrier::model Ceres::ceres Eigen3::Eigen)
 target_compile_options(harrier_planner PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)

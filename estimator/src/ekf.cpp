@@ -5,6 +5,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/integrator.hpp"
 
 namespace harrier::estimator {
@@ -15,7 +16,7 @@ using model::PositionVector;
 using model::StateMatrix;
 using model::StateVector;
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 
 std::string Bad(const std::string& field, double value, const char* rule) {
   std::ostringstream os;

@@ -8,6 +8,7 @@
 #include <random>
 #include <stdexcept>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/integrator.hpp"
 
 namespace harrier::estimator {
@@ -17,7 +18,7 @@ using model::InputVector;
 using model::PositionVector;
 using model::StateVector;
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 
 // Smooth, persistently exciting input around hover [N].
 InputVector InputAt(const model::DuctedFan& fan, double t) {

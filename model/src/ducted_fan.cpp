@@ -4,10 +4,11 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::model {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 std::string Bad(const char* field, double value, const char* rule) {
   std::ostringstream os;

@@ -4,10 +4,11 @@
 #include <algorithm>
 #include <cmath>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::model {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kMaxContinuationStep = 0.25;  // [m/s]
 constexpr int kNewtonIterations = 30;
 constexpr double kTolerance = 1e-10;           // [m/s^2, rad/s^2]

@@ -6,6 +6,7 @@
 #include <stdexcept>
 #include <vector>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/integrator.hpp"
 #include "test_util.hpp"
 
@@ -13,7 +14,6 @@ namespace harrier::model {
 namespace {
 
 using testing::MatricesNear;
-constexpr double kPi = 3.14159265358979323846;
 
 // Central finite differences of Derivative() with respect to q and u.
 template <typename Model>

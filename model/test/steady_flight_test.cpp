@@ -4,10 +4,11 @@
 
 #include <cmath>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::model {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 
 TEST(SteadyFlightTest, ZeroVelocityIsHover) {
   const DuctedFanParams p;

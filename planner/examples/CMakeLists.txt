@@ -8,7 +8,7 @@ add_library(harrier_examples
 )
 add_library(harrier::examples ALIAS harrier_examples)
 target_include_directories(harrier_examples PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(harrier_examples PUBLIC harrier::ntg harrier::model Ceres::ceres Eigen3::Eigen)
+target_link_libraries(harrier_examples PUBLIC harrier::ntg harrier::fan_problem harrier::model Ceres::ceres Eigen3::Eigen)
 target_compile_options(harrier_examples PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)

@@ -5,6 +5,7 @@
 #include <Eigen/Cholesky>
 #include <ceres/jet.h>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/lqr.hpp"
 
 namespace harrier::planner {
@@ -18,7 +19,7 @@ HoverClf ComputeHoverClf(const model::DuctedFanParams& params,
   using Jet = ceres::Jet<double, 8>;
   Eigen::Matrix<Jet, 6, 1> q;
   Eigen::Matrix<Jet, 2, 1> u;
-  const double hover[6] = {0, 0, M_PI / 2, 0, 0, 0};
+  const double hover[6] = {0, 0, model::kPi / 2, 0, 0, 0};
   for (int i = 0; i < 6; ++i) q(i) = Jet(hover[i], i);
   u(0) = Jet(params.mg_eff_n, 6);
   u(1) = Jet(0.0, 7);

@@ -5,6 +5,8 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "harrier/fan_problem/fan_problem.hpp"
+#include "harrier/model/angle.hpp"
 #include "harrier/model/bspline.hpp"
 #include "harrier/model/ducted_fan_flat.hpp"
 #include "harrier/model/ducted_fan_trajectory.hpp"
@@ -13,10 +15,9 @@
 namespace harrier::planner {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
-constexpr int kX = 0, kZ = 1, kTheta = 2;  // outputs
-// Flat vector layout (ducted_fan_flat.hpp): x x' x'' z z' z'' theta theta' theta''.
-constexpr int kFlatXDot = 1, kFlatXDdot = 2;
+namespace flat = model::flat;
+using model::kPi;
+constexpr int kX = flat::kOutputX, kZ = flat::kOutputZ, kTheta = flat::kOutputTheta;
 
 template <typename V>
 std::string Bad(const std::string& field, V value, const char* rule) {
@@ -25,56 +26,20 @@ std::string Bad(const std::string& field, V value, const char* rule) {
   return os.str();
 }
 
-// Cost T as the residual sqrt(2 T) (1/2 r^2 = T).
-struct TimeCost {
-  template <typename T>
-  bool operator()(const T* /*z*/, const T& horizon, T* r) const {
-    using std::sqrt;
-    r[0] = sqrt(2.0 * horizon);
-    return true;
-  }
-};
-
 // sqrt(w) (u - u_v): the input's distance from the steady flight's, a small regularization
 // of the minimum-time problem (whose optimum is otherwise bang-bang on the bounds, where
 // the SQP's steps stall) that also keeps the plans smooth for the tracker.
 struct InputCost {
-  model::DuctedFanParams params;
+  std::shared_ptr<fan_problem::FlatMapMemo> flat;
   std::shared_ptr<const Eigen::Vector2d> end_input;
   double sqrt_weight;
   template <typename T>
   bool operator()(const T* z, const T& /*horizon*/, T* r) const {
     T input[2];
     T phi;
-    model::DuctedFanFromFlat(params, z, static_cast<T*>(nullptr), input, &phi);
+    flat->InputsAndResidual(z, input, &phi);
     r[0] = sqrt_weight * (input[0] - (*end_input)(0));
     r[1] = sqrt_weight * (input[1] - (*end_input)(1));
-    return true;
-  }
-};
-
-// Phi / r_f [N]: at the breakpoints only (an equality between them too would leave the
-// spline no freedom).
-struct DynamicsRow {
-  model::DuctedFanParams params;
-  template <typename T>
-  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    T input[2];
-    model::DuctedFanFromFlat(params, z, static_cast<T*>(nullptr), input, g);
-    g[0] /= params.r_f_m;
-    return true;
-  }
-};
-
-// (F_Xb, F_Zb, z - z_c) in the coordinates of the solve (z relative to z_c): also between
-// the breakpoints when intermediate points are configured.
-struct BoundRows {
-  model::DuctedFanParams params;
-  template <typename T>
-  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    T phi;
-    model::DuctedFanFromFlat(params, z, static_cast<T*>(nullptr), g, &phi);
-    g[2] = z[3];
     return true;
   }
 };
@@ -90,13 +55,13 @@ class FinalVelocityRows final : public ntg::PointFunction {
   uint64_t NonlinearFlatMask() const override { return 0; }
   bool Evaluate(const double* z, double /*horizon_s*/, double* values,
                 double* jacobian) const override {
-    values[0] = z[kFlatXDot] - command_->velocity_mps;
-    values[1] = z[kFlatXDdot];
+    values[0] = z[flat::kXDot] - command_->velocity_mps;
+    values[1] = z[flat::kXDdot];
     if (jacobian != nullptr) {
       const int cols = model::kDuctedFanFlatDim + 1;
       std::fill(jacobian, jacobian + 2 * cols, 0.0);
-      jacobian[kFlatXDot] = 1.0;
-      jacobian[cols + kFlatXDdot] = 1.0;
+      jacobian[flat::kXDot] = 1.0;
+      jacobian[cols + flat::kXDdot] = 1.0;
     }
     return true;
   }
@@ -125,8 +90,7 @@ ntg::OcpProblem MakeProblem(const ForwardFlightConfig& c,
                             std::shared_ptr<const ForwardFlightCommand> command,
                             std::shared_ptr<const Eigen::Vector2d> end_input) {
   ntg::OcpProblem p;
-  const ntg::OutputSpec out{c.spline, model::kDuctedFanMaxDerivative};
-  p.outputs = {out, out, out};
+  p.outputs = fan_problem::Outputs(c.spline);
   p.num_breakpoints = c.num_breakpoints;
   p.intermediate_points = c.intermediate_points;
   p.horizon_s = c.horizon_guess_s;
@@ -134,25 +98,20 @@ ntg::OcpProblem MakeProblem(const ForwardFlightConfig& c,
   const std::size_t tie = c.tie_initial_input ? 3 : 2;
   p.initial_values = {std::vector<double>(tie, 0.0), std::vector<double>(tie, 0.0), {kPi / 2, 0.0}};
   p.final_values = {{}, {0.0, 0.0, 0.0}, {kPi / 2, 0.0}};
-  p.final_cost = ntg::MakeAutoDiffPointFunction<1, model::kDuctedFanFlatDim>(TimeCost{}, 0);
+  p.final_cost = fan_problem::TimeCost();
+  const auto flat_map = std::make_shared<fan_problem::FlatMapMemo>(c.params);
   if (c.input_weight > 0.0) {
     p.integrated_cost = ntg::MakeAutoDiffPointFunction<2, model::kDuctedFanFlatDim>(
-        InputCost{c.params, std::move(end_input), std::sqrt(c.input_weight)},
+        InputCost{flat_map, std::move(end_input), std::sqrt(c.input_weight)},
         model::kDuctedFanNonlinearFlat);
   }
-  ntg::PointConstraint dynamics;
-  dynamics.function = ntg::MakeAutoDiffPointFunction<1, model::kDuctedFanFlatDim>(
-      DynamicsRow{c.params}, model::kDuctedFanNonlinearFlat);
-  dynamics.lower = Eigen::VectorXd::Zero(1);
-  dynamics.upper = Eigen::VectorXd::Zero(1);
-  p.trajectory_constraints.push_back(std::move(dynamics));
-  ntg::PointConstraint bounds;
-  bounds.function = ntg::MakeAutoDiffPointFunction<3, model::kDuctedFanFlatDim>(
-      BoundRows{c.params}, model::kDuctedFanNonlinearFlat);
-  bounds.lower = Eigen::Vector3d(c.fxb_min_n, c.fzb_min_n, -c.max_z_excursion_m);
-  bounds.upper = Eigen::Vector3d(c.fxb_max_n, c.fzb_max_n, c.max_z_excursion_m);
-  bounds.also_between = c.intermediate_points > 0;
-  p.trajectory_constraints.push_back(std::move(bounds));
+  p.trajectory_constraints.push_back(fan_problem::DynamicsConstraint(flat_map));
+  // The bounds hold between the breakpoints too when intermediate points are configured.
+  p.trajectory_constraints.push_back(
+      fan_problem::InputConstraint(flat_map, fan_problem::InputBoxOf(c), c.intermediate_points > 0));
+  ntg::PointConstraint altitude = fan_problem::AltitudeExcursionConstraint(c.max_z_excursion_m);
+  altitude.also_between = c.intermediate_points > 0;
+  p.trajectory_constraints.push_back(std::move(altitude));
   ntg::PointConstraint final_velocity;
   final_velocity.function = std::make_unique<FinalVelocityRows>(std::move(command));
   final_velocity.lower = Eigen::Vector2d::Zero();
@@ -318,42 +277,29 @@ PlannerSolution ForwardFlightMpc::Solve(double t_s, const model::StateVector& x0
   *command_ = command;  // before any evaluation of the final rows and the cost
   *end_input_ = end.input;
   // Solved relative to (x0, z_c): the model does not depend on the position.
-  std::vector<double> vx{0.0, x0(model::kXDot)};
-  std::vector<double> vz{x0(model::kZ) - command.z_m, x0(model::kZDot)};
-  if (config_.tie_initial_input) {
-    const Eigen::Vector3d acc = TiedAccelerations(config_.params, x0, u_prev, config_.fxb_min_n,
-                                                  config_.fxb_max_n, config_.fzb_min_n, config_.fzb_max_n);
-    vx.push_back(acc(0));
-    vz.push_back(acc(1));
-  }
-  if (!solver_->SetInitialValues(kX, vx) || !solver_->SetInitialValues(kZ, vz) ||
-      !solver_->SetInitialValues(kTheta, {x0(model::kTheta), x0(model::kThetaDot)}) ||
+  model::StateVector x_rel = x0;
+  x_rel(model::kX) = 0.0;
+  x_rel(model::kZ) -= command.z_m;
+  const fan_problem::InputBox box = fan_problem::InputBoxOf(config_);
+  const std::vector<std::vector<double>> initial =
+      fan_problem::InitialValues(config_.params, x_rel, u_prev, config_.tie_initial_input ? &box : nullptr);
+  if (!solver_->SetInitialValues(kX, initial[kX]) || !solver_->SetInitialValues(kZ, initial[kZ]) ||
+      !solver_->SetInitialValues(kTheta, initial[kTheta]) ||
       !solver_->SetFinalValues(kTheta, {end.theta_rad, 0.0})) {
     out.status = ntg::NtgStatus::kInvalidInput;
     out.message = "Solve(): boundary values rejected";
     return out;
   }
   // Warm: the rest of the previous plan under the same command, and its multipliers.
-  out.warm_started = has_previous_ && command.velocity_mps == previous_.velocity_mps &&
-                     command.z_m == previous_.z_m && t_s >= previous_t_s_ &&
-                     OnPreviousPlan(t_s - previous_t_s_, x0);
-  if (out.warm_started) {
-    ShiftedGuess(t_s - previous_t_s_, x0, command);
-  } else {
-    ColdGuess(x0, command, end.theta_rad);
-  }
-  ntg::NtgResult r = solver_->Solve();
-  const double budget_s = config_.solver.max_solve_time_s;
-  if (!r.ok() && out.warm_started && r.status != ntg::NtgStatus::kTimeLimit &&
-      (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
-    ColdGuess(x0, command, end.theta_rad);
-    const ntg::NtgResult warm = r;
-    r = solver_->Solve(budget_s > 0.0 ? budget_s - warm.solve_time_s : 0.0);
-    r.solve_time_s += warm.solve_time_s;
-    r.inner_iterations += warm.inner_iterations;
-    r.outer_iterations += warm.outer_iterations;
-    out.warm_started = false;
-  }
+  const bool warm = has_previous_ && command.velocity_mps == previous_.velocity_mps &&
+                    command.z_m == previous_.z_m && t_s >= previous_t_s_ &&
+                    OnPreviousPlan(t_s - previous_t_s_, x0);
+  if (warm) ShiftedGuess(t_s - previous_t_s_, x0, command);
+  fan_problem::WarmSolveReport report;
+  const ntg::NtgResult r = fan_problem::WarmStartedSolve(
+      solver_.get(), warm, [&] { ColdGuess(x0, command, end.theta_rad); },
+      config_.solver.max_solve_time_s, ntg::kInf, &report);
+  out.warm_started = report.warm_started;
   CopyResult(r, &out);
   if (!out.trajectory.outputs.empty()) {
     out.trajectory.outputs[kX].coefficients.array() += x0(model::kX);

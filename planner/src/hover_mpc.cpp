@@ -9,75 +9,25 @@
 #include <stdexcept>
 #include <type_traits>
 
+#include "harrier/fan_problem/fan_problem.hpp"
+#include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan_flat.hpp"
 
 namespace harrier::planner {
 namespace {
 
-// DuctedFanFromFlat at the last Z it was asked for, shared by the stage cost and the
-// constraint rows: the evaluator calls both at every breakpoint, in turn, at the same Z (and
-// at the same perturbed Z in the curvature's differences), so the second call reuses the
-// first's inputs and residual. Keyed on the whole argument (values and, for Jets, their
-// derivatives), so a hit returns bitwise what the call would. One per problem; the
-// evaluator using it is single-threaded (ntg_evaluator.hpp).
-class FlatMapMemo {
- public:
-  explicit FlatMapMemo(const model::DuctedFanParams& p) : params_(p) {}
-  const model::DuctedFanParams& params() const { return params_; }
-  // input (2) and residual of Z; T = double or the Jet of AutoDiffPointFunction are memoised.
-  template <typename T>
-  void InputsAndResidual(const T* z, T* input, T* residual) {
-    if constexpr (std::is_same_v<T, double>) {
-      Lookup(&double_, z, input, residual);
-    } else if constexpr (std::is_same_v<T, Jet>) {
-      Lookup(&jet_, z, input, residual);
-    } else {
-      model::DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), input, residual);
-    }
-  }
-
- private:
-  using Jet = ceres::Jet<double, model::kDuctedFanFlatDim + 1>;
-  template <typename T>
-  struct Entry {
-    bool valid = false;
-    T z[model::kDuctedFanFlatDim];
-    T input[2];
-    T residual;
-  };
-  static bool Same(double a, double b) { return std::memcmp(&a, &b, sizeof(double)) == 0; }
-  static bool Same(const Jet& a, const Jet& b) {
-    return Same(a.a, b.a) && std::memcmp(a.v.data(), b.v.data(), sizeof(double) * Jet::DIMENSION) == 0;
-  }
-  template <typename T>
-  void Lookup(Entry<T>* e, const T* z, T* input, T* residual) {
-    bool hit = e->valid;
-    for (int i = 0; hit && i < model::kDuctedFanFlatDim; ++i) hit = Same(e->z[i], z[i]);
-    if (!hit) {
-      e->valid = false;  // until the values match the key
-      model::DuctedFanFromFlat(params_, z, static_cast<T*>(nullptr), e->input, &e->residual);
-      std::copy(z, z + model::kDuctedFanFlatDim, e->z);
-      e->valid = true;
-    }
-    input[0] = e->input[0];
-    input[1] = e->input[1];
-    *residual = e->residual;
-  }
-
-  model::DuctedFanParams params_;
-  Entry<double> double_;
-  Entry<Jet> jet_;
-};
+using fan_problem::FlatMapMemo;
+namespace flat = model::flat;
 
 // x_hat of eq. (21): Z's state part (target-relative positions), theta from hover.
 template <typename T>
 void HoverStateError(const T* z, T* x_hat) {
-  x_hat[0] = z[0];
-  x_hat[1] = z[3];
-  x_hat[2] = z[6] - M_PI / 2;
-  x_hat[3] = z[1];
-  x_hat[4] = z[4];
-  x_hat[5] = z[7];
+  x_hat[0] = z[flat::kX];
+  x_hat[1] = z[flat::kZ];
+  x_hat[2] = z[flat::kTheta] - model::kPi / 2;
+  x_hat[3] = z[flat::kXDot];
+  x_hat[4] = z[flat::kZDot];
+  x_hat[5] = z[flat::kThetaDot];
 }
 
 // Residuals (sqrt(Q) x_hat, sqrt(R) u_hat): 1/2 |r|^2 = q(x, u) of eq. (21).
@@ -110,35 +60,12 @@ struct HoverTerminalCost {
   }
 };
 
-// Phi / r_f [N] (the same units and scale as the input rows): the dynamics row.
-struct DynamicsRow {
-  std::shared_ptr<FlatMapMemo> flat;
-  template <typename T>
-  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    T u[2];
-    flat->InputsAndResidual(z, u, g);
-    g[0] /= flat->params().r_f_m;
-    return true;
-  }
-};
-
-// (F_Xb, F_Zb): the input rows.
-struct InputsRow {
-  std::shared_ptr<FlatMapMemo> flat;
-  template <typename T>
-  bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    T phi;
-    flat->InputsAndResidual(z, g, &phi);
-    return true;
-  }
-};
-
 // Environment rows (HoverMpcConfig): positions are Z's (target-relative) plus the target.
 struct AltitudeRow {
   std::shared_ptr<const HoverTarget> target;
   template <typename T>
   bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    g[0] = z[3] + target->z_m;
+    g[0] = z[flat::kZ] + target->z_m;
     return true;
   }
 };
@@ -148,8 +75,8 @@ struct CircleRow {
   model::KeepOutCircle circle;
   template <typename T>
   bool operator()(const T* z, const T& /*horizon*/, T* g) const {
-    const T dx = z[0] + (target->x_m - circle.x_m);
-    const T dz = z[3] + (target->z_m - circle.z_m);
+    const T dx = z[flat::kX] + (target->x_m - circle.x_m);
+    const T dz = z[flat::kZ] + (target->z_m - circle.z_m);
     g[0] = (dx * dx + dz * dz) / (circle.radius_m * circle.radius_m);
     return true;
   }
@@ -162,8 +89,8 @@ struct BoxRow {
   bool operator()(const T* z, const T& /*horizon*/, T* g) const {
     const double a = 0.5 * (box.x_max_m - box.x_min_m);
     const double b = 0.5 * (box.z_max_m - box.z_min_m);
-    const T dx = (z[0] + (target->x_m - 0.5 * (box.x_min_m + box.x_max_m))) / a;
-    const T dz = (z[3] + (target->z_m - 0.5 * (box.z_min_m + box.z_max_m))) / b;
+    const T dx = (z[flat::kX] + (target->x_m - 0.5 * (box.x_min_m + box.x_max_m))) / a;
+    const T dz = (z[flat::kZ] + (target->z_m - 0.5 * (box.z_min_m + box.z_max_m))) / b;
     const T dx2 = dx * dx;
     const T dz2 = dz * dz;
     g[0] = 0.5 * (dx2 * dx2 + dz2 * dz2);
@@ -171,7 +98,7 @@ struct BoxRow {
   }
 };
 
-constexpr uint64_t kPositionsFlat = (uint64_t{1} << 0) | (uint64_t{1} << 3);
+constexpr uint64_t kPositionsFlat = flat::Bit(flat::kX) | flat::Bit(flat::kZ);
 
 ntg::PointConstraint AtLeastOne(std::unique_ptr<ntg::PointFunction> f) {
   ntg::PointConstraint c;
@@ -340,16 +267,13 @@ ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& c
     throw std::invalid_argument("MakeHoverMpcProblem(): an environment needs the target");
   }
   ntg::OcpProblem p;
-  const ntg::OutputSpec out{cfg.spline, model::kDuctedFanMaxDerivative};
-  p.outputs = {out, out, out};
+  p.outputs = fan_problem::Outputs(cfg.spline);
   p.num_breakpoints = cfg.num_breakpoints;
   p.horizon_s = cfg.horizon_s;
   p.free_final_time = false;
-  if (cfg.tie_initial_input) {
-    p.initial_values = {{0, 0, 0}, {0, 0, 0}, {M_PI / 2, 0}};
-  } else {
-    p.initial_values = {{0, 0}, {0, 0}, {M_PI / 2, 0}};
-  }
+  // Eliminated initial values (set per solve): (x, x' [, x'']), (z, z' [, z'']), (theta, theta').
+  const std::vector<double> position(cfg.tie_initial_input ? 3 : 2, 0.0);
+  p.initial_values = {position, position, {model::kPi / 2, 0}};
   const auto flat = std::make_shared<FlatMapMemo>(cfg.params);
   p.integrated_cost = ntg::MakeAutoDiffPointFunction<8, model::kDuctedFanFlatDim>(
       HoverStageCost{flat, cfg.q_diag.cwiseSqrt(), cfg.r_diag.cwiseSqrt()},
@@ -358,30 +282,10 @@ ntg::OcpProblem MakeHoverMpcProblem(const HoverMpcConfig& cfg, const HoverClf& c
   p.final_cost = ntg::MakeAutoDiffPointFunction<6, model::kDuctedFanFlatDim>(
       HoverTerminalCost{clf.residual_matrix}, 0);
   p.intermediate_points = cfg.intermediate_points;
-  ntg::PointConstraint dynamics;
-  dynamics.function = ntg::MakeAutoDiffPointFunction<1, model::kDuctedFanFlatDim>(
-      DynamicsRow{flat}, model::kDuctedFanNonlinearFlat);
-  dynamics.lower = Eigen::VectorXd::Zero(1);
-  dynamics.upper = Eigen::VectorXd::Zero(1);
-  p.trajectory_constraints.push_back(std::move(dynamics));
-  ntg::PointConstraint inputs;
-  inputs.function = ntg::MakeAutoDiffPointFunction<2, model::kDuctedFanFlatDim>(
-      InputsRow{flat}, model::kDuctedFanNonlinearFlat);
-  inputs.lower = Eigen::Vector2d(cfg.fxb_min_n, cfg.fzb_min_n);
-  inputs.upper = Eigen::Vector2d(cfg.fxb_max_n, cfg.fzb_max_n);
-  inputs.also_between = true;
-  p.trajectory_constraints.push_back(std::move(inputs));
+  p.trajectory_constraints.push_back(fan_problem::DynamicsConstraint(flat));
+  p.trajectory_constraints.push_back(fan_problem::InputConstraint(flat, fan_problem::InputBoxOf(cfg), true));
   if (std::isfinite(cfg.max_z_excursion_m)) {
-    // Target-relative z is flat entry 3 (outputs x, z, theta, each with 2 derivatives).
-    Eigen::MatrixXd a = Eigen::MatrixXd::Zero(1, model::kDuctedFanFlatDim);
-    a(0, 3) = 1.0;
-    ntg::PointConstraint zc;
-    zc.function = std::make_unique<ntg::LinearPointFunction>(a, Eigen::VectorXd::Zero(1),
-                                                        Eigen::VectorXd::Zero(1));
-    zc.lower = Eigen::VectorXd::Constant(1, -cfg.max_z_excursion_m);
-    zc.upper = Eigen::VectorXd::Constant(1, cfg.max_z_excursion_m);
-    zc.also_between = true;
-    p.trajectory_constraints.push_back(std::move(zc));
+    p.trajectory_constraints.push_back(fan_problem::AltitudeExcursionConstraint(cfg.max_z_excursion_m));
   }
   AddEnvironment(cfg, target, &p);
   return p;
@@ -411,15 +315,7 @@ void HoverMpc::ColdGuess(const model::StateVector& x0_rel) {
   // Positions ramp from x0 to the target over the horizon; theta at hover.
   const Eigen::VectorXd ramp = Eigen::VectorXd::LinSpaced(n, 1.0, 0.0);
   solver_->SetGuess({x0_rel(model::kX) * ramp, x0_rel(model::kZ) * ramp,
-                     Eigen::VectorXd::Constant(n, M_PI / 2)});
-}
-
-Eigen::Vector3d TiedAccelerations(const model::DuctedFanParams& params, const model::StateVector& x0,
-                                  const model::InputVector& u_prev, double fxb_min_n,
-                                  double fxb_max_n, double fzb_min_n, double fzb_max_n) {
-  const model::InputVector u(std::clamp(u_prev(0), fxb_min_n, fxb_max_n),
-                             std::clamp(u_prev(1), fzb_min_n, fzb_max_n));
-  return model::DuctedFanAccelerations<double>(params, x0, u);
+                     Eigen::VectorXd::Constant(n, model::kPi / 2)});
 }
 
 void CopyResult(const ntg::NtgResult& r, PlannerSolution* out) {
@@ -449,8 +345,9 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
   x_rel(model::kX) -= target.x_m;
   x_rel(model::kZ) -= target.z_m;
   const std::vector<std::vector<double>> initial = InitialValues(x_rel, u_prev_at_t0);
-  if (!solver_->SetInitialValues(0, initial[0]) || !solver_->SetInitialValues(1, initial[1]) ||
-      !solver_->SetInitialValues(2, initial[2])) {
+  if (!solver_->SetInitialValues(flat::kOutputX, initial[flat::kOutputX]) ||
+      !solver_->SetInitialValues(flat::kOutputZ, initial[flat::kOutputZ]) ||
+      !solver_->SetInitialValues(flat::kOutputTheta, initial[flat::kOutputTheta])) {
     out.status = ntg::NtgStatus::kInvalidInput;
     out.message = "Solve(): initial values rejected";
     return out;
@@ -458,60 +355,32 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
   // dt < 0 only after PrepareRealTime() shifted the plan to an estimate that came early:
   // the plan is then a few ms ahead, close enough to warm-start from unshifted.
   const double dt = t_s - t_prev_s_;
-  out.warm_started = has_previous_ && dt > -kRealTimeWindowS && dt < config_.horizon_s;
-  if (out.warm_started) {
+  const bool warm = has_previous_ && dt > -kRealTimeWindowS && dt < config_.horizon_s;
+  if (warm) {
     if (dt >= 0.0) solver_->ShiftGuess(dt);
     // Re-express the previous (relative) guess relative to the new target.
     model::SplineTrajectory g = solver_->CurrentTrajectory();
     std::vector<Eigen::VectorXd> c;
     for (const auto& o : g.outputs) c.push_back(o.coefficients);
-    c[0].array() += target_prev_.x_m - target.x_m;
-    c[1].array() += target_prev_.z_m - target.z_m;
+    c[flat::kOutputX].array() += target_prev_.x_m - target.x_m;
+    c[flat::kOutputZ].array() += target_prev_.z_m - target.z_m;
     solver_->SetGuess(c);
-  } else {
-    solver_->ResetMultipliers();
-    ColdGuess(x_rel);
   }
-  ntg::NtgResult r = solver_->Solve();
-  // One cold retry before reporting a failure, inside what is left of the time budget.
-  const double budget_s = config_.solver.max_solve_time_s;
-  if (!r.ok() && out.warm_started && r.status != ntg::NtgStatus::kTimeLimit &&
-      (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
-    solver_->ResetMultipliers();
-    ColdGuess(x_rel);
-    const double warm_time = r.solve_time_s;
-    const int warm_its = r.inner_iterations;
-    const int warm_outer = r.outer_iterations;
-    r = solver_->Solve(budget_s > 0.0 ? budget_s - warm_time : 0.0);
-    r.solve_time_s += warm_time;
-    r.inner_iterations += warm_its;
-    r.outer_iterations += warm_outer;
-    out.warm_started = false;
-  } else if (r.ok() && out.warm_started && config_.cold_check_ratio > 0.0 &&
-             r.cost > config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor &&
-             (budget_s <= 0.0 || r.solve_time_s < budget_s)) {
-    // Lyapunov check (see HoverMpcConfig::cold_check_ratio).
-    const ntg::NtgSolver::Snapshot warm = solver_->Save();
-    solver_->ResetMultipliers();
-    ColdGuess(x_rel);
-    ntg::NtgResult cold = solver_->Solve(budget_s > 0.0 ? budget_s - r.solve_time_s : 0.0);
-    out.cold_checked = true;
-    cold.solve_time_s += r.solve_time_s;
-    cold.inner_iterations += r.inner_iterations;
-    cold.outer_iterations += r.outer_iterations;
-    if (cold.ok() && cold.cost < r.cost) {
-      r = std::move(cold);
-      out.cold_kept = true;
-      out.warm_started = false;
-    } else {
-      // The warm plan stays; so does the solver's state for the next warm start.
-      solver_->Restore(warm);
-      r.solve_time_s = cold.solve_time_s;
-      r.inner_iterations = cold.inner_iterations;
-      r.outer_iterations = cold.outer_iterations;
-    }
-    reference_cost_ = r.cost;
-  }
+  const double check_above = config_.cold_check_ratio > 0.0
+                                 ? config_.cold_check_ratio * reference_cost_ + config_.cold_check_floor
+                                 : ntg::kInf;  // Lyapunov check (HoverMpcConfig::cold_check_ratio)
+  fan_problem::WarmSolveReport report;
+  ntg::NtgResult r = fan_problem::WarmStartedSolve(
+      solver_.get(), warm,
+      [&] {
+        solver_->ResetMultipliers();
+        ColdGuess(x_rel);
+      },
+      config_.solver.max_solve_time_s, check_above, &report);
+  out.warm_started = report.warm_started;
+  out.cold_checked = report.cold_checked;
+  out.cold_kept = report.cold_kept;
+  if (report.cold_checked) reference_cost_ = r.cost;
   if (r.ok()) reference_cost_ = has_previous_ ? std::min(reference_cost_, r.cost) : r.cost;
   Publish(r, t_s, target, &out);
   return out;
@@ -519,22 +388,15 @@ PlannerSolution HoverMpc::Solve(double t_s, const model::StateVector& x0,
 
 std::vector<std::vector<double>> HoverMpc::InitialValues(const model::StateVector& x_rel,
                                                          const model::InputVector& u_prev) const {
-  std::vector<double> vx{x_rel(model::kX), x_rel(model::kXDot)};
-  std::vector<double> vz{x_rel(model::kZ), x_rel(model::kZDot)};
-  if (config_.tie_initial_input) {
-    // The accelerations do not depend on the position: the relative state serves.
-    const Eigen::Vector3d acc = TiedAccelerations(config_.params, x_rel, u_prev, config_.fxb_min_n,
-                                                  config_.fxb_max_n, config_.fzb_min_n, config_.fzb_max_n);
-    vx.push_back(acc(0));
-    vz.push_back(acc(1));
-  }
-  return {vx, vz, {x_rel(model::kTheta), x_rel(model::kThetaDot)}};
+  const fan_problem::InputBox box = fan_problem::InputBoxOf(config_);
+  return fan_problem::InitialValues(config_.params, x_rel, u_prev,
+                                    config_.tie_initial_input ? &box : nullptr);
 }
 
 void HoverMpc::Publish(const ntg::NtgResult& r, double t_s, const HoverTarget& target, PlannerSolution* out) {
   CopyResult(r, out);
-  out->trajectory.outputs[0].coefficients.array() += target.x_m;
-  out->trajectory.outputs[1].coefficients.array() += target.z_m;
+  out->trajectory.outputs[flat::kOutputX].coefficients.array() += target.x_m;
+  out->trajectory.outputs[flat::kOutputZ].coefficients.array() += target.z_m;
   has_previous_ = r.ok();
   t_prev_s_ = t_s;
   target_prev_ = target;

@@ -2,6 +2,8 @@
 
 #include <gtest/gtest.h>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::planner {
 namespace {
 
@@ -10,7 +12,7 @@ constexpr int64_t kEpoch = 1'700'000'000'000'000'000;
 
 Estimate HoverAt(int64_t t_ns) {
   Estimate e;
-  e.x << 0, 0, M_PI / 2, 0, 0, 0;
+  e.x << 0, 0, model::kPi / 2, 0, 0, 0;
   e.sample_time_ns = t_ns;
   return e;
 }

@@ -6,17 +6,14 @@
 #include <cstdio>
 #include <vector>
 
+#include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/ducted_fan_trajectory.hpp"
 #include "harrier/model/steady_flight.hpp"
 
 namespace harrier::planner {
 namespace {
 
-model::StateVector Hover(double x, double z) {
-  model::StateVector q;
-  q << x, z, M_PI / 2, 0, 0, 0;
-  return q;
-}
+model::StateVector Hover(double x, double z) { return model::DuctedFan::HoverState(x, z); }
 
 // The plan's state and input along [0, T] on a fine grid stay within the config's bounds,
 // and it ends in steady flight at the command.

@@ -12,11 +12,7 @@
 namespace harrier::planner {
 namespace {
 
-model::StateVector Hover(double x, double z) {
-  model::StateVector q;
-  q << x, z, M_PI / 2, 0, 0, 0;
-  return q;
-}
+model::StateVector Hover(double x, double z) { return model::DuctedFan::HoverState(x, z); }
 
 TEST(DuctedFanFlatTest, InverseDynamicsMatchesTheModel) {
   // Given a state and input of the plant model, the flat map's inputs from the model's

@@ -6,6 +6,8 @@
 #include <cstdio>
 #include <string>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::planner {
 namespace {
 
@@ -16,7 +18,7 @@ const PlannerCore::Serializer kAccept = [](const PlannerSolution&, std::string*)
 
 Estimate HoverAt(double x_m, double z_m, int64_t t_ns) {
   Estimate e;
-  e.x << x_m, z_m, M_PI / 2, 0, 0, 0;
+  e.x << x_m, z_m, model::kPi / 2, 0, 0, 0;
   e.sample_time_ns = t_ns;
   return e;
 }

@@ -5,6 +5,8 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::planner {
 namespace {
 
@@ -28,7 +30,7 @@ class RecedingHorizonPlannerTest : public ::testing::Test {
     const int64_t t0 = now - 5 * kMs;
     clock_ns_ = t0 + result_delay_ns;
     model::StateVector x;
-    x << 1.0, 0.0, M_PI / 2, 0.0, 0.0, 0.0;
+    x << 1.0, 0.0, model::kPi / 2, 0.0, 0.0, 0.0;
     return planner_.Step(Estimate{x, t0}, HoverTarget{0.0, 0.0}, now, check);
   }
 

@@ -47,10 +47,13 @@ LAYERS = [
     # Generic NTG: the spline basis only, no vehicle model.
     ("ntg", "harrier::ntg", ["planner/ntg/include/*", "planner/ntg/src/*"],
      ["spline"], ["ceres"]),
+    # The ducted fan's problem family: NTG's terms, the vehicle model.
+    ("fan_problem", "harrier::fan_problem",
+     ["planner/fan_problem/include/*", "planner/fan_problem/src/*"], ["ntg", "model"], ["ceres"]),
     ("examples", "harrier::examples", ["planner/examples/include/*", "planner/examples/src/*"],
-     ["ntg", "model"], ["ceres"]),
+     ["fan_problem"], ["ceres"]),
     ("planner", "harrier::planner", ["planner/include/*", "planner/src/*"],
-     ["ntg", "model"], ["ceres"]),
+     ["fan_problem"], ["ceres"]),
     ("estimator", "harrier::estimator", ["estimator/include/*", "estimator/src/*"],
      ["model"], []),
     ("tracker", "harrier::tracker", ["tracker/include/*", "tracker/src/*"], ["model"], []),

@@ -9,13 +9,14 @@
 
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/io_bridge/simulator.hpp"
+#include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/tracker/controller.hpp"
 
 namespace harrier {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 constexpr double kControlPeriodS = 0.005;  // 200 Hz measurement / command
 
 struct LoopResult {

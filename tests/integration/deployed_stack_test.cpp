@@ -23,6 +23,7 @@
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/estimator/ekf_config_from_proto.hpp"
 #include "harrier/io_bridge/simulator.hpp"
+#include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/planner_core.hpp"
 #include "harrier/tracker/tracker.hpp"
@@ -34,7 +35,7 @@
 namespace harrier {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 constexpr double kEstimatePeriodS = 0.005;
 constexpr int64_t kOriginNs = 1'000'000'000;  // the loop's t = 0 on the nodes' clock
 

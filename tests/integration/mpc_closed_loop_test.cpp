@@ -20,6 +20,7 @@
 #include "harrier/estimator/ekf.hpp"
 #include "harrier/io_bridge/hover_hold.hpp"
 #include "harrier/io_bridge/simulator.hpp"
+#include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/planner/hover_mpc.hpp"
 #include "harrier/planner/plan_check.hpp"
@@ -28,7 +29,7 @@
 namespace harrier {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 constexpr double kControlPeriodS = 0.005;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 constexpr int64_t kClockOriginNs = 1'000'000'000;  // the loop's t = 0 on the tracker's clock

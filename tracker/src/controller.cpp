@@ -8,13 +8,14 @@
 
 #include <Eigen/Eigenvalues>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/lqr.hpp"
 #include "harrier/model/steady_flight.hpp"
 
 namespace harrier::tracker {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 constexpr double kInfinity = std::numeric_limits<double>::infinity();
 
 std::string Bad(const std::string& field, double value, const char* rule) {

@@ -7,12 +7,14 @@
 #include <stdexcept>
 #include <string>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::tracker {
 namespace {
 
 using model::InputVector;
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 const InputVector kMin(0.0, -4.0);
 const InputVector kMax(12.0, 4.0);
 const InputVector kFree(5.0, 0.0);  // a command inside the limits

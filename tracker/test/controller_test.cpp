@@ -9,6 +9,7 @@
 #include <Eigen/Eigenvalues>
 #include <cstdio>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/lqr.hpp"
 #include "harrier/model/steady_flight.hpp"
 
@@ -18,7 +19,7 @@ namespace {
 using model::InputVector;
 using model::StateVector;
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 
 TEST(TwoDofControllerTest, GainEqualsRInverseBTransposeP) {
   // Given the default fan and the paper's weights

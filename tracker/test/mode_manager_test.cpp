@@ -5,12 +5,13 @@
 #include <cmath>
 #include <stdexcept>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/bspline.hpp"
 
 namespace harrier::tracker {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 constexpr int64_t kMs = 1'000'000;
 constexpr int64_t kT0 = 1'700'000'000'000'000'000;  // a system-clock time [ns]
 

@@ -8,6 +8,7 @@
 #include "collocation_ipopt.hpp"
 #include "collocation_nlp.hpp"
 #include "harrier/collocation/collocation.hpp"
+#include "harrier/model/angle.hpp"
 
 namespace harrier::collocation {
 namespace {
@@ -47,7 +48,7 @@ struct HoverModel {
   T StageCost(const T* x, const T* u) const {
     T c(0.0);
     for (int i = 0; i < kNx; ++i) {
-      const T e = i == model::kTheta ? x[i] - M_PI / 2 : x[i];
+      const T e = i == model::kTheta ? x[i] - model::kPi / 2 : x[i];
       c += 0.5 * q_diag(i) * e * e;
     }
     const T du = u[0] - params.mg_eff_n;
@@ -56,7 +57,7 @@ struct HoverModel {
   template <typename T>
   T TerminalCost(const T* x, const T& /*horizon*/) const {
     T e[kNx];
-    for (int i = 0; i < kNx; ++i) e[i] = i == model::kTheta ? x[i] - M_PI / 2 : x[i];
+    for (int i = 0; i < kNx; ++i) e[i] = i == model::kTheta ? x[i] - model::kPi / 2 : x[i];
     T v(0.0);
     for (int i = 0; i < kNx; ++i) {
       for (int j = 0; j < kNx; ++j) {
@@ -186,7 +187,7 @@ CollocationResult HoverMpcCollocation::Solve(double t_s, const model::StateVecto
       node.setZero();
       node(model::kX) = a * x_rel(model::kX);
       node(model::kZ) = a * x_rel(model::kZ);
-      node(model::kTheta) = M_PI / 2;
+      node(model::kTheta) = model::kPi / 2;
       node(kNx) = cfg.params.mg_eff_n;
     }
   }
@@ -267,7 +268,7 @@ CollocationResult MinTimeCollocation::Solve(bool warm) {
       node.setZero();
       node(model::kX) = cfg.x0_m + a * (cfg.xf_m - cfg.x0_m);
       node(model::kZ) = cfg.z0_m + a * (cfg.zf_m - cfg.z0_m);
-      node(model::kTheta) = M_PI / 2;
+      node(model::kTheta) = model::kPi / 2;
       node(model::kXDot) = (cfg.xf_m - cfg.x0_m) / tg;
       node(model::kZDot) = (cfg.zf_m - cfg.z0_m) / tg;
       node(kNx) = cfg.params.mg_eff_n;

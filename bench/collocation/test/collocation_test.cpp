@@ -11,6 +11,7 @@
 #include "../src/collocation_second_order.hpp"
 #include "harrier/examples/min_time.hpp"
 #include "harrier/examples/van_der_pol.hpp"
+#include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/ntg/solver.hpp"
 #include "harrier/planner/hover_mpc.hpp"
@@ -211,7 +212,7 @@ TEST(CollocationTest, HoverMpcCostAgreesWithNtg) {
   // Given the paper's hover MPC (T = 3 s, 11 breakpoints) from hover 6 m off the target.
   planner::HoverMpcConfig cfg;
   model::StateVector x0;
-  x0 << -6.0, 0.0, M_PI / 2, 0.0, 0.0, 0.0;
+  x0 << -6.0, 0.0, model::kPi / 2, 0.0, 0.0, 0.0;
   const model::InputVector u_hover = model::DuctedFan(cfg.params).HoverInput();
   // When NTG and the comparator (same nodes, q, CLF, bounds and input tie) solve it.
   planner::HoverMpc ntg(cfg);

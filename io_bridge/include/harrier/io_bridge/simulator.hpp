@@ -16,6 +16,7 @@
 #include <random>
 #include <string>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"
 
@@ -32,7 +33,7 @@ struct SimConfig {
   double position_noise_sigma_m = 1e-3;
   double theta_noise_sigma_rad = 1e-3;
   double position_quantum_m = 0.5e-3;
-  double theta_quantum_rad = 2.0 * 3.14159265358979323846 / 8192.0;
+  double theta_quantum_rad = 2.0 * model::kPi / 8192.0;
   std::uint64_t seed = 1;
   // Initial plant state; the actuators start at the hover input (clamped).
   model::StateVector initial_state = model::DuctedFan::HoverState(0.0, 0.0);

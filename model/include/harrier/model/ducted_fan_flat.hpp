@@ -21,12 +21,25 @@ namespace harrier::model {
 
 constexpr int kDuctedFanFlatDim = 9;
 constexpr int kDuctedFanMaxDerivative = 2;
+
+/// The flat vector's layout: output j's d-th derivative is Z[3 j + d]; Bit() marks an
+/// entry in a PointFunction::NonlinearFlatMask.
+namespace flat {
+constexpr int kX = 0, kXDot = 1, kXDdot = 2;
+constexpr int kZ = 3, kZDot = 4, kZDdot = 5;
+constexpr int kTheta = 6, kThetaDot = 7, kThetaDdot = 8;
+/// The outputs, in the order of NTG's outputs.
+constexpr int kOutputX = 0, kOutputZ = 1, kOutputTheta = 2;
+constexpr uint64_t Bit(int entry) { return uint64_t{1} << entry; }
+}  // namespace flat
+
 // Flat entries Z = (x, x', x'', z, z', z'', theta, theta', theta'') that DuctedFanFromFlat's
 // inputs and residual are nonlinear in (PointFunction::NonlinearFlatMask): the aerodynamic
 // loads depend on (x', z', theta), the inputs rotate (x'', z'') by theta; the positions,
 // theta' and theta'' enter linearly, and the state is Z itself.
-constexpr uint64_t kDuctedFanNonlinearFlat =
-    (uint64_t{1} << 1) | (uint64_t{1} << 2) | (uint64_t{1} << 4) | (uint64_t{1} << 5) | (uint64_t{1} << 6);
+constexpr uint64_t kDuctedFanNonlinearFlat = flat::Bit(flat::kXDot) | flat::Bit(flat::kXDdot) |
+                                             flat::Bit(flat::kZDot) | flat::Bit(flat::kZDdot) |
+                                             flat::Bit(flat::kTheta);
 
 /// state (6), input (2) and the residual of the third equation of eq. (20) from Z.
 template <typename T>
@@ -34,30 +47,30 @@ void DuctedFanFromFlat(const model::DuctedFanParams& p, const T* z, T* state, T*
                        T* residual) {
   using std::cos;
   using std::sin;
-  const T& x_d = z[1];
-  const T& z_d = z[4];
-  const T& theta = z[6];
+  const T& x_d = z[flat::kXDot];
+  const T& z_d = z[flat::kZDot];
+  const T& theta = z[flat::kTheta];
   const T s = sin(theta);
   const T c = cos(theta);
   const Eigen::Matrix<T, 3, 1> aero = model::DuctedFanAeroLoadsSinCos(p, s, c, x_d, z_d);
-  const T a1 = p.mass_kg * z[2] + aero(0);
-  const T a2 = p.mass_kg * z[5] + aero(1) - p.mg_eff_n;
+  const T a1 = p.mass_kg * z[flat::kXDdot] + aero(0);
+  const T a2 = p.mass_kg * z[flat::kZDdot] + aero(1) - p.mg_eff_n;
   const T f_xb = a1 * c - a2 * s;
   const T f_zb = a1 * s + a2 * c;
   if (state != nullptr) {
-    state[0] = z[0];
-    state[1] = z[3];
+    state[0] = z[flat::kX];
+    state[1] = z[flat::kZ];
     state[2] = theta;
     state[3] = x_d;
     state[4] = z_d;
-    state[5] = z[7];
+    state[5] = z[flat::kThetaDot];
   }
   if (input != nullptr) {
     input[0] = f_xb;
     input[1] = f_zb;
   }
   if (residual != nullptr) {
-    *residual = p.inertia_kg_m2 * z[8] - aero(2) + p.gyro_coeff * x_d * c - f_zb * p.r_f_m;
+    *residual = p.inertia_kg_m2 * z[flat::kThetaDdot] - aero(2) + p.gyro_coeff * x_d * c - f_zb * p.r_f_m;
   }
 }
 

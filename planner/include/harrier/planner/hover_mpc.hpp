@@ -133,13 +133,6 @@ struct PlannerSolution {
   bool ok() const { return status == ntg::NtgStatus::kConverged; }
 };
 
-/// x''(0), z''(0), theta''(0) of eq. (20) at x0 under u_prev clamped into the bounds: the
-/// initial-input tie's values (the previous plan's input between breakpoints may lie just
-/// outside the bounds; the nearest admissible one keeps the bound rows at t = 0 feasible).
-Eigen::Vector3d TiedAccelerations(const model::DuctedFanParams& params, const model::StateVector& x0,
-                                  const model::InputVector& u_prev, double fxb_min_n,
-                                  double fxb_max_n, double fzb_min_n, double fzb_max_n);
-
 /// The solver's result as the planner's (status, cost, iterations, time, trajectory);
 /// warm_started, cold_checked and cold_kept are left as they are.
 void CopyResult(const ntg::NtgResult& r, PlannerSolution* out);

@@ -17,6 +17,7 @@
 #include <string>
 #include <vector>
 
+#include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"
 
@@ -40,7 +41,7 @@ struct ForwardFlightGainsConfig {
   double z_weight_per_mps = 2.0;
   model::InputVector r_diag = model::InputVector(0.5, 0.5);
   double theta_min_rad = 0.3;
-  double theta_max_rad = 3.14159265358979323846 - 0.3;
+  double theta_max_rad = model::kPi - 0.3;
   int theta_points = 13;
   double velocity_min_mps = -6.0;
   double velocity_max_mps = 6.0;
