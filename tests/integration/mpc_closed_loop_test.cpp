@@ -1,9 +1,10 @@
 // In-process receding horizon loop, the DDS-free core of the paper's experiment
 // (sec. 5.3, Fig. 7-8):
-//   Simulator (1 kHz) -> Ekf (200 Hz) -> HoverMpc (every solve_period, from
-//   the newest estimate; the trajectory applies from when the solve "arrives", one period
-//   later, evaluated at the current time) -> tracker::Tracker (the tracker process's
-//   core: mode machine, gain schedule, inner theta loop, altitude integral) -> Simulator.
+//   Simulator (1 kHz) -> Ekf (200 Hz) -> planner::PlannerCore (the planner process's core:
+//   every solve_period from the newest estimate, with its input tie, warm starts, publish
+//   check and real-time iterations; a plan applies from when it "arrives", one period
+//   later) -> tracker::Tracker (the tracker process's core: mode machine, gain schedule,
+//   inner theta loop, altitude integral) -> Simulator.
 // From the 6 m horizontal offset the fan must reach hover: |x error| < 5 cm within 20 s,
 // also after a 0.2 s stall of the control side near hover. HARRIER_MPC_LOOP_TRACE=1
 // prints the loop every 0.2 s.
@@ -22,8 +23,8 @@
 #include "harrier/io_bridge/simulator.hpp"
 #include "harrier/model/angle.hpp"
 #include "harrier/model/ducted_fan.hpp"
-#include "harrier/planner/hover_mpc.hpp"
 #include "harrier/planner/plan_check.hpp"
+#include "harrier/planner/planner_core.hpp"
 #include "harrier/tracker/tracker.hpp"
 
 namespace harrier {
@@ -48,16 +49,14 @@ struct MpcRun {
   double last_z_outside_1cm_s = 0.0;  // the last time |z - z_target| > 1 cm
   double integral_force_n = 0.0;      // the altitude integral at the end
   double min_truth_clearance_m = std::numeric_limits<double>::infinity();
-  double worst_plan_input_excess_n = 0.0;  // CheckPlan over every converged plan
-  double min_plan_clearance_m = std::numeric_limits<double>::infinity();  // plans applied
-  int plans_refused = 0;  // CheckPlan failed: not applied
+  double worst_plan_input_excess_n = 0.0;  // CheckPlan over every published plan
+  double min_plan_clearance_m = std::numeric_limits<double>::infinity();  // plans published
   double solve_ms_p50 = 0.0;
   double solve_ms_p99 = 0.0;
   double rms_position_error_m = 0.0;  // truth against the target, over the whole run
   int real_time_plans = 0;            // plans from a real-time iteration's feedback
   double prepare_ms_p50 = 0.0;
   double prepare_ms_p99 = 0.0;
-  double max_plan_violation = 0.0;    // the real-time iterations' prepared points
   // Per applied plan, the largest pitch-dynamics residual (eq. 20) on a 200-point grid over
   // its horizon: the median and the largest over the plans [N m].
   double plan_residual_p50 = 0.0;
@@ -91,16 +90,15 @@ struct LoopOptions {
   // The planner's solve budget: 0, none (this loop does not run in real time); a solve with
   // many active region rows can take long, and the budget ends it as in the planner.
   double max_solve_time_s = 0.0;
-  // Points between breakpoints for the input bounds and regions (HoverMpcConfig); the
-  // paper's problem has none.
-  int intermediate_points = 0;
-  // Refuse a plan that CheckPlan (plan_check.hpp) refuses, as the planner does before it
-  // publishes; the paper's problem is flown without the check.
-  bool check_plans = false;
+  // Points between breakpoints for the input bounds and regions (HoverMpcConfig), as
+  // deployed: the paper's problem has none, and its plans then leave the bounds between
+  // breakpoints often enough that the planner's publish check (CheckPlan) refuses one solve
+  // in 3-20 at T = 1.5 and 6 s.
+  int intermediate_points = 3;
   std::vector<model::KeepOutCircle> circles;     // the planner's environment
   std::vector<model::KeepOutBox> boxes;
-  // Real-time iterations (HoverMpc::SolveRealTime, then PrepareRealTime for the next
-  // estimate) in place of full solves.
+  // Real-time iterations (RecedingHorizonConfig::real_time_iterations) in place of full
+  // solves.
   bool real_time = false;
   // A cut link between the control side and the plant: from cut_at_s for cut_s no command
   // reaches the plant; io_bridge holds the last one for its command timeout, then its hover
@@ -153,7 +151,15 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   model::Customization environment;
   environment.circles = opt.circles;
   environment.boxes = opt.boxes;
-  planner::HoverMpc rhc(mpc);
+  planner::PlannerCoreConfig core_config;
+  core_config.hover.mpc = mpc;
+  core_config.hover.warmup_solves = 0;  // the paper's loop flies its first plan
+  core_config.hover.real_time_iterations = opt.real_time;
+  int64_t clock_ns = to_ns(0.0);
+  planner::PlannerCore planner(core_config, to_ns(0.0), [&clock_ns] { return clock_ns; });
+  planner::MissionInput mission;
+  mission.has_mission = true;
+  mission.target = planner::HoverTarget{0.0, 0.0};
   io_bridge::HoverHoldConfig hold_config;
   hold_config.fan = sim_config.fan;
   io_bridge::HoverHold hold(hold_config);
@@ -196,30 +202,21 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
       tracker.OnTrajectory(std::move(sample));
     }
     if (ekf.initialized() && t >= next_solve_s) {
-      model::InputVector u_prev = fan.HoverInput();
-      if (active) {
-        const double tau = t - active->t0_s;
-        if (tau <= active->trajectory.horizon_s) {
-          u_prev = model::EvaluateDuctedFanTrajectory(fan.params(), active->trajectory, tau).input;
-        }
-      }
-      planner::PlannerSolution s = opt.real_time ? rhc.SolveRealTime(t, ekf.state(), u_prev, target)
-                                                 : rhc.Solve(t, ekf.state(), u_prev, target);
+      clock_ns = to_ns(t);  // the loop's time stands still while the planner solves
+      // Every plan the tracker gets passed the core's CheckPlan; its margins are recorded.
+      const planner::PlannerCore::Serializer observe = [&](const planner::PlannerSolution& s, std::string*) {
+        const planner::PlanCheck check = planner::CheckPlan(mpc, s.trajectory);
+        run.worst_plan_input_excess_n = std::max(run.worst_plan_input_excess_n, check.worst_input_excess_n);
+        run.min_plan_clearance_m = std::min(run.min_plan_clearance_m, check.min_clearance_m);
+        return true;
+      };
+      const planner::CoreStep step =
+          planner.Step(planner::Estimate{ekf.state(), to_ns(t)}, mission, to_ns(t), observe);
+      const planner::PlannerSolution& s = step.step.solution;
       run.real_time_plans += s.real_time && s.ok() ? 1 : 0;
       ++run.solves;
       solve_ms.push_back(1e3 * s.solve_time_s);
-      run.cold_checks += s.cold_checked ? 1 : 0;
-      run.cold_kept += s.cold_kept ? 1 : 0;
-      if (s.ok() && opt.check_plans) {
-        const planner::PlanCheck check = planner::CheckPlan(mpc, s.trajectory);
-        run.worst_plan_input_excess_n = std::max(run.worst_plan_input_excess_n, check.worst_input_excess_n);
-        if (check.ok) run.min_plan_clearance_m = std::min(run.min_plan_clearance_m, check.min_clearance_m);
-        if (!check.ok) {
-          ++run.plans_refused;
-          s.status = ntg::NtgStatus::kNumericalFailure;
-        }
-      }
-      if (s.ok()) {
+      if (step.step.outcome == planner::StepOutcome::kPublish) {
         double residual = 0.0;
         for (int i = 0; i <= 200; ++i) {
           const model::DesiredPoint d =
@@ -227,17 +224,15 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
           residual = std::max(residual, std::abs(d.dynamics_residual_n_m));
         }
         plan_residuals.push_back(residual);
-        s.t0_s = t;
-        pending = std::move(s);
+        pending = s;
+        pending->t0_s = 1e-9 * static_cast<double>(step.step.t0_ns - to_ns(0.0));
         pending_arrival_s = t + solve_period_s;  // delta_c(i): applied from when it arrives
       } else {
         ++run.failures;
       }
       next_solve_s = t + solve_period_s;
-      if (opt.real_time && s.ok()) {
-        const auto prep = rhc.PrepareRealTime(next_solve_s);
-        prepare_ms.push_back(1e3 * prep.time_s);
-        run.max_plan_violation = std::max(run.max_plan_violation, prep.max_violation);
+      if (opt.real_time && step.step.outcome == planner::StepOutcome::kPublish) {
+        prepare_ms.push_back(1e3 * planner.Prepare(to_ns(next_solve_s)));
       }
     }
     const std::optional<tracker::PlantCommand> command =
@@ -298,6 +293,8 @@ MpcRun RunMpcLoop(const LoopOptions& opt) {
   run.final_x = sim.truth()(model::kX);
   run.final_z = sim.truth()(model::kZ);
   run.integral_force_n = tracker.stats().integral_force_n;
+  run.cold_checks = static_cast<int>(planner.hover().counters().cold_checks);
+  run.cold_kept = static_cast<int>(planner.hover().counters().cold_kept);
   if (!solve_ms.empty()) {
     std::sort(solve_ms.begin(), solve_ms.end());
     run.solve_ms_p50 = solve_ms[solve_ms.size() / 2];
@@ -330,20 +327,23 @@ TEST_P(RealTimeIterationLoopTest, SettlesLikeFullConvergenceWithAPlanForEveryEst
   const MpcRun full = RunMpcLoop(opt);
   opt.real_time = true;
   const MpcRun rti = RunMpcLoop(opt);
-  std::printf("T %.1f: full max|x| %.4f rms %.4f p50 %.3f ms, pitch residual p50 %.2e max %.3f N m | rti max|x| "
+  std::printf("T %.1f: full max|x| %.4f rms %.4f p50 %.3f ms, pitch residual p50 %.2e max %.3f N m, failures %d | rti max|x| "
               "%.4f rms %.4f, %d of %d plans real-time, feedback p50 %.3f p99 %.3f ms, preparation p50 %.3f "
-              "p99 %.3f ms, max plan violation %.2e, pitch residual p50 %.2e max %.3f N m, failures %d\n",
+              "p99 %.3f ms, pitch residual p50 %.2e max %.3f N m, failures %d\n",
               opt.horizon_s, full.max_abs_x_after_20s, full.rms_position_error_m, full.solve_ms_p50,
-              full.plan_residual_p50, full.plan_residual_max, rti.max_abs_x_after_20s, rti.rms_position_error_m,
+              full.plan_residual_p50, full.plan_residual_max, full.failures, rti.max_abs_x_after_20s,
+              rti.rms_position_error_m,
               rti.real_time_plans, rti.solves, rti.solve_ms_p50, rti.solve_ms_p99, rti.prepare_ms_p50,
-              rti.prepare_ms_p99, rti.max_plan_violation, rti.plan_residual_p50, rti.plan_residual_max,
+              rti.prepare_ms_p99, rti.plan_residual_p50, rti.plan_residual_max,
               rti.failures);
   // Then the real-time iterations settle as well, as close to the target
   EXPECT_LT(rti.max_abs_x_after_20s, 0.05);
   EXPECT_LT(rti.rms_position_error_m, 1.1 * full.rms_position_error_m + 0.01);
   // And most plans come from a single iteration
   EXPECT_GT(rti.real_time_plans, rti.solves * 9 / 10);
-  EXPECT_EQ(rti.failures, 0);
+  // and no more plans are refused than of full convergence (at T = 6 s both refuse the first
+  // 0.25 s of plans: their F_Xb leaves the bound by 0.05-0.08 N between evaluation points)
+  EXPECT_LE(rti.failures, full.failures);
 }
 INSTANTIATE_TEST_SUITE_P(PaperHorizon, RealTimeIterationLoopTest, ::testing::Values(1.5, 3.0, 6.0));
 
@@ -367,10 +367,11 @@ INSTANTIATE_TEST_SUITE_P(PaperHorizon, MpcClosedLoopTest, ::testing::Values(1.5,
 TEST(MpcClosedLoopTest, WithoutTheClfAOneSecondHorizonDoesNotSettle) {
   // Paper sec. 5.3: "tests omitting the terminal cost ... lead to instability". In this loop
   // the horizons of Fig. 8 (1.5-6 s) settle with or without it (docs/ntg.md); the paper's
-  // shortest, T = 1 s, shows the CLF's effect. Measured: max |x| after 20 s 0.012 m with the
-  // CLF, 0.19 m without.
+  // shortest, T = 1 s, shows the CLF's effect, on the paper's problem (bounds at the
+  // breakpoints only).
   LoopOptions with_clf;
   with_clf.horizon_s = 1.0;
+  with_clf.intermediate_points = 0;
   LoopOptions without_clf = with_clf;
   without_clf.clf_gamma = 0.0;
   const MpcRun a = RunMpcLoop(with_clf);
@@ -424,22 +425,20 @@ TEST(MpcClosedLoopTest, AStallNearHoverIsRecovered) {
 
 TEST(MpcClosedLoopTest, TheVehicleNeverEntersAKeepOutCircleOnItsPath) {
   // Given a 0.3 m circle on the straight line from the start to the target, and the
-  // deployed 0.2 s solve budget. Measured: the truth kept 5.0 cm from it (the planner's
-  // region margin), 3 of 2100 solves failed, none refused by CheckPlan.
+  // deployed 0.2 s solve budget (the truth keeps about the planner's 5 cm region margin).
   LoopOptions opt;
   opt.max_solve_time_s = 0.2;
   opt.intermediate_points = 3;
-  opt.check_plans = true;
   opt.circles = {{-3.0, 0.0, 0.3}};
   const MpcRun run = RunMpcLoop(opt);
   std::printf("keep-out circle: truth clearance min %.4f m, plans' %.4f m, worst plan input excess "
-              "%.3f N, %d plans refused, %d failures of %d solves, solve p50 %.2f ms, p99 %.2f ms, "
+              "%.3f N, %d failures (refusals included) of %d solves, solve p50 %.2f ms, p99 %.2f ms, "
               "max |x| after 20 s %.4f m\n",
               run.min_truth_clearance_m, run.min_plan_clearance_m, run.worst_plan_input_excess_n,
-              run.plans_refused, run.failures, run.solves, run.solve_ms_p50, run.solve_ms_p99,
+              run.failures, run.solves, run.solve_ms_p50, run.solve_ms_p99,
               run.max_abs_x_after_20s);
   EXPECT_GT(run.min_truth_clearance_m, 0.0);
-  EXPECT_GE(run.min_plan_clearance_m, 0.0);  // of the plans that CheckPlan passed
+  EXPECT_GE(run.min_plan_clearance_m, 0.0);  // of the plans the planner published
   EXPECT_LT(run.failures, run.solves / 100);
   EXPECT_LT(run.max_abs_x_after_20s, 0.05);
 }
@@ -502,9 +501,12 @@ TEST(MpcClosedLoopTest, ACutLinkInHoverIsHeldByTheHoverHoldAndTheLoopResumes) {
 }
 
 TEST(MpcClosedLoopTest, ACutLinkLateInTheManeuverBrakesInsideTheStandAndTheManeuverResumes) {
-  // Given the 6 m maneuver 2.5 s in (2.4 m/s, pitched 37 deg to brake), when no command
-  // reaches the plant for 2 s
+  // Given the 6 m maneuver 2.5 s in (2.6 m/s, pitched 27 deg to brake), when no command
+  // reaches the plant for 2 s. The paper's problem (bounds at the breakpoints only) brings the
+  // fan there; with the deployed intermediate points it is at 2.85 m/s and 33 deg, and the
+  // hold pitches it to 56 deg while braking.
   LoopOptions opt;
+  opt.intermediate_points = 0;
   opt.cut_at_s = 2.5;
   opt.cut_s = 2.0;
   opt.max_solve_time_s = 0.2;
@@ -514,7 +516,7 @@ TEST(MpcClosedLoopTest, ACutLinkLateInTheManeuverBrakesInsideTheStandAndTheManeu
               run.cut_speed_mps, run.cut_pitch_deg, run.cut_max_dx_m, run.cut_max_dz_m,
               run.cut_max_pitch_deg, run.cut_z_min_m, run.cut_z_max_m);
   // Then the hold brakes it within twice the distance a 30 deg pitch allows
-  // (v^2 / (2 g_eff tan 30 deg) = 2.7 m at 2.4 m/s), inside the stand's travel and without
+  // (v^2 / (2 g_eff tan 30 deg) = 3.2 m at 2.6 m/s), inside the stand's travel and without
   // pitching past the braking attitude, and the maneuver ends at the target
   const double g_eff = model::DuctedFanParams{}.GravityEff();
   EXPECT_LT(run.cut_max_dx_m, 2.0 * run.cut_speed_mps * run.cut_speed_mps / (2.0 * g_eff * std::tan(kPi / 6)));
