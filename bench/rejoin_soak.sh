@@ -11,13 +11,21 @@ bin="$1"; rejoins="${2:-100}"; out="${3:-rejoin_soak}"
 repo="$(cd "$(dirname "$0")/.." && pwd)"
 mkdir -p "$out"; out="$(cd "$out" && pwd)"
 domain=$((200 + $$ % 20))
-"$bin/planner" --config "$repo/deploy/planner.pbtxt" --set "rejoin_after_silence_s: 0.2" \
+# Each process with the configuration the deployed stack gives it.
+stack_args() {
+  local words
+  words=$("$bin/harrier_deploy" config-args "$2") || exit 2
+  mapfile -t "$1" <<< "$words"
+}
+stack_args planner_args planner_a
+"$bin/planner" "${planner_args[@]}" --set "rejoin_after_silence_s: 0.2" \
   --domain "$domain" --name planner_soak \
   --dds-profiles "$repo/deploy/dds_profiles.xml" > "$out/planner.log" 2>&1 &
 pid=$!
 trap 'kill -INT $pid 2> /dev/null || true' EXIT
 for p in io_bridge estimator; do
-  "$bin/$p" --config "$repo/deploy/$p.pbtxt" --domain "$domain" \
+  stack_args args "$p"
+  "$bin/$p" "${args[@]}" --domain "$domain" \
     --dds-profiles "$repo/deploy/dds_profiles.xml" > "$out/$p.log" 2>&1 &
   eval "${p}_pid=$!"
 done
@@ -44,10 +52,11 @@ rows = [(int(r["rejoin"]), int(r["rss_kb"])) for r in csv.DictReader(open(sys.ar
 want = int(sys.argv[2])
 if len(rows) < 2 or rows[-1][0] < want:
     sys.exit(f"only {rows[-1][0] if rows else 0} of {want} rejoins")
-at10 = next(kb for n, kb in rows if n >= 10)
+first = min(10, want)  # the slope is taken from the 10th rejoin on (from the last, if fewer)
+at_first = next(kb for n, kb in rows if n >= first)
 last_n, last_kb = rows[-1]
-slope = (last_kb - at10) / max(last_n - 10, 1)
-print(f"{last_n} rejoins: resident {rows[0][1]} kB after the 1st, {at10} kB after the 10th, "
-      f"{last_kb} kB after the {last_n}th: {last_kb - at10:+d} kB from the 10th on "
+slope = (last_kb - at_first) / max(last_n - first, 1)
+print(f"{last_n} rejoins: resident {rows[0][1]} kB after the 1st, {at_first} kB after rejoin {first}, "
+      f"{last_kb} kB after the {last_n}th: {last_kb - at_first:+d} kB from rejoin {first} on "
       f"({slope:+.1f} kB a rejoin)")
 EOF

@@ -6,6 +6,9 @@
 //   harrier_deploy units FILE --host NAME --out DIR systemd units of one host (+ its profile)
 //   harrier_deploy drift [--stack FILE] FILE...       what launch files and deployments fly
 //                                                   beyond what they declare in a `set`
+//   harrier_deploy config-args [--stack FILE] NAME  the --config and --set arguments the stack
+//                                                   runs process NAME with, one per line (for
+//                                                   scripts that start one process by hand)
 //
 // Exit: 0 ok, 2 bad description or arguments, 1 a file could not be written or drifts.
 #include <CLI/CLI.hpp>
@@ -106,10 +109,26 @@ int main(int argc, char** argv) {
   std::vector<std::string> files;
   drift->add_option("--stack", stack, "the deployed stack")->capture_default_str();
   drift->add_option("files", files, "launch files and deployment descriptions")->required();
+  CLI::App* config_args = app.add_subcommand(
+      "config-args", "print the --config and --set arguments the stack runs a process with, one per line");
+  std::string process_name;
+  config_args->add_option("--stack", stack, "the deployed stack (or any launch file)")->capture_default_str();
+  config_args->add_option("process", process_name, "the process's name in the stack")->required();
   CLI11_PARSE(app, argc, argv);
 
   try {
     if (*drift) return PrintDrift(stack, files);
+    if (*config_args) {
+      const harrier::config::Launch launch = harrier::launch::LoadLaunch(stack);
+      const harrier::config::Process* p = harrier::launch::FindProcess(launch, process_name);
+      if (p == nullptr) {
+        std::fprintf(stderr, "harrier_deploy: %s has no process named '%s'\n", stack.c_str(),
+                     process_name.c_str());
+        return kExitBadConfig;
+      }
+      for (const std::string& arg : harrier::launch::ConfigArgs(*p)) std::printf("%s\n", arg.c_str());
+      return 0;
+    }
     const Deployment d = LoadDeployment(file);
     if (*check) {
       CheckConfigs(d);

@@ -69,6 +69,13 @@ std::string OneLine(std::string report) {
 
 }  // namespace
 
+std::vector<std::string> ConfigArgs(const config::Process& process) {
+  std::vector<std::string> args;
+  if (process.has_config()) args.insert(args.end(), {"--config", process.config()});
+  for (const std::string& change : process.set()) args.insert(args.end(), {"--set", change});
+  return args;
+}
+
 std::string ExecutableName(const std::string& executable) {
   std::error_code error;
   const fs::path resolved = executable.find('/') != std::string::npos

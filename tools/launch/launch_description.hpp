@@ -32,6 +32,10 @@ config::Launch LoadLaunch(const std::string& path);
 /// The process named `name`, or nullptr.
 const config::Process* FindProcess(const config::Launch& launch, const std::string& name);
 
+/// The arguments that give `process` its configuration: --config FILE (when it has one) and
+/// --set TEXT for each of its sets, in order.
+std::vector<std::string> ConfigArgs(const config::Process& process);
+
 /// The file name an executable runs as: a path's target when it is a link ("/x/plnr" ->
 /// the planner it points at), else the name given.
 std::string ExecutableName(const std::string& executable);

@@ -139,6 +139,20 @@ TEST_F(LaunchFiles, EffectiveConfigIsTheFileWithItsSetsInOrder) {
   EXPECT_EQ(EffectiveConfig(process), nullptr);
 }
 
+// What a script passes to start a process of the stack by hand: its file and sets, in order.
+TEST_F(LaunchFiles, ConfigArgsAreTheConfigThenEachSet) {
+  Write("p.pbtxt", "horizon_s: 3");
+  const std::string stack = Write("stack.pbtxt",
+                                  "process { name: \"a\" executable: \"planner\" config: \"p.pbtxt\" "
+                                  "set: \"horizon_s: 2\" set: \"ownership_strength: 5\" args: \"--x\" }\n"
+                                  "process { name: \"c\" executable: \"harrier_console\" }\n");
+  const config::Launch launch = LoadLaunch(stack);
+  EXPECT_EQ(ConfigArgs(*FindProcess(launch, "a")),
+            (std::vector<std::string>{"--config", (dir_ / "p.pbtxt").string(), "--set", "horizon_s: 2",
+                                      "--set", "ownership_strength: 5"}));
+  EXPECT_TRUE(ConfigArgs(*FindProcess(launch, "c")).empty());
+}
+
 TEST_F(LaunchFiles, DriftIsWhatASetDoesNotDeclare) {
   const std::string deployed_file =
       Write("p.pbtxt", "horizon_s: 3 ownership_strength: 20 intermediate_points: 3");
