@@ -3,6 +3,7 @@
 # Ceres). Generic: no vehicle and no paper problem.
 add_library(harrier_ntg
   src/ocp.cpp
+  src/evaluator_setup.cpp
   src/evaluator.cpp
   src/solver.cpp
   src/sqp.cpp

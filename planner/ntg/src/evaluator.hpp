@@ -1,7 +1,8 @@
 #pragma once
 // Internal: residuals and Jacobian of the NTG least-squares transcription (see
 // solver.hpp for the residual layout). Not thread-safe (mutable scratch); one
-// evaluator per solver.
+// evaluator per solver. Construction (evaluator_setup.cpp) transcribes the problem,
+// probes its structure and sizes the evaluation's scratch; evaluation is evaluator.cpp.
 #include <ceres/cost_function.h>
 
 #include <Eigen/Core>
@@ -104,6 +105,21 @@ class NtgEvaluator final : public ceres::CostFunction {
     bool curved = false;         // nonlinear in some entry
     int point_value_offset = 0;  // its values' offset among its point's terms
   };
+
+  // Construction (evaluator_setup.cpp), in this order.
+  // Transcription: the evaluation points (returned: which are breakpoints), each output's
+  // coefficients and variables, the basis at every point.
+  std::vector<bool> LayOutPoints();
+  void LayOutOutput(int j, int* var);
+  void TabulateBases();
+  // Structure probe: the coefficients that reach each point, the flat entries each
+  // function is nonlinear in.
+  void ProbeBands();
+  void ProbeNonlinearity();
+  // Transcription: the residual rows, costs first, then the constraint rows.
+  void LayOutResiduals(const std::vector<bool>& is_breakpoint);
+  // Evaluation setup: per-term offsets and the scratch sized for the largest term.
+  void SetUpEvaluation();
 
   void FillFixedCoefficients(double horizon_s, std::vector<Eigen::VectorXd>* c,
                              std::vector<Eigen::VectorXd>* dc_dlogt) const;
