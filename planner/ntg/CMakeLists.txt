@@ -6,6 +6,11 @@ add_library(harrier_ntg
   src/evaluator_setup.cpp
   src/evaluator.cpp
   src/solver.cpp
+  src/solve_context.cpp
+  src/augmented_lagrangian.cpp
+  src/least_squares.cpp
+  src/sqp_iteration.cpp
+  src/real_time.cpp
   src/sqp.cpp
 )
 add_library(harrier::ntg ALIAS harrier_ntg)

@@ -7,7 +7,7 @@
 namespace harrier::ntg {
 namespace {
 
-// AL residual of one constraint row (see ntg_solver.hpp): returns r, writes dr/dg and the
+// AL residual of one constraint row (see solver.hpp): returns r, writes dr/dg and the
 // multiplier estimate.
 double AlResidual(double g, double lb, double ub, double lambda, double mu, double* dr_dg,
                   double* lambda_new) {
@@ -128,27 +128,14 @@ Eigen::VectorXd NtgEvaluator::RefitShifted(int output, const model::SplineTrajec
   return shift_pinv_[output] * samples;
 }
 
-bool NtgEvaluator::Evaluate(double const* const* parameters, double* residuals,
-                            double** jacobians) const {
-  const bool want_jac = jacobians != nullptr && jacobians[0] != nullptr;
-  if (!EvaluateColMajor(parameters[0], residuals, want_jac ? jac_scratch_.data() : nullptr)) {
-    return false;
-  }
-  if (want_jac) {
-    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        jacobians[0], num_residuals(), num_variables_) = jac_scratch_;
-  }
-  return true;
-}
-
 Eigen::VectorXd NtgEvaluator::InitialValues() const {
   Eigen::VectorXd out(num_initial_values_);
   for (int j = 0; j < num_outputs_; ++j) out.segment(initial_offset_[j], r0_[j]) = init_values_[j];
   return out;
 }
 
-bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* jacobian,
-                                    double* initial_jacobian) const {
+bool NtgEvaluator::EvaluateRows(const double* v, const AlMultipliers* al, double* residuals,
+                                double* jacobian, double* initial_jacobian) const {
   if (jacobian == nullptr) initial_jacobian = nullptr;
   const bool free_t = problem_.free_final_time;
   const double horizon = Horizon(v);
@@ -157,10 +144,10 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
     for (int f = 0; f < num_free_[j]; ++f) c_[j](free_index_[j][f]) = v[var_offset_[j] + f];
   }
   FillFixedCoefficients(horizon, &c_, free_t ? &dc_ : nullptr);
-  Eigen::Map<Eigen::MatrixXd> jac(jacobian, num_residuals(), num_variables_);
+  Eigen::Map<Eigen::MatrixXd> jac(jacobian, num_residuals_, num_variables_);
   if (jacobian != nullptr) jac.setZero();
   if (initial_jacobian != nullptr) {
-    Eigen::Map<Eigen::MatrixXd>(initial_jacobian, num_residuals(), num_initial_values_).setZero();
+    Eigen::Map<Eigen::MatrixXd>(initial_jacobian, num_residuals_, num_initial_values_).setZero();
   }
 
   const int n_pts = static_cast<int>(s_.size());
@@ -193,7 +180,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       double dlogw = 0.0;  // d log(w) / d log T
       if (term.kind == Kind::kConstraint) {
         for (int r = 0; r < nv; ++r) {
-          if (raw_constraints) {  // SQP: g itself
+          if (al == nullptr) {  // SQP: g itself
             residuals[term.residual_offset + r] = values(r);
             row_scale(r) = 1.0;
             continue;
@@ -202,7 +189,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
           double lambda_new = 0.0;
           residuals[term.residual_offset + r] =
               AlResidual(values(r), (*term.lower)(r), (*term.upper)(r),
-                         lambda(term.row_offset + r), mu, &dr_dg, &lambda_new);
+                         al->lambda(term.row_offset + r), al->mu, &dr_dg, &lambda_new);
           row_scale(r) = dr_dg;
         }
       } else {
@@ -229,7 +216,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
           double t_pow = 1.0;
           for (int q = 0; q < r0_[j]; ++q, t_pow *= horizon) {
             double* out = initial_jacobian +
-                          static_cast<Eigen::Index>(initial_offset_[j] + q) * num_residuals() + term.residual_offset;
+                          static_cast<Eigen::Index>(initial_offset_[j] + q) * num_residuals_ + term.residual_offset;
             for (int r = 0; r < nv; ++r) {
               double sum = 0.0;
               for (int d = 0; d <= max_der_[j]; ++d) sum += jz(r, d) * bi(d, q);
@@ -244,7 +231,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
         const int nd = max_der_[j] + 1;
         const Band band = band_[i][j];  // the other columns stay zero
         for (int c = band.first; c < band.first + band.count; ++c) {
-          double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals() +
+          double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals_ +
                         term.residual_offset;
           for (int r = 0; r < nv; ++r) {
             double sum = jz(r, 0) * basis(0, c);
@@ -389,13 +376,13 @@ void NtgEvaluator::ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upp
   }
 }
 
-bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
-                         Eigen::VectorXd* lambda_new) const {
-  Eigen::VectorXd r(num_residuals());
-  if (!EvaluateColMajor(v, r.data(), nullptr)) return false;
+bool NtgEvaluator::Stats(const double* v, const AlMultipliers& al, double* cost,
+                         double* max_violation, Eigen::VectorXd* lambda_new) const {
+  Eigen::VectorXd r(num_residuals_);
+  if (!EvaluateAugmented(v, al, r.data(), nullptr)) return false;
   if (!r.allFinite()) return false;
   // Cost part: every residual before the first constraint row.
-  int first_constraint = num_residuals();
+  int first_constraint = num_residuals_;
   const double horizon = Horizon(v);
   double viol = 0.0;
   lambda_new->resize(num_constraint_rows_);
@@ -406,7 +393,7 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
     }
   }
   *cost = 0.5 * r.head(first_constraint).squaredNorm();
-  // Constraint values: re-evaluate g at each point (cheap, no Jacobian). EvaluateColMajor()
+  // Constraint values: re-evaluate g at each point (cheap, no Jacobian). EvaluateAugmented()
   // above has left c_ (the full coefficients) and inv_pow_ (T^-d) set for v.
   const std::vector<double>& inv_pow = inv_pow_;
   for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
@@ -426,7 +413,7 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
         const double ub = (*term.upper)(k);
         viol = std::max({viol, g - ub, lb - g});
         double dr = 0.0;
-        AlResidual(g, lb, ub, lambda(term.row_offset + k), mu, &dr,
+        AlResidual(g, lb, ub, al.lambda(term.row_offset + k), al.mu, &dr,
                    &(*lambda_new)(term.row_offset + k));
       }
     }

@@ -3,8 +3,6 @@
 // solver.hpp for the residual layout). Not thread-safe (mutable scratch); one
 // evaluator per solver. Construction (evaluator_setup.cpp) transcribes the problem,
 // probes its structure and sizes the evaluation's scratch; evaluation is evaluator.cpp.
-#include <ceres/cost_function.h>
-
 #include <Eigen/Core>
 #include <string>
 #include <vector>
@@ -14,25 +12,40 @@
 
 namespace harrier::ntg {
 
-class NtgEvaluator final : public ceres::CostFunction {
+/// The augmented Lagrangian's multipliers (one per constraint row) and penalty, owned by
+/// its back end (augmented_lagrangian.hpp): with them the constraint rows are the PHR
+/// residuals, without them the raw constraint values g.
+struct AlMultipliers {
+  Eigen::VectorXd lambda;
+  double mu = 10.0;
+};
+
+class NtgEvaluator final {
  public:
   /// problem must have passed Validate().
   explicit NtgEvaluator(OcpProblem problem);
 
-  bool Evaluate(double const* const* parameters, double* residuals,
-                double** jacobians) const override;
-  /// residuals: NumResiduals(); jacobian (may be null): column-major NumResiduals() x
-  /// NumVariables(). initial_jacobian (may be null; needs jacobian): column-major
-  /// NumResiduals() x NumInitialValues(), d residuals / d the eliminated initial values
-  /// (output by output, derivative 0 first) at a fixed horizon (the log T column's share
-  /// is not included).
+  /// The raw transcription (constraint rows hold g and dg/dv: the SQP back end's
+  /// evaluation). residuals: NumResiduals(); jacobian (may be null): column-major
+  /// NumResiduals() x NumVariables(). initial_jacobian (may be null; needs jacobian):
+  /// column-major NumResiduals() x NumInitialValues(), d residuals / d the eliminated
+  /// initial values (output by output, derivative 0 first) at a fixed horizon (the log T
+  /// column's share is not included).
   bool EvaluateColMajor(const double* v, double* residuals, double* jacobian,
-                        double* initial_jacobian = nullptr) const;
+                        double* initial_jacobian = nullptr) const {
+    return EvaluateRows(v, nullptr, residuals, jacobian, initial_jacobian);
+  }
+  /// As EvaluateColMajor(), with the constraint rows the augmented Lagrangian's residuals
+  /// for `al` (cost rows unchanged).
+  bool EvaluateAugmented(const double* v, const AlMultipliers& al, double* residuals,
+                         double* jacobian) const {
+    return EvaluateRows(v, &al, residuals, jacobian, nullptr);
+  }
   /// The eliminated initial values of every output, concatenated.
   int NumInitialValues() const { return num_initial_values_; }
   Eigen::VectorXd InitialValues() const;
 
-  int NumResiduals() const { return num_residuals(); }
+  int NumResiduals() const { return num_residuals_; }
   int NumVariables() const { return num_variables_; }
   int NumConstraintRows() const { return num_constraint_rows_; }
   const OcpProblem& problem() const { return problem_; }
@@ -45,8 +58,8 @@ class NtgEvaluator final : public ceres::CostFunction {
   model::SplineTrajectory Trajectory(const double* v) const;
 
   /// Cost J (constraints excluded), max bound violation and the multiplier estimates
-  /// lambda_new = v_u + v_l at v.
-  bool Stats(const double* v, double* cost, double* max_violation,
+  /// lambda_new = v_u + v_l of `al` at v.
+  bool Stats(const double* v, const AlMultipliers& al, double* cost, double* max_violation,
              Eigen::VectorXd* lambda_new) const;
 
   bool SetInitialValues(int output, const std::vector<double>& values);
@@ -67,7 +80,7 @@ class NtgEvaluator final : public ceres::CostFunction {
   bool LagrangianCurvature(const double* v, const Eigen::VectorXd& multipliers,
                            Eigen::MatrixXd* s) const;
   /// Residuals before the first constraint row (the cost part of r).
-  int NumCostResiduals() const { return num_residuals() - num_constraint_rows_; }
+  int NumCostResiduals() const { return num_residuals_ - num_constraint_rows_; }
   /// Bounds of every constraint row, in row order (lower == upper for an equality).
   void ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const;
 
@@ -85,20 +98,13 @@ class NtgEvaluator final : public ceres::CostFunction {
   const std::vector<FunctionStructure>& structure() const { return structure_; }
   const std::string& hint_error() const { return hint_error_; }
 
-  // Augmented Lagrangian state, one multiplier per constraint row.
-  Eigen::VectorXd lambda;
-  double mu = 10.0;
-  /// When true, constraint rows of EvaluateColMajor() hold the raw values g (and dg/dv)
-  /// instead of the AL residuals: the SQP back end's evaluation. Cost rows are unchanged.
-  bool raw_constraints = false;
-
  private:
   enum class Kind { kCost, kQuadratureCost, kConstraint };
   struct Term {
     const PointFunction* function;
     Kind kind;
     int residual_offset;
-    int row_offset;  // into lambda (constraints only)
+    int row_offset;  // into the constraint rows (constraints only)
     const Eigen::VectorXd* lower;
     const Eigen::VectorXd* upper;
     const std::vector<char>* nonlinear;  // the function's entry in structure_
@@ -121,6 +127,10 @@ class NtgEvaluator final : public ceres::CostFunction {
   // Evaluation setup: per-term offsets and the scratch sized for the largest term.
   void SetUpEvaluation();
 
+  /// Residuals (and Jacobians) with the constraint rows g (al null) or the augmented
+  /// Lagrangian's residuals for al.
+  bool EvaluateRows(const double* v, const AlMultipliers* al, double* residuals, double* jacobian,
+                    double* initial_jacobian) const;
   void FillFixedCoefficients(double horizon_s, std::vector<Eigen::VectorXd>* c,
                              std::vector<Eigen::VectorXd>* dc_dlogt) const;
 
@@ -128,6 +138,7 @@ class NtgEvaluator final : public ceres::CostFunction {
   int num_outputs_ = 0;
   int num_flat_ = 0;
   int num_variables_ = 0;
+  int num_residuals_ = 0;
   int num_constraint_rows_ = 0;
   int num_initial_values_ = 0;
   std::vector<int> initial_offset_;  // output j's first column in initial_jacobian
@@ -165,7 +176,6 @@ class NtgEvaluator final : public ceres::CostFunction {
   // Per-term views (Eigen::Map) of buffers sized for the largest term: terms differ in
   // size, and resizing per term would allocate per term and point.
   mutable std::vector<double> values_buf_, row_scale_buf_, dval_buf_, jf_buf_, jz_buf_;
-  mutable Eigen::MatrixXd jac_scratch_;
   mutable std::vector<double> inv_pow_;
   mutable Eigen::VectorXd fill_a_, fill_da_;  // FillFixedCoefficients scratch
   mutable std::vector<Eigen::VectorXd> gamma_terms_;  // LagrangianCurvature: per-term base

@@ -214,9 +214,7 @@ void NtgEvaluator::LayOutResiduals(const std::vector<bool>& is_breakpoint) {
   }
   for (const auto& c : problem_.final_constraints) add_constraint(c, n_pts - 1);
   num_constraint_rows_ = rows;
-  lambda = Eigen::VectorXd::Zero(rows);
-  set_num_residuals(res);
-  mutable_parameter_block_sizes()->push_back(num_variables_);
+  num_residuals_ = res;
 }
 
 void NtgEvaluator::SetUpEvaluation() {
@@ -253,7 +251,6 @@ void NtgEvaluator::SetUpEvaluation() {
   curv_differenced_.reserve(num_flat_);
   curv_any_nonlinear_.assign(num_flat_, 0);
   inv_pow_.assign(max_der + 1, 1.0);
-  jac_scratch_.resize(num_residuals(), num_variables_);
 }
 
 }  // namespace harrier::ntg

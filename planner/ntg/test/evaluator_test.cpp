@@ -94,7 +94,6 @@ TEST(EvaluatorTest, LagrangianCurvatureMatchesDifferencedGradient) {
   ASSERT_TRUE(e.SetInitialValues(0, {-6.0, 1.5, 0.2}));
   ASSERT_TRUE(e.SetInitialValues(1, {0.3, -0.4, 0.1}));
   ASSERT_TRUE(e.SetInitialValues(2, {1.2, 0.2}));
-  e.raw_constraints = true;
   const int n = e.NumVariables(), m = e.NumResiduals(), m_r = e.NumCostResiduals();
   Eigen::VectorXd v(n);
   for (int i = 0; i < n; ++i) v(i) = 0.4 * std::sin(0.9 * i + 0.3) - (i % 3 == 0 ? 3.0 : 0.0);

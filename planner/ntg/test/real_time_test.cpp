@@ -35,7 +35,6 @@ TEST(RealTimeIterationTest, TheInitialValueJacobianMatchesDifferences) {
   HoverRti h;
   NtgEvaluator e(planner::MakeHoverMpcProblem(
       h.cfg, planner::ComputeHoverClf(h.cfg.params, h.cfg.q_diag, h.cfg.r_diag, h.cfg.clf_gamma)));
-  e.raw_constraints = true;
   for (int j = 0; j < 3; ++j) ASSERT_TRUE(e.SetInitialValues(j, h.initial[j]));
   const int m = e.NumResiduals(), n = e.NumVariables(), nx = e.NumInitialValues();
   ASSERT_EQ(nx, 8);

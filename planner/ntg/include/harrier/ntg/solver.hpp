@@ -13,9 +13,10 @@
 //   constraints:       lb <= g(v) <= ub, one row per constraint value and breakpoint
 //
 // Back ends (NtgOptions::backend):
-//   kSqp (default): SQP on the Lagrangian (src/solver.cpp; the QP in src/sqp.hpp). A cold
-//     Solve() (no multipliers yet) first runs the augmented Lagrangian below to max
-//     violation sqp_cold_start_al_tolerance, for its basin and its multipliers.
+//   kSqp (default): SQP on the Lagrangian (src/sqp_iteration.cpp; the QP in src/sqp.hpp;
+//     without constraint rows src/least_squares.cpp). A cold Solve() (no multipliers yet)
+//     first runs the augmented Lagrangian below to max violation
+//     sqp_cold_start_al_tolerance, for its basin and its multipliers.
 //     Iteration at v, with J = dr/dv, G = dg/dv and lambda the last QP's multipliers:
 //       QP:    min_d 1/2 d'H d + (J'r)'d  s.t.  lb <= g + G d <= ub,
 //              H = J'J + S + u diag(J'J): S the second-order part of the Lagrangian's
@@ -36,8 +37,9 @@
 //     When the QP fails, u passes 1e8 or the iterations run out, and sqp_fallback is set:
 //     the multipliers are reset and the augmented Lagrangian (kTinySolver) runs from the
 //     SQP's last iterate.
-//   kTinySolver / kCeresProblem: Powell-Hestenes-Rockafellar augmented Lagrangian with
-//     the residual (v_u + v_l) / sqrt(mu) per constraint row, where
+//   kTinySolver / kCeresProblem (src/augmented_lagrangian.cpp): Powell-Hestenes-
+//     Rockafellar augmented Lagrangian with the residual (v_u + v_l) / sqrt(mu) per
+//     constraint row, where
 //     v_u = max(0, lambda_u + mu (g - ub)), v_l = min(0, lambda_l + mu (g - lb)) (an
 //     equality uses lambda + mu (g - b)); multiplier update lambda <- v_u + v_l. Outer
 //     loop: inner LM solve (ceres::TinySolver, or one ceres::Problem kept alive);
@@ -209,19 +211,8 @@ class NtgSolver {
  private:
   NtgOptions options_;
   std::unique_ptr<NtgEvaluator> evaluator_;
-  struct Backend;
+  struct Backend;  // the back ends and the state they share (src/solver.cpp)
   std::unique_ptr<Backend> backend_;
-
-  class SqpIteration;  // the SQP back end's iterations (solver.cpp)
-  std::unique_ptr<SqpIteration> rti_;  // a prepared real-time iteration
-  NtgResult rti_result_;               // its counters
-  Eigen::VectorXd rti_initial_values_;  // the initial values it was prepared at
-
-  /// The AL back end, converged at max violation <= constraint_tolerance.
-  NtgResult SolveAl(std::chrono::steady_clock::time_point start, double constraint_tolerance);
-  NtgResult SolveSqp(std::chrono::steady_clock::time_point start);
-  /// kSqp on a problem without constraint rows: Levenberg-Marquardt, no QP.
-  NtgResult SolveLeastSquares(std::chrono::steady_clock::time_point start);
 };
 
 }  // namespace harrier::ntg
