@@ -1,7 +1,5 @@
 #include "evaluator.hpp"
 
-#include <Eigen/Cholesky>
-#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <utility>
@@ -9,7 +7,7 @@
 namespace harrier::ntg {
 namespace {
 
-// AL residual of one constraint row (see ntg_solver.hpp): returns r, writes dr/dg and the
+// AL residual of one constraint row (see solver.hpp): returns r, writes dr/dg and the
 // multiplier estimate.
 double AlResidual(double g, double lb, double ub, double lambda, double mu, double* dr_dg,
                   double* lambda_new) {
@@ -28,221 +26,6 @@ double AlResidual(double g, double lb, double ub, double lambda, double mu, doub
 }
 
 }  // namespace
-
-NtgEvaluator::NtgEvaluator(OcpProblem problem) : problem_(std::move(problem)) {
-  num_outputs_ = static_cast<int>(problem_.outputs.size());
-  num_flat_ = problem_.NumFlat();
-  fixed_horizon_s_ = problem_.horizon_s;
-  // Evaluation points: the breakpoints and, between neighbours, intermediate_points more
-  // that carry only the rows of also_between constraints (no cost: weight 0).
-  const int n_bp = problem_.num_breakpoints;
-  const int m = std::max(problem_.intermediate_points, 0);
-  std::vector<bool> is_breakpoint;
-  for (int b = 0; b < n_bp; ++b) {
-    s_.push_back(static_cast<double>(b) / (n_bp - 1));
-    quad_w_.push_back((b == 0 || b == n_bp - 1 ? 0.5 : 1.0) / (n_bp - 1));  // trapezoid on [0,1]
-    is_breakpoint.push_back(true);
-    for (int q = 1; b + 1 < n_bp && q <= m; ++q) {
-      s_.push_back((b + static_cast<double>(q) / (m + 1)) / (n_bp - 1));
-      quad_w_.push_back(0.0);
-      is_breakpoint.push_back(false);
-    }
-  }
-  const int n_pts = static_cast<int>(s_.size());
-  int var = 0;
-  for (int j = 0; j < num_outputs_; ++j) {
-    const OutputSpec& out = problem_.outputs[j];
-    flat_offset_.push_back(problem_.FlatOffset(j));
-    max_der_.push_back(out.max_derivative);
-    flat_output_.insert(flat_output_.end(), out.max_derivative + 1, j);
-    num_coef_.push_back(out.spline.NumCoefficients());
-    knots_.push_back(model::MakeClampedKnots(out.spline));
-    const int p = num_coef_.back();
-    const int r0 = j < static_cast<int>(problem_.initial_values.size())
-                       ? static_cast<int>(problem_.initial_values[j].size()) : 0;
-    const int r1 = j < static_cast<int>(problem_.final_values.size())
-                       ? static_cast<int>(problem_.final_values[j].size()) : 0;
-    r0_.push_back(r0);
-    r1_.push_back(r1);
-    init_values_.push_back(r0 ? Eigen::Map<const Eigen::VectorXd>(problem_.initial_values[j].data(), r0)
-                              : Eigen::VectorXd());
-    final_values_.push_back(r1 ? Eigen::Map<const Eigen::VectorXd>(problem_.final_values[j].data(), r1)
-                               : Eigen::VectorXd());
-    const int k = out.spline.order;
-    const Eigen::MatrixXd b0 = model::BasisDerivatives(knots_[j], k, 0.0, std::max(r0 - 1, 0));
-    const Eigen::MatrixXd b1 = model::BasisDerivatives(knots_[j], k, 1.0, std::max(r1 - 1, 0));
-    l0_inv_.push_back(r0 ? Eigen::MatrixXd(b0.topLeftCorner(r0, r0).inverse()) : Eigen::MatrixXd());
-    l1_inv_.push_back(r1 ? Eigen::MatrixXd(b1.topRightCorner(r1, r1).inverse()) : Eigen::MatrixXd());
-    std::vector<int> free;
-    for (int c = r0; c < p - r1; ++c) free.push_back(c);
-    free_index_.push_back(free);
-    var_offset_.push_back(var);
-    num_free_.push_back(static_cast<int>(free.size()));
-    var += static_cast<int>(free.size());
-    // Time-shift refit on a grid of 3p points.
-    const int n_grid = 3 * p;
-    Eigen::MatrixXd b(n_grid, p);
-    Eigen::VectorXd grid(n_grid);
-    for (int g = 0; g < n_grid; ++g) {
-      grid(g) = static_cast<double>(g) / (n_grid - 1);
-      b.row(g) = model::BasisDerivatives(knots_[j], k, grid(g), 0).row(0);
-    }
-    shift_grid_.push_back(grid);
-    shift_pinv_.push_back((b.transpose() * b).ldlt().solve(b.transpose()));
-  }
-  num_variables_ = var + (problem_.free_final_time ? 1 : 0);
-
-  basis_.resize(n_pts);
-  basis_free_.resize(n_pts);
-  for (int i = 0; i < n_pts; ++i) {
-    for (int j = 0; j < num_outputs_; ++j) {
-      const Eigen::MatrixXd b =
-          model::BasisDerivatives(knots_[j], problem_.outputs[j].spline.order, s_[i], max_der_[j]);
-      Eigen::MatrixXd bf(b.rows(), num_free_[j]);
-      for (int c = 0; c < num_free_[j]; ++c) bf.col(c) = b.col(free_index_[j][c]);
-      basis_[i].push_back(b);
-      basis_free_[i].push_back(bf);
-    }
-  }
-
-  for (int j = 0; j < num_outputs_; ++j) {
-    initial_offset_.push_back(num_initial_values_);
-    num_initial_values_ += r0_[j];
-  }
-  basis_initial_.resize(n_pts);
-  for (int i = 0; i < n_pts; ++i) {
-    for (int j = 0; j < num_outputs_; ++j) {
-      basis_initial_[i].push_back(r0_[j] ? Eigen::MatrixXd(basis_[i][j].leftCols(r0_[j]) * l0_inv_[j])
-                                         : Eigen::MatrixXd());
-    }
-  }
-  band_.resize(n_pts);
-  for (int i = 0; i < n_pts; ++i) {
-    for (int j = 0; j < num_outputs_; ++j) {
-      const Eigen::MatrixXd& bf = basis_free_[i][j];
-      int first = bf.cols();
-      int last = -1;
-      for (int c = 0; c < bf.cols(); ++c) {
-        if (bf.col(c).cwiseAbs().maxCoeff() == 0.0) continue;
-        first = std::min(first, c);
-        last = c;
-      }
-      band_[i].push_back(last < 0 ? Band{0, 0} : Band{first, last - first + 1});
-    }
-  }
-
-  // Structure of every function, learned from the function (FindNonlinearEntries) around
-  // the problem's initial values; the hint of NonlinearFlatMask() is checked against it.
-  Eigen::VectorXd center = Eigen::VectorXd::Zero(num_flat_);
-  for (int j = 0; j < num_outputs_; ++j) {
-    for (int d = 0; d < std::min(r0_[j], max_der_[j] + 1); ++d) {
-      center(flat_offset_[j] + d) = init_values_[j](d);
-    }
-  }
-  auto add_structure = [&](const PointFunction* f, std::string name) {
-    if (f == nullptr) return;
-    FunctionStructure fs;
-    fs.function = f;
-    fs.name = std::move(name);
-    fs.probed = FindNonlinearEntries(*f, problem_.horizon_s, center, &fs.nonlinear);
-    const uint64_t hint = f->NonlinearFlatMask();
-    for (int k = 0; k < num_flat_ && hint_error_.empty(); ++k) {
-      const bool declared = k < 64 ? ((hint >> k) & 1u) != 0 : hint != 0;
-      if (fs.probed && fs.nonlinear[k] && !declared) {
-        hint_error_ = fs.name + ": NonlinearFlatMask() declares flat entry " + std::to_string(k) +
-                      " affine, but the function's Jacobian moves with it";
-      }
-    }
-    structure_.push_back(std::move(fs));
-  };
-  add_structure(problem_.initial_cost.get(), "initial_cost");
-  add_structure(problem_.integrated_cost.get(), "integrated_cost");
-  add_structure(problem_.final_cost.get(), "final_cost");
-  for (size_t c = 0; c < problem_.initial_constraints.size(); ++c) {
-    add_structure(problem_.initial_constraints[c].function.get(), "initial_constraints[" + std::to_string(c) + "]");
-  }
-  for (size_t c = 0; c < problem_.trajectory_constraints.size(); ++c) {
-    add_structure(problem_.trajectory_constraints[c].function.get(),
-                  "trajectory_constraints[" + std::to_string(c) + "]");
-  }
-  for (size_t c = 0; c < problem_.final_constraints.size(); ++c) {
-    add_structure(problem_.final_constraints[c].function.get(), "final_constraints[" + std::to_string(c) + "]");
-  }
-  auto nonlinear_of = [this](const PointFunction* f) -> const std::vector<char>* {
-    for (const FunctionStructure& fs : structure_) {
-      if (fs.function == f) return &fs.nonlinear;
-    }
-    return nullptr;
-  };
-
-  // Residual layout: costs first, then constraint rows.
-  terms_.resize(n_pts);
-  int res = 0;
-  auto add_cost = [&](const PointFunction* f, int point, Kind kind) {
-    if (f == nullptr) return;
-    terms_[point].push_back({f, kind, res, -1, nullptr, nullptr, nonlinear_of(f)});
-    res += f->NumValues();
-  };
-  add_cost(problem_.initial_cost.get(), 0, Kind::kCost);
-  for (int i = 0; i < n_pts; ++i) {
-    if (is_breakpoint[i]) add_cost(problem_.integrated_cost.get(), i, Kind::kQuadratureCost);
-  }
-  add_cost(problem_.final_cost.get(), n_pts - 1, Kind::kCost);
-  int rows = 0;
-  auto add_constraint = [&](const PointConstraint& c, int point) {
-    terms_[point].push_back(
-        {c.function.get(), Kind::kConstraint, res, rows, &c.lower, &c.upper, nonlinear_of(c.function.get())});
-    res += c.function->NumValues();
-    rows += c.function->NumValues();
-  };
-  for (const auto& c : problem_.initial_constraints) add_constraint(c, 0);
-  for (int i = 0; i < n_pts; ++i) {
-    for (const auto& c : problem_.trajectory_constraints) {
-      if (is_breakpoint[i] || c.also_between) add_constraint(c, i);
-    }
-  }
-  for (const auto& c : problem_.final_constraints) add_constraint(c, n_pts - 1);
-  num_constraint_rows_ = rows;
-  lambda = Eigen::VectorXd::Zero(rows);
-
-  set_num_residuals(res);
-  mutable_parameter_block_sizes()->push_back(num_variables_);
-
-  c_.resize(num_outputs_);
-  dc_.resize(num_outputs_);
-  for (int j = 0; j < num_outputs_; ++j) {
-    c_[j] = Eigen::VectorXd::Zero(num_coef_[j]);
-    dc_[j] = Eigen::VectorXd::Zero(num_coef_[j]);
-  }
-  z_.resize(num_flat_);
-  dz_dlogt_.resize(num_flat_);
-  int max_values = 1;
-  int max_point_values = 1;
-  for (auto& point_terms : terms_) {
-    int sum = 0;
-    for (Term& term : point_terms) {
-      term.point_value_offset = sum;
-      term.curved = std::find(term.nonlinear->begin(), term.nonlinear->end(), 1) != term.nonlinear->end();
-      max_values = std::max(max_values, term.function->NumValues());
-      sum += term.function->NumValues();
-    }
-    max_point_values = std::max(max_point_values, sum);
-  }
-  const int max_der = *std::max_element(max_der_.begin(), max_der_.end());
-  values_buf_.resize(max_values);
-  row_scale_buf_.resize(max_values);
-  dval_buf_.resize(max_values);
-  jf_buf_.resize(static_cast<size_t>(max_values) * (num_flat_ + 1));
-  jz_buf_.resize(static_cast<size_t>(max_values) * (max_der + 1));
-  curv_weights_.resize(max_point_values);
-  curv_bz_ = Eigen::MatrixXd::Zero(num_flat_, num_variables_);
-  curv_hz_.resize(num_flat_, num_flat_);
-  curv_zp_.resize(num_flat_);
-  curv_differenced_.reserve(num_flat_);
-  curv_any_nonlinear_.assign(num_flat_, 0);
-  inv_pow_.assign(max_der + 1, 1.0);
-  jac_scratch_.resize(res, num_variables_);
-}
 
 double NtgEvaluator::Horizon(const double* v) const {
   return problem_.free_final_time ? std::exp(v[num_variables_ - 1]) : fixed_horizon_s_;
@@ -345,27 +128,14 @@ Eigen::VectorXd NtgEvaluator::RefitShifted(int output, const model::SplineTrajec
   return shift_pinv_[output] * samples;
 }
 
-bool NtgEvaluator::Evaluate(double const* const* parameters, double* residuals,
-                            double** jacobians) const {
-  const bool want_jac = jacobians != nullptr && jacobians[0] != nullptr;
-  if (!EvaluateColMajor(parameters[0], residuals, want_jac ? jac_scratch_.data() : nullptr)) {
-    return false;
-  }
-  if (want_jac) {
-    Eigen::Map<Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>(
-        jacobians[0], num_residuals(), num_variables_) = jac_scratch_;
-  }
-  return true;
-}
-
 Eigen::VectorXd NtgEvaluator::InitialValues() const {
   Eigen::VectorXd out(num_initial_values_);
   for (int j = 0; j < num_outputs_; ++j) out.segment(initial_offset_[j], r0_[j]) = init_values_[j];
   return out;
 }
 
-bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* jacobian,
-                                    double* initial_jacobian) const {
+bool NtgEvaluator::EvaluateRows(const double* v, const AlMultipliers* al, double* residuals,
+                                double* jacobian, double* initial_jacobian) const {
   if (jacobian == nullptr) initial_jacobian = nullptr;
   const bool free_t = problem_.free_final_time;
   const double horizon = Horizon(v);
@@ -374,10 +144,10 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
     for (int f = 0; f < num_free_[j]; ++f) c_[j](free_index_[j][f]) = v[var_offset_[j] + f];
   }
   FillFixedCoefficients(horizon, &c_, free_t ? &dc_ : nullptr);
-  Eigen::Map<Eigen::MatrixXd> jac(jacobian, num_residuals(), num_variables_);
+  Eigen::Map<Eigen::MatrixXd> jac(jacobian, num_residuals_, num_variables_);
   if (jacobian != nullptr) jac.setZero();
   if (initial_jacobian != nullptr) {
-    Eigen::Map<Eigen::MatrixXd>(initial_jacobian, num_residuals(), num_initial_values_).setZero();
+    Eigen::Map<Eigen::MatrixXd>(initial_jacobian, num_residuals_, num_initial_values_).setZero();
   }
 
   const int n_pts = static_cast<int>(s_.size());
@@ -410,7 +180,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
       double dlogw = 0.0;  // d log(w) / d log T
       if (term.kind == Kind::kConstraint) {
         for (int r = 0; r < nv; ++r) {
-          if (raw_constraints) {  // SQP: g itself
+          if (al == nullptr) {  // SQP: g itself
             residuals[term.residual_offset + r] = values(r);
             row_scale(r) = 1.0;
             continue;
@@ -419,7 +189,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
           double lambda_new = 0.0;
           residuals[term.residual_offset + r] =
               AlResidual(values(r), (*term.lower)(r), (*term.upper)(r),
-                         lambda(term.row_offset + r), mu, &dr_dg, &lambda_new);
+                         al->lambda(term.row_offset + r), al->mu, &dr_dg, &lambda_new);
           row_scale(r) = dr_dg;
         }
       } else {
@@ -446,7 +216,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
           double t_pow = 1.0;
           for (int q = 0; q < r0_[j]; ++q, t_pow *= horizon) {
             double* out = initial_jacobian +
-                          static_cast<Eigen::Index>(initial_offset_[j] + q) * num_residuals() + term.residual_offset;
+                          static_cast<Eigen::Index>(initial_offset_[j] + q) * num_residuals_ + term.residual_offset;
             for (int r = 0; r < nv; ++r) {
               double sum = 0.0;
               for (int d = 0; d <= max_der_[j]; ++d) sum += jz(r, d) * bi(d, q);
@@ -461,7 +231,7 @@ bool NtgEvaluator::EvaluateColMajor(const double* v, double* residuals, double* 
         const int nd = max_der_[j] + 1;
         const Band band = band_[i][j];  // the other columns stay zero
         for (int c = band.first; c < band.first + band.count; ++c) {
-          double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals() +
+          double* out = jacobian + static_cast<Eigen::Index>(var_offset_[j] + c) * num_residuals_ +
                         term.residual_offset;
           for (int r = 0; r < nv; ++r) {
             double sum = jz(r, 0) * basis(0, c);
@@ -606,13 +376,13 @@ void NtgEvaluator::ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upp
   }
 }
 
-bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
-                         Eigen::VectorXd* lambda_new) const {
-  Eigen::VectorXd r(num_residuals());
-  if (!EvaluateColMajor(v, r.data(), nullptr)) return false;
+bool NtgEvaluator::Stats(const double* v, const AlMultipliers& al, double* cost,
+                         double* max_violation, Eigen::VectorXd* lambda_new) const {
+  Eigen::VectorXd r(num_residuals_);
+  if (!EvaluateAugmented(v, al, r.data(), nullptr)) return false;
   if (!r.allFinite()) return false;
   // Cost part: every residual before the first constraint row.
-  int first_constraint = num_residuals();
+  int first_constraint = num_residuals_;
   const double horizon = Horizon(v);
   double viol = 0.0;
   lambda_new->resize(num_constraint_rows_);
@@ -623,7 +393,7 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
     }
   }
   *cost = 0.5 * r.head(first_constraint).squaredNorm();
-  // Constraint values: re-evaluate g at each point (cheap, no Jacobian). EvaluateColMajor()
+  // Constraint values: re-evaluate g at each point (cheap, no Jacobian). EvaluateAugmented()
   // above has left c_ (the full coefficients) and inv_pow_ (T^-d) set for v.
   const std::vector<double>& inv_pow = inv_pow_;
   for (int i = 0; i < static_cast<int>(s_.size()); ++i) {
@@ -643,7 +413,7 @@ bool NtgEvaluator::Stats(const double* v, double* cost, double* max_violation,
         const double ub = (*term.upper)(k);
         viol = std::max({viol, g - ub, lb - g});
         double dr = 0.0;
-        AlResidual(g, lb, ub, lambda(term.row_offset + k), mu, &dr,
+        AlResidual(g, lb, ub, al.lambda(term.row_offset + k), al.mu, &dr,
                    &(*lambda_new)(term.row_offset + k));
       }
     }
