@@ -14,6 +14,7 @@ add_library(harrier_planner
   src/forward_flight_planner.cpp
   src/hover_mpc.cpp
   src/plan_check.cpp
+  src/plan_gate.cpp
   src/planner_core.cpp
   src/receding_horizon_planner.cpp
 )
@@ -24,7 +25,7 @@ target_compile_options(harrier_planner PRIVATE ${HARRIER_WARNINGS})
 
 if(BUILD_TESTING)
   harrier_test(harrier_planner_test
-    SOURCES test/feasibility_watch_test.cpp test/forward_flight_test.cpp test/forward_flight_planner_test.cpp test/hover_mpc_test.cpp test/planner_core_test.cpp
+    SOURCES test/feasibility_watch_test.cpp test/forward_flight_test.cpp test/forward_flight_planner_test.cpp test/hover_mpc_test.cpp test/plan_gate_test.cpp test/planner_core_test.cpp
             test/receding_horizon_planner_test.cpp
     LIBS harrier::planner
   )

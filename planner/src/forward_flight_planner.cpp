@@ -5,6 +5,7 @@
 #include <string>
 
 #include "harrier/model/ducted_fan_trajectory.hpp"
+#include "harrier/planner/plan_gate.hpp"
 
 namespace harrier::planner {
 namespace {
@@ -72,7 +73,7 @@ PlanStep ForwardFlightPlanner::Step(const std::optional<Estimate>& estimate,
     return step;
   }
   step.t0_ns = estimate->sample_time_ns;
-  if (now_ns - step.t0_ns > max_state_age_ns_) {
+  if (TooOld(step.t0_ns, now_ns, max_state_age_ns_)) {
     ++counters_.skipped_stale;
     step.outcome = StepOutcome::kStaleEstimate;
     return step;
@@ -91,15 +92,7 @@ PlanStep ForwardFlightPlanner::Step(const std::optional<Estimate>& estimate,
   ++counters_.solves;
   if (!Same(command, last_command_)) attempts_ = 0;
   last_command_ = command;
-  std::string error;
-  if (injecting_) {
-    step.solution.status = ntg::NtgStatus::kNumericalFailure;
-    step.solution.message = "injected failure";
-  } else if (step.solution.ok() && !check(step.solution, &error)) {
-    step.solution.status = ntg::NtgStatus::kNumericalFailure;
-    step.solution.message = "publish check: " + error;
-  }
-  if (!step.solution.ok()) {
+  if (!PassGate(injecting_, check, false, &step.solution)) {
     ++counters_.failures;
     retry_ = true;
     step.keep_plan = !injecting_ && last_plan_.has_value();

@@ -99,7 +99,7 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
   PlanStep step;
   if (!estimate) return step;
   step.t0_ns = estimate->sample_time_ns;
-  if (now_ns - step.t0_ns > max_state_age_ns_) {
+  if (TooOld(step.t0_ns, now_ns, max_state_age_ns_)) {
     ++counters_.skipped_stale;
     step.outcome = StepOutcome::kStaleEstimate;
     return step;
@@ -124,17 +124,10 @@ PlanStep RecedingHorizonPlanner::Step(const std::optional<Estimate>& estimate,
   counters_.real_time += solution.real_time ? 1 : 0;
   counters_.cold_checks += solution.cold_checked ? 1 : 0;
   counters_.cold_kept += solution.cold_kept ? 1 : 0;
-  if (injecting_) {
-    solution.status = ntg::NtgStatus::kNumericalFailure;
-    solution.message = "injected failure";
-  }
   // The solve's own clock would not include a stop of the process, so the bound is on the
   // result's age.
-  const bool stale_result = clock_() - step.t0_ns > max_result_age_ns_;
-  if (solution.ok() && !checked && check && !check(solution, &error)) {
-    solution.status = ntg::NtgStatus::kNumericalFailure;
-    solution.message = error;
-  }
+  const bool stale_result = TooOld(step.t0_ns, clock_(), max_result_age_ns_);
+  PassGate(injecting_, check, checked, &solution);
   if (solution.ok() && stale_result) {
     ++counters_.dropped_stale;
     StopPublishing();

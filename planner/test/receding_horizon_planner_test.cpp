@@ -136,7 +136,7 @@ TEST_F(RecedingHorizonPlannerTest, APlanThePublishCheckRefusesIsAFailure) {
   };
   const PlanStep step = StepAt(0, 10 * kMs, refuse);
   EXPECT_EQ(step.outcome, StepOutcome::kFailed);
-  EXPECT_EQ(step.solution.message, "too many coefficients");
+  EXPECT_EQ(step.solution.message, "publish check: too many coefficients");
   EXPECT_FALSE(step.solution.ok());
   EXPECT_EQ(planner_.counters().failures, 1u);
   EXPECT_FALSE(planner_.last_plan().has_value());

@@ -27,6 +27,7 @@
 
 #include "harrier/model/types.hpp"
 #include "harrier/planner/hover_mpc.hpp"
+#include "harrier/planner/plan_gate.hpp"
 
 namespace harrier::planner {
 
@@ -94,9 +95,7 @@ class RecedingHorizonPlanner {
  public:
   /// The system clock [ns]; a result's age is measured with it after the solve.
   using Clock = std::function<int64_t()>;
-  /// May the solved plan go out? (the process converts it to its message here). False
-  /// with *error set counts as a failed solve.
-  using PublishCheck = std::function<bool(const PlannerSolution&, std::string* error)>;
+  using PublishCheck = planner::PublishCheck;  // plan_gate.hpp
 
   /// epoch_ns: system-clock time of the MPC's t = 0. Throws std::invalid_argument
   /// ("RecedingHorizonPlanner(): config.field = value: rule") on a bad config.
