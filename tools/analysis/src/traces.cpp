@@ -90,6 +90,58 @@ std::vector<CommandRow> ReadCommands(const std::string& path) {
   return rows;
 }
 
+std::vector<TrajectoryRow> ReadTrajectories(const std::string& path) {
+  std::vector<TrajectoryRow> rows;
+  std::ifstream in(path);
+  std::string line;
+  std::getline(in, line);
+  while (std::getline(in, line)) {
+    const std::vector<std::string> f = Split(line);
+    if (f.size() < 3) continue;
+    TrajectoryRow r;
+    r.t_s = Number(f[0]);
+    r.t_start_s = Number(f[1]);
+    r.source = f[2];
+    if (std::isfinite(r.t_s) && !r.source.empty()) rows.push_back(r);
+  }
+  return rows;
+}
+
+std::vector<OwnerChange> OwnerChanges(const std::vector<CommandRow>& commands, double since_s) {
+  std::vector<OwnerChange> changes;
+  std::string last;
+  for (const CommandRow& c : commands) {
+    if (c.source.empty()) continue;
+    if (!last.empty() && c.source != last && c.t_s >= since_s) {
+      changes.push_back({c.t_s, last, c.source});
+    }
+    last = c.source;
+  }
+  return changes;
+}
+
+std::vector<OwnerSwitch> OwnerSwitches(const std::vector<TrajectoryRow>& trajectories) {
+  std::vector<OwnerSwitch> switches;
+  const TrajectoryRow* last = nullptr;
+  for (const TrajectoryRow& r : trajectories) {
+    if (last != nullptr && r.source != last->source) {
+      switches.push_back({r.t_s, last->source, r.source, 1e3 * (r.t_s - last->t_s)});
+    }
+    last = &r;
+  }
+  return switches;
+}
+
+std::vector<ModeExit> ModeExits(const std::vector<CommandRow>& commands, int mode) {
+  std::vector<ModeExit> exits;
+  bool in_mode = false;
+  for (const CommandRow& c : commands) {
+    if (in_mode && c.mode != mode) exits.push_back({c.t_s, c.mode});
+    in_mode = c.mode == mode;
+  }
+  return exits;
+}
+
 double LiveTime(const std::vector<TruthRow>& truth) {
   return truth.empty() ? kNan : truth.front().t_s;
 }
@@ -175,16 +227,12 @@ double FinalMeanAbsError(const std::vector<TruthRow>& truth, double target_x_m, 
 
 SwitchResult AnalyseSwitch(const std::vector<CommandRow>& commands, const SwitchSpec& spec) {
   SwitchResult out;
+  out.owner_changes = static_cast<int>(OwnerChanges(commands).size());
+  out.owner_changes_after_recovery = static_cast<int>(OwnerChanges(commands, spec.recover_s).size());
   const bool both = std::isfinite(spec.both_fail_s);
-  std::string last_source;
   bool primary_seen = false;  // the standby owns legitimately until the primary's first plan
   bool primary_back = false;  // the primary took the plan back after recovering
   for (const CommandRow& c : commands) {
-    if (!c.source.empty() && !last_source.empty() && c.source != last_source) {
-      ++out.owner_changes;
-      if (c.t_s >= spec.recover_s) ++out.owner_changes_after_recovery;
-    }
-    if (!c.source.empty()) last_source = c.source;
     if (c.source == spec.primary) primary_seen = true;
     const bool after_fault = c.t_s >= spec.fault_s;
     if (after_fault && !primary_seen && spec.expects_switch && std::isnan(out.latency_ms)) {

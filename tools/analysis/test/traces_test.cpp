@@ -112,6 +112,101 @@ TEST(AnalyseSwitchTest, BothPlannersKilledSwitchesToTheHoverFallback) {
   EXPECT_EQ(r.from_failed_planner, 0);
 }
 
+TEST(OwnerChangesTest, CountsEachNewOwnerAcrossHoverCommands) {
+  // Given planner_a, a hover gap, planner_a again, then planner_b, then planner_a
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 2000, "planner_a");
+  Add(&c, 2000, 2500, "", /*mode=*/0);
+  Add(&c, 2500, 3000, "planner_a");
+  Add(&c, 3000, 4000, "planner_b");
+  Add(&c, 4000, 5000, "planner_a");
+  // Then the hover gap is no change, the two hand-overs are
+  const std::vector<OwnerChange> all = OwnerChanges(c);
+  ASSERT_EQ(all.size(), 2u);
+  EXPECT_DOUBLE_EQ(all[0].t_s, 3.0);
+  EXPECT_EQ(all[0].from, "planner_a");
+  EXPECT_EQ(all[0].to, "planner_b");
+  EXPECT_DOUBLE_EQ(all[1].t_s, 4.0);
+  EXPECT_EQ(all[1].to, "planner_a");
+  // And since a time: the owner before it is the previous one, a change at it counts
+  EXPECT_EQ(OwnerChanges(c, 3.5).size(), 1u);
+  EXPECT_EQ(OwnerChanges(c, 4.0).size(), 1u);
+  EXPECT_TRUE(OwnerChanges(c, 4.001).empty());
+  EXPECT_TRUE(OwnerChanges({}).empty());
+}
+
+TEST(OwnerChangesTest, AnalyseSwitchCountsTheSameChanges) {
+  std::vector<CommandRow> c;
+  Add(&c, 1000, 5050, "planner_a");
+  Add(&c, 5050, 6100, "planner_b");
+  Add(&c, 6100, 8000, "planner_a");
+  SwitchSpec spec;
+  spec.fault_s = 5.0;
+  spec.recover_s = 6.0;
+  const SwitchResult r = AnalyseSwitch(c, spec);
+  EXPECT_EQ(r.owner_changes, static_cast<int>(OwnerChanges(c).size()));
+  EXPECT_EQ(r.owner_changes_after_recovery, static_cast<int>(OwnerChanges(c, 6.0).size()));
+}
+
+TEST(OwnerSwitchesTest, TheGapRunsFromTheOldOwnersLastSampleToTheNewOwnersFirst) {
+  // Given planner_a's plans every 10 ms until 5.000 s, then planner_b's from 5.052 s
+  std::vector<TrajectoryRow> t;
+  for (int ms = 1000; ms <= 5000; ms += 10) t.push_back({1e-3 * ms, 1e-3 * ms, "planner_a"});
+  for (int ms = 5052; ms < 6000; ms += 10) t.push_back({1e-3 * ms, 1e-3 * ms, "planner_b"});
+  t.push_back({6.0, 6.0, "planner_a"});
+  const std::vector<OwnerSwitch> s = OwnerSwitches(t);
+  ASSERT_EQ(s.size(), 2u);
+  EXPECT_EQ(s[0].from, "planner_a");
+  EXPECT_EQ(s[0].to, "planner_b");
+  EXPECT_DOUBLE_EQ(s[0].t_s, 5.052);
+  EXPECT_NEAR(s[0].gap_ms, 52.0, 1e-9);
+  EXPECT_EQ(s[1].to, "planner_a");
+  EXPECT_NEAR(s[1].gap_ms, 8.0, 1e-9);  // planner_b's last at 5.992 s
+  // And one owner throughout, or no trace, is no switch
+  EXPECT_TRUE(OwnerSwitches({t.begin(), t.begin() + 10}).empty());
+  EXPECT_TRUE(OwnerSwitches({}).empty());
+}
+
+TEST(ModeExitsTest, EachDepartureFromTheModeIsOneExit) {
+  // Given hover, trajectory, a watchdog release, trajectory again, then hover
+  std::vector<CommandRow> c;
+  Add(&c, 0, 1000, "", /*mode=*/0);
+  Add(&c, 1000, 3000, "planner_a");
+  Add(&c, 3000, 3100, "", /*mode=*/2);
+  Add(&c, 3100, 4000, "planner_a");
+  Add(&c, 4000, 5000, "", /*mode=*/0);
+  const std::vector<ModeExit> exits = ModeExits(c, /*mode=*/1);
+  // Then the start in hover is no exit; the release and the final hover are
+  ASSERT_EQ(exits.size(), 2u);
+  EXPECT_DOUBLE_EQ(exits[0].t_s, 3.0);
+  EXPECT_EQ(exits[0].to, 2);
+  EXPECT_DOUBLE_EQ(exits[1].t_s, 4.0);
+  EXPECT_EQ(exits[1].to, 0);
+  // And hover was left once (for the trajectory at 1 s, and at 4 s never again)
+  EXPECT_EQ(ModeExits(c, 0).size(), 1u);
+  EXPECT_TRUE(ModeExits({c.begin() + 200, c.begin() + 300}, 1).empty());
+}
+
+TEST(OwnerSwitchesTest, ReadsTheTrajectoryTraceAndSkipsWhatItCannotRead) {
+  const std::string path = testing::TempDir() + "/trajectory.csv";
+  {
+    std::ofstream f(path);
+    f << "t_rx_s,t_start_s,source,seq,solve_time_s,cost,max_violation,iterations,horizon_s,kind\n"
+      << "1.000,0.990,planner_a,1,0.004,1.5,1e-9,3,3.0,0\n"
+      << "garbage\n"
+      << "1.010,1.000,,2,0.004,1.5,1e-9,3,3.0,0\n"  // no source: not a trajectory
+      << "1.060,1.050,planner_b,1,0.004,1.5,1e-9,3,3.0,0\n";
+  }
+  const std::vector<TrajectoryRow> t = ReadTrajectories(path);
+  ASSERT_EQ(t.size(), 2u);
+  EXPECT_DOUBLE_EQ(t[0].t_start_s, 0.99);
+  EXPECT_EQ(t[1].source, "planner_b");
+  ASSERT_EQ(OwnerSwitches(t).size(), 1u);
+  EXPECT_NEAR(OwnerSwitches(t)[0].gap_ms, 60.0, 1e-9);
+  EXPECT_TRUE(ReadTrajectories(testing::TempDir() + "/none.csv").empty());
+  std::remove(path.c_str());
+}
+
 TEST(TruthTest, ExcursionIsMeasuredFromWhereTheVehicleWasAtTheStart) {
   std::vector<TruthRow> t;
   t.push_back(Row(0.0, 1.0, 0.0, kPi / 2));

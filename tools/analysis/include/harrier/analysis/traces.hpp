@@ -1,12 +1,15 @@
 #pragma once
 // Reading and judging the launcher's traces (harrier_launch --trace PREFIX: PREFIXtruth.csv,
-// PREFIXcommand.csv), apart from any process or DDS, so that every figure a campaign reports
-// comes from one tested place.
+// PREFIXcommand.csv, PREFIXtrajectory.csv), apart from any process or DDS, so that every
+// figure the launcher, a campaign or the scenario runner reports comes from one tested place.
 //
-//   truth.csv    t_s, the plant state (x, z, theta, x', z', theta'), the applied forces,
-//                armed, safe_command, the tracker's mode, the trajectory's source, and the
-//                plant guard (PLANT_GUARD_*: 0 held, 1 command, 2 hover hold, 3 safe)
-//   command.csv  t_rx_s, mode (0 hover, 1 trajectory, 2 watchdog), trajectory_source, ...
+//   truth.csv       t_s, the plant state (x, z, theta, x', z', theta'), the applied forces,
+//                   armed, safe_command, the tracker's mode, the trajectory's source, and the
+//                   plant guard (PLANT_GUARD_*: 0 held, 1 command, 2 hover hold, 3 safe)
+//   command.csv     t_rx_s, mode (0 hover, 1 trajectory, 2 watchdog), trajectory_source, ...
+//   trajectory.csv  t_rx_s, t_start_s, source, seq, ... of each trajectory of the owning
+//                   planner (the launcher reads the topic with exclusive ownership, as the
+//                   tracker does)
 //
 // Times are the traces' own axis [s]. Functions never throw on a trace's content; a file
 // that cannot be read gives an empty trace.
@@ -37,9 +40,45 @@ struct CommandRow {
   std::string source;  // the trajectory's planner ("" in hover)
 };
 
+struct TrajectoryRow {
+  double t_s = 0.0;        // received
+  double t_start_s = 0.0;  // the plan's start
+  std::string source;      // the planner that sent it
+};
+
 /// The armed rows of a truth trace, in order.
 std::vector<TruthRow> ReadTruth(const std::string& path);
 std::vector<CommandRow> ReadCommands(const std::string& path);
+std::vector<TrajectoryRow> ReadTrajectories(const std::string& path);
+
+/// A change of the trajectory's owner in the commands flown: the first command from `to`'s
+/// plan after commands from `from`'s (hover commands in between, which name no plan, are
+/// neither).
+struct OwnerChange {
+  double t_s = 0.0;
+  std::string from, to;
+};
+/// Every owner change at or after since_s (the owner before since_s counts as the previous
+/// one).
+std::vector<OwnerChange> OwnerChanges(const std::vector<CommandRow>& commands,
+                                      double since_s = -std::numeric_limits<double>::infinity());
+
+/// A change of the owner in the trajectories received, with the gap the tracker saw: from
+/// the old owner's last sample to the new owner's first [ms].
+struct OwnerSwitch {
+  double t_s = 0.0;  // the new owner's first sample
+  std::string from, to;
+  double gap_ms = 0.0;
+};
+std::vector<OwnerSwitch> OwnerSwitches(const std::vector<TrajectoryRow>& trajectories);
+
+/// When the commands left `mode` (command.idl ControlMode): the first command in another
+/// mode after one in `mode`, with the mode it went to.
+struct ModeExit {
+  double t_s = 0.0;
+  int to = 0;
+};
+std::vector<ModeExit> ModeExits(const std::vector<CommandRow>& commands, int mode);
 
 /// Time of the first armed sample (the plant went live), NaN when none.
 double LiveTime(const std::vector<TruthRow>& truth);
@@ -120,8 +159,8 @@ struct SwitchResult {
   bool before_primary = false;  // the primary had not flown a plan before the fault
   int non_owner_samples = 0;    // commands from the planner that should not own the plan
   int from_failed_planner = 0;  // of them, from a planner that was dead, hung or failing
-  int owner_changes = 0;
-  int owner_changes_after_recovery = 0;
+  int owner_changes = 0;                 // OwnerChanges, all of them
+  int owner_changes_after_recovery = 0;  // OwnerChanges from recover_s on
   bool primary_back = false;    // a command from the primary's plan after recover_s
 };
 SwitchResult AnalyseSwitch(const std::vector<CommandRow>& commands, const SwitchSpec& spec);
