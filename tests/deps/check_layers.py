@@ -89,6 +89,13 @@ LAYERS = [
     ("launch_model", "harrier launch descriptions",
      ["tools/launch/launch_description.*", "tools/launch/deployment.*"],
      ["config", "topic_names"], ["protobuf"]),
+    # The launcher's supervision (harrier_supervisor): its children's start and stop order, a
+    # host's part of a deployment, the bring-up. It may use the launcher's own files
+    # (children, clock probe) and the DDS runtime, never a component's algorithms.
+    ("supervisor", "the launcher's supervision",
+     ["tools/launch/launch_children.*", "tools/launch/host_supervisor.*", "tools/launch/bring_up.*"],
+     ["launch_model", "services", "config", "json", "runtime", "tools_common"],
+     ["protobuf", "spdlog", "dds", "idl"]),
     # The traces' analysis behind every campaign figure: plain C++, no DDS, no protobuf.
     ("analysis", "harrier::trace_analysis", ["tools/analysis/include/*", "tools/analysis/src/*"],
      [], []),
@@ -339,6 +346,8 @@ PLANTS = [
      "harrier::model may not depend on the process tools/ntg_solve"),
     ("tools/jitter/harrier_jitter.cpp", '#include "harrier/services/dds.hpp"',
      "process tools/jitter may not depend on harrier::services"),
+    ("tools/launch/host_supervisor.cpp", '#include "harrier/tracker/controller.hpp"',
+     "the launcher's supervision may not depend on harrier::tracker"),
     # A multi-line comment, and a "/*" inside a string, hide no include that follows them.
     ("services/src/latency.cpp",
      '/* a comment\n   over lines */ const char* glob = "rt/*";\n#include <spdlog/spdlog.h>',

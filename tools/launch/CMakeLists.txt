@@ -21,11 +21,22 @@ target_include_directories(harrier_children PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_compile_options(harrier_children PRIVATE ${HARRIER_WARNINGS})
 target_link_libraries(harrier_children PUBLIC spdlog::spdlog fastrtps)
 
-add_executable(harrier_launch harrier_launch.cpp host_supervisor.cpp bring_up.cpp)
+# The launcher's supervision: a launch's children (start order, stop groups), a host's part
+# of a deployment (its plan, restarts, how it ended) and the bring-up of every host from
+# the console (host launchers' commands, fault injection). A library for its tests.
+add_library(harrier_supervisor STATIC launch_children.cpp host_supervisor.cpp bring_up.cpp)
+target_include_directories(harrier_supervisor PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_compile_options(harrier_supervisor PRIVATE ${HARRIER_WARNINGS})
+target_link_libraries(harrier_supervisor PUBLIC harrier_children harrier_deployment
+                      harrier_launch_config_proto
+                      PRIVATE harrier_monitor harrier::services harrier::config harrier::json
+                              harrier_tool_util spdlog::spdlog)
+
+add_executable(harrier_launch harrier_launch.cpp)
 target_compile_options(harrier_launch PRIVATE ${HARRIER_WARNINGS})
-target_link_libraries(harrier_launch PRIVATE harrier_monitor harrier_children harrier::config
-                      harrier_launch_description harrier::trace_analysis harrier_tool_util
-                      CLI11::CLI11)
+target_link_libraries(harrier_launch PRIVATE harrier_supervisor harrier_monitor harrier_children
+                      harrier::config harrier_launch_description harrier::trace_analysis
+                      harrier_tool_util CLI11::CLI11)
 
 add_executable(harrier_latency harrier_latency.cpp)
 target_compile_options(harrier_latency PRIVATE ${HARRIER_WARNINGS})
@@ -69,6 +80,11 @@ if(BUILD_TESTING)
   harrier_test(harrier_children_test
     SOURCES test/children_test.cpp test/discovery_watch_test.cpp test/restart_schedule_test.cpp
     LIBS harrier_children)
+  harrier_test(harrier_supervisor_test
+    SOURCES test/supervisor_test.cpp
+    LIBS harrier_supervisor)
+  target_compile_definitions(harrier_supervisor_test PRIVATE
+    HARRIER_DEPLOY_DIR="${PROJECT_SOURCE_DIR}/deploy")
   harrier_test(harrier_clock_probe_test
     SOURCES test/clock_probe_test.cpp
     LIBS harrier_monitor)

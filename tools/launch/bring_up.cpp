@@ -14,7 +14,6 @@
 #include "tool_util.hpp"
 
 namespace harrier::launch {
-namespace {
 
 std::string NetnsPrefix(const std::string& via) {
   if (via == "ssh") return "";
@@ -22,6 +21,8 @@ std::string NetnsPrefix(const std::string& via) {
   throw config::ConfigError("invalid configuration:\n--via '" + via +
                             "': must be ssh or netns:PREFIX\n");
 }
+
+namespace {
 
 std::string SelfExe() { return std::filesystem::read_symlink("/proc/self/exe").string(); }
 
@@ -124,13 +125,14 @@ std::vector<pid_t> PidsIn(const std::string& ns) {
   return pids;
 }
 
-bool IsLauncher(const std::vector<std::string>& argv) {
+}  // namespace
+
+bool IsLauncherCommand(const std::vector<std::string>& argv) {
   return std::find(argv.begin(), argv.end(), "--deployment") != argv.end();
 }
 
-// A Harrier process named `process` (--name), or discovery server `discovery_server_ID`.
-bool IsProcess(const std::vector<std::string>& argv, const std::string& process) {
-  if (argv.empty() || IsLauncher(argv)) return false;
+bool IsProcessCommand(const std::vector<std::string>& argv, const std::string& process) {
+  if (argv.empty() || IsLauncherCommand(argv)) return false;
   const auto name = std::find(argv.begin(), argv.end(), "--name");
   if (name != argv.end() && name + 1 != argv.end()) return *(name + 1) == process;
   const auto id = std::find(argv.begin(), argv.end(), "-i");
@@ -147,8 +149,6 @@ std::string HostOf(const deploy::Deployment& d, const std::string& process) {
   }
   return "";
 }
-
-}  // namespace
 
 FaultInjector::FaultInjector(const deploy::Deployment& deployment, const std::string& via)
     : d_(deployment), prefix_(NetnsPrefix(via)) {}
@@ -180,7 +180,7 @@ bool FaultInjector::Signal(const std::string& host, const std::string& process, 
   }
   int signalled = 0;
   for (const pid_t pid : PidsIn(prefix_ + "-" + host)) {
-    if (IsProcess(CmdLine(pid), process) && kill(pid, sig) == 0) ++signalled;
+    if (IsProcessCommand(CmdLine(pid), process) && kill(pid, sig) == 0) ++signalled;
   }
   if (signalled == 0) spdlog::error("fault: no process {} running on host {}", process, host);
   return signalled > 0;
@@ -196,7 +196,7 @@ bool FaultInjector::CrashHost(const std::string& host) const {
   int killed = 0;
   for (const pid_t pid : PidsIn(prefix_ + "-" + host)) {
     const std::vector<std::string> argv = CmdLine(pid);
-    if (argv.empty() || IsLauncher(argv) || pid == getpid()) continue;
+    if (argv.empty() || IsLauncherCommand(argv) || pid == getpid()) continue;
     if (kill(pid, SIGKILL) == 0) ++killed;
   }
   spdlog::warn("fault: host {} crashed: {} processes SIGKILLed", host, killed);

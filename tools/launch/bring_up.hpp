@@ -24,6 +24,18 @@ struct BringUp {
 BringUp PlanBringUp(const deploy::Deployment& deployment, const std::string& via,
                     const std::string& run_dir);
 
+/// The network namespace prefix of a `via`: "" for ssh, PREFIX for netns:PREFIX. Throws
+/// config::ConfigError on anything else.
+std::string NetnsPrefix(const std::string& via);
+
+/// The command line of one of the fault injector's targets: Harrier process `process`
+/// (its --name), or discovery server discovery_server_ID (fast-discovery-server -i ID).
+/// A host launcher (--deployment) is never one, whatever its arguments.
+bool IsLauncherCommand(const std::vector<std::string>& argv);
+bool IsProcessCommand(const std::vector<std::string>& argv, const std::string& process);
+/// The host a process or discovery server is placed on; "" when none is named so.
+std::string HostOf(const deploy::Deployment& deployment, const std::string& process);
+
 /// In netns mode, the console must itself run in the console host's namespace: if this
 /// process does not, it re-executes itself there (never returns then).
 void EnterConsoleNamespace(const deploy::Deployment& deployment, const std::string& via,

@@ -213,27 +213,29 @@ std::vector<std::size_t> ReapChildren(std::vector<Child>* children) {
   return died;
 }
 
-namespace {
-
-enum class Group { kPlain, kLast, kAfterAll };
-
-Group GroupOf(const Child& c) {
-  if (c.stop_after_all) return Group::kAfterAll;
-  return c.stop_last ? Group::kLast : Group::kPlain;
+std::vector<std::vector<std::size_t>> StopGroups(const std::vector<Child>& children) {
+  // Reverse start order: the tracker stops before the plant notices it went quiet.
+  std::vector<std::vector<std::size_t>> groups(3);
+  for (std::size_t i = children.size(); i-- > 0;) {
+    const Child& c = children[i];
+    groups[c.stop_after_all ? 2 : c.stop_last ? 1 : 0].push_back(i);
+  }
+  return groups;
 }
 
-void StopGroup(std::vector<Child>* children, Group group) {
-  // Reverse start order, all signalled at once: the tracker stops before the plant notices
-  // it went quiet.
-  for (auto it = children->rbegin(); it != children->rend(); ++it) {
-    if (!it->exited && GroupOf(*it) == group) {
-      kill(it->pid, SIGCONT);  // a process stopped by a fault could not take the SIGINT
-      kill(it->pid, SIGINT);
+namespace {
+
+void StopGroup(std::vector<Child>* children, const std::vector<std::size_t>& group) {
+  for (const std::size_t i : group) {
+    const Child& c = (*children)[i];
+    if (!c.exited) {
+      kill(c.pid, SIGCONT);  // a process stopped by a fault could not take the SIGINT
+      kill(c.pid, SIGINT);
     }
   }
   const auto end = std::chrono::steady_clock::now() + std::chrono::seconds(5);
-  for (Child& c : *children) {
-    if (GroupOf(c) != group) continue;
+  for (const std::size_t i : group) {
+    Child& c = (*children)[i];
     while (!c.exited) {
       int status = 0;
       if (waitpid(c.pid, &status, WNOHANG) == c.pid) {
@@ -259,9 +261,7 @@ void StopGroup(std::vector<Child>* children, Group group) {
 }  // namespace
 
 void StopChildren(std::vector<Child>* children) {
-  StopGroup(children, Group::kPlain);
-  StopGroup(children, Group::kLast);
-  StopGroup(children, Group::kAfterAll);
+  for (const std::vector<std::size_t>& group : StopGroups(*children)) StopGroup(children, group);
 }
 
 }  // namespace harrier::launch

@@ -60,9 +60,12 @@ int RemoveSegmentsOf(pid_t pid, const std::string& shm_dir = "/dev/shm");
 /// The pid's low 16 bits a data-sharing segment's name carries; -1 when the name is not one.
 int SegmentPidBits(const std::string& file_name);
 
-/// SIGINT to every child, the plain ones first (reverse start order, all at once), then
-/// the stop_last ones, then the stop_after_all ones, each group waited for up to 5 s
-/// before SIGKILL.
+/// The order StopChildren stops the children in (indices): the plain ones first, then the
+/// stop_last ones, then the stop_after_all ones, each group in reverse start order.
+std::vector<std::vector<std::size_t>> StopGroups(const std::vector<Child>& children);
+
+/// SIGINT to every child still running, group by group (StopGroups: a group's all at once),
+/// each group waited for up to 5 s before SIGKILL.
 void StopChildren(std::vector<Child>* children);
 
 }  // namespace harrier::launch

@@ -27,25 +27,13 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// One supervised child and its restart bookkeeping.
+// One supervised child: its plan, restarts and memory.
 struct Supervised {
-  const config::DeployedProcess* process = nullptr;  // null: a discovery server
-  deploy::ServerPlacement server;
-  RestartSchedule schedule;
-  std::optional<Clock::time_point> restart_at;
-  std::vector<std::string> failures;  // each unexpected end, in order
+  HostChild plan;
+  Restarts restarts;
   long rss_kb_start = -1;  // resident memory 10 s after the start, and before the stop
   long rss_kb_end = -1;
 };
-
-RestartPolicySpec Spec(const config::RestartPolicy& p) {
-  RestartPolicySpec s;
-  s.on_failure = p.kind() == config::RestartPolicy::ON_FAILURE;
-  s.backoff_s = deploy::RestartBackoffS(p);
-  s.max_backoff_s = deploy::RestartMaxBackoffS(p);
-  s.max_restarts = deploy::RestartMaxRestarts(p);
-  return s;
-}
 
 // VmRSS of a live process [kB]; -1 if it is gone.
 long ResidentKb(pid_t pid) {
@@ -72,17 +60,16 @@ bool OnPath(const std::string& name) {
 }
 
 // Every binary and config of the host's part exists here, before anything starts.
-void CheckFiles(const deploy::Deployment& d, const std::vector<Supervised>& all,
-                const std::vector<std::vector<std::string>>& commands) {
+void CheckFiles(const deploy::Deployment& d, const std::vector<Supervised>& all) {
   std::string errors;
-  for (std::size_t i = 0; i < all.size(); ++i) {
-    const std::string& exe = commands[i][0];
+  for (const Supervised& sv : all) {
+    const std::string& exe = sv.plan.command[0];
     const bool found = exe.find('/') == std::string::npos ? OnPath(exe) : access(exe.c_str(), X_OK) == 0;
-    const std::string who = all[i].process != nullptr ? "process '" + all[i].process->name() + "'"
-                                                       : "discovery server " + std::to_string(all[i].server.id);
+    const config::DeployedProcess* p = sv.plan.process;
+    const std::string who = p != nullptr ? "process '" + p->name() + "'"
+                                         : "discovery server " + std::to_string(sv.plan.server.id);
     if (!found) errors += d.path + ": " + who + ": executable '" + exe + "' not found or not executable" +
-                          (all[i].process == nullptr ? " (Debian package fastdds-tools)" : "") + "\n";
-    const config::DeployedProcess* p = all[i].process;
+                          (p == nullptr ? " (Debian package fastdds-tools)" : "") + "\n";
     if (p == nullptr) continue;
     const std::string& cfg = p->config();
     if (!cfg.empty() && access(d.Resolve(cfg).c_str(), R_OK) != 0) {
@@ -114,7 +101,7 @@ class HostSupervisor {
       }
       for (std::size_t i : ReapChildren(&children_)) OnFailure(i, now);
       for (std::size_t i = 0; i < all_.size(); ++i) {
-        if (all_[i].restart_at && now >= *all_[i].restart_at) Start(i, true);
+        if (all_[i].restarts.Due(now)) Start(i, true);
       }
       if (options_.duration_s > 0 &&
           now - start > std::chrono::duration<double>(options_.duration_s)) {
@@ -131,34 +118,14 @@ class HostSupervisor {
   void Plan() {
     profiles_ = options_.run_dir + "/harrier_profiles.xml";
     deploy::WriteProfiles(d_, profiles_);
-    for (const deploy::ServerPlacement& s : d_.ServersOn(options_.host)) {
+    for (HostChild& planned : PlanHost(d_, options_.host, bin_dir_, profiles_)) {
       Supervised sv;
-      sv.server = s;
-      sv.schedule = RestartSchedule(Spec(ServerPolicy(s)));
-      all_.push_back(sv);
-      commands_.push_back(deploy::ServerCommand(s, profiles_));
+      sv.restarts = Restarts(planned.restart);
+      children_.push_back(planned.child);
+      sv.plan = std::move(planned);
+      all_.push_back(std::move(sv));
     }
-    for (const config::DeployedProcess* p : d_.ProcessesOn(options_.host)) {
-      Supervised sv;
-      sv.process = p;
-      sv.schedule = RestartSchedule(Spec(p->restart()));
-      all_.push_back(sv);
-      commands_.push_back(deploy::ProcessCommand(d_, *p, bin_dir_, profiles_, false));
-    }
-    CheckFiles(d_, all_, commands_);
-    for (std::size_t i = 0; i < all_.size(); ++i) {
-      Child c;
-      c.name = all_[i].process != nullptr ? all_[i].process->name()
-                                          : all_[i].server.Name();
-      c.stop_last = all_[i].process != nullptr && all_[i].process->stop_last();
-      c.stop_after_all = all_[i].process == nullptr;  // discovery outlives every client
-      c.exited = true;
-      children_.push_back(c);
-    }
-  }
-
-  const config::DiscoveryServer& ServerSpec(const deploy::ServerPlacement& s) const {
-    return d_.spec.discovery().server(s.index);
+    CheckFiles(d_, all_);
   }
 
   void SampleResident(long Supervised::*field) {
@@ -181,23 +148,13 @@ class HostSupervisor {
                                                         static_cast<int64_t>(skew_ms * 1e6));
   }
 
-  config::RestartPolicy ServerPolicy(const deploy::ServerPlacement& s) const {
-    return ServerSpec(s).restart();
-  }
-  int ServerPriority(const deploy::ServerPlacement& s) const {
-    return static_cast<int>(ServerSpec(s).realtime_priority());
-  }
-
   void Start(std::size_t i, bool restart) {
     Supervised& sv = all_[i];
     Child& c = children_[i];
-    c.argv = restart && sv.process != nullptr
-                 ? deploy::ProcessCommand(d_, *sv.process, bin_dir_, profiles_, true)
-                 : commands_[i];
-    c.pid = Spawn(c.argv, sv.process == nullptr ? ServerPriority(sv.server) : 0);
+    c.argv = restart ? sv.plan.restart_command : sv.plan.command;
+    c.pid = Spawn(c.argv, sv.plan.realtime_priority);
     c.exited = false;
     c.end_expected = false;
-    sv.restart_at.reset();
     if (c.pid < 0) {
       spdlog::error("{}: fork failed", c.name);
       c.exited = true;
@@ -205,25 +162,23 @@ class HostSupervisor {
       return;
     }
     if (!restart) return;
-    sv.schedule.OnRestarted();
+    sv.restarts.OnRestarted();
+    const RestartSchedule& schedule = sv.restarts.schedule();
     const auto cfg = std::find(c.argv.begin(), c.argv.end(), "--config");
     spdlog::warn("{} restarted (pid {}), restart {} of {}, after: {}{}", c.name, c.pid,
-                 sv.schedule.restarts(), sv.schedule.max_restarts(), sv.failures.back(),
+                 schedule.restarts(), schedule.max_restarts(), sv.restarts.failures().back(),
                  cfg != c.argv.end() ? ", config " + *(cfg + 1) : "");
   }
 
   void OnFailure(std::size_t i, Clock::time_point now) {
-    Supervised& sv = all_[i];
     const Child& c = children_[i];
     const std::string cause = DescribeStatus(c.status);
-    sv.failures.push_back(cause);
-    const RestartSchedule::Decision d = sv.schedule.OnFailure();
+    const RestartSchedule::Decision d = all_[i].restarts.OnFailure(cause, now);
     if (!d.delay_s) {
       spdlog::error("{} (pid {}) {}: not restarted ({})", c.name, c.pid, cause, d.why_not);
       return;
     }
     spdlog::error("{} (pid {}) {}: restart in {:.2f} s", c.name, c.pid, cause, *d.delay_s);
-    sv.restart_at = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(*d.delay_s));
   }
 
   int Summarise() const {
@@ -234,17 +189,18 @@ class HostSupervisor {
     std::printf("\n=== host %s ===\n", options_.host.c_str());
     for (std::size_t i = 0; i < all_.size(); ++i) {
       const Child& c = children_[i];
-      const bool clean = !all_[i].schedule.given_up() && WIFEXITED(c.status) && WEXITSTATUS(c.status) == 0;
-      if (!clean) exit_code = 1;
+      const Restarts& r = all_[i].restarts;
+      if (!EndedCleanly(r, c.status)) exit_code = 1;
+      const bool given_up = r.schedule().given_up();
       std::printf("%-20s %d restarts, %zu failures, last end: %s%s; resident %ld kB at 10 s, "
                   "%ld kB at the end\n",
-                  c.name.c_str(), all_[i].schedule.restarts(), all_[i].failures.size(),
-                  DescribeStatus(c.status).c_str(), all_[i].schedule.given_up() ? " (not restarted)" : "",
+                  c.name.c_str(), r.schedule().restarts(), r.failures().size(),
+                  DescribeStatus(c.status).c_str(), given_up ? " (not restarted)" : "",
                   all_[i].rss_kb_start, all_[i].rss_kb_end);
       j["processes"].push_back({{"name", c.name},
-                                {"restarts", all_[i].schedule.restarts()},
-                                {"failures", all_[i].failures},
-                                {"given_up", all_[i].schedule.given_up()},
+                                {"restarts", r.schedule().restarts()},
+                                {"failures", r.failures()},
+                                {"given_up", given_up},
                                 {"last_end", DescribeStatus(c.status)},
                                 {"rss_kb_start", all_[i].rss_kb_start},
                                 {"rss_kb_end", all_[i].rss_kb_end}});
@@ -260,13 +216,68 @@ class HostSupervisor {
   const std::string bin_dir_;
   std::string profiles_;
   std::vector<Supervised> all_;
-  std::vector<std::vector<std::string>> commands_;
-  std::vector<Child> children_;
+  std::vector<Child> children_;  // all_'s, in the same order
   std::unique_ptr<services::Participant> clock_participant_;
   std::unique_ptr<ClockResponder> clock_responder_;
 };
 
 }  // namespace
+
+RestartPolicySpec SpecOf(const config::RestartPolicy& p) {
+  RestartPolicySpec s;
+  s.on_failure = p.kind() == config::RestartPolicy::ON_FAILURE;
+  s.backoff_s = deploy::RestartBackoffS(p);
+  s.max_backoff_s = deploy::RestartMaxBackoffS(p);
+  s.max_restarts = deploy::RestartMaxRestarts(p);
+  return s;
+}
+
+std::vector<HostChild> PlanHost(const deploy::Deployment& d, const std::string& host,
+                                const std::string& bin_dir, const std::string& profiles_file) {
+  std::vector<HostChild> plan;
+  for (const deploy::ServerPlacement& s : d.ServersOn(host)) {
+    const config::DiscoveryServer& spec = d.spec.discovery().server(s.index);
+    HostChild h;
+    h.server = s;
+    h.command = h.restart_command = deploy::ServerCommand(s, profiles_file);
+    h.realtime_priority = static_cast<int>(spec.realtime_priority());
+    h.restart = SpecOf(spec.restart());
+    h.child.name = s.Name();
+    h.child.stop_after_all = true;  // discovery outlives every client
+    plan.push_back(h);
+  }
+  for (const config::DeployedProcess* p : d.ProcessesOn(host)) {
+    HostChild h;
+    h.process = p;
+    h.command = deploy::ProcessCommand(d, *p, bin_dir, profiles_file, false);
+    h.restart_command = deploy::ProcessCommand(d, *p, bin_dir, profiles_file, true);
+    h.restart = SpecOf(p->restart());
+    h.child.name = p->name();
+    h.child.stop_last = p->stop_last();
+    plan.push_back(h);
+  }
+  for (HostChild& h : plan) h.child.exited = true;  // none started yet
+  return plan;
+}
+
+RestartSchedule::Decision Restarts::OnFailure(const std::string& cause, Clock::time_point now) {
+  failures_.push_back(cause);
+  restart_at_.reset();
+  RestartSchedule::Decision d = schedule_.OnFailure();
+  if (d.delay_s) {
+    restart_at_ = now + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(*d.delay_s));
+  }
+  return d;
+}
+
+void Restarts::OnRestarted() {
+  restart_at_.reset();
+  schedule_.OnRestarted();
+}
+
+bool EndedCleanly(const Restarts& restarts, int wait_status) {
+  return !restarts.schedule().given_up() && WIFEXITED(wait_status) && WEXITSTATUS(wait_status) == 0;
+}
 
 int RunHost(const deploy::Deployment& deployment, const HostOptions& options) {
   if (deployment.FindHost(options.host) == nullptr) {
