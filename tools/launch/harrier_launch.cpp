@@ -41,6 +41,7 @@
 #include "deployment.hpp"
 #include "discovery_watch.hpp"
 #include "host_supervisor.hpp"
+#include "launch_children.hpp"
 #include "monitor.hpp"
 
 namespace harrier::services {
@@ -59,7 +60,7 @@ struct Flags {
   double duration_s = -1.0;
   bool keep_flying = false;
   std::string summary_json;
-  std::string trace_prefix;  // <prefix>truth.csv and <prefix>trajectory.csv
+  std::string trace_prefix;  // <prefix>truth.csv, trajectory.csv, command.csv, planner_status.csv
   std::string deployment;    // a deployment description instead of a launch file
   std::string host;          // with deployment: run this host's part only
   std::string via = "ssh";   // with deployment and no host: how to reach the hosts
@@ -144,9 +145,7 @@ std::vector<config::Fault> CheckedFaults(const std::string& config_path,
 LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
   LaunchPlan plan;
   plan.launch = launch::LoadLaunch(node.config_path);
-  auto* processes = plan.launch.mutable_process();
-  std::stable_partition(processes->begin(), processes->end(),
-                        [](const config::Process& p) { return p.start_first(); });
+  launch::OrderForStart(&plan.launch);
   const config::Launch& launch = plan.launch;
   if (launch.process_size() == 0) {
     Refuse(node.config_path, "field 'process': at least one process is required");
@@ -220,12 +219,8 @@ void RaiseMonitorPriority(const config::Launch& launch) {
 std::vector<launch::Child> StartChildren(const LaunchPlan& plan) {
   std::vector<launch::Child> children;
   for (std::size_t i = 0; i < plan.commands.size(); ++i) {
-    launch::Child c;
-    c.name = plan.launch.process(static_cast<int>(i)).name();
-    c.stop_last = plan.launch.process(static_cast<int>(i)).stop_last();
-    c.flight_critical = plan.launch.process(static_cast<int>(i)).flight_critical();
-    c.argv = plan.commands[i];
-    c.pid = launch::Spawn(plan.commands[i]);
+    launch::Child c = launch::ChildOf(plan.launch.process(static_cast<int>(i)), plan.commands[i]);
+    c.pid = launch::Spawn(c.argv);
     c.started_ns = launch::SteadyNs();
     if (c.pid < 0) throw std::runtime_error("fork failed for " + c.name);
     children.push_back(c);
@@ -610,6 +605,29 @@ config::Json SummaryJson(const NodeOptions& node, int64_t trace_epoch_ns, int ex
   return j;
 }
 
+// What the traces say about the trajectory's owner and the tracker's mode (the analysis
+// library, as the campaigns judge theirs): times on the traces' axis [s].
+config::Json TraceFacts(const std::string& prefix) {
+  const std::vector<analysis::CommandRow> commands = analysis::ReadCommands(prefix + "command.csv");
+  config::Json j;
+  j["owner_changes"] = config::Json::array();
+  for (const analysis::OwnerChange& c : analysis::OwnerChanges(commands)) {
+    j["owner_changes"].push_back({{"t_s", c.t_s}, {"from", c.from}, {"to", c.to}});
+  }
+  j["owner_switches"] = config::Json::array();
+  for (const analysis::OwnerSwitch& s :
+       analysis::OwnerSwitches(analysis::ReadTrajectories(prefix + "trajectory.csv"))) {
+    j["owner_switches"].push_back({{"t_s", s.t_s}, {"from", s.from}, {"to", s.to}, {"gap_ms", s.gap_ms}});
+  }
+  j["trajectory_mode_exits"] = config::Json::array();
+  const int trajectory = static_cast<int>(msg::CONTROL_MODE_TRAJECTORY);
+  for (const analysis::ModeExit& e : analysis::ModeExits(commands, trajectory)) {
+    j["trajectory_mode_exits"].push_back(
+        {{"t_s", e.t_s}, {"to", ToString(static_cast<msg::ControlMode>(e.to))}});
+  }
+  return j;
+}
+
 // Starts the plan's children, flies the mission and reports.
 int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   RaiseMonitorPriority(plan.launch);
@@ -637,9 +655,10 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
   HoverCheck check = HoverCheckFrom(plan.launch);
   const int64_t trace_epoch_ns = NowNs();
   if (!flags.trace_prefix.empty()) {
-    watch.monitor->StartTrace(flags.trace_prefix + "truth.csv",
-                              flags.trace_prefix + "trajectory.csv",
-                              flags.trace_prefix + "command.csv", trace_epoch_ns);
+    const std::string& p = flags.trace_prefix;
+    watch.monitor->StartTrace({p + "truth.csv", p + "trajectory.csv", p + "command.csv",
+                               p + "planner_status.csv"},
+                              trace_epoch_ns);
   }
   Supervise(plan, watch, &children, &check, &flight);
 
@@ -695,6 +714,7 @@ int Fly(const NodeOptions& node, const LaunchPlan& plan, const Flags& flags) {
     config::Json j =
         SummaryJson(node, trace_epoch_ns, exit_code, observed, check, flight.fault_log);
     j["noncritical_exits"] = flight.noncritical_exits;
+    if (!flags.trace_prefix.empty()) j["traces"] = TraceFacts(flags.trace_prefix);
     if (!plan.expected.empty()) {
       j["discovery_s"] = flight.discovery_s;
       j["clock_offsets"] = launch::ClockOffsetsJson(observed.clock_offsets);
@@ -767,9 +787,11 @@ int main(int argc, char** argv) {
         app.add_option("--summary-json", flags.summary_json,
                        "also write the summary as JSON (non-finite numbers as null)");
         app.add_option("--trace", flags.trace_prefix,
-                       "write every truth sample, owned trajectory and command to PREFIXtruth.csv, "
-                       "PREFIXtrajectory.csv and PREFIXcommand.csv (times from the launcher's "
-                       "start, trace_epoch_ns in the summary)");
+                       "write every truth sample, owned trajectory, command and planner status to "
+                       "PREFIXtruth.csv, PREFIXtrajectory.csv, PREFIXcommand.csv and "
+                       "PREFIXplanner_status.csv (times from the launcher's start, "
+                       "trace_epoch_ns in the summary, and the owner changes and mode exits "
+                       "they show under traces)");
         app.add_option("--deployment", flags.deployment,
                        "a deployment description (tools/launch/deployment.proto) instead of "
                        "--config: with --host, that host's part; without, every host's");

@@ -82,11 +82,12 @@ StackMonitor::StackMonitor(Participant& participant) {
   trajectory_cb.on_sample = [this](const msg::Trajectory& t, const ReceivedInfo& info) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (trajectory_trace_ != nullptr) {
-      std::fprintf(trajectory_trace_, "%.6f,%.6f,%s,%llu,%.6f,%.6f,%.3e,%u\n",
+      std::fprintf(trajectory_trace_, "%.6f,%.6f,%s,%llu,%.6f,%.6f,%.3e,%u,%.6f,%d\n",
                    1e-9 * static_cast<double>(info.receive_ns - trace_epoch_ns_),
                    1e-9 * static_cast<double>(t.t_start_ns() - trace_epoch_ns_),
-                   t.header().source().c_str(), static_cast<unsigned long long>(t.header().seq()),
-                   t.solve_time_s(), t.cost(), t.max_violation(), t.iterations());
+                   CsvField(t.header().source().to_string()).c_str(),
+                   static_cast<unsigned long long>(t.header().seq()), t.solve_time_s(), t.cost(),
+                   t.max_violation(), t.iterations(), t.horizon_s(), static_cast<int>(t.kind()));
     }
   };
   ReaderCallbacks<msg::PlannerStatus> status_cb;
@@ -95,6 +96,16 @@ StackMonitor::StackMonitor(Participant& participant) {
     heard_ns_[s.header().source().to_string()] = info.receive_ns;
     NoteVersion(s.planner_id().to_string(), s.customization_version());
     statuses_[s.planner_id().to_string()] = s;
+    if (status_trace_ != nullptr) {
+      std::fprintf(status_trace_, "%.6f,%s,%u,%d,%d,%d,%llu,%llu,%.6f,%.6g,%u,%u,%u\n",
+                   1e-9 * static_cast<double>(info.receive_ns - trace_epoch_ns_),
+                   CsvField(s.planner_id().to_string()).c_str(), s.ownership_strength(),
+                   s.publishing() ? 1 : 0, s.ready() ? 1 : 0, static_cast<int>(s.last_status()),
+                   static_cast<unsigned long long>(s.solves()),
+                   static_cast<unsigned long long>(s.failures()), s.last_solve_time_s(),
+                   s.last_cost(), s.customization_version(), s.refused_version(),
+                   s.unflyable_version());
+    }
   };
   truth_reader_ = std::make_unique<Reader<msg::TruthPubSubType>>(participant, topics::kTruth,
                                                                 topics::kTruthReader, truth_cb);
@@ -118,8 +129,7 @@ StackMonitor::~StackMonitor() {
   StopTrace();
 }
 
-void StackMonitor::StartTrace(const std::string& truth_csv, const std::string& trajectory_csv,
-                              const std::string& command_csv, int64_t epoch_ns) {
+void StackMonitor::StartTrace(const TracePaths& paths, int64_t epoch_ns) {
   std::lock_guard<std::mutex> lock(mutex_);
   trace_epoch_ns_ = epoch_ns;
   auto open = [](const std::string& path, const char* header) -> std::FILE* {
@@ -129,14 +139,21 @@ void StackMonitor::StartTrace(const std::string& truth_csv, const std::string& t
     std::fputs(header, f);
     return f;
   };
-  truth_trace_ = open(truth_csv,
+  truth_trace_ = open(paths.truth,
                       "t_s,x_m,z_m,theta_rad,x_dot_m_s,z_dot_m_s,theta_dot_rad_s,f_xb_n,f_zb_n,"
                       "armed,safe_command,mode,trajectory_source,guard\n");
-  trajectory_trace_ = open(trajectory_csv,
+  // kind: trajectory.idl TrajectoryKind (0 receding horizon, 1 forward flight).
+  trajectory_trace_ = open(paths.trajectory,
                            "t_rx_s,t_start_s,source,seq,solve_time_s,cost,max_violation,"
-                           "iterations\n");
-  command_trace_ = open(command_csv, "t_rx_s,mode,trajectory_source,trajectory_seq,f_xb_n,f_zb_n,x_d_m,z_d_m,"
+                           "iterations,horizon_s,kind\n");
+  command_trace_ = open(paths.command, "t_rx_s,mode,trajectory_source,trajectory_seq,f_xb_n,f_zb_n,x_d_m,z_d_m,"
                         "theta_d_rad,x_dot_d_mps,z_dot_d_mps,theta_dot_d_radps,f_xb_d_n,f_zb_d_n\n");
+  // last_status: planner_status.idl SolveStatus (1 converged); solves and failures count
+  // the hover and the forward flight solves together.
+  status_trace_ = open(paths.planner_status,
+                       "t_rx_s,planner_id,ownership_strength,publishing,ready,last_status,solves,"
+                       "failures,last_solve_time_s,last_cost,customization_version,"
+                       "refused_version,unflyable_version\n");
 }
 
 void StackMonitor::StopTrace() {
@@ -144,9 +161,11 @@ void StackMonitor::StopTrace() {
   if (truth_trace_ != nullptr) std::fclose(truth_trace_);
   if (trajectory_trace_ != nullptr) std::fclose(trajectory_trace_);
   if (command_trace_ != nullptr) std::fclose(command_trace_);
+  if (status_trace_ != nullptr) std::fclose(status_trace_);
   truth_trace_ = nullptr;
   trajectory_trace_ = nullptr;
   command_trace_ = nullptr;
+  status_trace_ = nullptr;
 }
 
 std::map<std::string, msg::PlannerStatus> StackMonitor::PlannerStatuses() const {

@@ -43,12 +43,13 @@ class StackMonitor {
   };
   Snapshot Get() const;
 
-  /// Writes every truth sample, every trajectory of the owning planner and every command
-  /// as CSV lines
-  /// (times relative to `epoch_ns`, the system clock). Empty paths: no trace.
-  /// Throws std::runtime_error when a file cannot be opened.
-  void StartTrace(const std::string& truth_csv, const std::string& trajectory_csv,
-                  const std::string& command_csv, int64_t epoch_ns);
+  /// Writes every truth sample, every trajectory of the owning planner, every command and
+  /// every planner status as CSV lines (times relative to `epoch_ns`, the system clock).
+  /// Empty paths: no trace. Throws std::runtime_error when a file cannot be opened.
+  struct TracePaths {
+    std::string truth, trajectory, command, planner_status;
+  };
+  void StartTrace(const TracePaths& paths, int64_t epoch_ns);
   void StopTrace();
 
   /// Newest status of each planner, by planner id.
@@ -96,6 +97,7 @@ class StackMonitor {
   std::FILE* truth_trace_ = nullptr;
   std::FILE* trajectory_trace_ = nullptr;
   std::FILE* command_trace_ = nullptr;
+  std::FILE* status_trace_ = nullptr;
   int64_t trace_epoch_ns_ = 0;
 };
 
