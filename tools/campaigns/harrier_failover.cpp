@@ -245,13 +245,13 @@ void AddOptions(CLI::App* app, Options* o) {
       ->delimiter(',')
       ->check(CLI::IsMember({"kill", "hang", "fail", "kill_both", "restart", "link_cut",
                              "host_cut", "host_crash", "server_kill", "servers_kill", "loss"}));
-  app->add_option("--converged-band", o->converged_band_m,
-                  "final |x error| counted as converged [m]")
-      ->check(CLI::Range(0.001, 10.0));
-  app->add_option("--grace-ms", o->grace_ms,
-                  "after a fault, commands from the failed planner's last plan within this time "
-                  "are the switch itself, later ones count as from a failed planner")
-      ->check(CLI::Range(0.0, 10000.0));
+  // A number that must lie in [min, max].
+  const auto ranged = [app](const char* name, double* value, const std::string& help, double min,
+                            double max) { app->add_option(name, *value, help)->check(CLI::Range(min, max)); };
+  ranged("--converged-band", &o->converged_band_m, "final |x error| counted as converged [m]", 0.001, 10.0);
+  ranged("--grace-ms", &o->grace_ms,
+         "after a fault, commands from the failed planner's last plan within this time are the "
+         "switch itself, later ones count as from a failed planner", 0.0, 10000.0);
   app->add_flag("--check", o->check,
                 "exit 1 unless every trial flew, switched when its kind expects it (and back "
                 "when the primary recovers), converged, passed its hover check, kept its "
@@ -274,21 +274,18 @@ void AddOptions(CLI::App* app, Options* o) {
                   "fly this deployment description across hosts (kinds link_cut, host_cut, "
                   "host_crash, server_kill, servers_kill, loss)");
   app->add_option("--via", o->via, "with --deployment: netns:PREFIX, the rig of deploy/rig.sh");
-  app->add_option("--cut-s", o->cut_s, "link_cut and host_cut: how long the link is down [s]")
-      ->check(CLI::Range(0.05, 60.0));
+  ranged("--cut-s", &o->cut_s, "link_cut and host_cut: how long the link is down [s]", 0.05, 60.0);
   app->add_option("--cut-hosts", o->cut_hosts, "host_cut: the hosts to cut (default: every host)")
       ->delimiter(',');
-  app->add_option("--max-cut-excursion-m", o->max_cut_excursion_m,
-                  "--check: in hover, the farthest a cut may move the vehicle from where it was, "
-                  "in x and in z [m]")
-      ->check(CLI::Range(0.001, 100.0));
-  app->add_option("--max-cut-pitch-deg", o->max_cut_pitch_deg,
-                  "--check: in hover, the most a cut may pitch the vehicle off upright [deg]")
-      ->check(CLI::Range(0.01, 180.0));
-  app->add_option("--max-maneuver-cut-pitch-deg", o->max_maneuver_cut_pitch_deg,
-                  "--check: in the maneuver and start phases, the most a cut may pitch the "
-                  "vehicle off upright [deg]")
-      ->check(CLI::Range(0.01, 180.0));
+  // The --check limits of a cut: how far it may move the vehicle, how much pitch it.
+  ranged("--max-cut-excursion-m", &o->max_cut_excursion_m,
+         "--check: in hover, the farthest a cut may move the vehicle from where it was, in x and "
+         "in z [m]", 0.001, 100.0);
+  ranged("--max-cut-pitch-deg", &o->max_cut_pitch_deg,
+         "--check: in hover, the most a cut may pitch the vehicle off upright [deg]", 0.01, 180.0);
+  ranged("--max-maneuver-cut-pitch-deg", &o->max_maneuver_cut_pitch_deg,
+         "--check: in the maneuver and start phases, the most a cut may pitch the vehicle off "
+         "upright [deg]", 0.01, 180.0);
 }
 
 // Where the runs are written and what flies them.

@@ -124,6 +124,14 @@ const std::vector<std::string> kDuctedFanColumns = {
     "x_m", "z_m", "theta_rad", "x_dot_m_s", "z_dot_m_s", "theta_dot_rad_s", "f_xb_n", "f_zb_n",
     "phi_residual_n_m"};
 
+// A ducted fan trajectory's outputs (x, z, theta) and its CSV rows: state, input, residual.
+void DuctedFanOutputs(const model::DuctedFanParams& params, Outcome* out) {
+  out->output_names = {"x", "z", "theta"};
+  out->csv_columns = kDuctedFanColumns;
+  const model::SplineTrajectory traj = out->trajectory;
+  out->sample = [traj, params](double t) { return DuctedFanRow(params, traj, t); };
+}
+
 Outcome SolveVanDerPol(const config::VanDerPol& c, const ntg::NtgOptions& options) {
   examples::VanDerPolConfig cfg;
   if (c.has_horizon_s()) cfg.horizon_s = c.horizon_s();
@@ -209,11 +217,7 @@ Outcome SolveHoverMpc(const config::HoverMpc& c, const ntg::NtgOptions& options)
   out.outer_iterations = sol.outer_iterations;
   out.solve_time_s = sol.solve_time_s;
   out.trajectory = sol.trajectory;
-  out.output_names = {"x", "z", "theta"};
-  out.csv_columns = kDuctedFanColumns;
-  const model::SplineTrajectory traj = out.trajectory;
-  const model::DuctedFanParams params = cfg.params;
-  out.sample = [traj, params](double t) { return DuctedFanRow(params, traj, t); };
+  DuctedFanOutputs(cfg.params, &out);
   return out;
 }
 
@@ -232,11 +236,7 @@ Outcome SolveMinTime(const config::MinTime& c, const ntg::NtgOptions& options) {
   if (c.has_fzb_max_n()) cfg.fzb_max_n = c.fzb_max_n();
   Outcome out = SolveFrom(examples::MakeMinTimeProblem(cfg), examples::MinTimeLinearGuess(cfg),
                           options, "min_time");
-  out.output_names = {"x", "z", "theta"};
-  out.csv_columns = kDuctedFanColumns;
-  const model::SplineTrajectory traj = out.trajectory;
-  const model::DuctedFanParams params = cfg.params;
-  out.sample = [traj, params](double t) { return DuctedFanRow(params, traj, t); };
+  DuctedFanOutputs(cfg.params, &out);
   return out;
 }
 

@@ -46,16 +46,24 @@ double PitchErrorDeg(double theta_rad) {
   return std::abs(e) * 180.0 / kPi;
 }
 
-}  // namespace
-
-std::vector<TruthRow> ReadTruth(const std::string& path) {
-  std::vector<TruthRow> rows;
+// Calls `row` with the fields of each line after the header that has at least min_fields.
+template <typename Row>
+void ForEachLine(const std::string& path, std::size_t min_fields, Row row) {
   std::ifstream in(path);
   std::string line;
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
     const std::vector<std::string> f = Split(line);
-    if (f.size() < 11 || f[9] != "1") continue;
+    if (f.size() >= min_fields) row(f);
+  }
+}
+
+}  // namespace
+
+std::vector<TruthRow> ReadTruth(const std::string& path) {
+  std::vector<TruthRow> rows;
+  ForEachLine(path, 11, [&rows](const std::vector<std::string>& f) {
+    if (f[9] != "1") return;
     TruthRow r;
     r.t_s = Number(f[0]);
     for (int i = 0; i < 6; ++i) r.q[static_cast<std::size_t>(i)] = Number(f[static_cast<std::size_t>(1 + i)]);
@@ -67,43 +75,26 @@ std::vector<TruthRow> ReadTruth(const std::string& path) {
       r.guard = g >= 0 && g <= 3 ? static_cast<Guard>(static_cast<int>(g)) : Guard::kUnknown;
     }
     if (std::isfinite(r.t_s)) rows.push_back(r);
-  }
+  });
   return rows;
 }
 
 std::vector<CommandRow> ReadCommands(const std::string& path) {
   std::vector<CommandRow> rows;
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    const std::vector<std::string> f = Split(line);
-    if (f.size() < 3) continue;
-    CommandRow r;
-    r.t_s = Number(f[0]);
+  ForEachLine(path, 3, [&rows](const std::vector<std::string>& f) {
+    const double t_s = Number(f[0]);
     const double mode = Number(f[1]);
-    if (!std::isfinite(r.t_s) || !std::isfinite(mode)) continue;
-    r.mode = static_cast<int>(mode);
-    r.source = f[2];
-    rows.push_back(r);
-  }
+    if (std::isfinite(t_s) && std::isfinite(mode)) rows.push_back({t_s, static_cast<int>(mode), f[2]});
+  });
   return rows;
 }
 
 std::vector<TrajectoryRow> ReadTrajectories(const std::string& path) {
   std::vector<TrajectoryRow> rows;
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    const std::vector<std::string> f = Split(line);
-    if (f.size() < 3) continue;
-    TrajectoryRow r;
-    r.t_s = Number(f[0]);
-    r.t_start_s = Number(f[1]);
-    r.source = f[2];
+  ForEachLine(path, 3, [&rows](const std::vector<std::string>& f) {
+    const TrajectoryRow r{Number(f[0]), Number(f[1]), f[2]};
     if (std::isfinite(r.t_s) && !r.source.empty()) rows.push_back(r);
-  }
+  });
   return rows;
 }
 

@@ -26,15 +26,20 @@ TruthRow Row(double t, double x, double z, double theta, Guard guard = Guard::kC
   return r;
 }
 
-TEST(AnalyseSwitchTest, AKilledPrimaryHandsOverAtTheDeadline) {
-  // Given the primary owning until 52 ms after it was killed at 5 s, the standby after
+// The primary killed at 5 s, its plan flown until switch_ms, the standby's after.
+SwitchResult KilledPrimaryFlownUntil(int switch_ms) {
   std::vector<CommandRow> c;
-  Add(&c, 1000, 5052, "planner_a");
-  Add(&c, 5052, 8000, "planner_b");
+  Add(&c, 1000, switch_ms, "planner_a");
+  Add(&c, switch_ms, 8000, "planner_b");
   SwitchSpec spec;
   spec.fault_s = 5.0;
   spec.primary_returns = false;
-  const SwitchResult r = AnalyseSwitch(c, spec);
+  return AnalyseSwitch(c, spec);
+}
+
+TEST(AnalyseSwitchTest, AKilledPrimaryHandsOverAtTheDeadline) {
+  // Given the primary owning until 52 ms after it was killed at 5 s, the standby after
+  const SwitchResult r = KilledPrimaryFlownUntil(5052);
   // Then the switch took 52 ms, and the dead primary's samples inside the grace are the
   // switch itself, none from a failed planner
   EXPECT_NEAR(r.latency_ms, 52.0, 1e-6);
@@ -45,13 +50,7 @@ TEST(AnalyseSwitchTest, AKilledPrimaryHandsOverAtTheDeadline) {
 }
 
 TEST(AnalyseSwitchTest, APlanOfAFailedPlannerFlownPastTheGraceIsCounted) {
-  std::vector<CommandRow> c;
-  Add(&c, 1000, 5300, "planner_a");  // flown 300 ms past the fault
-  Add(&c, 5300, 8000, "planner_b");
-  SwitchSpec spec;
-  spec.fault_s = 5.0;
-  spec.primary_returns = false;
-  const SwitchResult r = AnalyseSwitch(c, spec);
+  const SwitchResult r = KilledPrimaryFlownUntil(5300);  // flown 300 ms past the fault
   EXPECT_NEAR(r.latency_ms, 300.0, 1e-6);
   EXPECT_EQ(r.from_failed_planner, 40);  // 5.105 ... 5.295
 }
@@ -91,6 +90,9 @@ TEST(AnalyseSwitchTest, AHungPrimaryTakesThePlanBackOnceAfterRecovery) {
   EXPECT_TRUE(r.primary_back);
   EXPECT_EQ(r.owner_changes, 2);
   EXPECT_EQ(r.owner_changes_after_recovery, 1);
+  // the same changes as OwnerChanges finds
+  EXPECT_EQ(r.owner_changes, static_cast<int>(OwnerChanges(c).size()));
+  EXPECT_EQ(r.owner_changes_after_recovery, static_cast<int>(OwnerChanges(c, spec.recover_s).size()));
   EXPECT_EQ(r.from_failed_planner, 0);
   // And a standby sample after the primary is back counts as a spurious one
   Add(&c, 8000, 8010, "planner_b");
@@ -133,19 +135,6 @@ TEST(OwnerChangesTest, CountsEachNewOwnerAcrossHoverCommands) {
   EXPECT_EQ(OwnerChanges(c, 4.0).size(), 1u);
   EXPECT_TRUE(OwnerChanges(c, 4.001).empty());
   EXPECT_TRUE(OwnerChanges({}).empty());
-}
-
-TEST(OwnerChangesTest, AnalyseSwitchCountsTheSameChanges) {
-  std::vector<CommandRow> c;
-  Add(&c, 1000, 5050, "planner_a");
-  Add(&c, 5050, 6100, "planner_b");
-  Add(&c, 6100, 8000, "planner_a");
-  SwitchSpec spec;
-  spec.fault_s = 5.0;
-  spec.recover_s = 6.0;
-  const SwitchResult r = AnalyseSwitch(c, spec);
-  EXPECT_EQ(r.owner_changes, static_cast<int>(OwnerChanges(c).size()));
-  EXPECT_EQ(r.owner_changes_after_recovery, static_cast<int>(OwnerChanges(c, 6.0).size()));
 }
 
 TEST(OwnerSwitchesTest, TheGapRunsFromTheOldOwnersLastSampleToTheNewOwnersFirst) {
