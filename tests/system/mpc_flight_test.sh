@@ -23,9 +23,11 @@
 #               within 1 cm of the target within 10 s and holds it within 3 mm on average
 #   scenarios   short versions of two scenarios of tools/scenarios/harrier_scenarios.py:
 #               forward flight (the first 25 s of the Fig. 5 stick profile: the fan reaches
-#               forward flight, the tracker never leaves the planners' trajectory, plots
-#               written) and the bad changes (each refused by both planners with its
-#               reason, the good ones applied, no owner change); flown once more after a
+#               forward flight, the tracker never leaves the planners' trajectory, both
+#               planners solve it, at most the start-up owner change, plots written) and the
+#               bad changes (each refused by both planners with its reason, the good ones
+#               applied, no owner change, the trajectory never left); the owner changes and
+#               mode exits are the launcher's summary's (traces); flown once more after a
 #               machine stall, as the experiment
 #   console     harrier_console typed at (its standard input) while the receding horizon
 #               stack flies: a good change applied by both planners, a bad one refused with
@@ -183,6 +185,19 @@ print(f"forward flight: max speed {f['max_speed_mps']:.2f} m/s, {solves['converg
 assert f["max_speed_mps"] > 3.0, "the fan never reached forward flight"
 assert f["tracker_left_trajectory"] == 0, "the tracker left the planners' trajectory"
 assert solves["n"] >= 8 and solves["converged"] >= 0.6 * solves["n"], solves
+# Both planners plan forward flight (the hot standby too), and the plans flown have horizons.
+assert all(solves["per_planner"][p] >= 4 for p in ("planner_a", "planner_b")), solves
+lo, hi = solves["horizon_s_range"]
+assert solves["plans_received"] >= 4 and 0.0 < lo <= hi <= 10.0, solves
+# No failover in this flight: at most the start-up hand-over to the primary.
+assert f["owner_changes"] <= 1, f["owner_changes"]
+# The owner changes, switch gaps and mode exits come from the launcher's trace analysis.
+for name in ("forward_flight", "bad_changes"):
+    traces = json.load(open(os.path.join(out, name, "launch_summary.json")))["traces"]
+    assert all(isinstance(traces[k], list) for k in
+               ("owner_changes", "owner_switches", "trajectory_mode_exits")), (name, traces)
+    assert all(g["gap_ms"] >= 0.0 for g in traces["owner_switches"]), (name, traces)
+    assert s[name]["owner_changes"] == len(traces["owner_changes"]), (name, traces)
 assert f["rms_x_dot_mps"] < 0.2 and f["rms_theta_deg"] < 5.0, f
 for png in ("fig5a.png", "fig5b.png", "fig6.png"):
     path = os.path.join(out, "forward_flight", png)
@@ -203,6 +218,7 @@ for n, v in sorted(versions.items()):
         f"{p} {'REFUSED (' + a['reason'] + ')' if a['refused'] else 'applied'} after {a['after_ms']:.1f} ms"
         for p, a in sorted(v["answers"].items())))
 assert b["owner_changes_after_first_change"] == 0, b["owner_changes_after_first_change"]
+assert b["tracker_left_trajectory"] == 0, "a refused change made the tracker leave the trajectory"
 # One version for the vehicle: no process ever had a refused version in force, and all end
 # on the planners' last.
 in_force = b["customization_in_force"]

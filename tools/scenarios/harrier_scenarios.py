@@ -12,16 +12,17 @@ summary.json / summary.csv over all of them.
   cost_change        the x weight / 10, then the horizon halved, during the 6 m maneuver
   bad_changes        each kind of bad change, refused
 
-Only the Python standard library and gnuplot: the traces are harrier_launch's CSV files
-(truth.csv, command.csv with the reference tracked, trajectory.csv), the planners' log
-lines and the console's version summary (versions.json).
+Only the Python standard library and gnuplot. Everything comes from structured outputs,
+never from log text: harrier_launch's traces (truth.csv, command.csv with the reference
+tracked, trajectory.csv, planner_status.csv), its summary (launch_summary.json: the owner
+changes, owner switches and trajectory mode exits the traces show, from the launcher's trace
+analysis) and the console's version summary (versions.json).
 """
 import argparse
 import csv
 import json
 import math
 import os
-import re
 import shutil
 import statistics
 import subprocess
@@ -117,7 +118,8 @@ class Flight:
         self.t0 = self.rows[0]["t_s"] if self.rows else 0.0
         versions = os.path.join(out, "versions.json")
         self.versions = json.load(open(versions))["versions"] if os.path.exists(versions) else []
-        self.log = open(os.path.join(out, "launch.log"), errors="replace").read()
+        # What the launcher's trace analysis found (harrier_launch --trace: the summary's traces).
+        self.traces = self.summary["traces"]
 
     def t(self, row):
         return row["t_s"] - self.t0
@@ -126,33 +128,47 @@ class Flight:
         return 1e-9 * (wall_ns - self.epoch_ns) - self.t0
 
     def owner_changes(self, since_s=-math.inf):
-        """Changes of the trajectory's owner in the commands sent from since_s on."""
-        changes, last = 0, ""
-        for c in read_csv(os.path.join(self.out, "command.csv")):
-            source = c["trajectory_source"]
-            if not source:
-                continue
-            if last and source != last and float(c["t_rx_s"]) - self.t0 >= since_s:
-                changes += 1
-            last = source
-        return changes
+        """The trajectory owner's changes in the commands flown, from since_s on (flight time)."""
+        return [c for c in self.traces["owner_changes"] if c["t_s"] - self.t0 >= since_s]
 
     def owner_switch_gaps_ms(self):
-        """Per owner change the tracker logged: the time since the old owner's last sample."""
-        return [float(m.group(1)) for m in re.finditer(
-            r"\[tracker\] \[warning\] trajectory owner \S+ -> \S+: ([0-9.]+) ms since", self.log)]
+        """Per owner change in the trajectories received: the time since the old owner's last sample."""
+        return [s["gap_ms"] for s in self.traces["owner_switches"]]
 
     def left_trajectory(self):
         """How often the tracker left the planners' trajectory (for hover or the watchdog)."""
-        return len(re.findall(r"\[tracker\] \[info\] mode trajectory -> ", self.log))
+        return len(self.traces["trajectory_mode_exits"])
 
     def forward_solves(self):
-        solves = []
-        for m in re.finditer(r"\[(planner_[ab])\] \[info\] forward flight plan to .*?: (\w+) T ([-0-9.]+) s, "
-                             r"([0-9.]+) ms, (\d+) SQP", self.log):
-            solves.append({"planner": m.group(1), "status": m.group(2), "horizon_s": float(m.group(3)),
-                           "ms": float(m.group(4))})
-        return solves
+        """The planners' solves from the first forward flight plan received on, and the
+        horizons of the forward flight plans received.
+
+        Solves: each planner status sample (10 Hz) whose solve count went up, with its last
+        solve's status and time. A planner replans forward flight every replan period, so
+        each forward solve is one sample; solves the status merged into a later sample are
+        counted in `unseen` (their outcome and kind are not on any topic: at the start, the
+        last hover solves). Horizons: the owner's plans only (the launcher reads the
+        trajectories with exclusive ownership)."""
+        plans, seen = [], set()
+        for r in read_csv(os.path.join(self.out, "trajectory.csv")):
+            if r.get("kind") == "1" and (r["source"], r["t_start_s"]) not in seen:  # keep-alives repeat a plan
+                seen.add((r["source"], r["t_start_s"]))
+                plans.append(r)
+        if not plans:
+            return [], [], 0
+        since = float(plans[0]["t_rx_s"])
+        solves, last, unseen = [], {}, 0
+        for st in read_csv(os.path.join(self.out, "planner_status.csv")):
+            planner, n = st["planner_id"], int(st["solves"])
+            prev = last.get(planner)
+            if prev is not None and n < prev:
+                prev = 0  # restarted: its count starts again
+            if prev is not None and n > prev and float(st["t_rx_s"]) >= since:
+                solves.append({"planner": planner, "converged": st["last_status"] == "1",
+                               "ms": 1e3 * float(st["last_solve_time_s"])})
+                unseen += n - prev - 1
+            last[planner] = n
+        return solves, [float(r["horizon_s"]) for r in plans], unseen
 
     def version_latencies(self):
         """Per version: each planner's answer and the time it was sent (trace time)."""
@@ -184,8 +200,8 @@ def analyse_common(f, result):
     result["flight_s"] = f.t(f.rows[-1]) if f.rows else 0.0
     versions = f.version_latencies()
     first_change = min((v["sent_s"] for v in versions if finite(v["sent_s"])), default=math.inf)
-    result["owner_changes"] = f.owner_changes()
-    result["owner_changes_after_first_change"] = f.owner_changes(first_change) if versions else None
+    result["owner_changes"] = len(f.owner_changes())
+    result["owner_changes_after_first_change"] = len(f.owner_changes(first_change)) if versions else None
     result["tracker_left_trajectory"] = f.left_trajectory()
     result["owner_switch_gaps_ms"] = f.owner_switch_gaps_ms()
     result["versions"] = versions
@@ -207,14 +223,16 @@ def analyse_forward(f, result, fxb_max_after=None):
     result["rms_x_dot_mps"] = rms([r["x_dot_m_s"] - r["x_dot_d_mps"] for r in tracking])
     result["rms_z_m"] = rms([r["z_m"] - r["z_d_m"] for r in tracking])
     result["max_speed_mps"] = max((abs(r["x_dot_m_s"]) for r in f.rows), default=0.0)
-    solves = f.forward_solves()
+    solves, horizons, unseen = f.forward_solves()
     ms = [s["ms"] for s in solves]
-    ok = [s for s in solves if s["status"] == "converged"]
-    result["forward_solves"] = {"n": len(solves), "converged": len(ok),
+    result["forward_solves"] = {"n": len(solves), "converged": sum(s["converged"] for s in solves),
+                                "unseen": unseen,
                                 "p50_ms": percentile(ms, 50), "p99_ms": percentile(ms, 99),
                                 "max_ms": max(ms) if ms else float("nan"),
-                                "horizon_s_range": [min((s["horizon_s"] for s in ok), default=float("nan")),
-                                                    max((s["horizon_s"] for s in ok), default=float("nan"))]}
+                                "per_planner": {p: sum(s["planner"] == p for s in solves) for p in PLANNERS},
+                                "plans_received": len(horizons),
+                                "horizon_s_range": [min(horizons, default=float("nan")),
+                                                    max(horizons, default=float("nan"))]}
     if fxb_max_after is not None:
         since_s, limit = fxb_max_after
         after = [r["f_xb_d_n"] for r in f.rows if f.t(r) >= since_s and math.isfinite(r["f_xb_d_n"])]
@@ -456,6 +474,8 @@ def main():
         p.error(f"unknown scenario(s) {', '.join(unknown)}; known: {', '.join(SCENARIOS)}")
     if not os.path.exists(os.path.join(args.bin, "harrier_launch")):
         p.error(f"no harrier_launch in {args.bin} (build first, or pass --bin)")
+    # The flights and gnuplot run in each scenario's folder: every path absolute.
+    args.out, args.bin, args.deploy = (os.path.abspath(d) for d in (args.out, args.bin, args.deploy))
     os.makedirs(args.out, exist_ok=True)
     results = [run(n, args) for n in names]
     with open(os.path.join(args.out, "summary.json"), "w") as out:
