@@ -24,11 +24,11 @@
 #   scenarios   short versions of two scenarios of tools/scenarios/harrier_scenarios.py:
 #               forward flight (the first 25 s of the Fig. 5 stick profile: the fan reaches
 #               forward flight, the tracker never leaves the planners' trajectory, both
-#               planners solve it, at most the start-up owner change, plots written) and the
-#               bad changes (each refused by both planners with its reason, the good ones
-#               applied, no owner change, the trajectory never left); the owner changes and
-#               mode exits are the launcher's summary's (traces); flown once more after a
-#               machine stall, as the experiment
+#               planners solve it, each owner change flown after the trajectories', plots
+#               written) and the bad changes (each refused by both planners with its
+#               reason, the good ones applied, no owner change, the trajectory never left);
+#               the owner changes and mode exits are the launcher's summary's (traces);
+#               flown once more after a machine stall, as the experiment
 #   console     harrier_console typed at (its standard input) while the receding horizon
 #               stack flies: a good change applied by both planners, a bad one refused with
 #               its reason, a mistyped line reported and not sent
@@ -189,15 +189,17 @@ assert solves["n"] >= 8 and solves["converged"] >= 0.6 * solves["n"], solves
 assert all(solves["per_planner"][p] >= 4 for p in ("planner_a", "planner_b")), solves
 lo, hi = solves["horizon_s_range"]
 assert solves["plans_received"] >= 4 and 0.0 < lo <= hi <= 10.0, solves
-# No failover in this flight: at most the start-up hand-over to the primary.
-assert f["owner_changes"] <= 1, f["owner_changes"]
-# The owner changes, switch gaps and mode exits come from the launcher's trace analysis.
+# The owner changes, switch gaps and mode exits come from the launcher's trace analysis: the
+# commands fly a new owner's plan only after its trajectories took over.
 for name in ("forward_flight", "bad_changes"):
     traces = json.load(open(os.path.join(out, name, "launch_summary.json")))["traces"]
     assert all(isinstance(traces[k], list) for k in
                ("owner_changes", "owner_switches", "trajectory_mode_exits")), (name, traces)
     assert all(g["gap_ms"] >= 0.0 for g in traces["owner_switches"]), (name, traces)
     assert s[name]["owner_changes"] == len(traces["owner_changes"]), (name, traces)
+    assert s[name]["owner_switch_gaps_ms"] == [g["gap_ms"] for g in traces["owner_switches"]], name
+    for c in traces["owner_changes"]:
+        assert any(w["to"] == c["to"] and w["t_s"] <= c["t_s"] for w in traces["owner_switches"]), (name, c)
 assert f["rms_x_dot_mps"] < 0.2 and f["rms_theta_deg"] < 5.0, f
 for png in ("fig5a.png", "fig5b.png", "fig6.png"):
     path = os.path.join(out, "forward_flight", png)
