@@ -46,16 +46,24 @@ double PitchErrorDeg(double theta_rad) {
   return std::abs(e) * 180.0 / kPi;
 }
 
-}  // namespace
-
-std::vector<TruthRow> ReadTruth(const std::string& path) {
-  std::vector<TruthRow> rows;
+// Calls `row` with the fields of each line after the header that has at least min_fields.
+template <typename Row>
+void ForEachLine(const std::string& path, std::size_t min_fields, Row row) {
   std::ifstream in(path);
   std::string line;
   std::getline(in, line);  // header
   while (std::getline(in, line)) {
     const std::vector<std::string> f = Split(line);
-    if (f.size() < 11 || f[9] != "1") continue;
+    if (f.size() >= min_fields) row(f);
+  }
+}
+
+}  // namespace
+
+std::vector<TruthRow> ReadTruth(const std::string& path) {
+  std::vector<TruthRow> rows;
+  ForEachLine(path, 11, [&rows](const std::vector<std::string>& f) {
+    if (f[9] != "1") return;
     TruthRow r;
     r.t_s = Number(f[0]);
     for (int i = 0; i < 6; ++i) r.q[static_cast<std::size_t>(i)] = Number(f[static_cast<std::size_t>(1 + i)]);
@@ -67,27 +75,62 @@ std::vector<TruthRow> ReadTruth(const std::string& path) {
       r.guard = g >= 0 && g <= 3 ? static_cast<Guard>(static_cast<int>(g)) : Guard::kUnknown;
     }
     if (std::isfinite(r.t_s)) rows.push_back(r);
-  }
+  });
   return rows;
 }
 
 std::vector<CommandRow> ReadCommands(const std::string& path) {
   std::vector<CommandRow> rows;
-  std::ifstream in(path);
-  std::string line;
-  std::getline(in, line);
-  while (std::getline(in, line)) {
-    const std::vector<std::string> f = Split(line);
-    if (f.size() < 3) continue;
-    CommandRow r;
-    r.t_s = Number(f[0]);
+  ForEachLine(path, 3, [&rows](const std::vector<std::string>& f) {
+    const double t_s = Number(f[0]);
     const double mode = Number(f[1]);
-    if (!std::isfinite(r.t_s) || !std::isfinite(mode)) continue;
-    r.mode = static_cast<int>(mode);
-    r.source = f[2];
-    rows.push_back(r);
-  }
+    if (std::isfinite(t_s) && std::isfinite(mode)) rows.push_back({t_s, static_cast<int>(mode), f[2]});
+  });
   return rows;
+}
+
+std::vector<TrajectoryRow> ReadTrajectories(const std::string& path) {
+  std::vector<TrajectoryRow> rows;
+  ForEachLine(path, 3, [&rows](const std::vector<std::string>& f) {
+    const TrajectoryRow r{Number(f[0]), Number(f[1]), f[2]};
+    if (std::isfinite(r.t_s) && !r.source.empty()) rows.push_back(r);
+  });
+  return rows;
+}
+
+std::vector<OwnerChange> OwnerChanges(const std::vector<CommandRow>& commands, double since_s) {
+  std::vector<OwnerChange> changes;
+  std::string last;
+  for (const CommandRow& c : commands) {
+    if (c.source.empty()) continue;
+    if (!last.empty() && c.source != last && c.t_s >= since_s) {
+      changes.push_back({c.t_s, last, c.source});
+    }
+    last = c.source;
+  }
+  return changes;
+}
+
+std::vector<OwnerSwitch> OwnerSwitches(const std::vector<TrajectoryRow>& trajectories) {
+  std::vector<OwnerSwitch> switches;
+  const TrajectoryRow* last = nullptr;
+  for (const TrajectoryRow& r : trajectories) {
+    if (last != nullptr && r.source != last->source) {
+      switches.push_back({r.t_s, last->source, r.source, 1e3 * (r.t_s - last->t_s)});
+    }
+    last = &r;
+  }
+  return switches;
+}
+
+std::vector<ModeExit> ModeExits(const std::vector<CommandRow>& commands, int mode) {
+  std::vector<ModeExit> exits;
+  bool in_mode = false;
+  for (const CommandRow& c : commands) {
+    if (in_mode && c.mode != mode) exits.push_back({c.t_s, c.mode});
+    in_mode = c.mode == mode;
+  }
+  return exits;
 }
 
 double LiveTime(const std::vector<TruthRow>& truth) {
@@ -175,16 +218,12 @@ double FinalMeanAbsError(const std::vector<TruthRow>& truth, double target_x_m, 
 
 SwitchResult AnalyseSwitch(const std::vector<CommandRow>& commands, const SwitchSpec& spec) {
   SwitchResult out;
+  out.owner_changes = static_cast<int>(OwnerChanges(commands).size());
+  out.owner_changes_after_recovery = static_cast<int>(OwnerChanges(commands, spec.recover_s).size());
   const bool both = std::isfinite(spec.both_fail_s);
-  std::string last_source;
   bool primary_seen = false;  // the standby owns legitimately until the primary's first plan
   bool primary_back = false;  // the primary took the plan back after recovering
   for (const CommandRow& c : commands) {
-    if (!c.source.empty() && !last_source.empty() && c.source != last_source) {
-      ++out.owner_changes;
-      if (c.t_s >= spec.recover_s) ++out.owner_changes_after_recovery;
-    }
-    if (!c.source.empty()) last_source = c.source;
     if (c.source == spec.primary) primary_seen = true;
     const bool after_fault = c.t_s >= spec.fault_s;
     if (after_fault && !primary_seen && spec.expects_switch && std::isnan(out.latency_ms)) {
