@@ -99,9 +99,10 @@ LAYERS = [
      ["tools/launch/launch_children.*", "tools/launch/host_supervisor.*", "tools/launch/bring_up.*"],
      ["launch_model", "services", "config", "json", "runtime", "tools_common"],
      ["protobuf", "spdlog", "dds", "idl"]),
-    # The traces' analysis behind every campaign figure: plain C++, no DDS, no protobuf.
+    # The traces' analysis behind every campaign figure: plain C++ (the model's angles), no
+    # DDS, no protobuf.
     ("analysis", "harrier::trace_analysis", ["tools/analysis/include/*", "tools/analysis/src/*"],
-     [], []),
+     ["model"], []),
     # Processes: each app/ folder and each tools/<name>/ is its own process; none may
     # include another's files. The DDS-free tools are built with HARRIER_BUILD_DDS=OFF or
     # link harrier::runtime only, so they must not reach for DDS.

@@ -27,6 +27,7 @@
 
 #include "harrier/analysis/traces.hpp"
 #include "harrier/config/config.hpp"
+#include "harrier/model/angle.hpp"
 #include "harrier/msg/missionPubSubTypes.h"
 #include "harrier/services/conversions.hpp"
 #include "harrier/services/dds.hpp"
@@ -47,7 +48,7 @@
 namespace harrier::services {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 
 struct FaultRecord {
   double at_s = 0.0;

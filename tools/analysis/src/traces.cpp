@@ -5,10 +5,11 @@
 #include <limits>
 #include <sstream>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::analysis {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
 std::vector<std::string> Split(const std::string& line) {
@@ -42,8 +43,7 @@ double Least(double extreme, double sample) {
 
 // |theta - 90 deg| wrapped into [0, 180] [deg].
 double PitchErrorDeg(double theta_rad) {
-  const double e = std::remainder(theta_rad - kPi / 2, 2 * kPi);
-  return std::abs(e) * 180.0 / kPi;
+  return std::abs(model::WrapAngle(theta_rad - model::kPi / 2)) * 180.0 / model::kPi;
 }
 
 // Calls `row` with the fields of each line after the header that has at least min_fields.

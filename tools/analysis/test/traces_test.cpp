@@ -6,10 +6,12 @@
 #include <fstream>
 #include <string>
 
+#include "harrier/model/angle.hpp"
+
 namespace harrier::analysis {
 namespace {
 
-constexpr double kPi = 3.14159265358979323846;
+using model::kPi;
 
 // Commands at 200 Hz from t0_ms to before t1_ms, from `source`'s plan (mode trajectory).
 void Add(std::vector<CommandRow>* rows, int t0_ms, int t1_ms, const std::string& source,
