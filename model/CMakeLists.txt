@@ -11,6 +11,7 @@ target_compile_options(harrier_spline PRIVATE ${HARRIER_WARNINGS})
 
 # harrier::model: vehicle models, flat maps, trajectory evaluation, CARE/LQR (Eigen only).
 add_library(harrier_model
+  src/arena.cpp
   src/customization.cpp
   src/ducted_fan.cpp
   src/ducted_fan_trajectory.cpp
@@ -26,6 +27,7 @@ target_compile_options(harrier_model PRIVATE ${HARRIER_WARNINGS})
 if(BUILD_TESTING)
   harrier_test(harrier_model_test
     SOURCES
+      test/arena_test.cpp
       test/bspline_test.cpp
       test/customization_test.cpp
       test/ducted_fan_test.cpp

@@ -7,19 +7,17 @@
 
 namespace harrier::planner {
 
-std::string MissionFromMsg(const msg::Mission& m, const ForwardFlightConfig& forward, MissionInput* out) {
-  if (!std::isfinite(m.target_x_m()) || !std::isfinite(m.target_z_m())) return "non-finite target";
+std::string MissionFromMsg(const msg::Mission& m, const PlannerCoreConfig& core, MissionInput* out) {
   MissionInput mission;
   mission.has_mission = true;
   mission.target = HoverTarget{m.target_x_m(), m.target_z_m()};
   mission.forward_flight = m.mode() == msg::MISSION_MODE_FORWARD_FLIGHT;
   if (mission.forward_flight) {
     mission.command = ForwardFlightCommand{m.forward_velocity_mps(), m.forward_z_m()};
-    const std::string bad = forward.ValidateCommand(mission.command);
-    if (!bad.empty()) return "forward flight command." + bad;
   }
-  *out = mission;
-  return {};
+  const std::string bad = CheckMission(core, mission);
+  if (bad.empty()) *out = mission;
+  return bad;
 }
 
 msg::SolveStatus ToMsgStatus(ntg::NtgStatus status) {

@@ -13,9 +13,9 @@
 
 namespace harrier::planner {
 
-/// The mission's request; the reason when it cannot be flown (a non-finite target, a forward
-/// flight command the start-up forward problem refuses), else "".
-std::string MissionFromMsg(const msg::Mission& m, const ForwardFlightConfig& forward, MissionInput* out);
+/// The mission's request; the reason when it cannot be flown (CheckMission: a target outside
+/// the arena, a forward flight command the start-up forward problem refuses), else "".
+std::string MissionFromMsg(const msg::Mission& m, const PlannerCoreConfig& core, MissionInput* out);
 msg::SolveStatus ToMsgStatus(ntg::NtgStatus status);
 
 void LogSettings(const NodeSettings& settings);

@@ -69,7 +69,7 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
   cb.on_sample = [this](const msg::Mission& m, const services::ReceivedInfo&) {
     if (m.vehicle_id() != settings_.vehicle_id) return;
     MissionInput mission;
-    const std::string bad = MissionFromMsg(m, settings_.core.forward.mpc, &mission);
+    const std::string bad = MissionFromMsg(m, settings_.core, &mission);
     if (!bad.empty()) {
       spdlog::warn("refused mission {}: {}", m.mission_id(), bad);
       return;

@@ -85,6 +85,7 @@ NodeSettings FromConfig(const config::Planner& c) {
   if (c.has_estimate_period_s()) s.estimate_period_s = c.estimate_period_s();
   if (c.has_rti_max_violation()) mpc.rti_max_violation = c.rti_max_violation();
   if (c.has_keepalive_period_s()) s.keepalive_period_s = c.keepalive_period_s();
+  s.core.arena = config::FromConfig(c.arena());
   return s;
 }
 

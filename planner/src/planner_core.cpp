@@ -83,8 +83,26 @@ ModeSelector::Choice ModeSelector::Select(
   return c;
 }
 
+std::string CheckMission(const PlannerCoreConfig& config, const MissionInput& mission) {
+  if (!mission.has_mission) return {};
+  std::string bad = config.arena.CheckTarget(mission.target.x_m, mission.target.z_m);
+  if (!bad.empty() || !mission.forward_flight) return bad;
+  bad = config.forward.mpc.ValidateCommand(mission.command);
+  if (!bad.empty()) return "forward flight command." + bad;
+  bad = config.arena.CheckAltitude(mission.command.z_m);
+  return bad.empty() ? bad : "forward flight command: " + bad;
+}
+
+namespace {
+const PlannerCoreConfig& Validated(const PlannerCoreConfig& c) {
+  const std::string bad = c.arena.Validate();
+  if (!bad.empty()) throw std::invalid_argument("PlannerCore(): config.arena." + bad);
+  return c;
+}
+}  // namespace
+
 PlannerCore::PlannerCore(const PlannerCoreConfig& config, int64_t epoch_ns, Clock clock)
-    : config_(config),
+    : config_(Validated(config)),
       clock_(std::move(clock)),
       hover_(config_.hover, epoch_ns, clock_),
       forward_(std::make_unique<ForwardFlightPlanner>(config_.forward, epoch_ns)) {}

@@ -102,6 +102,26 @@ class PlannerCoreTest : public ::testing::Test {
   PlannerCore core_;
 };
 
+// A fat-fingered mission is refused before any planner flies it.
+TEST(CheckMissionTest, RefusesTargetsAndAltitudesOutsideTheArenaAndBadCommands) {
+  const PlannerCoreConfig config;
+  EXPECT_EQ(CheckMission(config, MissionInput{}), "");  // none yet
+  EXPECT_EQ(CheckMission(config, Hover(-6.0, -0.3)), "");
+  EXPECT_NE(CheckMission(config, Hover(1e9, 0.0)).find("target (1e+09, 0) m: outside the arena"),
+            std::string::npos);
+  EXPECT_NE(CheckMission(config, Hover(0.0, std::nan(""))), "");
+  EXPECT_EQ(CheckMission(config, Forward(3.0)), "");
+  MissionInput high = Forward(3.0);
+  high.command.z_m = 1e9;
+  EXPECT_NE(CheckMission(config, high).find("forward flight command: altitude z = 1e+09 m"),
+            std::string::npos) << CheckMission(config, high);
+  EXPECT_NE(CheckMission(config, Forward(60.0)).find("forward flight command.velocity_mps"),
+            std::string::npos);
+  PlannerCoreConfig empty;
+  empty.arena.x_max_m = empty.arena.x_min_m;
+  EXPECT_THROW(PlannerCore(empty, 0, [] { return int64_t{0}; }), std::invalid_argument);
+}
+
 TEST_F(PlannerCoreTest, BeforeAnyMissionItHoldsWhereTheVehicleWasFirstSeen) {
   MissionInput none;
   CoreStep step = StepAt(0, none, 0.4, -0.2);

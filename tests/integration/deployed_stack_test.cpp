@@ -198,5 +198,22 @@ TEST(DeployedStackTest, BothPlannersFlyOneProblemButForTheirStrength) {
   EXPECT_TRUE(diff.Compare(primary, standby)) << "planner_b differs from planner_a:\n" << report;
 }
 
+// A mission the planners refuse for its target the tracker refuses too (its hover fallback
+// would chase it otherwise): both hold one arena.
+TEST(DeployedStackTest, PlannersAndTrackerHoldOneArena) {
+  const model::Arena planner = planner::FromConfig(Deployed<config::Planner>("planner_a")).core.arena;
+  const model::Arena tracker =
+      tracker::TrackerNodeConfigFrom(Deployed<config::Tracker>("tracker")).arena;
+  EXPECT_EQ(planner.x_min_m, tracker.x_min_m);
+  EXPECT_EQ(planner.x_max_m, tracker.x_max_m);
+  EXPECT_EQ(planner.z_min_m, tracker.z_min_m);
+  EXPECT_EQ(planner.z_max_m, tracker.z_max_m);
+  // and the stand's travel (io_bridge's) contains it
+  const config::IoBridge io = Deployed<config::IoBridge>("io_bridge");
+  const io_bridge::SimConfig sim;
+  EXPECT_GE(planner.z_min_m, io.sim().has_z_min_m() ? io.sim().z_min_m() : sim.z_min_m);
+  EXPECT_LE(planner.z_max_m, io.sim().has_z_max_m() ? io.sim().z_max_m() : sim.z_max_m);
+}
+
 }  // namespace
 }  // namespace harrier

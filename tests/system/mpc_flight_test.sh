@@ -231,6 +231,19 @@ for process in ("estimator", "tracker", "planner_a", "planner_b"):
     assert in_force[process]["last"] == 13, (process, in_force[process])
 print("ok: in force at the estimator, the tracker and both planners: " +
       ", ".join(f"{p} {sorted(v['seen'])}" for p, v in sorted(in_force.items())))
+# Fat-fingered missions: the target 1e9 m off is refused by both planners and the tracker
+# (whose hover fallback would chase it), forward flight at z = 1e9 m by both planners; the
+# fan holds the origin and flies the planners' plans.
+import re
+assert b["final_x_error_m"] < 0.05 and b["final_z_error_mm"] < 50.0, (b["final_x_error_m"], b["final_z_error_mm"])
+log = open(os.path.join(out, "bad_changes", "launch.log"), errors="replace").read()
+for process in ("planner_a", "planner_b", "tracker"):
+    assert re.search(r"\[%s\] \[warning\] refused mission \d+: target \(1e\+09, 0\) m: outside the arena"
+                     % process, log), f"{process} did not refuse the target 1e9 m off"
+for process in ("planner_a", "planner_b"):
+    assert re.search(r"\[%s\] \[warning\] refused mission \d+: forward flight command: altitude z = 1e\+09 m"
+                     % process, log), f"{process} did not refuse forward flight at z = 1e9 m"
+print("ok: the fat-fingered target and altitude refused by both planners (and the target by the tracker)")
 EOF
   }
   fly_with_stall_probe flight scenarios_jitter 45

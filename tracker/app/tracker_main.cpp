@@ -53,8 +53,8 @@ int Run(const services::NodeOptions& node) {
   missions.on_sample = [&](const msg::Mission& m, const services::ReceivedInfo&) {
     if (m.vehicle_id() != vehicle_id) return;
     std::lock_guard<std::mutex> lock(mutex);
-    if (!tracker.SetHoverTarget(m.target_x_m(), m.target_z_m())) {
-      spdlog::warn("refused mission {}: non-finite target", m.mission_id());
+    if (const std::string bad = tracker.SetHoverTarget(m.target_x_m(), m.target_z_m()); !bad.empty()) {
+      spdlog::warn("refused mission {}: {}", m.mission_id(), bad);
       return;
     }
     spdlog::info("mission {}: hover target ({:.3f}, {:.3f}) m", m.mission_id(), m.target_x_m(),

@@ -58,6 +58,7 @@ TrackerNodeConfig TrackerNodeConfigFrom(const config::Tracker& config) {
     c.target_x_m = config.target_x_m();
     c.target_z_m = config.target_z_m();
   }
+  c.arena = config::FromConfig(config.arena());
   return c;
 }
 

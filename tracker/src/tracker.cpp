@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <chrono>
 #include <exception>
+#include <stdexcept>
 #include <utility>
 
 namespace harrier::tracker {
@@ -28,15 +29,21 @@ Tracker::Tracker(const TrackerNodeConfig& config)
       arming_(config.arming),
       integral_(config.integral),
       release_input_(model::DuctedFan(config.params).HoverInput()) {
+  if (const std::string bad = config.arena.Validate(); !bad.empty()) {
+    throw std::invalid_argument("Tracker(): config.arena." + bad);
+  }
   if (config.target_x_m || config.target_z_m) {
+    const std::string bad =
+        config.arena.CheckTarget(config.target_x_m.value_or(0.0), config.target_z_m.value_or(0.0));
+    if (!bad.empty()) throw std::invalid_argument("Tracker(): config.target: " + bad);
     modes_.SetHoverTarget(config.target_x_m.value_or(0.0), config.target_z_m.value_or(0.0));
   }
 }
 
-bool Tracker::SetHoverTarget(double x_m, double z_m) {
-  if (!std::isfinite(x_m) || !std::isfinite(z_m)) return false;
-  modes_.SetHoverTarget(x_m, z_m);
-  return true;
+std::string Tracker::SetHoverTarget(double x_m, double z_m) {
+  std::string bad = config_.arena.CheckTarget(x_m, z_m);
+  if (bad.empty()) modes_.SetHoverTarget(x_m, z_m);
+  return bad;
 }
 
 TrajectoryUpdate Tracker::OnTrajectory(TrajectorySample sample) {

@@ -258,9 +258,26 @@ TEST(TrackerTest, TheAltitudeIntegralRestartsOnEveryModeChange) {
   EXPECT_LT(std::abs(tracker.stats().integral_force_n), 0.01);
 }
 
+// A fat-fingered mission is not chased by the hover fallback: the target stays.
+TEST(TrackerTest, AMissionTargetOutsideTheArenaIsRefused) {
+  Tracker tracker(Config());
+  ASSERT_EQ(tracker.SetHoverTarget(1.0, -0.3), "");
+  const std::string far = tracker.SetHoverTarget(1e9, 0.0);
+  EXPECT_NE(far.find("outside the arena"), std::string::npos) << far;
+  EXPECT_NE(tracker.SetHoverTarget(0.0, 22.0), "");
+  EXPECT_DOUBLE_EQ(tracker.target_x_m(), 1.0);
+  TrackerNodeConfig bad = Config();
+  bad.target_x_m = 0.0;
+  bad.target_z_m = 5.0;  // below the stand's end
+  EXPECT_THROW(Tracker{bad}, std::invalid_argument);
+  bad = Config();
+  bad.arena.z_max_m = bad.arena.z_min_m;
+  EXPECT_THROW(Tracker{bad}, std::invalid_argument);
+}
+
 TEST(TrackerTest, StaleAndNonFiniteInputsAreRefusedAndCounted) {
   Tracker tracker(Config());
-  EXPECT_FALSE(tracker.SetHoverTarget(std::nan(""), 0.0));
+  EXPECT_NE(tracker.SetHoverTarget(std::nan(""), 0.0), "");
   EXPECT_DOUBLE_EQ(tracker.target_x_m(), 0.0);
   // A plan that started a second before it arrived (held back in a writer during a cut)
   TrajectorySample old = HoverPlan("planner_a", kT0 - 1000 * kMs, 0.0);

@@ -1,5 +1,5 @@
 # Each kind of bad change, in hover at the origin: every one is refused with its reason and
-# the version in force stays; each is then cleared (a console version holds every override
+# the version (or mission) in force stays; each customization is then cleared (a console version holds every override
 # in force, so a bad one left in place would make every later version bad too).
  2.0 set fxb_bounds 0 8            # 1: a good change
  3.0 set q_diag nan 15 4 1 3 0.3   # 2: a non-finite weight: refused
@@ -15,3 +15,7 @@
  8.0 set mg_eff_n 1000             # 12: a weight the actuator cannot hold: refused by the
                                    #     planners, so the estimator and tracker never take it
  8.5 clear mg_eff_n                # 13
+ 9.0 target 1e9 0                  # a fat-fingered target: refused by both planners and the
+                                   #     tracker, the vehicle holds the origin
+ 9.3 target 0 0                    # the console's missions carry its target: back to the origin
+ 9.6 forward 3 1e9                 # forward flight at an altitude off the stand: refused

@@ -1,5 +1,7 @@
 #include "harrier/config/model_config.hpp"
 
+#include "harrier/config/config.hpp"
+
 namespace harrier::config {
 
 model::DuctedFanParams FromConfig(const DuctedFan& c) {
@@ -17,6 +19,17 @@ model::DuctedFanParams FromConfig(const DuctedFan& c) {
   if (c.has_cm_alpha()) p.cm_alpha = c.cm_alpha();
   if (c.has_gyro_coeff()) p.gyro_coeff = c.gyro_coeff();
   return p;
+}
+
+model::Arena FromConfig(const Arena& c) {
+  model::Arena a;
+  if (c.has_x_min_m()) a.x_min_m = c.x_min_m();
+  if (c.has_x_max_m()) a.x_max_m = c.x_max_m();
+  if (c.has_z_min_m()) a.z_min_m = c.z_min_m();
+  if (c.has_z_max_m()) a.z_max_m = c.z_max_m();
+  const std::string bad = a.Validate();
+  if (!bad.empty()) throw ConfigError("field 'arena': " + bad);
+  return a;
 }
 
 }  // namespace harrier::config

@@ -25,6 +25,7 @@
 #include <optional>
 #include <string>
 
+#include "harrier/model/arena.hpp"
 #include "harrier/model/customization.hpp"
 #include "harrier/planner/feasibility_watch.hpp"
 #include "harrier/planner/forward_flight_planner.hpp"
@@ -79,7 +80,13 @@ class ModeSelector {
 struct PlannerCoreConfig {
   RecedingHorizonConfig hover;
   ForwardFlightPlannerConfig forward;
+  model::Arena arena;  // where a mission may send the vehicle
 };
+
+/// Empty when `mission` may be flown: its hover target inside the arena and, in forward
+/// flight, a command the forward problem takes at an altitude inside the arena. Else the
+/// reason.
+std::string CheckMission(const PlannerCoreConfig& config, const MissionInput& mission);
 
 /// What became of a customization.
 struct PlannerCustomizationOutcome {

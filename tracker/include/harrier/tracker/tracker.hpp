@@ -27,6 +27,7 @@
 #include <string>
 #include <vector>
 
+#include "harrier/model/arena.hpp"
 #include "harrier/model/customization.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "harrier/model/types.hpp"
@@ -46,6 +47,8 @@ struct TrackerNodeConfig {
   // The hover target until a mission sets one (world frame, z down) [m]; none: where the
   // first estimate puts the vehicle.
   std::optional<double> target_x_m, target_z_m;
+  // Where a mission may send the vehicle (the planners hold the same extent).
+  model::Arena arena;
   // Customizations take effect here as the planners decide (model::VersionFollower): the
   // version the owning planner reports in force. false: each one is validated and applied
   // here alone (a stack without planners).
@@ -114,8 +117,9 @@ class Tracker {
   /// Throws std::invalid_argument on a bad config, std::runtime_error on a failed CARE.
   explicit Tracker(const TrackerNodeConfig& config);
 
-  /// A mission's hover target; false (nothing changed) when it is not finite.
-  bool SetHoverTarget(double x_m, double z_m);
+  /// A mission's hover target; the reason (nothing changed) when it lies outside the arena
+  /// (or is not finite), else "".
+  std::string SetHoverTarget(double x_m, double z_m);
   /// The owning planner's sample (see ModeManager::OnTrajectory); a refused one is counted.
   TrajectoryUpdate OnTrajectory(TrajectorySample sample);
   /// A trajectory that could not be converted: counted as refused.

@@ -3,6 +3,7 @@
 // the library defaults, so a file names only what it changes.
 #include <Eigen/Core>
 
+#include "harrier/model/arena.hpp"
 #include "harrier/model/ducted_fan.hpp"
 #include "model_config.pb.h"
 
@@ -10,6 +11,9 @@ namespace harrier::config {
 
 /// Library defaults overridden by the fields present in `config`.
 model::DuctedFanParams FromConfig(const DuctedFan& config);
+/// Library defaults overridden by the fields present; throws ConfigError ("field 'arena':
+/// ...") when the extent it makes is empty.
+model::Arena FromConfig(const Arena& config);
 
 /// `repeated double` of a configuration, when present (size checked by the schema).
 template <int N, typename Repeated>
