@@ -32,7 +32,7 @@
 #              customization_in_force, planner_status (it arms the plant once the planners
 #              are ready)
 #   console    publishes mission, customization; subscribes planner_status, customization,
-#              customization_in_force
+#              customization_in_force, mission (its ids number above the vehicle's)
 #   launch     the launcher's monitor: publishes mission, clock_ping; subscribes truth,
 #              state, command, trajectory, planner_status, clock_pong
 #   latency    harrier_latency: publishes clock_ping; subscribes what launch does
@@ -106,7 +106,7 @@ role_topics() {
     estimator) echo "state|measurement command customization customization_in_force planner_status" ;;
     planner)   echo "trajectory planner_status customization_in_force|state mission customization customization_in_force" ;;
     tracker)   echo "command|state trajectory mission customization customization_in_force planner_status" ;;
-    console)   echo "mission customization|planner_status customization customization_in_force" ;;
+    console)   echo "mission customization|planner_status customization customization_in_force mission" ;;
     launch)    echo "mission clock_ping|truth state command trajectory planner_status clock_pong" ;;
     latency)   echo "clock_ping|truth state command trajectory planner_status clock_pong" ;;
     clock)     echo "clock_pong|clock_ping" ;;

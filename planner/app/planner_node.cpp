@@ -70,12 +70,15 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
     if (m.vehicle_id() != settings_.vehicle_id) return;
     MissionInput mission;
     const std::string bad = MissionFromMsg(m, settings_.core, &mission);
+    std::lock_guard<std::mutex> lock(inbox_.mutex);
     if (!bad.empty()) {
       spdlog::warn("refused mission {}: {}", m.mission_id(), bad);
+      inbox_.refused_mission_id = m.mission_id();
+      inbox_.refused_mission_reason = bad;
       return;
     }
-    std::lock_guard<std::mutex> lock(inbox_.mutex);
     inbox_.mission = mission;
+    inbox_.mission_id = m.mission_id();
     LogMission(m.mission_id(), mission);
   };
   return cb;
@@ -179,6 +182,17 @@ void PlannerNode::KeepAliveLoop() {
   }
 }
 
+// The missions in force and refused on the status, at once when they changed.
+void PlannerNode::AnswerMission(const Inbox& inbox) {
+  if (inbox.mission_id == status_.mission_id() && inbox.refused_mission_id == status_.refused_mission_id()) {
+    return;
+  }
+  status_.mission_id(inbox.mission_id);
+  status_.refused_mission_id(inbox.refused_mission_id);
+  status_.refused_mission_reason(inbox.refused_mission_reason.substr(0, 160));
+  next_status_ns_ = 0;
+}
+
 void PlannerNode::PublishStatusIfDue(int64_t now_ns) {
   if (now_ns < next_status_ns_) return;
   next_status_ns_ = now_ns + static_cast<int64_t>(1e9 / settings_.status_rate_hz);
@@ -254,6 +268,7 @@ LoopEnd PlannerNode::Loop() {
       if (inbox_.state) estimate = Estimate{*inbox_.state, inbox_.state_time_ns};
       mission = inbox_.mission;
       received_ns = inbox_.received_ns;
+      AnswerMission(inbox_);
     }
     ApplyCustomization(estimate);
     const int64_t now_ns = NowNs();

@@ -36,6 +36,9 @@ struct Inbox {
   int64_t received_ns = 0;  // local clock; 0: no estimate yet
   uint64_t estimates = 0;   // accepted since start
   MissionInput mission;
+  uint32_t mission_id = 0;           // of `mission`
+  uint32_t refused_mission_id = 0;   // newest refused, with its reason
+  std::string refused_mission_reason;
   std::optional<model::Customization> customization;  // newest received, not yet taken
   uint32_t in_force_version = 0;                      // the core's, as of the last loop
   std::optional<model::Customization> in_force;       // and its content
@@ -124,6 +127,7 @@ class PlannerNode {
   void ApplyCustomization(const std::optional<Estimate>& estimate);
   void RefuseCustomization(uint32_t version, const std::string& reason);
   void KeepAliveLoop();
+  void AnswerMission(const Inbox& inbox);  // under inbox.mutex
   void PublishStatusIfDue(int64_t now_ns);
   void Handle(const CoreStep& step, int64_t now_ns);
   // Until an estimate newer than t0_ns arrives, or 20 ms pass (shutdown, silence and the

@@ -232,18 +232,31 @@ for process in ("estimator", "tracker", "planner_a", "planner_b"):
 print("ok: in force at the estimator, the tracker and both planners: " +
       ", ".join(f"{p} {sorted(v['seen'])}" for p, v in sorted(in_force.items())))
 # Fat-fingered missions: the target 1e9 m off is refused by both planners and the tracker
-# (whose hover fallback would chase it), forward flight at z = 1e9 m by both planners; the
-# fan holds the origin and flies the planners' plans.
+# (whose hover fallback would chase it), forward flight at z = 1e9 m by both planners, each
+# planner's answer on its status (the console's summary): the forward one is refused for its
+# altitude alone (the console does not keep a refused target); the good mission after is in
+# force; the fan holds the origin and flies the planners' plans.
 import re
 assert b["final_x_error_m"] < 0.05 and b["final_z_error_mm"] < 50.0, (b["final_x_error_m"], b["final_z_error_mm"])
+missions = {m["command"].split("#")[0].strip(): m for m in b["missions"]}
+expect = {"target 1e9 0": "target (1e+09, 0) m: outside the arena", "target 0 0": None,
+          "forward 3 1e9": "forward flight command: altitude z = 1e+09 m"}
+assert sorted(missions) == sorted(expect), sorted(missions)
+assert min(m["mission_id"] for m in b["missions"]) > 1, "the console's missions must number above the launcher's"
+for command, reason in expect.items():
+    for planner, a in missions[command]["answers"].items():
+        assert a is not None, f"mission '{command}': no answer from {planner}"
+        if reason is None:
+            assert not a["refused"], (command, planner, a)
+        else:
+            assert a["refused"] and reason in a["reason"], (command, planner, a)
 log = open(os.path.join(out, "bad_changes", "launch.log"), errors="replace").read()
-for process in ("planner_a", "planner_b", "tracker"):
-    assert re.search(r"\[%s\] \[warning\] refused mission \d+: target \(1e\+09, 0\) m: outside the arena"
-                     % process, log), f"{process} did not refuse the target 1e9 m off"
-for process in ("planner_a", "planner_b"):
-    assert re.search(r"\[%s\] \[warning\] refused mission \d+: forward flight command: altitude z = 1e\+09 m"
-                     % process, log), f"{process} did not refuse forward flight at z = 1e9 m"
-print("ok: the fat-fingered target and altitude refused by both planners (and the target by the tracker)")
+assert re.search(r"\[tracker\] \[warning\] refused mission \d+: target \(1e\+09, 0\) m: outside the arena",
+                 log), "the tracker did not refuse the target 1e9 m off"
+print("ok: missions " + "; ".join(
+    f"'{c}' " + ", ".join(f"{p} {'REFUSED (' + a['reason'] + ')' if a['refused'] else 'in force'} after "
+                          f"{a['after_ms']:.1f} ms" for p, a in sorted(m["answers"].items()))
+    for c, m in missions.items()) + "; the tracker refused the far target too")
 EOF
   }
   fly_with_stall_probe flight scenarios_jitter 45

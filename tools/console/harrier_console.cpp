@@ -70,15 +70,25 @@ class Console {
         customization_reader_(participant_, topics::kCustomization, topics::kCustomizationReader,
                               CustomizationCallbacks()),
         in_force_reader_(participant_, topics::kCustomizationInForce,
-                         topics::kCustomizationInForceReader, CustomizationCallbacks()) {}
+                         topics::kCustomizationInForceReader, CustomizationCallbacks()),
+        mission_reader_(participant_, topics::kMission, topics::kMissionReader, MissionCallbacks()) {}
 
   // Applies and sends one command; false when it could not be sent.
   bool Send(const Command& c) {
-    if (c.kind != Command::Kind::kTarget && c.kind != Command::Kind::kForward) CatchUp();
+    const bool mission = c.kind == Command::Kind::kTarget || c.kind == Command::Kind::kForward;
+    mission ? CatchUpMission() : CatchUp();
     if (!Apply(c, &state_)) {
       msg::Mission m;
       m.vehicle_id(options_.vehicle_id);
-      m.mission_id(++mission_id_);
+      {
+        // Mission ids only increase for the vehicle: above every one seen (the launcher's, another
+        // console's), so that each planner's answer names this one.
+        std::lock_guard<std::mutex> lock(mutex_);
+        mission_id_ = std::max(mission_id_, highest_mission_seen_) + 1;
+        missions_[mission_id_] = Version{c.text, NowNs(), {}, {}};
+        mission_states_[mission_id_] = state_;
+      }
+      m.mission_id(mission_id_);
       m.target_x_m(state_.target_x_m);
       m.target_z_m(state_.target_z_m);
       m.mode(state_.forward_flight ? msg::MISSION_MODE_FORWARD_FLIGHT : msg::MISSION_MODE_HOVER);
@@ -114,6 +124,15 @@ class Console {
   // Prints the answers that arrived since the last call.
   void Report() {
     std::lock_guard<std::mutex> lock(mutex_);
+    for (const auto& [id, answer] : fresh_missions_) {
+      const auto& [planner, a] = answer;
+      if (a.refused) {
+        spdlog::warn("mission {} REFUSED by {} after {:.1f} ms: {}", id, planner, a.after_ms, a.reason);
+      } else {
+        spdlog::info("mission {} in force at {} after {:.1f} ms", id, planner, a.after_ms);
+      }
+    }
+    fresh_missions_.clear();
     for (const auto& [v, answer] : fresh_) {
       const auto& [planner, a] = answer;
       if (a.refused) {
@@ -142,7 +161,16 @@ class Console {
       }
       j.push_back(e);
     }
-    config::WriteJsonFile(options_.summary_json, config::Json{{"versions", j}});
+    config::Json missions = config::Json::array();
+    for (const auto& [id, mission] : missions_) {
+      config::Json e{{"mission_id", id}, {"command", mission.command}, {"published_ns", mission.published_ns}};
+      e["answers"] = config::Json::object();
+      for (const auto& [planner, a] : mission.answers) {
+        e["answers"][planner] = {{"refused", a.refused}, {"after_ms", a.after_ms}, {"reason", a.reason}};
+      }
+      missions.push_back(e);
+    }
+    config::WriteJsonFile(options_.summary_json, config::Json{{"versions", j}, {"missions", missions}});
   }
 
  private:
@@ -153,6 +181,13 @@ class Console {
       const std::string planner = s.planner_id().to_string();
       if (s.vehicle_id() != options_.vehicle_id) return;
       in_force_[planner] = s.customization_version();
+      highest_mission_seen_ = std::max({highest_mission_seen_, s.mission_id(), s.refused_mission_id()});
+      mission_in_force_[planner] = s.mission_id();
+      NoteMission(s.mission_id(), planner, false, "", info.receive_ns);
+      if (s.refused_mission_id() != 0) {
+        NoteMission(s.refused_mission_id(), planner, true, s.refused_mission_reason().to_string(),
+                    info.receive_ns);
+      }
       highest_seen_ = std::max({highest_seen_, s.customization_version(), s.refused_version()});
       Note(s.customization_version(), planner, false, "", info.receive_ns);
       if (s.refused_version() != 0) {
@@ -207,6 +242,85 @@ class Console {
     state_.customization.version = std::max(highest_seen_, ours);
   }
 
+  // A console's first mission starts from the mission on the topic (the launcher's or another
+  // console's), and a refused mission does not stay in its state: the next starts from the
+  // newest one this console sent that no planner refused (or from the topic's).
+  void CatchUpMission() {
+    std::lock_guard<std::mutex> lock(mutex_);
+    if (missions_.empty()) {
+      if (const ConsoleState* in_force = TopicMissionInForce()) RestoreMission(*in_force);
+      return;
+    }
+    const auto sent = missions_.find(mission_id_);
+    if (sent == missions_.end()) return;
+    bool refused = false, applied = false;
+    for (const auto& [planner, a] : sent->second.answers) (a.refused ? refused : applied) = true;
+    if (!refused || applied) return;
+    const ConsoleState* topic = TopicMissionInForce();
+    ConsoleState keep = topic != nullptr ? *topic : ConsoleState{};
+    for (auto it = missions_.rbegin(); it != missions_.rend(); ++it) {
+      bool bad = false;
+      for (const auto& [planner, a] : it->second.answers) bad = bad || a.refused;
+      if (!bad && it->first != mission_id_) {
+        keep = mission_states_[it->first];
+        break;
+      }
+    }
+    spdlog::info("mission {} was refused: the next one starts from ({:.3f}, {:.3f}) m{}", mission_id_,
+                 keep.target_x_m, keep.target_z_m, keep.forward_flight ? ", forward flight" : "");
+    RestoreMission(keep);
+  }
+
+  // The mission on the topic that the planners have in force (the newest they report), or
+  // nullptr.
+  const ConsoleState* TopicMissionInForce() const {
+    uint32_t in_force = 0;
+    for (const auto& [planner, id] : mission_in_force_) in_force = std::max(in_force, id);
+    const auto it = topic_missions_.find(in_force);
+    return it == topic_missions_.end() ? nullptr : &it->second;
+  }
+
+  void RestoreMission(const ConsoleState& from) {
+    state_.target_x_m = from.target_x_m;
+    state_.target_z_m = from.target_z_m;
+    state_.target_set = from.target_set;
+    state_.forward_flight = from.forward_flight;
+    state_.forward_velocity_mps = from.forward_velocity_mps;
+    state_.forward_z_m = from.forward_z_m;
+  }
+
+  services::ReaderCallbacks<msg::Mission> MissionCallbacks() {
+    services::ReaderCallbacks<msg::Mission> cb;
+    cb.on_sample = [this](const msg::Mission& m, const services::ReceivedInfo&) {
+      if (m.vehicle_id() != options_.vehicle_id) return;
+      std::lock_guard<std::mutex> lock(mutex_);
+      highest_mission_seen_ = std::max(highest_mission_seen_, m.mission_id());
+      if (missions_.count(m.mission_id()) > 0) return;  // this console's own
+      ConsoleState s;
+      s.target_x_m = m.target_x_m();
+      s.target_z_m = m.target_z_m();
+      s.target_set = true;
+      s.forward_flight = m.mode() == msg::MISSION_MODE_FORWARD_FLIGHT;
+      s.forward_velocity_mps = m.forward_velocity_mps();
+      s.forward_z_m = m.forward_z_m();
+      topic_missions_[m.mission_id()] = s;
+      while (topic_missions_.size() > 8) topic_missions_.erase(topic_missions_.begin());
+    };
+    return cb;
+  }
+
+  void NoteMission(uint32_t id, const std::string& planner, bool refused, const std::string& reason,
+                   int64_t receive_ns) {
+    const auto it = missions_.find(id);
+    if (it == missions_.end() || it->second.answers.count(planner) > 0) return;
+    Answer a;
+    a.refused = refused;
+    a.after_ms = 1e-6 * static_cast<double>(receive_ns - it->second.published_ns);
+    a.reason = reason;
+    it->second.answers[planner] = a;
+    fresh_missions_.push_back({id, {planner, a}});
+  }
+
   services::ReaderCallbacks<msg::Customization> CustomizationCallbacks() {
     services::ReaderCallbacks<msg::Customization> cb;
     cb.on_sample = [this](const msg::Customization& m, const services::ReceivedInfo&) {
@@ -249,11 +363,19 @@ class Console {
   std::map<std::string, uint32_t> in_force_;        // by planner, from its status
   uint32_t highest_seen_ = 0;                       // any version answered or on the topic
   std::map<uint32_t, model::Customization> on_topic_;  // the topic's newest versions
+  // Missions this console sent, with each planner's answer and the state each left behind.
+  std::map<uint32_t, Version> missions_;
+  std::map<uint32_t, ConsoleState> mission_states_;
+  std::vector<std::pair<uint32_t, std::pair<std::string, Answer>>> fresh_missions_;
+  uint32_t highest_mission_seen_ = 0;  // on the mission topic or in a planner's answer
+  std::map<uint32_t, ConsoleState> topic_missions_;  // the newest missions not sent here
+  std::map<std::string, uint32_t> mission_in_force_;  // by planner, from its status
   services::Reader<msg::PlannerStatusPubSubType> status_reader_;
   services::Reader<msg::CustomizationPubSubType> customization_reader_;
   // The planners' versions in force with their content (the console that sent them may be
   // gone).
   services::Reader<msg::CustomizationPubSubType> in_force_reader_;
+  services::Reader<msg::MissionPubSubType> mission_reader_;
 };
 
 // Typed commands, one per line, from a thread (getline blocks).

@@ -117,7 +117,9 @@ class Flight:
             self.rows.append(row)
         self.t0 = self.rows[0]["t_s"] if self.rows else 0.0
         versions = os.path.join(out, "versions.json")
-        self.versions = json.load(open(versions))["versions"] if os.path.exists(versions) else []
+        answers = json.load(open(versions)) if os.path.exists(versions) else {}
+        self.versions = answers.get("versions", [])
+        self.missions = answers.get("missions", [])  # the console's missions, with each planner's answer
         # What the launcher's trace analysis found (harrier_launch --trace: the summary's traces).
         self.traces = self.summary["traces"]
 
@@ -205,6 +207,8 @@ def analyse_common(f, result):
     result["tracker_left_trajectory"] = f.left_trajectory()
     result["owner_switch_gaps_ms"] = f.owner_switch_gaps_ms()
     result["versions"] = versions
+    result["missions"] = [{"mission_id": m["mission_id"], "command": m["command"],
+                           "answers": {p: m["answers"].get(p) for p in PLANNERS}} for m in f.missions]
     # What each process said it had in force (the launcher's summary): states, commands and
     # planner statuses carry the version.
     result["customization_in_force"] = f.summary.get("customization_in_force", {})

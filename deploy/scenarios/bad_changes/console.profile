@@ -17,5 +17,6 @@
  8.5 clear mg_eff_n                # 13
  9.0 target 1e9 0                  # a fat-fingered target: refused by both planners and the
                                    #     tracker, the vehicle holds the origin
- 9.3 target 0 0                    # the console's missions carry its target: back to the origin
- 9.6 forward 3 1e9                 # forward flight at an altitude off the stand: refused
+ 9.5 forward 3 1e9                 # forward flight at an altitude off the stand: refused (the
+                                   #     console dropped the refused target: this one's is 0 0)
+10.0 target 0 0                    # a good mission: in force
