@@ -7,7 +7,8 @@
 
 namespace harrier::planner {
 
-std::string MissionFromMsg(const msg::Mission& m, const PlannerCoreConfig& core, MissionInput* out) {
+std::string MissionFromMsg(const msg::Mission& m, const PlannerCoreConfig& core,
+                           const model::Customization* in_force, MissionInput* out) {
   MissionInput mission;
   mission.has_mission = true;
   mission.target = HoverTarget{m.target_x_m(), m.target_z_m()};
@@ -15,7 +16,7 @@ std::string MissionFromMsg(const msg::Mission& m, const PlannerCoreConfig& core,
   if (mission.forward_flight) {
     mission.command = ForwardFlightCommand{m.forward_velocity_mps(), m.forward_z_m()};
   }
-  const std::string bad = CheckMission(core, mission);
+  const std::string bad = CheckMission(core, mission, in_force);
   if (bad.empty()) *out = mission;
   return bad;
 }

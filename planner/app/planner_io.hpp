@@ -14,8 +14,10 @@
 namespace harrier::planner {
 
 /// The mission's request; the reason when it cannot be flown (CheckMission: a target outside
-/// the arena, a forward flight command the start-up forward problem refuses), else "".
-std::string MissionFromMsg(const msg::Mission& m, const PlannerCoreConfig& core, MissionInput* out);
+/// the arena, forward flight with regions in force, a forward flight command the start-up
+/// forward problem refuses), else "".
+std::string MissionFromMsg(const msg::Mission& m, const PlannerCoreConfig& core,
+                           const model::Customization* in_force, MissionInput* out);
 msg::SolveStatus ToMsgStatus(ntg::NtgStatus status);
 
 void LogSettings(const NodeSettings& settings);

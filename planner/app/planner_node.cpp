@@ -69,8 +69,9 @@ services::ReaderCallbacks<msg::Mission> PlannerNode::MissionCallbacks() {
   cb.on_sample = [this](const msg::Mission& m, const services::ReceivedInfo&) {
     if (m.vehicle_id() != settings_.vehicle_id) return;
     MissionInput mission;
-    const std::string bad = MissionFromMsg(m, settings_.core, &mission);
     std::lock_guard<std::mutex> lock(inbox_.mutex);
+    const model::Customization* in_force = inbox_.in_force ? &*inbox_.in_force : nullptr;
+    const std::string bad = MissionFromMsg(m, settings_.core, in_force, &mission);
     if (!bad.empty()) {
       spdlog::warn("refused mission {}: {}", m.mission_id(), bad);
       inbox_.refused_mission_id = m.mission_id();

@@ -83,10 +83,18 @@ ModeSelector::Choice ModeSelector::Select(
   return c;
 }
 
-std::string CheckMission(const PlannerCoreConfig& config, const MissionInput& mission) {
+std::string ForwardFlightRefuses(const model::Customization& c) {
+  if (!c.has_regions()) return {};
+  return "forward flight does not enforce keep-out regions or altitude limits (version " +
+         std::to_string(c.version) + " has them): clear them to fly forward";
+}
+
+std::string CheckMission(const PlannerCoreConfig& config, const MissionInput& mission,
+                         const model::Customization* in_force) {
   if (!mission.has_mission) return {};
   std::string bad = config.arena.CheckTarget(mission.target.x_m, mission.target.z_m);
   if (!bad.empty() || !mission.forward_flight) return bad;
+  if (in_force != nullptr && !(bad = ForwardFlightRefuses(*in_force)).empty()) return bad;
   bad = config.forward.mpc.ValidateCommand(mission.command);
   if (!bad.empty()) return "forward flight command." + bad;
   bad = config.arena.CheckAltitude(mission.command.z_m);
@@ -129,6 +137,10 @@ PlannerCustomizationOutcome PlannerCore::OnCustomization(const model::Customizat
   }
   const double x = estimate.x(model::kX), z = estimate.x(model::kZ);
   reason = model::Validate(c, x, z);
+  if (reason.empty() && mode_.forward_flight() && c.has_regions()) {
+    reason = "keep-out regions and altitude limits are enforced in hover only: refused in forward "
+             "flight (send them in hover)";
+  }
   std::unique_ptr<ForwardFlightPlanner> forward;
   if (reason.empty()) {
     try {
@@ -173,6 +185,10 @@ CoreStep PlannerCore::Step(const std::optional<Estimate>& estimate, const Missio
              " solves from hover: given up until another command";
     }
     abandoned_.reset();
+    // A mission that came before the regions: forward flight waits until they are cleared.
+    if (in_force_) {
+      if (std::string bad = ForwardFlightRefuses(*in_force_); !bad.empty()) return bad;
+    }
     return forward_->config().mpc.ValidateCommand(c);
   });
   // The hover target: the mission's. Before any mission, and after a forward flight command

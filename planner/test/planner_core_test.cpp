@@ -226,6 +226,43 @@ TEST_F(PlannerCoreTest, ARefusedForwardCommandFromHoverKeepsTheHoverInForce) {
   EXPECT_LT(end, 0.45);
 }
 
+// Forward flight does not enforce keep-out regions or altitude limits: it refuses them while
+// it flies, and does not start while they are in force.
+TEST_F(PlannerCoreTest, RegionsAndForwardFlightExcludeEachOther) {
+  for (int k = 0; k < 3; ++k) ASSERT_FALSE(StepAt(k, Hover(0.0, 0.0)).mode.forward_flight);
+  // In forward flight, a circle ahead is refused with the reason
+  CoreStep step;
+  for (int k = 3; k < 8 && !step.mode.forward_flight; ++k) step = StepAt(k, Forward(2.0));
+  ASSERT_TRUE(step.mode.forward_flight);
+  model::Customization circle;
+  circle.version = 1;
+  circle.circles = {{3.0, 0.0, 0.3}};
+  PlannerCustomizationOutcome o = core_.OnCustomization(circle, HoverAt(0, 0, kEpoch));
+  EXPECT_EQ(o.kind, PlannerCustomizationOutcome::Kind::kRefused);
+  EXPECT_NE(o.reason.find("enforced in hover only"), std::string::npos) << o.reason;
+  EXPECT_EQ(core_.customization_version(), 0u);
+  // In hover the same region is applied; then forward flight waits, and a forward mission is
+  // refused with the reason
+  for (int k = 8; k < 12; ++k) step = StepAt(k, Hover(0.0, 0.0));
+  ASSERT_FALSE(step.mode.forward_flight);
+  circle.version = 2;
+  ASSERT_EQ(core_.OnCustomization(circle, HoverAt(0, 0, kEpoch)).kind,
+            PlannerCustomizationOutcome::Kind::kApplied);
+  step = StepAt(12, Forward(2.0));
+  EXPECT_FALSE(step.mode.forward_flight);
+  EXPECT_NE(step.mode.command_refused.find("clear them to fly forward"), std::string::npos)
+      << step.mode.command_refused;
+  EXPECT_NE(CheckMission(PlannerCoreConfig{}, Forward(2.0), &*core_.in_force()).find("version 2 has them"),
+            std::string::npos);
+  EXPECT_EQ(CheckMission(PlannerCoreConfig{}, Hover(0.0, 0.0), &*core_.in_force()), "");
+  // Cleared, forward flight goes
+  model::Customization cleared;
+  cleared.version = 3;
+  ASSERT_EQ(core_.OnCustomization(cleared, HoverAt(0, 0, kEpoch)).kind,
+            PlannerCustomizationOutcome::Kind::kApplied);
+  EXPECT_TRUE(StepAt(13, Forward(2.0)).mode.forward_flight);
+}
+
 TEST_F(PlannerCoreTest, AForwardCommandWithNoPlanFoundFromHoverIsGivenUp) {
   CoreStep step;
   for (int k = 0; k < 3; ++k) step = StepAt(k, Hover(0, 0));

@@ -201,6 +201,14 @@ for name in ("forward_flight", "bad_changes"):
     for c in traces["owner_changes"]:
         assert any(w["to"] == c["to"] and w["t_s"] <= c["t_s"] for w in traces["owner_switches"]), (name, c)
 assert f["rms_x_dot_mps"] < 0.2 and f["rms_theta_deg"] < 5.0, f
+# The circle sent in forward flight is refused by both planners (forward flight does not
+# enforce regions) and no process had it in force.
+(circle,) = [v for v in f["versions"] if v["command"].startswith("circle")]
+for planner, a in circle["answers"].items():
+    assert a is not None and a["refused"] and "enforced in hover only" in a["reason"], (planner, a)
+for process, v in f["customization_in_force"].items():
+    assert circle["version"] not in v["seen"], (process, v)
+print(f"ok: the circle in forward flight refused by both planners: {circle['answers']['planner_a']['reason']}")
 for png in ("fig5a.png", "fig5b.png", "fig6.png"):
     path = os.path.join(out, "forward_flight", png)
     assert os.path.getsize(path) > 10000, f"{path}: no plot"

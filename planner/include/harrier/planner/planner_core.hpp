@@ -84,9 +84,16 @@ struct PlannerCoreConfig {
 };
 
 /// Empty when `mission` may be flown: its hover target inside the arena and, in forward
-/// flight, a command the forward problem takes at an altitude inside the arena. Else the
-/// reason.
-std::string CheckMission(const PlannerCoreConfig& config, const MissionInput& mission);
+/// flight, no keep-out region or altitude limit in force (`in_force`, may be null: forward
+/// flight does not enforce them) and a command the forward problem takes at an altitude
+/// inside the arena. Else the reason.
+std::string CheckMission(const PlannerCoreConfig& config, const MissionInput& mission,
+                         const model::Customization* in_force = nullptr);
+
+/// Why forward flight cannot fly under `c` (its keep-out regions or altitude limits, which
+/// only the hover problem enforces), or "". A customization with them is refused in forward
+/// flight, and a forward command waits in hover while they are in force.
+std::string ForwardFlightRefuses(const model::Customization& c);
 
 /// What became of a customization.
 struct PlannerCustomizationOutcome {
