@@ -145,7 +145,7 @@ std::vector<config::Fault> CheckedFaults(const std::string& config_path,
 
 LaunchPlan LoadPlan(const NodeOptions& node, const Flags& flags) {
   LaunchPlan plan;
-  plan.launch = launch::LoadLaunch(node.config_path);
+  plan.launch = launch::LoadLaunch(node.config_path, node.config_overrides);
   launch::OrderForStart(&plan.launch);
   const config::Launch& launch = plan.launch;
   if (launch.process_size() == 0) {

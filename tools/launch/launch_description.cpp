@@ -22,7 +22,7 @@ using config::ConfigError;
 constexpr int kMaxBaseDepth = 8;
 
 [[noreturn]] void Refuse(const std::string& origin, const std::string& what) {
-  throw ConfigError("invalid configuration:\n" + origin + ": " + what);
+  throw ConfigError("invalid configuration:\n" + origin + ": " + what + "\n");
 }
 
 std::string AbsoluteIn(const fs::path& dir, const std::string& path) {
@@ -30,10 +30,17 @@ std::string AbsoluteIn(const fs::path& dir, const std::string& path) {
   return (dir / path).lexically_normal().string();
 }
 
-// The file's own stack, its paths made absolute against its directory.
-config::Launch LoadOne(const std::string& path) {
-  config::Launch launch = config::LoadConfigOrThrow<config::Launch>(path);
+// The file's own stack (with `overrides` applied), its paths made absolute against its
+// directory.
+config::Launch LoadOne(const std::string& path, const std::vector<std::string>& overrides = {}) {
+  config::Launch launch = config::LoadConfigOrThrow<config::Launch>(path, overrides);
   const fs::path dir = fs::absolute(path).parent_path();
+  if (launch.has_base() && launch.base().empty()) Refuse(path, "field 'base': empty (name a launch file)");
+  std::set<std::string> names;
+  for (const config::Process& p : launch.process()) {
+    // An overlay changes a base's process by naming it once; twice would merge silently.
+    if (!names.insert(p.name()).second) Refuse(path, "process name '" + p.name() + "' is used twice");
+  }
   for (config::Process& p : *launch.mutable_process()) {
     if (p.has_config()) p.set_config(AbsoluteIn(dir, p.config()));
     if (p.executable().find('/') != std::string::npos) {
@@ -44,7 +51,8 @@ config::Launch LoadOne(const std::string& path) {
   return launch;
 }
 
-config::Launch LoadChain(const std::string& path, std::vector<std::string>* chain) {
+config::Launch LoadChain(const std::string& path, std::vector<std::string>* chain,
+                         const std::vector<std::string>& overrides = {}) {
   const std::string key = fs::weakly_canonical(fs::absolute(path)).string();
   for (const std::string& seen : *chain) {
     if (seen == key) Refuse(chain->front(), "the chain of bases loops at '" + key + "'");
@@ -53,7 +61,7 @@ config::Launch LoadChain(const std::string& path, std::vector<std::string>* chai
     Refuse(chain->front(), "the chain of bases is deeper than " + std::to_string(kMaxBaseDepth));
   }
   chain->push_back(key);
-  config::Launch launch = LoadOne(path);
+  config::Launch launch = LoadOne(path, overrides);
   if (!launch.has_base()) return launch;
   return Overlay(LoadChain(launch.base(), chain), launch, path);
 }
@@ -119,15 +127,21 @@ config::Launch Overlay(const config::Launch& base, const config::Launch& overlay
   return out;
 }
 
-config::Launch LoadLaunch(const std::string& path) {
+config::Launch LoadLaunch(const std::string& path, const std::vector<std::string>& overrides) {
   std::vector<std::string> chain;
-  config::Launch launch = LoadChain(path, &chain);
+  config::Launch launch = LoadChain(path, &chain, overrides);
   std::set<std::string> names;
   for (const config::Process& p : launch.process()) {
     if (!names.insert(p.name()).second) Refuse(path, "process name '" + p.name() + "' is used twice");
     if (p.executable().empty()) {
       Refuse(path, "process '" + p.name() + "': field 'executable' is required (no process of "
                    "the base has this name)");
+    }
+    const std::string exe = ExecutableName(p.executable());
+    if (p.has_flight_critical() && !p.flight_critical() &&
+        (exe == "io_bridge" || exe == "estimator" || exe == "tracker")) {
+      Refuse(path, "process '" + p.name() + "': flight_critical: false on the control loop's " + exe +
+                   " (the vehicle cannot fly on without it)");
     }
   }
   return launch;
@@ -194,6 +208,14 @@ std::vector<std::string> Drift(const config::Launch& deployed, const config::Lau
                       d->executable() + "'");
       continue;
     }
+    // A file given by its path in place of the deployed binary of the bin directory (a
+    // wrapper script of the same name may add any option).
+    if (d != nullptr && ConfigPrototype(d->executable()) != nullptr &&
+        d->executable().find('/') == std::string::npos && p.executable().find('/') != std::string::npos) {
+      drift.push_back(who + ": runs the file '" + p.executable() + "' in place of the deployed '" +
+                      d->executable() + "' of the bin directory");
+      continue;
+    }
     if (ConfigPrototype(ExecutableName(p.executable())) == nullptr) continue;
     // A configuration is changed by `set` alone, where Drift can read it.
     for (const std::string& arg : p.args()) {
@@ -221,6 +243,14 @@ std::vector<std::string> Drift(const config::Launch& deployed, const config::Lau
     if (!differencer.Compare(*expected, *actual)) {
       drift.push_back(who + " (" + p.config() + "): differs from the deployed configuration "
                       "in what its set does not declare: " + OneLine(report));
+    }
+  }
+  // The control loop's processes are not optional (a stack without planners is, the tracker
+  // flying its hover LQR).
+  for (const config::Process& d : deployed.process()) {
+    const std::string exe = ExecutableName(d.executable());
+    if ((exe == "io_bridge" || exe == "estimator" || exe == "tracker") && FindProcess(flown, d.name()) == nullptr) {
+      drift.push_back("process '" + d.name() + "': the deployed stack has it, this one does not");
     }
   }
   return drift;

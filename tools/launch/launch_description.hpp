@@ -26,8 +26,9 @@ config::Launch Overlay(const config::Launch& base, const config::Launch& overlay
 /// relative paths (each process's config, an executable given as a path) are absolute,
 /// resolved against the file that names them. Throws config::ConfigError naming the file:
 /// one that cannot be read or does not parse, a chain of bases that loops or is deeper
-/// than 8, a process name used twice.
-config::Launch LoadLaunch(const std::string& path);
+/// than 8, an empty base, a process name used twice (in one file, or in the stack).
+/// `overrides` (harrier_launch's --set) change the file at `path` before its base is read.
+config::Launch LoadLaunch(const std::string& path, const std::vector<std::string>& overrides = {});
 
 /// The process named `name`, or nullptr.
 const config::Process* FindProcess(const config::Launch& launch, const std::string& name);

@@ -6,6 +6,7 @@
 
 #include <cmath>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <memory>
 #include <sstream>
@@ -258,11 +259,22 @@ void LoadConfig(const std::string& path, const std::vector<std::string>& overrid
 }
 
 void LoadConfig(const std::string& path, pb::Message* message, SourceMap* where) {
-  std::ifstream in(path);
-  if (!in) {
-    throw ConfigError("invalid configuration:\n" + path + ": cannot open the file for reading (" +
-                      message->GetDescriptor()->full_name() + " expected)\n");
+  const auto refuse = [&](const std::string& why) {
+    return ConfigError("invalid configuration:\n" + path + ": " + why + " (" +
+                       message->GetDescriptor()->full_name() + " expected)\n");
+  };
+  // A directory or a device would be read as nothing (every default) or without end.
+  std::error_code ec;
+  const auto status = std::filesystem::status(path, ec);
+  if (ec || !std::filesystem::exists(status)) throw refuse("cannot open the file for reading");
+  if (std::filesystem::is_directory(status)) throw refuse("is a directory, not a configuration file");
+  if (!std::filesystem::is_regular_file(status)) throw refuse("is not a regular file");
+  const auto size = std::filesystem::file_size(path, ec);
+  if (ec || size > kMaxConfigBytes) {
+    throw refuse("larger than " + std::to_string(kMaxConfigBytes) + " bytes: not a configuration file");
   }
+  std::ifstream in(path);
+  if (!in) throw refuse("cannot open the file for reading");
   std::stringstream buffer;
   buffer << in.rdbuf();
   ParseConfig(buffer.str(), path, message, where);

@@ -103,6 +103,29 @@ TEST(ConfigTest, RefusesMissingFile) {
   }
 }
 
+// A directory or a device is not a configuration of defaults, and an endless file is not read.
+TEST(ConfigTest, RefusesADirectoryADeviceAndAHugeFile) {
+  const auto error_of = [](const std::string& path) -> std::string {
+    harrier::test::TestConfig config;
+    try {
+      LoadConfig(path, &config);
+    } catch (const ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  EXPECT_NE(error_of(::testing::TempDir()).find("is a directory"), std::string::npos);
+  EXPECT_NE(error_of("/dev/null").find("is not a regular file"), std::string::npos);
+  EXPECT_NE(error_of("/dev/zero").find("is not a regular file"), std::string::npos);
+  const std::string huge = ::testing::TempDir() + "/harrier_config_huge.pbtxt";
+  {
+    std::ofstream out(huge);
+    out << "must: 1\n" << std::string(kMaxConfigBytes, '#');
+  }
+  EXPECT_NE(error_of(huge).find("larger than"), std::string::npos);
+  std::remove(huge.c_str());
+}
+
 TEST(ConfigTest, LoadsFromFile) {
   const std::string path = ::testing::TempDir() + "/harrier_config_test.pbtxt";
   std::ofstream(path) << "must: 2\nrate_hz: 100\n";

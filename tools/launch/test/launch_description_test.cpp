@@ -139,6 +139,40 @@ TEST_F(LaunchFiles, EffectiveConfigIsTheFileWithItsSetsInOrder) {
   EXPECT_EQ(EffectiveConfig(process), nullptr);
 }
 
+TEST_F(LaunchFiles, RefusesAnEmptyOrDirectoryBaseANameTwiceInOneFileAndANonCriticalControlLoop) {
+  const auto error_of = [](const std::string& path) -> std::string {
+    try {
+      LoadLaunch(path);
+    } catch (const config::ConfigError& e) {
+      return e.what();
+    }
+    return "";
+  };
+  Write("p.pbtxt", "horizon_s: 3");
+  const std::string base = Write("base.pbtxt",
+                                 "process { name: \"planner_a\" executable: \"planner\" config: \"p.pbtxt\" }\n"
+                                 "process { name: \"tracker\" executable: \"tracker\" }\n");
+  EXPECT_NE(error_of(Write("empty_base.pbtxt", "base: \"\"")).find("field 'base': empty"), std::string::npos);
+  EXPECT_NE(error_of(Write("dir_base.pbtxt", "base: \"scenarios\"")).find("is a directory"), std::string::npos);
+  const std::string twice = Write("twice.pbtxt", "base: \"base.pbtxt\"\n"
+                                                 "process { name: \"planner_a\" set: \"horizon_s: 2\" }\n"
+                                                 "process { name: \"planner_a\" set: \"horizon_s: 4\" }\n");
+  EXPECT_NE(error_of(twice).find("process name 'planner_a' is used twice"), std::string::npos);
+  const std::string careless = Write("careless.pbtxt", "base: \"base.pbtxt\"\n"
+                                                       "process { name: \"tracker\" flight_critical: false }\n");
+  EXPECT_NE(error_of(careless).find("flight_critical: false on the control loop's tracker"), std::string::npos);
+  EXPECT_EQ(error_of(base), "");
+}
+
+// harrier_launch's --set changes the launch file named, before its base is read.
+TEST_F(LaunchFiles, OverridesChangeTheTopFile) {
+  Write("base.pbtxt", "duration_s: 30\nprocess { name: \"c\" executable: \"harrier_console\" }\n");
+  const std::string top = Write("top.pbtxt", "base: \"base.pbtxt\"\n");
+  EXPECT_EQ(LoadLaunch(top, {"duration_s: 5"}).duration_s(), 5);
+  EXPECT_EQ(LoadLaunch(top).duration_s(), 30);
+  EXPECT_THROW(LoadLaunch(top, {"nosuch: 1"}), config::ConfigError);
+}
+
 // What a script passes to start a process of the stack by hand: its file and sets, in order.
 TEST_F(LaunchFiles, ConfigArgsAreTheConfigThenEachSet) {
   Write("p.pbtxt", "horizon_s: 3");
@@ -203,6 +237,26 @@ TEST_F(LaunchFiles, DriftSeesArgsThatSetAndCopiesOfTheBinary) {
   flown.mutable_process(0)->set_executable(copy);
   ASSERT_EQ(Drift(deployed, flown).size(), 1u);
   EXPECT_NE(Drift(deployed, flown)[0].find("runs '"), std::string::npos);
+  // A wrapper of the same name given by its path (it may add any option): drift.
+  fs::create_directories(dir_ / "wrap");
+  const std::string wrapper = Write("wrap/planner", "#!/bin/sh\nexec planner \"$@\" --set 'clf_gamma: 0.5'\n");
+  flown = deployed;
+  flown.mutable_process(0)->set_executable(wrapper);
+  ASSERT_EQ(Drift(deployed, flown).size(), 1u);
+  EXPECT_NE(Drift(deployed, flown)[0].find("in place of the deployed 'planner'"), std::string::npos);
+}
+
+TEST_F(LaunchFiles, DriftSeesAControlLoopProcessRemoved) {
+  const config::Launch deployed = Parse(
+      "process { name: 'io_bridge' executable: 'io_bridge' }\n"
+      "process { name: 'tracker' executable: 'tracker' }\n"
+      "process { name: 'planner_a' executable: 'planner' }\n");
+  config::Launch flown = deployed;
+  flown.mutable_process()->RemoveLast();  // no planner: the tracker's hover LQR flies
+  EXPECT_TRUE(Drift(deployed, flown).empty());
+  flown.mutable_process()->RemoveLast();
+  ASSERT_EQ(Drift(deployed, flown).size(), 1u);
+  EXPECT_NE(Drift(deployed, flown)[0].find("process 'tracker': the deployed stack has it"), std::string::npos);
 }
 
 TEST_F(LaunchFiles, CheckConfigsRefusesABadSetOrRestartSetBeforeAnythingStarts) {

@@ -10,6 +10,7 @@
 // The rules live in the schema, so a reader of the .proto sees them.
 #include <google/protobuf/message.h>
 
+#include <cstdint>
 #include <memory>
 #include <stdexcept>
 #include <string>
@@ -42,8 +43,12 @@ class SourceMap {
   std::unique_ptr<Impl> impl_;
 };
 
-/// Parses `path` into `message` and checks the schema's rules; throws ConfigError. With
-/// `where`, also keeps the location of every field.
+/// The largest configuration file read [bytes]: the deployed ones are a few kB.
+inline constexpr std::uintmax_t kMaxConfigBytes = 1 << 20;
+
+/// Parses `path` into `message` and checks the schema's rules; throws ConfigError (also for a
+/// path that is not a regular file, or one over kMaxConfigBytes). With `where`, also keeps
+/// the location of every field.
 void LoadConfig(const std::string& path, google::protobuf::Message* message,
                 SourceMap* where = nullptr);
 
