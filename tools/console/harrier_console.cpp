@@ -404,6 +404,11 @@ class TerminalInput {
 };
 
 int Run(const services::NodeOptions& node, const Options& options) {
+  if (!node.config_overrides.empty()) {
+    spdlog::error("--set '{}': the console has no configuration to change (its --config is a profile)",
+                  node.config_overrides.front());
+    return services::kExitBadConfig;
+  }
   std::vector<Command> profile;
   if (!node.config_path.empty()) {
     std::ifstream in(node.config_path);

@@ -545,7 +545,7 @@ void PrintSummary(const Observed& o, const msg::Mission& mission, const HoverChe
         "hover check          %s: %.1f s after the last target was set, max |x - x_target| = %.4f "
         "m (< %.3f), "
         "max |theta - 90 deg| = %.3f deg (< %.2f), %llu samples\n",
-        check.ok() ? "PASS" : "FAIL", check.after_s, check.worst_x_err_m(), check.max_x_err_m,
+        check.ok() ? "PASS" : check.samples() == 0 ? "FAIL (no samples in its window)" : "FAIL", check.after_s, check.worst_x_err_m(), check.max_x_err_m,
         check.worst_theta_err_deg(), check.max_theta_err_deg,
         static_cast<unsigned long long>(check.samples()));
   }

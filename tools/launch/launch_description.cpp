@@ -40,6 +40,17 @@ config::Launch LoadOne(const std::string& path, const std::vector<std::string>& 
   for (const config::Process& p : launch.process()) {
     // An overlay changes a base's process by naming it once; twice would merge silently.
     if (!names.insert(p.name()).second) Refuse(path, "process name '" + p.name() + "' is used twice");
+    if (p.has_config() && p.config().empty()) Refuse(path, "process '" + p.name() + "': field 'config': empty");
+    // The launcher passes these itself: a second copy in args would silently win or lose.
+    for (const std::string& arg : p.args()) {
+      for (const char* own : {"--domain", "--dds-profiles", "--name", "--realtime-priority", "--security"}) {
+        if (arg == own || arg.rfind(std::string(own) + "=", 0) == 0) {
+          Refuse(path, "process '" + p.name() + "': args pass '" + arg +
+                           "', which the launcher sets itself (the launch file's domain, profiles, "
+                           "name, priority and security)");
+        }
+      }
+    }
   }
   for (config::Process& p : *launch.mutable_process()) {
     if (p.has_config()) p.set_config(AbsoluteIn(dir, p.config()));

@@ -161,6 +161,12 @@ TEST_F(LaunchFiles, RefusesAnEmptyOrDirectoryBaseANameTwiceInOneFileAndANonCriti
   const std::string careless = Write("careless.pbtxt", "base: \"base.pbtxt\"\n"
                                                        "process { name: \"tracker\" flight_critical: false }\n");
   EXPECT_NE(error_of(careless).find("flight_critical: false on the control loop's tracker"), std::string::npos);
+  const std::string own = Write("own.pbtxt", "base: \"base.pbtxt\"\n"
+                                             "process { name: \"tracker\" args: [\"--domain=171\"] }\n");
+  EXPECT_NE(error_of(own).find("args pass '--domain=171', which the launcher sets itself"), std::string::npos);
+  const std::string no_config = Write("no_config.pbtxt", "base: \"base.pbtxt\"\n"
+                                                         "process { name: \"tracker\" config: \"\" }\n");
+  EXPECT_NE(error_of(no_config).find("field 'config': empty"), std::string::npos);
   EXPECT_EQ(error_of(base), "");
 }
 
