@@ -311,14 +311,7 @@ class Console {
 
   void NoteMission(uint32_t id, const std::string& planner, bool refused, const std::string& reason,
                    int64_t receive_ns) {
-    const auto it = missions_.find(id);
-    if (it == missions_.end() || it->second.answers.count(planner) > 0) return;
-    Answer a;
-    a.refused = refused;
-    a.after_ms = 1e-6 * static_cast<double>(receive_ns - it->second.published_ns);
-    a.reason = reason;
-    it->second.answers[planner] = a;
-    fresh_missions_.push_back({id, {planner, a}});
+    NoteAnswer(id, planner, refused, reason, receive_ns, &missions_, &fresh_missions_);
   }
 
   services::ReaderCallbacks<msg::Customization> CustomizationCallbacks() {
@@ -337,18 +330,24 @@ class Console {
     return cb;
   }
 
-  // The first answer of `planner` to version v (versions this console did not send are not
-  // followed).
   void Note(uint32_t v, const std::string& planner, bool refused, const std::string& reason,
             int64_t receive_ns) {
-    const auto it = versions_.find(v);
-    if (it == versions_.end() || it->second.answers.count(planner) > 0) return;
+    NoteAnswer(v, planner, refused, reason, receive_ns, &versions_, &fresh_);
+  }
+
+  // The first answer of `planner` to version (or mission) `id` of `sent`, also queued in
+  // `fresh` for Report(); what this console did not send is not followed.
+  static void NoteAnswer(uint32_t id, const std::string& planner, bool refused, const std::string& reason,
+                         int64_t receive_ns, std::map<uint32_t, Version>* sent,
+                         std::vector<std::pair<uint32_t, std::pair<std::string, Answer>>>* fresh) {
+    const auto it = sent->find(id);
+    if (it == sent->end() || it->second.answers.count(planner) > 0) return;
     Answer a;
     a.refused = refused;
     a.after_ms = 1e-6 * static_cast<double>(receive_ns - it->second.published_ns);
     a.reason = reason;
     it->second.answers[planner] = a;
-    fresh_.push_back({v, {planner, a}});
+    fresh->push_back({id, {planner, a}});
   }
 
   const Options options_;

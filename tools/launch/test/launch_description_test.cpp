@@ -14,6 +14,16 @@ namespace {
 
 namespace fs = std::filesystem;
 
+// LoadLaunch's ConfigError text for `path`, or "" when it loads.
+std::string LoadError(const std::string& path) {
+  try {
+    LoadLaunch(path);
+  } catch (const config::ConfigError& e) {
+    return e.what();
+  }
+  return "";
+}
+
 config::Launch Parse(const std::string& text) {
   config::Launch launch;
   config::ParseConfig(text, "test.pbtxt", &launch);
@@ -102,24 +112,16 @@ TEST_F(LaunchFiles, ResolvesPathsAgainstTheFileThatNamesThem) {
 TEST_F(LaunchFiles, RefusesALoopAMissingBaseAndANameUsedTwice) {
   const std::string a = Write("a.pbtxt", "base: 'b.pbtxt' process { name: 'x' executable: 'e' }");
   Write("b.pbtxt", "base: 'a.pbtxt'");
-  const auto error_of = [](const std::string& path) -> std::string {
-    try {
-      LoadLaunch(path);
-    } catch (const config::ConfigError& e) {
-      return e.what();
-    }
-    return "";
-  };
-  EXPECT_NE(error_of(a).find("the chain of bases loops"), std::string::npos) << error_of(a);
+  EXPECT_NE(LoadError(a).find("the chain of bases loops"), std::string::npos) << LoadError(a);
   const std::string c = Write("c.pbtxt", "base: 'none.pbtxt'");
-  EXPECT_NE(error_of(c).find("none.pbtxt: cannot open"), std::string::npos) << error_of(c);
+  EXPECT_NE(LoadError(c).find("none.pbtxt: cannot open"), std::string::npos) << LoadError(c);
   const std::string d = Write("d.pbtxt", "process { name: 'x' executable: 'e' } "
                                          "process { name: 'x' executable: 'f' }");
-  EXPECT_NE(error_of(d).find("process name 'x' is used twice"), std::string::npos);
+  EXPECT_NE(LoadError(d).find("process name 'x' is used twice"), std::string::npos);
   const std::string self = Write("self.pbtxt", "base: 'self.pbtxt'");
-  EXPECT_NE(error_of(self).find("loops"), std::string::npos);
+  EXPECT_NE(LoadError(self).find("loops"), std::string::npos);
   const std::string e = Write("e.pbtxt", "process { name: 'x' }");
-  EXPECT_NE(error_of(e).find("process 'x': field 'executable' is required"), std::string::npos);
+  EXPECT_NE(LoadError(e).find("process 'x': field 'executable' is required"), std::string::npos);
 }
 
 TEST_F(LaunchFiles, EffectiveConfigIsTheFileWithItsSetsInOrder) {
@@ -140,34 +142,26 @@ TEST_F(LaunchFiles, EffectiveConfigIsTheFileWithItsSetsInOrder) {
 }
 
 TEST_F(LaunchFiles, RefusesAnEmptyOrDirectoryBaseANameTwiceInOneFileAndANonCriticalControlLoop) {
-  const auto error_of = [](const std::string& path) -> std::string {
-    try {
-      LoadLaunch(path);
-    } catch (const config::ConfigError& e) {
-      return e.what();
-    }
-    return "";
-  };
   Write("p.pbtxt", "horizon_s: 3");
   const std::string base = Write("base.pbtxt",
                                  "process { name: \"planner_a\" executable: \"planner\" config: \"p.pbtxt\" }\n"
                                  "process { name: \"tracker\" executable: \"tracker\" }\n");
-  EXPECT_NE(error_of(Write("empty_base.pbtxt", "base: \"\"")).find("field 'base': empty"), std::string::npos);
-  EXPECT_NE(error_of(Write("dir_base.pbtxt", "base: \"scenarios\"")).find("is a directory"), std::string::npos);
+  EXPECT_NE(LoadError(Write("empty_base.pbtxt", "base: \"\"")).find("field 'base': empty"), std::string::npos);
+  EXPECT_NE(LoadError(Write("dir_base.pbtxt", "base: \"scenarios\"")).find("is a directory"), std::string::npos);
   const std::string twice = Write("twice.pbtxt", "base: \"base.pbtxt\"\n"
                                                  "process { name: \"planner_a\" set: \"horizon_s: 2\" }\n"
                                                  "process { name: \"planner_a\" set: \"horizon_s: 4\" }\n");
-  EXPECT_NE(error_of(twice).find("process name 'planner_a' is used twice"), std::string::npos);
+  EXPECT_NE(LoadError(twice).find("process name 'planner_a' is used twice"), std::string::npos);
   const std::string careless = Write("careless.pbtxt", "base: \"base.pbtxt\"\n"
                                                        "process { name: \"tracker\" flight_critical: false }\n");
-  EXPECT_NE(error_of(careless).find("flight_critical: false on the control loop's tracker"), std::string::npos);
+  EXPECT_NE(LoadError(careless).find("flight_critical: false on the control loop's tracker"), std::string::npos);
   const std::string own = Write("own.pbtxt", "base: \"base.pbtxt\"\n"
                                              "process { name: \"tracker\" args: [\"--domain=171\"] }\n");
-  EXPECT_NE(error_of(own).find("args pass '--domain=171', which the launcher sets itself"), std::string::npos);
+  EXPECT_NE(LoadError(own).find("args pass '--domain=171', which the launcher sets itself"), std::string::npos);
   const std::string no_config = Write("no_config.pbtxt", "base: \"base.pbtxt\"\n"
                                                          "process { name: \"tracker\" config: \"\" }\n");
-  EXPECT_NE(error_of(no_config).find("field 'config': empty"), std::string::npos);
-  EXPECT_EQ(error_of(base), "");
+  EXPECT_NE(LoadError(no_config).find("field 'config': empty"), std::string::npos);
+  EXPECT_EQ(LoadError(base), "");
 }
 
 // harrier_launch's --set changes the launch file named, before its base is read.
