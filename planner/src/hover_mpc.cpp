@@ -195,6 +195,26 @@ std::string PlausibleCustomization(const HoverMpcConfig& base, const model::Cust
   e = near("mass_kg", c.mass_kg, base.params.mass_kg, "kg");
   if (e.empty()) e = near("inertia_kg_m2", c.inertia_kg_m2, base.params.inertia_kg_m2, "kg m^2");
   if (e.empty()) e = near("mg_eff_n", c.mg_eff_n, base.params.mg_eff_n, "N");
+  if (!e.empty()) return e;
+  // A mission retunes the cost by a decade or two; 1e6 or 0 is a typo, or removes the term.
+  const auto weight = [&](const std::string& field, double v, double configured) -> std::string {
+    const double lo = configured / kMaxWeightFactor, hi = configured * kMaxWeightFactor;
+    if (configured == 0.0 ? v <= kMaxWeightFactor : (v >= lo && v <= hi)) return "";
+    return field + " = " + num(v) + ": not within a factor " + num(kMaxWeightFactor) +
+           " of the configured " + num(configured);
+  };
+  for (int i = 0; i < 6 && c.q_diag && e.empty(); ++i) {
+    e = weight("q_diag[" + std::to_string(i) + "]", (*c.q_diag)(i), base.q_diag(i));
+  }
+  for (int i = 0; i < 2 && c.r_diag && e.empty(); ++i) {
+    e = weight("r_diag[" + std::to_string(i) + "]", (*c.r_diag)(i), base.r_diag(i));
+  }
+  if (e.empty() && c.clf_gamma) e = weight("clf_gamma", *c.clf_gamma, base.clf_gamma);
+  if (e.empty() && c.horizon_s &&
+      !(*c.horizon_s >= base.horizon_s / kMaxHorizonFactor && *c.horizon_s <= base.horizon_s * kMaxHorizonFactor)) {
+    e = "horizon_s = " + num(*c.horizon_s) + " s: not within a factor " + num(kMaxHorizonFactor) +
+        " of the configured " + num(base.horizon_s) + " s";
+  }
   return e;
 }
 

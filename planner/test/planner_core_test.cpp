@@ -308,6 +308,23 @@ TEST(PlausibleCustomizationTest, BoundsOnlyNarrowAndTheModelStaysNearTheConfigur
   EXPECT_EQ(reason([&](model::Customization* c) { c->mass_kg = 1.15 * m; }), "");  // a payload
   EXPECT_NE(reason([&](model::Customization* c) { c->mg_eff_n = 250 * base.params.mg_eff_n; }), "");
   EXPECT_NE(reason([&](model::Customization* c) { c->inertia_kg_m2 = 0.1 * base.params.inertia_kg_m2; }), "");
+  // Cost weights: a decade or two is a mission, 1e6 or 0 a typo or the term removed
+  EXPECT_EQ(reason([&](model::Customization* c) {
+              c->q_diag = base.q_diag;
+              (*c->q_diag)(0) /= 10;  // the cost_change scenario's x weight
+            }),
+            "");
+  EXPECT_NE(reason([&](model::Customization* c) { c->q_diag = base.q_diag * 1e6; }).find("q_diag[0] = "),
+            std::string::npos);
+  EXPECT_NE(reason([&](model::Customization* c) { c->r_diag = Eigen::Vector2d(1e6, 1e6); }).find("r_diag[0]"),
+            std::string::npos);
+  EXPECT_NE(reason([](model::Customization* c) { c->clf_gamma = 0.0; }).find("clf_gamma = 0: not within"),
+            std::string::npos);
+  EXPECT_NE(reason([](model::Customization* c) { c->clf_gamma = 1e6; }), "");
+  EXPECT_EQ(reason([&](model::Customization* c) { c->clf_gamma = 2 * base.clf_gamma; }), "");
+  EXPECT_EQ(reason([&](model::Customization* c) { c->horizon_s = 0.5 * base.horizon_s; }), "");
+  EXPECT_NE(reason([](model::Customization* c) { c->horizon_s = 30.0; }).find("horizon_s = 30 s: not within"),
+            std::string::npos);
 }
 
 TEST_F(PlannerCoreTest, InHoverAConditionWithoutHoverIsRefused) {

@@ -106,8 +106,12 @@ model::Customization EnvironmentOf(const HoverMpcConfig& config);
 
 /// Plausible against the configured vehicle: input bounds within the configured ones (a
 /// customization narrows them), mass, inertia and weight within kMaxModelFactor of the
-/// configured values. Empty, or the reason naming the field.
+/// configured values; cost weights (q, r, the CLF's gamma) within kMaxWeightFactor of the
+/// configured ones (a configured 0 up to kMaxWeightFactor; the CLF cannot be switched off),
+/// the horizon within kMaxHorizonFactor. Empty, or the reason naming the field.
 inline constexpr double kMaxModelFactor = 1.5;
+inline constexpr double kMaxWeightFactor = 1000.0;
+inline constexpr double kMaxHorizonFactor = 4.0;
 std::string PlausibleCustomization(const HoverMpcConfig& base, const model::Customization& c);
 
 /// The customization's own rules (model::Validate), plausibility, and the rules of the
