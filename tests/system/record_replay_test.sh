@@ -7,9 +7,8 @@
 #   bad      corrupt/truncated/foreign files, CRC mismatches and a SIGKILLed recorder: clear
 #            error with offset, valid prefix listed and replayed, never a crash or hang
 #   replay   replays the recording at 1x into a second recorder on another domain and
-#            compares inter-sample timing (p99 < 1 ms, or within 1 ms of this machine's own
-#            timer jitter, measured before and during each replay, when the machine stalls
-#            threads); 2x and --fast
+#            compares inter-sample timing (p99 within 1 ms of this machine's own timer
+#            jitter p99, measured before and during each replay); 2x and --fast
 #   estimator  feeds the recording into a fresh EKF (harrier_estimator_replay)
 #   js       the official TypeScript MCAP reader and OMG IDL decoder (tests/mcap_js)
 # Usage: record_replay_test.sh MODE BIN_DIR REPO_DIR OUT_DIR [DURATION]
@@ -255,9 +254,10 @@ PY
 import json, sys
 t = json.load(open(sys.argv[1])); base = float(sys.argv[2]); rate = sys.argv[3]
 missing = sum(x["missing"] for x in t["topics"])
-limit = 1.0 if base < 0.5 else base + 1.0
+# The replay's own error on top of the machine's timer jitter, continuous in the jitter.
+limit = base + 1.0
 print(f"rate {rate}x: inter-sample timing error p50 {t['p50_ms']:.3f} ms, p99 {t['p99_ms']:.3f} ms over {t['pairs']} intervals, "
-      f"{missing} samples missing; limit {limit:.3f} ms ({'1 ms' if base < 0.5 else 'machine jitter + 1 ms'})")
+      f"{missing} samples missing; limit {limit:.3f} ms (machine jitter {base:.3f} ms + 1 ms)")
 sys.exit(0 if t["p99_ms"] < limit and missing == 0 else 1)
 PY
   }
